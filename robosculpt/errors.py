@@ -1,0 +1,91 @@
+"""One exception hierarchy for the whole package.
+
+Every error raised for a user's mistake or an infeasible request is a
+:class:`RobosculptError`. Each carries the context a user needs to fix the
+input: the field (a TOML key, a joint name, a CLI option), the offending
+value, what was expected, and for trajectories the time at which it happened.
+The CLI prints ``str(error)`` as one line and exits non-zero.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class RobosculptError(Exception):
+    """Base class of every error raised by robosculpt.
+
+    Args:
+        message: What went wrong, in one sentence.
+        field: Name of the input field (TOML key, joint, option), if any.
+        value: The offending value, if any.
+        expected: What would have been accepted, if it can be said briefly.
+        time: Time (s) along a trajectory at which the problem occurred.
+        index: Sample index along a trajectory at which it occurred.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        value: Any = None,
+        expected: str | None = None,
+        time: float | None = None,
+        index: int | None = None,
+    ) -> None:
+        self.message = message
+        self.field = field
+        self.value = value
+        self.expected = expected
+        self.time = time
+        self.index = index
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        parts = []
+        if self.field is not None:
+            parts.append(f"{self.field}: ")
+        parts.append(self.message)
+        if self.value is not None:
+            parts.append(f" (got {self.value!r}")
+            parts.append(f", expected {self.expected})" if self.expected else ")")
+        elif self.expected:
+            parts.append(f" (expected {self.expected})")
+        if self.time is not None:
+            parts.append(f" at t = {self.time:.6g} s")
+            if self.index is not None:
+                parts.append(f" (sample {self.index})")
+        return "".join(parts)
+
+
+class InvalidInput(RobosculptError):
+    """A file, argument or field does not have the form or range required."""
+
+
+class ModelError(RobosculptError):
+    """A URDF or DH table cannot be built into a robot model."""
+
+
+class InfeasibleTask(RobosculptError):
+    """A task violates a feasibility condition of chapter 4 at some samples."""
+
+
+class SingularConfiguration(RobosculptError):
+    """J_aug is (near) singular: its smallest singular value is below threshold."""
+
+
+class JointLimitViolation(RobosculptError):
+    """A configuration leaves the joint limits."""
+
+
+class ConvergenceError(RobosculptError):
+    """An iterative solver did not reach its tolerance."""
+
+
+class DivergenceError(RobosculptError):
+    """A trajectory produced a non-finite value or an error past its bound."""
+
+
+class CollisionError(RobosculptError):
+    """A configuration violates a collision margin."""
