@@ -240,6 +240,8 @@ def euler_step(J, Re, pe, k, dt, D, P, Q, QD, E, SIG, work):
     err = E[k]
     status, sig = task_rate(J, Re, pe, q, D[k], P, qdot, err, work)
     SIG[k] = sig
+    if status == STATUS_SINGULAR or status == STATUS_NONFINITE:
+        return status
     ep = np.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
     eo = np.sqrt(err[3] * err[3] + err[4] * err[4] + err[5] * err[5])
     if not (ep <= P[22] and eo <= P[23]):
@@ -270,3 +272,22 @@ def pack_desired(p, R, v, w, q7, q7dot) -> np.ndarray:
     D[:, 18] = q7
     D[:, 19] = q7dot
     return D
+
+
+def warmup() -> None:
+    """Compile (or load from cache) the kernels once, outside any timed loop."""
+    if getattr(warmup, "done", False):
+        return
+    J = np.zeros((6, 7))
+    J[:6, :6] = np.eye(6)
+    D = np.zeros((1, D_SIZE))
+    D[0, 3] = D[0, 7] = D[0, 11] = 1.0
+    P = np.zeros(P_SIZE)
+    P[14:21] = 1.0
+    P[7:14] = -1.0
+    P[22] = P[23] = 1.0
+    P[21] = 1e-3
+    Q, QD, E = np.zeros((2, 7)), np.zeros((2, 7)), np.zeros((2, 7))
+    euler_step(J, np.eye(3), np.zeros(3), 0, 0.001, D, P, Q, QD, E, np.zeros(2), np.zeros(128))
+    task_rate(J, np.eye(3), np.zeros(3), Q[0], D[0], P, QD[0], E[0], np.zeros(128))
+    warmup.done = True

@@ -424,6 +424,7 @@ class OnlineIK:
         self._fid = robot.tool_id
         self._rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._oMf = robot.data.oMf
+        K.warmup()
 
     @property
     def q(self) -> np.ndarray:
@@ -533,6 +534,7 @@ def solve_thesis(robot: Robot, task: Task, q0=None, gains: Gains | None = None, 
 
     gains = gains or Gains()
     P = _params(robot, gains, **options)
+    K.warmup()
     if q0 is None:
         q0 = initial_configuration(robot, task).q
     q0 = robot.check_q(q0, within_limits=True, field="q0")
@@ -593,6 +595,7 @@ def solve_accurate(robot: Robot, task: Task, q0=None, gains: Gains | None = None
 
     gains = gains or Gains()
     P = _params(robot, gains, **options)
+    K.warmup()
     if q0 is None:
         q0 = initial_configuration(robot, task).q
     q0 = robot.check_q(q0, within_limits=True, field="q0")

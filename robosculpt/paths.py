@@ -72,7 +72,8 @@ class SideToSide(Path):
     def __post_init__(self) -> None:
         finite_number(self.radius, "cone.section_radius", positive=True)
         finite_number(self.duration, "path.duration", positive=True)
-        if isinstance(self.turns, bool) or not float(self.turns).is_integer() or self.turns <= 0 or self.turns % 2:
+        if (isinstance(self.turns, bool) or not isinstance(self.turns, (int, float, np.integer))
+                or not float(self.turns).is_integer() or self.turns <= 0 or self.turns % 2):
             raise InvalidInput(
                 "must be a positive even integer (odd turns make the velocity infinite at the ends of (4.1))",
                 field="path.turns",
@@ -113,7 +114,7 @@ class SideToSide(Path):
         sin, cos = np.sin(w * x), np.cos(w * x)
         with np.errstate(invalid="ignore"):
             f2 = -w * w * sin * root - 2 * w * cos * x * inv_root - sin * r * r * inv_root**3
-        f2 = np.where(safe, f2, -np.sign(x) * np.inf)
+        f2 = np.where(safe, f2, np.where(x > 0, -np.inf, np.inf))
         return np.stack([np.zeros_like(x), f2 * xdot**2, np.zeros_like(x)], axis=-1)
 
 

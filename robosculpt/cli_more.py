@@ -1,0 +1,1 @@
+"""Subcommands added by later modules (registered into :mod:`robosculpt.cli`)."""
