@@ -274,12 +274,17 @@ def pack_desired(p, R, v, w, q7, q7dot) -> np.ndarray:
     return D
 
 
-def warmup() -> None:
-    """Compile (or load from cache) the kernels once, outside any timed loop."""
-    if getattr(warmup, "done", False):
+def warmup(J: np.ndarray, Re: np.ndarray, pe: np.ndarray) -> None:
+    """Compile (or load from cache) the kernels for these argument layouts, outside any timed loop.
+
+    Pass arrays as Pinocchio returns them (J from ``computeFrameJacobian``, the
+    tool's ``rotation`` and ``translation``): numba specialises on memory
+    layout, and a layout first seen inside the loop would compile there.
+    """
+    key = (J.flags.c_contiguous, Re.flags.c_contiguous, pe.flags.c_contiguous)
+    done = getattr(warmup, "done", set())
+    if key in done:
         return
-    J = np.zeros((6, 7))
-    J[:6, :6] = np.eye(6)
     D = np.zeros((1, D_SIZE))
     D[0, 3] = D[0, 7] = D[0, 11] = 1.0
     P = np.zeros(P_SIZE)
@@ -288,6 +293,7 @@ def warmup() -> None:
     P[22] = P[23] = 1.0
     P[21] = 1e-3
     Q, QD, E = np.zeros((2, 7)), np.zeros((2, 7)), np.zeros((2, 7))
-    euler_step(J, np.eye(3), np.zeros(3), 0, 0.001, D, P, Q, QD, E, np.zeros(2), np.zeros(128))
-    task_rate(J, np.eye(3), np.zeros(3), Q[0], D[0], P, QD[0], E[0], np.zeros(128))
-    warmup.done = True
+    euler_step(J, Re, pe, 0, 0.001, D, P, Q, QD, E, np.zeros(2), np.zeros(128))
+    task_rate(J, Re, pe, Q[0], D[0], P, QD[0], E[0], np.zeros(128))
+    done.add(key)
+    warmup.done = done

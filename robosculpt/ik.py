@@ -278,6 +278,16 @@ def _describe(status: int, k: int, t: np.ndarray, Q: np.ndarray, E: np.ndarray, 
     return Failure(kind, k1, float(t[k1]), "a non-finite joint value or rate appeared")
 
 
+def _warmup(robot: Robot) -> None:
+    """Compile the kernels for the array layouts Pinocchio returns (see :func:`_kernels.warmup`)."""
+    import pinocchio as pin
+
+    q = 0.5 * (robot.limits.lower + robot.limits.upper)
+    J = pin.computeFrameJacobian(robot.model, robot.data, q, robot.tool_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    M = robot.data.oMf[robot.tool_id]
+    K.warmup(J, M.rotation, M.translation)
+
+
 # --------------------------------------------------------------------------- initial configuration
 def _pose_error(robot: Robot, q: np.ndarray, p_d, R_d, q7_d) -> np.ndarray:
     import pinocchio as pin
@@ -424,7 +434,7 @@ class OnlineIK:
         self._fid = robot.tool_id
         self._rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._oMf = robot.data.oMf
-        K.warmup()
+        _warmup(robot)
 
     @property
     def q(self) -> np.ndarray:
@@ -534,7 +544,7 @@ def solve_thesis(robot: Robot, task: Task, q0=None, gains: Gains | None = None, 
 
     gains = gains or Gains()
     P = _params(robot, gains, **options)
-    K.warmup()
+    _warmup(robot)
     if q0 is None:
         q0 = initial_configuration(robot, task).q
     q0 = robot.check_q(q0, within_limits=True, field="q0")
@@ -595,7 +605,7 @@ def solve_accurate(robot: Robot, task: Task, q0=None, gains: Gains | None = None
 
     gains = gains or Gains()
     P = _params(robot, gains, **options)
-    K.warmup()
+    _warmup(robot)
     if q0 is None:
         q0 = initial_configuration(robot, task).q
     q0 = robot.check_q(q0, within_limits=True, field="q0")

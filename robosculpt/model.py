@@ -160,7 +160,9 @@ class Robot:
     # ---------------------------------------------------------- kinematics
     def fk(self, q) -> np.ndarray:
         """T_7^0 (3.4): 4x4 world pose of the tool frame at q."""
-        return self.frame_pose(q, self.tool_frame)
+        q = self.check_q(q)
+        self._pin.forwardKinematics(self.model, self.data, q)
+        return self._pin.updateFramePlacement(self.model, self.data, self.tool_id).homogeneous
 
     def frame_pose(self, q, name: str) -> np.ndarray:
         """4x4 world pose of any frame of the model (``link3``, ``frame6``, ``tool``...)."""

@@ -1,0 +1,94 @@
+"""Time per thesis-integrator step on Task 1, against Pink in the same run.
+
+robosculpt: median over the 48,000 steps of the whole task (each step timed),
+and the whole loop divided by the steps. Pink (pin-pink): the same loop written
+with a FrameTask on ``tool`` plus a task holding q7 at q7_d, one ``solve_ik``
+(daqp) per step, over the first PINK_STEPS steps of the task (Pink is too slow
+to run all 48,000 steps in a short benchmark; its per-step time does not
+depend on the sample).
+
+Usage: pip install -e '.[bench]'; python scripts/bench_ik.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from robosculpt import ik
+from robosculpt.model import Robot
+from robosculpt.tasks import TaskSpec
+
+PINK_STEPS = 3000
+
+
+def pink_loop(robot: Robot, task, q0: np.ndarray, steps: int) -> tuple[float, float]:
+    """Median step time (s) and max position error of the Pink loop."""
+    import pink
+    from pink.tasks import FrameTask, Task
+
+    class PrismaticTask(Task):
+        """q7 - q7_d = 0 with Jacobian e_7^T."""
+
+        def __init__(self) -> None:
+            super().__init__(cost=1.0)
+            self.target = 0.0
+
+        def compute_error(self, configuration):
+            return np.array([configuration.q[6] - self.target])
+
+        def compute_jacobian(self, configuration):
+            J = np.zeros((1, 7))
+            J[0, 6] = 1.0
+            return J
+
+        def __repr__(self) -> str:
+            return "PrismaticTask()"
+
+    configuration = pink.Configuration(robot.model, robot.data, q0.copy())
+    frame = FrameTask("tool", position_cost=1.0, orientation_cost=1.0)
+    prism = PrismaticTask()
+    dt = task.dt
+    times = np.empty(steps)
+    err = 0.0
+    for k in range(steps):
+        t0 = time.perf_counter()
+        frame.set_target(pin.SE3(task.R[k + 1], task.p[k + 1]))
+        prism.target = task.q7[k + 1]
+        v = pink.solve_ik(configuration, [frame, prism], dt, solver="daqp", safety_break=False)
+        configuration.integrate_inplace(v, dt)
+        times[k] = time.perf_counter() - t0
+        T = configuration.get_transform_frame_to_world("tool")
+        err = max(err, float(np.linalg.norm(T.translation - task.p[k + 1])))
+    return float(np.median(times)), err
+
+
+def main() -> None:
+    robot = Robot.default()
+    task = TaskSpec.load("task1").sample()
+    q0 = ik.initial_configuration(robot, task).q
+    ik.solve(robot, task, q0)  # warm-up (JIT cache, page faults)
+    runs = [ik.solve(robot, task, q0, time_steps=True) for _ in range(3)]
+    step = float(np.median([r.step_time for r in runs]))
+    loops = [ik.solve(robot, task, q0) for _ in range(3)]
+    loop = float(np.median([r.total_time / (task.n) for r in loops]))
+    print(f"Task 1: {task.n - 1} steps at {task.spec.rate:g} Hz, K = 1")
+    print(f"  robosculpt thesis step, median of every step timed   {step * 1e6:8.2f} us")
+    print(f"  robosculpt thesis step, whole loop / steps (median)   {loop * 1e6:8.2f} us "
+          f"({np.median([r.total_time for r in loops]):.3f} s for the task)")
+    print(f"  max position error {runs[0].max_errors()[0]:.2e} m")
+    try:
+        import pink  # noqa: F401
+    except ImportError:
+        print("  Pink not installed (pip install -e '.[bench]'): no ratio")
+        return
+    pink_step, pink_err = pink_loop(robot, task, q0, PINK_STEPS)
+    print(f"  Pink (FrameTask + q7 task, daqp), median over {PINK_STEPS} steps {pink_step * 1e6:8.2f} us "
+          f"(max position error {pink_err:.2e} m)")
+    print(f"  ratio Pink / robosculpt: {pink_step / step:.1f}x (per-step medians, same run)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,101 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from robosculpt.cli import main
+from robosculpt.model import Robot, default_urdf_path
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "robosculpt", *args], capture_output=True, text=True, timeout=300)
+
+
+def assert_one_line_error(proc, needle):
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("robosculpt: error:") and needle in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_help_lists_subcommands():
+    proc = run("--help")
+    assert proc.returncode == 0
+    for cmd in ("model", "dh2urdf", "urdf", "task", "ik"):
+        assert cmd in proc.stdout
+
+
+def test_dh2urdf_writes_loadable_urdf(tmp_path):
+    out = tmp_path / "r.urdf"
+    proc = run("dh2urdf", "urdf/robosculpt_dh.toml", "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_text() == default_urdf_path().read_text()
+
+
+def test_cli_bad_table_and_paths(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('convention = "standard"\n[[joint]]\nname = "j1"\ntype = "screw"\nd = 0.1\na = 0\nalpha = 0\n'
+                   "lower = -1\nupper = 1\n")
+    assert_one_line_error(run("dh2urdf", str(bad), "-o", str(tmp_path / "x.urdf")), "joint[0] ('j1').type")
+    assert_one_line_error(run("dh2urdf", str(tmp_path / "none.toml"), "-o", "x.urdf"), "no such DH table")
+    assert_one_line_error(run("model", "--urdf", str(tmp_path / "none.urdf")), "no such URDF")
+    assert_one_line_error(run("ik", "task1", "--urdf", str(tmp_path / "none.urdf"), "-o", "x.npz"), "no such URDF")
+    assert_one_line_error(run("task", "task9", "-o", "x.npz"), "no such task file or preset")
+    assert_one_line_error(run("ik", "task1", "--gain", "abc", "-o", "x.npz"), "invalid float value")
+    assert_one_line_error(run("task", "task1", "-o", str(tmp_path / "no" / "dir.npz")), "output folder")
+
+
+def test_cli_urdf_edit(tmp_path):
+    out = tmp_path / "e.urdf"
+    assert main(["urdf", "edit", str(default_urdf_path()), "--joint", "joint3", "--xyz", "0", "0.09", "0",
+                 "-o", str(out)]) == 0
+    from robosculpt.dh import DHTable, default_table_path
+
+    table = DHTable.load(default_table_path()).with_joint("joint3", d=0.09)
+    q = np.array([0.3, 0.5, 1.2, -1.0, 0.7, 1.5, 0.04])
+    assert np.abs(Robot.from_urdf(out).fk(q) - table.fk(q)).max() < 1e-12
+    assert_one_line_error(run("urdf", "edit", str(default_urdf_path()), "--joint", "jointX", "--xyz", "0", "0", "0",
+                              "-o", str(out)), "no such joint")
+
+
+def test_cli_task_writes_named_arrays(tmp_path):
+    out = tmp_path / "t.npz"
+    assert main(["task", "task2", "-o", str(out)]) == 0
+    with np.load(out) as z:
+        for k, shape in [("t", (60001,)), ("p", (60001, 3)), ("R", (60001, 3, 3)), ("v", (60001, 3)),
+                         ("w", (60001, 3)), ("q7", (60001,)), ("q7dot", (60001,)), ("edge_clearance", (60001,)),
+                         ("crossing_depth", (60001,))]:
+            assert z[k].shape == shape
+
+
+def test_cli_ik_short_run_and_failure(tmp_path, capsys):
+    task = tmp_path / "short.toml"
+    text = open("robosculpt/presets/task1.toml").read().replace("duration = 60.0", "duration = 5.0")
+    task.write_text(text)
+    out = tmp_path / "run.npz"
+    assert main(["ik", str(task), "--gains", "1", "1", "1", "-o", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "max position error" in printed and "time per step" in printed
+    with np.load(out) as z:
+        for k in ("t", "q", "qdot", "qddot", "err_pos", "err_ori", "err_prismatic", "sigma", "manipulability", "p"):
+            assert k in z.files
+        assert z["q"].shape == (4001, 7) and np.abs(z["err_pos"]).max() < 5e-4  # 12x faster than Task 1
+    bad = tmp_path / "bad.npz"
+    assert main(["ik", str(task), "--gain", "2000", "-o", str(bad), "--quiet"]) == 3
+    err = capsys.readouterr().err
+    assert "run stopped" in err and "t = " in err
+    with np.load(bad) as z:
+        assert 0 < z["q"].shape[0] < 4001 and np.all(np.isfinite(z["q"]))
+        assert float(z["failure_time"]) > 0
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["ik", "task1", "--integrator", "rk45", "-o", "x.npz"], "integrator"),
+    (["ik", "task1", "--q0", "0", "0", "-o", "x.npz"], "--q0"),
+])
+def test_cli_ik_argument_errors(args, needle, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
