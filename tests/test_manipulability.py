@@ -1,0 +1,127 @@
+import numpy as np
+import pytest
+
+from robosculpt import manipulability as M
+from robosculpt.cli import main
+from robosculpt.errors import InvalidInput
+from robosculpt.model import Q_MID
+from robosculpt.rotations import rot_x, rot_y, rot_z
+
+
+def test_measures_against_svd_and_det(robot):
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        q = Q_MID + rng.uniform(-0.5, 0.5, 7) * np.r_[np.ones(6), 0.05]
+        J = robot.jacobian(q)
+        aug = M.measures(robot, q, "augmented")
+        Ja = robot.jacobian_augmented(q)
+        s = np.linalg.svd(Ja, compute_uv=False)
+        assert aug.mu1 == pytest.approx(np.prod(s), rel=1e-12)
+        assert aug.mu1 == pytest.approx(abs(np.linalg.det(Ja)), rel=1e-12)
+        assert aug.mu2 == pytest.approx(s[-1] / s[0], rel=1e-12)
+        assert aug.mu3 == pytest.approx(s[-1], rel=1e-12)
+        geo = M.measures(robot, q, "geometric")
+        assert geo.mu1 == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
+        assert geo.sigma.shape == (6,) and aug.sigma.shape == (7,)
+
+
+def test_singular_at_zero(robot):
+    for jac in ("augmented", "geometric"):
+        m = M.measures(robot, np.zeros(7), jac)
+        assert m.mu1 < 1e-12 and m.mu3 < 1e-12
+
+
+def test_sampling_reproducible_and_independent_of_chunk_and_workers():
+    a = M.sample_workspace(10000, "wide", seed=5, chunk=4096, workers=1)
+    b = M.sample_workspace(10000, "wide", seed=5, chunk=20000, workers=2)
+    c = M.sample_workspace(10000, "wide", seed=6, workers=1)
+    assert a.drawn == b.drawn == 10000 and a.kept == 10000
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.mu1, b.mu1)
+    assert not np.array_equal(a.q, c.q)
+    box = M.PRESETS["wide"]
+    assert np.all(np.abs(a.q - box.q_mid) <= box.dq + 1e-15)
+
+
+def test_filters_keep_exactly_the_matching_samples(robot):
+    everything = M.sample_workspace(8192, "wide", seed=1, workers=1)
+    filt = M.THESIS_FILTER
+    kept = M.sample_workspace(8192, "wide", seed=1, workers=1, filter=filt)
+    brute = []
+    for i, q in enumerate(everything.q):
+        T = robot.fk(q)
+        inside = np.all((T[:3, 3] > filt.box_min) & (T[:3, 3] < filt.box_max))
+        tr = np.trace(filt.reference.T @ T[:3, :3])
+        angle = np.arccos(np.clip((tr - 1) / 2, -1, 1))
+        if inside and angle < filt.max_angle:
+            brute.append(i)
+    assert kept.kept > 0
+    assert np.array_equal(kept.index, brute)
+    assert np.array_equal(kept.q, everything.q[brute])
+    assert np.allclose(filt.reference, rot_y(1.745) @ rot_z(np.pi / 2) @ rot_x(np.pi))
+
+
+def test_grid_cells_mean_min_count():
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(-0.1, 0.1, (5000, 3))
+    val = rng.random(5000)
+    g = M.grid_measure(pos, val, 0.02)
+    cells = g.cell_of(pos)
+    for c in {tuple(x) for x in cells[:50]}:
+        sel = np.all(cells == c, axis=1)
+        assert g.count[c] == sel.sum()
+        assert g.mean[c] == pytest.approx(val[sel].mean(), rel=1e-12)
+        assert g.minimum[c] == val[sel].min()
+    assert g.count.sum() == 5000
+    mean, minimum, count = g.section(0.0)
+    assert count.sum() > 0
+
+
+def test_placement_comparison_reproduces_thesis(robot, task1_spec):
+    runs = M.compare_placements(robot, task1_spec, M.thesis_placement_pair(task1_spec))
+    t1, t2 = runs
+    assert t1.feasible and t2.feasible
+    assert t1.mean_mu1 > t2.mean_mu1
+    assert t1.mean_qdot < t2.mean_qdot
+
+
+def test_placement_search_ranks_and_rejects(robot, task1_spec):
+    origins = [task1_spec.cone.origin, task1_spec.cone.origin + M.TEST2_OFFSET, np.array([0.6, 0, 0.3])]
+    runs = M.search_placements(robot, task1_spec, origins, [task1_spec.cone.rotation])
+    assert [r.feasible for r in runs] == [True, True, False]
+    assert runs[0].min_mu1 >= runs[1].min_mu1
+    assert "ConvergenceError" in runs[2].reason
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(samples=0), "samples"),
+    (dict(samples=10, box="medium"), "preset"),
+    (dict(samples=10, filter=None, jacobian="spatial"), "jacobian"),
+])
+def test_bad_sampling_inputs(kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        M.sample_workspace(**kwargs)
+
+
+def test_bad_filters_and_grids():
+    with pytest.raises(InvalidInput, match=r"box\[y\]"):
+        M.Filter(np.zeros(3), np.array([1.0, 0.0, 1.0]))
+    with pytest.raises(InvalidInput, match="not a rotation"):
+        M.Filter(reference=np.diag([1.0, 1.0, 2.0]), max_angle=0.5)
+    with pytest.raises(InvalidInput, match="dq"):
+        M.SamplingBox(Q_MID, -np.ones(7))
+    with pytest.raises(InvalidInput, match="resolution"):
+        M.grid_measure(np.zeros((3, 3)), np.zeros(3), 0.0)
+
+
+def test_cli_manipulability(tmp_path, capsys):
+    out = tmp_path / "map.npz"
+    assert main(["manipulability", "--samples", "5000", "--grid", "0.01", "--workers", "1", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "samples drawn / kept" in printed and "mu1 quantiles" in printed
+    with np.load(out) as z:
+        for k in ("q", "position", "mu1", "mu2", "mu3", "sigma", "grid_mean", "grid_min", "grid_count",
+                  "grid_origin", "grid_resolution"):
+            assert k in z.files
+        assert z["q"].shape == (5000, 7) and int(z["grid_count"].sum()) == 5000
+    assert main(["manipulability", "--samples", "-3", "-o", str(out)]) == 2
+    assert main(["manipulability", "--samples", "10", "--box", "0", "0", "0", "0", "1", "1", "-o", str(out)]) == 2
