@@ -47,9 +47,7 @@ class Cone:
         object.__setattr__(self, "rotation", check_rotation(self.rotation, "cone.rotation"))
         for key in ("section_radius", "opening_radius", "section_depth", "height"):
             object.__setattr__(self, key, finite_number(getattr(self, key), f"cone.{key}", positive=True))
-        object.__setattr__(
-            self, "clearance_margin", finite_number(self.clearance_margin, "cone.clearance_margin", nonneg=True)
-        )
+        object.__setattr__(self, "clearance_margin", finite_number(self.clearance_margin, "cone.clearance_margin", nonneg=True))
         if self.section_radius >= self.opening_radius:
             raise InvalidInput(
                 "section radius must be smaller than the opening radius",
@@ -58,8 +56,12 @@ class Cone:
                 expected=f"< opening_radius = {self.opening_radius}",
             )
         if self.height < self.section_depth:
-            raise InvalidInput("the drawn cone must reach the section", field="cone.height",
-                               value=self.height, expected=f">= section_depth = {self.section_depth}")
+            raise InvalidInput(
+                "the drawn cone must reach the section",
+                field="cone.height",
+                value=self.height,
+                expected=f">= section_depth = {self.section_depth}",
+            )
 
     # --------------------------------------------------------- derived
     @property
@@ -112,7 +114,7 @@ class Cone:
         ring = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1)
         depths = np.array([0.0, self.section_depth, self.height])
         radii = self.radius_at_depth(depths)
-        rings = [ring * r + np.array([0.0, 0.0, self.section_depth - d]) for r, d in zip(radii, depths)]
+        rings = [ring * r + np.array([0.0, 0.0, self.section_depth - d]) for r, d in zip(radii, depths, strict=True)]
         centre = np.array([[0.0, 0.0, 0.0]])
         verts = np.vstack(rings + [centre])
         faces = []

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -81,8 +80,17 @@ def cmd_urdf_edit(args) -> int:
     from .model import Robot
     from .urdf_edit import edit_urdf
 
-    edit_urdf(args.input, args.output, joint=args.joint, xyz=args.xyz, rpy=args.rpy, lower=args.lower,
-              upper=args.upper, base_xyz=args.base_xyz, base_rpy=args.base_rpy)
+    edit_urdf(
+        args.input,
+        args.output,
+        joint=args.joint,
+        xyz=args.xyz,
+        rpy=args.rpy,
+        lower=args.lower,
+        upper=args.upper,
+        base_xyz=args.base_xyz,
+        base_rpy=args.base_rpy,
+    )
     Robot.from_urdf(args.output)
     print(f"wrote {args.output}")
     return 0
@@ -117,14 +125,17 @@ def cmd_task(args) -> int:
     elapsed = time.perf_counter() - t0
     save_npz(args.output, task.arrays())
     s = task.summary()
-    print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz "
-          f"({elapsed * 1e3:.1f} ms)")
-    print(_table([
-        ("min edge clearance d_cl", f"{s['min_edge_clearance_m']:.6g} m"),
-        ("min crossing depth k_cl", f"{s['min_crossing_depth_m']:.6g} m"),
-        ("q7_d range", f"{s['q7_min_m']:.6g} .. {s['q7_max_m']:.6g} m"),
-        ("sphere radius s_cl", f"{s['sphere_radius_m']:.6g} m"),
-    ]))
+    print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz ({elapsed * 1e3:.1f} ms)")
+    print(
+        _table(
+            [
+                ("min edge clearance d_cl", f"{s['min_edge_clearance_m']:.6g} m"),
+                ("min crossing depth k_cl", f"{s['min_crossing_depth_m']:.6g} m"),
+                ("q7_d range", f"{s['q7_min_m']:.6g} .. {s['q7_max_m']:.6g} m"),
+                ("sphere radius s_cl", f"{s['sphere_radius_m']:.6g} m"),
+            ]
+        )
+    )
     print(f"wrote {args.output}")
     return 0
 
@@ -143,8 +154,7 @@ def print_ik_summary(result) -> None:
     s = result.summary()
     rows = [
         ("task / integrator", f"{s['task']} / {s['integrator']} at {s['rate_hz']:g} Hz, {s['samples']} samples"),
-        ("gains Kp, Ko, Kq", f"{_vec(result.gains.position)}, {_vec(result.gains.orientation)}, "
-                             f"{result.gains.prismatic:g}"),
+        ("gains Kp, Ko, Kq", f"{_vec(result.gains.position)}, {_vec(result.gains.orientation)}, {result.gains.prismatic:g}"),
         ("max position error", f"{s['max_err_pos_m']:.3e} m at t = {s['t_max_err_pos_s']:.4g} s"),
         ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s"),
         ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m"),
@@ -168,14 +178,12 @@ def cmd_ik(args) -> int:
     spec = _task_spec(args)
     integrator = args.integrator or spec.ik.get("integrator", "thesis")
     if integrator not in INTEGRATORS:
-        raise RobosculptError("unknown integrator", field="integrator", value=integrator,
-                              expected=" or ".join(INTEGRATORS))
+        raise RobosculptError("unknown integrator", field="integrator", value=integrator, expected=" or ".join(INTEGRATORS))
     gains = _gains(args, spec)
     task = spec.sample()
     guess = args.q0 if args.q0 is not None else spec.ik.get("initial_guess")
     if args.q0 is not None and len(args.q0) != robot.nq:
-        raise RobosculptError("needs one value per joint", field="--q0", value=len(args.q0),
-                              expected=str(robot.nq))
+        raise RobosculptError("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
     init = initial_configuration(robot, task, guess, starts=args.starts)
     bar = _progress(args, task.n, f"IK {spec.name}")
 
@@ -184,8 +192,16 @@ def cmd_ik(args) -> int:
             bar.n = k
             bar.refresh()
 
-    result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return",
-                   fallback="dls" if args.dls else None, progress=progress if bar else None)
+    result = solve(
+        robot,
+        task,
+        init.q,
+        gains,
+        integrator=integrator,
+        on_failure="return",
+        fallback="dls" if args.dls else None,
+        progress=progress if bar else None,
+    )
     if bar is not None:
         bar.close()
     arrays = result.arrays()
@@ -203,8 +219,10 @@ def cmd_ik(args) -> int:
     print(f"wrote {args.output}")
     if result.failure is not None:
         f = result.failure
-        sys.stderr.write(f"robosculpt: run stopped: {f.message} at t = {f.time:.6g} s (sample {f.index}); "
-                         f"{result.n} samples kept in {args.output}\n")
+        sys.stderr.write(
+            f"robosculpt: run stopped: {f.message} at t = {f.time:.6g} s (sample {f.index}); "
+            f"{result.n} samples kept in {args.output}\n"
+        )
         return EXIT_RUN_FAILED
     return 0
 

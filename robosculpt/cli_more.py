@@ -27,15 +27,26 @@ def cmd_manipulability(args) -> int:
             bar.n = done
             bar.refresh()
 
-    result = M.sample_workspace(args.samples, args.preset, jacobian=args.jacobian, filter=filt, seed=args.seed,
-                                chunk=args.chunk, workers=args.workers, urdf=args.urdf, progress=progress)
+    result = M.sample_workspace(
+        args.samples,
+        args.preset,
+        jacobian=args.jacobian,
+        filter=filt,
+        seed=args.seed,
+        chunk=args.chunk,
+        workers=args.workers,
+        urdf=args.urdf,
+        progress=progress,
+    )
     if bar is not None:
         bar.close()
     grid = M.grid_measure(result.position, result.mu1, args.grid) if args.grid and result.kept else None
     M.save_map(args.output, result, grid)
-    rows = [("samples drawn / kept", f"{result.drawn} / {result.kept}"),
-            ("time", f"{result.seconds:.2f} s ({result.seconds / result.drawn * 1e6:.2f} us per sample)"),
-            ("Jacobian", result.jacobian)]
+    rows = [
+        ("samples drawn / kept", f"{result.drawn} / {result.kept}"),
+        ("time", f"{result.seconds:.2f} s ({result.seconds / result.drawn * 1e6:.2f} us per sample)"),
+        ("Jacobian", result.jacobian),
+    ]
     if result.kept:
         qs = np.quantile(result.mu1, [0.0, 0.05, 0.5, 0.95, 1.0])
         rows.append(("mu1 quantiles 0/5/50/95/100 %", ", ".join(f"{v:.3g}" for v in qs)))
@@ -52,6 +63,13 @@ def cmd_placement(args) -> int:
 
     robot = _robot(args)
     spec = TaskSpec.load(args.task)
+    check = None
+    if args.check_collisions:
+        from .collisions import collision_violation
+
+        def check(result):
+            return collision_violation(robot, result)
+
     if args.origins:
         vals = np.array(args.origins, dtype=float)
         if vals.size % 3:
@@ -62,9 +80,9 @@ def cmd_placement(args) -> int:
             from .rotations import rot_x
 
             rotations = [spec.cone.rotation @ rot_x(a) for a in args.tilts]
-        runs = M.search_placements(robot, spec, origins, rotations)
+        runs = M.search_placements(robot, spec, origins, rotations, collision_check=check)
     else:
-        runs = M.compare_placements(robot, spec, M.thesis_placement_pair(spec))
+        runs = M.compare_placements(robot, spec, M.thesis_placement_pair(spec), collision_check=check)
     print(f"{'placement':22s} {'origin (m)':28s} {'min mu1':>10s} {'mean mu1':>10s} {'mean |qdot|':>12s}")
     for r in runs:
         o = "(" + ", ".join(f"{v:.3f}" for v in r.origin) + ")"
@@ -97,8 +115,13 @@ def _register(sub) -> None:
     _add_urdf(p)
     p.add_argument("--samples", type=int, default=100000, help="configurations drawn (default 1e5)")
     p.add_argument("--preset", default="wide", help="sampling box: wide (6.4, default) or narrow (6.3)")
-    p.add_argument("--box", type=float, nargs=6, metavar=("XMIN", "YMIN", "ZMIN", "XMAX", "YMAX", "ZMAX"),
-                   help="keep tool positions inside this box (m)")
+    p.add_argument(
+        "--box",
+        type=float,
+        nargs=6,
+        metavar=("XMIN", "YMIN", "ZMIN", "XMAX", "YMAX", "ZMAX"),
+        help="keep tool positions inside this box (m)",
+    )
     p.add_argument("--ref-rpy", type=float, nargs=3, metavar=("R", "P", "Y"), help="reference orientation (rad)")
     p.add_argument("--max-angle", type=float, help="keep orientations within this angle of the reference (rad)")
     p.add_argument("--thesis-filter", action="store_true", help="the filter of (6.5)-(6.6)")
@@ -116,5 +139,10 @@ def _register(sub) -> None:
     p.add_argument("--task", default="task1", help="task file or preset (default task1)")
     p.add_argument("--origins", type=float, nargs="+", metavar="XYZ", help="cone origins as x y z triples (m)")
     p.add_argument("--tilts", type=float, nargs="+", metavar="A", help="cone tilts about x_s (rad) to combine")
+    p.add_argument(
+        "--check-collisions",
+        action="store_true",
+        help="reject placements whose run violates the collision margin (arm-head, arm-table, self)",
+    )
     p.add_argument("-o", "--output", help=".npz file to write")
     p.set_defaults(func=cmd_placement)

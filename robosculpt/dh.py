@@ -66,10 +66,14 @@ __all__ = ["DHJoint", "DHTable", "Placement", "dh_to_urdf", "write_urdf", "dh_tr
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
 
-#: Radius (m) of the link cylinders and of the joint housings in the generated URDF.
-LINK_RADIUS = 0.012
-HOUSING_RADIUS = 0.016
+#: Radius (m) of the link cylinders and of the joint housings (length HOUSING_LENGTH) in the generated URDF.
+LINK_RADIUS = 0.010
+HOUSING_RADIUS = 0.012
+HOUSING_LENGTH = 0.024
+#: The last (prismatic) link is drawn as the exposed tool: a shaft of TOOL_LENGTH ending at the tip. The
+#: telescoping part that slides inside the supporting link is not modelled (it cannot collide with it).
 TOOL_RADIUS = 0.003
+TOOL_LENGTH = 0.025
 
 
 @dataclass(frozen=True)
@@ -160,8 +164,9 @@ class DHTable:
 
     def __post_init__(self) -> None:
         if self.convention not in CONVENTIONS:
-            raise InvalidInput("unknown DH convention", field="convention", value=self.convention,
-                               expected="'standard' or 'modified'")
+            raise InvalidInput(
+                "unknown DH convention", field="convention", value=self.convention, expected="'standard' or 'modified'"
+            )
         if not self.joints:
             raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
         seen: set[str] = set()
@@ -173,13 +178,18 @@ class DHTable:
                 raise InvalidInput("duplicate joint name", field=f"joint[{i}].name", value=j.name)
             seen.add(j.name)
             if j.type not in JOINT_TYPES:
-                raise InvalidInput("unknown joint type", field=f"{where}.type", value=j.type,
-                                   expected="'revolute' or 'prismatic'")
+                raise InvalidInput(
+                    "unknown joint type", field=f"{where}.type", value=j.type, expected="'revolute' or 'prismatic'"
+                )
             for key in ("theta", "d", "a", "alpha", "lower", "upper"):
                 finite_number(getattr(j, key), f"{where}.{key}")
             if not j.lower < j.upper:
-                raise InvalidInput("lower limit must be below upper limit", field=f"{where}.lower",
-                                   value=(j.lower, j.upper), expected="lower < upper")
+                raise InvalidInput(
+                    "lower limit must be below upper limit",
+                    field=f"{where}.lower",
+                    value=(j.lower, j.upper),
+                    expected="lower < upper",
+                )
 
     # ---------------------------------------------------------------- I/O
     @classmethod
@@ -236,8 +246,16 @@ class DHTable:
         doc["base"] = {"xyz": list(self.base.xyz), "rpy": list(self.base.rpy)}
         doc["tool"] = {"xyz": list(self.tool.xyz), "rpy": list(self.tool.rpy)}
         doc["joint"] = [
-            {"name": j.name, "type": j.type, "theta": j.theta, "d": j.d, "a": j.a, "alpha": j.alpha,
-             "lower": j.lower, "upper": j.upper}
+            {
+                "name": j.name,
+                "type": j.type,
+                "theta": j.theta,
+                "d": j.d,
+                "a": j.a,
+                "alpha": j.alpha,
+                "lower": j.lower,
+                "upper": j.upper,
+            }
             for j in self.joints
         ]
         return doc
@@ -269,7 +287,7 @@ class DHTable:
         q = np.asarray(q, dtype=float)
         T = self.base.matrix()
         out = [T]
-        for j, qi in zip(self.joints, q):
+        for j, qi in zip(self.joints, q, strict=True):
             T = T @ j.transform(qi, self.convention)
             out.append(T)
         return out
@@ -395,15 +413,14 @@ def dh_to_urdf(table: DHTable) -> str:
         rgba = _LINK_RGBA[(i + 1) % 2]
         if j.type == "revolute":
             T = np.eye(4)
-            _cylinder(link, T, HOUSING_RADIUS, 0.03, rgba, f"{child}_housing")
+            _cylinder(link, T, HOUSING_RADIUS, HOUSING_LENGTH, rgba, f"{child}_housing")
         if i + 1 < n:
             _segment_cylinder(link, origin_of(i + 1)[:3, 3], LINK_RADIUS, rgba, f"{child}_segment")
         elif j.type == "prismatic":
-            # the sliding tool shaft, ending at the tool tip (link origin)
-            stroke = max(j.upper, 0.01)
+            # the exposed tool shaft, ending at the tool tip (link origin)
             T = np.eye(4)
-            T[2, 3] = -0.5 * stroke
-            _cylinder(link, T, TOOL_RADIUS, stroke, "0.85 0.65 0.20 1", f"{child}_tool")
+            T[2, 3] = -0.5 * TOOL_LENGTH
+            _cylinder(link, T, TOOL_RADIUS, TOOL_LENGTH, "0.85 0.65 0.20 1", f"{child}_tool")
         kind = "revolute" if j.type == "revolute" else "prismatic"
         joint = ET.SubElement(robot, "joint", name=j.name, type=kind)
         _origin(joint, origin_of(i))
@@ -441,4 +458,3 @@ def default_table_path() -> Path:
 
 
 __all__ += ["atomic_write_text", "default_table_path"]
-

@@ -87,8 +87,7 @@ class Gains:
                 raise InvalidInput("gains must not be negative", field=name, value=arr.tolist())
             return arr
 
-        return cls(diag(kp, "gain_position"), diag(ko, "gain_orientation"),
-                   finite_number(kq, "gain_prismatic", nonneg=True))
+        return cls(diag(kp, "gain_position"), diag(ko, "gain_orientation"), finite_number(kq, "gain_prismatic", nonneg=True))
 
     @classmethod
     def uniform(cls, k: float) -> Gains:
@@ -158,15 +157,21 @@ class IKResult:
 
     def max_errors(self) -> tuple[float, float, float]:
         """(max |e_p| m, max |e_o| rad, max |e_q| m) over the kept samples."""
-        return (float(self.err_pos_norm.max()), float(self.err_ori_norm.max()),
-                float(np.abs(self.err_prismatic).max()))
+        return (float(self.err_pos_norm.max()), float(self.err_ori_norm.max()), float(np.abs(self.err_prismatic).max()))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Named arrays of the ``robosculpt ik`` output file (task arrays prefixed ``task_`` where clashing)."""
         out = {
-            "t": self.t, "q": self.q, "qdot": self.qdot, "qddot": self.qddot,
-            "err_pos": self.err_pos, "err_ori": self.err_ori, "err_prismatic": self.err_prismatic,
-            "sigma": self.sigma, "manipulability": self.manipulability, "condition": self.condition,
+            "t": self.t,
+            "q": self.q,
+            "qdot": self.qdot,
+            "qddot": self.qddot,
+            "err_pos": self.err_pos,
+            "err_ori": self.err_ori,
+            "err_prismatic": self.err_prismatic,
+            "sigma": self.sigma,
+            "manipulability": self.manipulability,
+            "condition": self.condition,
             "dls_active": self.dls_active,
         }
         for k, v in self.task.arrays().items():
@@ -178,9 +183,15 @@ class IKResult:
         out["step_time"] = np.array(self.step_time)
         out["cone_origin"] = self.task.cone.origin
         out["cone_rotation"] = self.task.cone.rotation
-        out["cone_dims"] = np.array([self.task.cone.section_radius, self.task.cone.opening_radius,
-                                     self.task.cone.section_depth, self.task.cone.clearance_margin,
-                                     self.task.cone.height])
+        out["cone_dims"] = np.array(
+            [
+                self.task.cone.section_radius,
+                self.task.cone.opening_radius,
+                self.task.cone.section_depth,
+                self.task.cone.clearance_margin,
+                self.task.cone.height,
+            ]
+        )
         if self.failure is not None:
             out["failure_kind"] = np.array(self.failure.kind)
             out["failure_index"] = np.array(self.failure.index)
@@ -194,13 +205,23 @@ class IKResult:
         k_ep = int(np.argmax(self.err_pos_norm))
         k_eo = int(np.argmax(self.err_ori_norm))
         return {
-            "task": self.task.spec.name, "integrator": self.integrator, "rate_hz": self.rate,
-            "samples": self.n, "max_err_pos_m": ep, "t_max_err_pos_s": float(self.t[k_ep]),
-            "max_err_ori_rad": eo, "t_max_err_ori_s": float(self.t[k_eo]), "max_err_prismatic_m": eq,
-            "q_min": self.q.min(axis=0), "q_max": self.q.max(axis=0),
-            "max_abs_qdot": np.abs(self.qdot).max(axis=0), "max_abs_qddot": np.abs(self.qddot).max(axis=0),
-            "min_sigma": float(self.sigma[:, -1].min()), "min_mu1": float(self.manipulability.min()),
-            "step_time_us": self.step_time * 1e6, "total_time_s": self.total_time,
+            "task": self.task.spec.name,
+            "integrator": self.integrator,
+            "rate_hz": self.rate,
+            "samples": self.n,
+            "max_err_pos_m": ep,
+            "t_max_err_pos_s": float(self.t[k_ep]),
+            "max_err_ori_rad": eo,
+            "t_max_err_ori_s": float(self.t[k_eo]),
+            "max_err_prismatic_m": eq,
+            "q_min": self.q.min(axis=0),
+            "q_max": self.q.max(axis=0),
+            "max_abs_qdot": np.abs(self.qdot).max(axis=0),
+            "max_abs_qddot": np.abs(self.qddot).max(axis=0),
+            "min_sigma": float(self.sigma[:, -1].min()),
+            "min_mu1": float(self.manipulability.min()),
+            "step_time_us": self.step_time * 1e6,
+            "total_time_s": self.total_time,
             "dls_samples": int(self.dls_active.sum()),
             "failure": None if self.failure is None else self.failure.message,
         }
@@ -221,14 +242,20 @@ def _failure_error(failure: Failure, result: IKResult) -> RobosculptError:
     return err
 
 
-def _params(robot: Robot, gains: Gains, sigma_threshold: float = SIGMA_THRESHOLD,
-            position_error_bound: float = POSITION_ERROR_BOUND,
-            orientation_error_bound: float = ORIENTATION_ERROR_BOUND,
-            fallback: str | None = None, damping: float = DLS_DAMPING) -> np.ndarray:
+def _params(
+    robot: Robot,
+    gains: Gains,
+    sigma_threshold: float = SIGMA_THRESHOLD,
+    position_error_bound: float = POSITION_ERROR_BOUND,
+    orientation_error_bound: float = ORIENTATION_ERROR_BOUND,
+    fallback: str | None = None,
+    damping: float = DLS_DAMPING,
+) -> np.ndarray:
     """The kernel parameter vector (layout in :mod:`robosculpt._kernels`)."""
     if robot.nq != 7 or not robot.is_prismatic[-1]:
-        raise InvalidInput("the augmented-Jacobian IK needs 7 joints, the last one prismatic",
-                           field="urdf", value=robot.nq, expected="7")
+        raise InvalidInput(
+            "the augmented-Jacobian IK needs 7 joints, the last one prismatic", field="urdf", value=robot.nq, expected="7"
+        )
     if fallback not in (None, "dls"):
         raise InvalidInput("unknown fallback", field="fallback", value=fallback, expected="None or 'dls'")
     P = np.zeros(K.P_SIZE)
@@ -254,26 +281,33 @@ _STATUS_KIND = {
 }
 
 
-def _describe(status: int, k: int, t: np.ndarray, Q: np.ndarray, E: np.ndarray, SIG: np.ndarray,
-              P: np.ndarray, robot: Robot) -> Failure:
+def _describe(
+    status: int, k: int, t: np.ndarray, Q: np.ndarray, E: np.ndarray, SIG: np.ndarray, P: np.ndarray, robot: Robot
+) -> Failure:
     """A Failure for kernel ``status`` at step k (the offending sample is k or k + 1)."""
     kind = _STATUS_KIND[status]
     if kind == "singular":
-        msg = (f"J_aug is near-singular: sigma_min = {SIG[k]:.3g} < threshold {P[21]:.3g} "
-               "(use fallback='dls' / --dls to continue with damped least squares)")
+        msg = (
+            f"J_aug is near-singular: sigma_min = {SIG[k]:.3g} < threshold {P[21]:.3g} "
+            "(use fallback='dls' / --dls to continue with damped least squares)"
+        )
         return Failure(kind, k, float(t[k]), msg)
     if kind == "error_bound":
         ep, eo = float(np.linalg.norm(E[k, :3])), float(np.linalg.norm(E[k, 3:6]))
-        msg = (f"task error grew past its bound: |e_p| = {ep:.3g} m (bound {P[22]:.3g}), "
-               f"|e_o| = {eo:.3g} rad (bound {P[23]:.3g}); the step is unstable or the pose unreachable")
+        msg = (
+            f"task error grew past its bound: |e_p| = {ep:.3g} m (bound {P[22]:.3g}), "
+            f"|e_o| = {eo:.3g} rad (bound {P[23]:.3g}); the step is unstable or the pose unreachable"
+        )
         return Failure(kind, k, float(t[k]), msg)
     k1 = min(k + 1, t.shape[0] - 1)
     if kind == "joint_limit":
         qn = Q[k1]
         bad = np.flatnonzero((qn < robot.limits.lower - P[26]) | (qn > robot.limits.upper + P[26]))
         j = int(bad[0]) if bad.size else 0
-        msg = (f"joint {robot.joint_names[j]} leaves its limits: {qn[j]:.6g} outside "
-               f"[{robot.limits.lower[j]:.6g}, {robot.limits.upper[j]:.6g}]")
+        msg = (
+            f"joint {robot.joint_names[j]} leaves its limits: {qn[j]:.6g} outside "
+            f"[{robot.limits.lower[j]:.6g}, {robot.limits.upper[j]:.6g}]"
+        )
         return Failure(kind, k1, float(t[k1]), msg)
     return Failure(kind, k1, float(t[k1]), "a non-finite joint value or rate appeared")
 
@@ -377,7 +411,9 @@ def initial_configuration(
             f"the initial pose is not reached from the guess: residual {best_residual:.3g} > {tol:g} "
             f"after {max_iter} iterations from {len(guesses)} start(s) (try starts > 1, another guess, "
             "or move the cone into the workspace)",
-            field="initial_configuration", time=0.0, index=0,
+            field="initial_configuration",
+            time=0.0,
+            index=0,
         )
     return best
 
@@ -411,17 +447,25 @@ class OnlineIK:
         fallback, sigma_threshold, ...: as in :func:`solve`.
     """
 
-    def __init__(self, robot: Robot, q0, dt: float, gains: Gains | None = None, *,
-                 sigma_threshold: float = SIGMA_THRESHOLD, fallback: str | None = None,
-                 damping: float = DLS_DAMPING, position_error_bound: float = POSITION_ERROR_BOUND,
-                 orientation_error_bound: float = ORIENTATION_ERROR_BOUND) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        q0,
+        dt: float,
+        gains: Gains | None = None,
+        *,
+        sigma_threshold: float = SIGMA_THRESHOLD,
+        fallback: str | None = None,
+        damping: float = DLS_DAMPING,
+        position_error_bound: float = POSITION_ERROR_BOUND,
+        orientation_error_bound: float = ORIENTATION_ERROR_BOUND,
+    ) -> None:
         import pinocchio as pin
 
         self.robot = robot
         self.dt = finite_number(dt, "dt", positive=True)
         self.gains = gains or Gains()
-        self.P = _params(robot, self.gains, sigma_threshold, position_error_bound, orientation_error_bound,
-                         fallback, damping)
+        self.P = _params(robot, self.gains, sigma_threshold, position_error_bound, orientation_error_bound, fallback, damping)
         self._Q = np.zeros((2, 7))
         self._Q[0] = robot.check_q(q0, within_limits=True, field="q0")
         self._QD = np.zeros((2, 7))
@@ -468,8 +512,7 @@ class OnlineIK:
             p = np.asarray(p_d, dtype=float)[None]
             q7, _ = prismatic_setpoint(cone, p, z)
             q7_d = float(q7[0])
-            q7dot_d = float(prismatic_setpoint_rate(cone, p, np.asarray(v_d, float)[None], z,
-                                                    np.asarray(w_d, float)[None])[0])
+            q7dot_d = float(prismatic_setpoint_rate(cone, p, np.asarray(v_d, float)[None], z, np.asarray(w_d, float)[None])[0])
         D[18] = q7_d
         D[19] = 0.0 if q7dot_d is None else q7dot_d
         return self._advance()
@@ -477,22 +520,37 @@ class OnlineIK:
     def _advance(self) -> StepResult:
         J = self._cfj(*self._args, self._Q[0], self._fid, self._rf)
         M = self._oMf[self._fid]
-        status = K.euler_step(J, M.rotation, M.translation, 0, self.dt, self._D, self.P, self._Q, self._QD,
-                              self._E, self._SIG, self._work)
+        status = K.euler_step(
+            J, M.rotation, M.translation, 0, self.dt, self._D, self.P, self._Q, self._QD, self._E, self._SIG, self._work
+        )
         E = self._E[0]
         if status not in (K.STATUS_OK, K.STATUS_DLS):
             t = np.array([0.0, self.dt])
             f = _describe(status, 0, t, self._Q, self._E, self._SIG, self.P, self.robot)
             raise _FAILURE_CLASS[f.kind](f.message)
-        res = StepResult(self._Q[1].copy(), self._QD[0].copy(), E[:3].copy(), E[3:6].copy(), float(E[6]),
-                         float(self._SIG[0]), int(status))
+        res = StepResult(
+            self._Q[1].copy(), self._QD[0].copy(), E[:3].copy(), E[3:6].copy(), float(E[6]), float(self._SIG[0]), int(status)
+        )
         self._Q[0] = self._Q[1]
         return res
 
 
 # --------------------------------------------------------------------------- batch integrators
-def _finish(robot: Robot, task: Task, integrator: str, gains: Gains, Q, QD, E, Jall, dls, n_kept: int,
-            failure: Failure | None, step_times: np.ndarray, total: float) -> IKResult:
+def _finish(
+    robot: Robot,
+    task: Task,
+    integrator: str,
+    gains: Gains,
+    Q,
+    QD,
+    E,
+    Jall,
+    dls,
+    n_kept: int,
+    failure: Failure | None,
+    step_times: np.ndarray,
+    total: float,
+) -> IKResult:
     n = n_kept
     t = task.t[:n]
     q, qdot, err = Q[:n].copy(), QD[:n].copy(), E[:n]
@@ -510,11 +568,26 @@ def _finish(robot: Robot, task: Task, integrator: str, gains: Gains, Q, QD, E, J
     with np.errstate(divide="ignore"):
         cond = np.where(sigma[:, -1] > 0, sigma[:, 0] / np.where(sigma[:, -1] > 0, sigma[:, -1], 1.0), np.inf)
     return IKResult(
-        t=t, q=q, qdot=qdot, qddot=qddot, err_pos=err[:, :3].copy(), err_ori=err[:, 3:6].copy(),
-        err_pos_norm=np.linalg.norm(err[:, :3], axis=1), err_ori_norm=np.linalg.norm(err[:, 3:6], axis=1),
-        err_prismatic=err[:, 6].copy(), sigma=sigma, manipulability=mu1, condition=cond,
-        dls_active=dls[:n].copy(), failure=failure, integrator=integrator, gains=gains, rate=task.spec.rate,
-        step_time=float(np.median(step_times)) if step_times.size else 0.0, total_time=total, task=task,
+        t=t,
+        q=q,
+        qdot=qdot,
+        qddot=qddot,
+        err_pos=err[:, :3].copy(),
+        err_ori=err[:, 3:6].copy(),
+        err_pos_norm=np.linalg.norm(err[:, :3], axis=1),
+        err_ori_norm=np.linalg.norm(err[:, 3:6], axis=1),
+        err_prismatic=err[:, 6].copy(),
+        sigma=sigma,
+        manipulability=mu1,
+        condition=cond,
+        dls_active=dls[:n].copy(),
+        failure=failure,
+        integrator=integrator,
+        gains=gains,
+        rate=task.spec.rate,
+        step_time=float(np.median(step_times)) if step_times.size else 0.0,
+        total_time=total,
+        task=task,
     )
 
 
@@ -524,8 +597,17 @@ def _raise_or_return(result: IKResult, on_failure: str) -> IKResult:
     return result
 
 
-def solve_thesis(robot: Robot, task: Task, q0=None, gains: Gains | None = None, *,
-                 on_failure: str = "raise", time_steps: bool = False, progress=None, **options) -> IKResult:
+def solve_thesis(
+    robot: Robot,
+    task: Task,
+    q0=None,
+    gains: Gains | None = None,
+    *,
+    on_failure: str = "raise",
+    time_steps: bool = False,
+    progress=None,
+    **options,
+) -> IKResult:
     """Forward-Euler integration of (5.39) over a sampled task, as in the thesis.
 
     Args:
@@ -593,8 +675,9 @@ def solve_thesis(robot: Robot, task: Task, q0=None, gains: Gains | None = None, 
     return _raise_or_return(result, on_failure)
 
 
-def solve_accurate(robot: Robot, task: Task, q0=None, gains: Gains | None = None, *,
-                   on_failure: str = "raise", progress=None, **options) -> IKResult:
+def solve_accurate(
+    robot: Robot, task: Task, q0=None, gains: Gains | None = None, *, on_failure: str = "raise", progress=None, **options
+) -> IKResult:
     """Classical Runge-Kutta 4 on qdot = f(t, q) of (5.38) with the continuous-time task.
 
     The desired state at t_k, t_k + dt/2 and t_{k+1} comes from
@@ -677,12 +760,12 @@ def solve_accurate(robot: Robot, task: Task, q0=None, gains: Gains | None = None
     return _raise_or_return(result, on_failure)
 
 
-def solve(robot: Robot, task: Task | TaskSpec, q0=None, gains: Gains | None = None, *,
-          integrator: str = "thesis", **kwargs) -> IKResult:
+def solve(
+    robot: Robot, task: Task | TaskSpec, q0=None, gains: Gains | None = None, *, integrator: str = "thesis", **kwargs
+) -> IKResult:
     """Track a task with the thesis (Euler) or the accurate (RK4) integrator; see the module docstring."""
     if integrator not in INTEGRATORS:
-        raise InvalidInput("unknown integrator", field="integrator", value=integrator,
-                           expected=" or ".join(INTEGRATORS))
+        raise InvalidInput("unknown integrator", field="integrator", value=integrator, expected=" or ".join(INTEGRATORS))
     if isinstance(task, TaskSpec):
         task = task.sample()
     fn = solve_thesis if integrator == "thesis" else solve_accurate

@@ -43,6 +43,5 @@ def load_npz(path: str | os.PathLike, required: tuple[str, ...] = ()) -> dict[st
         raise InvalidInput(f"not a readable .npz file: {exc}", field="file", value=str(path)) from exc
     missing = [k for k in required if k not in data]
     if missing:
-        raise InvalidInput("the file lacks required arrays", field=str(path), value=missing,
-                           expected=", ".join(required))
+        raise InvalidInput("the file lacks required arrays", field=str(path), value=missing, expected=", ".join(required))
     return data

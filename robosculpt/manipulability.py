@@ -114,8 +114,9 @@ class SamplingBox:
 PI = np.pi
 PRESETS = {
     "narrow": SamplingBox(Q_MID, np.array([PI / 5, PI / 4, PI / 10, PI / 10, PI / 4, PI / 10, 0.040])),  # (6.3)
-    "wide": SamplingBox(Q_MID, np.array([3 * PI / 10, 4 * PI / 10, 3 * PI / 10, 3 * PI / 10, 4 * PI / 10,
-                                         3 * PI / 10, 0.040])),  # (6.4)
+    "wide": SamplingBox(
+        Q_MID, np.array([3 * PI / 10, 4 * PI / 10, 3 * PI / 10, 3 * PI / 10, 4 * PI / 10, 3 * PI / 10, 0.040])
+    ),  # (6.4)
 }
 
 
@@ -142,8 +143,12 @@ class Filter:
             hi = finite_vector(self.box_max, "box_max", 3)
             if np.any(lo >= hi):
                 k = int(np.flatnonzero(lo >= hi)[0])
-                raise InvalidInput("box minimum must be below its maximum", field=f"box[{'xyz'[k]}]",
-                                   value=(float(lo[k]), float(hi[k])), expected="min < max")
+                raise InvalidInput(
+                    "box minimum must be below its maximum",
+                    field=f"box[{'xyz'[k]}]",
+                    value=(float(lo[k]), float(hi[k])),
+                    expected="min < max",
+                )
             object.__setattr__(self, "box_min", lo)
             object.__setattr__(self, "box_max", hi)
         if (self.reference is None) != (self.max_angle is None):
@@ -170,8 +175,9 @@ class Filter:
 
 
 #: (6.5)-(6.6): R_ref = Ry(1.745) Rz(pi/2) Rx(pi), 0.5 rad; box -0.125<x<0.075, -0.03<y<0.03, 0.075<z<0.275.
-THESIS_FILTER = Filter(np.array([-0.125, -0.03, 0.075]), np.array([0.075, 0.03, 0.275]),
-                       rot_y(1.745) @ rot_z(PI / 2) @ rot_x(PI), 0.5)
+THESIS_FILTER = Filter(
+    np.array([-0.125, -0.03, 0.075]), np.array([0.075, 0.03, 0.275]), rot_y(1.745) @ rot_z(PI / 2) @ rot_x(PI), 0.5
+)
 
 
 @dataclass(frozen=True)
@@ -205,10 +211,20 @@ class ManipulabilityMap:
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
-            "q": self.q, "position": self.position, "z_axis": self.rotation[:, :, 2], "rotation": self.rotation,
-            "mu1": self.mu1, "mu2": self.mu2, "mu3": self.mu3, "sigma": self.sigma, "index": self.index,
-            "jacobian": np.array(self.jacobian), "drawn": np.array(self.drawn), "seconds": np.array(self.seconds),
-            "q_mid": self.box.q_mid, "dq": self.box.dq,
+            "q": self.q,
+            "position": self.position,
+            "z_axis": self.rotation[:, :, 2],
+            "rotation": self.rotation,
+            "mu1": self.mu1,
+            "mu2": self.mu2,
+            "mu3": self.mu3,
+            "sigma": self.sigma,
+            "index": self.index,
+            "jacobian": np.array(self.jacobian),
+            "drawn": np.array(self.drawn),
+            "seconds": np.array(self.seconds),
+            "q_mid": self.box.q_mid,
+            "dq": self.box.dq,
         }
 
 
@@ -248,8 +264,16 @@ def _chunk(args) -> dict[str, np.ndarray]:
         rot[i] = M.rotation
     keep = filt.mask(pos, rot) if filt.active else np.ones(n, dtype=bool)
     meas = measures_batch(J[keep], jacobian)
-    return {"q": q[keep], "position": pos[keep], "rotation": rot[keep], "mu1": meas.mu1, "mu2": meas.mu2,
-            "mu3": meas.mu3, "sigma": meas.sigma, "index": np.flatnonzero(keep) + first}
+    return {
+        "q": q[keep],
+        "position": pos[keep],
+        "rotation": rot[keep],
+        "mu1": meas.mu1,
+        "mu2": meas.mu2,
+        "mu3": meas.mu3,
+        "sigma": meas.sigma,
+        "index": np.flatnonzero(keep) + first,
+    }
 
 
 def sample_workspace(
@@ -292,8 +316,9 @@ def sample_workspace(
     urdf = str(urdf or default_urdf_path())
     blocks_per_chunk = max(1, -(-chunk // BLOCK))
     nblocks = -(-samples // BLOCK)
-    items = [(box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, filt)
-             for b in range(0, nblocks, blocks_per_chunk)]
+    items = [
+        (box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, filt) for b in range(0, nblocks, blocks_per_chunk)
+    ]
     workers = os.cpu_count() or 1 if workers is None else positive_int(workers, "workers")
     t0 = time.perf_counter()
     parts: list[dict] = []
@@ -318,8 +343,21 @@ def sample_workspace(
                     progress(done, samples)
     seconds = time.perf_counter() - t0
     cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    return ManipulabilityMap(cat["q"], cat["position"], cat["rotation"], cat["mu1"], cat["mu2"], cat["mu3"],
-                             cat["sigma"], cat["index"], jacobian, samples, seconds, box, filt)
+    return ManipulabilityMap(
+        cat["q"],
+        cat["position"],
+        cat["rotation"],
+        cat["mu1"],
+        cat["mu2"],
+        cat["mu3"],
+        cat["sigma"],
+        cat["index"],
+        jacobian,
+        samples,
+        seconds,
+        box,
+        filt,
+    )
 
 
 # ------------------------------------------------------------------------ grids
@@ -344,13 +382,22 @@ class Grid:
         """Horizontal section at height z (m): (mean, minimum, count) of the cells containing z, (nx, ny)."""
         k = int(np.floor((z - self.origin[2]) / self.resolution))
         if not 0 <= k < self.count.shape[2]:
-            raise InvalidInput("height outside the grid", field="z", value=z,
-                               expected=f"[{self.origin[2]:.4g}, {self.origin[2] + self.resolution * self.count.shape[2]:.4g})")
+            raise InvalidInput(
+                "height outside the grid",
+                field="z",
+                value=z,
+                expected=f"[{self.origin[2]:.4g}, {self.origin[2] + self.resolution * self.count.shape[2]:.4g})",
+            )
         return self.mean[:, :, k], self.minimum[:, :, k], self.count[:, :, k]
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {"grid_mean": self.mean, "grid_min": self.minimum, "grid_count": self.count,
-                "grid_origin": self.origin, "grid_resolution": np.array(self.resolution)}
+        return {
+            "grid_mean": self.mean,
+            "grid_min": self.minimum,
+            "grid_count": self.count,
+            "grid_origin": self.origin,
+            "grid_resolution": np.array(self.resolution),
+        }
 
 
 def grid_measure(position: np.ndarray, values: np.ndarray, resolution: float) -> Grid:
@@ -364,8 +411,12 @@ def grid_measure(position: np.ndarray, values: np.ndarray, resolution: float) ->
     idx = np.floor((position - origin) / res).astype(np.int64)
     shape = tuple(idx.max(axis=0) + 1)
     if np.prod(shape) > 5e8:
-        raise InvalidInput("grid too fine for the sampled volume", field="resolution", value=res,
-                           expected=f"fewer than 5e8 cells (got {np.prod(shape):.3g})")
+        raise InvalidInput(
+            "grid too fine for the sampled volume",
+            field="resolution",
+            value=res,
+            expected=f"fewer than 5e8 cells (got {np.prod(shape):.3g})",
+        )
     flat = np.ravel_multi_index(idx.T, shape)
     n = int(np.prod(shape))
     count = np.bincount(flat, minlength=n)

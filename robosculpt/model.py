@@ -74,22 +74,23 @@ class Robot:
         self.source = source
         if not model.existFrame(tool_frame):
             raise ModelError(
-                "the URDF has no end-effector frame", field="tool_frame", value=tool_frame,
+                "the URDF has no end-effector frame",
+                field="tool_frame",
+                value=tool_frame,
                 expected="a link named 'tool' (see robosculpt dh2urdf)",
             )
         self.tool_frame = tool_frame
         self.tool_id = model.getFrameId(tool_frame)
         self.nq = model.nq
         if model.nq != model.nv:
-            raise ModelError("only revolute and prismatic joints are supported", value=model.nq,
-                             expected=f"nq == nv ({model.nv})")
+            raise ModelError(
+                "only revolute and prismatic joints are supported", value=model.nq, expected=f"nq == nv ({model.nv})"
+            )
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         lower = np.array(model.lowerPositionLimit, dtype=float)
         upper = np.array(model.upperPositionLimit, dtype=float)
         self.limits = JointLimits(lower, upper)
-        self.is_prismatic = np.array(
-            [model.joints[i].shortname().startswith("JointModelP") for i in range(1, model.njoints)]
-        )
+        self.is_prismatic = np.array([model.joints[i].shortname().startswith("JointModelP") for i in range(1, model.njoints)])
         self._world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # ------------------------------------------------------------ creation
@@ -152,8 +153,10 @@ class Robot:
             if bad.size:
                 k = int(bad[0])
                 raise JointLimitViolation(
-                    "joint value outside its limits", field=f"{field}[{k}] ({self.joint_names[k]})",
-                    value=float(arr[k]), expected=f"[{self.limits.lower[k]:.6g}, {self.limits.upper[k]:.6g}]",
+                    "joint value outside its limits",
+                    field=f"{field}[{k}] ({self.joint_names[k]})",
+                    value=float(arr[k]),
+                    expected=f"[{self.limits.lower[k]:.6g}, {self.limits.upper[k]:.6g}]",
                 )
         return arr
 
@@ -167,8 +170,7 @@ class Robot:
     def frame_pose(self, q, name: str) -> np.ndarray:
         """4x4 world pose of any frame of the model (``link3``, ``frame6``, ``tool``...)."""
         if not isinstance(name, str) or not self.model.existFrame(name):
-            raise InvalidInput("no such frame", field="frame", value=name,
-                               expected="one of " + ", ".join(self.frame_names))
+            raise InvalidInput("no such frame", field="frame", value=name, expected="one of " + ", ".join(self.frame_names))
         q = self.check_q(q)
         pin = self._pin
         fid = self.model.getFrameId(name)
@@ -180,8 +182,7 @@ class Robot:
         q = self.check_q(q)
         pin = self._pin
         pin.forwardKinematics(self.model, self.data, q)
-        return {n: pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(n)).homogeneous
-                for n in names}
+        return {n: pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(n)).homogeneous for n in names}
 
     @property
     def frame_names(self) -> tuple[str, ...]:

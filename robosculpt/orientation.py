@@ -58,8 +58,7 @@ class OrientationLaw:
             v = getattr(self, key)
             if isinstance(v, str):
                 if v != word:
-                    raise InvalidInput("unknown law", field=f"orientation.{key}", value=v,
-                                       expected=f"'{word}' or a number (rad)")
+                    raise InvalidInput("unknown law", field=f"orientation.{key}", value=v, expected=f"'{word}' or a number (rad)")
             else:
                 object.__setattr__(self, key, finite_number(v, f"orientation.{key}"))
         object.__setattr__(

@@ -72,8 +72,13 @@ class SideToSide(Path):
     def __post_init__(self) -> None:
         finite_number(self.radius, "cone.section_radius", positive=True)
         finite_number(self.duration, "path.duration", positive=True)
-        if (isinstance(self.turns, bool) or not isinstance(self.turns, (int, float, np.integer))
-                or not float(self.turns).is_integer() or self.turns <= 0 or self.turns % 2):
+        if (
+            isinstance(self.turns, bool)
+            or not isinstance(self.turns, (int, float, np.integer))
+            or not float(self.turns).is_integer()
+            or self.turns <= 0
+            or self.turns % 2
+        ):
             raise InvalidInput(
                 "must be a positive even integer (odd turns make the velocity infinite at the ends of (4.1))",
                 field="path.turns",
@@ -170,8 +175,12 @@ class Spiral(Path):
         finite_number(self.angular_step, "path.angular_step", positive=True)
         finite_number(self.duration, "path.duration", positive=True)
         if self.radial_step >= self.radius:
-            raise InvalidInput("radial step must be smaller than the section radius",
-                               field="path.radial_step", value=self.radial_step, expected=f"< {self.radius}")
+            raise InvalidInput(
+                "radial step must be smaller than the section radius",
+                field="path.radial_step",
+                value=self.radial_step,
+                expected=f"< {self.radius}",
+            )
 
     @property
     def total_angle(self) -> float:
@@ -229,8 +238,9 @@ class Raster(Path):
         finite_number(self.duration, "path.duration", positive=True)
         finite_number(self.step, "path.step", positive=True)
         if self.step * 4 >= self.radius:
-            raise InvalidInput("point spacing too coarse for the section", field="path.step",
-                               value=self.step, expected=f"< {self.radius / 4}")
+            raise InvalidInput(
+                "point spacing too coarse for the section", field="path.step", value=self.step, expected=f"< {self.radius / 4}"
+            )
         from scipy.interpolate import CubicSpline
 
         pts = self._waypoints()

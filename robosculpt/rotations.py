@@ -165,9 +165,7 @@ def rotation_from_spec(spec, field: str) -> np.ndarray:
         R = np.eye(3)
         for k, (axis, angle) in enumerate(spec):
             if axis.lower() not in _AXES:
-                raise InvalidInput(
-                    "unknown rotation axis", field=f"{field}[{k}]", value=axis, expected="x, y or z"
-                )
+                raise InvalidInput("unknown rotation axis", field=f"{field}[{k}]", value=axis, expected="x, y or z")
             if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not np.isfinite(angle):
                 raise InvalidInput("angle must be a finite number (rad)", field=f"{field}[{k}]", value=angle)
             R = R @ _AXES[axis.lower()](float(angle))

@@ -87,8 +87,12 @@ def preset_path(name_or_file: str | os.PathLike) -> Path:
     candidate = presets_dir() / f"{name_or_file}.toml"
     if candidate.is_file():
         return candidate
-    raise InvalidInput("no such task file or preset", field="task", value=str(name_or_file),
-                       expected="a TOML file or one of " + ", ".join(preset_names()))
+    raise InvalidInput(
+        "no such task file or preset",
+        field="task",
+        value=str(name_or_file),
+        expected="a TOML file or one of " + ", ".join(preset_names()),
+    )
 
 
 @dataclass(frozen=True)
@@ -149,8 +153,22 @@ class Task:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The named arrays written by ``robosculpt task``."""
-        names = ("t", "p", "R", "v", "w", "q7", "q7dot", "edge_clearance", "crossing_depth",
-                 "w_exact", "q7dot_exact", "theta", "phi", "alpha")
+        names = (
+            "t",
+            "p",
+            "R",
+            "v",
+            "w",
+            "q7",
+            "q7dot",
+            "edge_clearance",
+            "crossing_depth",
+            "w_exact",
+            "q7dot_exact",
+            "theta",
+            "phi",
+            "alpha",
+        )
         return {k: getattr(self, k) for k in names}
 
     def summary(self) -> dict[str, float]:
@@ -234,25 +252,34 @@ class TaskSpec:
         rate = finite_number(p["rate"], "path.rate", positive=True)
         steps = duration * rate
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-            raise InvalidInput("duration * rate must be a whole number of steps", field="path.rate",
-                               value=rate, expected=f"a rate making duration*rate an integer (got {steps})")
+            raise InvalidInput(
+                "duration * rate must be a whole number of steps",
+                field="path.rate",
+                value=rate,
+                expected=f"a rate making duration*rate an integer (got {steps})",
+            )
         r = cone.section_radius
         allowed = {
-            "side_to_side": {"turns"}, "up_and_down": {"turns"},
-            "spiral": {"radial_step", "angular_step"}, "raster": {"layers", "step"},
+            "side_to_side": {"turns"},
+            "up_and_down": {"turns"},
+            "spiral": {"radial_step", "angular_step"},
+            "raster": {"layers", "step"},
         }[kind]
         extra = sorted((set(p) - {"kind", "duration", "rate"}) - allowed)
         if extra:
-            raise InvalidInput(f"not a parameter of a {kind} path", field=f"path.{extra[0]}",
-                               expected=", ".join(sorted(allowed)))
+            raise InvalidInput(f"not a parameter of a {kind} path", field=f"path.{extra[0]}", expected=", ".join(sorted(allowed)))
         if kind in ("side_to_side", "up_and_down"):
             turns = p.get("turns", 10)
             if isinstance(turns, float) and turns.is_integer():
                 turns = int(turns)
             path = (SideToSide if kind == "side_to_side" else UpAndDown)(r, turns, duration)
         elif kind == "spiral":
-            path = Spiral(r, duration, finite_number(p.get("radial_step", 4e-6), "path.radial_step"),
-                          finite_number(p.get("angular_step", 0.01), "path.angular_step"))
+            path = Spiral(
+                r,
+                duration,
+                finite_number(p.get("radial_step", 4e-6), "path.radial_step"),
+                finite_number(p.get("angular_step", 0.01), "path.angular_step"),
+            )
         else:
             layers = p.get("layers", 5)
             path = Raster(r, layers, duration, finite_number(p.get("step", 0.001), "path.step"))
@@ -264,8 +291,7 @@ class TaskSpec:
         law = OrientationLaw(
             approach=_orientation_value(o, "approach", "geometric", "geometric"),
             inclination=_orientation_value(o, "inclination", "tanh", "tanh"),
-            nominal_inclination=finite_number(o.get("nominal_inclination", math.pi / 6),
-                                              "orientation.nominal_inclination"),
+            nominal_inclination=finite_number(o.get("nominal_inclination", math.pi / 6), "orientation.nominal_inclination"),
             self_rotation=_orientation_value(o, "self_rotation", "minus_approach", "minus_approach"),
         )
         ik = doc.get("ik", {})
@@ -321,24 +347,55 @@ class TaskSpec:
         w_fd = forward_difference_omega(s.R, 1.0 / self.rate)
         q7dot_fd = forward_difference(s.q7, 1.0 / self.rate)
         return Task(
-            spec=self, t=t, p=s.p, R=s.R, v=s.v, w=w_fd, q7=s.q7, q7dot=q7dot_fd, w_exact=s.w,
-            q7dot_exact=s.q7dot, edge_clearance=ec.clearance, crossing_depth=ec.crossing_depth,
-            theta=s.angles.theta, phi=s.angles.phi, alpha=s.angles.alpha,
+            spec=self,
+            t=t,
+            p=s.p,
+            R=s.R,
+            v=s.v,
+            w=w_fd,
+            q7=s.q7,
+            q7dot=q7dot_fd,
+            w_exact=s.w,
+            q7dot_exact=s.q7dot,
+            edge_clearance=ec.clearance,
+            crossing_depth=ec.crossing_depth,
+            theta=s.angles.theta,
+            phi=s.angles.phi,
+            alpha=s.angles.alpha,
         )
 
     def _check_feasible(self, t, ec, disc, q7) -> None:
         lo, hi = self.stroke
         checks = [
-            ("tool axis parallel to the opening plane (matrix of (4.11) singular)",
-             np.abs(ec.axis_normal) <= 1e-9, np.abs(ec.axis_normal), "|z_d . z_s|", "> 0"),
-            ("tool axis does not cross the opening towards the outside (k_cl <= 0)",
-             ec.crossing_depth <= 0, ec.crossing_depth, "k_cl", "> 0 m"),
-            ("tool axis crosses the opening plane outside the opening (d_cl <= 0)",
-             ec.clearance <= 0, ec.clearance, "d_cl", "> 0 m"),
-            ("no prismatic set-point keeps frame 6 on the clearance sphere (negative discriminant in (4.20))",
-             disc < 0, disc, "discriminant", ">= 0 m^2"),
-            ("prismatic set-point q7_d outside the stroke",
-             (q7 < lo) | (q7 > hi), q7, "q7_d", f"in [{lo}, {hi}] m"),
+            (
+                "tool axis parallel to the opening plane (matrix of (4.11) singular)",
+                np.abs(ec.axis_normal) <= 1e-9,
+                np.abs(ec.axis_normal),
+                "|z_d . z_s|",
+                "> 0",
+            ),
+            (
+                "tool axis does not cross the opening towards the outside (k_cl <= 0)",
+                ec.crossing_depth <= 0,
+                ec.crossing_depth,
+                "k_cl",
+                "> 0 m",
+            ),
+            (
+                "tool axis crosses the opening plane outside the opening (d_cl <= 0)",
+                ec.clearance <= 0,
+                ec.clearance,
+                "d_cl",
+                "> 0 m",
+            ),
+            (
+                "no prismatic set-point keeps frame 6 on the clearance sphere (negative discriminant in (4.20))",
+                disc < 0,
+                disc,
+                "discriminant",
+                ">= 0 m^2",
+            ),
+            ("prismatic set-point q7_d outside the stroke", (q7 < lo) | (q7 > hi), q7, "q7_d", f"in [{lo}, {hi}] m"),
         ]
         for message, bad, values, what, expected in checks:
             if np.any(bad):
@@ -348,7 +405,9 @@ class TaskSpec:
                 raise InfeasibleTask(
                     f"{message} at {idx.size} of {t.size} samples (t = {times} s; worst {what} = "
                     f"{values[worst]:.4g} at t = {t[worst]:.4g} s, expected {expected})",
-                    field=self.name, time=float(t[idx[0]]), index=int(idx[0]),
+                    field=self.name,
+                    time=float(t[idx[0]]),
+                    index=int(idx[0]),
                 )
 
 

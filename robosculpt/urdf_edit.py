@@ -58,8 +58,7 @@ def save_urdf(urdf, path: str | os.PathLike) -> Path:
 
 def _joint(urdf, name: str):
     if name not in urdf.joint_map:
-        raise InvalidInput("no such joint in the URDF", field="joint", value=name,
-                           expected="one of " + ", ".join(urdf.joint_map))
+        raise InvalidInput("no such joint in the URDF", field="joint", value=name, expected="one of " + ", ".join(urdf.joint_map))
     return urdf.joint_map[name]
 
 
@@ -97,8 +96,9 @@ def set_joint_limits(urdf, name: str, lower=None, upper=None):
     lo = j.limit.lower if lower is None else finite_number(lower, f"{name}.lower")
     hi = j.limit.upper if upper is None else finite_number(upper, f"{name}.upper")
     if not lo < hi:
-        raise InvalidInput("lower limit must be below upper limit", field=f"{name}.lower",
-                           value=(lo, hi), expected="lower < upper")
+        raise InvalidInput(
+            "lower limit must be below upper limit", field=f"{name}.lower", value=(lo, hi), expected="lower < upper"
+        )
     j.limit.lower, j.limit.upper = float(lo), float(hi)
     return urdf
 
@@ -106,8 +106,12 @@ def set_joint_limits(urdf, name: str, lower=None, upper=None):
 def set_base_placement(urdf, xyz=None, rpy=None, joint: str = "base_fixed"):
     """Move the robot's base: the origin of the fixed ``world`` → ``base_link`` joint."""
     if joint not in urdf.joint_map:
-        raise InvalidInput("the URDF has no base joint", field="base", value=joint,
-                           expected="a fixed joint from 'world' to 'base_link' (robosculpt dh2urdf writes one)")
+        raise InvalidInput(
+            "the URDF has no base joint",
+            field="base",
+            value=joint,
+            expected="a fixed joint from 'world' to 'base_link' (robosculpt dh2urdf writes one)",
+        )
     return set_joint_origin(urdf, joint, xyz, rpy)
 
 

@@ -76,8 +76,10 @@ def main() -> None:
     loop = float(np.median([r.total_time / (task.n) for r in loops]))
     print(f"Task 1: {task.n - 1} steps at {task.spec.rate:g} Hz, K = 1")
     print(f"  robosculpt thesis step, median of every step timed   {step * 1e6:8.2f} us")
-    print(f"  robosculpt thesis step, whole loop / steps (median)   {loop * 1e6:8.2f} us "
-          f"({np.median([r.total_time for r in loops]):.3f} s for the task)")
+    print(
+        f"  robosculpt thesis step, whole loop / steps (median)   {loop * 1e6:8.2f} us "
+        f"({np.median([r.total_time for r in loops]):.3f} s for the task)"
+    )
     print(f"  max position error {runs[0].max_errors()[0]:.2e} m")
     try:
         import pink  # noqa: F401
@@ -85,8 +87,10 @@ def main() -> None:
         print("  Pink not installed (pip install -e '.[bench]'): no ratio")
         return
     pink_step, pink_err = pink_loop(robot, task, q0, PINK_STEPS)
-    print(f"  Pink (FrameTask + q7 task, daqp), median over {PINK_STEPS} steps {pink_step * 1e6:8.2f} us "
-          f"(max position error {pink_err:.2e} m)")
+    print(
+        f"  Pink (FrameTask + q7 task, daqp), median over {PINK_STEPS} steps {pink_step * 1e6:8.2f} us "
+        f"(max position error {pink_err:.2e} m)"
+    )
     print(f"  ratio Pink / robosculpt: {pink_step / step:.1f}x (per-step medians, same run)")
 
 

@@ -22,8 +22,10 @@ def main() -> None:
         r = M.sample_workspace(args.samples, "wide", filter=M.THESIS_FILTER)
         times.append(r.seconds)
     t = float(np.median(times))
-    print(f"{args.samples} samples, thesis filter (6.5)-(6.6): kept {r.kept}; median {t:.2f} s "
-          f"({t / args.samples * 1e6:.2f} us per sample); thesis: about 140 s per 1e6 -> {140 / (t * 1e6 / args.samples):.0f}x")
+    print(
+        f"{args.samples} samples, thesis filter (6.5)-(6.6): kept {r.kept}; median {t:.2f} s "
+        f"({t / args.samples * 1e6:.2f} us per sample); thesis: about 140 s per 1e6 -> {140 / (t * 1e6 / args.samples):.0f}x"
+    )
 
 
 if __name__ == "__main__":

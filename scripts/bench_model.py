@@ -5,7 +5,6 @@ Usage: python scripts/bench_model.py
 
 from __future__ import annotations
 
-import numpy as np
 import pinocchio as pin
 from _bench import median_time
 

@@ -14,8 +14,10 @@ def main() -> None:
     for name in ("task1", "task2"):
         spec = TaskSpec.load(name)
         t = median_time(spec.sample, 1, 7)
-        print(f"{name}: {spec.samples} samples, median {t * 1e3:.1f} ms per sampled task "
-              f"({t / spec.samples * 1e9:.0f} ns per sample)")
+        print(
+            f"{name}: {spec.samples} samples, median {t * 1e3:.1f} ms per sampled task "
+            f"({t / spec.samples * 1e9:.0f} ns per sample)"
+        )
 
 
 if __name__ == "__main__":

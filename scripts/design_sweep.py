@@ -42,8 +42,7 @@ def main() -> None:
                 print(f"{d3:8.4f}  infeasible: {exc}")
                 continue
             ep, eo, _ = res.max_errors()
-            print(f"{d3:8.4f} {ep:12.3e} {eo:13.3e} {res.sigma[:, -1].min():10.4f} "
-                  f"{np.abs(res.qdot[:, :6]).max():19.4f}")
+            print(f"{d3:8.4f} {ep:12.3e} {eo:13.3e} {res.sigma[:, -1].min():10.4f} {np.abs(res.qdot[:, :6]).max():19.4f}")
 
 
 if __name__ == "__main__":

@@ -36,8 +36,9 @@ def test_dh2urdf_writes_loadable_urdf(tmp_path):
 
 def test_cli_bad_table_and_paths(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text('convention = "standard"\n[[joint]]\nname = "j1"\ntype = "screw"\nd = 0.1\na = 0\nalpha = 0\n'
-                   "lower = -1\nupper = 1\n")
+    bad.write_text(
+        'convention = "standard"\n[[joint]]\nname = "j1"\ntype = "screw"\nd = 0.1\na = 0\nalpha = 0\nlower = -1\nupper = 1\n'
+    )
     assert_one_line_error(run("dh2urdf", str(bad), "-o", str(tmp_path / "x.urdf")), "joint[0] ('j1').type")
     assert_one_line_error(run("dh2urdf", str(tmp_path / "none.toml"), "-o", "x.urdf"), "no such DH table")
     assert_one_line_error(run("model", "--urdf", str(tmp_path / "none.urdf")), "no such URDF")
@@ -49,24 +50,33 @@ def test_cli_bad_table_and_paths(tmp_path):
 
 def test_cli_urdf_edit(tmp_path):
     out = tmp_path / "e.urdf"
-    assert main(["urdf", "edit", str(default_urdf_path()), "--joint", "joint3", "--xyz", "0", "0.09", "0",
-                 "-o", str(out)]) == 0
+    assert main(["urdf", "edit", str(default_urdf_path()), "--joint", "joint3", "--xyz", "0", "0.09", "0", "-o", str(out)]) == 0
     from robosculpt.dh import DHTable, default_table_path
 
     table = DHTable.load(default_table_path()).with_joint("joint3", d=0.09)
     q = np.array([0.3, 0.5, 1.2, -1.0, 0.7, 1.5, 0.04])
     assert np.abs(Robot.from_urdf(out).fk(q) - table.fk(q)).max() < 1e-12
-    assert_one_line_error(run("urdf", "edit", str(default_urdf_path()), "--joint", "jointX", "--xyz", "0", "0", "0",
-                              "-o", str(out)), "no such joint")
+    assert_one_line_error(
+        run("urdf", "edit", str(default_urdf_path()), "--joint", "jointX", "--xyz", "0", "0", "0", "-o", str(out)),
+        "no such joint",
+    )
 
 
 def test_cli_task_writes_named_arrays(tmp_path):
     out = tmp_path / "t.npz"
     assert main(["task", "task2", "-o", str(out)]) == 0
     with np.load(out) as z:
-        for k, shape in [("t", (60001,)), ("p", (60001, 3)), ("R", (60001, 3, 3)), ("v", (60001, 3)),
-                         ("w", (60001, 3)), ("q7", (60001,)), ("q7dot", (60001,)), ("edge_clearance", (60001,)),
-                         ("crossing_depth", (60001,))]:
+        for k, shape in [
+            ("t", (60001,)),
+            ("p", (60001, 3)),
+            ("R", (60001, 3, 3)),
+            ("v", (60001, 3)),
+            ("w", (60001, 3)),
+            ("q7", (60001,)),
+            ("q7dot", (60001,)),
+            ("edge_clearance", (60001,)),
+            ("crossing_depth", (60001,)),
+        ]:
             assert z[k].shape == shape
 
 
@@ -91,10 +101,13 @@ def test_cli_ik_short_run_and_failure(tmp_path, capsys):
         assert float(z["failure_time"]) > 0
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["ik", "task1", "--integrator", "rk45", "-o", "x.npz"], "integrator"),
-    (["ik", "task1", "--q0", "0", "0", "-o", "x.npz"], "--q0"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["ik", "task1", "--integrator", "rk45", "-o", "x.npz"], "integrator"),
+        (["ik", "task1", "--q0", "0", "0", "-o", "x.npz"], "--q0"),
+    ],
+)
 def test_cli_ik_argument_errors(args, needle, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()

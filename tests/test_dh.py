@@ -1,8 +1,8 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import random_q
+
 from robosculpt.dh import DHJoint, DHTable, Placement, default_table_path, dh_to_urdf
 from robosculpt.errors import InvalidInput
 from robosculpt.model import Robot, default_urdf_path
@@ -53,8 +53,7 @@ def test_urdf_round_trip_through_yourdfpy(tmp_path, robot):
 
 
 def _ur5_table():
-    rows = [(0.089159, 0, PI / 2), (0, -0.425, 0), (0, -0.39225, 0), (0.10915, 0, PI / 2), (0.09465, 0, -PI / 2),
-            (0.0823, 0, 0)]
+    rows = [(0.089159, 0, PI / 2), (0, -0.425, 0), (0, -0.39225, 0), (0.10915, 0, PI / 2), (0.09465, 0, -PI / 2), (0.0823, 0, 0)]
     js = tuple(DHJoint(f"j{i + 1}", "revolute", 0.0, d, a, al, -2 * PI, 2 * PI) for i, (d, a, al) in enumerate(rows))
     # ur_description's base_link is the DH base frame turned by pi about z
     return DHTable(js, "standard", base=Placement(rpy=(0.0, 0.0, PI)), name="ur5_dh")
@@ -62,8 +61,15 @@ def _ur5_table():
 
 def _panda_table():
     # Franka's published modified-DH table; the flange is 0.107 m along z7
-    rows = [(0.333, 0, 0), (0, 0, -PI / 2), (0.316, 0, PI / 2), (0, 0.0825, PI / 2), (0.384, -0.0825, -PI / 2),
-            (0, 0, PI / 2), (0, 0.088, PI / 2)]
+    rows = [
+        (0.333, 0, 0),
+        (0, 0, -PI / 2),
+        (0.316, 0, PI / 2),
+        (0, 0.0825, PI / 2),
+        (0.384, -0.0825, -PI / 2),
+        (0, 0, PI / 2),
+        (0, 0.088, PI / 2),
+    ]
     js = tuple(DHJoint(f"j{i + 1}", "revolute", 0.0, d, a, al, -2 * PI, 2 * PI) for i, (d, a, al) in enumerate(rows))
     return DHTable(js, "modified", tool=Placement(xyz=(0.0, 0.0, 0.107)), name="panda_dh")
 
@@ -92,8 +98,10 @@ def test_both_conventions_against_example_robot_data(name, table, frame, tol):
 
 
 def test_prismatic_first_and_modified_convention_generic():
-    js = (DHJoint("slide", "prismatic", 0.1, 0.05, 0.02, 0.3, 0.0, 0.5),
-          DHJoint("turn", "revolute", 0.2, 0.03, 0.04, -0.7, -1.0, 1.0))
+    js = (
+        DHJoint("slide", "prismatic", 0.1, 0.05, 0.02, 0.3, 0.0, 0.5),
+        DHJoint("turn", "revolute", 0.2, 0.03, 0.04, -0.7, -1.0, 1.0),
+    )
     for conv in ("standard", "modified"):
         t = DHTable(js, conv, base=Placement((0.1, 0.2, 0.3), (0.1, -0.2, 0.3)), tool=Placement((0, 0, 0.1), (0.5, 0, 0)))
         r = Robot.from_dh(t)

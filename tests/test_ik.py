@@ -3,7 +3,6 @@ import pytest
 
 from robosculpt import ik
 from robosculpt.errors import ConvergenceError, DivergenceError, SingularConfiguration
-from robosculpt.tasks import TaskSpec
 
 
 @pytest.fixture(scope="module")
@@ -140,8 +139,9 @@ def test_singular_start_is_reported(robot, task1_spec):
     assert info.value.time == 0.0
     res = info.value.result
     assert res.n == 1 and np.all(np.isfinite(res.q))
-    dls = ik.solve(robot, task, q_sing, fallback="dls", on_failure="return",
-                   position_error_bound=10.0, orientation_error_bound=10.0)
+    dls = ik.solve(
+        robot, task, q_sing, fallback="dls", on_failure="return", position_error_bound=10.0, orientation_error_bound=10.0
+    )
     assert dls.dls_active[0] and np.all(np.isfinite(dls.q))
 
 

@@ -92,11 +92,14 @@ def test_placement_search_ranks_and_rejects(robot, task1_spec):
     assert "ConvergenceError" in runs[2].reason
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    (dict(samples=0), "samples"),
-    (dict(samples=10, box="medium"), "preset"),
-    (dict(samples=10, filter=None, jacobian="spatial"), "jacobian"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(samples=0), "samples"),
+        (dict(samples=10, box="medium"), "preset"),
+        (dict(samples=10, filter=None, jacobian="spatial"), "jacobian"),
+    ],
+)
 def test_bad_sampling_inputs(kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         M.sample_workspace(**kwargs)
@@ -119,8 +122,19 @@ def test_cli_manipulability(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "samples drawn / kept" in printed and "mu1 quantiles" in printed
     with np.load(out) as z:
-        for k in ("q", "position", "mu1", "mu2", "mu3", "sigma", "grid_mean", "grid_min", "grid_count",
-                  "grid_origin", "grid_resolution"):
+        for k in (
+            "q",
+            "position",
+            "mu1",
+            "mu2",
+            "mu3",
+            "sigma",
+            "grid_mean",
+            "grid_min",
+            "grid_count",
+            "grid_origin",
+            "grid_resolution",
+        ):
             assert k in z.files
         assert z["q"].shape == (5000, 7) and int(z["grid_count"].sum()) == 5000
     assert main(["manipulability", "--samples", "-3", "-o", str(out)]) == 2

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
-
 from closed_form import fk_closed_form, jacobian_angular_closed_form
 from conftest import random_q
+
 from robosculpt.errors import InvalidInput, JointLimitViolation, ModelError
 from robosculpt.model import Q_MID, Robot
 

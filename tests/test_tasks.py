@@ -78,6 +78,7 @@ def test_paths_in_plane_inside_disc_and_differentiable(path):
     acc_fd = (path.velocity(tt + h) - path.velocity(tt - h)) / (2 * h)
     ascale = np.abs(path.acceleration(tt)).max()
     assert np.abs(path.acceleration(tt) - acc_fd).max() < 1e-5 * ascale
+
     # C^2: the largest change of the second difference between neighbouring samples shrinks
     # in proportion to the spacing (a jump in acceleration would not shrink)
     def accel_jump(n):
@@ -228,8 +229,10 @@ def test_rotation_matrix_accepted():
 
 
 def test_spiral_and_raster_tasks_sample():
-    for path in ({"kind": "spiral", "duration": 20.0, "rate": 100.0, "radial_step": 4e-5, "angular_step": 0.05},
-                 {"kind": "raster", "duration": 20.0, "rate": 100.0, "layers": 5, "step": 0.001}):
+    for path in (
+        {"kind": "spiral", "duration": 20.0, "rate": 100.0, "radial_step": 4e-5, "angular_step": 0.05},
+        {"kind": "raster", "duration": 20.0, "rate": 100.0, "layers": 5, "step": 0.001},
+    ):
         doc = _doc()
         doc["path"] = path
         doc["orientation"]["inclination"] = 0.2

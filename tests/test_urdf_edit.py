@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import random_q
+
 from robosculpt.dh import DHTable, default_table_path
 from robosculpt.errors import InvalidInput
 from robosculpt.model import Robot, default_urdf_path

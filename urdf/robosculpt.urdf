@@ -11,7 +11,7 @@
     <visual name="base_segment">
       <origin xyz="0.0 0.0 0.035" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
       <material name="base_segment_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -20,7 +20,7 @@
     <collision name="base_segment">
       <origin xyz="0.0 0.0 0.035" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
     </collision>
   </link>
@@ -38,7 +38,7 @@
     <visual name="link1_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link1_housing_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -47,13 +47,13 @@
     <collision name="link1_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
     <visual name="link1_segment">
       <origin xyz="0.0 -0.035 0.0" rpy="1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
       <material name="link1_segment_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -62,7 +62,7 @@
     <collision name="link1_segment">
       <origin xyz="0.0 -0.035 0.0" rpy="1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
     </collision>
   </link>
@@ -88,7 +88,7 @@
     <visual name="link2_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link2_housing_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -97,13 +97,13 @@
     <collision name="link2_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
     <visual name="link2_segment">
       <origin xyz="0.0 0.0375 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.075" />
+        <cylinder radius="0.01" length="0.075" />
       </geometry>
       <material name="link2_segment_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -112,7 +112,7 @@
     <collision name="link2_segment">
       <origin xyz="0.0 0.0375 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.075" />
+        <cylinder radius="0.01" length="0.075" />
       </geometry>
     </collision>
   </link>
@@ -138,7 +138,7 @@
     <visual name="link3_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link3_housing_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -147,13 +147,13 @@
     <collision name="link3_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
     <visual name="link3_segment">
       <origin xyz="0.0 0.035 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
       <material name="link3_segment_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -162,7 +162,7 @@
     <collision name="link3_segment">
       <origin xyz="0.0 0.035 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
     </collision>
   </link>
@@ -188,7 +188,7 @@
     <visual name="link4_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link4_housing_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -197,13 +197,13 @@
     <collision name="link4_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
     <visual name="link4_segment">
       <origin xyz="0.0 0.035 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
       <material name="link4_segment_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -212,7 +212,7 @@
     <collision name="link4_segment">
       <origin xyz="0.0 0.035 0.0" rpy="-1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.07" />
+        <cylinder radius="0.01" length="0.07" />
       </geometry>
     </collision>
   </link>
@@ -238,7 +238,7 @@
     <visual name="link5_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link5_housing_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -247,13 +247,13 @@
     <collision name="link5_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
     <visual name="link5_segment">
       <origin xyz="0.0 -0.0325 0.0" rpy="1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.065" />
+        <cylinder radius="0.01" length="0.065" />
       </geometry>
       <material name="link5_segment_material">
         <color rgba="0.25 0.45 0.80 1" />
@@ -262,7 +262,7 @@
     <collision name="link5_segment">
       <origin xyz="0.0 -0.0325 0.0" rpy="1.5707963267948966 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.012" length="0.065" />
+        <cylinder radius="0.01" length="0.065" />
       </geometry>
     </collision>
   </link>
@@ -288,7 +288,7 @@
     <visual name="link6_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
       <material name="link6_housing_material">
         <color rgba="0.75 0.75 0.78 1" />
@@ -297,7 +297,7 @@
     <collision name="link6_housing">
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.016" length="0.03" />
+        <cylinder radius="0.012" length="0.024" />
       </geometry>
     </collision>
   </link>
@@ -321,18 +321,18 @@
       <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4" />
     </inertial>
     <visual name="link7_tool">
-      <origin xyz="0.0 0.0 -0.04" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 -0.0125" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.003" length="0.08" />
+        <cylinder radius="0.003" length="0.025" />
       </geometry>
       <material name="link7_tool_material">
         <color rgba="0.85 0.65 0.20 1" />
       </material>
     </visual>
     <collision name="link7_tool">
-      <origin xyz="0.0 0.0 -0.04" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 -0.0125" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.003" length="0.08" />
+        <cylinder radius="0.003" length="0.025" />
       </geometry>
     </collision>
   </link>
