@@ -109,8 +109,26 @@ def cmd_placement(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from pathlib import Path
+
+    from .io import load_npz
+    from .plots import plot_run
+
+    data = load_npz(args.file)
+    Path(args.output).mkdir(parents=True, exist_ok=True)
+    for path in plot_run(data, args.output):
+        print(f"wrote {path}")
+    return 0
+
+
 @register
 def _register(sub) -> None:
+    p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK or manipulability file")
+    p.add_argument("file", help="RUN.npz, TASK.npz or MAP.npz")
+    p.add_argument("-o", "--output", required=True, help="folder for the figures (created)")
+    p.set_defaults(func=cmd_plot)
+
     p = sub.add_parser("manipulability", help="sample the workspace: mu1, mu2, mu3 maps, filters and grids")
     _add_urdf(p)
     p.add_argument("--samples", type=int, default=100000, help="configurations drawn (default 1e5)")

@@ -1,0 +1,207 @@
+"""The thesis's figures with matplotlib (Agg backend: no display needed), one function each.
+
+Each function takes the arrays of a result file (``robosculpt task`` / ``ik`` /
+``manipulability`` output, as a dict) and returns a ``matplotlib.figure.Figure``;
+:func:`save` writes it as PNG and PDF atomically.
+
+* :func:`desired_task` — figures 4.21-4.22: desired position, theta/phi/alpha, q7_d vs time;
+* :func:`joints` — figures 5.1-5.2: joint displacements, velocities, accelerations;
+* :func:`errors` — figures 5.3-5.6: position and orientation error norms (log scale);
+* :func:`singular_values` — figure 6.7: singular values of J_aug and mu1 along the run;
+* :func:`point_cloud` — figures 6.1-6.2, 6.5: sampled tool positions coloured by mu1;
+* :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InvalidInput
+
+__all__ = ["desired_task", "joints", "errors", "singular_values", "point_cloud", "grid_section", "save", "plot_run"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _need(data: dict, *keys: str) -> None:
+    missing = [k for k in keys if k not in data]
+    if missing:
+        raise InvalidInput("the result file lacks arrays for this figure", field="file", value=missing)
+
+
+def _title(data: dict, what: str) -> str:
+    name = str(data["task_name"]) if "task_name" in data else "task"
+    return f"{name}: {what}"
+
+
+def desired_task(data: dict):
+    """Figures 4.21-4.22: desired tool position (m), angles theta/phi/alpha (rad) and q7_d (m) vs time (s)."""
+    _need(data, "p", "theta", "phi", "alpha", "q7")
+    plt = _plt()
+    t = data["task_t"] if "task_t" in data else data["t"]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for k, name in enumerate("xyz"):
+        ax[0].plot(t, data["p"][:, k], label=f"p_{name}")
+    ax[0].set_ylabel("position (m)")
+    for key, label in (("theta", "approach θ"), ("phi", "inclination φ"), ("alpha", "self-rotation α")):
+        ax[1].plot(t, data[key], label=label)
+    ax[1].set_ylabel("angle (rad)")
+    ax[2].plot(t, data["q7"], label="q7_d")
+    ax[2].set_ylabel("q7_d (m)")
+    ax[2].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle(_title(data, "desired task trajectories"))
+    fig.tight_layout()
+    return fig
+
+
+def joints(data: dict):
+    """Figures 5.1-5.2: joint displacements (rad, m), velocities and accelerations vs time (s)."""
+    _need(data, "t", "q", "qdot", "qddot")
+    plt = _plt()
+    t = data["t"]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for key, a, label in (
+        ("q", ax[0], "displacement (rad, m)"),
+        ("qdot", ax[1], "velocity (rad/s, m/s)"),
+        ("qddot", ax[2], "acceleration (rad/s², m/s²)"),
+    ):
+        for j in range(data[key].shape[1]):
+            a.plot(t, data[key][:, j], label=f"q{j + 1}")
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    ax[0].legend(loc="upper right", fontsize=8, ncol=4)
+    ax[2].set_xlabel("time (s)")
+    fig.suptitle(_title(data, "joint trajectories"))
+    fig.tight_layout()
+    return fig
+
+
+def errors(data: dict):
+    """Figures 5.3-5.6: |e_p| (m) and |e_o| (rad) vs time (s), log scale."""
+    _need(data, "t", "err_pos", "err_ori")
+    plt = _plt()
+    t = data["t"]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    floor = 1e-18
+    ax[0].semilogy(t, np.maximum(np.linalg.norm(data["err_pos"], axis=1), floor), label="|e_p|")
+    ax[0].set_ylabel("position error (m)")
+    ax[1].semilogy(t, np.maximum(np.linalg.norm(data["err_ori"], axis=1), floor), label="|e_o|", color="C1")
+    ax[1].set_ylabel("orientation error (rad)")
+    ax[1].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right")
+        a.grid(alpha=0.3, which="both")
+    fig.suptitle(_title(data, "tracking errors"))
+    fig.tight_layout()
+    return fig
+
+
+def singular_values(data: dict):
+    """Figure 6.7: singular values of J_aug and mu1 along the run vs time (s)."""
+    _need(data, "t", "sigma", "manipulability")
+    plt = _plt()
+    t = data["t"]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for j in range(data["sigma"].shape[1]):
+        ax[0].plot(t, data["sigma"][:, j], label=f"σ{j + 1}")
+    ax[0].set_ylabel("singular value of J_aug")
+    ax[0].legend(loc="upper right", fontsize=8, ncol=4)
+    ax[1].plot(t, data["manipulability"], label="μ1 = |det J_aug|")
+    ax[1].set_ylabel("manipulability μ1")
+    ax[1].set_xlabel("time (s)")
+    ax[1].legend(loc="upper right")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(_title(data, "singular values and manipulability"))
+    fig.tight_layout()
+    return fig
+
+
+def point_cloud(data: dict, max_points: int = 50000):
+    """Figures 6.1-6.2, 6.5: sampled tool positions (m) coloured by mu1 (3-D, side view)."""
+    _need(data, "position", "mu1")
+    plt = _plt()
+    pos, mu = data["position"], data["mu1"]
+    if pos.shape[0] > max_points:
+        sel = np.linspace(0, pos.shape[0] - 1, max_points).astype(int)
+        pos, mu = pos[sel], mu[sel]
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=mu, s=2, cmap="viridis")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.view_init(elev=0, azim=-90)
+    fig.colorbar(sc, ax=ax, label="μ1", shrink=0.7)
+    ax.set_title(f"manipulability samples ({pos.shape[0]} shown)")
+    return fig
+
+
+def grid_section(data: dict, z: float | None = None):
+    """Figure 6.3: horizontal section at height z (m) of the grid of mean mu1."""
+    _need(data, "grid_mean", "grid_count", "grid_origin", "grid_resolution")
+    plt = _plt()
+    origin, res = data["grid_origin"], float(data["grid_resolution"])
+    count = data["grid_count"]
+    if z is None:
+        k = int(np.argmax(count.sum(axis=(0, 1))))
+        z = origin[2] + (k + 0.5) * res
+    k = int(np.floor((z - origin[2]) / res))
+    if not 0 <= k < count.shape[2]:
+        raise InvalidInput("height outside the grid", field="z", value=z)
+    mean = np.where(count[:, :, k] > 0, data["grid_mean"][:, :, k], np.nan)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    extent = [origin[0], origin[0] + res * count.shape[0], origin[1], origin[1] + res * count.shape[1]]
+    im = ax.imshow(mean.T, origin="lower", extent=extent, cmap="viridis", aspect="equal")
+    fig.colorbar(im, ax=ax, label="mean μ1")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"grid section at z = {z:.3f} m (cells of {res:g} m)")
+    return fig
+
+
+def save(fig, folder: str | os.PathLike, stem: str) -> list[Path]:
+    """Write ``fig`` as ``stem.png`` and ``stem.pdf`` in ``folder`` (atomically); return the paths."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InvalidInput("output folder does not exist", field="output", value=str(folder))
+    out = []
+    for ext in ("png", "pdf"):
+        path = folder / f"{stem}.{ext}"
+        tmp = folder / f".{stem}.tmp.{ext}"
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+        out.append(path)
+    _plt().close(fig)
+    return out
+
+
+RUN_FIGURES = (("desired_task", desired_task), ("joints", joints), ("errors", errors), ("singular_values", singular_values))
+MAP_FIGURES = (("point_cloud", point_cloud), ("grid_section", grid_section))
+
+
+def plot_run(data: dict, folder: str | os.PathLike) -> list[Path]:
+    """Every figure the arrays allow (IK run, task or manipulability map) into ``folder``."""
+    written = []
+    for stem, fn in RUN_FIGURES + MAP_FIGURES:
+        try:
+            written += save(fn(data), folder, stem)
+        except InvalidInput as exc:
+            if "lacks arrays" not in str(exc):
+                raise
+    if not written:
+        raise InvalidInput("nothing to plot: not a task, IK or manipulability result", field="file")
+    return written
