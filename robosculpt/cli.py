@@ -97,8 +97,6 @@ def cmd_urdf_edit(args) -> int:
 
 
 def _task_spec(args):
-    from dataclasses import replace
-
     from .tasks import TaskSpec
 
     spec = TaskSpec.load(args.task)
@@ -106,13 +104,6 @@ def _task_spec(args):
         from .ik import with_rate
 
         spec = with_rate(spec, args.rate)
-    if getattr(args, "duration", None) is not None:
-        from ._validate import finite_number
-
-        d = finite_number(args.duration, "--duration", positive=True)
-        spec = replace(spec, path=replace(spec.path, duration=d))
-        if hasattr(spec.path, "_base"):
-            object.__setattr__(spec.path, "_base", type(spec.path._base)(spec.path.radius, spec.path.turns, d))
     return spec
 
 

@@ -38,7 +38,6 @@ from .errors import (
     SingularConfiguration,
 )
 from .model import Q_MID, Robot
-from .rotations import orientation_error
 from .tasks import Task, TaskSpec
 
 __all__ = [
@@ -781,8 +780,3 @@ def gains_from_task(spec: TaskSpec) -> Gains:
 def with_rate(spec: TaskSpec, rate: float) -> TaskSpec:
     """The same task sampled at another rate (Hz)."""
     return replace(spec, rate=finite_number(rate, "rate", positive=True))
-
-
-def orientation_error_of(R_current, R_desired):
-    """Alias of :func:`robosculpt.rotations.orientation_error` (A.27)."""
-    return orientation_error(R_current, R_desired)
