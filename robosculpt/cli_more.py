@@ -109,6 +109,24 @@ def cmd_placement(args) -> int:
     return 0
 
 
+def cmd_collisions(args) -> int:
+    from .cavity import Cone
+    from .collisions import CollisionScene, PatientModel, distances_along
+    from .io import load_npz
+
+    data = load_npz(args.file, ("t", "q", "cone_origin", "cone_rotation", "cone_dims"))
+    r_s, r_b, h_s, c_cl, h_c = data["cone_dims"]
+    cone = Cone(data["cone_origin"], data["cone_rotation"], r_s, r_b, h_s, c_cl, h_c)
+    patient = {"margin": args.margin} if args.margin is not None else {}
+    if args.table:
+        patient["table"] = True
+    robot = _robot(args)
+    scene = CollisionScene(robot, PatientModel.for_cone(cone, patient))
+    report = distances_along(scene, data["t"], data["q"], args.stride)
+    print(report.text())
+    return 0 if report.ok else 3
+
+
 def cmd_plot(args) -> int:
     from pathlib import Path
 
@@ -124,6 +142,14 @@ def cmd_plot(args) -> int:
 
 @register
 def _register(sub) -> None:
+    p = sub.add_parser("collisions", help="arm-head, arm-table and self distances along a saved IK run")
+    p.add_argument("file", help="RUN.npz written by robosculpt ik")
+    _add_urdf(p)
+    p.add_argument("--stride", type=int, default=1, help="check every k-th sample (default 1)")
+    p.add_argument("--margin", type=float, help="safety margin (m), default 0.005")
+    p.add_argument("--table", action="store_true", help="add the operating table")
+    p.set_defaults(func=cmd_collisions)
+
     p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK or manipulability file")
     p.add_argument("file", help="RUN.npz, TASK.npz or MAP.npz")
     p.add_argument("-o", "--output", required=True, help="folder for the figures (created)")

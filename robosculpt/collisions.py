@@ -36,7 +36,7 @@ from ._validate import check_keys, finite_number, finite_vector, positive_int
 from .errors import InvalidInput
 from .model import Robot
 
-__all__ = ["PatientModel", "CollisionScene", "CollisionReport", "collision_report", "GROUPS"]
+__all__ = ["PatientModel", "CollisionScene", "CollisionReport", "collision_report", "distances_along", "GROUPS"]
 
 GROUPS = ("arm_head", "arm_table", "self")
 _PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
@@ -244,13 +244,18 @@ def collision_report(
     robot: Robot, result, patient: dict | None = None, stride: int = 8, scene: CollisionScene | None = None
 ) -> CollisionReport:
     """Distances of every pair group along an IK result (every ``stride``-th sample, and the last)."""
-    import time
-
-    stride = positive_int(stride, "stride")
     if scene is None:
         task = result.task
         scene = CollisionScene(robot, PatientModel.for_cone(task.cone, patient or task.spec.patient))
-    n = result.q.shape[0]
+    return distances_along(scene, result.t, result.q, stride)
+
+
+def distances_along(scene: CollisionScene, t: np.ndarray, q: np.ndarray, stride: int = 8) -> CollisionReport:
+    """Distances of every pair group along a joint trajectory q (N, 7) at times t (N,)."""
+    import time
+
+    stride = positive_int(stride, "stride")
+    n = q.shape[0]
     idx = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
     m = idx.shape[0]
     mins = {g: np.full(m, np.inf) for g in GROUPS}
@@ -258,7 +263,7 @@ def collision_report(
     t0 = time.perf_counter()
     results = scene.geom_data.distanceResults
     for row, k in enumerate(idx):
-        scene._distances_fast(result.q[k])
+        scene._distances_fast(q[k])
         d = np.fromiter((r.min_distance for r in results), float, len(scene.pairs))
         for g in GROUPS:
             sel = scene.groups[g]
@@ -268,7 +273,7 @@ def collision_report(
                 if d[j] < best[g][0]:
                     best[g] = (d[j], j, scene.witness(j))
     cost = (time.perf_counter() - t0) / max(m, 1)
-    t = result.t[idx]
+    t = t[idx]
     closest = {g: scene.pair_names(best[g][1]) if best[g][1] >= 0 else ("", "") for g in GROUPS}
     wit = {g: (np.array(best[g][2]) if best[g][2] is not None else np.zeros((2, 3))) for g in GROUPS}
     first = {}

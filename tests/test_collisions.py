@@ -110,3 +110,18 @@ def test_report_arrays_and_text(robot, task1):
     for g in GROUPS:
         assert f"min_distance_{g}" in arrays
     assert "arm_head" in rep.text()
+
+
+def test_cli_collisions_on_saved_run(tmp_path, capsys):
+    from robosculpt.cli import main
+
+    task = tmp_path / "short.toml"
+    task.write_text(open("robosculpt/presets/task1.toml").read().replace("duration = 60.0", "duration = 12.0"))
+    run = tmp_path / "run.npz"
+    assert main(["ik", str(task), "-o", str(run), "--quiet"]) == 0
+    capsys.readouterr()
+    code = main(["collisions", str(run), "--stride", "4"])
+    out = capsys.readouterr().out
+    assert "arm_head" in out and "self" in out
+    assert code == (3 if "VIOLATED" in out else 0)
+    assert main(["collisions", str(run), "--stride", "4", "--margin", "-1"]) == 2
