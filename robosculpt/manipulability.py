@@ -319,7 +319,7 @@ def sample_workspace(
     items = [
         (box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, filt) for b in range(0, nblocks, blocks_per_chunk)
     ]
-    workers = os.cpu_count() or 1 if workers is None else positive_int(workers, "workers")
+    workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
     t0 = time.perf_counter()
     parts: list[dict] = []
     done = 0
