@@ -36,12 +36,19 @@ def _robot(args):
 
 
 def _progress(args, total: int, desc: str):
-    """A tqdm bar on a terminal, else None (quiet when piped or with --quiet)."""
+    """(bar, callback): a tqdm bar on a terminal and its ``callback(done, total)``; (None, None) when
+    output is not a terminal or with --quiet."""
     if getattr(args, "quiet", False) or not sys.stderr.isatty():
-        return None
+        return None, None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", leave=False, mininterval=0.2)
+    bar = tqdm(total=total, desc=desc, unit="step", leave=False, mininterval=0.2)
+
+    def callback(done, _total):
+        bar.n = done
+        bar.refresh()
+
+    return bar, callback
 
 
 def _table(rows: list[tuple[str, str]]) -> str:
@@ -176,13 +183,7 @@ def cmd_ik(args) -> int:
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise RobosculptError("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
     init = initial_configuration(robot, task, guess, starts=args.starts)
-    bar = _progress(args, task.n, f"IK {spec.name}")
-
-    def progress(k, n):
-        if bar is not None:
-            bar.n = k
-            bar.refresh()
-
+    bar, progress = _progress(args, task.n, f"IK {spec.name}")
     result = solve(
         robot,
         task,
@@ -191,7 +192,7 @@ def cmd_ik(args) -> int:
         integrator=integrator,
         on_failure="return",
         fallback="dls" if args.dls else None,
-        progress=progress if bar else None,
+        progress=progress,
     )
     if bar is not None:
         bar.close()

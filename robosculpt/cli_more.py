@@ -20,13 +20,7 @@ def cmd_manipulability(args) -> int:
             raise InvalidInput("--ref-rpy and --max-angle go together", field="--ref-rpy")
         ref = rpy_to_matrix(args.ref_rpy)
     filt = M.THESIS_FILTER if args.thesis_filter else M.Filter(box_min, box_max, ref, args.max_angle)
-    bar = _progress(args, args.samples, "sampling")
-
-    def progress(done, total):
-        if bar is not None:
-            bar.n = done
-            bar.refresh()
-
+    bar, progress = _progress(args, args.samples, "sampling")
     result = M.sample_workspace(
         args.samples,
         args.preset,
