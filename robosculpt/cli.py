@@ -149,53 +149,33 @@ def _gains(args, spec):
 
 
 def print_ik_summary(result) -> None:
-    s = result.summary()
-    rows = [
-        ("task / integrator", f"{s['task']} / {s['integrator']} at {s['rate_hz']:g} Hz, {s['samples']} samples"),
-        ("gains Kp, Ko, Kq", f"{_vec(result.gains.position)}, {_vec(result.gains.orientation)}, {result.gains.prismatic:g}"),
-        ("max position error", f"{s['max_err_pos_m']:.3e} m at t = {s['t_max_err_pos_s']:.4g} s"),
-        ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s"),
-        ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m"),
-        ("joint min", _vec(s["q_min"])),
-        ("joint max", _vec(s["q_max"])),
-        ("max |qdot|", _vec(s["max_abs_qdot"])),
-        ("max |qddot|", _vec(s["max_abs_qddot"])),
-        ("min sigma(J_aug), min mu1", f"{s['min_sigma']:.4g}, {s['min_mu1']:.4g}"),
-        ("time per step", f"{s['step_time_us']:.2f} us (loop {s['total_time_s']:.3f} s)"),
-    ]
-    if s["dls_samples"]:
-        rows.append(("DLS fallback used", f"{s['dls_samples']} samples"))
-    print(_table(rows))
+    from .report import ik_summary_rows
+
+    print(_table(ik_summary_rows(result)))
 
 
 def cmd_ik(args) -> int:
-    from .ik import INTEGRATORS, initial_configuration, solve
+    from .ik import run_spec
     from .io import save_npz
 
     robot = _robot(args)
     spec = _task_spec(args)
-    integrator = args.integrator or spec.ik.get("integrator", "thesis")
-    if integrator not in INTEGRATORS:
-        raise RobosculptError("unknown integrator", field="integrator", value=integrator, expected=" or ".join(INTEGRATORS))
-    gains = _gains(args, spec)
-    task = spec.sample()
-    guess = args.q0 if args.q0 is not None else spec.ik.get("initial_guess")
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise RobosculptError("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
-    init = initial_configuration(robot, task, guess, starts=args.starts)
-    bar, progress = _progress(args, task.n, f"IK {spec.name}")
-    result = solve(
+    bar, progress = _progress(args, spec.samples, f"IK {spec.name}")
+    run = run_spec(
         robot,
-        task,
-        init.q,
-        gains,
-        integrator=integrator,
-        on_failure="return",
+        spec,
+        integrator=args.integrator,
+        gains=_gains(args, spec),
+        guess=args.q0,
+        starts=args.starts,
         fallback="dls" if args.dls else None,
         progress=progress,
     )
     if bar is not None:
         bar.close()
+    init, result = run.initial, run.result
     arrays = result.arrays()
     arrays["q0"] = init.q
     if args.check_collisions:
@@ -292,7 +272,7 @@ def register(fn):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import cli_more  # noqa: F401  (registers the manipulability / view / plot / report commands)
+    from . import cli_more, cli_view  # noqa: F401  (register the manipulability, plot, view and report commands)
 
     parser = build_parser()
     args = parser.parse_args(argv)

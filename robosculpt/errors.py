@@ -89,3 +89,7 @@ class DivergenceError(RobosculptError):
 
 class CollisionError(RobosculptError):
     """A configuration violates a collision margin."""
+
+
+class ViewerError(RobosculptError):
+    """The meshcat server or the headless browser could not be started or stopped."""

@@ -52,6 +52,8 @@ __all__ = [
     "solve_accurate",
     "SIGMA_THRESHOLD",
     "INTEGRATORS",
+    "run_spec",
+    "SpecRun",
 ]
 
 #: sigma_min(J_aug) below this stops the integrator (or switches to DLS). J_aug
@@ -780,3 +782,39 @@ def gains_from_task(spec: TaskSpec) -> Gains:
 def with_rate(spec: TaskSpec, rate: float) -> TaskSpec:
     """The same task sampled at another rate (Hz)."""
     return replace(spec, rate=finite_number(rate, "rate", positive=True))
+
+
+@dataclass(frozen=True)
+class SpecRun:
+    """What :func:`run_spec` did: the initial configuration and the IK result."""
+
+    initial: InitialConfiguration
+    result: IKResult
+
+
+def run_spec(
+    robot: Robot,
+    spec: TaskSpec,
+    *,
+    integrator: str | None = None,
+    gains: Gains | None = None,
+    guess=None,
+    starts: int = 1,
+    fallback: str | None = None,
+    progress=None,
+) -> SpecRun:
+    """A task file end to end: sample, initial configuration (section 5.3), then :func:`solve`.
+
+    Settings left as None come from the task's ``[ik]`` table (``integrator``,
+    the three gains, ``initial_guess``), else the defaults (thesis integrator, K = 1,
+    q_mid). A run that stops early is returned (``result.failure``), not raised.
+    """
+    integrator = integrator or spec.ik.get("integrator", "thesis")
+    if integrator not in INTEGRATORS:
+        raise InvalidInput("unknown integrator", field="integrator", value=integrator, expected=" or ".join(INTEGRATORS))
+    gains = gains if gains is not None else gains_from_task(spec)
+    task = spec.sample()
+    guess = guess if guess is not None else spec.ik.get("initial_guess")
+    init = initial_configuration(robot, task, guess, starts=starts)
+    result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)
+    return SpecRun(init, result)

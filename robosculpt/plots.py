@@ -8,6 +8,7 @@ Each function takes the arrays of a result file (``robosculpt task`` / ``ik`` /
 * :func:`joints` — figures 5.1-5.2: joint displacements, velocities, accelerations;
 * :func:`errors` — figures 5.3-5.6: position and orientation error norms (log scale);
 * :func:`singular_values` — figure 6.7: singular values of J_aug and mu1 along the run;
+* :func:`collision_distances` — beyond the thesis: minimum arm-head / self distances and the margin;
 * :func:`point_cloud` — figures 6.1-6.2, 6.5: sampled tool positions coloured by mu1;
 * :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1.
 """
@@ -21,7 +22,17 @@ import numpy as np
 
 from .errors import InvalidInput
 
-__all__ = ["desired_task", "joints", "errors", "singular_values", "point_cloud", "grid_section", "save", "plot_run"]
+__all__ = [
+    "desired_task",
+    "joints",
+    "errors",
+    "singular_values",
+    "collision_distances",
+    "point_cloud",
+    "grid_section",
+    "save",
+    "plot_run",
+]
 
 
 def _plt():
@@ -130,6 +141,28 @@ def singular_values(data: dict):
     return fig
 
 
+def collision_distances(data: dict):
+    """Minimum arm-head, arm-table and self distances (mm) along the run vs time (s), with the margin."""
+    _need(data, "collision_t", "collision_margin")
+    plt = _plt()
+    t = data["collision_t"]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    labels = {"arm_head": "arm - head", "arm_table": "arm - table", "self": "self (non-adjacent links)"}
+    for group, label in labels.items():
+        d = data.get(f"min_distance_{group}")
+        if d is not None and np.isfinite(d).any():
+            ax.plot(t, 1e3 * d, label=label)
+    ax.axhline(1e3 * float(data["collision_margin"]), color="red", ls="--", lw=1, label="safety margin")
+    ax.axhline(0.0, color="black", lw=0.8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("minimum distance (mm)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title(_title(data, "collision distances (negative: penetration)"))
+    fig.tight_layout()
+    return fig
+
+
 def point_cloud(data: dict, max_points: int = 50000):
     """Figures 6.1-6.2, 6.5: sampled tool positions (m) coloured by mu1 (3-D, side view)."""
     _need(data, "position", "mu1")
@@ -189,7 +222,13 @@ def save(fig, folder: str | os.PathLike, stem: str) -> list[Path]:
     return out
 
 
-RUN_FIGURES = (("desired_task", desired_task), ("joints", joints), ("errors", errors), ("singular_values", singular_values))
+RUN_FIGURES = (
+    ("desired_task", desired_task),
+    ("joints", joints),
+    ("errors", errors),
+    ("singular_values", singular_values),
+    ("collision_distances", collision_distances),
+)
 MAP_FIGURES = (("point_cloud", point_cloud), ("grid_section", grid_section))
 
 

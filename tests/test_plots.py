@@ -64,3 +64,26 @@ def test_cli_plot(run_file, tmp_path, capsys):
     np.savez(bad, foo=np.zeros(3))
     assert main(["plot", str(bad), "-o", str(tmp_path / "f2")]) == 2
     assert "nothing to plot" in capsys.readouterr().err
+
+
+def test_collision_distances_figure(tmp_path):
+    t = np.linspace(0.0, 10.0, 50)
+    data = {
+        "task_name": np.array("demo"),
+        "collision_t": t,
+        "min_distance_arm_head": 0.004 + 0.002 * np.sin(t),
+        "min_distance_arm_table": np.full(50, np.inf),
+        "min_distance_self": np.full(50, 0.043),
+        "collision_margin": np.array(0.005),
+    }
+    fig = plots.collision_distances(data)
+    assert {"time (s)", "minimum distance (mm)"} <= _labels(fig)
+    ax = fig.axes[0]
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    assert "arm - head" in labels and "self (non-adjacent links)" in labels and "arm - table" not in labels
+    margin = next(ln for ln in ax.get_lines() if ln.get_label() == "safety margin")
+    assert np.allclose(margin.get_ydata(), 5.0)  # mm
+    head = next(ln for ln in ax.get_lines() if ln.get_label() == "arm - head")
+    assert np.allclose(head.get_ydata(), 1e3 * data["min_distance_arm_head"])
+    png, _ = plots.save(fig, tmp_path, "coll")
+    assert png.stat().st_size > 10000
