@@ -132,8 +132,8 @@ def cmd_report(args) -> int:
     )
     if bar is not None:
         bar.close()
-    rows = [("report", str(report.index)), ("files", str(len(report.files) + 1)), ("time", f"{report.seconds:.1f} s")]
-    print(_table(rows))
+    print(_table(report.rows))
+    print(f"wrote {report.index} and {len(report.files)} files beside it in {report.seconds:.1f} s")
     if report.collisions is not None:
         for g, first in report.collisions.first_violation.items():
             if first is not None:

@@ -96,6 +96,7 @@ class Report:
     folder: Path
     index: Path
     files: tuple[Path, ...]
+    rows: tuple[tuple[str, str], ...]
     result: object
     collisions: object | None
     seconds: float
@@ -243,4 +244,4 @@ def write_report(
     title = f"robosculpt report: {spec.name}"
     _write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
-    return Report(folder, folder / "index.html", written, result, report, time.perf_counter() - start)
+    return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start)

@@ -408,3 +408,35 @@ def test_no_progress_bar_when_not_a_terminal(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""  # stderr is a pipe: no bar
     assert "wrote" in proc.stdout
+
+
+def _stderr_on_a_terminal(args, tmp_path) -> str:
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a 0x0 terminal gets an empty bar
+    proc = subprocess.Popen([sys.executable, "-m", "robosculpt", *args], stdout=subprocess.DEVNULL, stderr=follower)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            data = os.read(leader, 4096)
+        except OSError:  # EIO once the child has closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=300)
+    os.close(leader)
+    assert proc.returncode == 0
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bar_on_a_terminal_and_quiet_flag(tmp_path):
+    out = str(tmp_path / "r.npz")
+    shown = _stderr_on_a_terminal(["ik", "task2", "-o", out], tmp_path)
+    assert "IK task2" in shown and "step" in shown
+    assert _stderr_on_a_terminal(["ik", "task2", "-o", out, "--quiet"], tmp_path) == ""
