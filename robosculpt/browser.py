@@ -54,11 +54,12 @@ def find_chromium() -> str | None:
 
 @dataclass(frozen=True)
 class Screenshot:
-    """A finished screenshot: the PNG, the browser's process id, and the wall time (s)."""
+    """A finished screenshot: the PNG, the browser's process id, the wall time (s), every attempt's pid."""
 
     path: Path
     pid: int
     seconds: float
+    pids: tuple[int, ...] = ()
 
 
 def session_processes(sid: int) -> list[int]:
@@ -90,6 +91,12 @@ def _kill_session(proc: subprocess.Popen) -> None:
         time.sleep(0.05)
 
 
+def _last_message(log: Path) -> str:
+    noise = ("GL Driver Message", "dbus", "Fontconfig")
+    lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip() and not any(n in ln for n in noise)]
+    return lines[-1] if lines else "no output"
+
+
 def screenshot(
     url: str | os.PathLike,
     output: str | os.PathLike,
@@ -97,7 +104,8 @@ def screenshot(
     width: int = 1000,
     height: int = 750,
     wait_ms: int = 2500,
-    timeout: float = 90.0,
+    timeout: float = 45.0,
+    attempts: int = 3,
     chromium: str | None = None,
 ) -> Screenshot:
     """Load ``url`` (a URL, or a path to an HTML file) in headless Chromium and save a PNG.
@@ -107,7 +115,10 @@ def screenshot(
         output: PNG file to write.
         width, height: window size (px).
         wait_ms: virtual time the page runs before the shot (ms), for WebGL and scripts.
-        timeout: wall-clock limit (s); the browser is killed past it.
+        timeout: wall-clock limit (s) of one attempt; the browser is killed past it.
+        attempts: tries before giving up. Headless Chromium's virtual clock now and then
+            never reaches the budget (seen here about once in ten runs of an animated
+            page); a fresh browser then succeeds.
         chromium: executable; default :func:`find_chromium`.
 
     Raises:
@@ -119,6 +130,7 @@ def screenshot(
     width, height = positive_int(width, "width"), positive_int(height, "height")
     wait_ms = positive_int(wait_ms, "wait_ms")
     timeout = finite_number(timeout, "timeout", positive=True)
+    attempts = positive_int(attempts, "attempts")
     target = str(url)
     if "://" not in target:
         page = Path(target)
@@ -129,6 +141,26 @@ def screenshot(
     if not output.parent.is_dir():
         raise InvalidInput("output folder does not exist", field="output", value=str(output.parent))
     start = time.perf_counter()
+    pids = []
+    for attempt in range(1, attempts + 1):
+        try:
+            _one_shot(exe, target, output, width, height, wait_ms, timeout, pids)
+            break
+        except _Hung as hung:
+            if attempt == attempts:
+                raise ViewerError(
+                    f"Chromium did not finish within {timeout:g} s in {attempts} attempt(s); last message: {hung}",
+                    field="chromium",
+                    value=target,
+                ) from None
+    return Screenshot(output, pids[-1], time.perf_counter() - start, tuple(pids))
+
+
+class _Hung(Exception):
+    """One attempt timed out (message: Chromium's last line)."""
+
+
+def _one_shot(exe, target, output: Path, width, height, wait_ms, timeout, pids: list) -> None:
     with tempfile.TemporaryDirectory(prefix="robosculpt-chromium-") as profile:
         shot = Path(profile) / "shot.png"
         cmd = [
@@ -143,19 +175,16 @@ def screenshot(
         log = Path(profile) / "log.txt"
         with open(log, "wb") as err:
             proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=err, stderr=err, start_new_session=True)
+            pids.append(proc.pid)
             try:
                 proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 _kill_session(proc)
-                raise ViewerError(f"Chromium did not finish within {timeout:g} s", field="chromium", value=target) from None
+                raise _Hung(_last_message(log)) from None
             finally:
                 _kill_session(proc)
         if proc.returncode != 0 or not shot.is_file():
-            lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
-            raise ViewerError(
-                f"Chromium failed (exit {proc.returncode}): {lines[-1] if lines else 'no output'}", field="chromium"
-            )
+            raise ViewerError(f"Chromium failed (exit {proc.returncode}): {_last_message(log)}", field="chromium")
         tmp = output.with_name(f".{output.name}.tmp")
         shutil.copyfile(shot, tmp)
         os.replace(tmp, output)
-    return Screenshot(output, proc.pid, time.perf_counter() - start)

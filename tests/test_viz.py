@@ -290,9 +290,9 @@ def window_page(robot, task1_run, tmp_path_factory):
 @needs_chromium
 def test_browser_shows_arm_cone_and_replays_the_collision(window_page, tmp_path):
     early = screenshot(window_page, tmp_path / "early.png", wait_ms=200)
-    late = screenshot(window_page, tmp_path / "late.png", wait_ms=3000)
-    for shot in (early, late):
-        assert _gone(shot.pid) and not session_processes(shot.pid)
+    late = screenshot(window_page, tmp_path / "late.png", wait_ms=2500)  # t = 9.0 s, before the 3 s clip ends
+    for pid in early.pids + late.pids:
+        assert _gone(pid) and not session_processes(pid)
     c0, c1 = _colours(early.path), _colours(late.path)
     assert c0["orange"] > 600 and c0["blue"] > 3000, c0
     assert c0["red"] < 200, c0  # only the legend's swatch: nothing is within the margin at t = 6.5 s
@@ -335,7 +335,7 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
     assert proc.returncode == 0, err
     assert "meshcat server stopped" in out
     assert _gone(server_pid) and not session_processes(server_pid)
-    assert _gone(shot.pid) and not session_processes(shot.pid)
+    assert all(_gone(pid) and not session_processes(pid) for pid in shot.pids)
 
 
 # ------------------------------------------------------------------------- CLI and report
@@ -440,3 +440,30 @@ def test_progress_bar_on_a_terminal_and_quiet_flag(tmp_path):
     shown = _stderr_on_a_terminal(["ik", "task2", "-o", out], tmp_path)
     assert "IK task2" in shown and "step" in shown
     assert _stderr_on_a_terminal(["ik", "task2", "-o", out, "--quiet"], tmp_path) == ""
+
+
+def test_screenshot_retries_a_hung_browser_and_kills_it(tmp_path):
+    """A stand-in for Chromium's rare virtual-time hang: the first call sleeps, the second writes the PNG."""
+    from PIL import Image
+
+    png = tmp_path / "ok.png"
+    Image.new("RGB", (4, 4), (255, 0, 0)).save(png)
+    fake = tmp_path / "fake-chromium"
+    fake.write_text(
+        "#!/bin/sh\n"
+        f'if [ ! -e "{tmp_path}/tried" ]; then touch "{tmp_path}/tried"; exec sleep 60; fi\n'
+        'for a in "$@"; do case "$a" in --screenshot=*) cp ' + str(png) + ' "${a#--screenshot=}";; esac; done\n'
+    )
+    fake.chmod(0o755)
+    page = tmp_path / "p.html"
+    page.write_text("<html><body>x</body></html>")
+    shot = screenshot(page, tmp_path / "s.png", chromium=str(fake), timeout=2, attempts=2)
+    assert len(shot.pids) == 2 and (tmp_path / "s.png").read_bytes() == png.read_bytes()
+    assert all(_gone(pid) for pid in shot.pids)  # the hung one was killed
+    (tmp_path / "tried").unlink()
+    from robosculpt.errors import ViewerError
+
+    with pytest.raises(ViewerError, match="did not finish within 2 s in 1 attempt"):
+        screenshot(page, tmp_path / "s2.png", chromium=str(fake), timeout=2, attempts=1)
+    with pytest.raises(InvalidInput, match="no such page"):
+        screenshot(tmp_path / "missing.html", tmp_path / "s3.png", chromium=str(fake))
