@@ -104,7 +104,7 @@ def screenshot(
     width: int = 1000,
     height: int = 750,
     wait_ms: int = 2500,
-    timeout: float = 45.0,
+    timeout: float = 30.0,
     attempts: int = 3,
     chromium: str | None = None,
 ) -> Screenshot:

@@ -65,6 +65,7 @@ __all__ = [
     "SceneExport",
     "export_html",
     "serve",
+    "play",
     "decimate",
     "read_static_html",
     "PATHS",
@@ -142,7 +143,13 @@ class RunView:
     info: tuple = ()
 
     def __post_init__(self) -> None:
-        n = self.t.shape[0] if np.ndim(self.t) == 1 else -1
+        for name in ("t", "q", "p_desired", "R_desired"):
+            try:
+                object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+            except (TypeError, ValueError) as exc:
+                raise InvalidInput(f"not a numeric array: {exc}", field=name) from None
+        object.__setattr__(self, "patient", dict(self.patient or {}))
+        n = self.t.shape[0] if self.t.ndim == 1 else -1
         checks = (
             ("t", self.t, (n,)),
             ("q", self.q, (n, 7)),
@@ -156,6 +163,9 @@ class RunView:
             if not np.all(np.isfinite(arr)):
                 bad = int(np.flatnonzero(~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1))[0])
                 raise InvalidInput("array holds NaN or inf", field=name, value=f"sample {bad}", expected="finite values")
+        if n > 1 and not np.all(np.diff(self.t) > 0):
+            k = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
+            raise InvalidInput("times must increase", field="t", value=f"t[{k + 1}] = {self.t[k + 1]:g} after {self.t[k]:g}")
         if not (self.q.shape[0] == self.p_desired.shape[0] == self.R_desired.shape[0] == n):
             raise InvalidInput(
                 "q, p and R must have one row per time",
@@ -303,6 +313,7 @@ class MeshcatServer:
         errlog = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(
             [sys.executable, "-u", "-m", "robosculpt._meshcat_server"],
+            bufsize=0,  # unbuffered: select() on the pipe then sees every line not yet read
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=errlog,
@@ -749,6 +760,13 @@ def export_html(robot: Robot, run: RunView, path: str | os.PathLike, options: Sc
     return SceneExport(
         path, len(page.encode()), len(scene.frames), len(scene.path_samples), duration, time.perf_counter() - start
     )
+
+
+def play(visualizer, robot: Robot, run: RunView, options: SceneOptions | None = None, speed: float | None = None) -> Scene:
+    """Draw the scene in a live viewer and replay ``run`` in it (``speed`` run seconds per second); returns the scene."""
+    scene = Scene(visualizer, robot, run, options)
+    scene.play(speed)
+    return scene
 
 
 def serve(

@@ -19,7 +19,17 @@ from robosculpt.browser import find_chromium, screenshot, session_processes
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.ik import run_spec
-from robosculpt.viz import PATHS, MeshcatServer, RunView, Scene, SceneOptions, decimate, export_html, read_static_html
+from robosculpt.viz import (
+    PATHS,
+    MeshcatServer,
+    RunView,
+    Scene,
+    SceneOptions,
+    decimate,
+    export_html,
+    play,
+    read_static_html,
+)
 
 needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed (apt-get install -y chromium)")
 
@@ -75,6 +85,10 @@ def test_run_view_validates_shapes(task1_run):
     q[7, 2] = np.nan
     with pytest.raises(InvalidInput, match="sample 7"):
         RunView(view.name, view.t, q, view.p_desired, view.R_desired, view.cone)
+    t = view.t.copy()
+    t[5] = t[4]
+    with pytest.raises(InvalidInput, match="times must increase"):
+        RunView(view.name, t, view.q, view.p_desired, view.R_desired, view.cone)
     window = view.between(10.0, 11.0)
     assert window.t[0] >= 10.0 and window.t[-1] <= 11.0 and window.n == 801
     with pytest.raises(InvalidInput, match="no samples"):
@@ -237,9 +251,9 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
         assert _listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on :: or 0.0.0.0
         assert server.zmq_url.startswith("tcp://127.0.0.1:")
         view = RunView.from_result(task1_run).between(0.0, 1.0)
-        scene = Scene(server.visualizer(), robot, view, SceneOptions(fps=20))
-        wall = scene.play(speed=10.0)  # 21 frames at 200 frames/s
-        assert 0.09 < wall < 5.0
+        start = time.perf_counter()
+        scene = play(server.visualizer(), robot, view, SceneOptions(fps=20), speed=10.0)  # 21 frames at 200 frames/s
+        assert 0.09 < time.perf_counter() - start < 10.0
         state = read_static_html(server.visualizer().static_html())
         last = scene.poses(view.q[-1])
         for path in (PATHS["tool"], f"{PATHS['visuals']}/link3_0"):
