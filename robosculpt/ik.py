@@ -180,19 +180,7 @@ class IKResult:
         out["task_t"] = self.task.t
         out["gains"] = np.concatenate([self.gains.position, self.gains.orientation, [self.gains.prismatic]])
         out["integrator"] = np.array(self.integrator)
-        out["task_name"] = np.array(self.task.spec.name)
-        out["step_time"] = np.array(self.step_time)
-        out["cone_origin"] = self.task.cone.origin
-        out["cone_rotation"] = self.task.cone.rotation
-        out["cone_dims"] = np.array(
-            [
-                self.task.cone.section_radius,
-                self.task.cone.opening_radius,
-                self.task.cone.section_depth,
-                self.task.cone.clearance_margin,
-                self.task.cone.height,
-            ]
-        )
+        out["step_time"] = np.array(self.step_time)  # task_name and the cone_* arrays come with the task's
         if self.failure is not None:
             out["failure_kind"] = np.array(self.failure.kind)
             out["failure_index"] = np.array(self.failure.index)

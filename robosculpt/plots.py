@@ -4,13 +4,15 @@ Each function takes the arrays of a result file (``robosculpt task`` / ``ik`` /
 ``manipulability`` output, as a dict) and returns a ``matplotlib.figure.Figure``;
 :func:`save` writes it as PNG and PDF atomically.
 
+* :func:`task_views` — figures 4.19-4.20: desired path and tool axes on the section, three views;
 * :func:`desired_task` — figures 4.21-4.22: desired position, theta/phi/alpha, q7_d vs time;
 * :func:`joints` — figures 5.1-5.2: joint displacements, velocities, accelerations;
 * :func:`errors` — figures 5.3-5.6: position and orientation error norms (log scale);
 * :func:`singular_values` — figure 6.7: singular values of J_aug and mu1 along the run;
 * :func:`collision_distances` — beyond the thesis: minimum arm-head / self distances and the margin;
 * :func:`point_cloud` — figures 6.1-6.2, 6.5: sampled tool positions coloured by mu1;
-* :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1.
+* :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1;
+* :func:`placement_comparison` — figure 6.7: mu1 and |qdot| at each placement (``robosculpt placement -o``).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from .errors import InvalidInput
 
 __all__ = [
+    "task_views",
     "desired_task",
     "joints",
     "errors",
@@ -30,6 +33,7 @@ __all__ = [
     "collision_distances",
     "point_cloud",
     "grid_section",
+    "placement_comparison",
     "save",
     "plot_run",
 ]
@@ -74,6 +78,59 @@ def desired_task(data: dict):
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
     fig.suptitle(_title(data, "desired task trajectories"))
+    fig.tight_layout()
+    return fig
+
+
+def _section_frame(data: dict):
+    from .cavity import Cone
+
+    _need(data, "cone_origin", "cone_rotation", "cone_dims")
+    r_s, r_b, h_s, c_cl, h_c = (float(v) for v in data["cone_dims"])
+    return Cone(data["cone_origin"], data["cone_rotation"], r_s, r_b, h_s, c_cl, h_c)
+
+
+def task_views(data: dict, axes: int = 40, axis_length: float | None = None):
+    """Figures 4.19-4.20: desired tool-tip path and tool axes in the section frame, three views.
+
+    (a) front: x_s-y_s, looking into the cavity along -z_s; (b) side: y_s-z_s; (c) top:
+    x_s-z_s. Coordinates p_s = R_s^T (p - o_s) in mm; the cone's outline (r_s at the
+    section, r_b at the opening, down to depth h_c) and ``axes`` desired tool-axis
+    segments of length L (default h_c) from the tip back along z_tool.
+    """
+    _need(data, "p", "R")
+    cone = _section_frame(data)
+    plt = _plt()
+    p = cone.to_section(data["p"]) * 1e3
+    n = p.shape[0]
+    pick = np.unique(np.linspace(0, n - 1, axes).round().astype(int))
+    z_tool = data["R"][pick][:, :, 2] @ cone.rotation  # tool axes in section coordinates
+    tails = p[pick] - (axis_length or cone.height) * 1e3 * z_tool
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.6))
+    ring = np.linspace(0, 2 * np.pi, 200)
+    r_s, r_b, h_s, h_c = (1e3 * v for v in (cone.section_radius, cone.opening_radius, cone.section_depth, cone.height))
+    bottom = 1e3 * float(cone.radius_at_depth(cone.height))
+    views = (("x_s", 0, "y_s", 1, "(a) front"), ("y_s", 1, "z_s", 2, "(b) side"), ("x_s", 0, "z_s", 2, "(c) top"))
+    for a, (hname, h, vname, v, title) in zip(ax, views, strict=True):
+        for k in range(len(pick)):
+            a.plot([tails[k, h], p[pick[k], h]], [tails[k, v], p[pick[k], v]], color="0.6", lw=0.7)
+        a.plot(p[:, h], p[:, v], color="C0", lw=1.0, label="desired tip path")
+        if v == 1:
+            for r, label in ((r_s, "section r_s"), (r_b, "opening r_b")):
+                a.plot(r * np.cos(ring), r * np.sin(ring), "--", lw=0.8, label=label)
+        else:
+            outline = np.array([[-r_b, h_s], [-r_s, 0.0], [-bottom, h_s - h_c], [bottom, h_s - h_c], [r_s, 0.0], [r_b, h_s]])
+            a.plot(outline[:, 0], outline[:, 1], "--", color="C1", lw=0.8, label="cone wall")
+            a.axhline(0.0, color="C2", lw=0.8, label="section plane")
+        a.set_xlabel(f"{hname} (mm)")
+        a.set_ylabel(f"{vname} (mm)")
+        a.set_title(title)
+        a.set_aspect("equal", adjustable="datalim")
+        a.grid(alpha=0.3)
+    ax[0].plot([], [], color="0.6", lw=0.7, label="desired tool axes")
+    ax[0].legend(loc="upper right", fontsize=7)
+    ax[1].legend(loc="upper right", fontsize=7)
+    fig.suptitle(_title(data, "desired path and tool axes on the cone section"))
     fig.tight_layout()
     return fig
 
@@ -163,6 +220,31 @@ def collision_distances(data: dict):
     return fig
 
 
+def placement_comparison(data: dict):
+    """Figure 6.7: mu1 (top) and |qdot| (bottom) along the task at each placement (``robosculpt placement -o``)."""
+    _need(data, "labels")
+    plt = _plt()
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    drawn = 0
+    for i, label in enumerate(np.atleast_1d(data["labels"])):
+        if f"t_{i}" not in data:
+            continue  # a rejected placement has no run
+        ax[0].plot(data[f"t_{i}"], data[f"mu1_{i}"], label=str(label))
+        ax[1].plot(data[f"t_{i}"], data[f"qdot_norm_{i}"], label=str(label))
+        drawn += 1
+    if not drawn:
+        raise InvalidInput("every placement was rejected: nothing to plot", field="file")
+    ax[0].set_ylabel("manipulability μ1")
+    ax[1].set_ylabel("joint velocity norm |qdot|")
+    ax[1].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle("manipulability and joint effort at each placement")
+    fig.tight_layout()
+    return fig
+
+
 def point_cloud(data: dict, max_points: int = 50000):
     """Figures 6.1-6.2, 6.5: sampled tool positions (m) coloured by mu1 (3-D, side view)."""
     _need(data, "position", "mu1")
@@ -223,13 +305,18 @@ def save(fig, folder: str | os.PathLike, stem: str) -> list[Path]:
 
 
 RUN_FIGURES = (
+    ("task_views", task_views),
     ("desired_task", desired_task),
     ("joints", joints),
     ("errors", errors),
     ("singular_values", singular_values),
     ("collision_distances", collision_distances),
 )
-MAP_FIGURES = (("point_cloud", point_cloud), ("grid_section", grid_section))
+MAP_FIGURES = (
+    ("point_cloud", point_cloud),
+    ("grid_section", grid_section),
+    ("placement_comparison", placement_comparison),
+)
 
 
 def plot_run(data: dict, folder: str | os.PathLike) -> list[Path]:

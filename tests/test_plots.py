@@ -3,6 +3,7 @@ import pytest
 
 from robosculpt import plots
 from robosculpt.cli import main
+from robosculpt.errors import InvalidInput
 from robosculpt.io import load_npz
 
 
@@ -87,3 +88,43 @@ def test_collision_distances_figure(tmp_path):
     assert np.allclose(head.get_ydata(), 1e3 * data["min_distance_arm_head"])
     png, _ = plots.save(fig, tmp_path, "coll")
     assert png.stat().st_size > 10000
+
+
+def test_task_views_in_the_section_frame(tmp_path):
+    """Figures 4.19-4.20 from a task file: the path lies on the section (z_s = 0) inside r_s."""
+    out = tmp_path / "t.npz"
+    assert main(["task", "task1", "-o", str(out)]) == 0
+    data = load_npz(out)
+    fig = plots.task_views(data)
+    front, side, top = fig.axes[:3]
+    assert (front.get_xlabel(), front.get_ylabel()) == ("x_s (mm)", "y_s (mm)")
+    assert (side.get_xlabel(), side.get_ylabel()) == ("y_s (mm)", "z_s (mm)")
+    assert (top.get_xlabel(), top.get_ylabel()) == ("x_s (mm)", "z_s (mm)")
+    path = next(ln for ln in front.get_lines() if ln.get_label() == "desired tip path")
+    x, y = path.get_xdata(), path.get_ydata()
+    assert np.hypot(x, y).max() == pytest.approx(20.0, abs=1e-9)  # r_s = 20 mm
+    side_path = next(ln for ln in side.get_lines() if ln.get_label() == "desired tip path")
+    assert np.abs(side_path.get_ydata()).max() < 1e-9  # z_s = 0: the tip stays on the section
+    axes = [ln for ln in front.get_lines() if ln.get_label().startswith("_") and len(ln.get_xdata()) == 2]
+    assert len(axes) == 40
+    assert main(["plot", str(out), "-o", str(tmp_path / "figs")]) == 0
+    assert (tmp_path / "figs" / "task_views.png").stat().st_size > 10000
+
+
+def test_placement_comparison_skips_rejected_placements(tmp_path):
+    t = np.linspace(0, 1, 11)
+    data = {
+        "labels": np.array(["Test 1", "Test 2", "far away"]),
+        "t_0": t,
+        "mu1_0": np.full(11, 7.6e-4),
+        "qdot_norm_0": np.full(11, 0.12),
+        "t_1": t,
+        "mu1_1": np.full(11, 4.6e-4),
+        "qdot_norm_1": np.full(11, 0.18),
+    }
+    fig = plots.placement_comparison(data)
+    assert {"manipulability μ1", "joint velocity norm |qdot|", "time (s)"} <= _labels(fig)
+    assert [ln.get_label() for ln in fig.axes[0].get_lines()] == ["Test 1", "Test 2"]
+    assert np.allclose(fig.axes[1].get_lines()[1].get_ydata(), 0.18)
+    with pytest.raises(InvalidInput, match="every placement was rejected"):
+        plots.placement_comparison({"labels": np.array(["far away"])})

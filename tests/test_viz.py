@@ -397,7 +397,7 @@ def test_report_writes_every_file_it_lists(tmp_path, capsys):
     assert refs, index
     for ref in refs:
         assert (out / ref).is_file() and (out / ref).stat().st_size > 0, ref
-    for stem in ("desired_task", "joints", "errors", "singular_values", "collision_distances"):
+    for stem in ("task_views", "desired_task", "joints", "errors", "singular_values", "collision_distances"):
         assert f"figures/{stem}.png" in refs and f"figures/{stem}.pdf" in refs
     assert {"scene.html", "run.npz", "summary.json"} <= refs
     assert "max position error" in index and "5.726e-06 m" in index
