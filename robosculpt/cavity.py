@@ -63,6 +63,23 @@ class Cone:
                 expected=f">= section_depth = {self.section_depth}",
             )
 
+    # --------------------------------------------------------- result files
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``cone_origin``, ``cone_rotation`` and ``cone_dims`` = (r_s, r_b, hbar_s, c_cl, h_c) of result files."""
+        dims = [self.section_radius, self.opening_radius, self.section_depth, self.clearance_margin, self.height]
+        return {"cone_origin": self.origin, "cone_rotation": self.rotation, "cone_dims": np.array(dims)}
+
+    @classmethod
+    def from_arrays(cls, data: dict, source: str = "file") -> Cone:
+        """The cone saved by :meth:`arrays` in a task, IK or report file."""
+        missing = [k for k in ("cone_origin", "cone_rotation", "cone_dims") if k not in data]
+        if missing:
+            raise InvalidInput("the file does not describe the cavity", field=source, value=missing)
+        dims = np.asarray(data["cone_dims"], dtype=float).ravel()
+        if dims.shape != (5,):
+            raise InvalidInput("cone_dims needs 5 values", field=f"{source}: cone_dims", value=dims.shape, expected="(5,)")
+        return cls(data["cone_origin"], data["cone_rotation"], *(float(v) for v in dims))
+
     # --------------------------------------------------------- derived
     @property
     def x_axis(self) -> np.ndarray:

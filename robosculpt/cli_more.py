@@ -109,8 +109,7 @@ def cmd_collisions(args) -> int:
     from .io import load_npz
 
     data = load_npz(args.file, ("t", "q", "cone_origin", "cone_rotation", "cone_dims"))
-    r_s, r_b, h_s, c_cl, h_c = data["cone_dims"]
-    cone = Cone(data["cone_origin"], data["cone_rotation"], r_s, r_b, h_s, c_cl, h_c)
+    cone = Cone.from_arrays(data, args.file)
     patient = {"margin": args.margin} if args.margin is not None else {}
     if args.table:
         patient["table"] = True

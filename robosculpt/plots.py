@@ -86,8 +86,7 @@ def _section_frame(data: dict):
     from .cavity import Cone
 
     _need(data, "cone_origin", "cone_rotation", "cone_dims")
-    r_s, r_b, h_s, c_cl, h_c = (float(v) for v in data["cone_dims"])
-    return Cone(data["cone_origin"], data["cone_rotation"], r_s, r_b, h_s, c_cl, h_c)
+    return Cone.from_arrays(data)
 
 
 def task_views(data: dict, axes: int = 40, axis_length: float | None = None):

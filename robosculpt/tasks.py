@@ -170,14 +170,8 @@ class Task:
             "alpha",
         )
         out = {k: getattr(self, k) for k in names}
-        cone = self.cone
         out["task_name"] = np.array(self.spec.name)
-        out["cone_origin"] = cone.origin
-        out["cone_rotation"] = cone.rotation
-        #: r_s, r_b, hbar_s, c_cl, h_c (m), the order robosculpt.viz and robosculpt collisions read back
-        out["cone_dims"] = np.array(
-            [cone.section_radius, cone.opening_radius, cone.section_depth, cone.clearance_margin, cone.height]
-        )
+        out.update(self.cone.arrays())
         return out
 
     def summary(self) -> dict[str, float]:

@@ -226,8 +226,7 @@ class RunView:
             raise InvalidInput(
                 "not an IK result: the file lacks arrays", field=source, value=missing, expected="a RUN.npz of robosculpt ik"
             )
-        r_s, r_b, h_s, c_cl, h_c = (float(v) for v in data["cone_dims"])
-        cone = Cone(data["cone_origin"], data["cone_rotation"], r_s, r_b, h_s, c_cl, h_c)
+        cone = Cone.from_arrays(data, source)
         n = data["t"].shape[0]
         patient = {"margin": float(data["collision_margin"])} if "collision_margin" in data else {}
         info = [("samples", str(n))]

@@ -243,3 +243,24 @@ def test_spiral_and_raster_tasks_sample():
 def test_cone_direct_validation():
     with pytest.raises(InvalidInput, match="cone.height"):
         Cone(np.zeros(3), np.eye(3), height=0.01)
+
+
+def test_cone_round_trips_through_result_arrays(task1_spec, tmp_path):
+    from robosculpt.io import load_npz, save_npz
+
+    cone = task1_spec.cone
+    save_npz(tmp_path / "c.npz", cone.arrays())
+    back = Cone.from_arrays(load_npz(tmp_path / "c.npz"))
+    assert np.array_equal(back.origin, cone.origin) and np.array_equal(back.rotation, cone.rotation)
+    assert (back.section_radius, back.opening_radius, back.section_depth, back.clearance_margin, back.height) == (
+        0.020,
+        0.030,
+        0.020,
+        0.005,
+        0.060,
+    )
+    assert back.sphere_radius == cone.sphere_radius
+    with pytest.raises(InvalidInput, match="does not describe the cavity"):
+        Cone.from_arrays({"cone_origin": cone.origin})
+    with pytest.raises(InvalidInput, match="cone_dims needs 5 values"):
+        Cone.from_arrays({**cone.arrays(), "cone_dims": np.ones(4)})
