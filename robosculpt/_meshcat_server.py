@@ -3,7 +3,9 @@
 meshcat's own ``meshcat-server`` binds its ZeroMQ socket to 127.0.0.1 but its
 web server to every interface (``Application.listen(port)`` with no address).
 This entry point is the same bridge with the web server on the loopback
-interface. It prints ``zmq_url=...`` and ``web_url=...`` on stdout, then sends
+interface, plus one page of robosculpt's: ``/robosculpt/`` shows meshcat's viewer
+full-window with the legend read from the file named by ``--legend`` (written by
+the parent once the scene is built). It prints ``zmq_url=...`` and ``web_url=...`` on stdout, then sends
 its stdout and stderr to /dev/null so that a parent that stops reading can never
 block it. :class:`robosculpt.viz.MeshcatServer` starts and stops it.
 """
@@ -16,9 +18,26 @@ import sys
 LOOPBACK = "127.0.0.1"
 
 
-def _bridge_class():
+_PAGE = """<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>robosculpt (live)</title>
+<style>html, body {{ margin: 0; height: 100%; overflow: hidden; }}
+iframe {{ border: 0; width: 100vw; height: 100vh; }}</style></head>
+<body><iframe src="/static/" title="meshcat"></iframe>{legend}</body></html>
+"""
+
+
+def _bridge_class(legend_file: str | None):
     import tornado.web
     from meshcat.servers import zmqserver
+
+    class LegendPage(tornado.web.RequestHandler):
+        def get(self):
+            legend = ""
+            if legend_file and os.path.exists(legend_file):
+                with open(legend_file, encoding="utf-8") as fh:
+                    legend = fh.read()
+            self.set_header("Cache-Control", "no-store")
+            self.write(_PAGE.format(legend=legend))
 
     class LoopbackApplication(tornado.web.Application):
         def listen(self, port, address="", **kwargs):  # noqa: ARG002 - the address is forced
@@ -30,6 +49,7 @@ def _bridge_class():
             return LoopbackApplication(
                 [
                     (r"/static/(.*)", zmqserver.StaticFileHandlerNoCache, static),
+                    (r"/robosculpt/?", LegendPage),
                     (r"/", zmqserver.WebSocketHandler, {"bridge": self}),
                 ]
             )
@@ -38,7 +58,8 @@ def _bridge_class():
 
 
 def main() -> None:
-    bridge = _bridge_class()(host=LOOPBACK)
+    legend = sys.argv[sys.argv.index("--legend") + 1] if "--legend" in sys.argv else None
+    bridge = _bridge_class(legend)(host=LOOPBACK)
     sys.stdout.write(f"zmq_url={bridge.zmq_url}\nweb_url={bridge.web_url}\n")
     sys.stdout.flush()
     devnull = os.open(os.devnull, os.O_WRONLY)

@@ -92,7 +92,11 @@ def cmd_view(args) -> int:
     if args.open:
 
         def ready(server, scene):
-            print(f"serving {server.web_url} (meshcat server pid {server.pid}, 127.0.0.1 only); Ctrl-C to stop", flush=True)
+            print(
+                f"serving {server.page_url} (meshcat server pid {server.pid}, 127.0.0.1 only; the bare viewer is at "
+                f"{server.web_url}); Ctrl-C to stop",
+                flush=True,
+            )
 
         with _sigterm_as_interrupt():
             try:

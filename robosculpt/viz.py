@@ -293,14 +293,24 @@ class MeshcatServer:
 
     Attributes:
         pid: the server's process id (its own session, so it can be checked and killed as a group).
-        zmq_url, web_url: where it listens (loopback only).
+        zmq_url, web_url: where it listens (loopback only); web_url is meshcat's viewer.
+        page_url: the viewer full-window with the legend of :meth:`set_legend`.
     """
 
     def __init__(self, timeout: float = 20.0) -> None:
         self.timeout = finite_number(timeout, "timeout", positive=True)
         self.proc: subprocess.Popen | None = None
-        self.zmq_url = self.web_url = ""
+        self.zmq_url = self.web_url = self.page_url = ""
         self._visualizer = None
+        self._legend: str | None = None
+
+    def set_legend(self, html_fragment: str) -> None:
+        """HTML shown over the viewer at :attr:`page_url` (e.g. ``Scene.legend_html()`` in a div)."""
+        from .dh import atomic_write_text
+
+        if self._legend is None:
+            raise ViewerError("the meshcat server is not running", field="server")
+        atomic_write_text(self._legend, html_fragment)
 
     @property
     def pid(self) -> int:
@@ -310,8 +320,10 @@ class MeshcatServer:
 
     def start(self) -> MeshcatServer:
         errlog = tempfile.TemporaryFile()
+        fd, self._legend = tempfile.mkstemp(prefix="robosculpt-legend-", suffix=".html")
+        os.close(fd)
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "robosculpt._meshcat_server"],
+            [sys.executable, "-u", "-m", "robosculpt._meshcat_server", "--legend", self._legend],
             bufsize=0,  # unbuffered: select() on the pipe then sees every line not yet read
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
@@ -322,6 +334,7 @@ class MeshcatServer:
         try:
             self.zmq_url = self._read_line("zmq_url=")
             self.web_url = self._read_line("web_url=")
+            self.page_url = self.web_url.replace("/static/", "/robosculpt/")
         except BaseException:
             errlog.seek(0)
             tail = errlog.read().decode(errors="replace").strip().splitlines()[-1:]
@@ -376,6 +389,10 @@ class MeshcatServer:
                 proc.wait()
         if proc.stdout is not None:
             proc.stdout.close()
+        if self._legend is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self._legend)
+            self._legend = None
 
     def __enter__(self) -> MeshcatServer:
         return self.start()
@@ -723,12 +740,15 @@ class Scene:
         page = self.vis.static_html()
         title = html_lib.escape(f"robosculpt - {self.run.name}")
         page = page.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
-        legend = (
+        return page.replace("</body>", self.legend_div() + "\n</body>", 1)
+
+    def legend_div(self) -> str:
+        """:meth:`legend_html` in a box at the bottom left that lets the mouse through to the viewer."""
+        return (
             '<div id="robosculpt-legend" style="position:absolute;left:8px;bottom:8px;padding:6px 9px;'
             "background:rgba(255,255,255,0.85);font:12px/1.45 sans-serif;border-radius:4px;"
             f'pointer-events:none;z-index:10">{self.legend_html()}</div>'
         )
-        return page.replace("</body>", legend + "\n</body>", 1)
 
 
 # ------------------------------------------------------------------------------------ one-shot helpers
@@ -782,6 +802,7 @@ def serve(
     with MeshcatServer() as server:
         scene = Scene(server.visualizer(), robot, run, options)
         scene.bake(play=True)
+        server.set_legend(scene.legend_div())
         if on_ready is not None:
             on_ready(server, scene)
         deadline = None if seconds is None else time.monotonic() + float(seconds)

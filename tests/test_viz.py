@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 
 import numpy as np
 import pytest
@@ -250,6 +251,10 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
         assert server.web_url.startswith("http://127.0.0.1:")
         assert _listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on :: or 0.0.0.0
         assert server.zmq_url.startswith("tcp://127.0.0.1:")
+        server.set_legend("<div>legend of the test</div>")
+        with urllib.request.urlopen(server.page_url, timeout=10) as reply:
+            assert "legend of the test" in reply.read().decode()
+        legend_file = server._legend
         view = RunView.from_result(task1_run).between(0.0, 1.0)
         start = time.perf_counter()
         scene = play(server.visualizer(), robot, view, SceneOptions(fps=20), speed=10.0)  # 21 frames at 200 frames/s
@@ -261,6 +266,7 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
     finally:
         server.stop()
     assert _gone(pid) and not session_processes(pid)
+    assert not os.path.exists(legend_file)
     server.stop()  # twice is fine
 
 
@@ -333,9 +339,12 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
     )
     try:
         line = proc.stdout.readline()
-        match = re.search(r"serving (http://127\.0\.0\.1:\d+/static/) \(meshcat server pid (\d+)", line)
+        match = re.search(r"serving (http://127\.0\.0\.1:\d+/robosculpt/) \(meshcat server pid (\d+)", line)
         assert match, line + proc.stderr.read() if proc.poll() is not None else line
         url, server_pid = match.group(1), int(match.group(2))
+        with urllib.request.urlopen(url, timeout=10) as reply:
+            live = reply.read().decode()
+        assert 'iframe src="/static/"' in live and "<b>task2</b>" in live and "closest pair link6_0 - head" in live
         shot = screenshot(url, tmp_path / "live.png", wait_ms=1500)
         c = _colours(shot.path)
         assert c["orange"] > 600 and c["blue"] > 3000, c
