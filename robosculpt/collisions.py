@@ -146,6 +146,7 @@ class CollisionScene:
         self.groups = {g: np.array(v, dtype=int) for g, v in groups.items()}
         self.geom_model = gm
         self.geom_data = pin.GeometryData(gm)
+        self._results = self.geom_data.distanceResults  # the same vector for the scene's life: fetched once
         self._pin = pin
 
     @staticmethod
@@ -176,10 +177,12 @@ class CollisionScene:
 
     def distances(self, q) -> np.ndarray:
         """Signed distance (m) of every pair at q (negative: penetration), shape (pairs,)."""
-        pin = self._pin
-        q = self.robot.check_q(q)
-        pin.computeDistances(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
-        return np.array([r.min_distance for r in self.geom_data.distanceResults])
+        return self.distances_unchecked(self.robot.check_q(q))
+
+    def distances_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`distances` for a q already validated (loops over a checked trajectory)."""
+        self._distances_fast(q)
+        return np.fromiter((r.min_distance for r in self._results), float, len(self.pairs))
 
     def _distances_fast(self, q) -> None:
         self._pin.computeDistances(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
@@ -261,10 +264,8 @@ def distances_along(scene: CollisionScene, t: np.ndarray, q: np.ndarray, stride:
     mins = {g: np.full(m, np.inf) for g in GROUPS}
     best = {g: (np.inf, -1, None) for g in GROUPS}
     t0 = time.perf_counter()
-    results = scene.geom_data.distanceResults
     for row, k in enumerate(idx):
-        scene._distances_fast(q[k])
-        d = np.fromiter((r.min_distance for r in results), float, len(scene.pairs))
+        d = scene.distances_unchecked(q[k])
         for g in GROUPS:
             sel = scene.groups[g]
             if sel.size:

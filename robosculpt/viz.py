@@ -157,7 +157,6 @@ class RunView:
             ("R", self.R_desired, (n, 3, 3)),
         )
         for name, arr, shape in checks:
-            arr = np.asarray(arr)
             if n < 1 or arr.shape[1:] != shape[1:] or arr.shape[0] < 1:
                 raise InvalidInput("array has the wrong shape", field=name, value=arr.shape, expected=str(shape))
             if not np.all(np.isfinite(arr)):
@@ -220,7 +219,7 @@ class RunView:
     @classmethod
     def from_arrays(cls, data: dict, source: str = "file") -> RunView:
         """From the arrays of a ``robosculpt ik`` file (the head takes the default ``[patient]`` sizes)."""
-        need = ("t", "q", "p", "R", "cone_origin", "cone_rotation", "cone_dims")
+        need = ("t", "q", "p", "R")  # the cavity's arrays are checked by Cone.from_arrays
         missing = [k for k in need if k not in data]
         if missing:
             raise InvalidInput(
@@ -322,15 +321,12 @@ class MeshcatServer:
         errlog = tempfile.TemporaryFile()
         fd, self._legend = tempfile.mkstemp(prefix="robosculpt-legend-", suffix=".html")
         os.close(fd)
-        self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "robosculpt._meshcat_server", "--legend", self._legend],
-            bufsize=0,  # unbuffered: select() on the pipe then sees every line not yet read
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=errlog,
-            start_new_session=True,
-            preexec_fn=_set_parent_death_signal,
-        )
+        try:
+            self.proc = self._spawn(errlog)
+        except OSError as exc:
+            errlog.close()
+            self.stop()
+            raise ViewerError(f"cannot start the meshcat server: {exc}", field="server") from None
         try:
             self.zmq_url = self._read_line("zmq_url=")
             self.web_url = self._read_line("web_url=")
@@ -345,6 +341,17 @@ class MeshcatServer:
         finally:
             errlog.close()
         return self
+
+    def _spawn(self, errlog) -> subprocess.Popen:
+        return subprocess.Popen(
+            [sys.executable, "-u", "-m", "robosculpt._meshcat_server", "--legend", self._legend],
+            bufsize=0,  # unbuffered: select() on the pipe then sees every line not yet read
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=errlog,
+            start_new_session=True,
+            preexec_fn=_set_parent_death_signal,
+        )
 
     def _read_line(self, prefix: str) -> str:
         deadline = time.monotonic() + self.timeout
@@ -453,10 +460,8 @@ class _Safety:
         self.pair = []
         self.witness = np.empty((F, 2, 3))
         self.violated = np.zeros((F, len(visual_names)), dtype=bool)
-        results = scene.geom_data.distanceResults
         for f, k in enumerate(frames):
-            scene._distances_fast(run.q[k])
-            d = np.fromiter((r.min_distance for r in results), float, n_pairs)
+            d = scene.distances_unchecked(run.q[k])
             j = int(np.argmin(d))
             self.distance[f] = d[j]
             self.pair.append(scene.pair_names(j))
@@ -504,6 +509,7 @@ class Scene:
         self._viz = MeshcatVisualizer(robot.model, None, self.visual_model, data=self.data)
         self._viz.initViewer(viewer=visualizer)
         self._viz.loadViewerModel(rootNodeName=ARM)
+        self._start_points = self._joint_origins(run.q[0])
         self.centre = self._centre()
         self._draw()
 
@@ -534,19 +540,25 @@ class Scene:
         out[PATHS["frame6"]] = self.data.oMf[self._frame6].homogeneous.copy()
         return out
 
-    def _centre(self) -> np.ndarray:
+    def _joint_origins(self, q) -> np.ndarray:
+        """World positions (m) of the joint frames at q, (njoints, 3); row 0 is the world origin."""
+        self._pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return np.array([m.translation for m in self.data.oMi])
+
+    def _tool_position(self, q) -> np.ndarray:
+        """Tool-tip position (m) at q: FK and the tool frame only (no geometry placements)."""
         pin = self._pin
-        pin.forwardKinematics(self.model, self.data, self.run.q[0])
-        pts = [np.array(m.translation) for m in self.data.oMi]
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.array(pin.updateFramePlacement(self.model, self.data, self.robot.tool_id).translation)
+
+    def _centre(self) -> np.ndarray:
         cone = self.run.cone
-        pts += [cone.origin, cone.opening_centre, cone.opening_centre + cone.opening_radius * cone.x_axis]
-        pts = np.array(pts)
+        rim = cone.opening_centre + cone.opening_radius * cone.x_axis
+        pts = np.vstack([self._start_points, cone.origin, cone.opening_centre, rim])
         return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
 
     def _radius(self) -> float:
-        pin = self._pin
-        pin.forwardKinematics(self.model, self.data, self.run.q[0])
-        pts = np.array([np.array(m.translation) for m in self.data.oMi] + [self.run.cone.origin])
+        pts = np.vstack([self._start_points, self.run.cone.origin])
         return float(np.linalg.norm(pts - self.centre, axis=1).max()) + self.run.cone.opening_radius
 
     # ------------------------------------------------------------------ drawing
@@ -579,7 +591,7 @@ class Scene:
         vis[PATHS["clearance_sphere"]].set_property("visible", bool(opt.show_sphere))
         self._draw_patient(g)
         self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
-        achieved = np.array([self.poses(run.q[k])[PATHS["tool"]][:3, 3] for k in self.path_samples])
+        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
         self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
         length = opt.tool_axis_length or cone.height
         tips = run.p_desired[self.axis_samples]
@@ -630,8 +642,7 @@ class Scene:
     def _camera(self) -> None:
         fov = np.deg2rad(75.0)
         distance = 1.4 * self._radius() / np.sin(0.5 * fov)
-        self._pin.forwardKinematics(self.model, self.data, self.run.q[0])
-        towards_cone = self.run.cone.opening_centre - np.array(self.data.oMi[1].translation)
+        towards_cone = self.run.cone.opening_centre - self._start_points[1]
         horizontal = np.array([towards_cone[0], towards_cone[1], 0.0])
         norm = float(np.linalg.norm(horizontal))
         horizontal = horizontal / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
