@@ -179,7 +179,6 @@ def _one_shot(exe, target, output: Path, width, height, wait_ms, timeout, pids: 
             try:
                 proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
-                _kill_session(proc)
                 raise _Hung(_last_message(log)) from None
             finally:
                 _kill_session(proc)

@@ -13,8 +13,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
-
 from .errors import RobosculptError
 
 EXIT_USAGE = 2
@@ -56,8 +54,22 @@ def _table(rows: list[tuple[str, str]]) -> str:
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
 
-def _vec(a, fmt="{: .4g}") -> str:
-    return "[" + ", ".join(fmt.format(x) for x in np.ravel(a)) + "]"
+def _vec(a) -> str:
+    from .report import format_vector  # imported when used: the CLI starts without numpy or the model
+
+    return format_vector(a)
+
+
+def _run_spec(args, robot, spec, **settings):
+    """:func:`robosculpt.ik.run_spec` with a progress bar on a terminal (see :func:`_progress`)."""
+    from .ik import run_spec
+
+    bar, progress = _progress(args, spec.samples, f"IK {spec.name}")
+    try:
+        return run_spec(robot, spec, progress=progress, **settings)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 # ---------------------------------------------------------------------------- commands
@@ -155,15 +167,14 @@ def print_ik_summary(result) -> None:
 
 
 def cmd_ik(args) -> int:
-    from .ik import run_spec
     from .io import save_npz
 
     robot = _robot(args)
     spec = _task_spec(args)
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise RobosculptError("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
-    bar, progress = _progress(args, spec.samples, f"IK {spec.name}")
-    run = run_spec(
+    run = _run_spec(
+        args,
         robot,
         spec,
         integrator=args.integrator,
@@ -171,10 +182,7 @@ def cmd_ik(args) -> int:
         guess=args.q0,
         starts=args.starts,
         fallback="dls" if args.dls else None,
-        progress=progress,
     )
-    if bar is not None:
-        bar.close()
     init, result = run.initial, run.result
     arrays = result.arrays()
     arrays["q0"] = init.q

@@ -7,7 +7,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from .cli import EXIT_RUN_FAILED, _add_urdf, _progress, _robot, _table, register
+from .cli import EXIT_RUN_FAILED, _add_urdf, _progress, _robot, _run_spec, _table, register
 from .errors import InvalidInput
 
 
@@ -47,14 +47,9 @@ def _run_view(args, robot):
         from .io import load_npz
 
         return RunView.from_arrays(load_npz(args.source), args.source), None
-    from .ik import run_spec
     from .tasks import TaskSpec
 
-    spec = TaskSpec.load(args.source)
-    bar, progress = _progress(args, spec.samples, f"IK {spec.name}")
-    result = run_spec(robot, spec, progress=progress).result
-    if bar is not None:
-        bar.close()
+    result = _run_spec(args, robot, TaskSpec.load(args.source)).result
     failure = None
     if result.failure is not None:
         failure = f"{result.failure.message} at t = {result.failure.time:.6g} s; showing the {result.n} samples kept"

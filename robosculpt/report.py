@@ -24,13 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .dh import atomic_write_text
 from .errors import InvalidInput
 from .model import Robot
 
-__all__ = ["ik_summary_rows", "collision_rows", "write_report", "Report"]
+__all__ = ["format_vector", "ik_summary_rows", "collision_rows", "write_report", "Report"]
 
 
-def _vec(a, fmt="{: .4g}") -> str:
+def format_vector(a, fmt="{: .4g}") -> str:
+    """``[ 1, 0.5, ...]`` with 4 significant digits: the summary tables' vectors."""
     return "[" + ", ".join(fmt.format(x) for x in np.ravel(a)) + "]"
 
 
@@ -39,14 +41,17 @@ def ik_summary_rows(result) -> list[tuple[str, str]]:
     s = result.summary()
     rows = [
         ("task / integrator", f"{s['task']} / {s['integrator']} at {s['rate_hz']:g} Hz, {s['samples']} samples"),
-        ("gains Kp, Ko, Kq", f"{_vec(result.gains.position)}, {_vec(result.gains.orientation)}, {result.gains.prismatic:g}"),
+        (
+            "gains Kp, Ko, Kq",
+            f"{format_vector(result.gains.position)}, {format_vector(result.gains.orientation)}, {result.gains.prismatic:g}",
+        ),
         ("max position error", f"{s['max_err_pos_m']:.3e} m at t = {s['t_max_err_pos_s']:.4g} s"),
         ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s"),
         ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m"),
-        ("joint min", _vec(s["q_min"])),
-        ("joint max", _vec(s["q_max"])),
-        ("max |qdot|", _vec(s["max_abs_qdot"])),
-        ("max |qddot|", _vec(s["max_abs_qddot"])),
+        ("joint min", format_vector(s["q_min"])),
+        ("joint max", format_vector(s["q_max"])),
+        ("max |qdot|", format_vector(s["max_abs_qdot"])),
+        ("max |qddot|", format_vector(s["max_abs_qddot"])),
         ("min sigma(J_aug), min mu1", f"{s['min_sigma']:.4g}, {s['min_mu1']:.4g}"),
         ("time per step", f"{s['step_time_us']:.2f} us (loop {s['total_time_s']:.3f} s)"),
     ]
@@ -81,12 +86,6 @@ def _jsonable(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
     return value
-
-
-def _write_text(path: Path, text: str) -> None:
-    from .dh import atomic_write_text
-
-    atomic_write_text(path, text)
 
 
 @dataclass(frozen=True)
@@ -197,7 +196,7 @@ def write_report(
     arrays = result.arrays()
     arrays["q0"] = run.initial.q
     rows = list(ik_summary_rows(result))
-    rows.insert(1, ("initial configuration", f"{_vec(run.initial.q)} (|e| = {run.initial.residual:.1e})"))
+    rows.insert(1, ("initial configuration", f"{format_vector(run.initial.q)} (|e| = {run.initial.residual:.1e})"))
     rows.insert(2, ("robot", str(robot.source)))
     report = None
     if collisions:
@@ -239,9 +238,9 @@ def write_report(
             "closest_pair": {g: list(p) for g, p in report.closest_pair.items()},
             "first_violation_s": report.first_violation,
         }
-    _write_text(folder / "summary.json", json.dumps(summary, indent=2))
+    atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
     files = [folder / "run.npz", folder / "summary.json", folder / "scene.html"]
     title = f"robosculpt report: {spec.name}"
-    _write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
+    atomic_write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
     return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start)
