@@ -1,0 +1,101 @@
+"""Record what the CLI prints and writes, to prove later that a change moved none of it.
+
+Runs each command of ``COMMANDS`` with ``python -m robosculpt`` in a fresh folder and
+writes ``tests/data/baseline.json``: the exit status, the printed lines (timings and
+absolute paths dropped, see :func:`normalise`) and, for every output file, the dtype,
+shape and sha256 of each array (wall-clock arrays excluded). ``tests/cli/test_thesis_mode.py``
+reruns the same commands and asserts 0 difference. Regenerate only when a change is
+meant to move the numbers, and say so in the commit.
+
+    python scripts/capture_baseline.py
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+COMMANDS: dict[str, dict] = {
+    "ik_task1": {"argv": ["ik", "task1", "-o", "ik1.npz", "--quiet"], "files": ["ik1.npz"]},
+    "ik_task2": {"argv": ["ik", "task2", "-o", "ik2.npz", "--quiet"], "files": ["ik2.npz"]},
+    "ik_task1_accurate": {
+        "argv": ["ik", "task1", "--integrator", "accurate", "--rate", "100", "-o", "ika.npz", "--quiet"],
+        "files": ["ika.npz"],
+    },
+    "ik_task1_collisions": {"argv": ["ik", "task1", "--check-collisions", "-o", "ikc.npz", "--quiet"], "files": ["ikc.npz"]},
+    "collisions_task1": {"argv": ["collisions", "ikc.npz", "--stride", "4"], "files": [], "after": "ik_task1_collisions"},
+    "manipulability": {
+        "argv": ["manipulability", "--samples", "20000", "--grid", "0.01", "-o", "map.npz", "--quiet"],
+        "files": ["map.npz"],
+    },
+    "manipulability_filtered": {
+        "argv": ["manipulability", "--samples", "20000", "--thesis-filter", "--jacobian", "geometric", "-o", "mapf.npz"],
+        "files": ["mapf.npz"],
+    },
+    "placement": {"argv": ["placement", "-o", "place.npz"], "files": ["place.npz"]},
+    "placement_search": {
+        "argv": ["placement", "--origins", "-0.15", "0", "0.15", "-0.12", "0", "0.18", "--tilts", "0", "0.1",
+                 "--check-collisions", "-o", "place2.npz"],
+        "files": ["place2.npz"],
+    },
+    "task_task2": {"argv": ["task", "task2", "-o", "task2.npz"], "files": ["task2.npz"]},
+    "report_task1": {"argv": ["report", "task1", "-o", "rep", "--quiet"], "files": ["rep/run.npz", "rep/summary.json"]},
+}
+
+#: Arrays and summary keys that hold wall-clock times.
+TIMING_KEYS = {"step_time", "seconds", "step_time_us", "total_time_s"}
+_DROP = re.compile(r"time per step|us per configuration|us per sample|\d ms\)|files beside it in|^\s+robot\s")
+
+
+def normalise(stdout: str) -> list[str]:
+    """Printed lines without the ones that hold wall-clock times or absolute paths."""
+    return [line.rstrip() for line in stdout.splitlines() if not _DROP.search(line)]
+
+
+def digest_file(path: Path) -> dict:
+    """{array: [dtype, shape, sha256]} of an .npz; the JSON itself (timings dropped) for .json."""
+    if path.suffix == ".json":
+        data = json.loads(path.read_text())
+        return {k: v for k, v in data.items() if k not in TIMING_KEYS}
+    out = {}
+    with np.load(path, allow_pickle=False) as z:
+        for k in sorted(z.files):
+            if k in TIMING_KEYS:
+                continue
+            a = np.ascontiguousarray(z[k])
+            out[k] = [a.dtype.str, list(a.shape), hashlib.sha256(a.tobytes()).hexdigest()]
+    return out
+
+
+def run_all(runner) -> dict:
+    """Run every command with ``runner(argv, cwd) -> (status, stdout)``; return the record."""
+    record = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = Path(tmp)
+        for name, cmd in COMMANDS.items():
+            status, stdout = runner(cmd["argv"], cwd)
+            record[name] = {
+                "argv": cmd["argv"],
+                "status": status,
+                "stdout": normalise(stdout),
+                "files": {f: digest_file(cwd / f) for f in cmd["files"]},
+            }
+    return record
+
+
+def _subprocess_runner(argv, cwd):
+    proc = subprocess.run([sys.executable, "-m", "robosculpt", *argv], cwd=cwd, capture_output=True, text=True)
+    return proc.returncode, proc.stdout
+
+
+if __name__ == "__main__":
+    out = Path(__file__).resolve().parent.parent / "tests" / "data" / "baseline.json"
+    out.write_text(json.dumps(run_all(_subprocess_runner), indent=1) + "\n")
+    print(f"wrote {out}")
