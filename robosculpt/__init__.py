@@ -1,10 +1,19 @@
 """robosculpt: kinematics of RoBoSculpt, a redundant 7-DOF bone-milling robot.
 
-The package follows the pipeline of the thesis: a DH table (:mod:`robosculpt.dh`)
-becomes a URDF loaded by Pinocchio (:mod:`robosculpt.model`); a task
-(:mod:`robosculpt.tasks`) is tracked by the closed-loop inverse kinematics of
-chapter 5 (:mod:`robosculpt.ik`).
+The package follows the pipeline of the thesis, one subpackage per stage of the data:
+:mod:`robosculpt.model` (DH table -> URDF -> Pinocchio), :mod:`robosculpt.task`
+(cavity, path, orientation, clearances), :mod:`robosculpt.ik` (the closed-loop IK of
+chapter 5), :mod:`robosculpt.analysis` (maps, placement, collisions),
+:mod:`robosculpt.view` (text, figures, the meshcat scene, the report) and
+:mod:`robosculpt.cli`.
+
+The facade names below (``Robot``, ``TaskSpec``, ``solve``, ``OnlineIK``) are imported
+on first use, so ``import robosculpt`` stays fast.
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 from .errors import (
     CollisionError,
@@ -16,11 +25,23 @@ from .errors import (
     ModelError,
     RobosculptError,
     SingularConfiguration,
+    ViewerError,
 )
 
-__version__ = "0.1.0"
+if TYPE_CHECKING:
+    from .ik import OnlineIK, solve
+    from .model import Robot
+    from .task import TaskSpec
+
+__version__ = "0.2.0"
+
+_FACADE = {"Robot": "model", "TaskSpec": "task", "solve": "ik", "OnlineIK": "ik"}
 
 __all__ = [
+    "Robot",
+    "TaskSpec",
+    "solve",
+    "OnlineIK",
     "RobosculptError",
     "InvalidInput",
     "ModelError",
@@ -30,5 +51,14 @@ __all__ = [
     "ConvergenceError",
     "DivergenceError",
     "CollisionError",
+    "ViewerError",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _FACADE:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_FACADE[name]}", __name__), name)
+    raise AttributeError(f"module 'robosculpt' has no attribute {name!r}")

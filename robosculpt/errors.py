@@ -22,6 +22,10 @@ class RobosculptError(Exception):
         expected: What would have been accepted, if it can be said briefly.
         time: Time (s) along a trajectory at which the problem occurred.
         index: Sample index along a trajectory at which it occurred.
+        result: What was computed before the problem (e.g. the partial
+            :class:`~robosculpt.ik.IKResult` of a run that stopped early).
+        state: The state at the failing step (e.g. the :class:`~robosculpt.ik.StepState`
+            of :class:`~robosculpt.ik.OnlineIK`).
     """
 
     def __init__(
@@ -33,6 +37,8 @@ class RobosculptError(Exception):
         expected: str | None = None,
         time: float | None = None,
         index: int | None = None,
+        result: Any = None,
+        state: Any = None,
     ) -> None:
         self.message = message
         self.field = field
@@ -40,10 +46,12 @@ class RobosculptError(Exception):
         self.expected = expected
         self.time = time
         self.index = index
+        self.result = result
+        self.state = state
         super().__init__(self._render())
 
     def _render(self) -> str:
-        parts = []
+        parts: list[str] = []
         if self.field is not None:
             parts.append(f"{self.field}: ")
         parts.append(self.message)

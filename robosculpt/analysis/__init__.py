@@ -1,0 +1,60 @@
+"""Analyses over many configurations or runs (chapter 6, beyond 7.2): maps, grids, placement, collisions.
+
+* :func:`sample_workspace` and :class:`Filter`: manipulability maps (6.3)-(6.6);
+* :func:`grid_measure`: gridded measures (figure 6.3);
+* :func:`compare_placements`, :func:`search_placements`: a task at several cavity poses;
+* :class:`CollisionScene`, :func:`collision_report`: arm-head, arm-table and self distances
+  (coal through Pinocchio).
+"""
+
+from .collisions import (
+    GROUPS,
+    CollisionReport,
+    CollisionScene,
+    GroupSummary,
+    PatientModel,
+    collision_report,
+    collision_violation,
+    distances_along,
+)
+from .grid import Grid, grid_measure
+from .placement import (
+    TEST2_OFFSET,
+    CollisionCheck,
+    PlacementRun,
+    compare_placements,
+    placement_arrays,
+    run_placement,
+    search_placements,
+    thesis_placement_pair,
+)
+from .workspace import BLOCK, PRESETS, THESIS_FILTER, Filter, ManipulabilityMap, SamplingBox, sample_workspace, save_map
+
+__all__ = [
+    "GROUPS",
+    "CollisionReport",
+    "CollisionScene",
+    "GroupSummary",
+    "PatientModel",
+    "collision_report",
+    "collision_violation",
+    "distances_along",
+    "Grid",
+    "grid_measure",
+    "TEST2_OFFSET",
+    "CollisionCheck",
+    "PlacementRun",
+    "compare_placements",
+    "placement_arrays",
+    "run_placement",
+    "search_placements",
+    "thesis_placement_pair",
+    "BLOCK",
+    "PRESETS",
+    "THESIS_FILTER",
+    "Filter",
+    "ManipulabilityMap",
+    "SamplingBox",
+    "sample_workspace",
+    "save_map",
+]

@@ -1,0 +1,178 @@
+"""``robosculpt manipulability``, ``placement`` and ``collisions`` (chapter 6, beyond 7.2)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..errors import InvalidInput
+from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, add_urdf, load_robot, print_table, progress_bar
+
+
+def cmd_manipulability(args: argparse.Namespace) -> int:
+    """Sample the workspace, print mu1 quantiles (and the grid), write MAP.npz."""
+    import numpy as np
+
+    from ..analysis.grid import grid_measure
+    from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
+    from ..model.rotations import rpy_to_matrix
+
+    box_min = box_max = ref = None
+    if args.box is not None:
+        box_min, box_max = np.array(args.box[:3]), np.array(args.box[3:])
+    if args.ref_rpy is not None or args.max_angle is not None:
+        if args.ref_rpy is None or args.max_angle is None:
+            raise InvalidInput("--ref-rpy and --max-angle go together", field="--ref-rpy")
+        ref = rpy_to_matrix(args.ref_rpy)
+    filt = THESIS_FILTER if args.thesis_filter else Filter(box_min, box_max, ref, args.max_angle)
+    bar, progress = progress_bar(args, args.samples, "sampling")
+    result = sample_workspace(
+        args.samples,
+        args.preset,
+        jacobian=args.jacobian,
+        filter=filt,
+        seed=args.seed,
+        chunk=args.chunk,
+        workers=args.workers,
+        urdf=args.urdf,
+        progress=progress,
+    )
+    if bar is not None:
+        bar.close()
+    grid = grid_measure(result.position, result.mu1, args.grid) if args.grid and result.kept else None
+    save_map(args.output, result, grid)
+    rows = [
+        ("samples drawn / kept", f"{result.drawn} / {result.kept}"),
+        ("time", f"{result.seconds:.2f} s ({result.seconds / result.drawn * 1e6:.2f} us per sample)"),
+        ("Jacobian", result.jacobian),
+    ]
+    if result.kept:
+        qs = np.quantile(result.mu1, [0.0, 0.05, 0.5, 0.95, 1.0])
+        rows.append(("mu1 quantiles 0/5/50/95/100 %", ", ".join(f"{v:.3g}" for v in qs)))
+    if grid is not None:
+        rows.append(("grid", f"{grid.count.shape} cells of {grid.resolution:g} m, {int((grid.count > 0).sum())} filled"))
+    print_table(rows)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def cmd_placement(args: argparse.Namespace) -> int:
+    """Run the task at each placement, print mu1 and |qdot| (or why it was rejected)."""
+    import numpy as np
+
+    from ..analysis.collisions import collision_violation
+    from ..analysis.placement import (
+        CollisionCheck,
+        compare_placements,
+        placement_arrays,
+        search_placements,
+        thesis_placement_pair,
+    )
+    from ..ik.result import IKResult
+    from ..model.rotations import rot_x
+    from ..task.spec import TaskSpec
+
+    robot = load_robot(args)
+    spec = TaskSpec.load(args.task)
+    check: CollisionCheck | None = None
+    if args.check_collisions:
+
+        def check(result: IKResult) -> str | None:
+            return collision_violation(robot, result)
+
+    if args.origins:
+        vals = np.array(args.origins, dtype=float)
+        if vals.size % 3:
+            raise InvalidInput("origins come in x y z triples", field="--origins", value=len(args.origins))
+        origins = vals.reshape(-1, 3)
+        rotations = [spec.cone.rotation]
+        if args.tilts:
+            rotations = [spec.cone.rotation @ rot_x(a) for a in args.tilts]
+        runs = search_placements(robot, spec, origins, rotations, collision_check=check)
+    else:
+        runs = compare_placements(robot, spec, thesis_placement_pair(spec), collision_check=check)
+    print(f"{'placement':22s} {'origin (m)':28s} {'min mu1':>10s} {'mean mu1':>10s} {'mean |qdot|':>12s}")
+    for r in runs:
+        o = "(" + ", ".join(f"{v:.3f}" for v in r.origin) + ")"
+        if r.feasible:
+            print(f"{r.label:22s} {o:28s} {r.min_mu1:10.4g} {r.mean_mu1:10.4g} {r.mean_qdot:12.4g}")
+        else:
+            print(f"{r.label:22s} {o:28s} rejected: {r.reason}")
+    ok = [r for r in runs if r.feasible]
+    if len(ok) >= 2:
+        best_mu = max(ok, key=lambda r: r.mean_mu1)
+        best_q = min(ok, key=lambda r: r.mean_qdot)
+        print(f"higher manipulability: {best_mu.label}; lower joint effort: {best_q.label}")
+    if args.output:
+        from ..io import save_npz
+
+        save_npz(args.output, placement_arrays(runs))
+        print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def cmd_collisions(args: argparse.Namespace) -> int:
+    """Distances along a saved run; exit 3 when a margin is violated."""
+    from .. import schema
+    from ..analysis.collisions import CollisionScene, PatientModel, distances_along
+    from ..io import load_npz
+    from ..task.cavity import Cone
+    from ..view.text import collision_text
+
+    data = load_npz(args.file, (schema.T, schema.Q) + schema.CONE)
+    cone = Cone.from_arrays(data, args.file)
+    patient: dict[str, Any] = {"margin": args.margin} if args.margin is not None else {}
+    if args.table:
+        patient["table"] = True
+    robot = load_robot(args)
+    scene = CollisionScene(robot, PatientModel.for_cone(cone, patient))
+    report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
+    print(collision_text(report))
+    return EXIT_OK if report.ok else EXIT_RUN_FAILED
+
+
+def add_commands(sub: Any) -> None:
+    """Register ``manipulability``, ``placement`` and ``collisions``."""
+    p = sub.add_parser("manipulability", help="sample the workspace: mu1, mu2, mu3 maps, filters and grids")
+    add_urdf(p)
+    p.add_argument("--samples", type=int, default=100000, help="configurations drawn (default 1e5)")
+    p.add_argument("--preset", default="wide", help="sampling box: wide (6.4, default) or narrow (6.3)")
+    p.add_argument(
+        "--box",
+        type=float,
+        nargs=6,
+        metavar=("XMIN", "YMIN", "ZMIN", "XMAX", "YMAX", "ZMAX"),
+        help="keep tool positions inside this box (m)",
+    )
+    p.add_argument("--ref-rpy", type=float, nargs=3, metavar=("R", "P", "Y"), help="reference orientation (rad)")
+    p.add_argument("--max-angle", type=float, help="keep orientations within this angle of the reference (rad)")
+    p.add_argument("--thesis-filter", action="store_true", help="the filter of (6.5)-(6.6)")
+    p.add_argument("--grid", type=float, metavar="RES", help="also grid mu1 at this resolution (m)")
+    p.add_argument("--jacobian", default="augmented", help="geometric (6x7) or augmented (7x7, default)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--chunk", type=int, default=65536, help="samples per work item (memory bound)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    add_quiet(p)
+    p.add_argument("-o", "--output", required=True, help=".npz file to write")
+    p.set_defaults(func=cmd_manipulability)
+
+    p = sub.add_parser("placement", help="compare task placements (Test 1 / Test 2) or search a grid of cone poses")
+    add_urdf(p)
+    p.add_argument("--task", default="task1", help="task file or preset (default task1)")
+    p.add_argument("--origins", type=float, nargs="+", metavar="XYZ", help="cone origins as x y z triples (m)")
+    p.add_argument("--tilts", type=float, nargs="+", metavar="A", help="cone tilts about x_s (rad) to combine")
+    p.add_argument(
+        "--check-collisions",
+        action="store_true",
+        help="reject placements whose run violates the collision margin (arm-head, arm-table, self)",
+    )
+    p.add_argument("-o", "--output", help=".npz file to write")
+    p.set_defaults(func=cmd_placement)
+
+    p = sub.add_parser("collisions", help="arm-head, arm-table and self distances along a saved IK run")
+    p.add_argument("file", help="RUN.npz written by robosculpt ik")
+    add_urdf(p)
+    p.add_argument("--stride", type=int, default=1, help="check every k-th sample (default 1)")
+    p.add_argument("--margin", type=float, help="safety margin (m), default 0.005")
+    p.add_argument("--table", action="store_true", help="add the operating table")
+    p.set_defaults(func=cmd_collisions)

@@ -1,0 +1,94 @@
+"""``robosculpt ik``: a task tracked by the closed-loop IK (chapter 5)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, Any
+
+from ..errors import InvalidInput
+from ._common import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    add_quiet,
+    add_urdf,
+    load_robot,
+    load_task_spec,
+    print_table,
+    run_spec_with_progress,
+    stopped,
+    vector,
+)
+
+if TYPE_CHECKING:
+    from ..ik.settings import Gains
+    from ..task.spec import TaskSpec
+
+
+def gains_of(args: argparse.Namespace, spec: TaskSpec) -> Gains:
+    """``--gains KP KO KQ``, ``--gain K`` or the task's ``[ik]`` gains."""
+    from ..ik.settings import Gains, gains_from_task
+
+    if args.gains is not None:
+        return Gains.of(*args.gains)
+    if args.gain is not None:
+        return Gains.uniform(args.gain)
+    return gains_from_task(spec)
+
+
+def cmd_ik(args: argparse.Namespace) -> int:
+    """Initial configuration, integration, summary; RUN.npz (also when the run stops early: exit 3)."""
+    from .. import schema
+    from ..io import save_npz
+    from ..view.text import collision_text, failure_text, ik_summary_rows
+
+    robot = load_robot(args)
+    spec = load_task_spec(args.task, args.rate)
+    if args.q0 is not None and len(args.q0) != robot.nq:
+        raise InvalidInput("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
+    run = run_spec_with_progress(
+        args,
+        robot,
+        spec,
+        integrator=args.integrator,
+        gains=gains_of(args, spec),
+        guess=args.q0,
+        starts=args.starts,
+        fallback="dls" if args.dls else None,
+    )
+    init, result = run.initial, run.result
+    arrays = result.arrays()
+    arrays[schema.Q0] = init.q
+    report = None
+    if args.check_collisions:
+        from ..analysis.collisions import collision_report
+
+        report = collision_report(robot, result)
+        arrays.update(report.arrays())
+    save_npz(args.output, arrays)
+    print(f"initial configuration: {vector(init.q)} (|e| = {init.residual:.1e}, {init.iterations} iterations)")
+    print_table(ik_summary_rows(result))
+    if report is not None:
+        print(collision_text(report))
+    print(f"wrote {args.output}")
+    if result.failure is not None:
+        stopped(f"{failure_text(result.failure)}; {result.n} samples kept in {args.output}")
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def add_commands(sub: Any) -> None:
+    """Register ``ik``."""
+    p = sub.add_parser("ik", help="closed-loop IK of a task (initial configuration, integration, summary)")
+    p.add_argument("task", metavar="FILE_OR_PRESET")
+    add_urdf(p)
+    p.add_argument("--gain", type=float, help="one gain K for Kp = Ko = Kq (0: open loop)")
+    p.add_argument("--gains", type=float, nargs=3, metavar=("KP", "KO", "KQ"), help="the three gains")
+    p.add_argument("--integrator", help="thesis (forward Euler, (5.39)) or accurate (RK4, exact rates)")
+    p.add_argument("--rate", type=float, help="override the task's rate (Hz), e.g. 100 for the accurate integrator")
+    p.add_argument("--q0", type=float, nargs="+", metavar="Q", help="initial guess for the initial configuration")
+    p.add_argument("--starts", type=int, default=1, help="multi-start count for the initial configuration")
+    p.add_argument("--dls", action="store_true", help="continue through near-singularities with damped least squares")
+    p.add_argument("--check-collisions", action="store_true", help="also compute arm-patient and self distances")
+    add_quiet(p)
+    p.add_argument("-o", "--output", required=True, help=".npz file to write")
+    p.set_defaults(func=cmd_ik)

@@ -1,0 +1,199 @@
+"""``robosculpt plot``, ``view`` and ``report``: figures, the 3-D scene, the one-command report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..errors import InvalidInput
+from ._common import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    add_quiet,
+    add_urdf,
+    load_robot,
+    print_table,
+    progress_bar,
+    run_spec_with_progress,
+    sigterm_as_interrupt,
+    stopped,
+)
+
+if TYPE_CHECKING:
+    from ..model.robot import Robot
+    from ..view.meshcat_server import MeshcatServer
+    from ..view.run_view import RunView, SceneOptions
+    from ..view.scene import Scene
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """The figures of a result file, chosen by its kind, as PNG and PDF."""
+    from ..io import load_npz
+    from ..view.plots import plot_run
+
+    data = load_npz(args.file)
+    Path(args.output).mkdir(parents=True, exist_ok=True)
+    for path in plot_run(data, args.output):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def scene_options(args: argparse.Namespace) -> SceneOptions:
+    """The scene options of ``view`` and ``report``."""
+    from ..view.run_view import SceneOptions
+
+    return SceneOptions(
+        path_points=args.path_points,
+        tool_axes=args.tool_axes,
+        fps=args.fps,
+        speed=args.speed,
+        show_sphere=not args.no_sphere,
+        show_head=not args.no_head,
+        collisions=not args.no_collisions,
+    )
+
+
+def _run_view(args: argparse.Namespace, robot: Robot) -> tuple[RunView, str | None]:
+    """(RunView, failure message or None) of a RUN.npz or a task file / preset (run through the IK)."""
+    from ..task.spec import TaskSpec
+    from ..view.run_view import RunView
+    from ..view.text import failure_text
+
+    if args.source.endswith(".npz"):
+        from ..io import load_npz
+
+        return RunView.from_arrays(load_npz(args.source), args.source), None
+    result = run_spec_with_progress(args, robot, TaskSpec.load(args.source)).result
+    failure = None
+    if result.failure is not None:
+        failure = f"{failure_text(result.failure)}; showing the {result.n} samples kept"
+    return RunView.from_result(result), failure
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """The scene of a run: an offline page, a live server on 127.0.0.1, or a screenshot."""
+    from ..view.static_page import export_html, serve
+
+    if not (args.html or args.open or args.screenshot):
+        raise InvalidInput("nothing to do", field="view", expected="--html OUT.html, --open and/or --screenshot PNG")
+    if args.seconds is not None and not args.open:
+        raise InvalidInput("--seconds only applies to --open", field="--seconds", value=args.seconds)
+    robot = load_robot(args)
+    options = scene_options(args)
+    view, failure = _run_view(args, robot)
+    if args.window is not None:
+        view = view.between(*args.window)
+    if failure:
+        stopped(failure)
+    html = args.html
+    if args.screenshot and not html:
+        html = str(Path(args.screenshot).with_suffix(".html"))
+    if html:
+        out = export_html(robot, view, html, options)
+        print(
+            f"wrote {out.path} ({out.bytes / 1e6:.1f} MB: {out.frames} frames at {options.fps:g} fps over "
+            f"{out.duration_s:.1f} s, {out.path_vertices} path vertices)"
+        )
+    if args.screenshot:
+        from ..view.browser import screenshot
+
+        shot = screenshot(html, args.screenshot)
+        print(f"wrote {shot.path}")
+    if args.open:
+
+        def ready(server: MeshcatServer, scene: Scene) -> None:
+            print(
+                f"serving {server.page_url} (meshcat server pid {server.pid}, 127.0.0.1 only; the bare viewer is at "
+                f"{server.web_url}); Ctrl-C to stop",
+                flush=True,
+            )
+
+        with sigterm_as_interrupt():
+            try:
+                serve(robot, view, options, seconds=args.seconds, on_ready=ready)
+            except KeyboardInterrupt:
+                pass
+        print("meshcat server stopped", flush=True)
+    return EXIT_RUN_FAILED if failure else EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
+    from ..task.spec import TaskSpec
+    from ..view.report import Stage, write_report
+    from ..view.text import failure_text, violation_lines
+
+    if args.source.endswith(".npz"):
+        raise InvalidInput(
+            "a report runs a task file or preset", field="FILE_OR_PRESET", value=args.source, expected="task1, task2 or a .toml"
+        )
+    robot = load_robot(args)
+    spec = TaskSpec.load(args.source)
+    bar, progress = progress_bar(args, spec.samples, f"IK {spec.name}")
+    stages: Stage | None = None
+    if bar is not None:
+
+        def stages(name: str) -> None:
+            bar.set_description(f"report: {name}")
+
+    report = write_report(
+        robot,
+        spec,
+        args.output,
+        collisions=not args.no_collisions,
+        scene_options=scene_options(args),
+        screenshot=args.screenshot,
+        progress=progress,
+        stage=stages,
+    )
+    if bar is not None:
+        bar.close()
+    print_table(list(report.rows))
+    print(f"wrote {report.index} and {len(report.files)} files beside it in {report.seconds:.1f} s")
+    if report.collisions is not None:
+        for line in violation_lines(report.collisions):
+            sys.stderr.write(f"robosculpt: {line}\n")
+    if report.result.failure is not None:
+        stopped(failure_text(report.result.failure))
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _add_scene_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, default=20.0, help="animation frames per second (default 20)")
+    p.add_argument("--speed", type=float, default=1.0, help="run seconds per playback second (default 1)")
+    p.add_argument("--path-points", type=int, default=4000, help="most vertices per path line (default 4000)")
+    p.add_argument("--tool-axes", type=int, default=40, help="number of tool-axis traces (default 40)")
+    p.add_argument("--no-sphere", action="store_true", help="hide the clearance sphere at start")
+    p.add_argument("--no-head", action="store_true", help="hide the head at start")
+    p.add_argument("--no-collisions", action="store_true", help="no witness segment, red links or collision summary")
+    add_quiet(p)
+
+
+def add_commands(sub: Any) -> None:
+    """Register ``plot``, ``view`` and ``report``."""
+    p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK, manipulability or placement file")
+    p.add_argument("file", help="RUN.npz, TASK.npz, MAP.npz or PLACEMENT.npz")
+    p.add_argument("-o", "--output", required=True, help="folder for the figures (created)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("view", help="meshcat scene of a run: self-contained HTML, live on 127.0.0.1, or a screenshot")
+    p.add_argument("source", metavar="FILE_OR_PRESET|RUN.npz", help="task file or preset (run through the IK), or RUN.npz")
+    add_urdf(p)
+    p.add_argument("--html", metavar="OUT.html", help="write a page that opens offline and replays the run")
+    p.add_argument("--open", action="store_true", help="serve the scene live on 127.0.0.1 and print the URL")
+    p.add_argument("--seconds", type=float, help="with --open: stop serving after this many seconds (default: Ctrl-C)")
+    p.add_argument("--screenshot", metavar="PNG", help="save a headless-Chromium screenshot of the page")
+    p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"), help="only the samples with T0 <= t <= T1 (s)")
+    _add_scene_options(p)
+    p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("report", help="task -> IK -> collisions -> figures -> scene, as DIR/index.html")
+    p.add_argument("source", metavar="FILE_OR_PRESET", help="task file or preset")
+    add_urdf(p)
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="report folder (created)")
+    p.add_argument("--screenshot", action="store_true", help="also save scene.png (needs Chromium)")
+    _add_scene_options(p)
+    p.set_defaults(func=cmd_report)

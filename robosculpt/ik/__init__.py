@@ -1,0 +1,61 @@
+"""Closed-loop inverse kinematics (chapter 5): settings, the kernel step, integrators, results.
+
+* :func:`initial_configuration` (section 5.3), then :func:`solve` with the thesis
+  integrator (forward Euler (5.39)) or the accurate one (RK4 on (5.38));
+* :class:`OnlineIK`: one desired sample in, the next q out, with the same kernel;
+* :class:`KernelParams`, :class:`Status` and :mod:`robosculpt.ik.failure`: the named
+  protocol between the Python loops and the numba step.
+
+Imports neither :mod:`robosculpt.view` nor :mod:`robosculpt.cli`.
+"""
+
+from .failure import Failure, describe, failure_error, stopping_point
+from .initial import InitialConfiguration, initial_configuration
+from .integrators import ON_FAILURE, SpecRun, run_spec, solve, solve_accurate, solve_thesis
+from .online import OnlineIK, StepResult, StepState
+from .result import IKResult
+from .settings import (
+    DLS_DAMPING,
+    FALLBACKS,
+    INTEGRATORS,
+    LIMIT_TOLERANCE,
+    ORIENTATION_ERROR_BOUND,
+    POSITION_ERROR_BOUND,
+    SIGMA_THRESHOLD,
+    Gains,
+    KernelParams,
+    Status,
+    check_integrator,
+    gains_from_task,
+)
+
+__all__ = [
+    "Gains",
+    "KernelParams",
+    "Status",
+    "Failure",
+    "IKResult",
+    "InitialConfiguration",
+    "OnlineIK",
+    "StepResult",
+    "StepState",
+    "SpecRun",
+    "initial_configuration",
+    "solve",
+    "solve_thesis",
+    "solve_accurate",
+    "run_spec",
+    "gains_from_task",
+    "check_integrator",
+    "stopping_point",
+    "describe",
+    "failure_error",
+    "SIGMA_THRESHOLD",
+    "POSITION_ERROR_BOUND",
+    "ORIENTATION_ERROR_BOUND",
+    "DLS_DAMPING",
+    "LIMIT_TOLERANCE",
+    "INTEGRATORS",
+    "FALLBACKS",
+    "ON_FAILURE",
+]

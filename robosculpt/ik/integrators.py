@@ -1,0 +1,291 @@
+"""Closed-loop IK over a sampled task with the augmented Jacobian (chapter 5, appendix A).
+
+* :func:`solve_thesis`: forward Euler (5.39) over the sampled task, exactly as the thesis;
+* :func:`solve_accurate`: classical Runge-Kutta 4 on qdot = f(t, q) of (5.38) with the
+  continuous-time task (exact omega_d and q7dot_d);
+* :func:`solve` picks one; :func:`run_spec` runs a task file end to end.
+
+Both stop by the one rule of :mod:`robosculpt.ik.failure` (near-singular J_aug, a
+non-finite value, a joint limit, a task error past its bound) and keep the
+trajectory up to the last good sample. By default the matching
+:class:`~robosculpt.errors.RobosculptError` is raised with the partial result as
+``error.result``; pass ``on_failure="return"`` to get the result instead.
+``fallback="dls"`` continues through near-singularities with damped least squares,
+flagged per sample.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ..model.robot import Robot
+from ..task.sampling import Task
+from ..task.spec import TaskSpec
+from . import _kernels as K
+from . import _layout as L
+from .failure import Failure, describe, failure_error, stopping_point
+from .initial import InitialConfiguration, initial_configuration
+from .online import warmup
+from .result import IKResult, build_result
+from .settings import Gains, KernelParams, Status, check_integrator, gains_from_task
+
+__all__ = ["solve", "solve_thesis", "solve_accurate", "run_spec", "SpecRun", "ON_FAILURE"]
+
+#: ``raise``: a stopped run raises its error (``error.result`` holds the partial result); ``return``: it is returned.
+ON_FAILURE = ("raise", "return")
+Progress = Callable[[int, int], None]
+
+
+def _desired(task_like: Any, field: str) -> np.ndarray:
+    """Packed desired rows, refusing NaN or inf (the boundary of the kernels)."""
+    D = K.pack_desired(task_like.p, task_like.R, task_like.v, task_like.w, task_like.q7, task_like.q7dot)
+    finite = np.isfinite(D).all(axis=1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise InvalidInput("the desired task holds NaN or inf", field=field, value=f"sample {k}", expected="finite values", index=k)
+    return D
+
+
+def _start(robot: Robot, task: Task, q0: Any) -> np.ndarray:
+    if q0 is None:
+        q0 = initial_configuration(robot, task).q
+    return robot.check_q(q0, within_limits=True, field="q0")
+
+
+def _finish(result: IKResult, on_failure: str) -> IKResult:
+    if result.failure is not None and on_failure == "raise":
+        raise failure_error(result.failure, result=result)
+    return result
+
+
+def _check_on_failure(on_failure: str) -> None:
+    if on_failure not in ON_FAILURE:
+        raise InvalidInput("unknown failure handling", field="on_failure", value=on_failure, expected="'raise' or 'return'")
+
+
+def solve_thesis(
+    robot: Robot,
+    task: Task,
+    q0: Any = None,
+    gains: Gains | None = None,
+    *,
+    on_failure: str = "raise",
+    time_steps: bool = False,
+    progress: Progress | None = None,
+    **options: Any,
+) -> IKResult:
+    """Forward-Euler integration of (5.39) over a sampled task, as in the thesis.
+
+    Args:
+        robot: The robot.
+        task: The sampled task (uses v, w by (5.26), q7, q7dot forward difference).
+        q0: Initial configuration; default :func:`initial_configuration` from q_mid.
+        gains: :class:`Gains` (default unit gains; ``Gains.uniform(0)`` is open loop).
+        on_failure: ``"raise"`` (error carries ``.result``) or ``"return"``.
+        time_steps: Time every step (for the median step time); otherwise the
+            median is the total loop time divided by the steps.
+        progress: Optional callable ``progress(k, n)`` called every 1000 steps.
+        **options: ``sigma_threshold``, ``fallback`` ("dls"), ``damping``,
+            ``position_error_bound``, ``orientation_error_bound`` (:meth:`KernelParams.for_robot`).
+    """
+    import pinocchio as pin
+
+    _check_on_failure(on_failure)
+    gains = gains or Gains()
+    params = KernelParams.for_robot(robot, gains, **options)
+    P = params.pack()
+    warmup(robot)
+    q0 = _start(robot, task, q0)
+    n = task.n
+    D = _desired(task, "task")
+    Q = np.zeros((n, 7))
+    QD = np.zeros((n, 7))
+    E = np.zeros((n, 7))
+    SIG = np.zeros(n)
+    Jall = np.zeros((n, 6, 7))
+    dls = np.zeros(n, dtype=bool)
+    work = np.zeros(L.WORK_SIZE)
+    Q[0] = q0
+    dt = task.dt
+    model, data, fid = robot.model, robot.data, robot.tool_id
+    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    cfj, oMf, step = pin.computeFrameJacobian, data.oMf, K.euler_step
+    failure: Failure | None = None
+    kept = n
+    times = np.zeros(n if time_steps else 0)
+    clock = time.perf_counter
+    t_start = clock()
+    for k in range(n):
+        if time_steps:
+            t0 = clock()
+        J = cfj(model, data, Q[k], fid, rf)
+        M = oMf[fid]
+        status = step(J, M.rotation, M.translation, k, dt, D, P, Q, QD, E, SIG, work)
+        Jall[k] = J
+        if time_steps:
+            times[k] = clock() - t0
+        if status:
+            if status == L.STATUS_DLS:
+                dls[k] = True
+                continue
+            st = Status(status)
+            index, kept = stopping_point(st, k)
+            q_bad = Q[k + 1] if st.at_next_sample else Q[k]
+            failure = describe(st, index, task.t[index], params, robot.joint_names, sigma_min=SIG[k], error=E[k], q_bad=q_bad)
+            break
+        if progress is not None and k % 1000 == 0:
+            progress(k, n)
+    total = clock() - t_start
+    if not time_steps:
+        times = np.array([total / max(kept, 1)])
+    result = build_result(task, "thesis", gains, (Q, QD, E, Jall, dls), kept, failure, times, total)
+    return _finish(result, on_failure)
+
+
+def solve_accurate(
+    robot: Robot,
+    task: Task,
+    q0: Any = None,
+    gains: Gains | None = None,
+    *,
+    on_failure: str = "raise",
+    progress: Progress | None = None,
+    **options: Any,
+) -> IKResult:
+    """Classical Runge-Kutta 4 on qdot = f(t, q) of (5.38) with the continuous-time task.
+
+    The desired state at t_k, t_k + dt/2 and t_{k+1} comes from
+    :meth:`TaskSpec.evaluate` (analytic p, v, R, exact omega_d and q7dot_d).
+    Errors, rates and sigma are reported at the samples t_k. Arguments as
+    :func:`solve_thesis`.
+    """
+    import pinocchio as pin
+
+    _check_on_failure(on_failure)
+    gains = gains or Gains()
+    params = KernelParams.for_robot(robot, gains, **options)
+    P = params.pack()
+    warmup(robot)
+    q0 = _start(robot, task, q0)
+    n = task.n
+    dt = task.dt
+    D = _desired(task.spec.evaluate(np.arange(2 * n - 1) * (0.5 * dt)), "task")
+    Q = np.zeros((n, 7))
+    QD = np.zeros((n, 7))
+    E = np.zeros((n, 7))
+    Jall = np.zeros((n, 6, 7))
+    dls = np.zeros(n, dtype=bool)
+    work = np.zeros(L.WORK_SIZE)
+    k1, k2, k3, k4 = (np.zeros(7) for _ in range(4))
+    scratch = np.zeros(7)
+    qs = np.zeros(7)
+    Q[0] = q0
+    model, data, fid = robot.model, robot.data, robot.tool_id
+    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    cfj, oMf, rate = pin.computeFrameJacobian, data.oMf, K.task_rate
+    failure: Failure | None = None
+    kept = n
+    t_start = time.perf_counter()
+
+    def stage(q: np.ndarray, row: int, out: np.ndarray, err: np.ndarray) -> tuple[int, float, np.ndarray]:
+        J = cfj(model, data, q, fid, rf)
+        M = oMf[fid]
+        status, sig = rate(J, M.rotation, M.translation, q, D[row], P, out, err, work)
+        return status, sig, J
+
+    def stop(st: Status, k: int, sigma_min: float) -> tuple[Failure, int]:
+        index, keep = stopping_point(st, k)
+        q_bad = Q[k + 1] if st.at_next_sample else Q[k]
+        return describe(st, index, task.t[index], params, robot.joint_names, sigma_min=sigma_min, error=E[k], q_bad=q_bad), keep
+
+    for k in range(n):
+        status, sig, J = stage(Q[k], 2 * k, k1, E[k])
+        Jall[k] = J
+        QD[k] = k1
+        ep, eo = np.linalg.norm(E[k, :3]), np.linalg.norm(E[k, 3:6])
+        if status == L.STATUS_DLS:
+            dls[k] = True
+        elif status:
+            failure, kept = stop(Status(status), k, sig)
+            break
+        if not (ep <= params.position_error_bound and eo <= params.orientation_error_bound):
+            failure, kept = stop(Status.ERROR_BOUND, k, sig)
+            break
+        if k + 1 == n:
+            break
+        qs[:] = Q[k] + 0.5 * dt * k1
+        stage(qs, 2 * k + 1, k2, scratch)
+        qs[:] = Q[k] + 0.5 * dt * k2
+        stage(qs, 2 * k + 1, k3, scratch)
+        qs[:] = Q[k] + dt * k3
+        stage(qs, 2 * k + 2, k4, scratch)
+        Q[k + 1] = Q[k] + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(Q[k + 1])):
+            failure, kept = stop(Status.NONFINITE_NEXT, k, sig)
+            break
+        if params.outside_limits(Q[k + 1]).size:
+            failure, kept = stop(Status.JOINT_LIMIT, k, sig)
+            break
+        if progress is not None and k % 1000 == 0:
+            progress(k, n)
+    total = time.perf_counter() - t_start
+    times = np.array([total / max(kept, 1)])
+    result = build_result(task, "accurate", gains, (Q, QD, E, Jall, dls), kept, failure, times, total)
+    return _finish(result, on_failure)
+
+
+def solve(
+    robot: Robot,
+    task: Task | TaskSpec,
+    q0: Any = None,
+    gains: Gains | None = None,
+    *,
+    integrator: str = "thesis",
+    **kwargs: Any,
+) -> IKResult:
+    """Track a task with the thesis (Euler) or the accurate (RK4) integrator; see the module docstring."""
+    check_integrator(integrator)
+    if isinstance(task, TaskSpec):
+        task = task.sample()
+    fn = solve_thesis if integrator == "thesis" else solve_accurate
+    return fn(robot, task, q0, gains, **kwargs)
+
+
+@dataclass(frozen=True)
+class SpecRun:
+    """What :func:`run_spec` did: the initial configuration and the IK result."""
+
+    initial: InitialConfiguration
+    result: IKResult
+
+
+def run_spec(
+    robot: Robot,
+    spec: TaskSpec,
+    *,
+    integrator: str | None = None,
+    gains: Gains | None = None,
+    guess: Any = None,
+    starts: int = 1,
+    fallback: str | None = None,
+    progress: Progress | None = None,
+) -> SpecRun:
+    """A task file end to end: sample, initial configuration (section 5.3), then :func:`solve`.
+
+    Settings left as None come from the task's ``[ik]`` table (``integrator``,
+    the three gains, ``initial_guess``), else the defaults (thesis integrator, K = 1,
+    q_mid). A run that stops early is returned (``result.failure``), not raised.
+    """
+    integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    gains = gains if gains is not None else gains_from_task(spec)
+    task = spec.sample()
+    guess = guess if guess is not None else spec.ik.get("initial_guess")
+    init = initial_configuration(robot, task, guess, starts=starts)
+    result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)
+    return SpecRun(init, result)

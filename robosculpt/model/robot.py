@@ -1,0 +1,210 @@
+"""The robot model: a URDF loaded by Pinocchio (section 3.1, appendix D).
+
+:class:`Robot` wraps a ``pinocchio.Model`` and its ``Data``. Forward
+kinematics and the geometric Jacobian are computed in C++ by Pinocchio; this
+class validates inputs and exposes them in the thesis's conventions:
+
+* ``fk(q)`` is T_7^0 (3.4), the 4x4 world pose of the frame ``tool``;
+* ``jacobian(q)`` is the 6xN geometric Jacobian (D.6) of ``tool``, linear rows
+  first, columns in world axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``);
+* ``jacobian_augmented(q)`` is J_aug (5.32): J plus the row e_N^T.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._resources import default_urdf_path
+from ..errors import InvalidInput, JointLimitViolation, ModelError
+from .measures import augment
+
+__all__ = ["Robot", "JointLimits", "Q_MID"]
+
+#: Mid configuration of (6.3): (0, pi/4, pi/2, -pi/2, pi/4, pi/2, 0.040).
+Q_MID = np.array([0.0, np.pi / 4, np.pi / 2, -np.pi / 2, np.pi / 4, np.pi / 2, 0.040])
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Lower and upper joint limits (rad or m), shape (N,) each."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def mid(self) -> np.ndarray:
+        return 0.5 * (self.lower + self.upper)
+
+
+class Robot:
+    """A serial robot loaded from a URDF with Pinocchio.
+
+    Args:
+        model: A ``pinocchio.Model``.
+        tool_frame: Name of the end-effector frame (default ``"tool"``).
+        source: Path of the URDF it came from, for messages.
+    """
+
+    def __init__(self, model, tool_frame: str = "tool", source: str | None = None) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = model
+        self.data = model.createData()
+        self.source = source
+        if not model.existFrame(tool_frame):
+            raise ModelError(
+                "the URDF has no end-effector frame",
+                field="tool_frame",
+                value=tool_frame,
+                expected="a link named 'tool' (see robosculpt dh2urdf)",
+            )
+        self.tool_frame = tool_frame
+        self.tool_id = model.getFrameId(tool_frame)
+        self.nq = model.nq
+        if model.nq != model.nv:
+            raise ModelError(
+                "only revolute and prismatic joints are supported", value=model.nq, expected=f"nq == nv ({model.nv})"
+            )
+        self.joint_names: tuple[str, ...] = tuple(model.names[1:])
+        lower = np.array(model.lowerPositionLimit, dtype=float)
+        upper = np.array(model.upperPositionLimit, dtype=float)
+        self.limits = JointLimits(lower, upper)
+        self.is_prismatic = np.array([model.joints[i].shortname().startswith("JointModelP") for i in range(1, model.njoints)])
+        self._world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    # ------------------------------------------------------------ creation
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, tool_frame: str = "tool") -> Robot:
+        """Load a URDF file with Pinocchio."""
+        import pinocchio as pin
+
+        path = Path(path)
+        if not path.is_file():
+            raise InvalidInput("no such URDF file", field="urdf", value=str(path))
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"Pinocchio cannot load the URDF: {first}", field="urdf", value=str(path)) from exc
+        return cls(model, tool_frame, str(path))
+
+    @classmethod
+    def from_urdf_string(cls, xml: str, tool_frame: str = "tool") -> Robot:
+        """Build from URDF text (for generated or edited designs)."""
+        import pinocchio as pin
+
+        try:
+            model = pin.buildModelFromXML(xml)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"Pinocchio cannot parse the URDF: {exc}", field="urdf") from exc
+        return cls(model, tool_frame, "<string>")
+
+    @classmethod
+    def default(cls) -> Robot:
+        """The committed RoBoSculpt model ``urdf/robosculpt.urdf``."""
+        return cls.from_urdf(default_urdf_path())
+
+    @classmethod
+    def from_dh(cls, table) -> Robot:
+        """Build from a :class:`~robosculpt.dh.DHTable` (via its URDF)."""
+        from .urdf_gen import dh_to_urdf
+
+        return cls.from_urdf_string(dh_to_urdf(table))
+
+    # ---------------------------------------------------------- validation
+    def check_q(self, q, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
+        """Return q as a float array of length nq, or raise a clear error.
+
+        Args:
+            q: Joint vector (rad for revolute joints, m for prismatic).
+            within_limits: Also require the joint limits (with ``tol``).
+        """
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInput("must be numeric", field=field, value=q) from exc
+        if arr.shape != (self.nq,):
+            raise InvalidInput("has the wrong length", field=field, value=arr.shape, expected=f"({self.nq},)")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInput("must be finite", field=field, value=arr.tolist())
+        if within_limits:
+            bad = np.flatnonzero((arr < self.limits.lower - tol) | (arr > self.limits.upper + tol))
+            if bad.size:
+                k = int(bad[0])
+                raise JointLimitViolation(
+                    "joint value outside its limits",
+                    field=f"{field}[{k}] ({self.joint_names[k]})",
+                    value=float(arr[k]),
+                    expected=f"[{self.limits.lower[k]:.6g}, {self.limits.upper[k]:.6g}]",
+                )
+        return arr
+
+    # ---------------------------------------------------------- kinematics
+    def fk(self, q) -> np.ndarray:
+        """T_7^0 (3.4): 4x4 world pose of the tool frame at q."""
+        q = self.check_q(q)
+        self._pin.forwardKinematics(self.model, self.data, q)
+        return self._pin.updateFramePlacement(self.model, self.data, self.tool_id).homogeneous
+
+    def frame_pose(self, q, name: str) -> np.ndarray:
+        """4x4 world pose of any frame of the model (``link3``, ``frame6``, ``tool``...)."""
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            raise InvalidInput("no such frame", field="frame", value=name, expected="one of " + ", ".join(self.frame_names))
+        q = self.check_q(q)
+        pin = self._pin
+        fid = self.model.getFrameId(name)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+
+    def frame_poses(self, q, names) -> dict[str, np.ndarray]:
+        """World poses of several frames at one q (one FK pass)."""
+        q = self.check_q(q)
+        pin = self._pin
+        pin.forwardKinematics(self.model, self.data, q)
+        return {n: pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(n)).homogeneous for n in names}
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.model.frames)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian (D.6) of the tool: 6xN, linear rows first, world axes."""
+        q = self.check_q(q)
+        return self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
+
+    def jacobian_augmented(self, q) -> np.ndarray:
+        """J_aug (5.32): the geometric Jacobian plus the row [0 ... 0 1] of the last joint."""
+        return augment(self.jacobian(q))
+
+    def fk_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Tool pose and Jacobian from one Pinocchio pass (no validation: hot paths)."""
+        J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
+        return self.data.oMf[self.tool_id].homogeneous, J
+
+    def wrap(self, q) -> np.ndarray:
+        """Wrap revolute angles by multiples of 2 pi into their limits where possible."""
+        q = np.array(q, dtype=float)
+        rev = ~self.is_prismatic
+        lo, hi = self.limits.lower[rev], self.limits.upper[rev]
+        x = q[rev]
+        k = np.ceil((lo - x) / (2 * np.pi))
+        x = x + 2 * np.pi * np.maximum(k, 0)
+        k = np.ceil((x - hi) / (2 * np.pi))
+        x = x - 2 * np.pi * np.maximum(k, 0)
+        q[rev] = x
+        return q
+
+    def summary(self) -> str:
+        """A short human-readable description of the model."""
+        lines = [f"robot: {self.model.name} ({self.source})", f"joints: {self.nq}"]
+        for k, name in enumerate(self.joint_names):
+            kind = "prismatic" if self.is_prismatic[k] else "revolute"
+            unit = "m" if self.is_prismatic[k] else "rad"
+            lines.append(f"  {name:10s} {kind:9s} [{self.limits.lower[k]: .4f}, {self.limits.upper[k]: .4f}] {unit}")
+        return "\n".join(lines)

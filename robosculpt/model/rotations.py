@@ -1,0 +1,173 @@
+"""Elementary rotations, skew matrices and the orientation error (appendix A, B.1).
+
+All functions accept angles in radians. Batched variants take arrays of
+angles and return stacks of shape ``(N, 3, 3)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidInput
+
+__all__ = [
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "rot_x_batch",
+    "rot_z_batch",
+    "rpy_to_matrix",
+    "matrix_to_rpy",
+    "skew",
+    "orientation_error",
+    "orientation_error_matrix_L",
+    "rotation_angle",
+    "check_rotation",
+    "rotation_from_spec",
+]
+
+
+def rot_x(angle: float) -> np.ndarray:
+    """Rotation about x by ``angle`` rad, R_{x,angle} (B.1)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """Rotation about y by ``angle`` rad, R_{y,angle} (B.1)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation about z by ``angle`` rad, R_{z,angle} (B.1)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_x_batch(angle: np.ndarray) -> np.ndarray:
+    """Stack of rotations about x, shape ``(N, 3, 3)``."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(angle.shape + (3, 3))
+    out[..., 0, 0] = 1.0
+    out[..., 1, 1] = c
+    out[..., 1, 2] = -s
+    out[..., 2, 1] = s
+    out[..., 2, 2] = c
+    return out
+
+
+def rot_z_batch(angle: np.ndarray) -> np.ndarray:
+    """Stack of rotations about z, shape ``(N, 3, 3)``."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(angle.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 1] = -s
+    out[..., 1, 0] = s
+    out[..., 1, 1] = c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def rpy_to_matrix(rpy) -> np.ndarray:
+    """URDF roll-pitch-yaw (fixed axes x, y, z) to a rotation: Rz(y) Ry(p) Rx(r)."""
+    r, p, y = (float(v) for v in rpy)
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def matrix_to_rpy(rotation: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`rpy_to_matrix`, robust at the pitch singularity."""
+    R = np.asarray(rotation, dtype=float)
+    sy = -R[2, 0]
+    sy = min(1.0, max(-1.0, sy))
+    pitch = np.arcsin(sy)
+    if abs(sy) < 1.0 - 1e-12:
+        roll = np.arctan2(R[2, 1], R[2, 2])
+        yaw = np.arctan2(R[1, 0], R[0, 0])
+    else:  # gimbal lock: put everything in yaw
+        roll = 0.0
+        yaw = np.arctan2(-R[0, 1], R[1, 1])
+    return np.array([roll, pitch, yaw])
+
+
+def skew(v) -> np.ndarray:
+    """Skew-symmetric matrix S(v) with S(v) w = v x w."""
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def orientation_error(R_current: np.ndarray, R_desired: np.ndarray) -> np.ndarray:
+    """Orientation error e_o of (A.27) (CONVENTIONS.md fixes the sign of (5.19)).
+
+    ``e_o = 1/2 (x_e x x_d + y_e x y_d + z_e x z_d)``, which equals r sin(angle)
+    of the rotation R_d R_e^T (5.17)-(5.18).
+
+    Args:
+        R_current: Current rotation R_e, (3, 3) or (N, 3, 3).
+        R_desired: Desired rotation R_d, same shape.
+
+    Returns:
+        e_o in rad, shape (3,) or (N, 3).
+    """
+    Re = np.asarray(R_current)
+    Rd = np.asarray(R_desired)
+    return 0.5 * np.cross(Re, Rd, axis=-2).sum(axis=-1)
+
+
+def orientation_error_matrix_L(R_current: np.ndarray, R_desired: np.ndarray) -> np.ndarray:
+    """L of (5.21): ``1/2 (trace(R_d^T R_e) I - R_e R_d^T)`` (CONVENTIONS.md)."""
+    Re = np.asarray(R_current)
+    Rd = np.asarray(R_desired)
+    return 0.5 * (np.trace(Rd.T @ Re) * np.eye(3) - Re @ Rd.T)
+
+
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Angle (rad) of the rotation R_a^T R_b, for single rotations or stacks."""
+    Ra = np.asarray(R_a)
+    Rb = np.asarray(R_b)
+    tr = np.einsum("...ij,...ij->...", Ra, Rb)
+    return np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
+
+
+def check_rotation(matrix, field: str, tol: float = 1e-9) -> np.ndarray:
+    """Return ``matrix`` as a (3, 3) array or raise if it is not a rotation."""
+    try:
+        R = np.asarray(matrix, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput("not a numeric 3x3 matrix", field=field, value=matrix) from exc
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise InvalidInput("not a finite 3x3 matrix", field=field, value=R.tolist())
+    ortho = float(np.abs(R.T @ R - np.eye(3)).max())
+    if ortho > tol or np.linalg.det(R) < 0:
+        raise InvalidInput(
+            "not a rotation matrix",
+            field=field,
+            value=R.tolist(),
+            expected=f"orthonormal with det +1 (|R^T R - I| = {ortho:.3g})",
+        )
+    return R
+
+
+_AXES = {"x": rot_x, "y": rot_y, "z": rot_z}
+
+
+def rotation_from_spec(spec, field: str) -> np.ndarray:
+    """A rotation from a list of ``[axis, angle]`` pairs or a 3x3 matrix.
+
+    ``[["y", a], ["z", b]]`` means Ry(a) Rz(b): the factors are multiplied
+    left to right, as in R_s = R_{y,7pi/18} R_{z,pi/2} of section 4.2.
+    """
+    if isinstance(spec, (list, tuple)) and all(
+        isinstance(p, (list, tuple)) and len(p) == 2 and isinstance(p[0], str) for p in spec
+    ):
+        R = np.eye(3)
+        for k, (axis, angle) in enumerate(spec):
+            if axis.lower() not in _AXES:
+                raise InvalidInput("unknown rotation axis", field=f"{field}[{k}]", value=axis, expected="x, y or z")
+            if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not np.isfinite(angle):
+                raise InvalidInput("angle must be a finite number (rad)", field=f"{field}[{k}]", value=angle)
+            R = R @ _AXES[axis.lower()](float(angle))
+        return R
+    return check_rotation(spec, field)

@@ -1,0 +1,146 @@
+"""Names of the arrays in every result file, so that no writer or reader spells a literal.
+
+Four kinds of ``.npz`` file come out of the CLI; each carries ``result_kind``:
+
+* ``task`` (``robosculpt task``): the sampled desired task of chapter 4;
+* ``run`` (``robosculpt ik``, ``report``'s ``run.npz``): the IK result of chapter 5, plus the
+  task's arrays (those that clash are prefixed ``task_``), and the collision distances when
+  they were computed;
+* ``map`` (``robosculpt manipulability``): sampled configurations and their measures (chapter 6);
+* ``placement`` (``robosculpt placement -o``): mu1 and |qdot| along the run at each placement.
+
+Files written before ``result_kind`` existed are recognised by their required arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import InvalidInput
+
+# ---------------------------------------------------------------- the kind marker
+KIND = "result_kind"
+
+# ---------------------------------------------------------------- task (chapter 4)
+T = "t"
+P = "p"
+R = "R"
+V = "v"
+W = "w"
+Q7 = "q7"
+Q7DOT = "q7dot"
+W_EXACT = "w_exact"
+Q7DOT_EXACT = "q7dot_exact"
+EDGE_CLEARANCE = "edge_clearance"
+CROSSING_DEPTH = "crossing_depth"
+THETA = "theta"
+PHI = "phi"
+ALPHA = "alpha"
+TASK_NAME = "task_name"
+CONE_ORIGIN = "cone_origin"
+CONE_ROTATION = "cone_rotation"
+CONE_DIMS = "cone_dims"
+CONE = (CONE_ORIGIN, CONE_ROTATION, CONE_DIMS)
+
+# ---------------------------------------------------------------- run (chapter 5)
+Q = "q"
+QDOT = "qdot"
+QDDOT = "qddot"
+ERR_POS = "err_pos"
+ERR_ORI = "err_ori"
+ERR_PRISMATIC = "err_prismatic"
+SIGMA = "sigma"
+MANIPULABILITY = "manipulability"
+CONDITION = "condition"
+DLS_ACTIVE = "dls_active"
+TASK_T = "task_t"
+GAINS = "gains"
+INTEGRATOR = "integrator"
+STEP_TIME = "step_time"
+Q0 = "q0"
+FAILURE_KIND = "failure_kind"
+FAILURE_INDEX = "failure_index"
+FAILURE_TIME = "failure_time"
+FAILURE_MESSAGE = "failure_message"
+#: Prefix of a task array whose name a run array already takes (``t`` -> ``task_t``).
+TASK_PREFIX = "task_"
+
+# ---------------------------------------------------------------- collisions along a run
+COLLISION_T = "collision_t"
+COLLISION_MARGIN = "collision_margin"
+MIN_DISTANCE_PREFIX = "min_distance_"
+
+
+def min_distance(group: str) -> str:
+    """Array of a pair group's minimum distance along a run, e.g. ``min_distance_arm_head``."""
+    return MIN_DISTANCE_PREFIX + group
+
+
+# ---------------------------------------------------------------- map (chapter 6)
+POSITION = "position"
+ROTATION = "rotation"
+Z_AXIS = "z_axis"
+MU1 = "mu1"
+MU2 = "mu2"
+MU3 = "mu3"
+INDEX = "index"
+JACOBIAN = "jacobian"
+DRAWN = "drawn"
+SECONDS = "seconds"
+Q_MID = "q_mid"
+DQ = "dq"
+GRID_MEAN = "grid_mean"
+GRID_MIN = "grid_min"
+GRID_COUNT = "grid_count"
+GRID_ORIGIN = "grid_origin"
+GRID_RESOLUTION = "grid_resolution"
+
+# ---------------------------------------------------------------- placement (figure 6.7)
+LABELS = "labels"
+
+
+def placement_array(name: str, i: int) -> str:
+    """Per-placement array ``origin_i``, ``t_i``, ``mu1_i`` or ``qdot_norm_i``."""
+    if name not in ("origin", "t", "mu1", "qdot_norm"):
+        raise InvalidInput("unknown placement array", field="name", value=name, expected="origin, t, mu1 or qdot_norm")
+    return f"{name}_{i}"
+
+
+# ---------------------------------------------------------------- the kinds
+@dataclass(frozen=True)
+class ResultSchema:
+    """One kind of result file: its name and the arrays it must hold."""
+
+    kind: str
+    required: tuple[str, ...]
+
+    def matches(self, data: Mapping[str, Any]) -> bool:
+        """True when ``data`` says it is of this kind, or (older files) holds every required array."""
+        if KIND in data:
+            return str(data[KIND]) == self.kind
+        return all(k in data for k in self.required)
+
+    def check(self, data: Mapping[str, Any], source: str = "file") -> None:
+        """Raise :class:`InvalidInput` naming the missing arrays, if any."""
+        missing = [k for k in self.required if k not in data]
+        if missing:
+            raise InvalidInput(
+                f"not a {self.kind} file: it lacks arrays", field=source, value=missing, expected=", ".join(self.required)
+            )
+
+
+TASK = ResultSchema("task", (T, P, R, V, W, Q7, Q7DOT, EDGE_CLEARANCE, CROSSING_DEPTH, THETA, PHI, ALPHA) + CONE)
+RUN = ResultSchema("run", (T, Q, QDOT, ERR_POS, ERR_ORI, SIGMA, MANIPULABILITY, P, R) + CONE)
+MAP = ResultSchema("map", (Q, POSITION, ROTATION, MU1, MU2, MU3, SIGMA, JACOBIAN))
+PLACEMENT = ResultSchema("placement", (LABELS,))
+KINDS = (RUN, TASK, MAP, PLACEMENT)
+
+
+def kind_of(data: Mapping[str, Any]) -> ResultSchema | None:
+    """The kind of a result file's arrays (a run before a task: a run holds the task's arrays too)."""
+    for schema in KINDS:
+        if schema.matches(data):
+            return schema
+    return None

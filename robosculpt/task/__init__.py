@@ -1,0 +1,42 @@
+"""The task (chapter 4): cavity, milling path, orientation law, clearances, task files, sampling.
+
+A :class:`TaskSpec` (from a TOML file or a preset, :meth:`TaskSpec.load`) samples
+into a :class:`Task` of arrays (:meth:`TaskSpec.sample`). Uses :mod:`robosculpt.model`
+only for rotations; imports neither meshcat nor matplotlib.
+"""
+
+from .._resources import preset_names, preset_path
+from .cavity import Cone
+from .clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate
+from .orientation import Angles, OrientationLaw
+from .paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
+from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
+from .spec import DEFAULT_STROKE, IK_KEYS, PATH_KINDS, TaskSpec, load_task, with_rate
+
+__all__ = [
+    "Cone",
+    "EdgeClearance",
+    "edge_clearance",
+    "prismatic_setpoint",
+    "prismatic_setpoint_rate",
+    "Angles",
+    "OrientationLaw",
+    "Path",
+    "SideToSide",
+    "UpAndDown",
+    "Spiral",
+    "Raster",
+    "smoothstep",
+    "DesiredState",
+    "Task",
+    "TaskSpec",
+    "forward_difference",
+    "forward_difference_omega",
+    "load_task",
+    "with_rate",
+    "preset_names",
+    "preset_path",
+    "DEFAULT_STROKE",
+    "IK_KEYS",
+    "PATH_KINDS",
+]

@@ -1,0 +1,356 @@
+"""The thesis's figures with matplotlib (Agg backend: no display needed), one function each.
+
+Each function takes the arrays of a result file (``robosculpt task`` / ``ik`` /
+``manipulability`` output, as a dict) and returns a ``matplotlib.figure.Figure``;
+:func:`save` writes it as PNG and PDF atomically.
+
+* :func:`task_views` — figures 4.19-4.20: desired path and tool axes on the section, three views;
+* :func:`desired_task` — figures 4.21-4.22: desired position, theta/phi/alpha, q7_d vs time;
+* :func:`joints` — figures 5.1-5.2: joint displacements, velocities, accelerations;
+* :func:`errors` — figures 5.3-5.6: position and orientation error norms (log scale);
+* :func:`singular_values` — figure 6.7: singular values of J_aug and mu1 along the run;
+* :func:`collision_distances` — beyond the thesis: minimum arm-head / self distances and the margin;
+* :func:`point_cloud` — figures 6.1-6.2, 6.5: sampled tool positions coloured by mu1;
+* :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1;
+* :func:`placement_comparison` — figure 6.7: mu1 and |qdot| at each placement (``robosculpt placement -o``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import schema
+from ..errors import InvalidInput
+from ..io import atomic_writer
+from ..task.cavity import Cone
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: The arrays of a result file, as :func:`robosculpt.io.load_npz` returns them.
+Data = Mapping[str, Any]
+
+__all__ = [
+    "task_views",
+    "desired_task",
+    "joints",
+    "errors",
+    "singular_values",
+    "collision_distances",
+    "point_cloud",
+    "grid_section",
+    "placement_comparison",
+    "save",
+    "plot_run",
+    "figures_for",
+    "FIGURES",
+]
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _need(data: Data, *keys: str) -> None:
+    missing = [k for k in keys if k not in data]
+    if missing:
+        raise InvalidInput("the result file lacks arrays for this figure", field="file", value=missing)
+
+
+def _title(data: Data, what: str) -> str:
+    name = str(data[schema.TASK_NAME]) if schema.TASK_NAME in data else "task"
+    return f"{name}: {what}"
+
+
+def desired_task(data: Data) -> Figure:
+    """Figures 4.21-4.22: desired tool position (m), angles theta/phi/alpha (rad) and q7_d (m) vs time (s)."""
+    _need(data, schema.P, schema.THETA, schema.PHI, schema.ALPHA, schema.Q7)
+    plt = _plt()
+    t = data[schema.TASK_T] if schema.TASK_T in data else data[schema.T]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for k, name in enumerate("xyz"):
+        ax[0].plot(t, data[schema.P][:, k], label=f"p_{name}")
+    ax[0].set_ylabel("position (m)")
+    for key, label in (("theta", "approach θ"), ("phi", "inclination φ"), ("alpha", "self-rotation α")):
+        ax[1].plot(t, data[key], label=label)
+    ax[1].set_ylabel("angle (rad)")
+    ax[2].plot(t, data[schema.Q7], label="q7_d")
+    ax[2].set_ylabel("q7_d (m)")
+    ax[2].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle(_title(data, "desired task trajectories"))
+    fig.tight_layout()
+    return fig
+
+
+def _section_frame(data: Data) -> Cone:
+    _need(data, schema.CONE_ORIGIN, schema.CONE_ROTATION, schema.CONE_DIMS)
+    return Cone.from_arrays(data)
+
+
+def task_views(data: Data, axes: int = 40, axis_length: float | None = None) -> Figure:
+    """Figures 4.19-4.20: desired tool-tip path and tool axes in the section frame, three views.
+
+    (a) front: x_s-y_s, looking into the cavity along -z_s; (b) side: y_s-z_s; (c) top:
+    x_s-z_s. Coordinates p_s = R_s^T (p - o_s) in mm; the cone's outline (r_s at the
+    section, r_b at the opening, down to depth h_c) and ``axes`` desired tool-axis
+    segments of length L (default h_c) from the tip back along z_tool.
+    """
+    _need(data, schema.P, schema.R)
+    cone = _section_frame(data)
+    plt = _plt()
+    p = cone.to_section(data[schema.P]) * 1e3
+    n = p.shape[0]
+    pick = np.unique(np.linspace(0, n - 1, axes).round().astype(int))
+    z_tool = data[schema.R][pick][:, :, 2] @ cone.rotation  # tool axes in section coordinates
+    tails = p[pick] - (axis_length or cone.height) * 1e3 * z_tool
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.6))
+    ring = np.linspace(0, 2 * np.pi, 200)
+    r_s, r_b, h_s, h_c = (1e3 * v for v in (cone.section_radius, cone.opening_radius, cone.section_depth, cone.height))
+    bottom = 1e3 * float(cone.radius_at_depth(cone.height))
+    views = (("x_s", 0, "y_s", 1, "(a) front"), ("y_s", 1, "z_s", 2, "(b) side"), ("x_s", 0, "z_s", 2, "(c) top"))
+    for a, (hname, h, vname, v, title) in zip(ax, views, strict=True):
+        for k in range(len(pick)):
+            a.plot([tails[k, h], p[pick[k], h]], [tails[k, v], p[pick[k], v]], color="0.6", lw=0.7)
+        a.plot(p[:, h], p[:, v], color="C0", lw=1.0, label="desired tip path")
+        if v == 1:
+            for r, label in ((r_s, "section r_s"), (r_b, "opening r_b")):
+                a.plot(r * np.cos(ring), r * np.sin(ring), "--", lw=0.8, label=label)
+        else:
+            outline = np.array([[-r_b, h_s], [-r_s, 0.0], [-bottom, h_s - h_c], [bottom, h_s - h_c], [r_s, 0.0], [r_b, h_s]])
+            a.plot(outline[:, 0], outline[:, 1], "--", color="C1", lw=0.8, label="cone wall")
+            a.axhline(0.0, color="C2", lw=0.8, label="section plane")
+        a.set_xlabel(f"{hname} (mm)")
+        a.set_ylabel(f"{vname} (mm)")
+        a.set_title(title)
+        a.set_aspect("equal", adjustable="datalim")
+        a.grid(alpha=0.3)
+    ax[0].plot([], [], color="0.6", lw=0.7, label="desired tool axes")
+    ax[0].legend(loc="upper right", fontsize=7)
+    ax[1].legend(loc="upper right", fontsize=7)
+    fig.suptitle(_title(data, "desired path and tool axes on the cone section"))
+    fig.tight_layout()
+    return fig
+
+
+def joints(data: Data) -> Figure:
+    """Figures 5.1-5.2: joint displacements (rad, m), velocities and accelerations vs time (s)."""
+    _need(data, schema.T, schema.Q, schema.QDOT, schema.QDDOT)
+    plt = _plt()
+    t = data[schema.T]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for key, a, label in (
+        ("q", ax[0], "displacement (rad, m)"),
+        ("qdot", ax[1], "velocity (rad/s, m/s)"),
+        ("qddot", ax[2], "acceleration (rad/s², m/s²)"),
+    ):
+        for j in range(data[key].shape[1]):
+            a.plot(t, data[key][:, j], label=f"q{j + 1}")
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    ax[0].legend(loc="upper right", fontsize=8, ncol=4)
+    ax[2].set_xlabel("time (s)")
+    fig.suptitle(_title(data, "joint trajectories"))
+    fig.tight_layout()
+    return fig
+
+
+def errors(data: Data) -> Figure:
+    """Figures 5.3-5.6: |e_p| (m) and |e_o| (rad) vs time (s), log scale."""
+    _need(data, schema.T, schema.ERR_POS, schema.ERR_ORI)
+    plt = _plt()
+    t = data[schema.T]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    floor = 1e-18
+    ax[0].semilogy(t, np.maximum(np.linalg.norm(data[schema.ERR_POS], axis=1), floor), label="|e_p|")
+    ax[0].set_ylabel("position error (m)")
+    ax[1].semilogy(t, np.maximum(np.linalg.norm(data[schema.ERR_ORI], axis=1), floor), label="|e_o|", color="C1")
+    ax[1].set_ylabel("orientation error (rad)")
+    ax[1].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right")
+        a.grid(alpha=0.3, which="both")
+    fig.suptitle(_title(data, "tracking errors"))
+    fig.tight_layout()
+    return fig
+
+
+def singular_values(data: Data) -> Figure:
+    """Figure 6.7: singular values of J_aug and mu1 along the run vs time (s)."""
+    _need(data, schema.T, schema.SIGMA, schema.MANIPULABILITY)
+    plt = _plt()
+    t = data[schema.T]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for j in range(data[schema.SIGMA].shape[1]):
+        ax[0].plot(t, data[schema.SIGMA][:, j], label=f"σ{j + 1}")
+    ax[0].set_ylabel("singular value of J_aug")
+    ax[0].legend(loc="upper right", fontsize=8, ncol=4)
+    ax[1].plot(t, data[schema.MANIPULABILITY], label="μ1 = |det J_aug|")
+    ax[1].set_ylabel("manipulability μ1")
+    ax[1].set_xlabel("time (s)")
+    ax[1].legend(loc="upper right")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(_title(data, "singular values and manipulability"))
+    fig.tight_layout()
+    return fig
+
+
+def collision_distances(data: Data) -> Figure:
+    """Minimum arm-head, arm-table and self distances (mm) along the run vs time (s), with the margin."""
+    _need(data, schema.COLLISION_T, schema.COLLISION_MARGIN)
+    plt = _plt()
+    t = data[schema.COLLISION_T]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    labels = {"arm_head": "arm - head", "arm_table": "arm - table", "self": "self (non-adjacent links)"}
+    for group, label in labels.items():
+        d = data.get(schema.min_distance(group))
+        if d is not None and np.isfinite(d).any():
+            ax.plot(t, 1e3 * d, label=label)
+    ax.axhline(1e3 * float(data[schema.COLLISION_MARGIN]), color="red", ls="--", lw=1, label="safety margin")
+    ax.axhline(0.0, color="black", lw=0.8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("minimum distance (mm)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title(_title(data, "collision distances (negative: penetration)"))
+    fig.tight_layout()
+    return fig
+
+
+def placement_comparison(data: Data) -> Figure:
+    """Figure 6.7: mu1 (top) and |qdot| (bottom) along the task at each placement (``robosculpt placement -o``)."""
+    _need(data, schema.LABELS)
+    plt = _plt()
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    drawn = 0
+    for i, label in enumerate(np.atleast_1d(data[schema.LABELS])):
+        t_i = schema.placement_array("t", i)
+        if t_i not in data:
+            continue  # a rejected placement has no run
+        ax[0].plot(data[t_i], data[schema.placement_array("mu1", i)], label=str(label))
+        ax[1].plot(data[t_i], data[schema.placement_array("qdot_norm", i)], label=str(label))
+        drawn += 1
+    if not drawn:
+        raise InvalidInput("every placement was rejected: nothing to plot", field="file")
+    ax[0].set_ylabel("manipulability μ1")
+    ax[1].set_ylabel("joint velocity norm |qdot|")
+    ax[1].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle("manipulability and joint effort at each placement")
+    fig.tight_layout()
+    return fig
+
+
+def point_cloud(data: Data, max_points: int = 50000) -> Figure:
+    """Figures 6.1-6.2, 6.5: sampled tool positions (m) coloured by mu1 (3-D, side view)."""
+    _need(data, schema.POSITION, schema.MU1)
+    plt = _plt()
+    pos, mu = data[schema.POSITION], data[schema.MU1]
+    if pos.shape[0] > max_points:
+        sel = np.linspace(0, pos.shape[0] - 1, max_points).astype(int)
+        pos, mu = pos[sel], mu[sel]
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=mu, s=2, cmap="viridis")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.view_init(elev=0, azim=-90)
+    fig.colorbar(sc, ax=ax, label="μ1", shrink=0.7)
+    ax.set_title(f"manipulability samples ({pos.shape[0]} shown)")
+    return fig
+
+
+def grid_section(data: Data, z: float | None = None) -> Figure:
+    """Figure 6.3: horizontal section at height z (m) of the grid of mean mu1."""
+    _need(data, schema.GRID_MEAN, schema.GRID_COUNT, schema.GRID_ORIGIN, schema.GRID_RESOLUTION)
+    plt = _plt()
+    origin, res = data[schema.GRID_ORIGIN], float(data[schema.GRID_RESOLUTION])
+    count = data[schema.GRID_COUNT]
+    if z is None:
+        k = int(np.argmax(count.sum(axis=(0, 1))))
+        z = origin[2] + (k + 0.5) * res
+    k = int(np.floor((z - origin[2]) / res))
+    if not 0 <= k < count.shape[2]:
+        raise InvalidInput("height outside the grid", field="z", value=z)
+    mean = np.where(count[:, :, k] > 0, data[schema.GRID_MEAN][:, :, k], np.nan)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    extent = [origin[0], origin[0] + res * count.shape[0], origin[1], origin[1] + res * count.shape[1]]
+    im = ax.imshow(mean.T, origin="lower", extent=extent, cmap="viridis", aspect="equal")
+    fig.colorbar(im, ax=ax, label="mean μ1")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"grid section at z = {z:.3f} m (cells of {res:g} m)")
+    return fig
+
+
+def save(fig: Figure, folder: str | os.PathLike[str], stem: str) -> list[Path]:
+    """Write ``fig`` as ``stem.png`` and ``stem.pdf`` in ``folder`` (atomically); return the paths."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InvalidInput("output folder does not exist", field="output", value=str(folder))
+    out = []
+    for ext in ("png", "pdf"):
+        path = folder / f"{stem}.{ext}"
+        with atomic_writer(path, "wb") as fh:
+            fig.savefig(fh, format=ext, dpi=110)
+        out.append(path)
+    _plt().close(fig)
+    return out
+
+
+#: The figures of each kind of result file (:mod:`robosculpt.schema`), in the order they are drawn.
+FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
+    schema.RUN.kind: (
+        ("task_views", task_views),
+        ("desired_task", desired_task),
+        ("joints", joints),
+        ("errors", errors),
+        ("singular_values", singular_values),
+        ("collision_distances", collision_distances),
+    ),
+    schema.TASK.kind: (("task_views", task_views), ("desired_task", desired_task)),
+    schema.MAP.kind: (("point_cloud", point_cloud), ("grid_section", grid_section)),
+    schema.PLACEMENT.kind: (("placement_comparison", placement_comparison),),
+}
+#: Figures drawn only when the file holds their arrays (collisions computed, a grid asked for).
+_OPTIONAL = {"collision_distances": schema.COLLISION_T, "grid_section": schema.GRID_MEAN}
+
+
+def figures_for(data: Data) -> list[str]:
+    """Stems of the figures :func:`plot_run` draws for this result file, chosen by its schema."""
+    kind = schema.kind_of(data)
+    if kind is None:
+        raise InvalidInput(
+            "nothing to plot: not a task, IK, manipulability or placement result",
+            field="file",
+            expected="a file written by robosculpt task, ik, manipulability or placement",
+        )
+    return [stem for stem, _ in FIGURES[kind.kind] if stem not in _OPTIONAL or _OPTIONAL[stem] in data]
+
+
+def plot_run(data: Data, folder: str | os.PathLike[str]) -> list[Path]:
+    """Every figure of the file's kind (:func:`figures_for`) into ``folder``, PNG and PDF."""
+    stems = figures_for(data)
+    kind = schema.kind_of(data)
+    assert kind is not None
+    written: list[Path] = []
+    for stem, fn in FIGURES[kind.kind]:
+        if stem in stems:
+            written += save(fn(data), folder, stem)
+    return written

@@ -1,0 +1,206 @@
+"""One-command report: task -> IK -> collisions -> plots -> scene -> ``index.html`` (issue 6, item 4).
+
+:func:`write_report` writes into a folder::
+
+    index.html            summary table, the figures, the scene (linked and embedded)
+    summary.json          the same figures, machine-readable
+    run.npz               the IK result (robosculpt ik's arrays, plus the collision distances)
+    scene.html            the self-contained meshcat page with the baked animation
+    figures/*.png, *.pdf  the thesis's figures (robosculpt.plots)
+    scene.png             a headless-Chromium screenshot of the scene (only with ``screenshot=True``)
+
+Every file is written atomically; ``index.html`` is written last, so a folder
+with an ``index.html`` is complete.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from typing import Any
+
+from .. import schema
+from ..analysis.collisions import CollisionReport, collision_report
+from ..errors import InvalidInput
+from ..ik.integrators import SpecRun, run_spec
+from ..ik.result import IKResult
+from ..io import atomic_write_text, save_npz
+from ..model.robot import Robot
+from ..task.spec import TaskSpec
+from . import plots
+from .run_view import RunView, SceneOptions
+from .static_page import export_html
+from .text import collision_rows, format_vector, ik_summary_rows
+
+__all__ = ["write_report", "Report"]
+
+Stage = Callable[[str], None]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+@dataclass(frozen=True)
+class Report:
+    """What :func:`write_report` produced."""
+
+    folder: Path
+    index: Path
+    files: tuple[Path, ...]
+    rows: tuple[tuple[str, str], ...]
+    result: IKResult
+    collisions: CollisionReport | None
+    seconds: float
+
+
+_STYLE = """
+body { font: 14px/1.5 system-ui, sans-serif; margin: 1.5em auto; max-width: 1100px; color: #222; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
+td { border-bottom: 1px solid #ddd; padding: 3px 10px; vertical-align: top; }
+td:first-child { color: #555; white-space: nowrap; }
+.bad { color: #b00; font-weight: 600; }
+figure { margin: 1em 0 2em; } figure img { max-width: 100%; border: 1px solid #eee; }
+iframe { width: 100%; height: 620px; border: 1px solid #ccc; }
+"""
+
+
+def _index_html(
+    title: str, rows: list[tuple[str, str]], figures: list[Path], folder: Path, extra_files: list[Path], screenshot: Path | None
+) -> str:
+    def cell(value: str) -> str:
+        cls = ' class="bad"' if ("VIOLATED" in value or "stopped" in value.lower()) else ""
+        return f"<td{cls}>{html.escape(value)}</td>"
+
+    table = "\n".join(f"<tr><td>{html.escape(k)}</td>{cell(v)}</tr>" for k, v in rows)
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        "<h2>Summary</h2>",
+        f"<table>{table}</table>",
+        '<h2>Scene</h2><p><a href="scene.html">Open the scene</a> (meshcat, offline; drag to orbit, '
+        "the Animations panel under Open Controls replays the run).</p>",
+    ]
+    if screenshot is not None:
+        parts.append(f'<figure><img src="{screenshot.name}" alt="scene screenshot"></figure>')
+    parts.append('<iframe src="scene.html" title="scene"></iframe>')
+    parts.append("<h2>Figures</h2>")
+    for png in figures:
+        rel = png.relative_to(folder).as_posix()
+        pdf = png.with_suffix(".pdf").relative_to(folder).as_posix()
+        parts.append(
+            f'<figure><img src="{rel}" alt="{html.escape(png.stem)}"><figcaption>{html.escape(png.stem)} '
+            f'(<a href="{pdf}">PDF</a>)</figcaption></figure>'
+        )
+    parts.append("<h2>Files</h2><ul>")
+    for f in extra_files:
+        rel = f.relative_to(folder).as_posix()
+        parts.append(f'<li><a href="{rel}">{html.escape(rel)}</a></li>')
+    parts.append("</ul></body></html>")
+    return "\n".join(parts)
+
+
+def write_report(
+    robot: Robot,
+    spec: TaskSpec,
+    folder: str | os.PathLike[str],
+    *,
+    collisions: bool = True,
+    scene_options: SceneOptions | None = None,
+    screenshot: bool = False,
+    run: SpecRun | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    stage: Stage | None = None,
+) -> Report:
+    """Run ``spec`` and write the report folder.
+
+    Args:
+        robot: the robot (its URDF file gives the scene's geometry).
+        spec: the task (a :class:`~robosculpt.task.TaskSpec`).
+        folder: output folder (created; existing report files are replaced).
+        collisions: compute the arm-head and self distances (default on).
+        scene_options: :class:`~robosculpt.view.SceneOptions` of the scene.
+        screenshot: also save ``scene.png`` with headless Chromium.
+        run: an :class:`~robosculpt.ik.SpecRun` already computed (else it is run here).
+        progress: IK progress callback ``(done, total)``.
+        stage: callback ``(name)`` called as each stage starts.
+
+    Returns:
+        The :class:`Report`; a run that stopped early is still reported (``result.failure``).
+    """
+    start = time.perf_counter()
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InvalidInput("the report folder is a file", field="output", value=str(folder))
+    folder.mkdir(parents=True, exist_ok=True)
+    figures_dir = folder / "figures"
+    figures_dir.mkdir(exist_ok=True)
+    say: Stage = stage or (lambda name: None)
+
+    say("IK")
+    if run is None:
+        run = run_spec(robot, spec, progress=progress)
+    result = run.result
+    arrays = result.arrays()
+    arrays[schema.Q0] = run.initial.q
+    rows = list(ik_summary_rows(result))
+    rows.insert(1, ("initial configuration", f"{format_vector(run.initial.q)} (|e| = {run.initial.residual:.1e})"))
+    rows.insert(2, ("robot", str(robot.source)))
+    report = None
+    if collisions:
+        say("collisions")
+        report = collision_report(robot, result)
+        arrays.update(report.arrays())
+        rows += collision_rows(report)
+    save_npz(folder / "run.npz", arrays)
+
+    say("figures")
+    figures = [p for p in plots.plot_run(arrays, figures_dir) if p.suffix == ".png"]
+
+    say("scene")
+    options = scene_options or SceneOptions(collisions=collisions)
+    scene = export_html(robot, RunView.from_result(result), folder / "scene.html", options)
+    rows.append(
+        (
+            "scene",
+            f"{scene.frames} frames at {options.fps:g} fps, {scene.path_vertices} path vertices, {scene.bytes / 1e6:.1f} MB",
+        )
+    )
+    shot = None
+    if screenshot:
+        say("screenshot")
+        from .browser import screenshot as take  # only when asked: it needs Chromium
+
+        shot = take(folder / "scene.html", folder / "scene.png").path
+
+    say("index")
+    summary = {k: _jsonable(v) for k, v in result.summary().items()}
+    summary["initial_configuration"] = run.initial.q.tolist()
+    if report is not None:
+        summary["collisions"] = {
+            "margin_m": report.margin,
+            "stride": report.stride,
+            "min_distance_m": {g: float(np.min(d)) if np.isfinite(d).any() else None for g, d in report.min_distance.items()},
+            "closest_pair": {g: list(p) for g, p in report.closest_pair.items()},
+            "first_violation_s": report.first_violation,
+        }
+    atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
+    files = [folder / "run.npz", folder / "summary.json", folder / "scene.html"]
+    title = f"robosculpt report: {spec.name}"
+    atomic_write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
+    written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
+    return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start)

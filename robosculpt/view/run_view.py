@@ -1,0 +1,198 @@
+"""A run as the scene sees it (:class:`RunView`), what the scene draws (:class:`SceneOptions`), decimation."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import schema
+from .._validate import finite_number, positive_int
+from ..errors import InvalidInput
+from ..ik.failure import Failure
+from ..ik.result import IKResult
+from ..task.cavity import Cone
+from .text import failure_text
+
+__all__ = ["RunView", "SceneOptions", "decimate"]
+
+
+def decimate(n: int, max_points: int) -> np.ndarray:
+    """Indices of the kept samples: every k-th with k = ceil(n / max_points), and the last one."""
+    n = int(n)
+    max_points = positive_int(max_points, "max_points")
+    if n <= 0:
+        return np.zeros(0, dtype=int)
+    stride = max(1, -(-n // max_points))
+    return np.unique(np.r_[np.arange(0, n, stride), n - 1])
+
+
+@dataclass(frozen=True)
+class RunView:
+    """A joint trajectory with its task, as the scene needs it.
+
+    Attributes:
+        name: task name (page title).
+        t: times (s), (N,); q: joint values (rad, m), (N, 7).
+        p_desired: desired tool-tip positions (m), (N, 3); R_desired: desired orientations, (N, 3, 3).
+        cone: the cavity.
+        patient: the task's ``[patient]`` table (head size, margin), {} for the defaults.
+        failure: why the run stopped early, or None.
+        info: (label, value) rows shown in the page's legend.
+    """
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    p_desired: np.ndarray
+    R_desired: np.ndarray
+    cone: Cone
+    patient: dict[str, Any] = field(default_factory=dict)
+    failure: str | None = None
+    info: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("t", "q", "p_desired", "R_desired"):
+            try:
+                object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+            except (TypeError, ValueError) as exc:
+                raise InvalidInput(f"not a numeric array: {exc}", field=name) from None
+        object.__setattr__(self, "patient", dict(self.patient or {}))
+        n = self.t.shape[0] if self.t.ndim == 1 else -1
+        checks = (
+            ("t", self.t, (n,)),
+            ("q", self.q, (n, 7)),
+            ("p", self.p_desired, (n, 3)),
+            ("R", self.R_desired, (n, 3, 3)),
+        )
+        for name, arr, shape in checks:
+            if n < 1 or arr.shape[1:] != shape[1:] or arr.shape[0] < 1:
+                raise InvalidInput("array has the wrong shape", field=name, value=arr.shape, expected=str(shape))
+            if not np.all(np.isfinite(arr)):
+                bad = int(np.flatnonzero(~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1))[0])
+                raise InvalidInput("array holds NaN or inf", field=name, value=f"sample {bad}", expected="finite values")
+        if n > 1 and not np.all(np.diff(self.t) > 0):
+            k = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
+            raise InvalidInput("times must increase", field="t", value=f"t[{k + 1}] = {self.t[k + 1]:g} after {self.t[k]:g}")
+        if not (self.q.shape[0] == self.p_desired.shape[0] == self.R_desired.shape[0] == n):
+            raise InvalidInput(
+                "q, p and R must have one row per time",
+                field="q",
+                value=(self.q.shape[0], self.p_desired.shape[0], self.R_desired.shape[0]),
+                expected=str(n),
+            )
+
+    @property
+    def n(self) -> int:
+        return self.t.shape[0]
+
+    def between(self, start: float, end: float) -> RunView:
+        """The samples with start <= t <= end (s), e.g. to look at a collision closely."""
+        keep = (self.t >= start) & (self.t <= end)
+        if not keep.any():
+            raise InvalidInput(
+                "no samples in this time window",
+                field="time window",
+                value=(start, end),
+                expected=f"within [{self.t[0]:g}, {self.t[-1]:g}] s",
+            )
+        info = tuple((k, v) for k, v in self.info if k != "samples")
+        info = (("samples", f"{int(keep.sum())} of {self.n}, t = {start:g} to {end:g} s"),) + info
+        return replace(
+            self, t=self.t[keep], q=self.q[keep], p_desired=self.p_desired[keep], R_desired=self.R_desired[keep], info=info
+        )
+
+    @classmethod
+    def from_result(cls, result: IKResult, patient: dict[str, Any] | None = None) -> RunView:
+        """From an :class:`~robosculpt.ik.IKResult` (its task's first N samples)."""
+        task = result.task
+        n = result.n
+        ep, eo, _ = result.max_errors()
+        info = (
+            ("samples", f"{n} ({result.integrator} at {result.rate:g} Hz)"),
+            ("max |e_p|", f"{ep:.3g} m"),
+            ("max |e_o|", f"{eo:.3g} rad"),
+        )
+        return cls(
+            task.spec.name,
+            result.t,
+            result.q,
+            task.p[:n],
+            task.R[:n],
+            task.cone,
+            dict(patient if patient is not None else task.spec.patient),
+            None if result.failure is None else failure_text(result.failure),
+            info,
+        )
+
+    @classmethod
+    def from_arrays(cls, data: Mapping[str, Any], source: str = "file") -> RunView:
+        """From the arrays of a ``robosculpt ik`` file (the head takes the default ``[patient]`` sizes)."""
+        need = (schema.T, schema.Q, schema.P, schema.R)  # the cavity's arrays are checked by Cone.from_arrays
+        missing = [k for k in need if k not in data]
+        if missing:
+            raise InvalidInput(
+                "not an IK result: the file lacks arrays", field=source, value=missing, expected="a RUN.npz of robosculpt ik"
+            )
+        cone = Cone.from_arrays(data, source)
+        n = data[schema.T].shape[0]
+        patient = {"margin": float(data[schema.COLLISION_MARGIN])} if schema.COLLISION_MARGIN in data else {}
+        info = [("samples", str(n))]
+        if schema.ERR_POS in data:
+            info.append(("max |e_p|", f"{np.linalg.norm(data[schema.ERR_POS], axis=1).max():.3g} m"))
+        if schema.ERR_ORI in data:
+            info.append(("max |e_o|", f"{np.linalg.norm(data[schema.ERR_ORI], axis=1).max():.3g} rad"))
+        failure = None
+        if schema.FAILURE_MESSAGE in data:
+            stopped = Failure(
+                str(data.get(schema.FAILURE_KIND, "")),
+                int(data.get(schema.FAILURE_INDEX, n)),
+                float(data[schema.FAILURE_TIME]),
+                str(data[schema.FAILURE_MESSAGE]),
+            )
+            failure = failure_text(stopped)
+        name = str(data[schema.TASK_NAME]) if schema.TASK_NAME in data else Path(source).stem
+        return cls(
+            name, data[schema.T], data[schema.Q], data[schema.P][:n], data[schema.R][:n], cone, patient, failure, tuple(info)
+        )
+
+
+@dataclass(frozen=True)
+class SceneOptions:
+    """What the scene draws and how the run is replayed.
+
+    Attributes:
+        path_points: most vertices per path line (see :func:`decimate`).
+        tool_axes: number of desired tool-axis traces.
+        tool_axis_length: length L of each trace (m); None: the cone height h_c.
+        fps: animation frames per second of playback.
+        speed: run seconds per playback second.
+        show_arm, show_cavity, show_sphere, show_head: initial visibility of the arm, the cavity
+            (cone, section, opening), the clearance sphere and the head (all toggle in meshcat's GUI).
+        collisions: compute the witness segment and the red links (needs coal).
+        triad_scale: length of the frame triads (m).
+    """
+
+    path_points: int = 4000
+    tool_axes: int = 40
+    tool_axis_length: float | None = None
+    fps: float = 20.0
+    speed: float = 1.0
+    show_arm: bool = True
+    show_cavity: bool = True
+    show_sphere: bool = True
+    show_head: bool = True
+    collisions: bool = True
+    triad_scale: float = 0.02
+
+    def __post_init__(self) -> None:
+        positive_int(self.path_points, "path_points")
+        positive_int(self.tool_axes, "tool_axes")
+        finite_number(self.fps, "fps", positive=True)
+        finite_number(self.speed, "speed", positive=True)
+        finite_number(self.triad_scale, "triad_scale", positive=True)
+        if self.tool_axis_length is not None:
+            finite_number(self.tool_axis_length, "tool_axis_length", positive=True)

@@ -1,0 +1,344 @@
+"""The meshcat scene: arm, cavity, clearance sphere, head, paths, frames and animation.
+
+The arm is drawn by Pinocchio's ``MeshcatVisualizer`` from the URDF's visual
+geometry; this module adds, under the meshcat path ``/meshcat/robosculpt``:
+
+==============================  ===============================================================
+``cavity/cone``                 the cone (4.1.1): opening radius r_b, radius at depth h_c, height h_c
+``cavity/section``              the section disc of radius r_s at o_s
+``cavity/opening``              the opening circle (radius r_b, at o_b)
+``cavity/clearance_sphere``     the sphere of radius s_cl (4.21) around o_s (toggle in the GUI)
+``patient/head``                the head ellipsoid of :mod:`robosculpt.analysis.collisions`, translucent
+``paths/desired``               desired tool-tip path p_d, one vertex per kept sample
+``paths/achieved``              achieved tool-tip path (FK of q), same samples
+``paths/tool_axes``             desired tool-axis traces (figures 4.19-4.20): segments p_d - L z_d .. p_d
+``frames/o_s``, ``tool``,       triads of the section frame, the tool frame and frame 6
+``frame6``
+``collisions/witness``          the closest pair's witness segment, at each animation frame
+``arm/visuals/<geom>/violation``  a red copy of each link, shown while it is within the margin
+==============================  ===============================================================
+
+Decimation (documented, tested): the two path lines keep the samples
+``decimate(N, options.path_points)`` (every k-th sample with k = ceil(N / path_points),
+plus the last), the tool axes ``options.tool_axes`` evenly spaced samples, and the
+animation one frame every 1/fps s of run time (nearest sample), plus the last sample.
+
+The whole scene is shifted by -c (c: centre of the arm and cavity at the first
+sample) so that meshcat's camera, which always looks at the world origin, frames
+it; the axes are shifted with it, so they stay at the robot base (the grid is hidden).
+
+The node paths and colours are in :mod:`robosculpt.view.nodes`;
+:mod:`robosculpt.view.static_page` writes the self-contained page and serves the
+scene live through :mod:`robosculpt.view.meshcat_server`.
+"""
+
+
+from __future__ import annotations
+
+import html as html_lib
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._validate import finite_number
+from ..analysis.collisions import PatientModel
+from ..errors import InvalidInput
+from ..model.robot import Robot
+from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, pose, segment_transform, translation
+from .run_view import RunView, SceneOptions, decimate
+from .safety import SafetyTrack
+
+__all__ = ["Scene"]
+
+
+class Scene:
+    """The robosculpt scene in a meshcat viewer.
+
+    Args:
+        visualizer: a ``meshcat.Visualizer`` (e.g. ``MeshcatServer().visualizer()``).
+        robot: the robot; its URDF file gives the visual geometry.
+        run: the trajectory and its task.
+        options: what to draw.
+
+    Attributes:
+        frames: sample index of each animation frame, (F,).
+        path_samples: sample indices of the path lines' vertices.
+        axis_samples: sample indices of the tool-axis traces.
+        centre: c (m), the world point shown at the scene origin.
+    """
+
+    def __init__(self, visualizer: Any, robot: Robot, run: RunView, options: SceneOptions | None = None) -> None:
+        import pinocchio as pin
+        from pinocchio.visualize import MeshcatVisualizer
+
+        if robot.source is None or robot.source == "<string>" or not Path(robot.source).is_file():
+            raise InvalidInput("the scene needs the robot loaded from a URDF file", field="urdf", value=robot.source)
+        self._pin = pin
+        self.vis = visualizer
+        self.robot = robot
+        self.run = run
+        self.options = options or SceneOptions()
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.visual_model = pin.buildGeomFromUrdf(robot.model, robot.source, pin.GeometryType.VISUAL)
+        self.visual_data = pin.GeometryData(self.visual_model)
+        self.visual_names = [o.name for o in self.visual_model.geometryObjects]
+        self._frame6 = robot.model.getFrameId("frame6") if robot.model.existFrame("frame6") else robot.tool_id
+        self.frames = self._frame_samples()
+        self.path_samples = decimate(run.n, self.options.path_points)
+        self.axis_samples = np.unique(np.linspace(0, run.n - 1, self.options.tool_axes).round().astype(int))
+        self.safety = SafetyTrack(robot, run, self.visual_names, self.frames) if self.options.collisions else None
+        self._viz = MeshcatVisualizer(robot.model, None, self.visual_model, data=self.data)
+        self._viz.initViewer(viewer=visualizer)
+        self._viz.loadViewerModel(rootNodeName=ARM)
+        self._start_points = self._joint_origins(run.q[0])
+        self.centre = self._centre()
+        self._draw()
+
+    # ------------------------------------------------------------------ sampling
+    def _frame_samples(self) -> np.ndarray:
+        t = self.run.t
+        step = self.options.speed / self.options.fps
+        count = int(np.floor((t[-1] - t[0]) / step)) + 1
+        times = t[0] + step * np.arange(count)
+        idx = np.clip(np.searchsorted(t, times), 0, t.shape[0] - 1)
+        prev = np.clip(idx - 1, 0, None)
+        idx = np.where(np.abs(t[prev] - times) <= np.abs(t[idx] - times), prev, idx)
+        return np.r_[idx, t.shape[0] - 1] if idx[-1] != t.shape[0] - 1 else idx
+
+    def poses(self, q: Any) -> dict[str, np.ndarray]:
+        """World 4x4 transforms of every moving node (link geometries, tool and frame-6 triads) at q."""
+        pin = self._pin
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
+        out = {}
+        for i, obj in enumerate(self.visual_model.geometryObjects):
+            T = self.visual_data.oMg[i].homogeneous.copy()
+            T[:3, :3] = T[:3, :3] @ np.diag(obj.meshScale)
+            out[f"{PATHS['visuals']}/{obj.name}"] = T
+        out[PATHS["tool"]] = self.data.oMf[self.robot.tool_id].homogeneous.copy()
+        out[PATHS["frame6"]] = self.data.oMf[self._frame6].homogeneous.copy()
+        return out
+
+    def _joint_origins(self, q: Any) -> np.ndarray:
+        """World positions (m) of the joint frames at q, (njoints, 3); row 0 is the world origin."""
+        self._pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return np.array([m.translation for m in self.data.oMi])
+
+    def _tool_position(self, q: np.ndarray) -> np.ndarray:
+        """Tool-tip position (m) at q: FK and the tool frame only (no geometry placements)."""
+        pin = self._pin
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.array(pin.updateFramePlacement(self.model, self.data, self.robot.tool_id).translation)
+
+    def _centre(self) -> np.ndarray:
+        cone = self.run.cone
+        rim = cone.opening_centre + cone.opening_radius * cone.x_axis
+        pts = np.vstack([self._start_points, cone.origin, cone.opening_centre, rim])
+        return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+
+    def _radius(self) -> float:
+        pts = np.vstack([self._start_points, self.run.cone.origin])
+        return float(np.linalg.norm(pts - self.centre, axis=1).max()) + self.run.cone.opening_radius
+
+    # ------------------------------------------------------------------ drawing
+    def _draw(self) -> None:
+        import meshcat.geometry as g
+
+        vis, run, cone, opt = self.vis, self.run, self.run.cone, self.options
+        shift = translation(-self.centre)
+        vis.set_transform(shift)
+        vis["/Axes"].set_transform(shift @ np.diag([0.1, 0.1, 0.1, 1.0]))  # world axes at the base, 5 cm long
+        vis["/Grid"].set_property("visible", False)
+        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
+
+        def translucent(colour: int, opacity: float) -> Any:
+            return g.MeshLambertMaterial(color=colour, opacity=opacity, transparent=True, depthWrite=False)
+
+        bottom = cone.radius_at_depth(cone.height)
+        vis[PATHS["cone"]].set_object(
+            g.Cylinder(cone.height, radiusTop=cone.opening_radius, radiusBottom=float(bottom)), translucent(COLOURS["cone"], 0.45)
+        )
+        vis[PATHS["cone"]].set_transform(pose(cone.rotation, cone.opening_centre - 0.5 * cone.height * cone.z_axis) @ Y_UP)
+        vis[PATHS["section"]].set_object(
+            g.Cylinder(0.0005, radius=cone.section_radius), g.MeshLambertMaterial(color=COLOURS["section"], opacity=0.8)
+        )
+        vis[PATHS["section"]].set_transform(pose(cone.rotation, cone.origin) @ Y_UP)
+        self._line(PATHS["opening"], cone.circle("opening"), COLOURS["opening"], loop=True)
+        vis[PATHS["clearance_sphere"]].set_object(g.Sphere(cone.sphere_radius), translucent(COLOURS["clearance_sphere"], 0.12))
+        vis[PATHS["clearance_sphere"]].set_transform(translation(cone.origin))
+        vis[PATHS["clearance_sphere"]].set_property("visible", bool(opt.show_sphere))
+        self._draw_patient(g)
+        self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
+        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
+        self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
+        length = opt.tool_axis_length or cone.height
+        tips = run.p_desired[self.axis_samples]
+        tails = tips - length * run.R_desired[self.axis_samples][:, :, 2]
+        self._line(PATHS["tool_axes"], np.stack([tails, tips], axis=1).reshape(-1, 3), COLOURS["tool_axes"], segments=True)
+        for key in ("o_s", "tool", "frame6"):
+            vis[PATHS[key]].set_object(g.triad(opt.triad_scale))
+        vis[PATHS["o_s"]].set_transform(pose(cone.rotation, cone.origin))
+        if self.safety is not None:
+            vis[PATHS["witness"]].set_object(g.Cylinder(1.0, radius=0.0007), g.MeshLambertMaterial(color=COLOURS["witness"]))
+            red = g.MeshLambertMaterial(color=COLOURS["violation"], opacity=0.9, transparent=True)
+            for obj in self.visual_model.geometryObjects:
+                shape = self._viz.loadPrimitive(obj)
+                if shape is None:
+                    continue
+                node = vis[f"{PATHS['visuals']}/{obj.name}/violation"]
+                node.set_object(shape, red)
+                node.set_transform(np.diag([1.15, 1.15, 1.15, 1.0]))
+                node.set_property("visible", False)
+        vis[ARM].set_property("visible", bool(opt.show_arm))
+        vis[f"{ROOT}/cavity"].set_property("visible", bool(opt.show_cavity))
+        self._camera()
+        self.display(0)
+
+    def _draw_patient(self, g: Any) -> None:
+        patient = self.safety.patient if self.safety is not None else PatientModel.for_cone(self.run.cone, self.run.patient)
+        head = self.vis[PATHS["head"]]
+        head.set_object(
+            g.Ellipsoid(patient.semi_axes),
+            g.MeshLambertMaterial(color=COLOURS["head"], opacity=0.22, transparent=True, depthWrite=False),
+        )
+        head.set_transform(pose(patient.rotation, patient.centre))
+        head.set_property("visible", bool(self.options.show_head))
+        if patient.table_centre is not None:
+            table = self.vis[PATHS["table"]]
+            table.set_object(g.Box(patient.table_size), g.MeshLambertMaterial(color=COLOURS["table"], opacity=0.5))
+            table.set_transform(translation(patient.table_centre))
+
+    def _line(self, path: str, points: np.ndarray, colour: int, loop: bool = False, segments: bool = False) -> None:
+        import meshcat.geometry as g
+
+        kind = g.LineSegments if segments else (g.LineLoop if loop else g.Line)
+        geometry = g.PointsGeometry(np.ascontiguousarray(points, dtype=np.float32).T)
+        self.vis[path].set_object(kind(geometry, g.LineBasicMaterial(color=colour, linewidth=2)))
+
+    def _camera(self) -> None:
+        fov = np.deg2rad(75.0)
+        distance = 1.4 * self._radius() / np.sin(0.5 * fov)
+        towards_cone = self.run.cone.opening_centre - self._start_points[1]
+        horizontal = np.array([towards_cone[0], towards_cone[1], 0.0])
+        norm = float(np.linalg.norm(horizontal))
+        horizontal = horizontal / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+        side = np.cross([0.0, 0.0, 1.0], horizontal)
+        view = side + 0.9 * np.array([0.0, 0.0, 1.0]) - 0.5 * horizontal
+        dx, dy, dz = distance * view / np.linalg.norm(view)
+        self.vis["/Cameras/default"].set_transform(np.eye(4))
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
+
+    # ------------------------------------------------------------------ state
+    def _frame_state(self, f: int) -> dict[str, dict[str, Any]]:
+        """Transforms and visibilities of animation frame f."""
+        k = int(self.frames[f])
+        state: dict[str, dict[str, Any]] = {"transforms": self.poses(self.run.q[k]), "visible": {}}
+        if self.safety is not None:
+            a, b = self.safety.witness[f]
+            state["transforms"][PATHS["witness"]] = segment_transform(a, b)
+            for g, name in enumerate(self.visual_names):
+                state["visible"][f"{PATHS['visuals']}/{name}/violation"] = bool(self.safety.violated[f, g])
+        return state
+
+    def display(self, f: int) -> None:
+        """Show animation frame f (sample ``frames[f]``) in the viewer."""
+        f = int(f)
+        if not -len(self.frames) <= f < len(self.frames):
+            raise InvalidInput("no such animation frame", field="frame", value=f, expected=f"0..{len(self.frames) - 1}")
+        state = self._frame_state(f % len(self.frames))
+        for path, T in state["transforms"].items():
+            self.vis[path].set_transform(T)
+        for path, shown in state["visible"].items():
+            self.vis[path].set_property("visible", shown)
+
+    def play(self, speed: float | None = None, frames: slice | None = None) -> float:
+        """Replay the run live in the viewer at ``speed`` run seconds per second; returns the wall time (s)."""
+        speed = finite_number(speed if speed is not None else self.options.speed, "speed", positive=True)
+        period = self.options.speed / (self.options.fps * speed)
+        start = time.perf_counter()
+        for n, f in enumerate(range(len(self.frames))[frames or slice(None)]):
+            delay = start + n * period - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            self.display(f)
+        return time.perf_counter() - start
+
+    def animation(self) -> Any:
+        """The run as a meshcat ``Animation`` (one frame per 1/fps s, see the module docstring)."""
+        from meshcat.animation import Animation, AnimationClip, AnimationTrack
+        from scipy.spatial.transform import Rotation
+
+        fps = self.options.fps
+        states = [self._frame_state(f) for f in range(len(self.frames))]
+        frames = list(range(len(states)))
+        anim = Animation(default_framerate=fps)
+        for path in states[0]["transforms"]:
+            T = np.array([s["transforms"][path] for s in states])
+            scale = np.linalg.norm(T[:, :3, :3], axis=1)
+            quat = Rotation.from_matrix(T[:, :3, :3] / scale[:, None, :]).as_quat()  # x, y, z, w as three.js
+            tracks = {
+                "position": AnimationTrack("position", "vector3", frames, T[:, :3, 3].tolist()),
+                "quaternion": AnimationTrack("quaternion", "quaternion", frames, quat.tolist()),
+            }
+            if not np.allclose(scale, scale[0]):
+                tracks["scale"] = AnimationTrack("scale", "vector3", frames, scale.tolist())
+            anim.clips[self.vis[path].path] = AnimationClip(tracks, fps=fps)
+        for path in states[0]["visible"]:
+            shown = [s["visible"][path] for s in states]
+            if any(shown):
+                track = AnimationTrack("visible", "boolean", frames, shown)
+                anim.clips[self.vis[path].path] = AnimationClip({"visible": track}, fps=fps)
+        return anim
+
+    def bake(self, play: bool = True) -> None:
+        """Send the animation to the viewer: the browser (and a saved page) replays it."""
+        self.vis.set_animation(self.animation(), play=play, repetitions=1)
+
+    def legend_html(self) -> str:
+        """The page's legend: task name, rows of ``run.info``, colours, the collision summary."""
+
+        def swatch(key: str, label: str) -> str:
+            return f'<span style="color:#{COLOURS[key]:06x}">&#9632;</span> {html_lib.escape(label)}'
+
+        rows = [f"<b>{html_lib.escape(self.run.name)}</b>"]
+        rows += [f"{html_lib.escape(k)}: {html_lib.escape(v)}" for k, v in self.run.info]
+        if self.run.failure:
+            rows.append(f'<span style="color:#c00">stopped: {html_lib.escape(self.run.failure)}</span>')
+        if self.safety is not None:
+            f = int(np.argmin(self.safety.distance))
+            a, b = self.safety.pair[f]
+            rows.append(
+                f"closest pair {html_lib.escape(a)} - {html_lib.escape(b)}: {self.safety.distance[f] * 1e3:.2f} mm "
+                f"at t = {self.run.t[self.frames[f]]:.4g} s (margin {self.safety.margin * 1e3:g} mm)"
+            )
+        rows += [
+            swatch("cone", "cone (r_b, r_s, h_c)"),
+            swatch("clearance_sphere", "clearance sphere s_cl"),
+            swatch("desired", "desired path"),
+            swatch("achieved", "achieved path"),
+            swatch("tool_axes", "desired tool axes"),
+            swatch("witness", "closest-pair witness"),
+            swatch("violation", "link within the margin"),
+        ]
+        return "<br>".join(rows)
+
+    def static_html(self) -> str:
+        """The self-contained page (meshcat's viewer, the scene, the animation, the legend)."""
+        page = self.vis.static_html()
+        title = html_lib.escape(f"robosculpt - {self.run.name}")
+        page = page.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
+        return page.replace("</body>", self.legend_div() + "\n</body>", 1)
+
+    def legend_div(self) -> str:
+        """:meth:`legend_html` in a box at the bottom left that lets the mouse through to the viewer."""
+        return (
+            '<div id="robosculpt-legend" style="position:absolute;left:8px;bottom:8px;padding:6px 9px;'
+            "background:rgba(255,255,255,0.85);font:12px/1.45 sans-serif;border-radius:4px;"
+            f'pointer-events:none;z-index:10">{self.legend_html()}</div>'
+        )

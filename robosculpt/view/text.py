@@ -1,0 +1,108 @@
+"""Every table and message the CLI and the report print, in one place.
+
+Rows are ``(label, value)`` pairs; :func:`table` lays them out for a terminal,
+:mod:`robosculpt.view.report` as HTML. Numbers keep the digits the thesis's
+figures are compared at (``.4g`` vectors, ``.3e`` errors).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..analysis.collisions import CollisionReport
+    from ..ik.failure import Failure
+    from ..ik.result import IKResult
+    from ..task.sampling import Task
+
+__all__ = [
+    "format_vector",
+    "table",
+    "failure_text",
+    "ik_summary_rows",
+    "collision_rows",
+    "collision_text",
+    "violation_lines",
+    "task_summary_rows",
+]
+
+Rows = list[tuple[str, str]]
+
+
+def format_vector(a: Any, fmt: str = "{: .4g}") -> str:
+    """``[ 1, 0.5, ...]`` with 4 significant digits: the summary tables' vectors."""
+    return "[" + ", ".join(fmt.format(x) for x in np.ravel(a)) + "]"
+
+
+def table(rows: Sequence[tuple[str, str]]) -> str:
+    """Rows as an indented two-column text table."""
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def failure_text(failure: Failure) -> str:
+    """The one wording of a stopped run: ``<why> at t = <time> s (sample <index>)``."""
+    return f"{failure.message} at t = {failure.time:.6g} s (sample {failure.index})"
+
+
+def ik_summary_rows(result: IKResult) -> Rows:
+    """(label, value) rows of an IK result's summary table (CLI and report)."""
+    s = result.summary()
+    rows = [
+        ("task / integrator", f"{s['task']} / {s['integrator']} at {s['rate_hz']:g} Hz, {s['samples']} samples"),
+        (
+            "gains Kp, Ko, Kq",
+            f"{format_vector(result.gains.position)}, {format_vector(result.gains.orientation)}, {result.gains.prismatic:g}",
+        ),
+        ("max position error", f"{s['max_err_pos_m']:.3e} m at t = {s['t_max_err_pos_s']:.4g} s"),
+        ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s"),
+        ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m"),
+        ("joint min", format_vector(s["q_min"])),
+        ("joint max", format_vector(s["q_max"])),
+        ("max |qdot|", format_vector(s["max_abs_qdot"])),
+        ("max |qddot|", format_vector(s["max_abs_qddot"])),
+        ("min sigma(J_aug), min mu1", f"{s['min_sigma']:.4g}, {s['min_mu1']:.4g}"),
+        ("time per step", f"{s['step_time_us']:.2f} us (loop {s['total_time_s']:.3f} s)"),
+    ]
+    if s["dls_samples"]:
+        rows.append(("DLS fallback used", f"{s['dls_samples']} samples"))
+    if result.failure is not None:
+        rows.append(("RUN STOPPED", failure_text(result.failure)))
+    return rows
+
+
+def collision_rows(report: CollisionReport, unit: str = "mm") -> Rows:
+    """(label, value) rows of a :class:`~robosculpt.analysis.CollisionReport`, distances in m or mm."""
+    margin = f"{report.margin * 1e3:g} mm" if unit == "mm" else f"{report.margin:g} m"
+    rows = [("collision checks", f"every {report.stride} samples, margin {margin}")]
+    rows += [(f"min distance {s.group}", s.describe(unit)) for s in report.summaries()]
+    return rows
+
+
+def collision_text(report: CollisionReport) -> str:
+    """What ``robosculpt collisions`` and ``ik --check-collisions`` print (distances in m)."""
+    lines = [
+        f"collisions (every {report.stride} samples, margin {report.margin:g} m, "
+        f"{report.seconds_per_config * 1e6:.1f} us per configuration):"
+    ]
+    lines += [f"  {s.group:10s} min {s.describe('m')}" for s in report.summaries()]
+    return "\n".join(lines)
+
+
+def violation_lines(report: CollisionReport, unit: str = "mm") -> list[str]:
+    """One line per pair group below the margin (the report's warnings on stderr)."""
+    return [f"collision margin violated ({s.group}): {s.describe(unit)}" for s in report.summaries() if not s.ok]
+
+
+def task_summary_rows(task: Task) -> Rows:
+    """(label, value) rows of a sampled task (``robosculpt task``)."""
+    s = task.summary()
+    return [
+        ("min edge clearance d_cl", f"{s['min_edge_clearance_m']:.6g} m"),
+        ("min crossing depth k_cl", f"{s['min_crossing_depth_m']:.6g} m"),
+        ("q7_d range", f"{s['q7_min_m']:.6g} .. {s['q7_max_m']:.6g} m"),
+        ("sphere radius s_cl", f"{s['sphere_radius_m']:.6g} m"),
+    ]
