@@ -8,9 +8,10 @@ from __future__ import annotations
 from _bench import median_time
 
 from robosculpt import ik
-from robosculpt.collisions import CollisionScene, PatientModel, collision_report
+from robosculpt.analysis import CollisionScene, PatientModel, collision_report
 from robosculpt.model import Robot
-from robosculpt.tasks import TaskSpec
+from robosculpt.task import TaskSpec
+from robosculpt.view import collision_text
 
 
 def main() -> None:
@@ -23,20 +24,20 @@ def main() -> None:
     it = iter(range(10**9))
 
     def one():
-        scene._distances_fast(qs[next(it) % len(qs)])
+        scene.distances_unchecked(qs[next(it) % len(qs)])
 
     t = median_time(one, 2000)
     print(
         f"{len(scene.pairs)} pairs (arm-head {scene.groups['arm_head'].size}, arm-table "
         f"{scene.groups['arm_table'].size}, self {scene.groups['self'].size}): median {t * 1e6:.1f} us per "
-        f"configuration (pin.computeDistances)"
+        f"configuration (pin.computeDistances and the read-back)"
     )
     rep = collision_report(robot, res, stride=1)
     print(
         f"Task 1 at every sample ({rep.t.size} configurations, report included): "
         f"{rep.seconds_per_config * 1e6:.1f} us per configuration"
     )
-    print(rep.text())
+    print(collision_text(rep))
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from robosculpt import ik
 from robosculpt.model import Robot
-from robosculpt.tasks import TaskSpec
+from robosculpt.task import TaskSpec
 
 PINK_STEPS = 3000
 

@@ -10,7 +10,7 @@ import argparse
 
 import numpy as np
 
-from robosculpt import manipulability as M
+from robosculpt import analysis as M
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from _bench import median_time
 
-from robosculpt.tasks import TaskSpec
+from robosculpt.task import TaskSpec
 
 
 def main() -> None:

@@ -18,11 +18,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench import median_time  # noqa: E402
 
-from robosculpt.browser import find_chromium, screenshot  # noqa: E402
 from robosculpt.ik import run_spec  # noqa: E402
 from robosculpt.model import Robot  # noqa: E402
-from robosculpt.tasks import TaskSpec  # noqa: E402
-from robosculpt.viz import MeshcatServer, RunView, Scene, export_html  # noqa: E402
+from robosculpt.task import TaskSpec  # noqa: E402
+from robosculpt.view import MeshcatServer, RunView, Scene, export_html, find_chromium, screenshot  # noqa: E402  # noqa: E402
 
 
 def main() -> None:

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from robosculpt import ik
+from robosculpt._resources import default_urdf_path
 from robosculpt.errors import RobosculptError
-from robosculpt.model import Robot, default_urdf_path
-from robosculpt.tasks import TaskSpec
-from robosculpt.urdf_edit import edit_urdf
+from robosculpt.model import Robot, edit_urdf
+from robosculpt.task import TaskSpec
 
 
 def main() -> None:

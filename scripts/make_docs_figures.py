@@ -13,12 +13,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from robosculpt.browser import screenshot
 from robosculpt.ik import run_spec
 from robosculpt.model import Robot
-from robosculpt.report import write_report
-from robosculpt.tasks import TaskSpec
-from robosculpt.viz import RunView, export_html
+from robosculpt.task import TaskSpec
+from robosculpt.view import RunView, export_html, screenshot, write_report
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 

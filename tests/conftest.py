@@ -1,8 +1,21 @@
+"""Shared fixtures. Tests do not depend on the working directory: data paths come from
+:mod:`robosculpt._resources`, and ``tests/`` is put on ``sys.path`` for :mod:`oracles`."""
+
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from robosculpt.model import Robot
-from robosculpt.tasks import TaskSpec
+TESTS = Path(__file__).resolve().parent
+if str(TESTS) not in sys.path:
+    sys.path.insert(0, str(TESTS))
+
+from robosculpt.model import Robot  # noqa: E402
+from robosculpt.task import TaskSpec  # noqa: E402
+
+#: Folder of the tests' own data (the baseline of the CLI's output).
+DATA = TESTS / "data"
 
 
 @pytest.fixture(scope="session")

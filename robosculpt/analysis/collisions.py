@@ -29,10 +29,9 @@ Pair groups (every pair uses the URDF's collision geometry):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-
-from typing import TYPE_CHECKING, Any, NamedTuple
 
 from .. import schema
 from .._validate import check_keys, finite_number, finite_vector, positive_int
@@ -132,13 +131,15 @@ class CollisionScene:
             )
             if patient.table_centre is not None:
                 table = gm.addGeometryObject(
-                    pin.GeometryObject("table", 0, 0, pin.SE3(np.eye(3), patient.table_centre), coal.Box(*patient.table_size))
+                    pin.GeometryObject(
+                        "table", 0, 0, pin.SE3(np.eye(3), patient.table_centre), coal.Box(*np.asarray(patient.table_size))
+                    )
                 )
         self.names = [o.name for o in gm.geometryObjects]
         groups: dict[str, list[int]] = {g: [] for g in GROUPS}
-        pairs = []
+        pairs: list[tuple[int, int]] = []
 
-        def add(group, a, b):
+        def add(group: str, a: int, b: int) -> None:
             groups[group].append(len(pairs))
             pairs.append((a, b))
 
@@ -298,7 +299,7 @@ def distances_along(scene: CollisionScene, t: np.ndarray, q: np.ndarray, stride:
     idx = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
     m = idx.shape[0]
     mins = {g: np.full(m, np.inf) for g in GROUPS}
-    best = {g: (np.inf, -1, None) for g in GROUPS}
+    best: dict[str, tuple[float, int, Any]] = {g: (np.inf, -1, None) for g in GROUPS}
     t0 = time.perf_counter()
     for row, k in enumerate(idx):
         d = scene.distances_unchecked(q[k])

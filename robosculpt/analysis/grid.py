@@ -79,5 +79,3 @@ def grid_measure(position: np.ndarray, values: np.ndarray, resolution: float) ->
     mean = np.divide(total, count, out=np.zeros(n), where=count > 0)
     minimum[count == 0] = 0.0
     return Grid(mean.reshape(shape), minimum.reshape(shape), count.reshape(shape), origin, res)
-
-

@@ -56,15 +56,15 @@ class PlacementRun:
 
     @property
     def mean_mu1(self) -> float:
-        return float(np.mean(self.mu1)) if self.feasible else float("nan")
+        return float(np.mean(self.mu1)) if self.mu1 is not None else float("nan")
 
     @property
     def min_mu1(self) -> float:
-        return float(np.min(self.mu1)) if self.feasible else float("nan")
+        return float(np.min(self.mu1)) if self.mu1 is not None else float("nan")
 
     @property
     def mean_qdot(self) -> float:
-        return float(np.mean(self.qdot_norm)) if self.feasible else float("nan")
+        return float(np.mean(self.qdot_norm)) if self.qdot_norm is not None else float("nan")
 
 
 def run_placement(
@@ -106,9 +106,7 @@ def thesis_placement_pair(spec: TaskSpec) -> list[tuple[str, np.ndarray, np.ndar
     return [("Test 1", c.origin, c.rotation), ("Test 2", c.origin + TEST2_OFFSET, c.rotation)]
 
 
-def compare_placements(
-    robot: Robot, spec: TaskSpec, placements: Iterable[tuple[str, Any, Any]], **kw: Any
-) -> list[PlacementRun]:
+def compare_placements(robot: Robot, spec: TaskSpec, placements: Iterable[tuple[str, Any, Any]], **kw: Any) -> list[PlacementRun]:
     """Run the same task at each (label, origin, rotation) placement."""
     return [run_placement(robot, spec, o, R, label, **kw) for label, o, R in placements]
 
@@ -131,7 +129,7 @@ def placement_arrays(runs: list[PlacementRun]) -> dict[str, np.ndarray]:
     arrays: dict[str, np.ndarray] = {}
     for i, r in enumerate(runs):
         arrays[schema.placement_array("origin", i)] = r.origin
-        if r.feasible:
+        if r.t is not None and r.mu1 is not None and r.qdot_norm is not None:
             arrays[schema.placement_array("t", i)] = r.t
             arrays[schema.placement_array("mu1", i)] = r.mu1
             arrays[schema.placement_array("qdot_norm", i)] = r.qdot_norm

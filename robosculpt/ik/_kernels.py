@@ -49,7 +49,7 @@ from ._layout import (
 
 
 @njit(cache=True, fastmath=False)
-def _gauss_jordan6(A, b, inv, x):
+def _gauss_jordan6(A: np.ndarray, b: np.ndarray, inv: np.ndarray, x: np.ndarray) -> float:
     """Solve A x = b (6x6) and form inv = A^-1 in place; A and b are overwritten. Returns min |pivot|."""
     for i in range(6):
         for j in range(6):
@@ -90,7 +90,7 @@ def _gauss_jordan6(A, b, inv, x):
 
 
 @njit(cache=True)
-def _solve3(M, y, out):
+def _solve3(M: np.ndarray, y: np.ndarray, out: np.ndarray) -> float:
     """Solve the 3x3 system M out = y by Cramer's rule (L of (5.21) is well conditioned near R_e = R_d)."""
     a, b_, c = M[0, 0], M[0, 1], M[0, 2]
     d, e, f = M[1, 0], M[1, 1], M[1, 2]
@@ -107,7 +107,17 @@ def _solve3(M, y, out):
 
 
 @njit(cache=True)
-def task_rate(J, Re, pe, q, drow, P, qdot, err, work):
+def task_rate(
+    J: np.ndarray,
+    Re: np.ndarray,
+    pe: np.ndarray,
+    q: np.ndarray,
+    drow: np.ndarray,
+    P: np.ndarray,
+    qdot: np.ndarray,
+    err: np.ndarray,
+    work: np.ndarray,
+) -> tuple[int, float]:
     """Closed-loop joint rate (5.38) at one configuration.
 
     Args:
@@ -218,7 +228,7 @@ def task_rate(J, Re, pe, q, drow, P, qdot, err, work):
 
 
 @njit(cache=True)
-def _augmented(J):
+def _augmented(J: np.ndarray) -> np.ndarray:
     """J_aug = [J; e_7^T] (5.32) as a new 7x7 array: the kernels' one J_aug builder."""
     Ja = np.zeros((7, 7))
     for i in range(6):
@@ -229,7 +239,7 @@ def _augmented(J):
 
 
 @njit(cache=True)
-def exact_sigma_min(J):
+def exact_sigma_min(J: np.ndarray) -> float:
     """Smallest singular value of J_aug = [J; e_7^T] (LAPACK SVD)."""
     Ja = _augmented(J)
     if not np.all(np.isfinite(Ja)):
@@ -239,7 +249,7 @@ def exact_sigma_min(J):
 
 
 @njit(cache=True)
-def _dls(J, rhs, damping, qdot):
+def _dls(J: np.ndarray, rhs: np.ndarray, damping: float, qdot: np.ndarray) -> None:
     """Damped least squares: qdot = J_aug^T (J_aug J_aug^T + damping^2 I)^-1 rhs."""
     Ja = _augmented(J)
     M = Ja @ Ja.T + damping * damping * np.eye(7)
@@ -250,7 +260,20 @@ def _dls(J, rhs, damping, qdot):
 
 
 @njit(cache=True)
-def euler_step(J, Re, pe, k, dt, D, P, Q, QD, E, SIG, work):
+def euler_step(
+    J: np.ndarray,
+    Re: np.ndarray,
+    pe: np.ndarray,
+    k: int,
+    dt: float,
+    D: np.ndarray,
+    P: np.ndarray,
+    Q: np.ndarray,
+    QD: np.ndarray,
+    E: np.ndarray,
+    SIG: np.ndarray,
+    work: np.ndarray,
+) -> int:
     """One step of (5.39): q_{k+1} = q_k + qdot_k dt, writing row k of QD, E, SIG and row k+1 of Q.
 
     Returns the status code; on STATUS_OK or STATUS_DLS, also checks the errors
@@ -283,7 +306,7 @@ def euler_step(J, Re, pe, k, dt, D, P, Q, QD, E, SIG, work):
     return status
 
 
-def pack_desired(p, R, v, w, q7, q7dot) -> np.ndarray:
+def pack_desired(p: np.ndarray, R: np.ndarray, v: np.ndarray, w: np.ndarray, q7: np.ndarray, q7dot: np.ndarray) -> np.ndarray:
     """Pack desired arrays into the (N, 20) row layout of the kernels."""
     n = p.shape[0]
     D = np.empty((n, D_SIZE))
@@ -296,6 +319,10 @@ def pack_desired(p, R, v, w, q7, q7dot) -> np.ndarray:
     return D
 
 
+#: Argument layouts (C-contiguity of J, R, p) the kernels were compiled for in this process.
+_WARM: set[tuple[bool, bool, bool]] = set()
+
+
 def warmup(J: np.ndarray, Re: np.ndarray, pe: np.ndarray) -> None:
     """Compile (or load from cache) the kernels for these argument layouts, outside any timed loop.
 
@@ -304,8 +331,7 @@ def warmup(J: np.ndarray, Re: np.ndarray, pe: np.ndarray) -> None:
     layout, and a layout first seen inside the loop would compile there.
     """
     key = (J.flags.c_contiguous, Re.flags.c_contiguous, pe.flags.c_contiguous)
-    done = getattr(warmup, "done", set())
-    if key in done:
+    if key in _WARM:
         return
     D = np.zeros((1, D_SIZE))
     D[0, D_R] = D[0, D_R + 4] = D[0, D_R + 8] = 1.0
@@ -317,5 +343,4 @@ def warmup(J: np.ndarray, Re: np.ndarray, pe: np.ndarray) -> None:
     Q, QD, E = np.zeros((2, 7)), np.zeros((2, 7)), np.zeros((2, 7))
     euler_step(J, Re, pe, 0, 0.001, D, P, Q, QD, E, np.zeros(2), np.zeros(WORK_SIZE))
     task_rate(J, Re, pe, Q[0], D[0], P, QD[0], E[0], np.zeros(WORK_SIZE))
-    done.add(key)
-    warmup.done = done
+    _WARM.add(key)

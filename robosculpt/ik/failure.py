@@ -88,10 +88,7 @@ def describe(
     elif status is Status.JOINT_LIMIT:
         bad = params.outside_limits(q_bad)
         j = int(bad[0]) if bad.size else 0
-        msg = (
-            f"joint {joint_names[j]} leaves its limits: {q_bad[j]:.6g} outside "
-            f"[{params.lower[j]:.6g}, {params.upper[j]:.6g}]"
-        )
+        msg = f"joint {joint_names[j]} leaves its limits: {q_bad[j]:.6g} outside [{params.lower[j]:.6g}, {params.upper[j]:.6g}]"
     elif status is Status.NONFINITE:
         msg = "a non-finite joint rate appeared"
     else:

@@ -48,25 +48,30 @@ def _desired(task_like: Any, field: str) -> np.ndarray:
     finite = np.isfinite(D).all(axis=1)
     if not finite.all():
         k = int(np.flatnonzero(~finite)[0])
-        raise InvalidInput("the desired task holds NaN or inf", field=field, value=f"sample {k}", expected="finite values", index=k)
+        raise InvalidInput(
+            "the desired task holds NaN or inf", field=field, value=f"sample {k}", expected="finite values", index=k
+        )
     return D
 
 
-def _start(robot: Robot, task: Task, q0: Any) -> np.ndarray:
+def _setup(
+    robot: Robot, task: Task, q0: Any, gains: Gains | None, on_failure: str, options: dict[str, Any]
+) -> tuple[Gains, KernelParams, np.ndarray]:
+    """Validated (gains, kernel parameters, q0) of a run; compiles the kernels outside the loop."""
+    if on_failure not in ON_FAILURE:
+        raise InvalidInput("unknown failure handling", field="on_failure", value=on_failure, expected="'raise' or 'return'")
+    gains = gains or Gains()
+    params = KernelParams.for_robot(robot, gains, **options)
+    warmup(robot)
     if q0 is None:
         q0 = initial_configuration(robot, task).q
-    return robot.check_q(q0, within_limits=True, field="q0")
+    return gains, params, robot.check_q(q0, within_limits=True, field="q0")
 
 
 def _finish(result: IKResult, on_failure: str) -> IKResult:
     if result.failure is not None and on_failure == "raise":
         raise failure_error(result.failure, result=result)
     return result
-
-
-def _check_on_failure(on_failure: str) -> None:
-    if on_failure not in ON_FAILURE:
-        raise InvalidInput("unknown failure handling", field="on_failure", value=on_failure, expected="'raise' or 'return'")
 
 
 def solve_thesis(
@@ -96,12 +101,8 @@ def solve_thesis(
     """
     import pinocchio as pin
 
-    _check_on_failure(on_failure)
-    gains = gains or Gains()
-    params = KernelParams.for_robot(robot, gains, **options)
+    gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
     P = params.pack()
-    warmup(robot)
-    q0 = _start(robot, task, q0)
     n = task.n
     D = _desired(task, "task")
     Q = np.zeros((n, 7))
@@ -167,12 +168,8 @@ def solve_accurate(
     """
     import pinocchio as pin
 
-    _check_on_failure(on_failure)
-    gains = gains or Gains()
-    params = KernelParams.for_robot(robot, gains, **options)
+    gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
     P = params.pack()
-    warmup(robot)
-    q0 = _start(robot, task, q0)
     n = task.n
     dt = task.dt
     D = _desired(task.spec.evaluate(np.arange(2 * n - 1) * (0.5 * dt)), "task")

@@ -189,7 +189,9 @@ class OnlineIK:
         J = self._cfj(*self._args, self._Q[0], self._fid, self._rf)
         M = self._oMf[self._fid]
         status = Status(
-            K.euler_step(J, M.rotation, M.translation, 0, self.dt, self._D, self.P, self._Q, self._QD, self._E, self._SIG, self._work)
+            K.euler_step(
+                J, M.rotation, M.translation, 0, self.dt, self._D, self.P, self._Q, self._QD, self._E, self._SIG, self._work
+            )
         )
         E = self._E[0]
         if status.failed:

@@ -30,8 +30,10 @@ import os
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import check_keys, finite_number, finite_vector
 from ..errors import InvalidInput
@@ -47,6 +49,7 @@ __all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JO
 
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
+
 
 @dataclass(frozen=True)
 class Placement:
@@ -105,7 +108,7 @@ _JOINT_KEYS = {"name", "type", "theta", "d", "a", "alpha", "lower", "upper"}
 _TOP_KEYS = {"convention", "base", "tool", "joint", "name"}
 
 
-def _placement(table, where: str) -> Placement:
+def _placement(table: Any, where: str) -> Placement:
     if table is None:
         return Placement()
     if not isinstance(table, dict):
@@ -113,7 +116,7 @@ def _placement(table, where: str) -> Placement:
     check_keys(table, {"xyz", "rpy"}, where)
     xyz = finite_vector(table.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", 3)
     rpy = finite_vector(table.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", 3)
-    return Placement(tuple(map(float, xyz)), tuple(map(float, rpy)))
+    return Placement((float(xyz[0]), float(xyz[1]), float(xyz[2])), (float(rpy[0]), float(rpy[1]), float(rpy[2])))
 
 
 @dataclass(frozen=True)
@@ -247,14 +250,14 @@ class DHTable:
     def joint_names(self) -> tuple[str, ...]:
         return tuple(j.name for j in self.joints)
 
-    def with_joint(self, name: str, **changes) -> DHTable:
+    def with_joint(self, name: str, **changes: Any) -> DHTable:
         """A copy with some fields of joint ``name`` replaced (for design sweeps)."""
         if name not in self.joint_names:
             raise InvalidInput("no such joint", field="joint", value=name, expected=", ".join(self.joint_names))
         joints = tuple(replace(j, **changes) if j.name == name else j for j in self.joints)
         return replace(self, joints=joints)
 
-    def frames(self, q) -> list[np.ndarray]:
+    def frames(self, q: ArrayLike) -> list[np.ndarray]:
         """World poses of DH frames 0..N (4x4 each) by the plain DH product (3.4)."""
         q = np.asarray(q, dtype=float)
         T = self.base.matrix()
@@ -264,6 +267,6 @@ class DHTable:
             out.append(T)
         return out
 
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> np.ndarray:
         """World pose (4x4) of the tool frame by the plain DH product, a reference."""
         return self.frames(q)[-1] @ self.tool.matrix()

@@ -13,15 +13,19 @@ class validates inputs and exposes them in the thesis's conventions:
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._resources import default_urdf_path
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
+
+if TYPE_CHECKING:
+    from .dh import DHTable
 
 __all__ = ["Robot", "JointLimits", "Q_MID"]
 
@@ -50,7 +54,7 @@ class Robot:
         source: Path of the URDF it came from, for messages.
     """
 
-    def __init__(self, model, tool_frame: str = "tool", source: str | None = None) -> None:
+    def __init__(self, model: Any, tool_frame: str = "tool", source: str | None = None) -> None:
         import pinocchio as pin
 
         self._pin = pin
@@ -80,7 +84,7 @@ class Robot:
 
     # ------------------------------------------------------------ creation
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, tool_frame: str = "tool") -> Robot:
+    def from_urdf(cls, path: str | os.PathLike[str], tool_frame: str = "tool") -> Robot:
         """Load a URDF file with Pinocchio."""
         import pinocchio as pin
 
@@ -111,14 +115,14 @@ class Robot:
         return cls.from_urdf(default_urdf_path())
 
     @classmethod
-    def from_dh(cls, table) -> Robot:
+    def from_dh(cls, table: DHTable) -> Robot:
         """Build from a :class:`~robosculpt.dh.DHTable` (via its URDF)."""
         from .urdf_gen import dh_to_urdf
 
         return cls.from_urdf_string(dh_to_urdf(table))
 
     # ---------------------------------------------------------- validation
-    def check_q(self, q, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
+    def check_q(self, q: Any, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
         """Return q as a float array of length nq, or raise a clear error.
 
         Args:
@@ -146,13 +150,13 @@ class Robot:
         return arr
 
     # ---------------------------------------------------------- kinematics
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q: Any) -> np.ndarray:
         """T_7^0 (3.4): 4x4 world pose of the tool frame at q."""
         q = self.check_q(q)
         self._pin.forwardKinematics(self.model, self.data, q)
         return self._pin.updateFramePlacement(self.model, self.data, self.tool_id).homogeneous
 
-    def frame_pose(self, q, name: str) -> np.ndarray:
+    def frame_pose(self, q: Any, name: str) -> np.ndarray:
         """4x4 world pose of any frame of the model (``link3``, ``frame6``, ``tool``...)."""
         if not isinstance(name, str) or not self.model.existFrame(name):
             raise InvalidInput("no such frame", field="frame", value=name, expected="one of " + ", ".join(self.frame_names))
@@ -162,7 +166,7 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
 
-    def frame_poses(self, q, names) -> dict[str, np.ndarray]:
+    def frame_poses(self, q: Any, names: Iterable[str]) -> dict[str, np.ndarray]:
         """World poses of several frames at one q (one FK pass)."""
         q = self.check_q(q)
         pin = self._pin
@@ -173,21 +177,21 @@ class Robot:
     def frame_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.model.frames)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: Any) -> np.ndarray:
         """Geometric Jacobian (D.6) of the tool: 6xN, linear rows first, world axes."""
         q = self.check_q(q)
         return self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
 
-    def jacobian_augmented(self, q) -> np.ndarray:
+    def jacobian_augmented(self, q: Any) -> np.ndarray:
         """J_aug (5.32): the geometric Jacobian plus the row [0 ... 0 1] of the last joint."""
         return augment(self.jacobian(q))
 
-    def fk_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def fk_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tool pose and Jacobian from one Pinocchio pass (no validation: hot paths)."""
         J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
         return self.data.oMf[self.tool_id].homogeneous, J
 
-    def wrap(self, q) -> np.ndarray:
+    def wrap(self, q: Any) -> np.ndarray:
         """Wrap revolute angles by multiples of 2 pi into their limits where possible."""
         q = np.array(q, dtype=float)
         rev = ~self.is_prismatic

@@ -6,7 +6,10 @@ angles and return stacks of shape ``(N, 3, 3)``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
 
@@ -71,9 +74,9 @@ def rot_z_batch(angle: np.ndarray) -> np.ndarray:
     return out
 
 
-def rpy_to_matrix(rpy) -> np.ndarray:
+def rpy_to_matrix(rpy: ArrayLike) -> np.ndarray:
     """URDF roll-pitch-yaw (fixed axes x, y, z) to a rotation: Rz(y) Ry(p) Rx(r)."""
-    r, p, y = (float(v) for v in rpy)
+    r, p, y = (float(v) for v in np.asarray(rpy, dtype=float))
     return rot_z(y) @ rot_y(p) @ rot_x(r)
 
 
@@ -92,9 +95,9 @@ def matrix_to_rpy(rotation: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-def skew(v) -> np.ndarray:
+def skew(v: ArrayLike) -> np.ndarray:
     """Skew-symmetric matrix S(v) with S(v) w = v x w."""
-    x, y, z = v
+    x, y, z = np.asarray(v, dtype=float)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
@@ -131,7 +134,7 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
 
 
-def check_rotation(matrix, field: str, tol: float = 1e-9) -> np.ndarray:
+def check_rotation(matrix: Any, field: str, tol: float = 1e-9) -> np.ndarray:
     """Return ``matrix`` as a (3, 3) array or raise if it is not a rotation."""
     try:
         R = np.asarray(matrix, dtype=float)
@@ -153,7 +156,7 @@ def check_rotation(matrix, field: str, tol: float = 1e-9) -> np.ndarray:
 _AXES = {"x": rot_x, "y": rot_y, "z": rot_z}
 
 
-def rotation_from_spec(spec, field: str) -> np.ndarray:
+def rotation_from_spec(spec: Any, field: str) -> np.ndarray:
     """A rotation from a list of ``[axis, angle]`` pairs or a 3x3 matrix.
 
     ``[["y", a], ["z", b]]`` means Ry(a) Rz(b): the factors are multiplied

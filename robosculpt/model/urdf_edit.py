@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ __all__ = [
 ]
 
 
-def load_urdf(path: str | os.PathLike):
+def load_urdf(path: str | os.PathLike[str]) -> Any:
     """Load a URDF with yourdfpy (no meshes, no scene graph)."""
     import yourdfpy
 
@@ -44,31 +45,31 @@ def load_urdf(path: str | os.PathLike):
         raise ModelError(f"yourdfpy cannot load the URDF: {exc}", field="urdf", value=str(path)) from exc
 
 
-def urdf_to_string(urdf) -> str:
+def urdf_to_string(urdf: Any) -> str:
     """The URDF XML text of a yourdfpy model."""
     text = urdf.write_xml_string()
     return text.decode("utf-8") if isinstance(text, bytes) else text
 
 
-def save_urdf(urdf, path: str | os.PathLike) -> Path:
+def save_urdf(urdf: Any, path: str | os.PathLike[str]) -> Path:
     """Write a yourdfpy model to ``path`` atomically."""
     atomic_write_text(path, urdf_to_string(urdf))
     return Path(path)
 
 
-def _joint(urdf, name: str):
+def _joint(urdf: Any, name: str) -> Any:
     if name not in urdf.joint_map:
         raise InvalidInput("no such joint in the URDF", field="joint", value=name, expected="one of " + ", ".join(urdf.joint_map))
     return urdf.joint_map[name]
 
 
-def joint_origin(urdf, name: str) -> np.ndarray:
+def joint_origin(urdf: Any, name: str) -> np.ndarray:
     """4x4 origin of joint ``name`` (identity when the URDF gives none)."""
     j = _joint(urdf, name)
     return np.eye(4) if j.origin is None else np.array(j.origin, dtype=float)
 
 
-def set_joint_origin(urdf, name: str, xyz=None, rpy=None):
+def set_joint_origin(urdf: Any, name: str, xyz: Any = None, rpy: Any = None) -> Any:
     """Replace the origin translation (m) and/or rotation (URDF rpy, rad) of a joint.
 
     Components that are not given keep their current value. Returns ``urdf``
@@ -84,7 +85,7 @@ def set_joint_origin(urdf, name: str, xyz=None, rpy=None):
     return urdf
 
 
-def set_joint_limits(urdf, name: str, lower=None, upper=None):
+def set_joint_limits(urdf: Any, name: str, lower: float | None = None, upper: float | None = None) -> Any:
     """Replace the lower and/or upper limit (rad or m) of a moving joint."""
     j = _joint(urdf, name)
     if j.type == "fixed":
@@ -103,7 +104,7 @@ def set_joint_limits(urdf, name: str, lower=None, upper=None):
     return urdf
 
 
-def set_base_placement(urdf, xyz=None, rpy=None, joint: str = "base_fixed"):
+def set_base_placement(urdf: Any, xyz: Any = None, rpy: Any = None, joint: str = "base_fixed") -> Any:
     """Move the robot's base: the origin of the fixed ``world`` → ``base_link`` joint."""
     if joint not in urdf.joint_map:
         raise InvalidInput(
@@ -116,17 +117,17 @@ def set_base_placement(urdf, xyz=None, rpy=None, joint: str = "base_fixed"):
 
 
 def edit_urdf(
-    source: str | os.PathLike,
-    output: str | os.PathLike | None = None,
+    source: str | os.PathLike[str],
+    output: str | os.PathLike[str] | None = None,
     *,
     joint: str | None = None,
-    xyz=None,
-    rpy=None,
+    xyz: Any = None,
+    rpy: Any = None,
     lower: float | None = None,
     upper: float | None = None,
-    base_xyz=None,
-    base_rpy=None,
-):
+    base_xyz: Any = None,
+    base_rpy: Any = None,
+) -> Any:
     """Load ``source``, apply the edits, optionally save to ``output``; return the model.
 
     Example (d3 = 0.09 m: in the generated standard-DH URDF joint3's origin is Rx(alpha2) Tz(d3), i.e. xyz = (0, d3, 0))::

@@ -45,7 +45,6 @@ TOOL_RADIUS = 0.003
 TOOL_LENGTH = 0.025
 
 
-
 # -------------------------------------------------------------------- URDF
 def _fmt(x: float) -> str:
     x = 0.0 if abs(x) < 1e-15 else float(x)

@@ -117,7 +117,7 @@ class Cone:
         """Inverse of :meth:`to_world`."""
         return (np.asarray(points_world) - self.origin) @ self.rotation
 
-    def radius_at_depth(self, depth) -> np.ndarray:
+    def radius_at_depth(self, depth: Any) -> np.ndarray:
         """Wall radius (m) at ``depth`` below the opening (0 at the opening), clamped at 0."""
         depth = np.asarray(depth, dtype=float)
         slope = (self.opening_radius - self.section_radius) / self.section_depth

@@ -13,9 +13,12 @@ least twice continuously differentiable on the open interval (0, T).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import finite_number, positive_int
 from ..errors import InvalidInput
@@ -23,7 +26,7 @@ from ..errors import InvalidInput
 __all__ = ["Path", "SideToSide", "UpAndDown", "Spiral", "Raster", "smoothstep"]
 
 
-def smoothstep(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def smoothstep(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Quintic time law s = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives in tau.
 
     s(0) = 0, s(1) = 1, with zero velocity and acceleration at both ends, so a
@@ -36,21 +39,24 @@ def smoothstep(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s, ds, dds
 
 
-class Path:
+class Path(ABC):
     """Base class: a planar path on the section, duration ``T`` seconds."""
 
     duration: float
     radius: float
 
-    def position(self, t) -> np.ndarray:
+    @abstractmethod
+    def position(self, t: ArrayLike) -> np.ndarray:
         """p_s(t), shape (N, 3), m."""
         raise NotImplementedError
 
-    def velocity(self, t) -> np.ndarray:
+    @abstractmethod
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         """dp_s/dt, shape (N, 3), m/s; finite everywhere."""
         raise NotImplementedError
 
-    def acceleration(self, t) -> np.ndarray:
+    @abstractmethod
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         """d^2 p_s/dt^2, shape (N, 3), m/s^2."""
         raise NotImplementedError
 
@@ -89,19 +95,19 @@ class SideToSide(Path):
     def omega(self) -> float:
         return self.turns * np.pi / (2 * self.radius)
 
-    def _xy(self, t):
+    def _xy(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         r = self.radius
         x = 2 * r * t / self.duration - r
         root = np.sqrt(np.maximum(r * r - x * x, 0.0))
         return t, x, root
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         t, x, root = self._xy(t)
         y = np.sin(self.omega * x) * root
         return np.stack([x, y, np.zeros_like(x)], axis=-1)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         t, x, root = self._xy(t)
         w = self.omega
         xdot = np.full_like(x, 2 * self.radius / self.duration)
@@ -110,7 +116,7 @@ class SideToSide(Path):
         dfdx = w * np.cos(w * x) * root - np.sin(w * x) * x * inv_root
         return np.stack([xdot, dfdx * xdot, np.zeros_like(x)], axis=-1)
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         t, x, root = self._xy(t)
         w, r = self.omega, self.radius
         xdot = 2 * r / self.duration
@@ -139,17 +145,18 @@ class UpAndDown(Path):
     radius: float
     turns: int
     duration: float
+    _base: SideToSide = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_base", SideToSide(self.radius, self.turns, self.duration))
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         return _rotate_quarter(self._base.position(t))
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         return _rotate_quarter(self._base.velocity(t))
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         return _rotate_quarter(self._base.acceleration(t))
 
 
@@ -187,15 +194,15 @@ class Spiral(Path):
         """Angle (rad) swept by the whole spiral."""
         return self.radius / self.radial_step * self.angular_step
 
-    def _law(self, t):
+    def _law(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return smoothstep(np.asarray(t, dtype=float) / self.duration)
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         s, _, _ = self._law(t)
         rho, phi = self.radius * s, self.total_angle * s
         return np.stack([rho * np.cos(phi), -rho * np.sin(phi), np.zeros_like(s)], axis=-1)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         s, ds, _ = self._law(t)
         sdot = ds / self.duration
         r, P = self.radius, self.total_angle
@@ -204,7 +211,7 @@ class Spiral(Path):
         dy = -r * (sn + P * s * c)
         return np.stack([dx * sdot, dy * sdot, np.zeros_like(s)], axis=-1)
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         s, ds, dds = self._law(t)
         T = self.duration
         sdot, sddot = ds / T, dds / T**2
@@ -232,6 +239,8 @@ class Raster(Path):
     layers: int
     duration: float
     step: float = 0.001
+    _spline: Any = field(init=False, repr=False, compare=False)
+    length: float = field(init=False, compare=False)
 
     def __post_init__(self) -> None:
         positive_int(self.layers, "path.layers")
@@ -275,21 +284,21 @@ class Raster(Path):
         xy = np.vstack(out)
         return xy
 
-    def _law(self, t):
+    def _law(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s, ds, dds = smoothstep(np.asarray(t, dtype=float) / self.duration)
         return s * self.length, ds * self.length / self.duration, dds * self.length / self.duration**2
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         s, _, _ = self._law(t)
         xy = self._spline(s)
         return np.concatenate([xy, np.zeros(xy.shape[:-1] + (1,))], axis=-1)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         s, sd, _ = self._law(t)
         d = self._spline(s, 1) * sd[..., None]
         return np.concatenate([d, np.zeros(d.shape[:-1] + (1,))], axis=-1)
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         s, sd, sdd = self._law(t)
         a = self._spline(s, 2) * (sd**2)[..., None] + self._spline(s, 1) * sdd[..., None]
         return np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)

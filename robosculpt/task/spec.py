@@ -36,7 +36,6 @@ import sys
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-
 from .._resources import preset_path
 from .._validate import check_keys, finite_number
 from ..errors import InvalidInput
@@ -236,5 +235,3 @@ def load_task(file_or_preset: str | os.PathLike[str], **overrides: Any) -> Task:
     if overrides:
         spec = replace(spec, **overrides)
     return spec.sample()
-
-

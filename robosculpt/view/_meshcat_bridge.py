@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 LOOPBACK = "127.0.0.1"
 
@@ -26,12 +27,12 @@ iframe {{ border: 0; width: 100vw; height: 100vh; }}</style></head>
 """
 
 
-def _bridge_class(legend_file: str | None):
+def _bridge_class(legend_file: str | None) -> Any:
     import tornado.web
     from meshcat.servers import zmqserver
 
     class LegendPage(tornado.web.RequestHandler):
-        def get(self):
+        def get(self) -> None:
             legend = ""
             if legend_file and os.path.exists(legend_file):
                 with open(legend_file, encoding="utf-8") as fh:
@@ -40,11 +41,11 @@ def _bridge_class(legend_file: str | None):
             self.write(_PAGE.format(legend=legend))
 
     class LoopbackApplication(tornado.web.Application):
-        def listen(self, port, address="", **kwargs):  # noqa: ARG002 - the address is forced
+        def listen(self, port: int, address: str | None = None, **kwargs: Any) -> Any:  # noqa: ARG002 - address forced
             return super().listen(port, address=LOOPBACK, **kwargs)
 
     class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
-        def make_app(self):
+        def make_app(self) -> Any:
             static = {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML}
             return LoopbackApplication(
                 [

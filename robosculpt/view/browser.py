@@ -65,7 +65,7 @@ class Screenshot:
 
 def session_processes(sid: int) -> list[int]:
     """Process ids (Linux /proc) whose session id is ``sid``: what is left of a browser or server."""
-    pids = []
+    pids: list[int] = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
@@ -79,7 +79,7 @@ def session_processes(sid: int) -> list[int]:
     return pids
 
 
-def _kill_session(proc: subprocess.Popen) -> None:
+def _kill_session(proc: subprocess.Popen[bytes]) -> None:
     with contextlib.suppress(ProcessLookupError, PermissionError):
         os.killpg(proc.pid, signal.SIGKILL)
     with contextlib.suppress(subprocess.TimeoutExpired):
@@ -142,7 +142,7 @@ def screenshot(
     if not output.parent.is_dir():
         raise InvalidInput("output folder does not exist", field="output", value=str(output.parent))
     start = time.perf_counter()
-    pids = []
+    pids: list[int] = []
     for attempt in range(1, attempts + 1):
         try:
             _one_shot(exe, target, output, width, height, wait_ms, timeout, pids)
@@ -161,7 +161,9 @@ class _Hung(Exception):
     """One attempt timed out (message: Chromium's last line)."""
 
 
-def _one_shot(exe, target, output: Path, width, height, wait_ms, timeout, pids: list) -> None:
+def _one_shot(
+    exe: str, target: str, output: Path, width: int, height: int, wait_ms: int, timeout: float, pids: list[int]
+) -> None:
     with tempfile.TemporaryDirectory(prefix="robosculpt-chromium-") as profile:
         shot = Path(profile) / "shot.png"
         cmd = [

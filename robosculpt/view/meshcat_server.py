@@ -88,7 +88,7 @@ class MeshcatServer:
 
     def _spawn(self, errlog: IO[bytes]) -> subprocess.Popen[bytes]:
         return subprocess.Popen(
-            [sys.executable, "-u", "-m", "robosculpt.view._meshcat_bridge", "--legend", self._legend],
+            [sys.executable, "-u", "-m", "robosculpt.view._meshcat_bridge", "--legend", str(self._legend)],
             bufsize=0,  # unbuffered: select() on the pipe then sees every line not yet read
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
@@ -99,7 +99,10 @@ class MeshcatServer:
 
     def _read_line(self, prefix: str) -> str:
         deadline = time.monotonic() + self.timeout
-        out = self.proc.stdout
+        proc = self.proc
+        if proc is None or proc.stdout is None:
+            raise ViewerError("the meshcat server is not running", field="server")
+        out = proc.stdout
         while time.monotonic() < deadline:
             ready, _, _ = select.select([out], [], [], max(0.0, deadline - time.monotonic()))
             if not ready:
@@ -107,8 +110,8 @@ class MeshcatServer:
             line = out.readline().decode(errors="replace").strip()
             if line.startswith(prefix):
                 return line[len(prefix) :]
-            if not line and self.proc.poll() is not None:
-                raise ViewerError("the meshcat server exited while starting", field="server", value=self.proc.returncode)
+            if not line and proc.poll() is not None:
+                raise ViewerError("the meshcat server exited while starting", field="server", value=proc.returncode)
         raise ViewerError(f"the meshcat server did not start within {self.timeout:g} s", field="server")
 
     def visualizer(self) -> Any:

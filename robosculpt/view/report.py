@@ -22,10 +22,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-
-from typing import Any
 
 from .. import schema
 from ..analysis.collisions import CollisionReport, collision_report

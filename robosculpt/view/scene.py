@@ -32,7 +32,6 @@ The node paths and colours are in :mod:`robosculpt.view.nodes`;
 scene live through :mod:`robosculpt.view.meshcat_server`.
 """
 
-
 from __future__ import annotations
 
 import html as html_lib

@@ -39,9 +39,7 @@ class SceneExport:
     seconds: float
 
 
-def export_html(
-    robot: Robot, run: RunView, path: str | os.PathLike[str], options: SceneOptions | None = None
-) -> SceneExport:
+def export_html(robot: Robot, run: RunView, path: str | os.PathLike[str], options: SceneOptions | None = None) -> SceneExport:
     """Write the scene with its baked animation as one HTML file that opens offline (atomic write)."""
     start = time.perf_counter()
     path = Path(path)
@@ -56,9 +54,7 @@ def export_html(
     )
 
 
-def play(
-    visualizer: Any, robot: Robot, run: RunView, options: SceneOptions | None = None, speed: float | None = None
-) -> Scene:
+def play(visualizer: Any, robot: Robot, run: RunView, options: SceneOptions | None = None, speed: float | None = None) -> Scene:
     """Draw the scene in a live viewer and replay ``run`` in it (``speed`` run seconds per second); returns the scene."""
     scene = Scene(visualizer, robot, run, options)
     scene.play(speed)
@@ -101,7 +97,11 @@ def read_static_html(page: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
     import umsgpack
 
     text = page if isinstance(page, str) and "<html" in page[:2000].lower() else Path(page).read_text(encoding="utf-8")
-    handlers = {code: (lambda ext, dt=dt: np.frombuffer(ext.data, dtype=dt)) for code, dt in _EXT.items()}
+
+    def decoder(dtype: Any) -> Callable[[Any], np.ndarray]:
+        return lambda ext: np.frombuffer(ext.data, dtype=dtype)
+
+    handlers = {code: decoder(dt) for code, dt in _EXT.items()}
     nodes: dict[str, dict[str, Any]] = {}
     for blob in _COMMAND.findall(text):
         cmd = umsgpack.unpackb(base64.b64decode(blob), ext_handlers=handlers)

@@ -1,0 +1,49 @@
+"""The README's Python API snippet runs as written, and its Layout section names every module."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import robosculpt
+
+ROOT = Path(robosculpt.__file__).resolve().parent.parent
+README = ROOT / "README.md"
+PACKAGE = Path(robosculpt.__file__).resolve().parent
+
+
+def _section(title: str) -> str:
+    text = README.read_text(encoding="utf-8")
+    start = text.index(f"## {title}")
+    end = text.find("\n## ", start + 3)
+    return text[start : end if end > 0 else None]
+
+
+@pytest.mark.subprocess
+def test_python_api_snippet_runs(tmp_path):
+    if not README.is_file():
+        pytest.skip("README.md is not beside the installed package")
+    code = re.search(r"```python\n(.*?)```", _section("Python API"), re.S).group(1)
+    for line in code.splitlines():  # only the subpackages' public exports
+        m = re.match(r"from (robosculpt[\w.]*) import (.*)", line.strip())
+        if m:
+            assert m.group(1).count(".") <= 1, line
+            assert all(not n.strip().startswith("_") for n in m.group(2).split(",")), line
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    first = proc.stdout.splitlines()[0].split()
+    assert float(first[0]) == pytest.approx(5.726e-06, rel=1e-3)  # Task 1, K = 1 (README's figures table)
+    assert "arm_head" in proc.stdout and "http://127.0.0.1:" in proc.stdout
+
+
+def test_layout_names_every_module():
+    if not README.is_file():
+        pytest.skip("README.md is not beside the installed package")
+    layout = _section("Layout")
+    modules = sorted(p.relative_to(PACKAGE) for p in PACKAGE.rglob("*.py"))
+    missing = [str(m) for m in modules if not re.search(rf"\b{re.escape(m.name)}\b", layout)]
+    assert not missing, f"the README's Layout lacks {missing}"
+    for folder in {m.parent for m in modules if str(m.parent) != "."}:
+        assert f"{folder}/" in layout, folder
