@@ -23,6 +23,23 @@ from .errors import InvalidInput
 # ---------------------------------------------------------------- the kind marker
 KIND = "result_kind"
 
+# ---------------------------------------------------------------- provenance (every file)
+ROBOT_URDF = "robot_urdf"
+ROBOT_SHA256 = "robot_sha256"
+ROBOT_TOOL_FRAME = "robot_tool_frame"
+ROBOT_SOURCE = "robot_source"
+ROBOT_PACKAGE_DIRS = "robot_package_dirs"
+VERSION = "robosculpt_version"
+PROVENANCE = (ROBOT_URDF, ROBOT_SHA256, ROBOT_TOOL_FRAME, ROBOT_SOURCE, ROBOT_PACKAGE_DIRS, VERSION)
+
+# ---------------------------------------------------------------- the patient a run was checked against
+PATIENT_CENTRE = "patient_centre"
+PATIENT_ROTATION = "patient_rotation"
+PATIENT_SEMI_AXES = "patient_semi_axes"
+PATIENT_MARGIN = "patient_margin"
+PATIENT_TABLE_CENTRE = "patient_table_centre"
+PATIENT_TABLE_SIZE = "patient_table_size"
+
 # ---------------------------------------------------------------- task (chapter 4)
 T = "t"
 P = "p"
@@ -79,6 +96,7 @@ def min_distance(group: str) -> str:
 
 
 # ---------------------------------------------------------------- map (chapter 6)
+SPACE = "space"
 POSITION = "position"
 ROTATION = "rotation"
 Z_AXIS = "z_axis"

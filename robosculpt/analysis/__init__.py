@@ -12,12 +12,12 @@ from .collisions import (
     CollisionReport,
     CollisionScene,
     GroupSummary,
-    PatientModel,
     collision_report,
     collision_violation,
     distances_along,
 )
 from .grid import Grid, grid_measure
+from .patient import PATIENT_KEYS, PatientModel
 from .placement import (
     TEST2_OFFSET,
     CollisionCheck,
@@ -36,6 +36,7 @@ __all__ = [
     "CollisionScene",
     "GroupSummary",
     "PatientModel",
+    "PATIENT_KEYS",
     "collision_report",
     "collision_violation",
     "distances_along",

@@ -1,17 +1,6 @@
 """Arm-patient and self-collision distances along a run, with coal through Pinocchio (beyond section 7.2).
 
-Scene (task TOML ``[patient]`` table, all optional)::
-
-    [patient]
-    semi_axes = [0.08, 0.10, 0.12]   # head ellipsoid, m, along x_s, y_s, z_s
-    margin = 0.005                   # safety margin (m): distances below it are violations
-    table = false                    # add the operating table as a box
-    table_size = [0.6, 0.5, 0.05]    # m
-    table_gap = 0.0                  # m between the head's lowest point and the table top
-
-The head is an ellipsoid with its axes along the section frame, placed so the
-cavity opening o_b lies on its surface where the normal is z_s (the cone axis):
-centre = o_b - c z_s with c the semi-axis along z_s.
+The patient (head ellipsoid, optional table) is :class:`~robosculpt.analysis.patient.PatientModel`.
 
 Pair groups (every pair uses the URDF's collision geometry):
 
@@ -34,16 +23,15 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from .. import schema
-from .._validate import check_keys, finite_number, finite_vector, positive_int
+from .._validate import positive_int
 from ..errors import InvalidInput
-from ..model.robot import Q_MID, Robot
+from ..model.robot import Robot
+from .patient import PatientModel
 
 if TYPE_CHECKING:
     from ..ik.result import IKResult
-    from ..task.cavity import Cone
 
 __all__ = [
-    "PatientModel",
     "CollisionScene",
     "CollisionReport",
     "GroupSummary",
@@ -54,46 +42,6 @@ __all__ = [
 ]
 
 GROUPS = ("arm_head", "arm_table", "self")
-_PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
-
-
-@dataclass(frozen=True)
-class PatientModel:
-    """Head ellipsoid (and optional table) placed at a task's cavity."""
-
-    centre: np.ndarray
-    rotation: np.ndarray
-    semi_axes: np.ndarray
-    margin: float = 0.005
-    table_centre: np.ndarray | None = None
-    table_size: np.ndarray | None = None
-
-    @classmethod
-    def for_cone(cls, cone: Cone, patient: dict[str, Any] | None = None) -> PatientModel:
-        """Place the head at ``cone`` from a task's ``[patient]`` table (defaults in the module docstring)."""
-        patient = dict(patient or {})
-        check_keys(patient, _PATIENT_KEYS, "patient")
-        axes = finite_vector(patient.get("semi_axes", [0.08, 0.10, 0.12]), "patient.semi_axes", 3)
-        if np.any(axes <= 0):
-            raise InvalidInput("semi-axes must be positive", field="patient.semi_axes", value=axes.tolist())
-        if axes[2] <= cone.section_depth:
-            raise InvalidInput(
-                "the head must be deeper than the cavity section",
-                field="patient.semi_axes",
-                value=axes.tolist(),
-                expected=f"c > section_depth = {cone.section_depth}",
-            )
-        margin = finite_number(patient.get("margin", 0.005), "patient.margin", nonneg=True)
-        centre = cone.opening_centre - axes[2] * cone.z_axis
-        table_c = table_s = None
-        if patient.get("table", False):
-            table_s = finite_vector(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size", 3)
-            gap = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
-            # lowest point of the ellipsoid along world z
-            M = cone.rotation @ np.diag(axes)
-            low = centre[2] - float(np.linalg.norm(M[2]))
-            table_c = np.array([centre[0], centre[1], low - gap - 0.5 * table_s[2]])
-        return cls(centre, cone.rotation, axes, margin, table_c, table_s)
 
 
 def _link_index(name: str) -> int:
@@ -116,12 +64,10 @@ class CollisionScene:
         import coal
         import pinocchio as pin
 
-        if robot.source is None or robot.source == "<string>":
-            raise InvalidInput("collision checks need the robot loaded from a URDF file", field="urdf")
         self.robot = robot
         self.patient = patient
         self.margin = patient.margin if patient else 0.0
-        gm = pin.buildGeomFromUrdf(robot.model, robot.source, pin.GeometryType.COLLISION)
+        gm = robot.geometry("collision")
         robot_ids = list(range(gm.ngeoms))
         self.names = [o.name for o in gm.geometryObjects]
         head = table = None
@@ -177,7 +123,7 @@ class CollisionScene:
         for k in self_pairs:
             probe.addCollisionPair(pin.CollisionPair(*pairs[k]))
         data = pin.GeometryData(probe)
-        q = Q_MID.copy() if robot.nq == 7 else 0.5 * (robot.limits.lower + robot.limits.upper)
+        q = robot.q_mid
         touching = set()
         for last in (robot.limits.lower[-1], robot.limits.upper[-1]):  # the tool retracted and extended
             q[-1] = last
@@ -218,6 +164,7 @@ class CollisionReport:
         witness: per group, the witness points (2, 3) at that minimum.
         first_violation: per group, first time (s) a distance fell below the margin, or None.
         margin: safety margin (m); stride: checked every stride-th sample; seconds_per_config: cost.
+        patient: the patient model the distances were measured to (recorded in the run file).
     """
 
     t: np.ndarray
@@ -228,6 +175,7 @@ class CollisionReport:
     margin: float
     stride: int
     seconds_per_config: float
+    patient: PatientModel | None = None
 
     @property
     def ok(self) -> bool:
@@ -239,6 +187,8 @@ class CollisionReport:
         for g in GROUPS:
             out[schema.min_distance(g)] = self.min_distance[g]
         out[schema.COLLISION_MARGIN] = np.array(self.margin)
+        if self.patient is not None:
+            out.update(self.patient.arrays())
         return out
 
     def summaries(self) -> list[GroupSummary]:
@@ -318,7 +268,7 @@ def distances_along(scene: CollisionScene, t: np.ndarray, q: np.ndarray, stride:
     for g in GROUPS:
         bad = np.flatnonzero(mins[g] < scene.margin)
         first[g] = float(t[bad[0]]) if bad.size else None
-    return CollisionReport(t, mins, closest, wit, first, scene.margin, stride, cost)
+    return CollisionReport(t, mins, closest, wit, first, scene.margin, stride, cost, scene.patient)
 
 
 def collision_violation(robot: Robot, result: IKResult, stride: int = 8) -> str | None:

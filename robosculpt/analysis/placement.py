@@ -83,7 +83,7 @@ def run_placement(
     origin = finite_vector(origin, "origin", 3)
     rotation = check_rotation(rotation, "rotation")
     try:
-        moved = spec.with_cone(origin=origin, rotation=rotation)
+        moved = spec.with_cone(origin=origin, rotation=rotation).for_robot(robot)
         task = moved.sample()
         q0 = initial_configuration(robot, task).q
         res = solve(robot, task, q0, gains_from_task(spec))

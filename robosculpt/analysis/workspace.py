@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 
 from .. import schema
-from .._resources import default_urdf_path
 from .._validate import finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
 from ..io import save_npz
-from ..model.measures import check_jacobian, measures_batch
+from ..model.measures import check_jacobian, measures_batch, task_rows
+from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
 from .grid import Grid
@@ -136,6 +136,7 @@ class ManipulabilityMap:
         jacobian: which Jacobian the measures are of; drawn: samples drawn;
         seconds: wall time; box: the sampling box; filter: the filter applied;
         index: index of each kept sample among all drawn (K,).
+        space: the task rows of J the measures use; robot: the robot sampled (provenance).
     """
 
     q: np.ndarray
@@ -151,6 +152,8 @@ class ManipulabilityMap:
     seconds: float
     box: SamplingBox
     filter: Filter
+    space: str = "full"
+    robot: RobotRecord | None = None
 
     @property
     def kept(self) -> int:
@@ -174,7 +177,8 @@ class ManipulabilityMap:
             schema.Q_MID: self.box.q_mid,
             schema.DQ: self.box.dq,
             schema.KIND: np.array(schema.MAP.kind),
-        }
+            schema.SPACE: np.array(self.space),
+        } | (self.robot.arrays() if self.robot is not None else {})
 
 
 def _block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
@@ -186,15 +190,15 @@ def _block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
 _WORKER: dict[str, Robot] = {}
 
 
-def _worker_init(urdf: str) -> None:
-    _WORKER["robot"] = Robot.from_urdf(urdf)
+def _worker_init(urdf: str, tool_frame: str, package_dirs: tuple[str, ...]) -> None:
+    _WORKER["robot"] = Robot.from_urdf_string(urdf, tool_frame, source="<worker>", package_dirs=package_dirs)
 
 
 def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
     """Sample blocks [b0, b1), measure and filter; return kept arrays (runs in a worker)."""
     import pinocchio as pin
 
-    box, seed, b0, b1, total, jacobian, filt = args
+    box, seed, b0, b1, total, jacobian, space, filt = args
     robot: Robot = _WORKER["robot"]
     q = np.concatenate([_block_samples(box, seed, b) for b in range(b0, b1)])
     first = b0 * BLOCK
@@ -212,7 +216,7 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
         pos[i] = M.translation
         rot[i] = M.rotation
     keep = filt.mask(pos, rot) if filt.active else np.ones(n, dtype=bool)
-    meas = measures_batch(J[keep], jacobian)
+    meas = measures_batch(J[keep], jacobian, space)
     return {
         schema.Q: q[keep],
         schema.POSITION: pos[keep],
@@ -225,53 +229,75 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
     }
 
 
+def default_box(robot: Robot) -> SamplingBox:
+    """The sampling box of a robot: (6.4) for RoBoSculpt's layout, else its limits (revolute ranges at most +-pi)."""
+    if robot.is_robosculpt:
+        return PRESETS["wide"]
+    half = 0.5 * (robot.limits.upper - robot.limits.lower)
+    half = np.where(robot.is_prismatic, half, np.minimum(half, np.pi))
+    return SamplingBox(robot.q_mid, half)
+
+
 def sample_workspace(
     samples: int,
-    box: SamplingBox | str = "wide",
+    box: SamplingBox | str | None = None,
     *,
-    jacobian: str = "augmented",
+    robot: Robot | None = None,
+    jacobian: str | None = None,
+    space: str = "full",
     filter: Filter | None = None,
     seed: int = 0,
     chunk: int = 65536,
     workers: int | None = None,
-    urdf: str | os.PathLike[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> ManipulabilityMap:
     """Sample the workspace uniformly in q_mid +- dq and keep what passes the filter.
 
     Args:
         samples: Number of configurations drawn (> 0).
-        box: A :class:`SamplingBox` or a preset name (``"wide"`` (6.4), ``"narrow"`` (6.3)).
-        jacobian: ``"geometric"`` (6x7 J) or ``"augmented"`` (J_aug) for the measures.
+        box: A :class:`SamplingBox`, a preset name (``"wide"`` (6.4), ``"narrow"`` (6.3), for
+            RoBoSculpt's layout), or None for :func:`default_box`.
+        robot: The robot (default: the committed RoBoSculpt model).
+        jacobian: ``"geometric"`` (6xN J) or ``"augmented"`` (J_aug) for the measures; None:
+            augmented where the robot has RoBoSculpt's clearance joint, else geometric.
+        space: Task rows of J: ``full``, ``position`` or ``orientation``.
         filter: Applied while sampling; None keeps everything.
         seed: Random seed; results do not depend on ``chunk`` or ``workers``.
         chunk: Samples per work item (rounded up to whole blocks of 4096).
         workers: Worker processes (default: all cores; 1 runs in this process).
-        urdf: Robot URDF (default: the committed one).
         progress: Optional callable ``progress(done, total)``.
     """
     import time
 
     samples = positive_int(samples, "samples")
     chunk = positive_int(chunk, "chunk")
-    check_jacobian(jacobian)
-    if isinstance(box, str):
+    robot = robot or Robot.default()
+    jacobian = check_jacobian(jacobian or ("augmented" if robot.is_robosculpt else "geometric"))
+    task_rows(np.zeros((6, robot.nq)), space)
+    if box is None:
+        box = default_box(robot)
+    elif isinstance(box, str):
         if box not in PRESETS:
             raise InvalidInput("unknown sampling preset", field="preset", value=box, expected="wide or narrow")
         box = PRESETS[box]
+    if box.q_mid.shape[0] != robot.nq:
+        raise InvalidInput(
+            "the sampling box does not fit the robot", field="preset", value=box.q_mid.shape[0], expected=f"{robot.nq} joints"
+        )
     filt = filter or Filter()
-    urdf = str(urdf or default_urdf_path())
+    init = (robot.urdf_text or "", robot.tool_frame, robot.package_dirs)
     blocks_per_chunk = max(1, -(-chunk // BLOCK))
     nblocks = -(-samples // BLOCK)
     items = [
-        (box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, filt) for b in range(0, nblocks, blocks_per_chunk)
+        (box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, space, filt)
+        for b in range(0, nblocks, blocks_per_chunk)
     ]
     workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
     t0 = time.perf_counter()
     parts: list[dict[str, np.ndarray]] = []
     done = 0
     if workers == 1 or len(items) == 1:
-        _worker_init(urdf)
+        _worker_init(*init)
         it = map(_chunk, items)
         for part in it:
             parts.append(part)
@@ -282,7 +308,7 @@ def sample_workspace(
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
-        with ctx.Pool(workers, initializer=_worker_init, initargs=(urdf,)) as pool:
+        with ctx.Pool(workers, initializer=_worker_init, initargs=init) as pool:
             for part in pool.imap(_chunk, items):
                 parts.append(part)
                 done = min(samples, done + blocks_per_chunk * BLOCK)
@@ -304,6 +330,8 @@ def sample_workspace(
         seconds,
         box,
         filt,
+        space,
+        RobotRecord.of(robot),
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -32,9 +32,25 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def add_urdf(p: argparse.ArgumentParser) -> None:
-    """The ``--urdf PATH`` option of every command that takes a robot."""
-    p.add_argument("--urdf", metavar="PATH", help="robot URDF (default: the committed urdf/robosculpt.urdf)")
+def add_urdf(p: argparse.ArgumentParser, *, reads_result: bool = False) -> None:
+    """The robot options of every command that takes a robot: ``--urdf | --robot``, ``--tool-frame``.
+
+    A command that reads a result file (``reads_result``) uses the robot the file records;
+    ``--urdf``/``--robot`` must then name the same robot, unless ``--override-robot``.
+    """
+    which = p.add_mutually_exclusive_group()
+    default = "the robot the file records" if reads_result else "the committed urdf/robosculpt.urdf"
+    which.add_argument("--urdf", metavar="PATH", help=f"robot URDF (default: {default})")
+    which.add_argument("--robot", metavar="NAME", help="a model of example-robot-data instead: ur5, panda, ur10, ...")
+    p.add_argument(
+        "--tool-frame", metavar="NAME", help="end-effector frame (default: 'tool' when the URDF has one, else its last frame)"
+    )
+    if reads_result:
+        p.add_argument(
+            "--override-robot",
+            action="store_true",
+            help="use --urdf/--robot although the file records another robot (the output says so)",
+        )
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
@@ -43,10 +59,48 @@ def add_quiet(p: argparse.ArgumentParser) -> None:
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
-    """The robot of ``--urdf``, or the committed RoBoSculpt model."""
+    """The robot of ``--urdf`` or ``--robot`` (with ``--tool-frame``), or the committed RoBoSculpt model."""
+    from .._resources import default_urdf_path
     from ..model.robot import Robot
 
-    return Robot.from_urdf(args.urdf) if args.urdf else Robot.default()
+    tool = getattr(args, "tool_frame", None)
+    if getattr(args, "robot", None):
+        return Robot.from_example_robot_data(args.robot, tool)
+    return Robot.from_urdf(args.urdf or default_urdf_path(), tool)
+
+
+def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Robot:
+    """The robot a result file records; ``--urdf``/``--robot`` must match it unless ``--override-robot``.
+
+    Raises:
+        InvalidInput: the given robot (or tool frame) differs from the recorded one, naming both hashes.
+    """
+    from ..errors import InvalidInput
+    from ..model.provenance import RobotRecord
+
+    record = RobotRecord.from_arrays(data, source)
+    given = bool(getattr(args, "urdf", None) or getattr(args, "robot", None) or getattr(args, "tool_frame", None))
+    if record is None:
+        if not given:
+            sys.stderr.write(f"robosculpt: note: {source} records no robot (written before 0.2); using the default robot\n")
+        return load_robot(args)
+    if not given:
+        return record.robot()
+    robot = load_robot(args)
+    if (robot.sha256, robot.tool_frame) == (record.sha256, record.tool_frame):
+        return robot
+    if not getattr(args, "override_robot", False):
+        raise InvalidInput(
+            f"the robot given differs from the one that made {source} (add --override-robot to use it anyway)",
+            field="--urdf" if getattr(args, "urdf", None) else "--robot",
+            value=f"sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}",
+            expected=f"sha256 {record.sha256[:12]}, tool frame {record.tool_frame}",
+        )
+    print(
+        f"robot overridden: {robot.source} (sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}) instead of the "
+        f"recorded {record.source} (sha256 {record.sha256[:12]}, tool frame {record.tool_frame})"
+    )
+    return robot
 
 
 def load_task_spec(source: str, rate: float | None = None) -> TaskSpec:

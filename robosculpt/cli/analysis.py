@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, add_urdf, load_robot, print_table, progress_bar
+from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
 
 
 def cmd_manipulability(args: argparse.Namespace) -> int:
@@ -25,16 +25,18 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
             raise InvalidInput("--ref-rpy and --max-angle go together", field="--ref-rpy")
         ref = rpy_to_matrix(args.ref_rpy)
     filt = THESIS_FILTER if args.thesis_filter else Filter(box_min, box_max, ref, args.max_angle)
+    robot = load_robot(args)
     bar, progress = progress_bar(args, args.samples, "sampling")
     result = sample_workspace(
         args.samples,
         args.preset,
+        robot=robot,
         jacobian=args.jacobian,
+        space=args.space,
         filter=filt,
         seed=args.seed,
         chunk=args.chunk,
         workers=args.workers,
-        urdf=args.urdf,
         progress=progress,
     )
     if bar is not None:
@@ -105,8 +107,13 @@ def cmd_placement(args: argparse.Namespace) -> int:
         print(f"higher manipulability: {best_mu.label}; lower joint effort: {best_q.label}")
     if args.output:
         from ..io import save_npz
+        from ..model.provenance import RobotRecord
 
-        save_npz(args.output, placement_arrays(runs))
+        arrays = placement_arrays(runs)
+        record = RobotRecord.of(robot)
+        if record is not None:
+            arrays.update(record.arrays())
+        save_npz(args.output, arrays)
         print(f"wrote {args.output}")
     return EXIT_OK
 
@@ -114,18 +121,21 @@ def cmd_placement(args: argparse.Namespace) -> int:
 def cmd_collisions(args: argparse.Namespace) -> int:
     """Distances along a saved run; exit 3 when a margin is violated."""
     from .. import schema
-    from ..analysis.collisions import CollisionScene, PatientModel, distances_along
+    from ..analysis.collisions import CollisionScene, distances_along
+    from ..analysis.patient import PatientModel
     from ..io import load_npz
     from ..task.cavity import Cone
     from ..view.text import collision_text
 
     data = load_npz(args.file, (schema.T, schema.Q) + schema.CONE)
     cone = Cone.from_arrays(data, args.file)
+    robot = robot_for_result(args, data, args.file)
     patient: dict[str, Any] = {"margin": args.margin} if args.margin is not None else {}
     if args.table:
         patient["table"] = True
-    robot = load_robot(args)
-    scene = CollisionScene(robot, PatientModel.for_cone(cone, patient))
+    recorded = PatientModel.from_arrays(data, args.file)
+    model = recorded if recorded is not None and not patient else PatientModel.for_cone(cone, patient)
+    scene = CollisionScene(robot, model)
     report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
     print(collision_text(report))
     return EXIT_OK if report.ok else EXIT_RUN_FAILED
@@ -136,7 +146,7 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("manipulability", help="sample the workspace: mu1, mu2, mu3 maps, filters and grids")
     add_urdf(p)
     p.add_argument("--samples", type=int, default=100000, help="configurations drawn (default 1e5)")
-    p.add_argument("--preset", default="wide", help="sampling box: wide (6.4, default) or narrow (6.3)")
+    p.add_argument("--preset", help="sampling box: wide (6.4, RoBoSculpt's default) or narrow (6.3); other robots: their limits")
     p.add_argument(
         "--box",
         type=float,
@@ -148,7 +158,10 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--max-angle", type=float, help="keep orientations within this angle of the reference (rad)")
     p.add_argument("--thesis-filter", action="store_true", help="the filter of (6.5)-(6.6)")
     p.add_argument("--grid", type=float, metavar="RES", help="also grid mu1 at this resolution (m)")
-    p.add_argument("--jacobian", default="augmented", help="geometric (6x7) or augmented (7x7, default)")
+    p.add_argument("--jacobian", help="geometric (6xN) or augmented (J_aug; the default for RoBoSculpt's layout, else geometric)")
+    p.add_argument(
+        "--space", default="full", help="task rows of J: full (default), position or orientation (as the Robotics Toolbox)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--chunk", type=int, default=65536, help="samples per work item (memory bound)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
@@ -171,8 +184,10 @@ def add_commands(sub: Any) -> None:
 
     p = sub.add_parser("collisions", help="arm-head, arm-table and self distances along a saved IK run")
     p.add_argument("file", help="RUN.npz written by robosculpt ik")
-    add_urdf(p)
+    add_urdf(p, reads_result=True)
     p.add_argument("--stride", type=int, default=1, help="check every k-th sample (default 1)")
-    p.add_argument("--margin", type=float, help="safety margin (m), default 0.005")
-    p.add_argument("--table", action="store_true", help="add the operating table")
+    p.add_argument("--margin", type=float, help="safety margin (m), default: as recorded, else 0.005")
+    p.add_argument(
+        "--table", action="store_true", help="add the operating table (with --margin or --table the head is placed anew)"
+    )
     p.set_defaults(func=cmd_collisions)

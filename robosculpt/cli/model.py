@@ -9,12 +9,10 @@ from ._common import EXIT_OK, Parser, add_urdf, load_robot, vector
 
 
 def cmd_model(args: argparse.Namespace) -> int:
-    """Print the robot's joints and limits and the tool position at q_mid."""
-    from ..model.robot import Q_MID
-
+    """Print the robot's joints and limits and the tool position at q_mid (the limits' middle for other robots)."""
     robot = load_robot(args)
     print(robot.summary())
-    T = robot.fk(Q_MID)
+    T = robot.fk(robot.q_mid)
     print(f"tool position at q_mid: {vector(T[:3, 3])} m")
     return EXIT_OK
 

@@ -6,19 +6,25 @@ import argparse
 import time
 from typing import Any
 
-from ._common import EXIT_OK, load_task_spec, print_table
+from ._common import EXIT_OK, add_urdf, load_robot, load_task_spec, print_table
 
 
 def cmd_task(args: argparse.Namespace) -> int:
     """Sample the task, print its clearances and q7_d range, write TASK.npz."""
     from ..io import save_npz
+    from ..model.provenance import RobotRecord
     from ..view.text import task_summary_rows
 
-    spec = load_task_spec(args.task, args.rate)
+    robot = load_robot(args)
+    spec = load_task_spec(args.task, args.rate).for_robot(robot)
     t0 = time.perf_counter()
     task = spec.sample()
     elapsed = time.perf_counter() - t0
-    save_npz(args.output, task.arrays())
+    arrays = task.arrays()
+    record = RobotRecord.of(robot)
+    if record is not None:
+        arrays.update(record.arrays())
+    save_npz(args.output, arrays)
     s = task.summary()
     print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz ({elapsed * 1e3:.1f} ms)")
     print_table(task_summary_rows(task))
@@ -31,5 +37,6 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("task", help="sample a task (file or preset task1/task2) into arrays")
     p.add_argument("task", metavar="FILE_OR_PRESET")
     p.add_argument("--rate", type=float, help="override the sampling rate (Hz)")
+    add_urdf(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
     p.set_defaults(func=cmd_task)

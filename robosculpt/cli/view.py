@@ -16,6 +16,7 @@ from ._common import (
     load_robot,
     print_table,
     progress_bar,
+    robot_for_result,
     run_spec_with_progress,
     sigterm_as_interrupt,
     stopped,
@@ -56,15 +57,11 @@ def scene_options(args: argparse.Namespace) -> SceneOptions:
 
 
 def _run_view(args: argparse.Namespace, robot: Robot) -> tuple[RunView, str | None]:
-    """(RunView, failure message or None) of a RUN.npz or a task file / preset (run through the IK)."""
+    """(RunView, failure message or None) of a task file or preset, run through the IK."""
     from ..task.spec import TaskSpec
     from ..view.run_view import RunView
     from ..view.text import failure_text
 
-    if args.source.endswith(".npz"):
-        from ..io import load_npz
-
-        return RunView.from_arrays(load_npz(args.source), args.source), None
     result = run_spec_with_progress(args, robot, TaskSpec.load(args.source)).result
     failure = None
     if result.failure is not None:
@@ -80,9 +77,17 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise InvalidInput("nothing to do", field="view", expected="--html OUT.html, --open and/or --screenshot PNG")
     if args.seconds is not None and not args.open:
         raise InvalidInput("--seconds only applies to --open", field="--seconds", value=args.seconds)
-    robot = load_robot(args)
     options = scene_options(args)
-    view, failure = _run_view(args, robot)
+    if args.source.endswith(".npz"):
+        from ..io import load_npz
+        from ..view.run_view import RunView
+
+        data = load_npz(args.source)
+        robot = robot_for_result(args, data, args.source)
+        view, failure = RunView.from_arrays(data, args.source), None
+    else:
+        robot = load_robot(args)
+        view, failure = _run_view(args, robot)
     if args.window is not None:
         view = view.between(*args.window)
     if failure:
@@ -181,7 +186,7 @@ def add_commands(sub: Any) -> None:
 
     p = sub.add_parser("view", help="meshcat scene of a run: self-contained HTML, live on 127.0.0.1, or a screenshot")
     p.add_argument("source", metavar="FILE_OR_PRESET|RUN.npz", help="task file or preset (run through the IK), or RUN.npz")
-    add_urdf(p)
+    add_urdf(p, reads_result=True)
     p.add_argument("--html", metavar="OUT.html", help="write a page that opens offline and replays the run")
     p.add_argument("--open", action="store_true", help="serve the scene live on 127.0.0.1 and print the URL")
     p.add_argument("--seconds", type=float, help="with --open: stop serving after this many seconds (default: Ctrl-C)")

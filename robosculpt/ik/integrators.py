@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput
+from ..model.provenance import RobotRecord
 from ..model.robot import Robot
 from ..task.sampling import Task
 from ..task.spec import TaskSpec
@@ -145,7 +146,7 @@ def solve_thesis(
     total = clock() - t_start
     if not time_steps:
         times = np.array([total / max(kept, 1)])
-    result = build_result(task, "thesis", gains, (Q, QD, E, Jall, dls), kept, failure, times, total)
+    result = build_result(task, "thesis", gains, (Q, QD, E, Jall, dls), kept, failure, times, total, RobotRecord.of(robot))
     return _finish(result, on_failure)
 
 
@@ -233,7 +234,7 @@ def solve_accurate(
             progress(k, n)
     total = time.perf_counter() - t_start
     times = np.array([total / max(kept, 1)])
-    result = build_result(task, "accurate", gains, (Q, QD, E, Jall, dls), kept, failure, times, total)
+    result = build_result(task, "accurate", gains, (Q, QD, E, Jall, dls), kept, failure, times, total, RobotRecord.of(robot))
     return _finish(result, on_failure)
 
 
@@ -280,6 +281,7 @@ def run_spec(
     q_mid). A run that stops early is returned (``result.failure``), not raised.
     """
     integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    spec = spec.for_robot(robot)
     gains = gains if gains is not None else gains_from_task(spec)
     task = spec.sample()
     guess = guess if guess is not None else spec.ik.get("initial_guess")

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import schema
 from ..model.measures import measures_batch
+from ..model.provenance import RobotRecord
 from ..task.sampling import Task
 from .failure import Failure
 from .settings import Gains
@@ -37,6 +38,7 @@ class IKResult:
         step_time: median wall time of one integrator step (s).
         total_time: wall time of the loop (s).
         task: the task that was tracked.
+        robot: the robot it was tracked with (URDF, sha256, tool frame, version).
     """
 
     t: np.ndarray
@@ -59,6 +61,7 @@ class IKResult:
     step_time: float
     total_time: float
     task: Task
+    robot: RobotRecord | None = None
 
     @property
     def ok(self) -> bool:
@@ -99,6 +102,8 @@ class IKResult:
             out[schema.FAILURE_TIME] = np.array(self.failure.time)
             out[schema.FAILURE_MESSAGE] = np.array(self.failure.message)
         out[schema.KIND] = np.array(schema.RUN.kind)
+        if self.robot is not None:
+            out.update(self.robot.arrays())
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -147,6 +152,7 @@ def build_result(
     failure: Failure | None,
     step_times: np.ndarray,
     total: float,
+    robot: RobotRecord | None = None,
 ) -> IKResult:
     """An :class:`IKResult` of the first ``kept`` rows of an integrator's buffers.
 
@@ -159,6 +165,7 @@ def build_result(
         failure: Why the run stopped, or None.
         step_times: Per-step wall times (s), or one averaged value.
         total: Wall time of the loop (s).
+        robot: The robot's record (provenance).
     """
     Q, QD, E, Jall, dls = buffers
     n = kept
@@ -186,4 +193,5 @@ def build_result(
         step_time=float(np.median(step_times)) if step_times.size else 0.0,
         total_time=total,
         task=task,
+        robot=robot,
     )

@@ -5,7 +5,8 @@
 * :func:`measures_batch`: singular values (descending) and the measures of section 6.1
   and 2.3.2 of J or J_aug, batched along axis 0:
 
-  - mu1 = sqrt(det(M M^T)) = prod(sigma) (Yoshikawa; |det J_aug| for the square J_aug),
+  - mu1 = sqrt(det(M M^T)) (Yoshikawa): prod(sigma) when M has no more rows than joints,
+    |det J_aug| for the square J_aug, 0 when M has more rows than joints,
   - mu2 = sigma_min / sigma_max (inverse condition number),
   - mu3 = sigma_min;
 
@@ -22,10 +23,19 @@ import numpy as np
 
 from ..errors import InvalidInput
 
-__all__ = ["JACOBIANS", "Measures", "augment", "measures_batch", "check_jacobian"]
+__all__ = ["JACOBIANS", "SPACES", "Measures", "augment", "measures_batch", "check_jacobian", "task_rows"]
 
 #: Which Jacobian a measure is of: the 6xN geometric one (D.6), or J_aug (5.32).
 JACOBIANS = ("geometric", "augmented")
+#: Which task rows of J a measure uses (as the Robotics Toolbox's ``axes``): all six, linear, angular.
+SPACES = {"full": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}
+
+
+def task_rows(J: np.ndarray, space: str) -> np.ndarray:
+    """The rows of the 6xN Jacobian(s) that ``space`` selects (``full``, ``position``, ``orientation``)."""
+    if space not in SPACES:
+        raise InvalidInput("unknown task space", field="space", value=space, expected="full, position or orientation")
+    return np.asarray(J)[..., SPACES[space], :]
 
 
 def check_jacobian(jacobian: str) -> str:
@@ -36,19 +46,19 @@ def check_jacobian(jacobian: str) -> str:
 
 
 def augment(J: np.ndarray) -> np.ndarray:
-    """J_aug (5.32): the 6xN geometric Jacobian(s) with the row [0 ... 0 1] appended.
+    """J_aug (5.32): the Jacobian(s) with the row [0 ... 0 1] of the last (clearance) joint appended.
 
     Args:
-        J: One Jacobian (6, N) or a stack (..., 6, N), linear rows first.
+        J: One Jacobian (m, N) or a stack (..., m, N), linear rows first (m = 6 for the full pose).
 
     Returns:
-        (7, N) or (..., 7, N).
+        (m + 1, N) or (..., m + 1, N).
     """
     J = np.asarray(J, dtype=float)
-    n = J.shape[-1]
-    Ja = np.zeros(J.shape[:-2] + (7, n))
-    Ja[..., :6, :] = J
-    Ja[..., 6, n - 1] = 1.0
+    m, n = J.shape[-2], J.shape[-1]
+    Ja = np.zeros(J.shape[:-2] + (m + 1, n))
+    Ja[..., :m, :] = J
+    Ja[..., m, n - 1] = 1.0
     return Ja
 
 
@@ -78,13 +88,18 @@ class Measures:
             return np.where(smin > 0, sigma[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
 
 
-def measures_batch(J: np.ndarray, jacobian: str) -> Measures:
-    """Measures of a stack of 6xN geometric Jacobians (K, 6, N), of J itself or of J_aug."""
+def measures_batch(J: np.ndarray, jacobian: str, space: str = "full") -> Measures:
+    """Measures of a stack of 6xN geometric Jacobians (K, 6, N): of J's rows of ``space``, or of J_aug.
+
+    mu1 = sqrt(det(M M^T)) (Yoshikawa), which is prod(sigma) when M (m x N) has m <= N and 0 when
+    it has more rows than joints (M M^T is then singular).
+    """
     check_jacobian(jacobian)
-    J = np.asarray(J, dtype=float)
+    J = task_rows(np.asarray(J, dtype=float), space)
     M = augment(J) if jacobian == "augmented" else J
     sigma = np.linalg.svd(M, compute_uv=False) if M.shape[0] else np.zeros((0,) + (min(M.shape[-2:]),))
-    mu1 = np.prod(sigma, axis=-1)
+    rows, cols = M.shape[-2], M.shape[-1]
+    mu1 = np.prod(sigma, axis=-1) if rows <= cols else np.zeros(sigma.shape[:-1])
     smax, smin = sigma[..., 0], sigma[..., -1]
     mu2 = np.divide(smin, smax, out=np.zeros_like(smin), where=smax > 0)
     return Measures(mu1, mu2, smin, sigma, jacobian)

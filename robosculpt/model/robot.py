@@ -50,23 +50,38 @@ class Robot:
 
     Args:
         model: A ``pinocchio.Model``.
-        tool_frame: Name of the end-effector frame (default ``"tool"``).
-        source: Path of the URDF it came from, for messages.
+        tool_frame: Name of the end-effector frame; None picks ``tool`` when the model has
+            it (robosculpt's generated URDFs), else the model's last frame (``tool0`` of a UR5,
+            ``panda_hand_tcp`` of a Panda).
+        source: Where the URDF came from (a path, ``example-robot-data:NAME`` or ``<string>``).
+        urdf_text: The URDF itself (recorded in every result file, see :meth:`record`).
+        package_dirs: Folders that resolve the URDF's mesh paths (``package://`` or relative).
     """
 
-    def __init__(self, model: Any, tool_frame: str = "tool", source: str | None = None) -> None:
+    def __init__(
+        self,
+        model: Any,
+        tool_frame: str | None = None,
+        source: str | None = None,
+        urdf_text: str | None = None,
+        package_dirs: tuple[str, ...] = (),
+    ) -> None:
         import pinocchio as pin
 
         self._pin = pin
         self.model = model
         self.data = model.createData()
         self.source = source
-        if not model.existFrame(tool_frame):
+        self.urdf_text = urdf_text
+        self.package_dirs = tuple(package_dirs)
+        if tool_frame is None:
+            tool_frame = "tool" if model.existFrame("tool") else model.frames[model.nframes - 1].name
+        if not isinstance(tool_frame, str) or not model.existFrame(tool_frame):
             raise ModelError(
-                "the URDF has no end-effector frame",
+                "the URDF has no such end-effector frame",
                 field="tool_frame",
                 value=tool_frame,
-                expected="a link named 'tool' (see robosculpt dh2urdf)",
+                expected="one of " + ", ".join(f.name for f in model.frames if f.name != "universe"),
             )
         self.tool_frame = tool_frame
         self.tool_id = model.getFrameId(tool_frame)
@@ -75,6 +90,8 @@ class Robot:
             raise ModelError(
                 "only revolute and prismatic joints are supported", value=model.nq, expected=f"nq == nv ({model.nv})"
             )
+        if model.nq < 1:
+            raise ModelError("the URDF has no moving joint", field="urdf", value=source, expected="at least one joint")
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         lower = np.array(model.lowerPositionLimit, dtype=float)
         upper = np.array(model.upperPositionLimit, dtype=float)
@@ -84,30 +101,60 @@ class Robot:
 
     # ------------------------------------------------------------ creation
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike[str], tool_frame: str = "tool") -> Robot:
-        """Load a URDF file with Pinocchio."""
+    def from_urdf(cls, path: str | os.PathLike[str], tool_frame: str | None = None) -> Robot:
+        """Load a URDF file with Pinocchio (its folder resolves relative mesh paths)."""
         import pinocchio as pin
 
         path = Path(path)
         if not path.is_file():
             raise InvalidInput("no such URDF file", field="urdf", value=str(path))
         try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InvalidInput(f"cannot read the URDF: {exc}", field="urdf", value=str(path)) from exc
+        try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ModelError(f"Pinocchio cannot load the URDF: {first}", field="urdf", value=str(path)) from exc
-        return cls(model, tool_frame, str(path))
+        return cls(model, tool_frame, str(path), text, (str(path.resolve().parent),))
 
     @classmethod
-    def from_urdf_string(cls, xml: str, tool_frame: str = "tool") -> Robot:
-        """Build from URDF text (for generated or edited designs)."""
+    def from_urdf_string(
+        cls, xml: str, tool_frame: str | None = None, source: str = "<string>", package_dirs: tuple[str, ...] = ()
+    ) -> Robot:
+        """Build from URDF text (generated or edited designs, or the robot recorded in a result file)."""
         import pinocchio as pin
 
         try:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"Pinocchio cannot parse the URDF: {exc}", field="urdf") from exc
-        return cls(model, tool_frame, "<string>")
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"Pinocchio cannot parse the URDF: {first}", field="urdf", value=source) from exc
+        return cls(model, tool_frame, source, xml, package_dirs)
+
+    @classmethod
+    def from_example_robot_data(cls, name: str, tool_frame: str | None = None) -> Robot:
+        """A robot of example-robot-data (``ur5``, ``panda``, ...) by its loader's name."""
+        from example_robot_data.robots_loader import ROBOTS
+
+        if name not in ROBOTS:
+            raise InvalidInput(
+                "no such robot in example-robot-data", field="robot", value=name, expected=", ".join(sorted(ROBOTS))
+            )
+        loader = ROBOTS[name]
+        model_path = loader.model_path
+        if model_path is None:
+            from example_robot_data.utils import getModelPath
+
+            model_path = getModelPath(os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename))
+        if not loader.urdf_filename:
+            raise InvalidInput("this example-robot-data model has no URDF", field="robot", value=name)
+        urdf = Path(model_path) / loader.path / loader.urdf_subpath / loader.urdf_filename
+        robot = cls.from_urdf(urdf, tool_frame)
+        robot.source = f"example-robot-data:{name}"
+        robot.package_dirs = (str(Path(model_path).resolve().parent.parent), str(urdf.parent))
+        return robot
 
     @classmethod
     def default(cls) -> Robot:
@@ -116,10 +163,44 @@ class Robot:
 
     @classmethod
     def from_dh(cls, table: DHTable) -> Robot:
-        """Build from a :class:`~robosculpt.dh.DHTable` (via its URDF)."""
+        """Build from a :class:`~robosculpt.model.DHTable` (via its URDF)."""
         from .urdf_gen import dh_to_urdf
 
-        return cls.from_urdf_string(dh_to_urdf(table))
+        return cls.from_urdf_string(dh_to_urdf(table), source=f"<DH table {table.name}>")
+
+    # ---------------------------------------------------------- identity
+    @property
+    def sha256(self) -> str:
+        """sha256 of the URDF text (UTF-8): the robot's identity in result files."""
+        import hashlib
+
+        if self.urdf_text is None:
+            raise ModelError("the robot was built without its URDF text", field="urdf", value=self.source)
+        return hashlib.sha256(self.urdf_text.encode("utf-8")).hexdigest()
+
+    @property
+    def is_robosculpt(self) -> bool:
+        """True for a RoBoSculpt-like design: 7 joints, the last prismatic (the thesis's layout)."""
+        return self.nq == 7 and bool(self.is_prismatic[-1]) and bool(np.all(~self.is_prismatic[:-1]))
+
+    @property
+    def q_mid(self) -> np.ndarray:
+        """q_mid of (6.3) for RoBoSculpt's layout, else the middle of the URDF's limits."""
+        return Q_MID.copy() if self.is_robosculpt else self.limits.mid
+
+    def geometry(self, kind: str) -> Any:
+        """The URDF's ``"collision"`` or ``"visual"`` geometry as a ``pinocchio.GeometryModel``."""
+        pin = self._pin
+        types = {"collision": pin.GeometryType.COLLISION, "visual": pin.GeometryType.VISUAL}
+        if kind not in types:
+            raise InvalidInput("unknown geometry kind", field="kind", value=kind, expected="'collision' or 'visual'")
+        if self.urdf_text is None:
+            raise ModelError("the robot was built without its URDF text", field="urdf", value=self.source)
+        try:
+            return pin.buildGeomFromUrdfString(self.model, self.urdf_text, types[kind], package_dirs=list(self.package_dirs))
+        except (RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"Pinocchio cannot build the {kind} geometry: {first}", field="urdf", value=self.source) from exc
 
     # ---------------------------------------------------------- validation
     def check_q(self, q: Any, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
@@ -206,9 +287,10 @@ class Robot:
 
     def summary(self) -> str:
         """A short human-readable description of the model."""
-        lines = [f"robot: {self.model.name} ({self.source})", f"joints: {self.nq}"]
+        lines = [f"robot: {self.model.name} ({self.source})", f"joints: {self.nq}, tool frame: {self.tool_frame}"]
+        width = max(10, *(len(n) for n in self.joint_names))
         for k, name in enumerate(self.joint_names):
             kind = "prismatic" if self.is_prismatic[k] else "revolute"
             unit = "m" if self.is_prismatic[k] else "rad"
-            lines.append(f"  {name:10s} {kind:9s} [{self.limits.lower[k]: .4f}, {self.limits.upper[k]: .4f}] {unit}")
+            lines.append(f"  {name:{width}s} {kind:9s} [{self.limits.lower[k]: .4f}, {self.limits.upper[k]: .4f}] {unit}")
         return "\n".join(lines)

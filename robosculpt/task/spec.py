@@ -34,7 +34,7 @@ import math
 import os
 import sys
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .._resources import preset_path
 from .._validate import check_keys, finite_number
@@ -45,6 +45,9 @@ from .orientation import OrientationLaw
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
 from .sampling import DesiredState, Task, evaluate, sample
+
+if TYPE_CHECKING:
+    from ..model.robot import Robot
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -213,6 +216,12 @@ class TaskSpec:
     def with_rate(self, rate: float) -> TaskSpec:
         """The same task sampled at another rate (Hz)."""
         return replace(self, rate=finite_number(rate, "rate", positive=True))
+
+    def for_robot(self, robot: Robot) -> TaskSpec:
+        """The same task with the prismatic stroke of ``robot``'s last joint for the check of (4.20)."""
+        if robot.nq and robot.is_prismatic[-1]:
+            return replace(self, stroke=(float(robot.limits.lower[-1]), float(robot.limits.upper[-1])))
+        return self
 
     # ---------------------------------------------------------- evaluation
     def evaluate(self, t: Any) -> DesiredState:

@@ -158,7 +158,7 @@ def write_report(
     arrays[schema.Q0] = run.initial.q
     rows = list(ik_summary_rows(result))
     rows.insert(1, ("initial configuration", f"{format_vector(run.initial.q)} (|e| = {run.initial.residual:.1e})"))
-    rows.insert(2, ("robot", str(robot.source)))
+    rows.insert(2, ("robot", f"{robot.source} (sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame})"))
     report = None
     if collisions:
         say("collisions")
@@ -189,6 +189,8 @@ def write_report(
     say("index")
     summary = {k: _jsonable(v) for k, v in result.summary().items()}
     summary["initial_configuration"] = run.initial.q.tolist()
+    if result.robot is not None:
+        summary["robot"] = result.robot.summary()
     if report is not None:
         summary["collisions"] = {
             "margin_m": report.margin,
@@ -197,6 +199,8 @@ def write_report(
             "closest_pair": {g: list(p) for g, p in report.closest_pair.items()},
             "first_violation_s": report.first_violation,
         }
+        if report.patient is not None:
+            summary["patient"] = report.patient.summary()
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
     files = [folder / "run.npz", folder / "summary.json", folder / "scene.html"]
     title = f"robosculpt report: {spec.name}"

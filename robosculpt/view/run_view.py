@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import schema
 from .._validate import finite_number, positive_int
+from ..analysis.patient import PatientModel
 from ..errors import InvalidInput
 from ..ik.failure import Failure
 from ..ik.result import IKResult
@@ -40,6 +41,7 @@ class RunView:
         p_desired: desired tool-tip positions (m), (N, 3); R_desired: desired orientations, (N, 3, 3).
         cone: the cavity.
         patient: the task's ``[patient]`` table (head size, margin), {} for the defaults.
+        recorded_patient: the patient model a run file records (it wins over ``patient``).
         failure: why the run stopped early, or None.
         info: (label, value) rows shown in the page's legend.
     """
@@ -53,6 +55,7 @@ class RunView:
     patient: dict[str, Any] = field(default_factory=dict)
     failure: str | None = None
     info: tuple[tuple[str, str], ...] = ()
+    recorded_patient: PatientModel | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "p_desired", "R_desired"):
@@ -87,7 +90,13 @@ class RunView:
 
     @property
     def n(self) -> int:
-        return self.t.shape[0]
+        return int(self.t.shape[0])
+
+    def patient_model(self) -> PatientModel:
+        """The patient the run was checked against: as recorded, else placed at the cone from ``patient``."""
+        if self.recorded_patient is not None:
+            return self.recorded_patient
+        return PatientModel.for_cone(self.cone, self.patient)
 
     def between(self, start: float, end: float) -> RunView:
         """The samples with start <= t <= end (s), e.g. to look at a collision closely."""
@@ -155,8 +164,18 @@ class RunView:
             )
             failure = failure_text(stopped)
         name = str(data[schema.TASK_NAME]) if schema.TASK_NAME in data else Path(source).stem
+        recorded = PatientModel.from_arrays(data, source)
         return cls(
-            name, data[schema.T], data[schema.Q], data[schema.P][:n], data[schema.R][:n], cone, patient, failure, tuple(info)
+            name,
+            data[schema.T],
+            data[schema.Q],
+            data[schema.P][:n],
+            data[schema.R][:n],
+            cone,
+            patient,
+            failure,
+            tuple(info),
+            recorded,
         )
 
 

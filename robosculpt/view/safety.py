@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.collisions import CollisionScene, PatientModel
+from ..analysis.collisions import CollisionScene
 from ..model.robot import Robot
 from .run_view import RunView
 
@@ -24,7 +24,7 @@ class SafetyTrack:
     """
 
     def __init__(self, robot: Robot, run: RunView, visual_names: list[str], frames: np.ndarray) -> None:
-        self.patient = PatientModel.for_cone(run.cone, run.patient)
+        self.patient = run.patient_model()
         scene = CollisionScene(robot, self.patient)
         n_pairs = len(scene.pairs)
         self.margin = scene.margin

@@ -36,13 +36,11 @@ from __future__ import annotations
 
 import html as html_lib
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._validate import finite_number
-from ..analysis.collisions import PatientModel
 from ..errors import InvalidInput
 from ..model.robot import Robot
 from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, pose, segment_transform, translation
@@ -72,8 +70,6 @@ class Scene:
         import pinocchio as pin
         from pinocchio.visualize import MeshcatVisualizer
 
-        if robot.source is None or robot.source == "<string>" or not Path(robot.source).is_file():
-            raise InvalidInput("the scene needs the robot loaded from a URDF file", field="urdf", value=robot.source)
         self._pin = pin
         self.vis = visualizer
         self.robot = robot
@@ -81,7 +77,7 @@ class Scene:
         self.options = options or SceneOptions()
         self.model = robot.model
         self.data = robot.model.createData()
-        self.visual_model = pin.buildGeomFromUrdf(robot.model, robot.source, pin.GeometryType.VISUAL)
+        self.visual_model = robot.geometry("visual")
         self.visual_data = pin.GeometryData(self.visual_model)
         self.visual_names = [o.name for o in self.visual_model.geometryObjects]
         self._frame6 = robot.model.getFrameId("frame6") if robot.model.existFrame("frame6") else robot.tool_id
@@ -200,7 +196,7 @@ class Scene:
         self.display(0)
 
     def _draw_patient(self, g: Any) -> None:
-        patient = self.safety.patient if self.safety is not None else PatientModel.for_cone(self.run.cone, self.run.patient)
+        patient = self.safety.patient if self.safety is not None else self.run.patient_model()
         head = self.vis[PATHS["head"]]
         head.set_object(
             g.Ellipsoid(patient.semi_axes),

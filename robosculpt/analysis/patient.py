@@ -1,0 +1,107 @@
+"""The patient next to the arm: a head ellipsoid at the cavity, and optionally the operating table.
+
+A task file's ``[patient]`` table (all optional)::
+
+    [patient]
+    semi_axes = [0.08, 0.10, 0.12]   # head ellipsoid, m, along x_s, y_s, z_s
+    margin = 0.005                   # safety margin (m): distances below it are violations
+    table = false                    # add the operating table as a box
+    table_size = [0.6, 0.5, 0.05]    # m
+    table_gap = 0.0                  # m between the head's lowest point and the table top
+
+The head is an ellipsoid with its axes along the section frame, placed so the
+cavity opening o_b lies on its surface where the normal is z_s (the cone axis):
+centre = o_b - c z_s with c the semi-axis along z_s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import schema
+from .._validate import check_keys, finite_number, finite_vector
+from ..errors import InvalidInput
+from ..model.rotations import check_rotation
+
+if TYPE_CHECKING:
+    from ..task.cavity import Cone
+
+__all__ = ["PatientModel", "PATIENT_KEYS"]
+
+#: Keys of a task file's ``[patient]`` table.
+PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
+
+
+@dataclass(frozen=True)
+class PatientModel:
+    """Head ellipsoid (and optional table) placed at a task's cavity."""
+
+    centre: np.ndarray
+    rotation: np.ndarray
+    semi_axes: np.ndarray
+    margin: float = 0.005
+    table_centre: np.ndarray | None = None
+    table_size: np.ndarray | None = None
+
+    @classmethod
+    def for_cone(cls, cone: Cone, patient: dict[str, Any] | None = None) -> PatientModel:
+        """Place the head at ``cone`` from a task's ``[patient]`` table (defaults in the module docstring)."""
+        patient = dict(patient or {})
+        check_keys(patient, PATIENT_KEYS, "patient")
+        axes = finite_vector(patient.get("semi_axes", [0.08, 0.10, 0.12]), "patient.semi_axes", 3)
+        if np.any(axes <= 0):
+            raise InvalidInput("semi-axes must be positive", field="patient.semi_axes", value=axes.tolist())
+        if axes[2] <= cone.section_depth:
+            raise InvalidInput(
+                "the head must be deeper than the cavity section",
+                field="patient.semi_axes",
+                value=axes.tolist(),
+                expected=f"c > section_depth = {cone.section_depth}",
+            )
+        margin = finite_number(patient.get("margin", 0.005), "patient.margin", nonneg=True)
+        centre = cone.opening_centre - axes[2] * cone.z_axis
+        table_c = table_s = None
+        if patient.get("table", False):
+            table_s = finite_vector(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size", 3)
+            gap = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
+            # lowest point of the ellipsoid along world z
+            M = cone.rotation @ np.diag(axes)
+            low = centre[2] - float(np.linalg.norm(M[2]))
+            table_c = np.array([centre[0], centre[1], low - gap - 0.5 * table_s[2]])
+        return cls(centre, cone.rotation, axes, margin, table_c, table_s)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The patient model a run was checked against, as result-file arrays (:mod:`robosculpt.schema`)."""
+        out = {
+            schema.PATIENT_CENTRE: self.centre,
+            schema.PATIENT_ROTATION: self.rotation,
+            schema.PATIENT_SEMI_AXES: self.semi_axes,
+            schema.PATIENT_MARGIN: np.array(self.margin),
+        }
+        if self.table_centre is not None and self.table_size is not None:
+            out[schema.PATIENT_TABLE_CENTRE] = self.table_centre
+            out[schema.PATIENT_TABLE_SIZE] = self.table_size
+        return out
+
+    @classmethod
+    def from_arrays(cls, data: Mapping[str, Any], source: str = "file") -> PatientModel | None:
+        """The patient recorded in a run file, or None when the file records none."""
+        if schema.PATIENT_CENTRE not in data:
+            return None
+        table = schema.PATIENT_TABLE_CENTRE in data
+        return cls(
+            finite_vector(data[schema.PATIENT_CENTRE], f"{source}: {schema.PATIENT_CENTRE}", 3),
+            check_rotation(data[schema.PATIENT_ROTATION], f"{source}: {schema.PATIENT_ROTATION}"),
+            finite_vector(data[schema.PATIENT_SEMI_AXES], f"{source}: {schema.PATIENT_SEMI_AXES}", 3),
+            finite_number(float(data[schema.PATIENT_MARGIN]), f"{source}: {schema.PATIENT_MARGIN}", nonneg=True),
+            finite_vector(data[schema.PATIENT_TABLE_CENTRE], f"{source}: {schema.PATIENT_TABLE_CENTRE}", 3) if table else None,
+            finite_vector(data[schema.PATIENT_TABLE_SIZE], f"{source}: {schema.PATIENT_TABLE_SIZE}", 3) if table else None,
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """The patient model as JSON (``summary.json``)."""
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.arrays().items()}
