@@ -5,7 +5,9 @@ writes ``tests/data/baseline.json``: the exit status, the printed lines (timings
 absolute paths dropped, see :func:`normalise`) and, for every output file, the dtype,
 shape and sha256 of each array (wall-clock arrays excluded). ``tests/cli/test_thesis_mode.py``
 reruns the same commands and asserts 0 difference. Regenerate only when a change is
-meant to move the numbers, and say so in the commit.
+meant to move the numbers, and say so in the commit. The one edit by hand since the move:
+the exit status of ``ik --check-collisions``, ``collisions`` and ``report`` became 4 (safety
+margin violated) with the any-robot issue.
 
     python scripts/capture_baseline.py
 """

@@ -4,15 +4,16 @@ The patient (head ellipsoid, optional table) is :class:`~robosculpt.analysis.pat
 
 Pair groups (every pair uses the URDF's collision geometry):
 
-* ``arm_head``: every robot geometry except the tool (``link7``) against the head;
+* ``arm_head``: every robot geometry except those of the body that carries the tool
+  frame (RoBoSculpt's ``link7``, the tool, which enters the cavity) against the head;
   this includes the tool's supporting link and frame 6's housing (``link6``);
 * ``arm_table``: every robot geometry against the table (when present);
-* ``self``: geometries of links i and j with |i - j| >= 2 (adjacent links share
-  a joint and always touch; they are never reported), less the pairs that
-  already touch at q_mid by construction, with the tool retracted or extended
-  (as MoveIt's "default" collisions):
-  with a6 = d7 = 0, link 6 has no length, so link 5's segment ends where the
-  tool (link 7) starts.
+* ``self``: geometries of bodies that are not adjacent in the kinematic tree (adjacent
+  bodies share a joint and always touch; they are never reported; in a serial chain,
+  links i and j with |i - j| >= 2), less the pairs that already touch at the robot's
+  q_mid by construction, with its last joint at either limit (RoBoSculpt's tool
+  retracted or extended; as MoveIt's "default" collisions): with a6 = d7 = 0, link 6
+  has no length, so link 5's segment ends where the tool (link 7) starts.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from .. import schema
 from .._validate import positive_int
 from ..errors import InvalidInput
 from ..model.robot import Robot
-from .patient import PatientModel
+from .patient import DEFAULT_MARGIN, PatientModel
 
 if TYPE_CHECKING:
     from ..ik.result import IKResult
@@ -39,17 +40,15 @@ __all__ = [
     "collision_violation",
     "distances_along",
     "GROUPS",
+    "adjacent",
 ]
 
 GROUPS = ("arm_head", "arm_table", "self")
 
 
-def _link_index(name: str) -> int:
-    """Link number of a geometry named like ``link3_0`` / ``base_link_0`` (base = 0)."""
-    if name.startswith("base_link"):
-        return 0
-    digits = name[4:].split("_")[0]
-    return int(digits) if name.startswith("link") and digits.isdigit() else -1
+def adjacent(parents: list[int], a: int, b: int) -> bool:
+    """True when bodies of joints a and b are the same or joined by one joint (parent and child)."""
+    return a == b or parents[a] == b or parents[b] == a
 
 
 class CollisionScene:
@@ -66,7 +65,7 @@ class CollisionScene:
 
         self.robot = robot
         self.patient = patient
-        self.margin = patient.margin if patient else 0.0
+        self.margin = patient.margin if patient else DEFAULT_MARGIN
         gm = robot.geometry("collision")
         robot_ids = list(range(gm.ngeoms))
         self.names = [o.name for o in gm.geometryObjects]
@@ -89,18 +88,17 @@ class CollisionScene:
             groups[group].append(len(pairs))
             pairs.append((a, b))
 
+        body = [gm.geometryObjects[i].parentJoint for i in robot_ids]
+        parents = list(robot.model.parents)
+        tool_body = robot.model.frames[robot.tool_id].parentJoint
         for i in robot_ids:
-            li = _link_index(self.names[i])
-            if head is not None and li != robot.nq:  # not the tool link
+            if head is not None and body[i] != tool_body:  # not the body that carries the tool
                 add("arm_head", i, head)
             if table is not None:
                 add("arm_table", i, table)
         for a in robot_ids:
             for b in robot_ids:
-                if b <= a:
-                    continue
-                la, lb = _link_index(self.names[a]), _link_index(self.names[b])
-                if la >= 0 and lb >= 0 and abs(la - lb) >= 2:
+                if b > a and not adjacent(parents, body[a], body[b]):
                     add("self", a, b)
         pairs, groups = self._drop_touching_at_mid(pin, robot, gm, pairs, groups)
         for a, b in pairs:

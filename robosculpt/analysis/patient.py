@@ -30,8 +30,10 @@ from ..model.rotations import check_rotation
 if TYPE_CHECKING:
     from ..task.cavity import Cone
 
-__all__ = ["PatientModel", "PATIENT_KEYS"]
+__all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN"]
 
+#: Safety margin (m) below which a distance is a violation, unless ``[patient] margin`` says otherwise.
+DEFAULT_MARGIN = 0.005
 #: Keys of a task file's ``[patient]`` table.
 PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
 
@@ -62,7 +64,7 @@ class PatientModel:
                 value=axes.tolist(),
                 expected=f"c > section_depth = {cone.section_depth}",
             )
-        margin = finite_number(patient.get("margin", 0.005), "patient.margin", nonneg=True)
+        margin = finite_number(patient.get("margin", DEFAULT_MARGIN), "patient.margin", nonneg=True)
         centre = cone.opening_centre - axes[2] * cone.z_axis
         table_c = table_s = None
         if patient.get("table", False):

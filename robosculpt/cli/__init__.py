@@ -46,7 +46,8 @@ def build_parser() -> Parser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; return its exit status (0 done, 2 bad input, 3 run stopped early, 130 interrupted)."""
+    """Run one command; return its exit status (0 done, 2 bad input, 3 run stopped early, 4 safety margin violated,
+    130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

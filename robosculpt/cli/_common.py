@@ -14,10 +14,11 @@ if TYPE_CHECKING:
     from ..model.robot import Robot
     from ..task.spec import TaskSpec
 
-#: Exit codes (the README's table): done, bad input, a run that stopped early.
+#: Exit codes (the README's table): done, bad input, a run that stopped early, a safety margin violated.
 EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_RUN_FAILED = 3
+EXIT_SAFETY = 4
 EXIT_INTERRUPTED = 130
 
 Handler = Callable[[argparse.Namespace], int]

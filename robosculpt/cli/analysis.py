@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
+from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
 
 
 def cmd_manipulability(args: argparse.Namespace) -> int:
@@ -127,18 +127,19 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     from ..task.cavity import Cone
     from ..view.text import collision_text
 
-    data = load_npz(args.file, (schema.T, schema.Q) + schema.CONE)
-    cone = Cone.from_arrays(data, args.file)
+    data = load_npz(args.file, (schema.T, schema.Q))
     robot = robot_for_result(args, data, args.file)
     patient: dict[str, Any] = {"margin": args.margin} if args.margin is not None else {}
     if args.table:
         patient["table"] = True
     recorded = PatientModel.from_arrays(data, args.file)
-    model = recorded if recorded is not None and not patient else PatientModel.for_cone(cone, patient)
+    model = recorded if recorded is not None and not patient else None
+    if model is None and any(k in data for k in schema.CONE):
+        model = PatientModel.for_cone(Cone.from_arrays(data, args.file), patient)
     scene = CollisionScene(robot, model)
     report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
     print(collision_text(report))
-    return EXIT_OK if report.ok else EXIT_RUN_FAILED
+    return EXIT_OK if report.ok else EXIT_SAFETY
 
 
 def add_commands(sub: Any) -> None:

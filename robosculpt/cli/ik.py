@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidInput
 from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
+    EXIT_SAFETY,
     add_quiet,
     add_urdf,
     load_robot,
@@ -39,7 +41,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     """Initial configuration, integration, summary; RUN.npz (also when the run stops early: exit 3)."""
     from .. import schema
     from ..io import save_npz
-    from ..view.text import collision_text, failure_text, ik_summary_rows
+    from ..view.text import collision_text, failure_text, ik_summary_rows, violation_lines
 
     robot = load_robot(args)
     spec = load_task_spec(args.task, args.rate)
@@ -73,6 +75,10 @@ def cmd_ik(args: argparse.Namespace) -> int:
     if result.failure is not None:
         stopped(f"{failure_text(result.failure)}; {result.n} samples kept in {args.output}")
         return EXIT_RUN_FAILED
+    if report is not None and not report.ok:
+        for line in violation_lines(report, "m"):
+            sys.stderr.write(f"robosculpt: {line}\n")
+        return EXIT_SAFETY
     return EXIT_OK
 
 

@@ -11,6 +11,7 @@ from ..errors import InvalidInput
 from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
+    EXIT_SAFETY,
     add_quiet,
     add_urdf,
     load_robot,
@@ -163,6 +164,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     if report.result.failure is not None:
         stopped(failure_text(report.result.failure))
         return EXIT_RUN_FAILED
+    if report.collisions is not None and not report.collisions.ok:
+        return EXIT_SAFETY
     return EXIT_OK
 
 

@@ -33,25 +33,26 @@ def decimate(n: int, max_points: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RunView:
-    """A joint trajectory with its task, as the scene needs it.
+    """A joint trajectory, with its task when it has one, as the scene needs it.
 
     Attributes:
         name: task name (page title).
-        t: times (s), (N,); q: joint values (rad, m), (N, 7).
-        p_desired: desired tool-tip positions (m), (N, 3); R_desired: desired orientations, (N, 3, 3).
-        cone: the cavity.
+        t: times (s), (N,); q: joint values (rad, m), (N, n_joints), any robot.
+        p_desired: desired tool-tip positions (m), (N, 3), or None (a bare joint trajectory).
+        R_desired: desired orientations, (N, 3, 3), or None.
+        cone: the cavity, or None (no cavity, sphere, head or desired path is drawn).
         patient: the task's ``[patient]`` table (head size, margin), {} for the defaults.
-        recorded_patient: the patient model a run file records (it wins over ``patient``).
         failure: why the run stopped early, or None.
         info: (label, value) rows shown in the page's legend.
+        recorded_patient: the patient model a run file records (it wins over ``patient``).
     """
 
     name: str
     t: np.ndarray
     q: np.ndarray
-    p_desired: np.ndarray
-    R_desired: np.ndarray
-    cone: Cone
+    p_desired: np.ndarray | None
+    R_desired: np.ndarray | None
+    cone: Cone | None
     patient: dict[str, Any] = field(default_factory=dict)
     failure: str | None = None
     info: tuple[tuple[str, str], ...] = ()
@@ -59,20 +60,23 @@ class RunView:
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "p_desired", "R_desired"):
+            value = getattr(self, name)
+            if value is None and name in ("p_desired", "R_desired"):
+                continue
             try:
-                object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+                object.__setattr__(self, name, np.asarray(value, dtype=float))
             except (TypeError, ValueError) as exc:
                 raise InvalidInput(f"not a numeric array: {exc}", field=name) from None
         object.__setattr__(self, "patient", dict(self.patient or {}))
         n = self.t.shape[0] if self.t.ndim == 1 else -1
-        checks = (
-            ("t", self.t, (n,)),
-            ("q", self.q, (n, 7)),
-            ("p", self.p_desired, (n, 3)),
-            ("R", self.R_desired, (n, 3, 3)),
-        )
+        joints = self.q.shape[1] if self.q.ndim == 2 else -1
+        checks = [("t", self.t, (n,)), ("q", self.q, (n, joints))]
+        if self.p_desired is not None:
+            checks.append(("p", self.p_desired, (n, 3)))
+        if self.R_desired is not None:
+            checks.append(("R", self.R_desired, (n, 3, 3)))
         for name, arr, shape in checks:
-            if n < 1 or arr.shape[1:] != shape[1:] or arr.shape[0] < 1:
+            if n < 1 or joints < 1 or arr.shape != shape:
                 raise InvalidInput("array has the wrong shape", field=name, value=arr.shape, expected=str(shape))
             if not np.all(np.isfinite(arr)):
                 bad = int(np.flatnonzero(~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1))[0])
@@ -80,23 +84,16 @@ class RunView:
         if n > 1 and not np.all(np.diff(self.t) > 0):
             k = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
             raise InvalidInput("times must increase", field="t", value=f"t[{k + 1}] = {self.t[k + 1]:g} after {self.t[k]:g}")
-        if not (self.q.shape[0] == self.p_desired.shape[0] == self.R_desired.shape[0] == n):
-            raise InvalidInput(
-                "q, p and R must have one row per time",
-                field="q",
-                value=(self.q.shape[0], self.p_desired.shape[0], self.R_desired.shape[0]),
-                expected=str(n),
-            )
 
     @property
     def n(self) -> int:
         return int(self.t.shape[0])
 
-    def patient_model(self) -> PatientModel:
-        """The patient the run was checked against: as recorded, else placed at the cone from ``patient``."""
+    def patient_model(self) -> PatientModel | None:
+        """The patient the run was checked against: as recorded, else placed at the cone, else None."""
         if self.recorded_patient is not None:
             return self.recorded_patient
-        return PatientModel.for_cone(self.cone, self.patient)
+        return None if self.cone is None else PatientModel.for_cone(self.cone, self.patient)
 
     def between(self, start: float, end: float) -> RunView:
         """The samples with start <= t <= end (s), e.g. to look at a collision closely."""
@@ -110,9 +107,9 @@ class RunView:
             )
         info = tuple((k, v) for k, v in self.info if k != "samples")
         info = (("samples", f"{int(keep.sum())} of {self.n}, t = {start:g} to {end:g} s"),) + info
-        return replace(
-            self, t=self.t[keep], q=self.q[keep], p_desired=self.p_desired[keep], R_desired=self.R_desired[keep], info=info
-        )
+        p = None if self.p_desired is None else self.p_desired[keep]
+        R = None if self.R_desired is None else self.R_desired[keep]
+        return replace(self, t=self.t[keep], q=self.q[keep], p_desired=p, R_desired=R, info=info)
 
     @classmethod
     def from_result(cls, result: IKResult, patient: dict[str, Any] | None = None) -> RunView:
@@ -139,14 +136,20 @@ class RunView:
 
     @classmethod
     def from_arrays(cls, data: Mapping[str, Any], source: str = "file") -> RunView:
-        """From the arrays of a ``robosculpt ik`` file (the head takes the default ``[patient]`` sizes)."""
-        need = (schema.T, schema.Q, schema.P, schema.R)  # the cavity's arrays are checked by Cone.from_arrays
+        """From a run file's arrays: ``t`` and ``q`` (any robot), and the task's ``p``, ``R`` and cone when present.
+
+        The head is the patient the file records, else placed at the cone with the default sizes.
+        """
+        need = (schema.T, schema.Q)
         missing = [k for k in need if k not in data]
         if missing:
             raise InvalidInput(
-                "not an IK result: the file lacks arrays", field=source, value=missing, expected="a RUN.npz of robosculpt ik"
+                "not a joint trajectory: the file lacks arrays",
+                field=source,
+                value=missing,
+                expected="a RUN.npz of robosculpt ik",
             )
-        cone = Cone.from_arrays(data, source)
+        cone = Cone.from_arrays(data, source) if any(k in data for k in schema.CONE) else None
         n = data[schema.T].shape[0]
         patient = {"margin": float(data[schema.COLLISION_MARGIN])} if schema.COLLISION_MARGIN in data else {}
         info = [("samples", str(n))]
@@ -169,8 +172,8 @@ class RunView:
             name,
             data[schema.T],
             data[schema.Q],
-            data[schema.P][:n],
-            data[schema.R][:n],
+            data[schema.P][:n] if schema.P in data else None,
+            data[schema.R][:n] if schema.R in data else None,
             cone,
             patient,
             failure,

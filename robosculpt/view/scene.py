@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import html as html_lib
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,7 @@ import numpy as np
 from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
+from ..task.cavity import Cone
 from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, pose, segment_transform, translation
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
@@ -132,13 +134,18 @@ class Scene:
 
     def _centre(self) -> np.ndarray:
         cone = self.run.cone
-        rim = cone.opening_centre + cone.opening_radius * cone.x_axis
-        pts = np.vstack([self._start_points, cone.origin, cone.opening_centre, rim])
-        return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        pts = [self._start_points]
+        if cone is not None:
+            pts += [cone.origin[None], cone.opening_centre[None], (cone.opening_centre + cone.opening_radius * cone.x_axis)[None]]
+        else:
+            pts.append(self._tool_position(self.run.q[0])[None])
+        stacked = np.vstack(pts)
+        return 0.5 * (stacked.min(axis=0) + stacked.max(axis=0))
 
     def _radius(self) -> float:
-        pts = np.vstack([self._start_points, self.run.cone.origin])
-        return float(np.linalg.norm(pts - self.centre, axis=1).max()) + self.run.cone.opening_radius
+        cone = self.run.cone
+        pts = np.vstack([self._start_points] + ([cone.origin[None]] if cone is not None else []))
+        return float(np.linalg.norm(pts - self.centre, axis=1).max()) + (cone.opening_radius if cone is not None else 0.05)
 
     # ------------------------------------------------------------------ drawing
     def _draw(self) -> None:
@@ -151,6 +158,33 @@ class Scene:
         vis["/Grid"].set_property("visible", False)
         vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
         vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
+
+        if cone is not None:
+            self._draw_cavity(g, cone)
+        self._draw_patient(g)
+        if run.p_desired is not None:
+            self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
+        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
+        self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
+        if run.p_desired is not None and run.R_desired is not None:
+            length = opt.tool_axis_length or (cone.height if cone is not None else 0.06)
+            tips = run.p_desired[self.axis_samples]
+            tails = tips - length * run.R_desired[self.axis_samples][:, :, 2]
+            self._line(PATHS["tool_axes"], np.stack([tails, tips], axis=1).reshape(-1, 3), COLOURS["tool_axes"], segments=True)
+        for key in ("tool", "frame6") + (("o_s",) if cone is not None else ()):
+            vis[PATHS[key]].set_object(g.triad(opt.triad_scale))
+        if cone is not None:
+            vis[PATHS["o_s"]].set_transform(pose(cone.rotation, cone.origin))
+        if self.safety is not None:
+            self._draw_violations(g)
+        vis[ARM].set_property("visible", bool(opt.show_arm))
+        vis[f"{ROOT}/cavity"].set_property("visible", bool(opt.show_cavity))
+        self._camera()
+        self.display(0)
+
+    def _draw_cavity(self, g: Any, cone: Cone) -> None:
+        """The cone (4.1.1), its section and opening, and the clearance sphere (4.21)."""
+        vis, opt = self.vis, self.options
 
         def translucent(colour: int, opacity: float) -> Any:
             return g.MeshLambertMaterial(color=colour, opacity=opacity, transparent=True, depthWrite=False)
@@ -168,35 +202,29 @@ class Scene:
         vis[PATHS["clearance_sphere"]].set_object(g.Sphere(cone.sphere_radius), translucent(COLOURS["clearance_sphere"], 0.12))
         vis[PATHS["clearance_sphere"]].set_transform(translation(cone.origin))
         vis[PATHS["clearance_sphere"]].set_property("visible", bool(opt.show_sphere))
-        self._draw_patient(g)
-        self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
-        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
-        self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
-        length = opt.tool_axis_length or cone.height
-        tips = run.p_desired[self.axis_samples]
-        tails = tips - length * run.R_desired[self.axis_samples][:, :, 2]
-        self._line(PATHS["tool_axes"], np.stack([tails, tips], axis=1).reshape(-1, 3), COLOURS["tool_axes"], segments=True)
-        for key in ("o_s", "tool", "frame6"):
-            vis[PATHS[key]].set_object(g.triad(opt.triad_scale))
-        vis[PATHS["o_s"]].set_transform(pose(cone.rotation, cone.origin))
-        if self.safety is not None:
-            vis[PATHS["witness"]].set_object(g.Cylinder(1.0, radius=0.0007), g.MeshLambertMaterial(color=COLOURS["witness"]))
-            red = g.MeshLambertMaterial(color=COLOURS["violation"], opacity=0.9, transparent=True)
-            for obj in self.visual_model.geometryObjects:
-                shape = self._viz.loadPrimitive(obj)
-                if shape is None:
-                    continue
-                node = vis[f"{PATHS['visuals']}/{obj.name}/violation"]
-                node.set_object(shape, red)
-                node.set_transform(np.diag([1.15, 1.15, 1.15, 1.0]))
-                node.set_property("visible", False)
-        vis[ARM].set_property("visible", bool(opt.show_arm))
-        vis[f"{ROOT}/cavity"].set_property("visible", bool(opt.show_cavity))
-        self._camera()
-        self.display(0)
+
+    def _draw_violations(self, g: Any) -> None:
+        """The witness segment and a red copy of every link (shown while it is within the margin)."""
+        vis = self.vis
+        vis[PATHS["witness"]].set_object(g.Cylinder(1.0, radius=0.0007), g.MeshLambertMaterial(color=COLOURS["witness"]))
+        red = g.MeshLambertMaterial(color=COLOURS["violation"], opacity=0.9, transparent=True)
+        for obj in self.visual_model.geometryObjects:
+            if obj.meshPath.lower().endswith(".dae"):
+                continue  # a COLLADA mesh carries its own materials: it gets no red copy
+            with warnings.catch_warnings():  # nor does a mesh format meshcat cannot load
+                warnings.simplefilter("ignore")
+                shape = self._viz.loadMeshFromFile(obj) if obj.meshPath else self._viz.loadPrimitive(obj)
+            if shape is None:
+                continue
+            node = vis[f"{PATHS['visuals']}/{obj.name}/violation"]
+            node.set_object(shape, red)
+            node.set_transform(np.diag([1.15, 1.15, 1.15, 1.0]))
+            node.set_property("visible", False)
 
     def _draw_patient(self, g: Any) -> None:
         patient = self.safety.patient if self.safety is not None else self.run.patient_model()
+        if patient is None:
+            return
         head = self.vis[PATHS["head"]]
         head.set_object(
             g.Ellipsoid(patient.semi_axes),
@@ -219,7 +247,8 @@ class Scene:
     def _camera(self) -> None:
         fov = np.deg2rad(75.0)
         distance = 1.4 * self._radius() / np.sin(0.5 * fov)
-        towards_cone = self.run.cone.opening_centre - self._start_points[1]
+        target = self.run.cone.opening_centre if self.run.cone is not None else self._tool_position(self.run.q[0])
+        towards_cone = target - self._start_points[1]
         horizontal = np.array([towards_cone[0], towards_cone[1], 0.0])
         norm = float(np.linalg.norm(horizontal))
         horizontal = horizontal / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
@@ -312,15 +341,11 @@ class Scene:
                 f"closest pair {html_lib.escape(a)} - {html_lib.escape(b)}: {self.safety.distance[f] * 1e3:.2f} mm "
                 f"at t = {self.run.t[self.frames[f]]:.4g} s (margin {self.safety.margin * 1e3:g} mm)"
             )
-        rows += [
-            swatch("cone", "cone (r_b, r_s, h_c)"),
-            swatch("clearance_sphere", "clearance sphere s_cl"),
-            swatch("desired", "desired path"),
-            swatch("achieved", "achieved path"),
-            swatch("tool_axes", "desired tool axes"),
-            swatch("witness", "closest-pair witness"),
-            swatch("violation", "link within the margin"),
-        ]
+        task = self.run.cone is not None
+        keys = [("cone", "cone (r_b, r_s, h_c)"), ("clearance_sphere", "clearance sphere s_cl"), ("desired", "desired path")]
+        keys = (keys if task else []) + [("achieved", "achieved path")] + ([("tool_axes", "desired tool axes")] if task else [])
+        keys += [("witness", "closest-pair witness"), ("violation", "link within the margin")]
+        rows += [swatch(key, label) for key, label in keys]
         return "<br>".join(rows)
 
     def static_html(self) -> str:

@@ -3,9 +3,11 @@ import numpy as np
 import pytest
 
 from robosculpt import ik
-from robosculpt.collisions import GROUPS, CollisionScene, PatientModel, collision_report, collision_violation
+from robosculpt.analysis import GROUPS, CollisionScene, PatientModel, collision_report, collision_violation
 from robosculpt.errors import InvalidInput
-from robosculpt.rotations import rot_y
+from robosculpt.model import rot_y
+from robosculpt.task import preset_path
+from robosculpt.view import collision_text
 
 
 def _distance(g1, T1, g2, T2):
@@ -54,11 +56,12 @@ def test_patient_placement(task1):
 
 def test_adjacent_links_never_paired(robot):
     scene = CollisionScene(robot, None)
-    from robosculpt.collisions import _link_index
-
+    names = [o.name for o in robot.geometry("collision").geometryObjects]
+    link = {n: 0 if n.startswith("base_link") else int(n.split("_")[0].removeprefix("link")) for n in names}
+    assert len(scene.pairs) > 20
     for k in range(len(scene.pairs)):
         a, b = scene.pair_names(k)
-        assert abs(_link_index(a) - _link_index(b)) >= 2
+        assert abs(link[a] - link[b]) >= 2, (a, b)
 
 
 def test_overlapping_links_flagged_as_self_collision(robot):
@@ -109,19 +112,21 @@ def test_report_arrays_and_text(robot, task1):
     assert arrays["collision_t"].shape == rep.t.shape and rep.t[-1] == task1.t[-1]
     for g in GROUPS:
         assert f"min_distance_{g}" in arrays
-    assert "arm_head" in rep.text()
+    assert "arm_head" in collision_text(rep)
 
 
 def test_cli_collisions_on_saved_run(tmp_path, capsys):
     from robosculpt.cli import main
 
     task = tmp_path / "short.toml"
-    task.write_text(open("robosculpt/presets/task1.toml").read().replace("duration = 60.0", "duration = 12.0"))
+    task.write_text(preset_path("task1").read_text().replace("duration = 60.0", "duration = 12.0"))
     run = tmp_path / "run.npz"
     assert main(["ik", str(task), "-o", str(run), "--quiet"]) == 0
     capsys.readouterr()
     code = main(["collisions", str(run), "--stride", "4"])
     out = capsys.readouterr().out
-    assert "arm_head" in out and "self" in out
-    assert code == (3 if "VIOLATED" in out else 0)
+    lines = {ln.split()[0]: ln for ln in out.splitlines() if ln.startswith("  ")}
+    # link 5's housing enters the 5 mm margin about the head within the first 12 s of Task 1: exit code 3
+    assert "; VIOLATED, first at t = " in lines["arm_head"] and lines["self"].endswith("; ok")
+    assert code == 3
     assert main(["collisions", str(run), "--stride", "4", "--margin", "-1"]) == 2
