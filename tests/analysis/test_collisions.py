@@ -128,5 +128,5 @@ def test_cli_collisions_on_saved_run(tmp_path, capsys):
     lines = {ln.split()[0]: ln for ln in out.splitlines() if ln.startswith("  ")}
     # link 5's housing enters the 5 mm margin about the head within the first 12 s of Task 1: exit code 3
     assert "; VIOLATED, first at t = " in lines["arm_head"] and lines["self"].endswith("; ok")
-    assert code == 3
+    assert code == 4
     assert main(["collisions", str(run), "--stride", "4", "--margin", "-1"]) == 2

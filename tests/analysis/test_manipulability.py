@@ -1,45 +1,56 @@
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
-from robosculpt import manipulability as M
+from robosculpt import analysis as M
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
-from robosculpt.model import Q_MID
-from robosculpt.rotations import rot_x, rot_y, rot_z
+from robosculpt.model import Q_MID, Measures, measures_batch
 
 
-def test_measures_against_svd_and_det(robot):
+def _measures(robot, q, jacobian) -> Measures:
+    """The measures of one configuration (a batch of one)."""
+    m = measures_batch(robot.jacobian(q)[None], jacobian)
+    return Measures(m.mu1[0], m.mu2[0], m.mu3[0], m.sigma[0], m.jacobian)
+
+
+def test_measures_against_det_eigenvalues_and_condition(robot):
     rng = np.random.default_rng(0)
     for _ in range(50):
         q = Q_MID + rng.uniform(-0.5, 0.5, 7) * np.r_[np.ones(6), 0.05]
         J = robot.jacobian(q)
-        aug = M.measures(robot, q, "augmented")
+        aug = _measures(robot, q, "augmented")
         Ja = robot.jacobian_augmented(q)
-        s = np.linalg.svd(Ja, compute_uv=False)
-        assert aug.mu1 == pytest.approx(np.prod(s), rel=1e-12)
         assert aug.mu1 == pytest.approx(abs(np.linalg.det(Ja)), rel=1e-12)
-        assert aug.mu2 == pytest.approx(s[-1] / s[0], rel=1e-12)
-        assert aug.mu3 == pytest.approx(s[-1], rel=1e-12)
-        geo = M.measures(robot, q, "geometric")
+        assert aug.mu2 == pytest.approx(1.0 / np.linalg.cond(Ja), rel=1e-9)
+        assert aug.mu3 == pytest.approx(np.sqrt(np.linalg.eigvalsh(Ja.T @ Ja)[0]), rel=1e-7)
+        geo = _measures(robot, q, "geometric")
         assert geo.mu1 == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
         assert geo.sigma.shape == (6,) and aug.sigma.shape == (7,)
 
 
 def test_singular_at_zero(robot):
     for jac in ("augmented", "geometric"):
-        m = M.measures(robot, np.zeros(7), jac)
+        m = _measures(robot, np.zeros(7), jac)
         assert m.mu1 < 1e-12 and m.mu3 < 1e-12
 
 
-def test_sampling_reproducible_and_independent_of_chunk_and_workers():
-    a = M.sample_workspace(10000, "wide", seed=5, chunk=4096, workers=1)
-    b = M.sample_workspace(10000, "wide", seed=5, chunk=20000, workers=2)
+def test_sampling_reproducible_and_independent_of_chunk():
+    a = M.sample_workspace(10000, "wide", seed=5, chunk=4096, workers=1)  # three chunks
+    b = M.sample_workspace(10000, "wide", seed=5, chunk=20000, workers=1)  # one chunk
     c = M.sample_workspace(10000, "wide", seed=6, workers=1)
     assert a.drawn == b.drawn == 10000 and a.kept == 10000
     assert np.array_equal(a.q, b.q) and np.array_equal(a.mu1, b.mu1)
     assert not np.array_equal(a.q, c.q)
     box = M.PRESETS["wide"]
     assert np.all(np.abs(a.q - box.q_mid) <= box.dq + 1e-15)
+
+
+@pytest.mark.subprocess
+def test_sampling_independent_of_worker_processes():
+    a = M.sample_workspace(10000, "wide", seed=5, chunk=4096, workers=1)
+    b = M.sample_workspace(10000, "wide", seed=5, chunk=4096, workers=2)  # three chunks over a pool of two
+    assert b.drawn == 10000 and np.array_equal(a.q, b.q) and np.array_equal(a.mu1, b.mu1)
 
 
 def test_filters_keep_exactly_the_matching_samples(robot):
@@ -50,14 +61,14 @@ def test_filters_keep_exactly_the_matching_samples(robot):
     for i, q in enumerate(everything.q):
         T = robot.fk(q)
         inside = np.all((T[:3, 3] > filt.box_min) & (T[:3, 3] < filt.box_max))
-        tr = np.trace(filt.reference.T @ T[:3, :3])
-        angle = np.arccos(np.clip((tr - 1) / 2, -1, 1))
+        angle = Rotation.from_matrix(filt.reference.T @ T[:3, :3]).magnitude()
         if inside and angle < filt.max_angle:
             brute.append(i)
     assert kept.kept > 0
     assert np.array_equal(kept.index, brute)
     assert np.array_equal(kept.q, everything.q[brute])
-    assert np.allclose(filt.reference, rot_y(1.745) @ rot_z(np.pi / 2) @ rot_x(np.pi))
+    # (6.5): R_ref = Ry(1.745) Rz(pi/2) Rx(pi), intrinsic Euler angles in scipy's convention
+    assert np.allclose(filt.reference, Rotation.from_euler("YZX", [1.745, np.pi / 2, np.pi]).as_matrix(), atol=1e-12)
 
 
 def test_grid_cells_mean_min_count():

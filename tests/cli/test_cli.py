@@ -4,8 +4,10 @@ import sys
 import numpy as np
 import pytest
 
+from robosculpt._resources import default_table_path, default_urdf_path
 from robosculpt.cli import main
-from robosculpt.model import Robot, default_urdf_path
+from robosculpt.model import DHTable, Robot
+from robosculpt.task import preset_path
 
 
 def run(*args):
@@ -20,6 +22,7 @@ def assert_one_line_error(proc, needle):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.subprocess
 def test_help_lists_subcommands():
     proc = run("--help")
     assert proc.returncode == 0
@@ -27,32 +30,34 @@ def test_help_lists_subcommands():
         assert cmd in proc.stdout
 
 
+@pytest.mark.subprocess
 def test_dh2urdf_writes_loadable_urdf(tmp_path):
     out = tmp_path / "r.urdf"
-    proc = run("dh2urdf", "urdf/robosculpt_dh.toml", "-o", str(out))
+    proc = run("dh2urdf", str(default_table_path()), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_text() == default_urdf_path().read_text()
 
 
+@pytest.mark.subprocess
 def test_cli_bad_table_and_paths(tmp_path):
+    x_urdf, x_npz = str(tmp_path / "x.urdf"), str(tmp_path / "x.npz")
     bad = tmp_path / "bad.toml"
     bad.write_text(
         'convention = "standard"\n[[joint]]\nname = "j1"\ntype = "screw"\nd = 0.1\na = 0\nalpha = 0\nlower = -1\nupper = 1\n'
     )
-    assert_one_line_error(run("dh2urdf", str(bad), "-o", str(tmp_path / "x.urdf")), "joint[0] ('j1').type")
-    assert_one_line_error(run("dh2urdf", str(tmp_path / "none.toml"), "-o", "x.urdf"), "no such DH table")
+    assert_one_line_error(run("dh2urdf", str(bad), "-o", x_urdf), "joint[0] ('j1').type")
+    assert_one_line_error(run("dh2urdf", str(tmp_path / "none.toml"), "-o", x_urdf), "no such DH table")
     assert_one_line_error(run("model", "--urdf", str(tmp_path / "none.urdf")), "no such URDF")
-    assert_one_line_error(run("ik", "task1", "--urdf", str(tmp_path / "none.urdf"), "-o", "x.npz"), "no such URDF")
-    assert_one_line_error(run("task", "task9", "-o", "x.npz"), "no such task file or preset")
-    assert_one_line_error(run("ik", "task1", "--gain", "abc", "-o", "x.npz"), "invalid float value")
+    assert_one_line_error(run("ik", "task1", "--urdf", str(tmp_path / "none.urdf"), "-o", x_npz), "no such URDF")
+    assert_one_line_error(run("task", "task9", "-o", x_npz), "no such task file or preset")
+    assert_one_line_error(run("ik", "task1", "--gain", "abc", "-o", x_npz), "invalid float value")
     assert_one_line_error(run("task", "task1", "-o", str(tmp_path / "no" / "dir.npz")), "output folder")
 
 
+@pytest.mark.subprocess
 def test_cli_urdf_edit(tmp_path):
     out = tmp_path / "e.urdf"
     assert main(["urdf", "edit", str(default_urdf_path()), "--joint", "joint3", "--xyz", "0", "0.09", "0", "-o", str(out)]) == 0
-    from robosculpt.dh import DHTable, default_table_path
-
     table = DHTable.load(default_table_path()).with_joint("joint3", d=0.09)
     q = np.array([0.3, 0.5, 1.2, -1.0, 0.7, 1.5, 0.04])
     assert np.abs(Robot.from_urdf(out).fk(q) - table.fk(q)).max() < 1e-12
@@ -66,6 +71,7 @@ def test_cli_task_writes_named_arrays(tmp_path):
     out = tmp_path / "t.npz"
     assert main(["task", "task2", "-o", str(out)]) == 0
     with np.load(out) as z:
+        assert str(z["result_kind"]) == "task"
         for k, shape in [
             ("t", (60001,)),
             ("p", (60001, 3)),
@@ -82,7 +88,7 @@ def test_cli_task_writes_named_arrays(tmp_path):
 
 def test_cli_ik_short_run_and_failure(tmp_path, capsys):
     task = tmp_path / "short.toml"
-    text = open("robosculpt/presets/task1.toml").read().replace("duration = 60.0", "duration = 5.0")
+    text = preset_path("task1").read_text().replace("duration = 60.0", "duration = 5.0")
     task.write_text(text)
     out = tmp_path / "run.npz"
     assert main(["ik", str(task), "--gains", "1", "1", "1", "-o", str(out), "--quiet"]) == 0
@@ -108,7 +114,8 @@ def test_cli_ik_short_run_and_failure(tmp_path, capsys):
         (["ik", "task1", "--q0", "0", "0", "-o", "x.npz"], "--q0"),
     ],
 )
-def test_cli_ik_argument_errors(args, needle, capsys):
+def test_cli_ik_argument_errors(args, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # "x.npz" would land in tmp_path, were it written
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]

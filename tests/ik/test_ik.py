@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from oracles.closed_form import fk_closed_form
+from scipy.signal import savgol_filter
 
 from robosculpt import ik
 from robosculpt.errors import ConvergenceError, DivergenceError, SingularConfiguration
@@ -76,7 +78,7 @@ def test_prismatic_error_needs_forward_difference(robot, task1_spec):
 
 
 def test_accurate_integrator_goal_at_100hz(robot, task1_spec):
-    spec = ik.with_rate(task1_spec, 100.0)
+    spec = task1_spec.with_rate(100.0)
     res = ik.solve(robot, spec.sample(), None, ik.Gains.uniform(1.0), integrator="accurate")
     ep, eo, _ = res.max_errors()
     assert ep <= 2e-7 and eo <= 1e-6
@@ -157,13 +159,18 @@ def test_result_diagnostics_consistent(robot, task1_spec):
     task = _short(task1_spec, 2.0).sample()
     res = ik.solve(robot, task, None)
     k = task.n // 3
-    s = np.linalg.svd(robot.jacobian_augmented(res.q[k]), compute_uv=False)
-    assert np.allclose(res.sigma[k], s, rtol=1e-12)
-    assert res.manipulability[k] == pytest.approx(np.prod(s), rel=1e-12)
-    assert res.condition[k] == pytest.approx(s[0] / s[-1], rel=1e-12)
-    T = robot.fk(res.q[k])
-    assert np.allclose(res.err_pos[k], task.p[k] - T[:3, 3], atol=1e-15)
-    assert np.allclose(res.qddot, np.gradient(res.qdot, res.t, axis=0))
+    # the diagnostics of sample k belong to q_k: J_aug at q_k through other routes than the SVD
+    Ja = robot.jacobian_augmented(res.q[k])
+    s = np.sqrt(np.linalg.eigvalsh(Ja.T @ Ja))[::-1]
+    assert np.allclose(res.sigma[k], s, rtol=1e-9)
+    assert res.manipulability[k] == pytest.approx(abs(np.linalg.det(Ja)), rel=1e-12)
+    assert res.condition[k] == pytest.approx(np.linalg.cond(Ja), rel=1e-9)
+    T = fk_closed_form(res.q[k])  # appendix D, not Pinocchio
+    assert np.allclose(res.err_pos[k], task.p[k] - T[:3, 3], atol=1e-12)
+    # qddot is the rate of qdot at t_k: a local cubic fit (Savitzky-Golay) agrees to 7e-4 of the peak,
+    # a forward or backward difference only to 3e-2
+    fit = savgol_filter(res.qdot, 7, 3, deriv=1, delta=task.dt, axis=0)[10:-10]
+    assert np.abs(res.qddot[10:-10] - fit).max() < 5e-3 * np.abs(fit).max()
 
 
 def test_gain_validation():

@@ -3,10 +3,9 @@ import pinocchio as pin
 import pytest
 from conftest import random_q
 
-from robosculpt.dh import DHJoint, DHTable, Placement, default_table_path, dh_to_urdf
+from robosculpt._resources import default_table_path, default_urdf_path
 from robosculpt.errors import InvalidInput
-from robosculpt.model import Robot, default_urdf_path
-from robosculpt.urdf_edit import load_urdf, save_urdf
+from robosculpt.model import DHJoint, DHTable, Placement, Robot, dh_to_urdf, load_urdf, save_urdf
 
 PI = np.pi
 

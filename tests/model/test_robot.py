@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
-from closed_form import fk_closed_form, jacobian_angular_closed_form
 from conftest import random_q
+from oracles.closed_form import fk_closed_form, jacobian_angular_closed_form
 
+from robosculpt._resources import default_urdf_path
 from robosculpt.errors import InvalidInput, JointLimitViolation, ModelError
 from robosculpt.model import Q_MID, Robot
 
@@ -95,10 +96,12 @@ def test_bad_urdf_paths(tmp_path):
     bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'></robot>")
     with pytest.raises(ModelError):
         Robot.from_urdf(bad)
-    notool = tmp_path / "notool.urdf"
-    notool.write_text("<robot name='x'><link name='a'/></robot>")
-    with pytest.raises(ModelError, match="end-effector frame"):
-        Robot.from_urdf(notool)
+    nojoint = tmp_path / "nojoint.urdf"
+    nojoint.write_text("<robot name='x'><link name='a'/></robot>")
+    with pytest.raises(ModelError, match="no moving joint"):
+        Robot.from_urdf(nojoint)
+    with pytest.raises(ModelError, match="no such end-effector frame"):
+        Robot.from_urdf(default_urdf_path(), tool_frame="flange")
 
 
 def test_wrap_into_limits(robot):

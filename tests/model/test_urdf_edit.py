@@ -2,11 +2,9 @@ import numpy as np
 import pytest
 from conftest import random_q
 
-from robosculpt.dh import DHTable, default_table_path
+from robosculpt._resources import default_table_path, default_urdf_path
 from robosculpt.errors import InvalidInput
-from robosculpt.model import Robot, default_urdf_path
-from robosculpt.rotations import rpy_to_matrix
-from robosculpt.urdf_edit import edit_urdf
+from robosculpt.model import DHTable, Robot, edit_urdf, rpy_to_matrix
 
 
 def test_joint_origin_edit_equals_new_d3(tmp_path):

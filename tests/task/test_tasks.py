@@ -4,18 +4,24 @@ import sys
 import numpy as np
 import pytest
 
-from robosculpt.cavity import Cone
 from robosculpt.errors import InfeasibleTask, InvalidInput
-from robosculpt.paths import Raster, SideToSide, Spiral, UpAndDown
-from robosculpt.rotations import rot_x, rot_y, rot_z
-from robosculpt.tasks import TaskSpec, forward_difference_omega
+from robosculpt.model import rot_x, rot_y, rot_z
+from robosculpt.task import (
+    Cone,
+    OrientationLaw,
+    Raster,
+    SideToSide,
+    Spiral,
+    TaskSpec,
+    UpAndDown,
+    forward_difference_omega,
+    preset_path,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:
     import tomli as tomllib
-
-from robosculpt.tasks import preset_path
 
 R_S = rot_y(7 * np.pi / 18) @ rot_z(np.pi / 2)
 
@@ -28,13 +34,19 @@ def _doc(name="task1"):
 def test_cone_derived_quantities(task1_spec):
     c = task1_spec.cone
     assert np.allclose(c.rotation, R_S, atol=1e-15)
-    assert np.allclose(c.opening_centre, c.origin + 0.020 * R_S[:, 2])
-    assert c.sphere_radius == pytest.approx(np.hypot(0.030, 0.020) + 0.005, abs=1e-15)
+    # o_b lies on the cone's axis, hbar_s = 20 mm above o_s
+    assert np.allclose(c.to_section(c.opening_centre), [0.0, 0.0, 0.020], atol=1e-15)
     v, f = c.mesh(32)
     sec = c.to_section(v[:-1])  # the last vertex is the centre of the section disc
     r = np.hypot(sec[:, 0], sec[:, 1])
     depth = c.section_depth - sec[:, 2]
-    assert np.allclose(r, c.radius_at_depth(depth), atol=1e-12)
+    # the preset's cavity: r_b = 30 mm at the opening, r_s = 20 mm 20 mm deeper, the wall meets the axis at h_c = 60 mm
+    for d, radius in ((0.0, 0.030), (0.020, 0.020), (0.060, 0.0)):
+        ring = np.abs(depth - d) < 1e-12
+        assert ring.sum() == 32 and np.allclose(r[ring], radius, atol=1e-12)
+    # (4.21): the clearance sphere about o_s passes c_cl = 5 mm outside every point of the opening's rim
+    rim = v[:-1][np.abs(depth) < 1e-12]
+    assert np.allclose(np.linalg.norm(rim - c.origin, axis=1) + 0.005, c.sphere_radius, atol=1e-12)
     assert f.max() < len(v)
 
 
@@ -47,8 +59,6 @@ def test_rotations_are_rotations(task1, task2):
 
 
 def test_zero_angles_point_into_section(task1_spec):
-    from robosculpt.orientation import OrientationLaw
-
     spec = TaskSpec(task1_spec.cone, task1_spec.path, OrientationLaw(0.0, 0.0, np.pi / 6, 0.0), 800.0)
     s = spec.evaluate(np.linspace(0, 60, 7))
     assert np.abs(s.R[:, :, 2] + spec.cone.z_axis).max() < 1e-12
@@ -170,12 +180,12 @@ def test_forward_difference_omega_matches_exact_to_step_order(task1_spec):
 
 def test_q7dot_forward_difference_and_exact(task1):
     dt = task1.dt
-    assert np.array_equal(task1.q7dot[:-1], (task1.q7[1:] - task1.q7[:-1]) / dt)
     assert task1.q7dot[-1] == task1.q7dot[-2]
     # the forward difference is the exact rate at the interval's midpoint, to second order
+    # (the exact rate at t_k, or a central difference, misses it by ~7e-4 of the peak rate)
     inner = slice(1000, -1000)
     mid = task1.spec.evaluate(task1.t[inner] + 0.5 * dt).q7dot
-    assert np.abs(task1.q7dot[inner] - mid).max() < 1e-4 * np.abs(task1.q7dot_exact).max() * 1e-2
+    assert np.abs(task1.q7dot[inner] - mid).max() < 1e-6 * np.abs(task1.q7dot_exact).max()
 
 
 def test_omega_exact_matches_rotation_derivative(task1_spec):

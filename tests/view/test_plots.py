@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 
-from robosculpt import plots
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.io import load_npz
+from robosculpt.task import preset_path
+from robosculpt.view import plots
 
 
 @pytest.fixture(scope="module")
@@ -12,10 +13,7 @@ def run_file(tmp_path_factory):
     d = tmp_path_factory.mktemp("run")
     task = d / "short.toml"
     task.write_text(
-        open("robosculpt/presets/task1.toml")
-        .read()
-        .replace("duration = 60.0", "duration = 10.0")
-        .replace('name = "task1"', 'name = "short"')
+        preset_path("task1").read_text().replace("duration = 60.0", "duration = 10.0").replace('name = "task1"', 'name = "short"')
     )
     out = d / "run.npz"
     assert main(["ik", str(task), "-o", str(out), "--quiet"]) == 0

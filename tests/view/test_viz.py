@@ -1,8 +1,9 @@
 """The meshcat scene (issue 6) and its collision visuals (issue 7, item 4).
 
 Scene contents are read back from the exported page (the msgpack commands that
-meshcat embeds), so the checks see what the browser gets. The browser tests run
-Debian's Chromium headless and look at the pixels; without Chromium they skip.
+meshcat embeds), so the checks see what the browser gets. Exporting a page starts
+a meshcat server process, so those tests are marked ``subprocess``. The browser
+tests run Debian's Chromium headless and look at the pixels; without Chromium they skip.
 """
 
 import os
@@ -16,11 +17,11 @@ import urllib.request
 import numpy as np
 import pytest
 
-from robosculpt.browser import find_chromium, screenshot, session_processes
 from robosculpt.cli import main
-from robosculpt.errors import InvalidInput
+from robosculpt.errors import InvalidInput, ViewerError
 from robosculpt.ik import run_spec
-from robosculpt.viz import (
+from robosculpt.task import preset_path
+from robosculpt.view import (
     PATHS,
     MeshcatServer,
     RunView,
@@ -28,8 +29,11 @@ from robosculpt.viz import (
     SceneOptions,
     decimate,
     export_html,
+    find_chromium,
     play,
     read_static_html,
+    screenshot,
+    session_processes,
 )
 
 needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed (apt-get install -y chromium)")
@@ -99,6 +103,7 @@ def test_run_view_validates_shapes(task1_run):
 
 
 # ------------------------------------------------------------------------- scene contents
+@pytest.mark.subprocess
 def test_cone_section_opening_and_sphere(page, task1_run):
     _, nodes, _ = page
     cone = task1_run.task.cone
@@ -124,6 +129,7 @@ def test_cone_section_opening_and_sphere(page, task1_run):
     assert nodes[PATHS["clearance_sphere"]]["properties"]["visible"] is True
 
 
+@pytest.mark.subprocess
 def test_head_is_a_translucent_ellipsoid_on_the_opening(page, task1_run):
     _, nodes, _ = page
     cone = task1_run.task.cone
@@ -138,6 +144,7 @@ def test_head_is_a_translucent_ellipsoid_on_the_opening(page, task1_run):
     assert np.allclose(T[:3, :3], cone.rotation, atol=1e-12)
 
 
+@pytest.mark.subprocess
 def test_paths_have_one_vertex_per_kept_sample(page, task1_run):
     export, nodes, _ = page
     keep = decimate(task1_run.n, 4000)
@@ -156,6 +163,7 @@ def test_paths_have_one_vertex_per_kept_sample(page, task1_run):
     assert np.allclose((axes[:, 1] - axes[:, 0]) / lengths[:, None], z_d, atol=1e-5)
 
 
+@pytest.mark.subprocess
 def test_triads_and_the_scene_shift(page, task1_run, robot):
     _, nodes, _ = page
     cone = task1_run.task.cone
@@ -172,6 +180,7 @@ def test_triads_and_the_scene_shift(page, task1_run, robot):
     assert "position" in nodes["Cameras/default/rotated/<object>"]["properties"]
 
 
+@pytest.mark.subprocess
 def test_animation_replays_the_run(page, task1_run, robot):
     export, nodes, _ = page
     clips = nodes[""]["animation"]
@@ -194,6 +203,7 @@ def test_animation_replays_the_run(page, task1_run, robot):
     assert len(links) == 13  # every visual geometry of the URDF moves
 
 
+@pytest.mark.subprocess
 def test_collision_visuals(page, task1_run):
     """Issue 7 item 4: the witness segment per frame and links red while within the margin (Task 1: link5_0 - head)."""
     _, nodes, text = page
@@ -213,6 +223,7 @@ def test_collision_visuals(page, task1_run):
     assert "closest pair link5_0 - head: -2.9" in text
 
 
+@pytest.mark.subprocess
 def test_page_is_self_contained(page):
     _, _, text = page
     assert "<title>robosculpt - task1</title>" in text
@@ -220,6 +231,7 @@ def test_page_is_self_contained(page):
     assert "new MeshCat.Viewer" in text and "robosculpt-legend" in text
 
 
+@pytest.mark.subprocess
 def test_witness_segment_matches_the_distance(robot, task1_run):
     view = RunView.from_result(task1_run).between(32.0, 34.0)
     with MeshcatServer() as server:
@@ -243,7 +255,24 @@ def _listeners(port: int) -> list[str]:
     return out
 
 
-def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
+class _FakeClock:
+    """perf_counter and sleep for the scene's pacing: time passes only when the scene sleeps."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        return self.now
+
+    def sleep(self, seconds):
+        assert seconds > 0
+        self.now += seconds
+
+
+@pytest.mark.subprocess
+def test_server_listens_on_loopback_only_and_stops(robot, task1_run, monkeypatch):
+    import robosculpt.view.scene
+
     server = MeshcatServer().start()
     pid = server.pid
     try:
@@ -256,9 +285,11 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
             assert "legend of the test" in reply.read().decode()
         legend_file = server._legend
         view = RunView.from_result(task1_run).between(0.0, 1.0)
-        start = time.perf_counter()
+        clock = _FakeClock()
+        monkeypatch.setattr(robosculpt.view.scene, "time", clock)
         scene = play(server.visualizer(), robot, view, SceneOptions(fps=20), speed=10.0)  # 21 frames at 200 frames/s
-        assert 0.09 < time.perf_counter() - start < 10.0
+        monkeypatch.undo()
+        assert clock.now == pytest.approx(20 / 200.0, rel=1e-9)  # the last frame is shown 20 periods after the first
         state = read_static_html(server.visualizer().static_html())
         last = scene.poses(view.q[-1])
         for path in (PATHS["tool"], f"{PATHS['visuals']}/link3_0"):
@@ -270,12 +301,15 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run):
     server.stop()  # twice is fine
 
 
-def test_server_dies_with_its_parent():
+@pytest.mark.subprocess
+def test_server_dies_with_its_parent(tmp_path):
     code = (
-        "import sys, time; from robosculpt.viz import MeshcatServer; s = MeshcatServer().start(); "
+        "import sys, time; from robosculpt.view import MeshcatServer; s = MeshcatServer().start(); "
         "print(s.pid, flush=True); time.sleep(60)"
     )
-    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    # the killed parent cannot remove its legend file: keep it in tmp_path
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
     pid = int(parent.stdout.readline())
     assert not _gone(pid)
     parent.kill()  # no atexit, no finally: only the parent-death signal can stop the server
@@ -307,6 +341,8 @@ def window_page(robot, task1_run, tmp_path_factory):
     return path
 
 
+@pytest.mark.browser
+@pytest.mark.subprocess
 @needs_chromium
 def test_browser_shows_arm_cone_and_replays_the_collision(window_page, tmp_path):
     early = screenshot(window_page, tmp_path / "early.png", wait_ms=200)
@@ -319,6 +355,8 @@ def test_browser_shows_arm_cone_and_replays_the_collision(window_page, tmp_path)
     assert c1["red"] > 800, c1  # link 5's housing turned red as the animation reached t > 7.67 s
 
 
+@pytest.mark.browser
+@pytest.mark.subprocess
 @needs_chromium
 def test_browser_control_page_without_arm_and_cone(robot, task1_run, tmp_path):
     """The colour counts come from the arm and the cone: hide both and they vanish."""
@@ -329,6 +367,8 @@ def test_browser_control_page_without_arm_and_cone(robot, task1_run, tmp_path):
     assert c["orange"] < 300 and c["blue"] < 300, c  # the legend swatches and the triads' axes remain
 
 
+@pytest.mark.browser
+@pytest.mark.subprocess
 @needs_chromium
 def test_view_open_serves_live_and_leaves_no_process(tmp_path):
     proc = subprocess.Popen(
@@ -336,6 +376,7 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        env={**os.environ, "TMPDIR": str(tmp_path)},  # the legend file stays in tmp_path should the process be killed
     )
     try:
         line = proc.stdout.readline()
@@ -362,10 +403,11 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
 
 
 # ------------------------------------------------------------------------- CLI and report
+@pytest.mark.subprocess
 def test_cli_view_html_from_a_run_file(tmp_path, capsys):
     run = tmp_path / "run.npz"
     task = tmp_path / "short.toml"
-    task.write_text(open("robosculpt/presets/task2.toml").read().replace("duration = 30.0", "duration = 2.0"))
+    task.write_text(preset_path("task2").read_text().replace("duration = 30.0", "duration = 2.0"))
     assert main(["ik", str(task), "-o", str(run), "--quiet"]) == 0
     out = tmp_path / "scene.html"
     assert main(["view", str(run), "--html", str(out), "--fps", "10", "--path-points", "500"]) == 0
@@ -394,6 +436,7 @@ def test_cli_view_errors(args, needle, capsys, tmp_path, monkeypatch):
     assert len(err) == 1 and err[0].startswith("robosculpt: error:") and needle in err[0], err
 
 
+@pytest.mark.subprocess
 def test_report_writes_every_file_it_lists(tmp_path, capsys):
     import json
 
@@ -420,6 +463,7 @@ def test_report_writes_every_file_it_lists(tmp_path, capsys):
     assert not list(out.rglob("*.tmp*"))  # atomic writes leave no temporaries
 
 
+@pytest.mark.subprocess
 def test_no_progress_bar_when_not_a_terminal(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "robosculpt", "view", "task2", "--html", str(tmp_path / "s.html"), "--no-collisions"],
@@ -458,6 +502,7 @@ def _stderr_on_a_terminal(args, tmp_path) -> str:
     return b"".join(chunks).decode(errors="replace")
 
 
+@pytest.mark.subprocess
 def test_progress_bar_on_a_terminal_and_quiet_flag(tmp_path):
     out = str(tmp_path / "r.npz")
     shown = _stderr_on_a_terminal(["ik", "task2", "-o", out], tmp_path)
@@ -465,6 +510,7 @@ def test_progress_bar_on_a_terminal_and_quiet_flag(tmp_path):
     assert _stderr_on_a_terminal(["ik", "task2", "-o", out, "--quiet"], tmp_path) == ""
 
 
+@pytest.mark.subprocess
 def test_screenshot_retries_a_hung_browser_and_kills_it(tmp_path):
     """A stand-in for Chromium's rare virtual-time hang: the first call sleeps, the second writes the PNG."""
     from PIL import Image
@@ -484,8 +530,6 @@ def test_screenshot_retries_a_hung_browser_and_kills_it(tmp_path):
     assert len(shot.pids) == 2 and (tmp_path / "s.png").read_bytes() == png.read_bytes()
     assert all(_gone(pid) for pid in shot.pids)  # the hung one was killed
     (tmp_path / "tried").unlink()
-    from robosculpt.errors import ViewerError
-
     with pytest.raises(ViewerError, match="did not finish within 2 s in 1 attempt"):
         screenshot(page, tmp_path / "s2.png", chromium=str(fake), timeout=2, attempts=1)
     with pytest.raises(InvalidInput, match="no such page"):
