@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import stat
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -58,3 +60,52 @@ def check_keys(table: dict, allowed: set[str], where: str) -> None:
             field=f"{where}.{unknown[0]}" if where else unknown[0],
             expected="one of " + ", ".join(sorted(allowed)),
         )
+
+
+#: Largest input files read: TOML tables (task files, DH tables), URDFs, result files (bytes).
+MAX_TOML_BYTES = 1 << 20
+MAX_URDF_BYTES = 64 << 20
+MAX_RESULT_BYTES = 8 << 30
+
+
+def regular_file(path: Any, field: str, max_bytes: int, what: str = "file") -> Path:
+    """``path`` as a Path if it is a regular file of at most ``max_bytes``, else raise naming ``field``.
+
+    Only regular files are read: a FIFO, a device or a directory is refused before it is opened
+    (opening a FIFO would block).
+    """
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise InvalidInput(f"no such {what}", field=field, value=str(p)) from None
+    except OSError as exc:
+        raise InvalidInput(f"cannot read the {what}: {exc.strerror}", field=field, value=str(p)) from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise InvalidInput(f"the {what} is {kind}", field=field, value=str(p), expected="a regular file")
+    if st.st_size > max_bytes:
+        raise InvalidInput(
+            f"the {what} is too large", field=field, value=f"{st.st_size} bytes", expected=f"at most {max_bytes} bytes"
+        )
+    return p
+
+
+def read_text(path: Any, field: str, max_bytes: int, what: str = "file") -> str:
+    """The UTF-8 text of a regular file of at most ``max_bytes`` (see :func:`regular_file`)."""
+    p = regular_file(path, field, max_bytes, what)
+    try:
+        return p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"the {what} is not UTF-8 text (byte {exc.start})", field=field, value=str(p)) from None
+    except OSError as exc:
+        raise InvalidInput(f"cannot read the {what}: {exc.strerror}", field=field, value=str(p)) from None
+
+
+def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
+    """``value`` as an int in [lower, upper], else raise with the bound in the message."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidInput("must be an integer", field=field, value=value, expected=f"in [{lower}, {upper}]")
+    if not lower <= int(value) <= upper:
+        raise InvalidInput("out of range", field=field, value=int(value), expected=f"in [{lower}, {upper}]")
+    return int(value)

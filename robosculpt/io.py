@@ -3,25 +3,41 @@
 Every file robosculpt writes goes through :func:`atomic_writer`: the bytes go to a
 hidden temporary file beside the target, which is renamed over the target only once
 it is complete, so a reader never sees half a file and an interrupted write leaves
-the previous file (or none) in place. The new file gets the user's umask, as an
-ordinary ``open`` would give it.
+the previous file (or none) in place; the temporary is removed on any error or
+interrupt, and one left by a killed process (its name carries the writer's pid) is
+removed by the next write to the same path. The new file gets the user's umask, as
+an ordinary ``open`` would give it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
+from ._validate import MAX_RESULT_BYTES, regular_file
 from .errors import InvalidInput
 
-__all__ = ["atomic_writer", "atomic_write_text", "atomic_write_bytes", "save_npz", "load_npz", "load_json", "output_folder"]
+__all__ = [
+    "atomic_writer",
+    "atomic_write_text",
+    "atomic_write_bytes",
+    "save_npz",
+    "load_npz",
+    "load_json",
+    "output_folder",
+    "check_output_file",
+    "check_output_dir",
+]
 
 
 def _umask() -> int:
@@ -39,6 +55,47 @@ def output_folder(path: str | os.PathLike[str]) -> Path:
     return folder
 
 
+def check_output_file(path: str | os.PathLike[str], field: str = "output") -> Path:
+    """Check, before any work, that ``path`` can be written: its folder exists and is writable, it is no folder."""
+    target = Path(path)
+    folder = output_folder(target)
+    if target.is_dir():
+        raise InvalidInput("the output is a folder", field=field, value=str(target), expected="a file path")
+    if target.exists() and not target.is_file():
+        raise InvalidInput("the output is not a regular file", field=field, value=str(target))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InvalidInput("the output folder is not writable", field=field, value=str(folder))
+    return target
+
+
+def check_output_dir(path: str | os.PathLike[str], field: str = "output") -> Path:
+    """Check, before any work, that ``path`` is or can be made a writable folder."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise InvalidInput("the output folder is a file", field=field, value=str(target), expected="a folder path")
+    parent = target if target.exists() else target.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise InvalidInput("the output folder cannot be written", field=field, value=str(target))
+    return target
+
+
+def _remove_stale_temporaries(folder: Path, name: str) -> None:
+    """Remove ``.NAME.PID.*.tmp`` files of writers that no longer run (a killed write's leftovers)."""
+    for tmp in folder.glob(f".{glob.escape(name)}.*.tmp"):
+        parts = tmp.name[len(name) + 2 :].split(".")
+        if not parts or not parts[0].isdigit():
+            continue
+        try:
+            os.kill(int(parts[0]), 0)
+        except ProcessLookupError:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        except OSError:
+            continue
+
+
 @contextlib.contextmanager
 def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success rename it to ``path``, on any error remove it.
@@ -54,7 +111,8 @@ def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO
         raise InvalidInput("unsupported mode", field="mode", value=mode, expected="'wb' or 'w'")
     target = Path(path)
     folder = output_folder(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    _remove_stale_temporaries(folder, target.name)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
     try:
         os.fchmod(fd, 0o666 & ~_umask())
         encoding = None if mode == "wb" else "utf-8"
@@ -89,15 +147,16 @@ def save_npz(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
 
 
 def load_npz(path: str | os.PathLike[str], required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """Read a .npz file into a dict, checking that ``required`` arrays are present."""
-    path = Path(path)
-    if not path.is_file():
-        raise InvalidInput("no such result file", field="file", value=str(path))
+    """Read a .npz file (a regular file, at most 8 GiB) into a dict, checking that ``required`` arrays are present."""
+    path = regular_file(path, "file", MAX_RESULT_BYTES, "result file")
     try:
         with np.load(path, allow_pickle=False) as z:
+            if not hasattr(z, "files"):
+                raise ValueError("a single array (.npy), not an archive of named arrays")
             data = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise InvalidInput(f"not a readable .npz file: {exc}", field="file", value=str(path)) from exc
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InvalidInput(f"not a readable .npz file: {first}", field="file", value=str(path)) from exc
     missing = [k for k in required if k not in data]
     if missing:
         raise InvalidInput("the file lacks required arrays", field=str(path), value=missing, expected=", ".join(required))

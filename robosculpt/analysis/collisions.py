@@ -7,7 +7,7 @@ Pair groups (every pair uses the URDF's collision geometry):
 * ``arm_head``: every robot geometry except those of the body that carries the tool
   frame (RoBoSculpt's ``link7``, the tool, which enters the cavity) against the head;
   this includes the tool's supporting link and frame 6's housing (``link6``);
-* ``arm_table``: every robot geometry against the table (when present);
+* ``arm_table``: every moving robot geometry against the table (when present);
 * ``self``: geometries of bodies that are not adjacent in the kinematic tree (adjacent
   bodies share a joint and always touch; they are never reported; in a serial chain,
   links i and j with |i - j| >= 2), less the pairs that already touch at the robot's
@@ -94,7 +94,7 @@ class CollisionScene:
         for i in robot_ids:
             if head is not None and body[i] != tool_body:  # not the body that carries the tool
                 add("arm_head", i, head)
-            if table is not None:
+            if table is not None and body[i] != 0:  # the fixed base is mounted on the table
                 add("arm_table", i, table)
         for a in robot_ids:
             for b in robot_ids:

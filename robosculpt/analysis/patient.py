@@ -11,7 +11,18 @@ A task file's ``[patient]`` table (all optional)::
 
 The head is an ellipsoid with its axes along the section frame, placed so the
 cavity opening o_b lies on its surface where the normal is z_s (the cone axis):
-centre = o_b - c z_s with c the semi-axis along z_s.
+centre = o_b - c z_s with c the semi-axis along z_s. It is a placeholder of plausible
+size (an adult head is about 0.16 x 0.20 x 0.24 m), not a segmented patient.
+
+The table (``table = true``) is a box centred under the head, its top at the lower of
+the head's lowest point (less ``table_gap``) and the robot's base plane z = 0 (where
+robosculpt's ``base_link`` stands): the robot stands on the table or on a mount on it,
+so the table never cuts through its base, and the head rests on a cushion when its
+lowest point is above the base plane (Tasks 1 and 2: 13 mm). The robot's fixed base
+geometry is not paired with the table (it is mounted there).
+
+Note that the thesis's Task 2 starts in contact with this head: at t = 0 link 6's
+housing is 0.23 mm inside it (the thesis has no patient model; the IK cannot avoid it).
 """
 
 from __future__ import annotations
@@ -30,8 +41,10 @@ from ..model.rotations import check_rotation
 if TYPE_CHECKING:
     from ..task.cavity import Cone
 
-__all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN"]
+__all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN", "BASE_PLANE_Z"]
 
+#: World height (m) of the robot's base plane: the table top is never above it.
+BASE_PLANE_Z = 0.0
 #: Safety margin (m) below which a distance is a violation, unless ``[patient] margin`` says otherwise.
 DEFAULT_MARGIN = 0.005
 #: Keys of a task file's ``[patient]`` table.
@@ -70,10 +83,11 @@ class PatientModel:
         if patient.get("table", False):
             table_s = finite_vector(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size", 3)
             gap = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
-            # lowest point of the ellipsoid along world z
+            # lowest point of the ellipsoid along world z; the table top never rises above the base plane
             M = cone.rotation @ np.diag(axes)
             low = centre[2] - float(np.linalg.norm(M[2]))
-            table_c = np.array([centre[0], centre[1], low - gap - 0.5 * table_s[2]])
+            top = min(low - gap, BASE_PLANE_Z)
+            table_c = np.array([centre[0], centre[1], top - 0.5 * table_s[2]])
         return cls(centre, cone.rotation, axes, margin, table_c, table_s)
 
     def arrays(self) -> dict[str, np.ndarray]:

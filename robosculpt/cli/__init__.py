@@ -9,13 +9,14 @@ prints the reason and exits with status 3. Only this subpackage prints or exits.
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..errors import RobosculptError
 from . import analysis, ik, model, task, view
-from ._common import EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser
+from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, check_outputs, sigterm_as_interrupt
 
 __all__ = ["main", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
 
@@ -54,14 +55,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     try:
-        status: int = args.func(args)
+        check_outputs(args)
+        with sigterm_as_interrupt():
+            status: int = args.func(args)
         return status
     except RobosculptError as exc:
-        sys.stderr.write(f"robosculpt: error: {exc}\n")
-        return EXIT_USAGE
+        return _error(str(exc))
+    except OSError as exc:  # a file the user named cannot be read or written
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _error(f"{where}{exc.strerror or exc}")
     except KeyboardInterrupt:
         sys.stderr.write("robosculpt: interrupted\n")
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: still one line, never a traceback (set ROBOSCULPT_DEBUG=1 to see it)
+        if os.environ.get("ROBOSCULPT_DEBUG"):
+            raise
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        sys.stderr.write(f"robosculpt: internal error (please report it): {type(exc).__name__}: {first}\n")
+        return EXIT_INTERNAL
+
+
+def _error(message: str) -> int:
+    sys.stderr.write("robosculpt: error: " + " ".join(message.split()) + "\n")
+    return EXIT_USAGE
 
 
 if __name__ == "__main__":

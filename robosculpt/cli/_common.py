@@ -19,6 +19,7 @@ EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_RUN_FAILED = 3
 EXIT_SAFETY = 4
+EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
 
 Handler = Callable[[argparse.Namespace], int]
@@ -152,6 +153,21 @@ def print_table(rows: list[tuple[str, str]]) -> None:
     from ..view.text import table
 
     print(table(rows))
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Check every output path of the command before it starts its work (``output_kind`` set per command)."""
+    from ..io import check_output_dir, check_output_file
+
+    kind = getattr(args, "output_kind", None)
+    if getattr(args, "output", None):
+        if kind == "dir":
+            check_output_dir(args.output, "--output")
+        elif kind == "file":
+            check_output_file(args.output, "--output")
+    for option in ("html", "screenshot"):
+        if getattr(args, option, None):
+            check_output_file(getattr(args, option), f"--{option}")
 
 
 def stopped(message: str) -> None:

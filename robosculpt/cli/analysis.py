@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
+from .._validate import bounded_int
 from ..errors import InvalidInput
 from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
+
+#: Most configurations ``manipulability --samples`` may draw (1e6 take about 2 s and 256 MB here).
+MAX_SAMPLES = 20_000_000
 
 
 def cmd_manipulability(args: argparse.Namespace) -> int:
@@ -17,6 +22,13 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
     from ..model.rotations import rpy_to_matrix
 
+    bounded_int(args.samples, "--samples", MAX_SAMPLES)
+    if args.thesis_filter and (args.box is not None or args.ref_rpy is not None or args.max_angle is not None):
+        raise InvalidInput(
+            "--thesis-filter is its own box and orientation filter",
+            field="--thesis-filter",
+            expected="no --box, --ref-rpy or --max-angle with it",
+        )
     box_min = box_max = ref = None
     if args.box is not None:
         box_min, box_max = np.array(args.box[:3]), np.array(args.box[3:])
@@ -41,6 +53,8 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     )
     if bar is not None:
         bar.close()
+    if filt.active and not result.kept:
+        sys.stderr.write(f"robosculpt: warning: the filter kept none of the {result.drawn} samples; the map is empty\n")
     grid = grid_measure(result.position, result.mu1, args.grid) if args.grid and result.kept else None
     save_map(args.output, result, grid)
     rows = [
@@ -137,6 +151,13 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     if model is None and any(k in data for k in schema.CONE):
         model = PatientModel.for_cone(Cone.from_arrays(data, args.file), patient)
     scene = CollisionScene(robot, model)
+    if data[schema.Q].shape[1] != robot.nq:
+        raise InvalidInput(
+            "the run's q does not fit the robot",
+            field=f"{args.file}: q",
+            value=data[schema.Q].shape[1],
+            expected=f"{robot.nq} joints",
+        )
     report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
     print(collision_text(report))
     return EXIT_OK if report.ok else EXIT_SAFETY
@@ -157,7 +178,7 @@ def add_commands(sub: Any) -> None:
     )
     p.add_argument("--ref-rpy", type=float, nargs=3, metavar=("R", "P", "Y"), help="reference orientation (rad)")
     p.add_argument("--max-angle", type=float, help="keep orientations within this angle of the reference (rad)")
-    p.add_argument("--thesis-filter", action="store_true", help="the filter of (6.5)-(6.6)")
+    p.add_argument("--thesis-filter", action="store_true", help="the filter of (6.5)-(6.6) (not with --box, --ref-rpy)")
     p.add_argument("--grid", type=float, metavar="RES", help="also grid mu1 at this resolution (m)")
     p.add_argument("--jacobian", help="geometric (6xN) or augmented (J_aug; the default for RoBoSculpt's layout, else geometric)")
     p.add_argument(
@@ -168,7 +189,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     add_quiet(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
-    p.set_defaults(func=cmd_manipulability)
+    p.set_defaults(func=cmd_manipulability, output_kind="file")
 
     p = sub.add_parser("placement", help="compare task placements (Test 1 / Test 2) or search a grid of cone poses")
     add_urdf(p)
@@ -181,7 +202,7 @@ def add_commands(sub: Any) -> None:
         help="reject placements whose run violates the collision margin (arm-head, arm-table, self)",
     )
     p.add_argument("-o", "--output", help=".npz file to write")
-    p.set_defaults(func=cmd_placement)
+    p.set_defaults(func=cmd_placement, output_kind="file")
 
     p = sub.add_parser("collisions", help="arm-head, arm-table and self distances along a saved IK run")
     p.add_argument("file", help="RUN.npz written by robosculpt ik")

@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
+from .._validate import bounded_int
 from ..errors import InvalidInput
 from ._common import (
     EXIT_OK,
@@ -20,6 +21,9 @@ from ._common import (
     stopped,
     vector,
 )
+
+#: Most initial guesses ``--starts`` may try (each is a damped-least-squares solve).
+MAX_STARTS = 1000
 
 if TYPE_CHECKING:
     from ..ik.settings import Gains
@@ -47,6 +51,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     spec = load_task_spec(args.task, args.rate)
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise InvalidInput("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
+    bounded_int(args.starts, "--starts", MAX_STARTS)
     run = run_spec_with_progress(
         args,
         robot,
@@ -87,8 +92,9 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("ik", help="closed-loop IK of a task (initial configuration, integration, summary)")
     p.add_argument("task", metavar="FILE_OR_PRESET")
     add_urdf(p)
-    p.add_argument("--gain", type=float, help="one gain K for Kp = Ko = Kq (0: open loop)")
-    p.add_argument("--gains", type=float, nargs=3, metavar=("KP", "KO", "KQ"), help="the three gains")
+    gains = p.add_mutually_exclusive_group()
+    gains.add_argument("--gain", type=float, help="one gain K for Kp = Ko = Kq (0: open loop)")
+    gains.add_argument("--gains", type=float, nargs=3, metavar=("KP", "KO", "KQ"), help="the three gains")
     p.add_argument("--integrator", help="thesis (forward Euler, (5.39)) or accurate (RK4, exact rates)")
     p.add_argument("--rate", type=float, help="override the task's rate (Hz), e.g. 100 for the accurate integrator")
     p.add_argument("--q0", type=float, nargs="+", metavar="Q", help="initial guess for the initial configuration")
@@ -97,4 +103,4 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--check-collisions", action="store_true", help="also compute arm-patient and self distances")
     add_quiet(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
-    p.set_defaults(func=cmd_ik)
+    p.set_defaults(func=cmd_ik, output_kind="file")

@@ -39,4 +39,4 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--rate", type=float, help="override the sampling rate (Hz)")
     add_urdf(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
-    p.set_defaults(func=cmd_task)
+    p.set_defaults(func=cmd_task, output_kind="file")

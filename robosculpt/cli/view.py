@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -36,7 +37,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from ..view.plots import plot_run
 
     data = load_npz(args.file)
-    Path(args.output).mkdir(parents=True, exist_ok=True)
+    Path(args.output).mkdir(parents=True, exist_ok=True)  # checked before: check_outputs
     for path in plot_run(data, args.output):
         print(f"wrote {path}")
     return EXIT_OK
@@ -93,20 +94,20 @@ def cmd_view(args: argparse.Namespace) -> int:
         view = view.between(*args.window)
     if failure:
         stopped(failure)
-    html = args.html
-    if args.screenshot and not html:
-        html = str(Path(args.screenshot).with_suffix(".html"))
-    if html:
-        out = export_html(robot, view, html, options)
-        print(
-            f"wrote {out.path} ({out.bytes / 1e6:.1f} MB: {out.frames} frames at {options.fps:g} fps over "
-            f"{out.duration_s:.1f} s, {out.path_vertices} path vertices)"
-        )
-    if args.screenshot:
-        from ..view.browser import screenshot
+    with tempfile.TemporaryDirectory(prefix="robosculpt-view-") as scratch:
+        html = args.html or (str(Path(scratch) / "scene.html") if args.screenshot else None)
+        if html:
+            out = export_html(robot, view, html, options)
+            if args.html:
+                print(
+                    f"wrote {out.path} ({out.bytes / 1e6:.1f} MB: {out.frames} frames at {options.fps:g} fps over "
+                    f"{out.duration_s:.1f} s, {out.path_vertices} path vertices)"
+                )
+        if args.screenshot and html:
+            from ..view.browser import screenshot
 
-        shot = screenshot(html, args.screenshot)
-        print(f"wrote {shot.path}")
+            shot = screenshot(html, args.screenshot)
+            print(f"wrote {shot.path}")
     if args.open:
 
         def ready(server: MeshcatServer, scene: Scene) -> None:
@@ -185,7 +186,7 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK, manipulability or placement file")
     p.add_argument("file", help="RUN.npz, TASK.npz, MAP.npz or PLACEMENT.npz")
     p.add_argument("-o", "--output", required=True, help="folder for the figures (created)")
-    p.set_defaults(func=cmd_plot)
+    p.set_defaults(func=cmd_plot, output_kind="dir")
 
     p = sub.add_parser("view", help="meshcat scene of a run: self-contained HTML, live on 127.0.0.1, or a screenshot")
     p.add_argument("source", metavar="FILE_OR_PRESET|RUN.npz", help="task file or preset (run through the IK), or RUN.npz")
@@ -204,4 +205,4 @@ def add_commands(sub: Any) -> None:
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="report folder (created)")
     p.add_argument("--screenshot", action="store_true", help="also save scene.png (needs Chromium)")
     _add_scene_options(p)
-    p.set_defaults(func=cmd_report)
+    p.set_defaults(func=cmd_report, output_kind="dir")

@@ -9,7 +9,11 @@ A step at sample k reports a :class:`~robosculpt.ik.settings.Status`. When it fa
 * the next configuration is bad (``JOINT_LIMIT``, ``NONFINITE_NEXT``: q_{k+1} outside the
   limits or non-finite): the run stops at sample k+1 and keeps samples 0 .. k.
 
-So a kept result never holds a non-finite row or a configuration outside the limits.
+So a kept result never holds a non-finite joint value, rate or error, nor a configuration outside the
+limits; the one non-finite number it can hold is the condition number of a kept sample whose
+sigma_min(J_aug) is exactly 0 (inf: J_aug is singular there). An intermediate stage of the RK4 step
+that fails stops the run at sample k+1 (q_{k+1} cannot be computed), keeping 0 .. k: as
+``NONFINITE_NEXT`` for a non-finite stage rate, as ``SINGULAR`` (at k+1) for a singular stage.
 """
 
 from __future__ import annotations

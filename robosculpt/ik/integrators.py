@@ -43,14 +43,30 @@ ON_FAILURE = ("raise", "return")
 Progress = Callable[[int, int], None]
 
 
-def _desired(task_like: Any, field: str) -> np.ndarray:
-    """Packed desired rows, refusing NaN or inf (the boundary of the kernels)."""
+#: Largest magnitude (m, m/s, rad/s) a desired value may have: past it a task is garbage, and the
+#: rates it produces would overflow the trajectory's derivatives.
+MAX_DESIRED = 1e9
+
+
+def _desired(task_like: Any, field: str, rows_per_sample: int = 1) -> np.ndarray:
+    """Packed desired rows, refusing NaN, inf and absurd magnitudes (the boundary of the kernels).
+
+    ``rows_per_sample`` is 2 for the accurate integrator's half-step grid, so that the message
+    names the sample (and its time), not the row.
+    """
     D = K.pack_desired(task_like.p, task_like.R, task_like.v, task_like.w, task_like.q7, task_like.q7dot)
-    finite = np.isfinite(D).all(axis=1)
-    if not finite.all():
-        k = int(np.flatnonzero(~finite)[0])
+    good = np.isfinite(D).all(axis=1) & (np.abs(D) <= MAX_DESIRED).all(axis=1)
+    if not good.all():
+        row = int(np.flatnonzero(~good)[0])
+        k = row // rows_per_sample
+        time = float(np.asarray(task_like.t)[row])
         raise InvalidInput(
-            "the desired task holds NaN or inf", field=field, value=f"sample {k}", expected="finite values", index=k
+            "the desired task holds NaN, inf or a value past 1e9 (m, m/s, rad/s)",
+            field=field,
+            value=f"sample {k}",
+            expected="finite values of physical size",
+            time=time,
+            index=k,
         )
     return D
 
@@ -173,7 +189,7 @@ def solve_accurate(
     P = params.pack()
     n = task.n
     dt = task.dt
-    D = _desired(task.spec.evaluate(np.arange(2 * n - 1) * (0.5 * dt)), "task")
+    D = _desired(task.spec.evaluate(np.arange(2 * n - 1) * (0.5 * dt)), "task", rows_per_sample=2)
     Q = np.zeros((n, 7))
     QD = np.zeros((n, 7))
     E = np.zeros((n, 7))
@@ -218,11 +234,18 @@ def solve_accurate(
         if k + 1 == n:
             break
         qs[:] = Q[k] + 0.5 * dt * k1
-        stage(qs, 2 * k + 1, k2, scratch)
+        s2, g2, _ = stage(qs, 2 * k + 1, k2, scratch)
         qs[:] = Q[k] + 0.5 * dt * k2
-        stage(qs, 2 * k + 1, k3, scratch)
+        s3, g3, _ = stage(qs, 2 * k + 1, k3, scratch)
         qs[:] = Q[k] + dt * k3
-        stage(qs, 2 * k + 2, k4, scratch)
+        s4, g4, _ = stage(qs, 2 * k + 2, k4, scratch)
+        bad = [(s, g) for s, g in ((s2, g2), (s3, g3), (s4, g4)) if s and s != L.STATUS_DLS]
+        if bad:  # an intermediate stage between t_k and t_k+1 failed: q_k+1 cannot be computed
+            st, g = Status(bad[0][0]), bad[0][1]
+            st = Status.NONFINITE_NEXT if st is Status.NONFINITE else st
+            failure = describe(st, k + 1, task.t[k + 1], params, robot.joint_names, sigma_min=g, error=E[k], q_bad=Q[k])
+            kept = k + 1
+            break
         Q[k + 1] = Q[k] + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         if not np.all(np.isfinite(Q[k + 1])):
             failure, kept = stop(Status.NONFINITE_NEXT, k, sig)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from .._resources import preset_path
-from .._validate import check_keys, finite_number
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, read_text
 from ..errors import InvalidInput
 from ..model.rotations import rotation_from_spec
 from .cavity import Cone
@@ -54,8 +54,10 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "IK_KEYS"]
+__all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "IK_KEYS", "MAX_SAMPLES"]
 
+#: Most samples a task may have (duration * rate + 1): about 40 min at 800 Hz, some 2 GB of arrays.
+MAX_SAMPLES = 2_000_000
 #: Prismatic stroke (m) assumed when no robot is given: 0..0.080 (CONVENTIONS.md, (6.4)).
 DEFAULT_STROKE = (0.0, 0.080)
 
@@ -177,6 +179,15 @@ class TaskSpec:
     patient: dict[str, Any] = field(default_factory=dict)
     check: bool = True
 
+    def __post_init__(self) -> None:
+        if self.samples > MAX_SAMPLES:
+            raise InvalidInput(
+                "too many samples (duration * rate + 1)",
+                field="path.rate",
+                value=self.samples,
+                expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
+            )
+
     @property
     def duration(self) -> float:
         return float(self.path.duration)
@@ -202,9 +213,9 @@ class TaskSpec:
     def load(cls, file_or_preset: str | os.PathLike[str]) -> TaskSpec:
         """Load a task TOML file or a preset name (``task1``, ``task2``)."""
         path = preset_path(file_or_preset)
+        text = read_text(path, "task", MAX_TOML_BYTES, "task file")
         try:
-            with path.open("rb") as fh:
-                doc = tomllib.load(fh)
+            doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
         return cls.from_dict(doc, name=path.stem)

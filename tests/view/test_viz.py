@@ -85,7 +85,11 @@ def test_decimate_keeps_every_kth_and_the_last():
 def test_run_view_validates_shapes(task1_run):
     view = RunView.from_result(task1_run)
     with pytest.raises(InvalidInput, match="q"):
-        RunView(view.name, view.t, view.q[:, :6], view.p_desired, view.R_desired, view.cone)
+        RunView(view.name, view.t, view.q[:-1], view.p_desired, view.R_desired, view.cone)
+    with pytest.raises(InvalidInput, match="p"):
+        RunView(view.name, view.t, view.q, view.p_desired[:, :2], view.R_desired, view.cone)
+    bare = RunView(view.name, view.t, view.q[:, :6], None, None, None)  # a 6-joint robot's bare trajectory
+    assert bare.patient_model() is None and bare.between(1.0, 2.0).p_desired is None
     q = view.q.copy()
     q[7, 2] = np.nan
     with pytest.raises(InvalidInput, match="sample 7"):
@@ -441,7 +445,7 @@ def test_report_writes_every_file_it_lists(tmp_path, capsys):
     import json
 
     out = tmp_path / "report"
-    assert main(["report", "task1", "-o", str(out), "--quiet"]) == 0
+    assert main(["report", "task1", "-o", str(out), "--quiet"]) == 4  # link 5 enters the 5 mm margin (exit 4)
     captured = capsys.readouterr()
     assert "collision margin violated (arm_head)" in captured.err and "t = 7.67" in captured.err
     index = (out / "index.html").read_text()
