@@ -12,7 +12,15 @@ from pathlib import Path
 
 from .errors import InvalidInput, ModelError
 
-__all__ = ["data_dir", "default_urdf_path", "default_table_path", "presets_dir", "preset_names", "preset_path"]
+__all__ = [
+    "data_dir",
+    "default_urdf_path",
+    "default_table_path",
+    "formats_path",
+    "presets_dir",
+    "preset_names",
+    "preset_path",
+]
 
 _HERE = Path(__file__).resolve().parent
 
@@ -33,6 +41,14 @@ def default_urdf_path() -> Path:
 def default_table_path() -> Path:
     """The committed design table ``urdf/robosculpt_dh.toml`` (Table 3.1)."""
     return data_dir() / "robosculpt_dh.toml"
+
+
+def formats_path() -> Path:
+    """The file-format reference (``docs/FORMATS.md``; ``robosculpt/FORMATS.md`` in a wheel)."""
+    for candidate in (_HERE / "FORMATS.md", _HERE.parent / "docs" / "FORMATS.md"):
+        if candidate.is_file():
+            return candidate
+    raise ModelError("cannot find the file-format reference", value=str(_HERE.parent / "docs" / "FORMATS.md"))
 
 
 def presets_dir() -> Path:

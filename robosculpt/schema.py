@@ -7,7 +7,9 @@ Four kinds of ``.npz`` file come out of the CLI; each carries ``result_kind``:
   task's arrays (those that clash are prefixed ``task_``), and the collision distances when
   they were computed;
 * ``map`` (``robosculpt manipulability``): sampled configurations and their measures (chapter 6);
-* ``placement`` (``robosculpt placement -o``): mu1 and |qdot| along the run at each placement.
+* ``placement`` (``robosculpt placement -o``): mu1 and |qdot| along the run at each placement;
+* ``trajectory``: a bare joint trajectory (``t``, ``q``, and the robot's record), of any robot, which
+  ``view`` and ``collisions`` read like a run.
 
 Files written before ``result_kind`` existed are recognised by their required arrays.
 """
@@ -153,7 +155,9 @@ TASK = ResultSchema("task", (T, P, R, V, W, Q7, Q7DOT, EDGE_CLEARANCE, CROSSING_
 RUN = ResultSchema("run", (T, Q, QDOT, ERR_POS, ERR_ORI, SIGMA, MANIPULABILITY, P, R) + CONE)
 MAP = ResultSchema("map", (Q, POSITION, ROTATION, MU1, MU2, MU3, SIGMA, JACOBIAN))
 PLACEMENT = ResultSchema("placement", (LABELS,))
-KINDS = (RUN, TASK, MAP, PLACEMENT)
+#: A bare joint trajectory q(t) of any robot (e.g. from another planner), to view or check for collisions.
+TRAJECTORY = ResultSchema("trajectory", (T, Q))
+KINDS = (RUN, TASK, MAP, PLACEMENT, TRAJECTORY)
 
 
 def kind_of(data: Mapping[str, Any]) -> ResultSchema | None:
@@ -162,3 +166,122 @@ def kind_of(data: Mapping[str, Any]) -> ResultSchema | None:
         if schema.matches(data):
             return schema
     return None
+
+
+# ---------------------------------------------------------------- validation on reading
+#: The shapes of each kind's arrays: a letter is a dimension bound at its first use, an int is fixed.
+#: Arrays not listed are not checked (but for finiteness); listed arrays are checked when present.
+SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
+    "task": {
+        T: ("n",),
+        P: ("n", 3),
+        R: ("n", 3, 3),
+        V: ("n", 3),
+        W: ("n", 3),
+        Q7: ("n",),
+        Q7DOT: ("n",),
+        W_EXACT: ("n", 3),
+        Q7DOT_EXACT: ("n",),
+        EDGE_CLEARANCE: ("n",),
+        CROSSING_DEPTH: ("n",),
+        THETA: ("n",),
+        PHI: ("n",),
+        ALPHA: ("n",),
+        CONE_ORIGIN: (3,),
+        CONE_ROTATION: (3, 3),
+        CONE_DIMS: (5,),
+    },
+    "run": {
+        T: ("n",),
+        Q: ("n", "j"),
+        QDOT: ("n", "j"),
+        QDDOT: ("n", "j"),
+        ERR_POS: ("n", 3),
+        ERR_ORI: ("n", 3),
+        ERR_PRISMATIC: ("n",),
+        SIGMA: ("n", "s"),
+        MANIPULABILITY: ("n",),
+        CONDITION: ("n",),
+        DLS_ACTIVE: ("n",),
+        TASK_T: ("m",),
+        P: ("m", 3),
+        R: ("m", 3, 3),
+        Q0: ("j",),
+        COLLISION_T: ("c",),
+        COLLISION_MARGIN: (),
+        CONE_ORIGIN: (3,),
+        CONE_ROTATION: (3, 3),
+        CONE_DIMS: (5,),
+        PATIENT_CENTRE: (3,),
+        PATIENT_ROTATION: (3, 3),
+        PATIENT_SEMI_AXES: (3,),
+    },
+    "map": {
+        Q: ("k", "j"),
+        POSITION: ("k", 3),
+        ROTATION: ("k", 3, 3),
+        Z_AXIS: ("k", 3),
+        MU1: ("k",),
+        MU2: ("k",),
+        MU3: ("k",),
+        SIGMA: ("k", "s"),
+        INDEX: ("k",),
+        Q_MID: ("j",),
+        DQ: ("j",),
+    },
+    "placement": {LABELS: ("l",)},
+    "trajectory": {T: ("n",), Q: ("n", "j"), P: ("n", 3), R: ("n", 3, 3)},
+}
+#: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.
+MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
+
+
+def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
+    """Check a result file's arrays on reading: its kind, the shapes of :data:`SHAPES`, numeric and finite values.
+
+    Raises:
+        InvalidInput: naming the file and the array, the shape or value found and what was expected.
+    """
+    import numpy as np
+
+    kind = kind_of(data)
+    if kind is None:
+        raise InvalidInput(
+            "not a robosculpt result file", field=source, expected="a file of robosculpt task, ik, manipulability or placement"
+        )
+    kind.check(data, source)
+    dims: dict[str, int] = {}
+    for name, shape in SHAPES[kind.kind].items():
+        if name not in data:
+            continue
+        arr = np.asarray(data[name])
+        if arr.ndim != len(shape):
+            raise InvalidInput("array has the wrong shape", field=f"{source}: {name}", value=arr.shape, expected=str(shape))
+        for size, want in zip(arr.shape, shape, strict=True):
+            bound = dims.setdefault(want, size) if isinstance(want, str) else want
+            if size != bound:
+                expected = tuple(dims.get(w, w) if isinstance(w, str) else w for w in shape)
+                raise InvalidInput(
+                    "array has the wrong shape", field=f"{source}: {name}", value=arr.shape, expected=str(expected)
+                )
+        if arr.dtype.kind not in "biuf":
+            raise InvalidInput("array is not numeric", field=f"{source}: {name}", value=str(arr.dtype), expected="numbers")
+    if "m" in dims and "n" in dims and dims["m"] < dims["n"]:
+        raise InvalidInput("the run is longer than its task", field=f"{source}: {T}", value=dims["n"], expected=f"<= {dims['m']}")
+    for name, value in data.items():
+        arr = np.asarray(value)
+        if arr.dtype.kind != "f":
+            continue
+        bad = np.isnan(arr) if name.startswith(MAY_BE_INFINITE) else ~np.isfinite(arr)
+        if bad.any():
+            where = np.argwhere(bad)[0]
+            raise InvalidInput(
+                "array holds NaN or inf",
+                field=f"{source}: {name}",
+                value=f"at index {tuple(int(i) for i in where)}",
+                expected="finite values",
+            )
+    if T in data and np.asarray(data[T]).size > 1 and not np.all(np.diff(np.asarray(data[T], dtype=float)) > 0):
+        k = int(np.flatnonzero(np.diff(np.asarray(data[T], dtype=float)) <= 0)[0])
+        raise InvalidInput("times must increase", field=f"{source}: {T}", value=f"t[{k + 1}] after t[{k}]")
+    return kind

@@ -10,7 +10,10 @@ from .. import schema
 from .._validate import finite_number
 from ..errors import InvalidInput, RobosculptError
 
-__all__ = ["Grid", "grid_measure"]
+__all__ = ["Grid", "grid_measure", "MAX_CELLS"]
+
+#: Most cells a grid may have: three arrays of 1e8 cells are 2.4 GB.
+MAX_CELLS = 1e8
 
 
 @dataclass(frozen=True)
@@ -63,12 +66,13 @@ def grid_measure(position: np.ndarray, values: np.ndarray, resolution: float) ->
     origin = np.floor(position.min(axis=0) / res) * res
     idx = np.floor((position - origin) / res).astype(np.int64)
     shape = tuple(idx.max(axis=0) + 1)
-    if np.prod(shape) > 5e8:
+    cells = float(np.prod(np.asarray(shape, dtype=float)))
+    if cells > MAX_CELLS:
         raise InvalidInput(
             "grid too fine for the sampled volume",
             field="resolution",
             value=res,
-            expected=f"fewer than 5e8 cells (got {np.prod(shape):.3g})",
+            expected=f"at most {MAX_CELLS:.0e} cells (got {cells:.3g})",
         )
     flat = np.ravel_multi_index(idx.T, shape)
     n = int(np.prod(shape))

@@ -38,12 +38,26 @@ def build_parser() -> Parser:
         prog="robosculpt",
         description="Kinematics of RoBoSculpt: DH table -> URDF -> Pinocchio, task specification, "
         "closed-loop IK with the augmented Jacobian, manipulability, collisions and visualisation.",
+        epilog="Task files, DH tables, result files and exit codes: `robosculpt formats` (docs/FORMATS.md).",
     )
     parser.add_argument("--version", action="version", version="robosculpt " + __version__)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for add_commands in COMMAND_GROUPS:
         add_commands(sub)
+    p = sub.add_parser("formats", help="the file formats: task files, DH tables, result files, exit codes")
+    p.set_defaults(func=cmd_formats)
+    for command in sub.choices.values():
+        command.epilog = command.epilog or parser.epilog
     return parser
+
+
+def cmd_formats(args: Any) -> int:
+    """Print the file-format reference (docs/FORMATS.md)."""
+    from .._resources import formats_path
+    from .._validate import read_text
+
+    print(read_text(formats_path(), "formats", 1 << 20, "format reference"), end="")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

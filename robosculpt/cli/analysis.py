@@ -142,6 +142,7 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     from ..view.text import collision_text
 
     data = load_npz(args.file, (schema.T, schema.Q))
+    schema.validate(data, args.file)
     robot = robot_for_result(args, data, args.file)
     patient: dict[str, Any] = {"margin": args.margin} if args.margin is not None else {}
     if args.table:

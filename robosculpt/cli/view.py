@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .. import schema
 from ..errors import InvalidInput
 from ._common import (
     EXIT_OK,
@@ -37,6 +38,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from ..view.plots import plot_run
 
     data = load_npz(args.file)
+    schema.validate(data, args.file)
     Path(args.output).mkdir(parents=True, exist_ok=True)  # checked before: check_outputs
     for path in plot_run(data, args.output):
         print(f"wrote {path}")
@@ -85,7 +87,15 @@ def cmd_view(args: argparse.Namespace) -> int:
         from ..view.run_view import RunView
 
         data = load_npz(args.source)
+        schema.validate(data, args.source)
         robot = robot_for_result(args, data, args.source)
+        if data[schema.Q].shape[1] != robot.nq:
+            raise InvalidInput(
+                "the run's q does not fit the robot",
+                field=f"{args.source}: q",
+                value=data[schema.Q].shape[1],
+                expected=f"{robot.nq} joints",
+            )
         view, failure = RunView.from_arrays(data, args.source), None
     else:
         robot = load_robot(args)

@@ -21,13 +21,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._resources import default_urdf_path
+from .._validate import MAX_URDF_BYTES, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
 
 if TYPE_CHECKING:
     from .dh import DHTable
 
-__all__ = ["Robot", "JointLimits", "Q_MID"]
+__all__ = ["Robot", "JointLimits", "Q_MID", "MAX_JOINTS"]
+
+#: Most joints a robot may have (a serial arm has a handful; 50 bounds every array by the joint count).
+MAX_JOINTS = 50
 
 #: Mid configuration of (6.3): (0, pi/4, pi/2, -pi/2, pi/4, pi/2, 0.040).
 Q_MID = np.array([0.0, np.pi / 4, np.pi / 2, -np.pi / 2, np.pi / 4, np.pi / 2, 0.040])
@@ -90,8 +94,13 @@ class Robot:
             raise ModelError(
                 "only revolute and prismatic joints are supported", value=model.nq, expected=f"nq == nv ({model.nv})"
             )
-        if model.nq < 1:
-            raise ModelError("the URDF has no moving joint", field="urdf", value=source, expected="at least one joint")
+        if not 1 <= model.nq <= MAX_JOINTS:
+            raise ModelError(
+                "the URDF has no moving joint" if model.nq < 1 else "the robot has too many joints",
+                field="urdf",
+                value=model.nq if model.nq else source,
+                expected=f"1 to {MAX_JOINTS} joints",
+            )
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         lower = np.array(model.lowerPositionLimit, dtype=float)
         upper = np.array(model.upperPositionLimit, dtype=float)
@@ -106,12 +115,7 @@ class Robot:
         import pinocchio as pin
 
         path = Path(path)
-        if not path.is_file():
-            raise InvalidInput("no such URDF file", field="urdf", value=str(path))
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InvalidInput(f"cannot read the URDF: {exc}", field="urdf", value=str(path)) from exc
+        text = read_text(path, "urdf", MAX_URDF_BYTES, "URDF file")
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:
@@ -249,6 +253,10 @@ class Robot:
 
     def frame_poses(self, q: Any, names: Iterable[str]) -> dict[str, np.ndarray]:
         """World poses of several frames at one q (one FK pass)."""
+        names = list(names)
+        for n in names:  # an unknown name would index past Pinocchio's frame array
+            if not isinstance(n, str) or not self.model.existFrame(n):
+                raise InvalidInput("no such frame", field="frame", value=n, expected="one of " + ", ".join(self.frame_names))
         q = self.check_q(q)
         pin = self._pin
         pin.forwardKinematics(self.model, self.data, q)

@@ -49,6 +49,7 @@ __all__ = [
     "plot_run",
     "figures_for",
     "FIGURES",
+    "CAPTIONS",
 ]
 
 
@@ -314,6 +315,19 @@ def save(fig: Figure, folder: str | os.PathLike[str], stem: str) -> list[Path]:
     return out
 
 
+#: Each figure's caption, with the thesis's figure numbers (the report's figure list).
+CAPTIONS = {
+    "task_views": "Figures 4.19-4.20: the desired tool-tip path and tool axes on the cone section, front, side and top",
+    "desired_task": "Figures 4.21-4.22: desired position, orientation angles (theta, phi, alpha) and q7_d against time",
+    "joints": "Figures 5.1-5.2: joint displacements, velocities and accelerations from the IK",
+    "errors": "Figures 5.3-5.6: position and orientation tracking errors (log scale)",
+    "singular_values": "Beyond the thesis: singular values of J_aug and mu1 along the run (the data of figure 6.7)",
+    "collision_distances": "Beyond the thesis: minimum arm-head, arm-table and self distances against the safety margin",
+    "point_cloud": "Figures 6.1-6.2 and 6.5: sampled tool positions coloured by mu1",
+    "grid_section": "Figure 6.3: a horizontal section of the gridded mean mu1",
+    "placement_comparison": "Figure 6.7: mu1 and the joint-velocity norm along the task at each placement",
+}
+
 #: The figures of each kind of result file (:mod:`robosculpt.schema`), in the order they are drawn.
 FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
     schema.RUN.kind: (
@@ -327,6 +341,7 @@ FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
     schema.TASK.kind: (("task_views", task_views), ("desired_task", desired_task)),
     schema.MAP.kind: (("point_cloud", point_cloud), ("grid_section", grid_section)),
     schema.PLACEMENT.kind: (("placement_comparison", placement_comparison),),
+    schema.TRAJECTORY.kind: (("joints", joints),),
 }
 #: Figures drawn only when the file holds their arrays (collisions computed, a grid asked for).
 _OPTIONAL = {"collision_distances": schema.COLLISION_T, "grid_section": schema.GRID_MEAN}
@@ -341,7 +356,12 @@ def figures_for(data: Data) -> list[str]:
             field="file",
             expected="a file written by robosculpt task, ik, manipulability or placement",
         )
-    return [stem for stem, _ in FIGURES[kind.kind] if stem not in _OPTIONAL or _OPTIONAL[stem] in data]
+    stems = [stem for stem, _ in FIGURES[kind.kind] if stem not in _OPTIONAL or _OPTIONAL[stem] in data]
+    if kind is schema.TRAJECTORY and schema.QDDOT not in data:
+        raise InvalidInput(
+            "nothing to plot: a bare joint trajectory has no rates", field="file", expected="a run of robosculpt ik"
+        )
+    return stems
 
 
 def plot_run(data: Data, folder: str | os.PathLike[str]) -> list[Path]:

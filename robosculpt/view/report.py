@@ -6,7 +6,8 @@
     summary.json          the same figures, machine-readable
     run.npz               the IK result (robosculpt ik's arrays, plus the collision distances)
     scene.html            the self-contained meshcat page with the baked animation
-    figures/*.png, *.pdf  the thesis's figures (robosculpt.plots)
+    figures/*.png, *.pdf  the thesis's figures (robosculpt.view.plots.CAPTIONS): 4.19-4.20, 4.21-4.22,
+                          5.1-5.2, 5.3-5.6, the singular values and the collision distances
     scene.png             a headless-Chromium screenshot of the scene (only with ``screenshot=True``)
 
 Every file is written atomically; ``index.html`` is written last, so a folder
@@ -102,7 +103,8 @@ def _index_html(
         rel = png.relative_to(folder).as_posix()
         pdf = png.with_suffix(".pdf").relative_to(folder).as_posix()
         parts.append(
-            f'<figure><img src="{rel}" alt="{html.escape(png.stem)}"><figcaption>{html.escape(png.stem)} '
+            f'<figure><img src="{rel}" alt="{html.escape(png.stem)}"><figcaption>'
+            f"{html.escape(plots.CAPTIONS.get(png.stem, png.stem))} "
             f'(<a href="{pdf}">PDF</a>)</figcaption></figure>'
         )
     parts.append("<h2>Files</h2><ul>")

@@ -49,7 +49,10 @@ from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, pose, segment_transform, tra
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "MAX_FRAMES"]
+
+#: Most animation frames a scene bakes (the Task 1 page has 1201 and weighs 3.6 MB).
+MAX_FRAMES = 20_000
 
 
 class Scene:
@@ -99,6 +102,13 @@ class Scene:
         t = self.run.t
         step = self.options.speed / self.options.fps
         count = int(np.floor((t[-1] - t[0]) / step)) + 1
+        if count > MAX_FRAMES:
+            raise InvalidInput(
+                "too many animation frames (duration * fps / speed)",
+                field="--fps",
+                value=count,
+                expected=f"at most {MAX_FRAMES} (lower --fps or raise --speed)",
+            )
         times = t[0] + step * np.arange(count)
         idx = np.clip(np.searchsorted(t, times), 0, t.shape[0] - 1)
         prev = np.clip(idx - 1, 0, None)
