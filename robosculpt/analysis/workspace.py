@@ -211,7 +211,7 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
     pos = np.empty((n, 3))
     rot = np.empty((n, 3, 3))
     for i in range(n):
-        J[i] = cfj(m, d, q[i], fid, rf)
+        J[i] = np.reshape(cfj(m, d, q[i], fid, rf), (6, -1))  # a 1-joint Jacobian comes back as (6,)
         M = oMf[fid]
         pos[i] = M.translation
         rot[i] = M.rotation

@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..model.robot import Q_MID, Robot
+from ..model.robot import Robot
 from ..task.sampling import Task
+from .settings import require_augmented
 
 __all__ = ["InitialConfiguration", "initial_configuration"]
 
@@ -80,7 +81,8 @@ def initial_configuration(
         ConvergenceError: if no start converges (names the residual).
         JointLimitViolation: if the solution cannot be wrapped into the limits.
     """
-    guess = Q_MID.copy() if guess is None else robot.check_q(guess, field="initial_guess")
+    require_augmented(robot)
+    guess = robot.q_mid if guess is None else robot.check_q(guess, field="initial_guess")
     p_d, R_d, q7_d = task.p[0], task.R[0], float(task.q7[0])
     rng = np.random.default_rng(seed)
     guesses = [guess] + [rng.uniform(robot.limits.lower, robot.limits.upper) for _ in range(max(starts, 1) - 1)]

@@ -37,6 +37,7 @@ __all__ = [
     "FALLBACKS",
     "gains_from_task",
     "check_integrator",
+    "require_augmented",
 ]
 
 #: sigma_min(J_aug) below this stops the integrator (or switches to DLS). J_aug
@@ -169,10 +170,7 @@ class KernelParams:
         damping: float = DLS_DAMPING,
     ) -> KernelParams:
         """Validated parameters for ``robot`` (7 joints, the last prismatic: the augmented IK's robot)."""
-        if robot.nq != 7 or not robot.is_prismatic[-1]:
-            raise InvalidInput(
-                "the augmented-Jacobian IK needs 7 joints, the last one prismatic", field="urdf", value=robot.nq, expected="7"
-            )
+        require_augmented(robot)
         if fallback not in FALLBACKS:
             raise InvalidInput("unknown fallback", field="fallback", value=fallback, expected="None or 'dls'")
         return cls(
@@ -206,6 +204,18 @@ class KernelParams:
         """Indices of the joints of q beyond their limits by more than the tolerance."""
         tol = self.limit_tolerance
         return np.flatnonzero((q < self.lower - tol) | (q > self.upper + tol))
+
+
+def require_augmented(robot: Robot) -> None:
+    """Raise unless ``robot`` has the augmented IK's layout: 7 joints, the last one prismatic (section 5.1)."""
+    if robot.nq != 7 or not robot.is_prismatic[-1]:
+        kinds = "".join("P" if p else "R" for p in robot.is_prismatic)
+        raise InvalidInput(
+            "the augmented-Jacobian IK needs RoBoSculpt's layout: 7 joints, the last one prismatic",
+            field="urdf",
+            value=f"{robot.nq} joints ({kinds})",
+            expected="7 joints (RRRRRRP)",
+        )
 
 
 def check_integrator(integrator: str) -> str:

@@ -269,7 +269,8 @@ class Robot:
     def jacobian(self, q: Any) -> np.ndarray:
         """Geometric Jacobian (D.6) of the tool: 6xN, linear rows first, world axes."""
         q = self.check_q(q)
-        return self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
+        J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
+        return J if self.nq > 1 else np.reshape(J, (6, 1))  # Pinocchio returns a 1-joint Jacobian as (6,)
 
     def jacobian_augmented(self, q: Any) -> np.ndarray:
         """J_aug (5.32): the geometric Jacobian plus the row [0 ... 0 1] of the last joint."""
@@ -278,7 +279,7 @@ class Robot:
     def fk_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tool pose and Jacobian from one Pinocchio pass (no validation: hot paths)."""
         J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
-        return self.data.oMf[self.tool_id].homogeneous, J
+        return self.data.oMf[self.tool_id].homogeneous, J if self.nq > 1 else np.reshape(J, (6, 1))
 
     def wrap(self, q: Any) -> np.ndarray:
         """Wrap revolute angles by multiples of 2 pi into their limits where possible."""
