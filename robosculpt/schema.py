@@ -232,6 +232,8 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
     "placement": {LABELS: ("l",)},
     "trajectory": {T: ("n",), Q: ("n", "j"), P: ("n", 3), R: ("n", 3, 3)},
 }
+#: Arrays of text, not numbers.
+TEXT_ARRAYS = (LABELS,)
 #: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.
 MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
 
@@ -247,7 +249,9 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
     kind = kind_of(data)
     if kind is None:
         raise InvalidInput(
-            "not a robosculpt result file", field=source, expected="a file of robosculpt task, ik, manipulability or placement"
+            "nothing to plot or read: not a robosculpt result file",
+            field=source,
+            expected="a file of robosculpt task, ik, manipulability or placement",
         )
     kind.check(data, source)
     dims: dict[str, int] = {}
@@ -264,7 +268,7 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
                 raise InvalidInput(
                     "array has the wrong shape", field=f"{source}: {name}", value=arr.shape, expected=str(expected)
                 )
-        if arr.dtype.kind not in "biuf":
+        if name not in TEXT_ARRAYS and arr.dtype.kind not in "biuf":
             raise InvalidInput("array is not numeric", field=f"{source}: {name}", value=str(arr.dtype), expected="numbers")
     if "m" in dims and "n" in dims and dims["m"] < dims["n"]:
         raise InvalidInput("the run is longer than its task", field=f"{source}: {T}", value=dims["n"], expected=f"<= {dims['m']}")

@@ -22,7 +22,7 @@ __all__ = ["main", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAI
 
 #: The command groups, in the order ``robosculpt --help`` lists them.
 COMMAND_GROUPS: tuple[Callable[[Any], None], ...] = (
-    model.add_commands,  # model, dh2urdf, urdf edit
+    model.add_commands,  # model, dh2urdf, dh edit, urdf edit
     task.add_commands,  # task
     ik.add_commands,  # ik
     analysis.add_commands,  # manipulability, placement, collisions

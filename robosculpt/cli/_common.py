@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 from collections.abc import Callable, Iterator, Mapping
@@ -27,7 +28,11 @@ Progress = Callable[[int, int], None]
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage dump)."""
+    """argparse with one-line errors (no usage dump), reading ``-1e-3`` as a number, not an option."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")  # Python 3.13's: before it, only -0.001 was a number
 
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"robosculpt: error: {message} (see robosculpt --help)\n")

@@ -85,7 +85,9 @@ def initial_configuration(
     guess = robot.q_mid if guess is None else robot.check_q(guess, field="initial_guess")
     p_d, R_d, q7_d = task.p[0], task.R[0], float(task.q7[0])
     rng = np.random.default_rng(seed)
-    guesses = [guess] + [rng.uniform(robot.limits.lower, robot.limits.upper) for _ in range(max(starts, 1) - 1)]
+    lo = np.where(robot.is_prismatic, robot.limits.lower, np.maximum(robot.limits.lower, -np.pi))
+    hi = np.where(robot.is_prismatic, robot.limits.upper, np.minimum(robot.limits.upper, np.pi))
+    guesses = [guess] + [rng.uniform(lo, hi) for _ in range(max(starts, 1) - 1)]
     best = None
     best_residual = np.inf
     for g in guesses:

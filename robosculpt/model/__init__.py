@@ -6,7 +6,7 @@ J_aug and the manipulability measures (:func:`augment`, :func:`measures_batch`).
 Nothing here imports meshcat or matplotlib.
 """
 
-from .dh import CONVENTIONS, JOINT_TYPES, DHJoint, DHTable, Placement, dh_transform
+from .dh import CONTINUOUS_LIMIT, CONVENTIONS, JOINT_TYPES, DHJoint, DHTable, Placement, dh_transform
 from .measures import JACOBIANS, Measures, augment, measures_batch
 from .robot import Q_MID, JointLimits, Robot
 from .rotations import (
@@ -25,7 +25,9 @@ from .rotations import (
     skew,
 )
 from .urdf_edit import (
+    GeometryNotMovedWarning,
     edit_urdf,
+    is_generated,
     joint_origin,
     load_urdf,
     origin_xyz_rpy,
@@ -35,10 +37,11 @@ from .urdf_edit import (
     set_joint_origin,
     urdf_to_string,
 )
-from .urdf_gen import dh_to_urdf, write_urdf
+from .urdf_gen import GENERATED_MARK, dh_to_urdf, write_urdf
 
 __all__ = [
     "CONVENTIONS",
+    "CONTINUOUS_LIMIT",
     "JOINT_TYPES",
     "JACOBIANS",
     "Q_MID",
@@ -48,12 +51,15 @@ __all__ = [
     "dh_transform",
     "dh_to_urdf",
     "write_urdf",
+    "GENERATED_MARK",
     "Robot",
     "JointLimits",
     "Measures",
     "augment",
     "measures_batch",
     "edit_urdf",
+    "is_generated",
+    "GeometryNotMovedWarning",
     "load_urdf",
     "save_urdf",
     "urdf_to_string",

@@ -15,10 +15,34 @@ The design of the robot lives in a TOML file (``urdf/robosculpt_dh.toml``)::
     type = "revolute"         # or "prismatic"
     theta = 0.0               # rad, added to q for revolute joints
     d = 0.070                 # m, added to q for prismatic joints
-    a = 0.0
-    alpha = 1.5707963267948966
-    lower = -3.141592653589793
+    a = 0.0                   # m
+    alpha = 1.5707963267948966  # rad
+    lower = -3.141592653589793  # rad (revolute) or m (prismatic)
     upper = 3.141592653589793
+    flip = false              # optional: true moves the joint about -z (see below)
+    continuous = false        # optional, revolute only: true for a joint without limits
+
+Optional fields of a row:
+
+* ``flip = true``: the joint moves about -z_{i-1} (standard) or -z_i (modified), the
+  URDF axis ``0 0 -1``: q enters the row with the opposite sign, theta_i = theta - q
+  (revolute) or d_i = d - q (prismatic), in :meth:`DHJoint.transform`, :meth:`DHTable.fk`
+  and the URDF alike. For a motor mounted the other way round, without changing the frames.
+* ``continuous = true`` (revolute rows): the joint turns without end; ``lower`` and
+  ``upper`` must then be left out. Pinocchio models a URDF ``continuous`` joint by
+  (cos q, sin q) (nq = 2, nv = 1), which breaks q as a plain vector of angles (the IK
+  integrates q += q' dt, :class:`~robosculpt.model.Robot` requires nq == nv), so the URDF gets
+  ``type="revolute"`` with the limits -/+ :data:`CONTINUOUS_LIMIT` = 1000 rad (159 turns)
+  standing for none, and Pinocchio's ``lowerPositionLimit``/``upperPositionLimit`` are
+  exactly those. Large, so that no run reaches them (the IK stops at a joint limit);
+  finite, so that the limits' middle (0, a robot's q_mid) and range stay numbers (the
+  workspace sampler caps revolute ranges at +-pi; random IK starts, uniform over 318
+  turns, are uniform on the circle); not larger, so that angles keep a resolution of
+  1e-13 rad. q is not wrapped to [-pi, pi] (Robot.wrap leaves it as it is).
+
+Joint names must be unique and must not clash with the names the URDF generator writes
+(``world``, ``universe``, ``base_link``, ``base_fixed``, ``tool``, ``tool_fixed``, ``link<N>``,
+``frame<N>``, ``frame<N>_fixed``): Pinocchio puts joints and links into one list of frames.
 
 :func:`robosculpt.model.urdf_gen.dh_to_urdf` turns a table into a URDF (its layout is
 documented there); :meth:`DHTable.fk` is the plain DH product (3.4), a reference for tests.
@@ -27,6 +51,7 @@ documented there); :meth:`DHTable.fk` is the plain DH product (3.4), a reference
 from __future__ import annotations
 
 import os
+import re
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -45,10 +70,15 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES"]
+__all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES", "CONTINUOUS_LIMIT"]
 
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
+#: The URDF limits (rad, -/+) of a ``continuous = true`` joint, which stand for none (module docstring).
+CONTINUOUS_LIMIT = 1000.0
+#: Names :func:`~robosculpt.model.dh_to_urdf` gives to links and fixed joints (and Pinocchio's root).
+_RESERVED = re.compile(r"(world|universe|base_link|base_fixed|tool|tool_fixed|link\d+|frame\d+|frame\d+_fixed)")
+_RESERVED_TEXT = "not world, universe, base_link, base_fixed, tool, tool_fixed, link<N>, frame<N> or frame<N>_fixed"
 
 
 @dataclass(frozen=True)
@@ -71,7 +101,20 @@ class Placement:
 
 @dataclass(frozen=True)
 class DHJoint:
-    """One row of a DH table (Table 3.1). Angles in rad, lengths in m."""
+    """One row of a DH table (Table 3.1). Angles in rad, lengths in m.
+
+    Attributes:
+        name: The URDF joint name.
+        type: ``"revolute"`` (q_i = theta_i) or ``"prismatic"`` (q_i = d_i).
+        theta: Constant offset (rad) of theta_i.
+        d: Constant offset (m) of d_i.
+        a: a_i (m); Craig's a_{i-1} in the modified convention.
+        alpha: alpha_i (rad); Craig's alpha_{i-1} in the modified convention.
+        lower: Lower limit of q_i (rad or m); -CONTINUOUS_LIMIT for a continuous joint.
+        upper: Upper limit of q_i (rad or m); CONTINUOUS_LIMIT for a continuous joint.
+        flip: The joint moves about -z: q enters with the opposite sign.
+        continuous: A revolute joint without limits (see :func:`DHJoint.continuous_revolute`).
+    """
 
     name: str
     type: str
@@ -81,12 +124,25 @@ class DHJoint:
     alpha: float
     lower: float
     upper: float
+    flip: bool = False
+    continuous: bool = False
+
+    @classmethod
+    def continuous_revolute(cls, name: str, theta: float, d: float, a: float, alpha: float, *, flip: bool = False) -> DHJoint:
+        """A revolute row without limits (URDF limits -/+ CONTINUOUS_LIMIT rad)."""
+        return cls(name, "revolute", theta, d, a, alpha, -CONTINUOUS_LIMIT, CONTINUOUS_LIMIT, flip, True)
+
+    @property
+    def sign(self) -> float:
+        """+1, or -1 for a flipped joint: the joint moves about sign * z."""
+        return -1.0 if self.flip else 1.0
 
     def transform(self, q: float, convention: str = "standard") -> np.ndarray:
-        """The 4x4 transform T_i^{i-1} of this row at joint value ``q``."""
-        theta = self.theta + (q if self.type == "revolute" else 0.0)
-        d = self.d + (q if self.type == "prismatic" else 0.0)
-        return dh_transform(theta, d, self.a, self.alpha, convention)
+        """The 4x4 transform T_i^{i-1} (3.1) of this row at joint value ``q`` (rad or m)."""
+        s = -q if self.flip else q
+        if self.type == "revolute":
+            return dh_transform(self.theta + s, self.d, self.a, self.alpha, convention)
+        return dh_transform(self.theta, self.d + s, self.a, self.alpha, convention)
 
 
 def dh_transform(theta: float, d: float, a: float, alpha: float, convention: str = "standard") -> np.ndarray:
@@ -104,8 +160,20 @@ def dh_transform(theta: float, d: float, a: float, alpha: float, convention: str
     return T_rz @ T_rx if convention == "standard" else T_rx @ T_rz
 
 
-_JOINT_KEYS = {"name", "type", "theta", "d", "a", "alpha", "lower", "upper"}
+_JOINT_KEYS = {"name", "type", "theta", "d", "a", "alpha", "lower", "upper", "flip", "continuous"}
 _TOP_KEYS = {"convention", "base", "tool", "joint", "name"}
+
+
+def _row_dict(j: DHJoint) -> dict:
+    """The TOML ``[[joint]]`` row of ``j``: ``flip`` and ``continuous`` only when true, no limits when continuous."""
+    row: dict = {"name": j.name, "type": j.type, "theta": j.theta, "d": j.d, "a": j.a, "alpha": j.alpha}
+    if j.continuous:
+        row["continuous"] = True
+    else:
+        row["lower"], row["upper"] = j.lower, j.upper
+    if j.flip:
+        row["flip"] = True
+    return row
 
 
 def _placement(table: Any, where: str) -> Placement:
@@ -117,6 +185,76 @@ def _placement(table: Any, where: str) -> Placement:
     xyz = finite_vector(table.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", 3)
     rpy = finite_vector(table.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", 3)
     return Placement((float(xyz[0]), float(xyz[1]), float(xyz[2])), (float(rpy[0]), float(rpy[1]), float(rpy[2])))
+
+
+def _check_joint(i: int, j: DHJoint, seen: set[str]) -> None:
+    """Validate row ``i`` (``seen``: the names of the rows before it), naming the field."""
+    if not isinstance(j.name, str) or not j.name:
+        raise InvalidInput("needs a non-empty name", field=f"joint[{i}].name", value=j.name)
+    if _RESERVED.fullmatch(j.name):
+        raise InvalidInput(
+            "clashes with a link or joint name of the generated URDF",
+            field=f"joint[{i}].name",
+            value=j.name,
+            expected=_RESERVED_TEXT,
+        )
+    if j.name in seen:
+        raise InvalidInput("duplicate joint name", field=f"joint[{i}].name", value=j.name)
+    seen.add(j.name)
+    where = f"joint[{i}] ({j.name!r})"
+    if j.type not in JOINT_TYPES:
+        raise InvalidInput("unknown joint type", field=f"{where}.type", value=j.type, expected="'revolute' or 'prismatic'")
+    for key in ("theta", "d", "a", "alpha", "lower", "upper"):
+        finite_number(getattr(j, key), f"{where}.{key}")
+    for key in ("flip", "continuous"):
+        if not isinstance(getattr(j, key), bool):
+            raise InvalidInput("must be true or false", field=f"{where}.{key}", value=getattr(j, key))
+    if j.continuous:
+        if j.type != "revolute":
+            raise InvalidInput("only a revolute joint can be continuous", field=f"{where}.continuous", value=True)
+        if (j.lower, j.upper) != (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT):
+            raise InvalidInput(
+                "a continuous joint has no limits",
+                field=f"{where}.lower",
+                value=(j.lower, j.upper),
+                expected=f"lower and upper left out (they stand at -/+{CONTINUOUS_LIMIT:g} rad)",
+            )
+    elif not j.lower < j.upper:
+        raise InvalidInput(
+            "lower limit must be below upper limit", field=f"{where}.lower", value=(j.lower, j.upper), expected="lower < upper"
+        )
+
+
+def _row(i: int, row: Any) -> DHJoint:
+    """Row ``i`` of the TOML ``[[joint]]`` array as a :class:`DHJoint` (values checked, not names)."""
+    if not isinstance(row, dict):
+        raise InvalidInput("must be a table", field=f"joint[{i}]", value=row)
+    check_keys(row, _JOINT_KEYS, f"joint[{i}]")
+    name = row.get("name", f"joint{i + 1}")
+    where = f"joint[{i}] ({name!r})"
+    flags: dict[str, bool] = {}
+    for key in ("flip", "continuous"):
+        flag = row.get(key, False)
+        if not isinstance(flag, bool):
+            raise InvalidInput("must be true or false", field=f"{where}.{key}", value=flag)
+        flags[key] = flag
+    limits: tuple[str, ...] = ("lower", "upper")
+    if flags["continuous"]:
+        for key in limits:
+            if key in row:
+                raise InvalidInput(
+                    "a continuous joint has no limits", field=f"{where}.{key}", value=row[key], expected="no lower or upper"
+                )
+        limits = ()
+    for key in ("type", "d", "a", "alpha", *limits):
+        if key not in row:
+            raise InvalidInput("missing field", field=f"{where}.{key}")
+    values = {k: finite_number(row[k], f"{where}.{k}") for k in ("d", "a", "alpha", *limits)}
+    theta = finite_number(row.get("theta", 0.0), f"{where}.theta")
+    lower, upper = (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT) if flags["continuous"] else (values["lower"], values["upper"])
+    return DHJoint(
+        name, row["type"], theta, values["d"], values["a"], values["alpha"], lower, upper, flags["flip"], flags["continuous"]
+    )
 
 
 @dataclass(frozen=True)
@@ -146,25 +284,7 @@ class DHTable:
             raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
         seen: set[str] = set()
         for i, j in enumerate(self.joints):
-            where = f"joint[{i}] ({j.name!r})"
-            if not isinstance(j.name, str) or not j.name:
-                raise InvalidInput("needs a non-empty name", field=f"joint[{i}].name", value=j.name)
-            if j.name in seen:
-                raise InvalidInput("duplicate joint name", field=f"joint[{i}].name", value=j.name)
-            seen.add(j.name)
-            if j.type not in JOINT_TYPES:
-                raise InvalidInput(
-                    "unknown joint type", field=f"{where}.type", value=j.type, expected="'revolute' or 'prismatic'"
-                )
-            for key in ("theta", "d", "a", "alpha", "lower", "upper"):
-                finite_number(getattr(j, key), f"{where}.{key}")
-            if not j.lower < j.upper:
-                raise InvalidInput(
-                    "lower limit must be below upper limit",
-                    field=f"{where}.lower",
-                    value=(j.lower, j.upper),
-                    expected="lower < upper",
-                )
+            _check_joint(i, j, seen)
 
     # ---------------------------------------------------------------- I/O
     @classmethod
@@ -179,21 +299,8 @@ class DHTable:
             raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
         if not isinstance(rows, list):
             raise InvalidInput("must be an array of tables [[joint]]", field="joint", value=rows)
-        joints = []
-        for i, row in enumerate(rows):
-            if not isinstance(row, dict):
-                raise InvalidInput("must be a table", field=f"joint[{i}]", value=row)
-            check_keys(row, _JOINT_KEYS, f"joint[{i}]")
-            name = row.get("name", f"joint{i + 1}")
-            where = f"joint[{i}] ({name!r})"
-            for key in ("type", "d", "a", "alpha", "lower", "upper"):
-                if key not in row:
-                    raise InvalidInput("missing field", field=f"{where}.{key}")
-            values = {k: finite_number(row[k], f"{where}.{k}") for k in ("d", "a", "alpha", "lower", "upper")}
-            values["theta"] = finite_number(row.get("theta", 0.0), f"{where}.theta")
-            joints.append(DHJoint(name=name, type=row["type"], **values))
         return cls(
-            joints=tuple(joints),
+            joints=tuple(_row(i, row) for i, row in enumerate(rows)),
             convention=convention,
             base=_placement(data.get("base"), "base"),
             tool=_placement(data.get("tool"), "tool"),
@@ -220,19 +327,7 @@ class DHTable:
         doc: dict = {"name": self.name, "convention": self.convention}
         doc["base"] = {"xyz": list(self.base.xyz), "rpy": list(self.base.rpy)}
         doc["tool"] = {"xyz": list(self.tool.xyz), "rpy": list(self.tool.rpy)}
-        doc["joint"] = [
-            {
-                "name": j.name,
-                "type": j.type,
-                "theta": j.theta,
-                "d": j.d,
-                "a": j.a,
-                "alpha": j.alpha,
-                "lower": j.lower,
-                "upper": j.upper,
-            }
-            for j in self.joints
-        ]
+        doc["joint"] = [_row_dict(j) for j in self.joints]
         return doc
 
     def save(self, path: str | os.PathLike) -> None:
@@ -251,9 +346,28 @@ class DHTable:
         return tuple(j.name for j in self.joints)
 
     def with_joint(self, name: str, **changes: Any) -> DHTable:
-        """A copy with some fields of joint ``name`` replaced (for design sweeps)."""
+        """A copy with some fields of joint ``name`` replaced (for design sweeps), validated.
+
+        ``continuous=True`` sets the limits to -/+ CONTINUOUS_LIMIT; ``continuous=False`` of a
+        continuous joint needs ``lower`` and ``upper``.
+
+        Raises:
+            InvalidInput: no such joint, no such field, or a value the table rejects.
+        """
         if name not in self.joint_names:
-            raise InvalidInput("no such joint", field="joint", value=name, expected=", ".join(self.joint_names))
+            raise InvalidInput("no such joint", field="joint", value=name, expected="one of " + ", ".join(self.joint_names))
+        fields = set(DHJoint.__dataclass_fields__)
+        for key in changes:
+            if key not in fields:
+                raise InvalidInput("no such DH field", field=key, expected="one of " + ", ".join(DHJoint.__dataclass_fields__))
+        old = self.joints[self.joint_names.index(name)]
+        if changes.get("continuous") is True and not old.continuous:
+            changes.setdefault("lower", -CONTINUOUS_LIMIT)
+            changes.setdefault("upper", CONTINUOUS_LIMIT)
+        if changes.get("continuous") is False and old.continuous and not {"lower", "upper"} <= set(changes):
+            raise InvalidInput(
+                "a joint that is no longer continuous needs limits", field=f"{name}.lower", expected="lower and upper"
+            )
         joints = tuple(replace(j, **changes) if j.name == name else j for j in self.joints)
         return replace(self, joints=joints)
 

@@ -80,18 +80,48 @@ def rpy_to_matrix(rpy: ArrayLike) -> np.ndarray:
     return rot_z(y) @ rot_y(p) @ rot_x(r)
 
 
+#: Beyond |R[2, 0]| = sin|pitch| of this (|pitch| > 81.9 deg) :func:`matrix_to_rpy` leaves arcsin for atan2.
+_NEAR_LOCK = 0.99
+#: cos(pitch) below which a rotation is at the gimbal lock (float pi/2 has cos 6.1e-17): roll is 0 there.
+_AT_LOCK = 1e-16
+
+
 def matrix_to_rpy(rotation: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`rpy_to_matrix`, robust at the pitch singularity."""
+    """Inverse of :func:`rpy_to_matrix`: URDF (roll, pitch, yaw) in rad of R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Round trip ``rpy_to_matrix(matrix_to_rpy(R)) == R`` to ~5e-16 everywhere, the gimbal
+    lock (pitch = +-pi/2) included:
+
+    * ``|R[2, 0]| < 0.99`` (|pitch| < 81.9 deg): pitch = arcsin(-R20), roll and yaw by atan2
+      of their own columns; arcsin is exact here (the formula every URDF written so far used:
+      generated files keep their digits);
+    * nearer the lock, arcsin loses up to sqrt(2 eps) (2e-8 rad; the former gimbal-lock
+      switch at 1 - |R20| < 1e-12 lost up to 2.8e-6 rad), so pitch = atan2(-R20, hypot(R00, R10)),
+      yaw = atan2(R10, R00) and roll from Rz(-yaw) R = Ry(pitch) Rx(roll), whose entries (1, 1)
+      and (1, 2) are cos(roll) and -sin(roll) whatever the pitch: roll stays consistent with
+      yaw even when cos(pitch) is tiny and yaw is set by rounding;
+    * at the lock (cos(pitch) < 1e-16: pitch is float(+-pi/2)) only roll - yaw (or roll + yaw)
+      exists: roll = 0 and yaw carries the rotation about the vertical axis (error < 2 cos(pitch)).
+
+    Args:
+        rotation: A 3x3 rotation matrix.
+
+    Returns:
+        (roll, pitch, yaw) in rad, shape (3,).
+    """
     R = np.asarray(rotation, dtype=float)
-    sy = -R[2, 0]
-    sy = min(1.0, max(-1.0, sy))
-    pitch = np.arcsin(sy)
-    if abs(sy) < 1.0 - 1e-12:
+    if abs(R[2, 0]) < _NEAR_LOCK:
+        pitch = np.arcsin(-R[2, 0])
         roll = np.arctan2(R[2, 1], R[2, 2])
         yaw = np.arctan2(R[1, 0], R[0, 0])
-    else:  # gimbal lock: put everything in yaw
-        roll = 0.0
-        yaw = np.arctan2(-R[0, 1], R[1, 1])
+        return np.array([roll, pitch, yaw])
+    c = float(np.hypot(R[0, 0], R[1, 0]))
+    pitch = np.arctan2(-R[2, 0], c)
+    if c < _AT_LOCK:  # gimbal lock: put everything in yaw
+        return np.array([0.0, pitch, np.arctan2(-R[0, 1], R[1, 1])])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    roll = np.arctan2(sy * R[0, 2] - cy * R[1, 2], cy * R[1, 1] - sy * R[0, 1])
     return np.array([roll, pitch, yaw])
 
 
