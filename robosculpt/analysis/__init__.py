@@ -7,6 +7,7 @@
   (coal through Pinocchio).
 """
 
+from ..task.patient import PATIENT_KEYS, PatientModel
 from .collisions import (
     GROUPS,
     CollisionReport,
@@ -17,7 +18,6 @@ from .collisions import (
     distances_along,
 )
 from .grid import Grid, grid_measure
-from .patient import PATIENT_KEYS, PatientModel
 from .placement import (
     TEST2_OFFSET,
     CollisionCheck,

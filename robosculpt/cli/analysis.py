@@ -135,10 +135,11 @@ def cmd_placement(args: argparse.Namespace) -> int:
 def cmd_collisions(args: argparse.Namespace) -> int:
     """Distances along a saved run; exit 3 when a margin is violated."""
     from .. import schema
-    from ..analysis.collisions import CollisionScene, distances_along
-    from ..analysis.patient import PatientModel
+    from ..analysis.collisions import distances_along
     from ..io import load_npz
+    from ..model.collision import CollisionScene
     from ..task.cavity import Cone
+    from ..task.patient import PatientModel
     from ..view.text import collision_text
 
     data = load_npz(args.file, (schema.T, schema.Q))

@@ -6,6 +6,7 @@ J_aug and the manipulability measures (:func:`augment`, :func:`measures_batch`).
 Nothing here imports meshcat or matplotlib.
 """
 
+from .collision import DEFAULT_MARGIN, GROUPS, CollisionScene, Environment, Obstacle
 from .dh import CONTINUOUS_LIMIT, CONVENTIONS, JOINT_TYPES, DHJoint, DHTable, Placement, dh_transform
 from .measures import JACOBIANS, Measures, augment, measures_batch
 from .robot import Q_MID, JointLimits, Robot
@@ -40,6 +41,11 @@ from .urdf_edit import (
 from .urdf_gen import GENERATED_MARK, dh_to_urdf, write_urdf
 
 __all__ = [
+    "CollisionScene",
+    "Environment",
+    "Obstacle",
+    "GROUPS",
+    "DEFAULT_MARGIN",
     "CONVENTIONS",
     "CONTINUOUS_LIMIT",
     "JOINT_TYPES",

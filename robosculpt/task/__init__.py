@@ -10,6 +10,7 @@ from .cavity import Cone
 from .clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate
 from .orientation import Angles, OrientationLaw
 from .paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
+from .patient import BASE_PLANE_Z, PATIENT_KEYS, PatientModel
 from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
 from .spec import DEFAULT_STROKE, IK_KEYS, PATH_KINDS, TaskSpec, load_task, with_rate
 
@@ -39,4 +40,7 @@ __all__ = [
     "DEFAULT_STROKE",
     "IK_KEYS",
     "PATH_KINDS",
+    "PatientModel",
+    "PATIENT_KEYS",
+    "BASE_PLANE_Z",
 ]

@@ -11,11 +11,11 @@ import numpy as np
 
 from .. import schema
 from .._validate import finite_number, positive_int
-from ..analysis.patient import PatientModel
 from ..errors import InvalidInput
 from ..ik.failure import Failure
 from ..ik.result import IKResult
 from ..task.cavity import Cone
+from ..task.patient import PatientModel
 from .text import failure_text
 
 __all__ = ["RunView", "SceneOptions", "decimate"]

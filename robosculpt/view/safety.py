@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.collisions import CollisionScene
+from ..model.collision import CollisionScene
 from ..model.robot import Robot
 from .run_view import RunView
 

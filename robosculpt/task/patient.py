@@ -36,17 +36,16 @@ import numpy as np
 from .. import schema
 from .._validate import check_keys, finite_number, finite_vector
 from ..errors import InvalidInput
+from ..model.collision import DEFAULT_MARGIN, Obstacle
 from ..model.rotations import check_rotation
 
 if TYPE_CHECKING:
-    from ..task.cavity import Cone
+    from .cavity import Cone
 
 __all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN", "BASE_PLANE_Z"]
 
 #: World height (m) of the robot's base plane: the table top is never above it.
 BASE_PLANE_Z = 0.0
-#: Safety margin (m) below which a distance is a violation, unless ``[patient] margin`` says otherwise.
-DEFAULT_MARGIN = 0.005
 #: Keys of a task file's ``[patient]`` table.
 PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
 
@@ -89,6 +88,17 @@ class PatientModel:
             top = min(low - gap, BASE_PLANE_Z)
             table_c = np.array([centre[0], centre[1], top - 0.5 * table_s[2]])
         return cls(centre, cone.rotation, axes, margin, table_c, table_s)
+
+    def obstacles(self) -> list[Obstacle]:
+        """The head (group ``arm_head``) and the table (``arm_table``) as obstacles of a collision scene."""
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = self.rotation, self.centre
+        out = [Obstacle("head", "arm_head", pose, "ellipsoid", np.asarray(self.semi_axes, dtype=float))]
+        if self.table_centre is not None and self.table_size is not None:
+            box = np.eye(4)
+            box[:3, 3] = self.table_centre
+            out.append(Obstacle("table", "arm_table", box, "box", np.asarray(self.table_size, dtype=float)))
+        return out
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The patient model a run was checked against, as result-file arrays (:mod:`robosculpt.schema`)."""
