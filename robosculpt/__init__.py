@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import (
     CollisionError,
+    ConstraintError,
     ConvergenceError,
     DivergenceError,
     InfeasibleTask,
@@ -51,6 +52,7 @@ __all__ = [
     "ConvergenceError",
     "DivergenceError",
     "CollisionError",
+    "ConstraintError",
     "ViewerError",
     "__version__",
 ]

@@ -95,6 +95,10 @@ class DivergenceError(RobosculptError):
     """A trajectory produced a non-finite value or an error past its bound."""
 
 
+class ConstraintError(RobosculptError):
+    """The constrained IK cannot meet its constraints: no step exists, or the path cannot go on."""
+
+
 class CollisionError(RobosculptError):
     """A configuration violates a collision margin."""
 

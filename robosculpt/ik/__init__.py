@@ -9,11 +9,14 @@
 Imports neither :mod:`robosculpt.view` nor :mod:`robosculpt.cli`.
 """
 
+from .constrained import CLEARANCES, FORMULATIONS, ConstrainedSettings, parse_locks
+from .constrained_run import constrained_initial, solve_constrained
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .integrators import ON_FAILURE, SpecRun, run_spec, solve, solve_accurate, solve_thesis
 from .online import OnlineIK, StepResult, StepState
 from .result import IKResult
+from .rows import ROWS
 from .settings import (
     DLS_DAMPING,
     FALLBACKS,
@@ -30,6 +33,13 @@ from .settings import (
 )
 
 __all__ = [
+    "ConstrainedSettings",
+    "solve_constrained",
+    "constrained_initial",
+    "parse_locks",
+    "FORMULATIONS",
+    "CLEARANCES",
+    "ROWS",
     "Gains",
     "KernelParams",
     "Status",

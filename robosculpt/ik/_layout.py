@@ -44,6 +44,9 @@ STATUS_JOINT_LIMIT = 3
 STATUS_ERROR_BOUND = 4
 STATUS_DLS = 5
 STATUS_NONFINITE_NEXT = 6
+# the constrained formulation's own (no kernel returns them)
+STATUS_INFEASIBLE = 7
+STATUS_STUCK = 8
 
 #: Scratch floats a kernel call needs.
 WORK_SIZE = 128

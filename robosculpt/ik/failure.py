@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DivergenceError, JointLimitViolation, RobosculptError, SingularConfiguration
+from ..errors import ConstraintError, DivergenceError, JointLimitViolation, RobosculptError, SingularConfiguration
 from .settings import KernelParams, Status
 
 __all__ = ["Failure", "stopping_point", "describe", "failure_error"]
@@ -53,6 +53,8 @@ _ERROR_CLASS: dict[Status, type[RobosculptError]] = {
     Status.NONFINITE_NEXT: DivergenceError,
     Status.JOINT_LIMIT: JointLimitViolation,
     Status.ERROR_BOUND: DivergenceError,
+    Status.INFEASIBLE: ConstraintError,
+    Status.STUCK: ConstraintError,
 }
 
 

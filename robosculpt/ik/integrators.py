@@ -30,6 +30,8 @@ from ..task.sampling import Task
 from ..task.spec import TaskSpec
 from . import _kernels as K
 from . import _layout as L
+from .constrained import ConstrainedSettings, check_formulation
+from .constrained_run import constrained_initial, solve_constrained
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .online import warmup
@@ -296,18 +298,33 @@ def run_spec(
     starts: int = 1,
     fallback: str | None = None,
     progress: Progress | None = None,
+    formulation: str | None = None,
+    constrained: ConstrainedSettings | None = None,
 ) -> SpecRun:
     """A task file end to end: sample, initial configuration (section 5.3), then :func:`solve`.
 
-    Settings left as None come from the task's ``[ik]`` table (``integrator``,
-    the three gains, ``initial_guess``), else the defaults (thesis integrator, K = 1,
-    q_mid). A run that stops early is returned (``result.failure``), not raised.
+    Settings left as None come from the task's ``[ik]`` table (``formulation``, ``integrator``,
+    the three gains, ``initial_guess``, the constrained keys), else the defaults (the augmented
+    formulation with the thesis integrator, K = 1, q_mid). ``formulation="constrained"`` runs
+    :func:`~robosculpt.ik.solve_constrained` with ``constrained`` (default: from ``[ik]``).
+    A run that stops early is returned (``result.failure``), not raised.
     """
-    integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
     spec = spec.for_robot(robot)
     gains = gains if gains is not None else gains_from_task(spec)
-    task = spec.sample()
     guess = guess if guess is not None else spec.ik.get("initial_guess")
+    if formulation == "constrained":
+        if integrator not in (None, "thesis"):
+            raise InvalidInput(
+                "the constrained formulation steps q += qdot dt itself", field="integrator", value=integrator, expected="none"
+            )
+        settings = constrained or ConstrainedSettings.from_table(spec.ik)
+        task = spec.sample()
+        q0 = constrained_initial(robot, task, settings, gains, guess)
+        result = solve_constrained(robot, task, q0, gains, settings, on_failure="return", progress=progress)
+        return SpecRun(InitialConfiguration(q0, 0.0, 0, float(result.sigma[0, -1]), 1), result)
+    integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    task = spec.sample()
     init = initial_configuration(robot, task, guess, starts=starts)
     result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)
     return SpecRun(init, result)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -39,6 +39,8 @@ class IKResult:
         total_time: wall time of the loop (s).
         task: the task that was tracked.
         robot: the robot it was tracked with (URDF, sha256, tool frame, version).
+        extras: arrays of the constrained formulation (``alpha``, ``path_time``, ``err_axis``,
+            ``active``, ``min_distance_*``), written to the run file as they are.
     """
 
     t: np.ndarray
@@ -62,6 +64,7 @@ class IKResult:
     total_time: float
     task: Task
     robot: RobotRecord | None = None
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -77,7 +80,8 @@ class IKResult:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Named arrays of the ``robosculpt ik`` output file (the ``run`` kind of :mod:`robosculpt.schema`)."""
-        out: dict[str, np.ndarray] = {
+        out: dict[str, np.ndarray] = dict(self.extras)
+        out |= {
             schema.T: self.t,
             schema.Q: self.q,
             schema.QDOT: self.qdot,
@@ -153,6 +157,10 @@ def build_result(
     step_times: np.ndarray,
     total: float,
     robot: RobotRecord | None = None,
+    *,
+    t: np.ndarray | None = None,
+    jacobian: str = "augmented",
+    extras: dict[str, np.ndarray] | None = None,
 ) -> IKResult:
     """An :class:`IKResult` of the first ``kept`` rows of an integrator's buffers.
 
@@ -166,12 +174,15 @@ def build_result(
         step_times: Per-step wall times (s), or one averaged value.
         total: Wall time of the loop (s).
         robot: The robot's record (provenance).
+        t: The times of the kept rows (default: the task's first ``kept`` times).
+        jacobian: Which Jacobian sigma, mu1 and the condition number are of.
+        extras: Further arrays, one row per kept sample.
     """
     Q, QD, E, Jall, dls = buffers
     n = kept
-    t = task.t[:n]
+    t = task.t[:n] if t is None else t[:n]
     q, qdot, err = Q[:n].copy(), QD[:n].copy(), E[:n]
-    m = measures_batch(Jall[:n], "augmented")
+    m = measures_batch(Jall[:n], jacobian)
     return IKResult(
         t=t,
         q=q,
@@ -194,4 +205,5 @@ def build_result(
         total_time=total,
         task=task,
         robot=robot,
+        extras={k: v[:n] for k, v in (extras or {}).items()},
     )

@@ -67,6 +67,8 @@ class Status(IntEnum):
     ERROR_BOUND = L.STATUS_ERROR_BOUND
     DLS = L.STATUS_DLS
     NONFINITE_NEXT = L.STATUS_NONFINITE_NEXT
+    INFEASIBLE = L.STATUS_INFEASIBLE
+    STUCK = L.STATUS_STUCK
 
     @property
     def failed(self) -> bool:
@@ -92,6 +94,8 @@ _KINDS = {
     Status.NONFINITE_NEXT: "nonfinite",
     Status.JOINT_LIMIT: "joint_limit",
     Status.ERROR_BOUND: "error_bound",
+    Status.INFEASIBLE: "infeasible",
+    Status.STUCK: "stuck",
 }
 
 

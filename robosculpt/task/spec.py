@@ -72,7 +72,24 @@ _PATH_PARAMETERS = {
 }
 _ORI_KEYS = {"approach", "inclination", "nominal_inclination", "self_rotation"}
 #: Keys of the ``[ik]`` table (validated by :mod:`robosculpt.ik`).
-IK_KEYS = {"gain_position", "gain_orientation", "gain_prismatic", "integrator", "initial_guess"}
+IK_KEYS = {
+    "gain_position",
+    "gain_orientation",
+    "gain_prismatic",
+    "integrator",
+    "initial_guess",
+    # the constrained formulation (robosculpt.ik.constrained)
+    "formulation",
+    "rows",
+    "clearance",
+    "collisions",
+    "influence",
+    "damper_gain",
+    "recovery_speed",
+    "limit_margin",
+    "max_speed",
+    "lock",
+}
 _TOP_KEYS = {"name", "cone", "path", "orientation", "ik", "patient"}
 
 

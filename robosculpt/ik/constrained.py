@@ -1,0 +1,138 @@
+"""The constrained formulation: each step a small dense QP in the joint rates (beside the thesis's (5.39)).
+
+Variables x = (qdot, alpha), alpha in [0, 1] the path-speed scaling (as Drake's differential IK).
+Objective, with the task rows A qdot = alpha ff + fb of :mod:`robosculpt.ik.rows` (the closed-loop
+law (5.35)-(5.38) of the chosen rows)::
+
+    |A qdot - alpha ff - fb|^2                          track the path (weight 1)
+    + w_q (qdot_7 - alpha q7dot_d - K_q e_q)^2          only with clearance = "equality" (4.20)
+    + w_post |qdot - k_post (q_ref - q)|^2              posture: resolves the redundancy
+    + w_alpha (alpha - 1)^2                             full speed unless a constraint forbids it
+
+subject to the limits and constraints of :mod:`robosculpt.ik.constraints` (joint velocity and
+position limits, locked joints, the clearance sphere as an inequality, collision dampers). The
+weights make slowing down cheaper than leaving the path. The step integrates
+q_{k+1} = q_k + qdot dt and the path time tau_{k+1} = tau_k + alpha dt; the run ends when tau
+reaches the task's end. It stops as "stuck" when alpha stays below 1 % for ``stuck_after`` s,
+and as "infeasible" when the QP has no solution (with the active constraints and the partial result).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .._validate import finite_number
+from ..errors import InvalidInput
+from ..model.robot import Robot
+from .rows import check_rows
+
+__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "parse_locks", "check_formulation"]
+
+FORMULATIONS = ("augmented", "constrained")
+CLEARANCES = ("equality", "inequality", "off")
+
+
+@dataclass(frozen=True)
+class ConstrainedSettings:
+    """The constrained step's settings (units: m, rad, s).
+
+    Attributes:
+        rows: ``full`` | ``axis`` | ``position`` (:mod:`robosculpt.ik.rows`).
+        clearance: ``equality`` (the thesis's q7 set-point row), ``inequality`` (frame 6 outside s_cl) or ``off``.
+        collisions: add the collision dampers (arm-head, arm-table, self).
+        influence: distance (m) below which a pair gets a damper.
+        damper_gain: gamma dt of every damper (0 < gain <= 1): the share of the distance to the bound
+            a step may close.
+        recovery_speed: largest separation speed (m/s) asked of a pair inside the margin.
+        limit_margin: joint-limit margin (rad or m) and limit_gain its damper gain.
+        max_speed: joint speed bound (rad/s, m/s for prismatic joints) besides the URDF's.
+        posture_weight, posture_gain: w_post and k_post (1/s) of the posture term.
+        speed_weight: w_alpha.
+        prismatic_weight: w_q of the equality clearance row.
+        stuck_after: s with alpha < 1 % before the run stops as stuck.
+        locked: joint name -> value (None: held at q0), removed from the motion (thesis 7.2).
+    """
+
+    rows: str = "full"
+    clearance: str = "equality"
+    collisions: bool = True
+    influence: float = 0.03
+    damper_gain: float = 0.02
+    recovery_speed: float = 0.02
+    limit_margin: float = 0.01
+    limit_gain: float = 0.5
+    max_speed: float = 2.0
+    max_prismatic_speed: float = 0.2
+    posture_weight: float = 1e-6
+    posture_gain: float = 1.0
+    speed_weight: float = 1e-6
+    prismatic_weight: float = 1.0
+    stuck_after: float = 0.5
+    locked: dict[str, float | None] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_rows(self.rows)
+        if self.clearance not in CLEARANCES:
+            raise InvalidInput("unknown clearance row", field="clearance", value=self.clearance, expected=" | ".join(CLEARANCES))
+        for name in ("influence", "recovery_speed", "max_speed", "max_prismatic_speed", "posture_weight", "speed_weight"):
+            finite_number(getattr(self, name), name, positive=True)
+        for name in ("limit_margin", "posture_gain", "prismatic_weight", "stuck_after"):
+            finite_number(getattr(self, name), name, nonneg=True)
+        for name in ("damper_gain", "limit_gain"):
+            g = finite_number(getattr(self, name), name, positive=True)
+            if g > 1.0:
+                raise InvalidInput("a damper gain is a share of the distance per step", field=name, value=g, expected="in (0, 1]")
+
+    @classmethod
+    def from_table(cls, ik: dict[str, Any], **overrides: Any) -> ConstrainedSettings:
+        """From a task file's ``[ik]`` keys (``rows``, ``clearance``, ``collisions``, ``lock``, ...) and
+        overrides (None: unset; ``lock`` as a list of ``NAME`` or ``NAME=VALUE``)."""
+        keys = {f for f in cls.__dataclass_fields__ if f != "locked"}
+        values: dict[str, Any] = {k: ik[k] for k in keys if k in ik}
+        values.update({k: v for k, v in overrides.items() if v is not None and k in keys})
+        lock = overrides.get("lock") if overrides.get("lock") is not None else ik.get("lock", [])
+        return cls(**values, locked=parse_locks(lock))
+
+    def with_locks(self, locked: dict[str, float | None]) -> ConstrainedSettings:
+        return replace(self, locked=dict(locked))
+
+    def speed_bounds(self, robot: Robot) -> np.ndarray:
+        """The joint speed bound of each joint (rad/s or m/s)."""
+        return np.where(robot.is_prismatic, self.max_prismatic_speed, self.max_speed)
+
+    def locked_mask(self, robot: Robot) -> np.ndarray:
+        """Which joints are locked; unknown names are refused."""
+        mask = np.zeros(robot.nq, dtype=bool)
+        for name in self.locked:
+            if name not in robot.joint_names:
+                raise InvalidInput("no such joint to lock", field="--lock", value=name, expected=", ".join(robot.joint_names))
+            mask[robot.joint_names.index(name)] = True
+        return mask
+
+
+def parse_locks(items: Any) -> dict[str, float | None]:
+    """``["joint1", "joint2=0.6"]`` -> {joint1: None (held at q0), joint2: 0.6} (rad or m)."""
+    if isinstance(items, str) or not isinstance(items, (list, tuple)):
+        raise InvalidInput("must be a list of joint names (NAME or NAME=VALUE)", field="lock", value=items)
+    out: dict[str, float | None] = {}
+    for item in items:
+        if not isinstance(item, str) or not item:
+            raise InvalidInput("must be NAME or NAME=VALUE", field="lock", value=item)
+        name, _, value = item.partition("=")
+        try:
+            out[name] = float(value) if value else None
+        except ValueError:
+            raise InvalidInput("the value of a locked joint must be a number", field="lock", value=item) from None
+        if out[name] is not None:
+            finite_number(out[name], f"lock {name}")
+    return out
+
+
+def check_formulation(formulation: str) -> str:
+    """Return ``formulation`` if it is one of :data:`FORMULATIONS`, else raise."""
+    if formulation not in FORMULATIONS:
+        raise InvalidInput("unknown formulation", field="formulation", value=formulation, expected=" | ".join(FORMULATIONS))
+    return formulation

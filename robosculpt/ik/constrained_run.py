@@ -1,0 +1,183 @@
+"""The constrained formulation over a task: the initial configuration, the loop, the result.
+
+The loop of :mod:`robosculpt.ik.constrained`: each step the QP of
+:class:`~robosculpt.ik.qp_step.ConstrainedStep` at the desired sample of the path time tau (the
+sampled task where tau is a sample, :meth:`TaskSpec.evaluate` between samples when the path was
+slowed), then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
+``err_axis``, ``active`` (bits of :data:`~robosculpt.ik.constraints.ACTIVE_BITS`) and
+``min_distance_arm_head|arm_table|self`` (lower bounds of the group minima, exact below the
+influence distance) to the arrays of ``robosculpt ik``.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from .. import schema
+from ..model.collision import GROUPS
+from ..model.provenance import RobotRecord
+from ..model.robot import Robot
+from ..task.patient import PatientModel
+from ..task.sampling import Task
+from .constrained import ConstrainedSettings
+from .failure import Failure, failure_error
+from .initial import initial_configuration
+from .qp_step import ConstrainedStep, Desired
+from .result import IKResult, build_result
+from .settings import Gains, Status
+
+__all__ = ["solve_constrained", "constrained_initial"]
+
+#: How far (m) beyond the safety margin the initial configuration is pushed, where the freedom allows.
+INITIAL_CLEARANCE = 5e-4
+#: Most steps a run may take, in task samples (a slowed path takes more steps than samples).
+MAX_STEP_FACTOR = 20
+
+
+def _desired(task: Task, tau: float) -> Desired:
+    """The desired sample at path time tau: the task's sample where tau is one, else interpolated.
+
+    Between samples k and k+1 (fraction f): positions, rates and q7 linearly, the rotation as
+    R_k exp(f log(R_k^T R_k+1)) (the same rotation rate over the interval as (5.26) assumes).
+    """
+    x = tau * task.spec.rate
+    i = int(np.floor(x + 1e-9))
+    f = x - i
+    if i >= task.n - 1 or f < 1e-9:
+        i = min(i, task.n - 1)
+        return Desired(task.p[i], task.R[i], task.v[i], task.w[i], float(task.q7[i]), float(task.q7dot[i]))
+    import pinocchio as pin
+
+    R = task.R[i] @ pin.exp3(f * pin.log3(task.R[i].T @ task.R[i + 1]))
+
+    def lerp(a: np.ndarray) -> Any:
+        return (1.0 - f) * a[i] + f * a[i + 1]
+
+    return Desired(lerp(task.p), R, lerp(task.v), lerp(task.w), float(lerp(task.q7)), float(lerp(task.q7dot)))
+
+
+def _patient(task: Task, settings: ConstrainedSettings) -> PatientModel | None:
+    return PatientModel.for_cone(task.cone, task.spec.patient) if settings.collisions else None
+
+
+def constrained_initial(
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None, iterations: int = 4000
+) -> np.ndarray:
+    """A start on the task's first pose, inside the limits and clear of the patient where the freedom allows.
+
+    RoBoSculpt's layout starts from :func:`initial_configuration` (section 5.3); other robots from the
+    QP itself (alpha = 0, feedback only) from q_mid. Then the same step, at the task's rate with the
+    feed-forward off, holds the pose while the dampers push the arm out of the margin.
+    """
+    q = robot.check_q(guess, field="initial_guess") if guess is not None else robot.q_mid
+    for name, value in settings.locked.items():
+        if value is not None:
+            q[robot.joint_names.index(name)] = value
+    if robot.is_robosculpt and not settings.locked:
+        q = initial_configuration(robot, task, guess).q
+    d = _desired(task, 0.0)
+    if not robot.is_robosculpt or settings.locked:
+        reach = ConstrainedStep(robot, None, None, Gains.uniform(0.5), replace(settings, collisions=False), q)
+        for _ in range(300):
+            out = reach.step(q, 1.0, 0.0, d, feed_forward=False)
+            q = q + out.qdot
+            if np.linalg.norm(out.rows.err_pos) + np.linalg.norm(out.rows.err_ori) < 1e-12:
+                break
+    step = ConstrainedStep(robot, task.cone, _patient(task, settings), gains, settings, q)
+    dt = task.dt
+    target = None
+    if step.collisions is not None:  # push to a little beyond the margin, so that the run starts clear of it
+        target = step.collisions.scene.margin + INITIAL_CLEARANCE
+        step.collisions.scene.margin = target + INITIAL_CLEARANCE
+    for k in range(iterations):
+        out = step.step(q, dt, k * dt, d, feed_forward=False)
+        clear = step.collisions is None or min(step.collisions.group_minimum(k * dt).values()) >= (target or 0.0)
+        if (clear and (step.sphere is None or step.sphere.distance >= 0)) or not out.ok:
+            break
+        q = q + out.qdot * dt
+    return q
+
+
+def solve_constrained(
+    robot: Robot,
+    task: Task,
+    q0: Any = None,
+    gains: Gains | None = None,
+    settings: ConstrainedSettings | None = None,
+    *,
+    on_failure: str = "raise",
+    progress: Callable[[int, int], None] | None = None,
+) -> IKResult:
+    """Track ``task`` with the constrained formulation; see the module docstring."""
+    settings = settings or ConstrainedSettings()
+    gains = gains or Gains()
+    q = constrained_initial(robot, task, settings, gains) if q0 is None else robot.check_q(q0, within_limits=True, field="q0")
+    step = ConstrainedStep(robot, task.cone, _patient(task, settings), gains, settings, q)
+    dt, n, end = task.dt, task.n, float(task.t[-1])
+    cap = MAX_STEP_FACTOR * n
+    N = robot.nq
+    Q, QD, E, Jall = np.zeros((cap, N)), np.zeros((cap, N)), np.zeros((cap, 7)), np.zeros((cap, 6, N))
+    extras = {
+        "alpha": np.zeros(cap),
+        "path_time": np.zeros(cap),
+        "err_axis": np.zeros(cap),
+        "active": np.zeros(cap, dtype=np.int64),
+        **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
+    }
+    tau, slow_since, failure, kept = 0.0, None, None, cap
+    start = wallclock.perf_counter()
+    for k in range(cap):
+        t_k = k * dt
+        out = step.step(q, dt, t_k, _desired(task, tau))
+        Q[k], QD[k], Jall[k] = q, out.qdot, out.J
+        E[k, :3], E[k, 3:6], E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
+        extras["alpha"][k], extras["path_time"][k], extras["err_axis"][k], extras["active"][k] = (
+            out.alpha,
+            tau,
+            out.rows.err_axis,
+            out.active,
+        )
+        if step.collisions is not None:
+            for g, v in step.collisions.group_minimum(t_k).items():
+                extras[schema.min_distance(g)][k] = v
+        if not out.ok:
+            kept = k + 1
+            msg = f"no step meets the constraints (QP exit {out.exitflag}); active: {', '.join(out.active_names) or 'none'}"
+            failure = Failure("infeasible", k, t_k, msg, Status.INFEASIBLE)
+            break
+        slow_since = (slow_since if slow_since is not None else t_k) if out.alpha < 0.01 else None
+        if slow_since is not None and t_k - slow_since >= settings.stuck_after:
+            kept = k + 1
+            msg = (
+                f"stuck: the path's speed stayed below 1 % for {settings.stuck_after:g} s at path time {tau:.6g} s; "
+                f"active: {', '.join(out.active_names) or 'none'}"
+            )
+            failure = Failure("stuck", k, t_k, msg, Status.STUCK)
+            break
+        if tau >= end - 1e-12:
+            kept = k + 1
+            break
+        q = q + out.qdot * dt
+        on_grid = abs(tau - k * dt) < 1e-12  # no slowing so far: tau stays exactly on the task's samples
+        tau = (k + 1) * dt if (out.alpha == 1.0 and on_grid) else min(tau + out.alpha * dt, end)
+        if progress is not None and k % 1000 == 0:
+            progress(min(int(tau * task.spec.rate), n), n)
+    else:
+        failure = Failure(
+            "stuck", cap - 1, (cap - 1) * dt, f"the path did not end within {MAX_STEP_FACTOR} x its samples", Status.STUCK
+        )
+    total = wallclock.perf_counter() - start
+    t = np.arange(kept) * dt
+    jacobian = "augmented" if robot.is_robosculpt else "geometric"
+    result = build_result(
+        task, "constrained", gains, (Q, QD, E, Jall, np.zeros(cap, dtype=bool)), kept, failure,
+        np.array([total / max(kept, 1)]), total, RobotRecord.of(robot), t=t, jacobian=jacobian, extras=extras,
+    )  # fmt: skip
+    if failure is not None and on_failure == "raise":
+        raise failure_error(failure, result=result)
+    return result

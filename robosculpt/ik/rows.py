@@ -1,0 +1,79 @@
+"""The task rows of the constrained step: what the tool must do, as A qdot = alpha ff + fb.
+
+With the tool pose (p, R_e), the desired (p_d, R_d, pdot_d, omega_d) and the gains of (5.36):
+
+* ``full`` (the thesis's pose): linear rows J_v qdot = alpha pdot_d + K_p e_p (5.35) and angular
+  rows J_w qdot = alpha L^-1 L^T omega_d + L^-1 K_o e_o, with e_o of (A.27) and L of (5.21)
+  (the angular part of (5.38));
+* ``axis`` (the burr spins, section 4.1.3: its self-rotation is free): the linear rows, and the two
+  components of the angular rate across the tool axis, [x_e y_e]^T J_w qdot = [x_e y_e]^T
+  (alpha omega_d + K_o e_z) with the axis misalignment e_z = z_e x z_d (|e_z| = sin of the angle);
+* ``position``: the linear rows only.
+
+alpha in [0, 1] scales the feed-forward (the path's speed); the feedback is not scaled.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidInput
+
+__all__ = ["ROWS", "TaskRows", "task_rows", "check_rows"]
+
+ROWS = ("full", "axis", "position")
+
+
+class TaskRows(NamedTuple):
+    """A (m x N), the feed-forward ff (m) scaled by alpha, the feedback fb (m), and the errors."""
+
+    A: np.ndarray
+    ff: np.ndarray
+    fb: np.ndarray
+    err_pos: np.ndarray
+    err_ori: np.ndarray
+    err_axis: float
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (numpy's cross costs some 40 us of dispatch; this, 1 us)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def check_rows(rows: str) -> str:
+    """Return ``rows`` if it is one of :data:`ROWS`, else raise."""
+    if rows not in ROWS:
+        raise InvalidInput("unknown task rows", field="rows", value=rows, expected=" | ".join(ROWS))
+    return rows
+
+
+def task_rows(
+    rows: str,
+    J: np.ndarray,
+    R_e: np.ndarray,
+    p_e: np.ndarray,
+    p_d: np.ndarray,
+    R_d: np.ndarray,
+    v_d: np.ndarray,
+    w_d: np.ndarray,
+    kp: np.ndarray,
+    ko: np.ndarray,
+) -> TaskRows:
+    """The rows of the module docstring at one configuration (J: 6xN, linear rows first, world axes)."""
+    e_p = p_d - p_e
+    e_o = 0.5 * (_cross(R_e[:, 0], R_d[:, 0]) + _cross(R_e[:, 1], R_d[:, 1]) + _cross(R_e[:, 2], R_d[:, 2]))
+    z_e, z_d = R_e[:, 2], R_d[:, 2]
+    e_z = _cross(z_e, z_d)
+    err_axis = float(np.arctan2(np.linalg.norm(e_z), float(z_e @ z_d)))
+    if rows == "position":
+        return TaskRows(J[:3], v_d, kp * e_p, e_p, e_o, err_axis)
+    if rows == "axis":
+        P = R_e[:, :2].T
+        A = np.vstack([J[:3], P @ J[3:]])
+        return TaskRows(A, np.concatenate([v_d, P @ w_d]), np.concatenate([kp * e_p, P @ (ko * e_z)]), e_p, e_o, err_axis)
+    L = 0.5 * (np.trace(R_d.T @ R_e) * np.eye(3) - R_e @ R_d.T)
+    ff_w = np.linalg.solve(L, L.T @ w_d)
+    fb_w = np.linalg.solve(L, ko * e_o)
+    return TaskRows(J, np.concatenate([v_d, ff_w]), np.concatenate([kp * e_p, fb_w]), e_p, e_o, err_axis)
