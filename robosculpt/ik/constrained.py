@@ -11,7 +11,9 @@ law (5.35)-(5.38) of the chosen rows)::
 
 subject to the limits and constraints of :mod:`robosculpt.ik.constraints` (joint velocity and
 position limits, locked joints, the clearance sphere as an inequality, collision dampers). The
-weights make slowing down cheaper than leaving the path. The step integrates
+weights make slowing down cheaper than leaving the path (w_alpha = 1e-6 against the task rows'
+weight 1, whose feed-forward is some 1e-2 m/s), and the posture term weaker still (w_post = 1e-10),
+so that it never slows the path. The step integrates
 q_{k+1} = q_k + qdot dt and the path time tau_{k+1} = tau_k + alpha dt; the run ends when tau
 reaches the task's end. It stops as "stuck" when alpha stays below 1 % for ``stuck_after`` s,
 and as "infeasible" when the QP has no solution (with the active constraints and the partial result).
@@ -66,7 +68,7 @@ class ConstrainedSettings:
     limit_gain: float = 0.5
     max_speed: float = 2.0
     max_prismatic_speed: float = 0.2
-    posture_weight: float = 1e-6
+    posture_weight: float = 1e-10
     posture_gain: float = 1.0
     speed_weight: float = 1e-6
     prismatic_weight: float = 1.0

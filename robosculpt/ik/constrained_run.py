@@ -84,6 +84,7 @@ def constrained_initial(
     if not robot.is_robosculpt or settings.locked:
         reach = ConstrainedStep(robot, None, None, Gains.uniform(0.5), replace(settings, collisions=False), q)
         for _ in range(300):
+            reach.q_ref = q  # the posture term only damps here: it must not pull back from the pose
             out = reach.step(q, 1.0, 0.0, d, feed_forward=False)
             q = q + out.qdot
             if np.linalg.norm(out.rows.err_pos) + np.linalg.norm(out.rows.err_ori) < 1e-12:

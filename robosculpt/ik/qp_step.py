@@ -16,7 +16,10 @@ from .qp import solve_qp
 from .rows import TaskRows, task_rows
 from .settings import Gains
 
-__all__ = ["ConstrainedStep", "StepOutcome", "Desired"]
+__all__ = ["ConstrainedStep", "StepOutcome", "Desired", "FULL_SPEED"]
+
+#: A scaling within this of 1 is the posture term's pull, not a constraint's: the step runs at full speed.
+FULL_SPEED = 1e-3
 
 
 class Desired(NamedTuple):
@@ -115,8 +118,12 @@ class ConstrainedStep:
         h = np.concatenate([b[1] for b in blocks] + [np.zeros(0)])
         alpha_hi = 1.0 if feed_forward else 0.0
         sol = solve_qp(H, f, np.r_[lo, 0.0], np.r_[hi, alpha_hi], G, h)
-        qdot, alpha = sol.x[:n], float(sol.x[n])
-        if alpha > 1.0 - 1e-9 and feed_forward:
+        if feed_forward and sol.ok and sol.x[n] > 1.0 - FULL_SPEED:  # not slowed by a constraint: full speed
+            full = solve_qp(H, f, np.r_[lo, 1.0], np.r_[hi, 1.0], G, h)
+            sol = full if full.ok else sol
+        qdot, alpha = sol.x[:n].copy(), float(sol.x[n])
+        qdot[self.limits.locked] = 0.0  # exactly: the QP's tolerance would let a locked joint creep
+        if alpha > 1.0 - 1e-12 and feed_forward:
             alpha = 1.0
         active, active_names = self._active(sol.multipliers, lo, hi, qdot, names, n)
         return StepOutcome(qdot, alpha, sol.ok, sol.exitflag, rows, float(e_q), active, active_names, J)

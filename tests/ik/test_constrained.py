@@ -1,0 +1,149 @@
+"""The constrained formulation: the QP against brute force, the presets kept off the head, limits, locks, any robot."""
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from robosculpt import ik, schema
+from robosculpt._resources import default_urdf_path
+from robosculpt.ik.qp import solve_qp
+from robosculpt.model import CollisionScene, Robot, edit_urdf, rot_x
+from robosculpt.task import PatientModel, TaskSpec
+
+GAINS = ik.Gains.uniform(20.0)
+SAFE = ik.ConstrainedSettings(rows="axis", clearance="inequality")
+
+
+# ---------------------------------------------------------------- the QP
+def brute_force_qp(H, f, lo, hi, G, h):
+    """The exact minimiser by enumerating active sets (tiny problems only): the oracle."""
+    n = H.shape[0]
+    rows = [(np.eye(n)[i], hi[i]) for i in range(n)] + [(-np.eye(n)[i], -lo[i]) for i in range(n)]
+    rows += list(zip(G, h, strict=True))
+    best, best_x = np.inf, None
+    for k in range(n + 1):
+        for active in itertools.combinations(range(len(rows)), k):
+            A = np.array([rows[i][0] for i in active]).reshape(-1, n)
+            b = np.array([rows[i][1] for i in active])
+            K = np.block([[H, A.T], [A, np.zeros((k, k))]])
+            try:
+                sol = np.linalg.solve(K, np.r_[-f, b])
+            except np.linalg.LinAlgError:
+                continue
+            x = sol[:n]
+            if all(r @ x <= c + 1e-10 for r, c in rows):
+                val = 0.5 * x @ H @ x + f @ x
+                if val < best - 1e-14:
+                    best, best_x = val, x
+    return best_x
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_qp_step_against_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    n, m = 3, 3
+    A = rng.normal(size=(4, n))
+    H = A.T @ A + 1e-3 * np.eye(n)
+    f = rng.normal(size=n)
+    lo, hi = -rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 1.0, n)
+    G = rng.normal(size=(m, n))
+    h = G @ rng.uniform(lo, hi) + rng.uniform(0.0, 0.3, m)  # feasible by construction
+    sol = solve_qp(H, f, lo, hi, G, h)
+    assert sol.ok
+    x = sol.x
+    np.testing.assert_allclose(x, brute_force_qp(H, f, lo, hi, G, h), atol=1e-9)
+    # KKT: stationarity with the bound and row multipliers, complementarity, feasibility
+    lam_b, lam_g = sol.multipliers[:n], sol.multipliers[n:]
+    assert np.abs(H @ x + f + lam_b + G.T @ lam_g).max() < 1e-9
+    assert np.all(lam_g >= -1e-12) and np.abs(lam_g * (G @ x - h)).max() < 1e-9
+    assert np.all(G @ x <= h + 1e-9) and np.all((x >= lo - 1e-9) & (x <= hi + 1e-9))
+
+
+# ---------------------------------------------------------------- the presets, kept off the head
+def _check_run(robot, run, margin=0.005):
+    a = run.arrays()
+    patient = PatientModel.from_arrays(a) or PatientModel.for_cone(run.task.cone, run.task.spec.patient)
+    scene = CollisionScene(robot, patient)  # distances recomputed from the URDF's geometry and the patient
+    d = np.array([scene.distances(q) for q in run.q[::4]])
+    head = d[:, scene.groups["arm_head"]].min()
+    own = d[:, scene.groups["self"]].min()
+    cone = run.task.cone
+    o6 = np.array([robot.frame_pose(q, "frame6")[:3, 3] for q in run.q[::4]])
+    sphere = (np.linalg.norm(o6 - cone.origin, axis=1) - cone.sphere_radius).min()
+    inside = np.all((run.q >= robot.limits.lower - 1e-12) & (run.q <= robot.limits.upper + 1e-12))
+    return head, own, sphere, inside, a
+
+
+@pytest.mark.parametrize("name, rate", [("task1", 100.0), ("task2", 200.0)])
+def test_presets_keep_the_margin_with_the_spin_free(robot, name, rate):
+    spec = TaskSpec.load(name).with_rate(rate)
+    run = ik.run_spec(robot, spec, formulation="constrained", constrained=SAFE, gains=GAINS).result
+    assert run.failure is None, run.failure
+    head, own, sphere, inside, a = _check_run(robot, run)
+    assert head >= 0.005 - 1e-6, f"arm-head distance {head * 1e3:.3f} mm"
+    assert own >= 0.005 and inside
+    assert sphere >= -1e-6, f"frame 6 {sphere:.2e} m inside the clearance sphere"
+    assert a["path_time"][-1] == pytest.approx(spec.duration)  # the path completed
+    assert np.all((a["alpha"] >= 0) & (a["alpha"] <= 1))
+    assert run.max_errors()[0] <= 1e-5
+    assert str(a[schema.INTEGRATOR]) == "constrained"
+
+
+def test_joint_limits_hold_where_the_augmented_run_leaves_them(tmp_path, robot):
+    spec = replace(TaskSpec.load("task1"), path=type(TaskSpec.load("task1").path)(0.02, 2, 4.0))
+    task = spec.sample()
+    q0 = ik.initial_configuration(robot, task).q
+    free = ik.solve(robot, task, q0, GAINS, on_failure="return")
+    j5 = free.q[:, 4]
+    upper = float(j5[0] + 0.5 * (j5.max() - j5[0]))  # joint 5 must stop halfway to where it goes
+    narrow = tmp_path / "narrow.urdf"
+    edit_urdf(default_urdf_path(), narrow, joint="joint5", upper=upper)
+    tight = Robot.from_urdf(narrow)
+    assert ik.solve(tight, task, q0, GAINS, on_failure="return").failure.kind == "joint_limit"
+    settings = replace(SAFE, collisions=False, clearance="off", rows="position")
+    run = ik.solve_constrained(tight, task, q0, GAINS, settings, on_failure="return")
+    assert run.q[:, 4].max() <= upper + 1e-12
+    assert np.all(np.abs(run.qdot) <= settings.max_speed + 1e-9)
+    assert run.failure is None and run.extras["path_time"][-1] == pytest.approx(4.0)  # the redundancy took over
+    assert run.max_errors()[0] <= 2e-5
+
+
+def _path_error(robot, run, stride):
+    """Largest |FK(q_k) - p_d(tau_k)| over every stride-th step, p_d from the task's continuous path."""
+    tau = run.extras["path_time"][::stride]
+    fk = np.array([robot.fk(q)[:3, 3] for q in run.q[::stride]])
+    return float(np.abs(fk - run.task.spec.evaluate(tau).p).max())
+
+
+def test_planar_rrp_tracks_with_four_joints_locked(robot):
+    spec = TaskSpec.load("planar_rrp")
+    run = ik.run_spec(robot, spec).result
+    assert run.failure is None
+    assert run.max_errors()[0] <= 1e-6
+    np.testing.assert_array_equal(run.q[:, :4], np.broadcast_to(run.q[0, :4], run.q[:, :4].shape))
+    # the oracle: FK of the recorded joints against the continuous path at the recorded path times
+    assert _path_error(robot, run, 200) <= 1e-6
+
+
+@pytest.mark.parametrize(
+    "name, q_ref",
+    [
+        ("ur5", [0.0, -1.2, 1.5, -1.9, -1.57, 0.3]),
+        ("panda", [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8, 0.02, 0.02]),
+    ],
+)
+def test_other_robots_track_a_pose_path(name, q_ref):
+    robot = Robot.from_example_robot_data(name)
+    T = robot.fk(np.array(q_ref))
+    spec = TaskSpec.load("task1")
+    cone = replace(spec.cone, origin=T[:3, 3], rotation=T[:3, :3] @ rot_x(np.pi))
+    spec = replace(spec, cone=cone, path=type(spec.path)(0.02, 2, 10.0))
+    settings = ik.ConstrainedSettings(rows="full", clearance="off", collisions=False)
+    task = spec.sample(check=False)
+    q0 = ik.constrained_initial(robot, task, settings, ik.Gains.uniform(200.0), guess=q_ref)
+    run = ik.solve_constrained(robot, task, q0, ik.Gains.uniform(200.0), settings, on_failure="return")
+    assert run.failure is None
+    assert _path_error(robot, run, 100) <= 1e-6
+    assert run.max_errors()[1] <= 1e-5
