@@ -86,6 +86,12 @@ FAILURE_MESSAGE = "failure_message"
 #: Prefix of a task array whose name a run array already takes (``t`` -> ``task_t``).
 TASK_PREFIX = "task_"
 
+# ---------------------------------------------------------------- the constrained formulation's run
+SPEED_SCALE = "alpha"  # the path-speed scaling (the task's self-rotation is then task_alpha)
+PATH_TIME = "path_time"
+ERR_AXIS = "err_axis"
+ACTIVE = "active"
+
 # ---------------------------------------------------------------- collisions along a run
 COLLISION_T = "collision_t"
 COLLISION_MARGIN = "collision_margin"

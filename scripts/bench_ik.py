@@ -1,4 +1,4 @@
-"""Time per thesis-integrator step on Task 1, against Pink in the same run.
+"""Time per IK step on Task 1, against Pink in the same run: the thesis's step, and the constrained one.
 
 robosculpt: median over the 48,000 steps of the whole task (each step timed),
 and the whole loop divided by the steps. Pink (pin-pink): the same loop written
@@ -65,6 +65,34 @@ def pink_loop(robot: Robot, task, q0: np.ndarray, steps: int) -> tuple[float, fl
     return float(np.median(times)), err
 
 
+def pink_axis_loop(robot: Robot, task, q0: np.ndarray, steps: int) -> float:
+    """Median step time (s) of Pink with the constrained run's rows: position and tool axis (the spin free),
+    with Pink's configuration and velocity limits (its defaults), no collision barrier."""
+    import pink
+    from pink.tasks import FrameTask
+
+    configuration = pink.Configuration(robot.model, robot.data, q0.copy())
+    frame = FrameTask("tool", position_cost=1.0, orientation_cost=[1.0, 1.0, 0.0])
+    times = np.empty(steps)
+    for k in range(steps):
+        t0 = time.perf_counter()
+        frame.set_target(pin.SE3(task.R[k + 1], task.p[k + 1]))
+        v = pink.solve_ik(configuration, [frame], task.dt, solver="daqp", safety_break=False)
+        configuration.integrate_inplace(v, task.dt)
+        times[k] = time.perf_counter() - t0
+    return float(np.median(times))
+
+
+def constrained(robot: Robot) -> tuple[float, float, object]:
+    """Median constrained step (s) on Task 1 (rows axis, clearance inequality, collision dampers), and without dampers."""
+    task = TaskSpec.load("task1").sample()
+    full = ik.ConstrainedSettings(rows="axis", clearance="inequality")
+    run = ik.solve_constrained(robot, task, None, ik.Gains.uniform(20.0), full, on_failure="return")
+    bare = ik.ConstrainedSettings(rows="axis", clearance="inequality", collisions=False)
+    no_dampers = ik.solve_constrained(robot, task, run.q[0], ik.Gains.uniform(20.0), bare, on_failure="return")
+    return run.step_time, no_dampers.step_time, run
+
+
 def main() -> None:
     robot = Robot.default()
     task = TaskSpec.load("task1").sample()
@@ -92,6 +120,14 @@ def main() -> None:
         f"(max position error {pink_err:.2e} m)"
     )
     print(f"  ratio Pink / robosculpt: {pink_step / step:.1f}x (per-step medians, same run)")
+    c_step, c_bare, c_run = constrained(robot)
+    axis_step = pink_axis_loop(robot, task, q0, PINK_STEPS)
+    print("Task 1, constrained (rows axis, clearance inequality, joint limits), 48,001 steps at 800 Hz, K = 20")
+    print(f"  robosculpt constrained step with collision dampers, median   {c_step * 1e6:8.2f} us")
+    print(f"  robosculpt constrained step without collision dampers        {c_bare * 1e6:8.2f} us")
+    print(f"  Pink, same rows, configuration + velocity limits, no barrier {axis_step * 1e6:8.2f} us")
+    print(f"  ratio Pink (no barrier) / robosculpt (with dampers): {axis_step / c_step:.2f}x")
+    print(f"  min arm-head distance {c_run.extras['min_distance_arm_head'].min() * 1e3:.2f} mm (lower bound)")
 
 
 if __name__ == "__main__":

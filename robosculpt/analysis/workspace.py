@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .. import schema
-from .._validate import finite_number, finite_vector, positive_int
+from .._validate import bounded_int, finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
 from ..io import save_npz
 from ..model.measures import check_jacobian, measures_batch, task_rows
@@ -271,6 +271,7 @@ def sample_workspace(
 
     samples = positive_int(samples, "samples")
     chunk = positive_int(chunk, "chunk")
+    seed = bounded_int(seed, "seed", 2**63 - 1, lower=0)
     robot = robot or Robot.default()
     jacobian = check_jacobian(jacobian or ("augmented" if robot.is_robosculpt else "geometric"))
     task_rows(np.zeros((6, robot.nq)), space)

@@ -110,6 +110,34 @@ def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: 
     return robot
 
 
+def add_formulation(p: argparse.ArgumentParser) -> None:
+    """The IK formulation's options (``ik``, ``view`` and ``report`` of a task)."""
+    p.add_argument(
+        "--formulation", help="augmented (the thesis's J_aug, default) or constrained (a QP a step: limits, collisions)"
+    )
+    p.add_argument("--rows", help="constrained: task rows full (the pose), axis (the burr's spin free) or position")
+    p.add_argument("--clearance", help="constrained: clearance row equality (4.20), inequality (outside s_cl) or off")
+    p.add_argument("--lock", nargs="+", metavar="JOINT[=VALUE]", help="constrained: joints held at q0 or at a value")
+
+
+def formulation_settings(args: argparse.Namespace, spec: TaskSpec) -> dict[str, Any]:
+    """``formulation`` and ``constrained`` keywords of :func:`robosculpt.ik.run_spec` from the options and ``[ik]``."""
+    from ..errors import InvalidInput
+
+    formulation = getattr(args, "formulation", None)
+    rows, clearance, lock = (getattr(args, k, None) for k in ("rows", "clearance", "lock"))
+    if (formulation or spec.ik.get("formulation")) == "constrained":
+        from ..ik.constrained import ConstrainedSettings
+
+        return {
+            "formulation": formulation,
+            "constrained": ConstrainedSettings.from_table(spec.ik, rows=rows, clearance=clearance, lock=lock),
+        }
+    if rows is not None or clearance is not None or lock is not None:
+        raise InvalidInput("--rows, --clearance and --lock need --formulation constrained", field="--formulation")
+    return {"formulation": formulation}
+
+
 def load_task_spec(source: str, rate: float | None = None) -> TaskSpec:
     """A task file or preset, optionally resampled at ``rate`` (Hz)."""
     from ..task.spec import TaskSpec

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from .._validate import bounded_int
+from .._validate import bounded_int, finite_number
 from ..errors import InvalidInput
 from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
 
@@ -23,6 +23,9 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     from ..model.rotations import rpy_to_matrix
 
     bounded_int(args.samples, "--samples", MAX_SAMPLES)
+    bounded_int(args.seed, "--seed", 2**63 - 1, lower=0)
+    if args.grid is not None:
+        finite_number(args.grid, "--grid", positive=True)
     if args.thesis_filter and (args.box is not None or args.ref_rpy is not None or args.max_angle is not None):
         raise InvalidInput(
             "--thesis-filter is its own box and orientation filter",
@@ -55,7 +58,7 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
         bar.close()
     if filt.active and not result.kept:
         sys.stderr.write(f"robosculpt: warning: the filter kept none of the {result.drawn} samples; the map is empty\n")
-    grid = grid_measure(result.position, result.mu1, args.grid) if args.grid and result.kept else None
+    grid = grid_measure(result.position, result.mu1, args.grid) if args.grid is not None and result.kept else None
     save_map(args.output, result, grid)
     rows = [
         ("samples drawn / kept", f"{result.drawn} / {result.kept}"),

@@ -12,8 +12,10 @@ from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_SAFETY,
+    add_formulation,
     add_quiet,
     add_urdf,
+    formulation_settings,
     load_robot,
     load_task_spec,
     print_table,
@@ -52,13 +54,6 @@ def cmd_ik(args: argparse.Namespace) -> int:
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise InvalidInput("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
     bounded_int(args.starts, "--starts", MAX_STARTS)
-    constrained = None
-    if (args.formulation or spec.ik.get("formulation")) == "constrained":
-        from ..ik.constrained import ConstrainedSettings
-
-        constrained = ConstrainedSettings.from_table(spec.ik, rows=args.rows, clearance=args.clearance, lock=args.lock)
-    elif args.rows or args.clearance or args.lock:
-        raise InvalidInput("--rows, --clearance and --lock need --formulation constrained", field="--formulation")
     run = run_spec_with_progress(
         args,
         robot,
@@ -68,8 +63,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
         guess=args.q0,
         starts=args.starts,
         fallback="dls" if args.dls else None,
-        formulation=args.formulation,
-        constrained=constrained,
+        **formulation_settings(args, spec),
     )
     init, result = run.initial, run.result
     arrays = result.arrays()
@@ -105,12 +99,7 @@ def add_commands(sub: Any) -> None:
     gains.add_argument("--gain", type=float, help="one gain K for Kp = Ko = Kq (0: open loop)")
     gains.add_argument("--gains", type=float, nargs=3, metavar=("KP", "KO", "KQ"), help="the three gains")
     p.add_argument("--integrator", help="thesis (forward Euler, (5.39)) or accurate (RK4, exact rates)")
-    p.add_argument(
-        "--formulation", help="augmented (the thesis's J_aug, default) or constrained (a QP a step: limits, collisions)"
-    )
-    p.add_argument("--rows", help="constrained: task rows full (the pose), axis (the burr's spin free) or position")
-    p.add_argument("--clearance", help="constrained: clearance row equality (4.20), inequality (outside s_cl) or off")
-    p.add_argument("--lock", nargs="+", metavar="JOINT[=VALUE]", help="constrained: joints held at q0 or at a value")
+    add_formulation(p)
     p.add_argument("--rate", type=float, help="override the task's rate (Hz), e.g. 100 for the accurate integrator")
     p.add_argument("--q0", type=float, nargs="+", metavar="Q", help="initial guess for the initial configuration")
     p.add_argument("--starts", type=int, default=1, help="multi-start count for the initial configuration")

@@ -14,8 +14,10 @@ from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_SAFETY,
+    add_formulation,
     add_quiet,
     add_urdf,
+    formulation_settings,
     load_robot,
     print_table,
     progress_bar,
@@ -66,7 +68,8 @@ def _run_view(args: argparse.Namespace, robot: Robot) -> tuple[RunView, str | No
     from ..view.run_view import RunView
     from ..view.text import failure_text
 
-    result = run_spec_with_progress(args, robot, TaskSpec.load(args.source)).result
+    spec = TaskSpec.load(args.source)
+    result = run_spec_with_progress(args, robot, spec, **formulation_settings(args, spec)).result
     failure = None
     if result.failure is not None:
         failure = f"{failure_text(result.failure)}; showing the {result.n} samples kept"
@@ -159,6 +162,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         robot,
         spec,
         args.output,
+        **formulation_settings(args, spec),
         collisions=not args.no_collisions,
         scene_options=scene_options(args),
         screenshot=args.screenshot,
@@ -206,6 +210,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--seconds", type=float, help="with --open: stop serving after this many seconds (default: Ctrl-C)")
     p.add_argument("--screenshot", metavar="PNG", help="save a headless-Chromium screenshot of the page")
     p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"), help="only the samples with T0 <= t <= T1 (s)")
+    add_formulation(p)
     _add_scene_options(p)
     p.set_defaults(func=cmd_view)
 
@@ -214,5 +219,6 @@ def add_commands(sub: Any) -> None:
     add_urdf(p)
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="report folder (created)")
     p.add_argument("--screenshot", action="store_true", help="also save scene.png (needs Chromium)")
+    add_formulation(p)
     _add_scene_options(p)
     p.set_defaults(func=cmd_report, output_kind="dir")

@@ -131,10 +131,14 @@ def solve_constrained(
         **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
     }
     tau, slow_since, failure, kept = 0.0, None, None, cap
-    start = wallclock.perf_counter()
+    step_times = np.zeros(cap)
+    clock = wallclock.perf_counter
+    start = clock()
     for k in range(cap):
         t_k = k * dt
+        t0 = clock()
         out = step.step(q, dt, t_k, _desired(task, tau))
+        step_times[k] = clock() - t0
         Q[k], QD[k], Jall[k] = q, out.qdot, out.J
         E[k, :3], E[k, 3:6], E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
         extras["alpha"][k], extras["path_time"][k], extras["err_axis"][k], extras["active"][k] = (
@@ -177,7 +181,7 @@ def solve_constrained(
     jacobian = "augmented" if robot.is_robosculpt else "geometric"
     result = build_result(
         task, "constrained", gains, (Q, QD, E, Jall, np.zeros(cap, dtype=bool)), kept, failure,
-        np.array([total / max(kept, 1)]), total, RobotRecord.of(robot), t=t, jacobian=jacobian, extras=extras,
+        step_times[:kept], total, RobotRecord.of(robot), t=t, jacobian=jacobian, extras=extras,
     )  # fmt: skip
     if failure is not None and on_failure == "raise":
         raise failure_error(failure, result=result)

@@ -15,7 +15,9 @@ configuration after one Pinocchio pass of ``computeJointJacobians``).
   distance d_i, with witness points p_a, p_b and the normal n from a to b, the damper
   ``d_dot >= -gamma (d - d_s)`` (d_s: the safety margin), i.e.
   ``n^T (J_a(p_a) - J_b(p_b)) qdot <= gamma (d - d_s)`` (J_b = 0 for an obstacle), the required
-  separation speed capped at ``recovery_speed`` when a pair starts inside the margin.
+  separation speed capped at ``recovery_speed`` when a pair starts inside the margin; d_s is the
+  margin plus :data:`DAMPER_BUFFER`, so that the first-order step's error (second order in dt)
+  does not take a distance below the margin itself.
   J(p) = J_v - S(p - o_j) J_w is the Jacobian of the point p on the body of joint j.
   Broad phase: a pair's distance shrinks at most ``reach * sum(v_max)`` per second, so a pair is
   computed again only when its last distance, less that bound times the time since, falls
@@ -36,6 +38,8 @@ from ..task.cavity import Cone
 
 __all__ = ["StepContext", "Limit", "Constraint", "JointLimits", "ClearanceSphere", "CollisionAvoidance", "ACTIVE_BITS"]
 
+#: The dampers hold distances this far (m) beyond the margin: the first-order step's error stays inside it.
+DAMPER_BUFFER = 2e-5
 #: Bits of the per-sample ``active`` array: which limits and constraints bound the step.
 ACTIVE_BITS = {"joint_position": 1, "joint_velocity": 2, "clearance_sphere": 4, "arm_head": 8, "arm_table": 16, "self": 32}
 
@@ -180,7 +184,7 @@ class CollisionAvoidance(Constraint):
             return np.zeros((0, r.nq)), np.zeros(0), []
         pin.updateGeometryPlacements(r.model, r.data, scene.geom_model, scene.geom_data)
         G, h, names = [], [], []
-        margin = scene.margin
+        margin = scene.margin + DAMPER_BUFFER
         for k in near:
             pin.computeDistance(scene.geom_model, scene.geom_data, int(k))
             res = scene.geom_data.distanceResults[int(k)]

@@ -16,10 +16,15 @@ from .qp import solve_qp
 from .rows import TaskRows, task_rows
 from .settings import Gains
 
-__all__ = ["ConstrainedStep", "StepOutcome", "Desired", "FULL_SPEED"]
+__all__ = ["ConstrainedStep", "StepOutcome", "Desired", "ON_PATH"]
 
-#: A scaling within this of 1 is the posture term's pull, not a constraint's: the step runs at full speed.
-FULL_SPEED = 1e-3
+#: The task rows' residual |A qdot - ff - fb| (m/s, rad/s) at full speed below which the tool is on its
+#: path: then the step keeps alpha = 1 (one QP); above it the QP is solved again with alpha free.
+ON_PATH = 1e-9
+
+
+def _residual(A: np.ndarray, fb: np.ndarray, x: np.ndarray) -> float:
+    return float(np.abs(A @ x - fb).max())
 
 
 class Desired(NamedTuple):
@@ -116,11 +121,12 @@ class ConstrainedStep:
         names = [nm for _, _, ns in blocks for nm in ns]
         G = np.hstack([np.vstack([b[0] for b in blocks] + [np.zeros((0, n))]), np.zeros((len(names), 1))])
         h = np.concatenate([b[1] for b in blocks] + [np.zeros(0)])
-        alpha_hi = 1.0 if feed_forward else 0.0
-        sol = solve_qp(H, f, np.r_[lo, 0.0], np.r_[hi, alpha_hi], G, h)
-        if feed_forward and sol.ok and sol.x[n] > 1.0 - FULL_SPEED:  # not slowed by a constraint: full speed
-            full = solve_qp(H, f, np.r_[lo, 1.0], np.r_[hi, 1.0], G, h)
-            sol = full if full.ok else sol
+        lower, upper = np.append(lo, 1.0 if feed_forward else 0.0), np.append(hi, 1.0 if feed_forward else 0.0)
+        sol = solve_qp(H, f, lower, upper, G, h)  # first at full speed (alpha = 1) ...
+        if feed_forward and (not sol.ok or _residual(A, rows.fb, sol.x) > ON_PATH):
+            lower[n] = 0.0  # ... and only when the constraints keep the tool off its path, let alpha drop
+            slowed = solve_qp(H, f, lower, upper, G, h)
+            sol = slowed if slowed.ok or not sol.ok else sol
         qdot, alpha = sol.x[:n].copy(), float(sol.x[n])
         qdot[self.limits.locked] = 0.0  # exactly: the QP's tolerance would let a locked joint creep
         if alpha > 1.0 - 1e-12 and feed_forward:

@@ -54,13 +54,12 @@ import os
 import re
 import sys
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import check_keys, finite_number, finite_vector
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
 from .rotations import rot_x, rot_z, rpy_to_matrix
@@ -78,6 +77,9 @@ JOINT_TYPES = ("revolute", "prismatic")
 CONTINUOUS_LIMIT = 1000.0
 #: Names :func:`~robosculpt.model.dh_to_urdf` gives to links and fixed joints (and Pinocchio's root).
 _RESERVED = re.compile(r"(world|universe|base_link|base_fixed|tool|tool_fixed|link\d+|frame\d+|frame\d+_fixed)")
+#: Largest |d| and |a| (m) of a row: a robot is metres, not kilometres (and longer links overflow the geometry).
+MAX_LENGTH = 100.0
+_MAX_LENGTH_TEXT = f"at most {MAX_LENGTH:g} m in magnitude"
 _RESERVED_TEXT = "not world, universe, base_link, base_fixed, tool, tool_fixed, link<N>, frame<N> or frame<N>_fixed"
 
 
@@ -206,6 +208,9 @@ def _check_joint(i: int, j: DHJoint, seen: set[str]) -> None:
         raise InvalidInput("unknown joint type", field=f"{where}.type", value=j.type, expected="'revolute' or 'prismatic'")
     for key in ("theta", "d", "a", "alpha", "lower", "upper"):
         finite_number(getattr(j, key), f"{where}.{key}")
+    for key in ("d", "a"):
+        if abs(getattr(j, key)) > MAX_LENGTH:
+            raise InvalidInput("length too large", field=f"{where}.{key}", value=getattr(j, key), expected=_MAX_LENGTH_TEXT)
     for key in ("flip", "continuous"):
         if not isinstance(getattr(j, key), bool):
             raise InvalidInput("must be true or false", field=f"{where}.{key}", value=getattr(j, key))
@@ -280,6 +285,8 @@ class DHTable:
             raise InvalidInput(
                 "unknown DH convention", field="convention", value=self.convention, expected="'standard' or 'modified'"
             )
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidInput("must be a non-empty string", field="name", value=self.name, expected="a robot name")
         if not self.joints:
             raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
         seen: set[str] = set()
@@ -304,22 +311,17 @@ class DHTable:
             convention=convention,
             base=_placement(data.get("base"), "base"),
             tool=_placement(data.get("tool"), "tool"),
-            name=str(data.get("name", "robosculpt")),
+            name=data.get("name", "robosculpt"),
         )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> DHTable:
-        """Load and validate a DH table TOML file."""
-        path = Path(path)
+        """Load and validate a DH table TOML file (a regular UTF-8 file of at most 1 MiB)."""
+        text = read_text(path, "table", MAX_TOML_BYTES, "DH table")
         try:
-            with path.open("rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError as exc:
-            raise InvalidInput("no such DH table file", field="table", value=str(path)) from exc
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
-        except OSError as exc:
-            raise InvalidInput(f"cannot read: {exc.strerror}", field="table", value=str(path)) from exc
         return cls.from_dict(data)
 
     def to_dict(self) -> dict:

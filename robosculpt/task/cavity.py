@@ -20,7 +20,10 @@ from .._validate import finite_number, finite_vector
 from ..errors import InvalidInput
 from ..model.rotations import check_rotation
 
-__all__ = ["Cone"]
+__all__ = ["Cone", "MAX_CONE_LENGTH"]
+
+#: Largest cone dimension (m): an ear cavity is millimetres; beyond this the clearance sphere's terms overflow.
+MAX_CONE_LENGTH = 10.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,11 @@ class Cone:
         for key in ("section_radius", "opening_radius", "section_depth", "height"):
             object.__setattr__(self, key, finite_number(getattr(self, key), f"cone.{key}", positive=True))
         object.__setattr__(self, "clearance_margin", finite_number(self.clearance_margin, "cone.clearance_margin", nonneg=True))
+        for key in ("section_radius", "opening_radius", "section_depth", "clearance_margin", "height"):
+            if getattr(self, key) > MAX_CONE_LENGTH:
+                raise InvalidInput(
+                    "too large", field=f"cone.{key}", value=getattr(self, key), expected=f"at most {MAX_CONE_LENGTH:g} m"
+                )
         if self.section_radius >= self.opening_radius:
             raise InvalidInput(
                 "section radius must be smaller than the opening radius",

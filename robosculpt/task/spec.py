@@ -124,6 +124,13 @@ def path_from_table(p: dict[str, Any], section_radius: float) -> tuple[SectionPa
     duration = finite_number(p["duration"], "path.duration", positive=True)
     rate = finite_number(p["rate"], "path.rate", positive=True)
     steps = duration * rate
+    if not math.isfinite(steps) or steps > MAX_SAMPLES - 1:
+        raise InvalidInput(
+            "too many samples (duration * rate + 1)",
+            field="path.rate",
+            value=steps,
+            expected=f"at most {MAX_SAMPLES} samples (lower the rate or the duration)",
+        )
     if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
         raise InvalidInput(
             "duration * rate must be a whole number of steps",
@@ -197,12 +204,22 @@ class TaskSpec:
     check: bool = True
 
     def __post_init__(self) -> None:
-        if self.samples > MAX_SAMPLES:
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidInput("must be a non-empty string", field="name", value=self.name, expected="a task name")
+        steps = self.duration * self.rate
+        if not math.isfinite(steps) or steps > MAX_SAMPLES - 1:
             raise InvalidInput(
                 "too many samples (duration * rate + 1)",
                 field="path.rate",
-                value=self.samples,
+                value=steps,
                 expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
+            )
+        if round(steps) < 1:
+            raise InvalidInput(
+                "too few samples: a task needs at least two (duration * rate >= 1)",
+                field="path.rate",
+                value=self.rate,
+                expected=f">= {1.0 / self.duration:.6g} Hz for a duration of {self.duration:g} s",
             )
 
     @property
@@ -224,7 +241,7 @@ class TaskSpec:
         ik = _table(doc, "ik", required=False)
         check_keys(ik, IK_KEYS, "ik")
         patient = _table(doc, "patient", required=False)
-        return cls(cone, path, law, rate, name=str(doc.get("name", name)), ik=dict(ik), patient=dict(patient))
+        return cls(cone, path, law, rate, name=doc.get("name", name), ik=dict(ik), patient=dict(patient))
 
     @classmethod
     def load(cls, file_or_preset: str | os.PathLike[str]) -> TaskSpec:

@@ -82,7 +82,8 @@ def desired_task(data: Data) -> Figure:
     for k, name in enumerate("xyz"):
         ax[0].plot(t, data[schema.P][:, k], label=f"p_{name}")
     ax[0].set_ylabel("position (m)")
-    for key, label in (("theta", "approach θ"), ("phi", "inclination φ"), ("alpha", "self-rotation α")):
+    alpha = schema.TASK_PREFIX + schema.ALPHA if schema.PATH_TIME in data else schema.ALPHA  # a constrained run's own alpha
+    for key, label in ((schema.THETA, "approach θ"), (schema.PHI, "inclination φ"), (alpha, "self-rotation α")):
         ax[1].plot(t, data[key], label=label)
     ax[1].set_ylabel("angle (rad)")
     ax[2].plot(t, data[schema.Q7], label="q7_d")
@@ -209,6 +210,35 @@ def singular_values(data: Data) -> Figure:
     return fig
 
 
+def constraints(data: Data) -> Figure:
+    """A constrained run: the path-speed scaling alpha and the path time reached (top), the minimum
+    arm-head, arm-table and self distances the dampers saw (lower bounds) against the margin (bottom)."""
+    _need(data, schema.T, schema.SPEED_SCALE, schema.PATH_TIME)
+    plt = _plt()
+    t = data[schema.T]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax[0].plot(t, data[schema.SPEED_SCALE], label="α (path-speed scaling)")
+    ax[0].plot(t, data[schema.PATH_TIME] / max(float(data[schema.PATH_TIME][-1]), 1e-12), "--", label="path time / end")
+    ax[0].set_ylim(-0.05, 1.05)
+    ax[0].set_ylabel("α, path progress")
+    for group, label in (("arm_head", "arm - head"), ("arm_table", "arm - table"), ("self", "self")):
+        d = np.asarray(data.get(schema.min_distance(group), np.full(t.shape, np.inf)))
+        # the collision report's exact distances (on collision_t) replace the dampers' when both were computed
+        x = data[schema.COLLISION_T] if schema.COLLISION_T in data and d.shape != t.shape else t
+        if np.isfinite(d).any():
+            ax[1].plot(x, 1e3 * np.where(np.isfinite(d), d, np.nan), label=label)
+    margin = float(data[schema.COLLISION_MARGIN]) if schema.COLLISION_MARGIN in data else 0.005
+    ax[1].axhline(1e3 * margin, color="red", ls="--", lw=1, label="safety margin")
+    ax[1].set_ylabel("distance (mm)")
+    ax[1].set_xlabel("time (s)")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle(_title(data, "constraints of the constrained IK"))
+    fig.tight_layout()
+    return fig
+
+
 def collision_distances(data: Data) -> Figure:
     """Minimum arm-head, arm-table and self distances (mm) along the run vs time (s), with the margin."""
     _need(data, schema.COLLISION_T, schema.COLLISION_MARGIN)
@@ -323,6 +353,7 @@ CAPTIONS = {
     "errors": "Figures 5.3-5.6: position and orientation tracking errors (log scale)",
     "singular_values": "Beyond the thesis: singular values of J_aug and mu1 along the run (the data of figure 6.7)",
     "collision_distances": "Beyond the thesis: minimum arm-head, arm-table and self distances against the safety margin",
+    "constraints": "Beyond the thesis: the constrained IK's path-speed scaling and the distances its dampers kept",
     "point_cloud": "Figures 6.1-6.2 and 6.5: sampled tool positions coloured by mu1",
     "grid_section": "Figure 6.3: a horizontal section of the gridded mean mu1",
     "placement_comparison": "Figure 6.7: mu1 and the joint-velocity norm along the task at each placement",
@@ -337,6 +368,7 @@ FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
         ("errors", errors),
         ("singular_values", singular_values),
         ("collision_distances", collision_distances),
+        ("constraints", constraints),
     ),
     schema.TASK.kind: (("task_views", task_views), ("desired_task", desired_task)),
     schema.MAP.kind: (("point_cloud", point_cloud), ("grid_section", grid_section)),
@@ -344,7 +376,7 @@ FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
     schema.TRAJECTORY.kind: (("joints", joints),),
 }
 #: Figures drawn only when the file holds their arrays (collisions computed, a grid asked for).
-_OPTIONAL = {"collision_distances": schema.COLLISION_T, "grid_section": schema.GRID_MEAN}
+_OPTIONAL = {"collision_distances": schema.COLLISION_T, "grid_section": schema.GRID_MEAN, "constraints": schema.PATH_TIME}
 
 
 def figures_for(data: Data) -> list[str]:

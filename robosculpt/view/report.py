@@ -30,6 +30,7 @@ import numpy as np
 from .. import schema
 from ..analysis.collisions import CollisionReport, collision_report
 from ..errors import InvalidInput
+from ..ik.constrained import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz
@@ -126,6 +127,8 @@ def write_report(
     run: SpecRun | None = None,
     progress: Callable[[int, int], None] | None = None,
     stage: Stage | None = None,
+    formulation: str | None = None,
+    constrained: ConstrainedSettings | None = None,
 ) -> Report:
     """Run ``spec`` and write the report folder.
 
@@ -139,6 +142,7 @@ def write_report(
         run: an :class:`~robosculpt.ik.SpecRun` already computed (else it is run here).
         progress: IK progress callback ``(done, total)``.
         stage: callback ``(name)`` called as each stage starts.
+        formulation, constrained: the IK formulation and its settings (:func:`robosculpt.ik.run_spec`).
 
     Returns:
         The :class:`Report`; a run that stopped early is still reported (``result.failure``).
@@ -154,7 +158,7 @@ def write_report(
 
     say("IK")
     if run is None:
-        run = run_spec(robot, spec, progress=progress)
+        run = run_spec(robot, spec, progress=progress, formulation=formulation, constrained=constrained)
     result = run.result
     arrays = result.arrays()
     arrays[schema.Q0] = run.initial.q

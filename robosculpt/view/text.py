@@ -67,6 +67,13 @@ def ik_summary_rows(result: IKResult) -> Rows:
         ("min sigma(J_aug), min mu1", f"{s['min_sigma']:.4g}, {s['min_mu1']:.4g}"),
         ("time per step", f"{s['step_time_us']:.2f} us (loop {s['total_time_s']:.3f} s)"),
     ]
+    if result.extras:
+        x = result.extras
+        rows.append(("path speed alpha (min), path end", f"{x['alpha'].min():.4g}, {x['path_time'][-1]:.6g} s"))
+        rows.append(("max tool-axis error", f"{x['err_axis'].max():.3e} rad"))
+        dists = [(g, float(x[f"min_distance_{g}"].min())) for g in ("arm_head", "arm_table", "self")]
+        text = ", ".join(f"{g} {d * 1e3:.2f} mm" for g, d in dists if np.isfinite(d))
+        rows.append(("min distance, dampers (lower bounds)", text or "no pair within the influence distance"))
     if s["dls_samples"]:
         rows.append(("DLS fallback used", f"{s['dls_samples']} samples"))
     if result.failure is not None:
