@@ -26,12 +26,32 @@ def finite_number(value: Any, field: str, *, positive: bool = False, nonneg: boo
     return v
 
 
-def finite_vector(value: Any, field: str, length: int | None = None) -> np.ndarray:
-    """Return ``value`` as a finite 1-D float array of the given length."""
+def _is_number(x: Any) -> bool:
+    return not isinstance(x, (bool, np.bool_)) and isinstance(x, (int, float, np.integer, np.floating))
+
+
+def _all_numbers(value: Any) -> bool:
+    """True when every element of ``value`` (an array, or lists and tuples nested) is an int or a float, no bool or text."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iuf"
+    if isinstance(value, (list, tuple)):
+        return all(_all_numbers(v) for v in value)
+    return _is_number(value)
+
+
+def numeric_array(value: Any, field: str, what: str = "must be a list of numbers") -> np.ndarray:
+    """``value`` as a float array if every element is a number (``true`` or ``"1"`` are not), else raise ``what``."""
+    if not _all_numbers(value):
+        raise InvalidInput(what, field=field, value=value)
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInput("must be a list of numbers", field=field, value=value) from exc
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:  # ragged nesting
+        raise InvalidInput(what, field=field, value=value) from exc
+
+
+def finite_vector(value: Any, field: str, length: int | None = None) -> np.ndarray:
+    """Return ``value`` as a finite 1-D float array of the given length (numbers only: no booleans, no strings)."""
+    arr = numeric_array(value, field)
     if arr.ndim != 1 or (length is not None and arr.shape[0] != length):
         raise InvalidInput(
             "has the wrong shape",

@@ -212,6 +212,17 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
         TASK_T: ("m",),
         P: ("m", 3),
         R: ("m", 3, 3),
+        V: ("m", 3),
+        W: ("m", 3),
+        Q7: ("m",),
+        Q7DOT: ("m",),
+        W_EXACT: ("m", 3),
+        Q7DOT_EXACT: ("m",),
+        EDGE_CLEARANCE: ("m",),
+        CROSSING_DEPTH: ("m",),
+        THETA: ("m",),
+        PHI: ("m",),
+        ALPHA: ("m",),
         Q0: ("j",),
         COLLISION_T: ("c",),
         COLLISION_MARGIN: (),
@@ -240,6 +251,8 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
 }
 #: Arrays of text, not numbers.
 TEXT_ARRAYS = (LABELS,)
+#: Arrays of booleans; every other listed array holds integers or floats.
+BOOL_ARRAYS = (DLS_ACTIVE,)
 #: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.
 MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
 
@@ -274,8 +287,12 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
                 raise InvalidInput(
                     "array has the wrong shape", field=f"{source}: {name}", value=arr.shape, expected=str(expected)
                 )
-        if name not in TEXT_ARRAYS and arr.dtype.kind not in "biuf":
+        if name in BOOL_ARRAYS and arr.dtype.kind not in "biu":
+            raise InvalidInput("array is not boolean", field=f"{source}: {name}", value=str(arr.dtype), expected="booleans")
+        if name not in TEXT_ARRAYS + BOOL_ARRAYS and arr.dtype.kind not in "iuf":
             raise InvalidInput("array is not numeric", field=f"{source}: {name}", value=str(arr.dtype), expected="numbers")
+    if dims.get("n") == 0:
+        raise InvalidInput("the file holds no samples", field=f"{source}: {T}", value=0, expected="at least 1 sample")
     if "m" in dims and "n" in dims and dims["m"] < dims["n"]:
         raise InvalidInput("the run is longer than its task", field=f"{source}: {T}", value=dims["n"], expected=f"<= {dims['m']}")
     for name, value in data.items():

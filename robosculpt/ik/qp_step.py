@@ -20,7 +20,7 @@ __all__ = ["ConstrainedStep", "StepOutcome", "Desired", "ON_PATH"]
 
 #: The task rows' residual |A qdot - ff - fb| (m/s, rad/s) at full speed below which the tool is on its
 #: path: then the step keeps alpha = 1 (one QP); above it the QP is solved again with alpha free.
-ON_PATH = 1e-9
+ON_PATH = 1e-6
 
 
 def _residual(A: np.ndarray, fb: np.ndarray, x: np.ndarray) -> float:

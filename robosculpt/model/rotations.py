@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validate import numeric_array
 from ..errors import InvalidInput
 
 __all__ = [
@@ -166,10 +167,7 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
 
 def check_rotation(matrix: Any, field: str, tol: float = 1e-9) -> np.ndarray:
     """Return ``matrix`` as a (3, 3) array or raise if it is not a rotation."""
-    try:
-        R = np.asarray(matrix, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInput("not a numeric 3x3 matrix", field=field, value=matrix) from exc
+    R = numeric_array(matrix, field, "not a numeric 3x3 matrix")
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
         raise InvalidInput("not a finite 3x3 matrix", field=field, value=R.tolist())
     ortho = float(np.abs(R.T @ R - np.eye(3)).max())
