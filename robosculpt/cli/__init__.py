@@ -65,9 +65,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
+    if not getattr(args, "func", None):  # no command: the help on stdout, the mistake in one line on stderr
         parser.print_help()
-        return EXIT_USAGE
+        return _error("no command (see robosculpt --help)")
     try:
         check_outputs(args)
         with sigterm_as_interrupt():

@@ -71,9 +71,10 @@ def load_robot(args: argparse.Namespace) -> Robot:
     from ..model.robot import Robot
 
     tool = getattr(args, "tool_frame", None)
-    if getattr(args, "robot", None):
+    if getattr(args, "robot", None) is not None:  # "" too: a name, not an unset option
         return Robot.from_example_robot_data(args.robot, tool)
-    return Robot.from_urdf(args.urdf or default_urdf_path(), tool)
+    urdf = getattr(args, "urdf", None)
+    return Robot.from_urdf(default_urdf_path() if urdf is None else urdf, tool)
 
 
 def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Robot:
@@ -86,7 +87,7 @@ def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: 
     from ..model.provenance import RobotRecord
 
     record = RobotRecord.from_arrays(data, source)
-    given = bool(getattr(args, "urdf", None) or getattr(args, "robot", None) or getattr(args, "tool_frame", None))
+    given = any(getattr(args, k, None) is not None for k in ("urdf", "robot", "tool_frame"))
     if record is None:
         if not given:
             sys.stderr.write(f"robosculpt: note: {source} records no robot (written before 0.2); using the default robot\n")
@@ -99,7 +100,7 @@ def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: 
     if not getattr(args, "override_robot", False):
         raise InvalidInput(
             f"the robot given differs from the one that made {source} (add --override-robot to use it anyway)",
-            field="--urdf" if getattr(args, "urdf", None) else "--robot",
+            field="--urdf" if getattr(args, "urdf", None) is not None else "--robot",
             value=f"sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}",
             expected=f"sha256 {record.sha256[:12]}, tool frame {record.tool_frame}",
         )

@@ -53,6 +53,10 @@ def cmd_ik(args: argparse.Namespace) -> int:
     spec = load_task_spec(args.task, args.rate)
     if args.q0 is not None and len(args.q0) != robot.nq:
         raise InvalidInput("needs one value per joint", field="--q0", value=len(args.q0), expected=str(robot.nq))
+    if args.q0 is not None:
+        robot.check_q(args.q0, field="--q0")
+    if args.integrator is not None and not args.integrator.strip():
+        raise InvalidInput("must not be empty", field="--integrator", value=args.integrator, expected="thesis or accurate")
     bounded_int(args.starts, "--starts", MAX_STARTS)
     run = run_spec_with_progress(
         args,

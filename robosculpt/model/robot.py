@@ -28,10 +28,13 @@ from .measures import augment
 if TYPE_CHECKING:
     from .dh import DHTable
 
-__all__ = ["Robot", "JointLimits", "Q_MID", "MAX_JOINTS"]
+__all__ = ["Robot", "JointLimits", "Q_MID", "MAX_JOINTS", "MAX_JOINT_VALUE"]
 
 #: Most joints a robot may have (a serial arm has a handful; 50 bounds every array by the joint count).
 MAX_JOINTS = 50
+
+#: Largest |q_i| (rad or m) accepted: beyond it the kinematics' products overflow (a continuous joint stops at 1000 rad).
+MAX_JOINT_VALUE = 1e6
 
 #: Mid configuration of (6.3): (0, pi/4, pi/2, -pi/2, pi/4, pi/2, 0.040).
 Q_MID = np.array([0.0, np.pi / 4, np.pi / 2, -np.pi / 2, np.pi / 4, np.pi / 2, 0.040])
@@ -222,6 +225,15 @@ class Robot:
             raise InvalidInput("has the wrong length", field=field, value=arr.shape, expected=f"({self.nq},)")
         if not np.all(np.isfinite(arr)):
             raise InvalidInput("must be finite", field=field, value=arr.tolist())
+        big = np.flatnonzero(np.abs(arr) > MAX_JOINT_VALUE)
+        if big.size:
+            k = int(big[0])
+            raise InvalidInput(
+                "joint value too large",
+                field=f"{field}[{k}] ({self.joint_names[k]})",
+                value=float(arr[k]),
+                expected=f"|q| <= {MAX_JOINT_VALUE:g} (rad or m)",
+            )
         if within_limits:
             bad = np.flatnonzero((arr < self.limits.lower - tol) | (arr > self.limits.upper + tol))
             if bad.size:
