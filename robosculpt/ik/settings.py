@@ -100,10 +100,15 @@ _KINDS = {
 
 
 def _diagonal(value: Any, name: str) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.shape == (1,):
-        arr = np.repeat(arr, 3)
-    arr = finite_vector(arr, name, 3)
+    """A gain diagonal from one number (K I) or three numbers; bools, strings and other lengths are refused."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        arr = np.repeat(finite_number(value, name), 3)
+    elif isinstance(value, (list, tuple, np.ndarray)) and len(value) == 3:
+        if any(isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) for v in value):
+            raise InvalidInput("gains must be numbers", field=name, value=value, expected="a number or 3 numbers (1/s)")
+        arr = finite_vector(np.asarray(value, dtype=float), name, 3)
+    else:
+        raise InvalidInput("must be a number or 3 numbers", field=name, value=value, expected="K or [K_x, K_y, K_z] (1/s)")
     if np.any(arr < 0):
         raise InvalidInput("gains must not be negative", field=name, value=arr.tolist())
     return arr
