@@ -32,11 +32,17 @@ def _is_number(x: Any) -> bool:
 
 def _all_numbers(value: Any) -> bool:
     """True when every element of ``value`` (an array, or lists and tuples nested) is an int or a float, no bool or text."""
-    if isinstance(value, np.ndarray):
-        return value.dtype.kind in "iuf"
-    if isinstance(value, (list, tuple)):
-        return all(_all_numbers(v) for v in value)
-    return _is_number(value)
+    todo = [value]
+    while todo:  # a stack, not recursion: nesting depth is the user's
+        v = todo.pop()
+        if isinstance(v, np.ndarray):
+            if v.dtype.kind not in "iuf":
+                return False
+        elif isinstance(v, (list, tuple)):
+            todo.extend(v)
+        elif not _is_number(v):
+            return False
+    return True
 
 
 def numeric_array(value: Any, field: str, what: str = "must be a list of numbers") -> np.ndarray:

@@ -21,14 +21,16 @@ def cmd_model(args: argparse.Namespace) -> int:
 
 def cmd_dh2urdf(args: argparse.Namespace) -> int:
     """Write the URDF of a DH table and check that Pinocchio loads it."""
+    from ..io import atomic_write_text
     from ..model.dh import DHTable
     from ..model.robot import Robot
-    from ..model.urdf_gen import write_urdf
+    from ..model.urdf_gen import dh_to_urdf
 
     table = DHTable.load(args.table)
-    out = write_urdf(table, args.output)
-    robot = Robot.from_urdf(out)  # the file we wrote loads
-    print(f"wrote {out} ({robot.nq} joints, {table.convention} DH)")
+    text = dh_to_urdf(table)
+    robot = Robot.from_urdf_string(text, source=args.output)  # what we write loads: checked before it is written
+    atomic_write_text(args.output, text)
+    print(f"wrote {args.output} ({robot.nq} joints, {table.convention} DH)")
     return EXIT_OK
 
 
@@ -72,13 +74,13 @@ def cmd_urdf_edit(args: argparse.Namespace) -> int:
             upper=args.upper,
             base_xyz=args.base_xyz,
             base_rpy=args.base_rpy,
+            check=lambda text: Robot.from_urdf_string(text, source=args.output),  # it loads, before it is written
         )
     for w in caught:
         if issubclass(w.category, GeometryNotMovedWarning):
             sys.stderr.write(f"robosculpt: warning: {w.message}\n")
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    Robot.from_urdf(args.output)
     print(f"wrote {args.output}")
     return EXIT_OK
 

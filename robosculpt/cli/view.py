@@ -37,13 +37,17 @@ if TYPE_CHECKING:
 def cmd_plot(args: argparse.Namespace) -> int:
     """The figures of a result file, chosen by its kind, as PNG and PDF."""
     from ..io import load_npz
-    from ..view.plots import plot_run
+    from ..view.plots import FIGURES, figures_for, save
 
     data = load_npz(args.file)
-    schema.validate(data, args.file)
+    kind = schema.validate(data, args.file)
+    stems = figures_for(data)
+    # as plots.plot_run, but every figure is drawn before any is written: a file lacking one figure's arrays leaves none
+    drawn = [(stem, fn(data)) for stem, fn in FIGURES[kind.kind] if stem in stems]
     Path(args.output).mkdir(parents=True, exist_ok=True)  # checked before: check_outputs
-    for path in plot_run(data, args.output):
-        print(f"wrote {path}")
+    for stem, fig in drawn:
+        for path in save(fig, args.output, stem):
+            print(f"wrote {path}")
     return EXIT_OK
 
 

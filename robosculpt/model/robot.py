@@ -24,6 +24,7 @@ from .._resources import default_urdf_path
 from .._validate import MAX_URDF_BYTES, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
+from .urdf_check import check_urdf, quiet_native_stderr
 
 if TYPE_CHECKING:
     from .dh import DHTable
@@ -119,8 +120,10 @@ class Robot:
 
         path = Path(path)
         text = read_text(path, "urdf", MAX_URDF_BYTES, "URDF file")
+        check_urdf(text, str(path))  # before Pinocchio: urdfdom prints to fd 2, and crashes on a cycle
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            with quiet_native_stderr():
+                model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ModelError(f"Pinocchio cannot load the URDF: {first}", field="urdf", value=str(path)) from exc
@@ -133,8 +136,12 @@ class Robot:
         """Build from URDF text (generated or edited designs, or the robot recorded in a result file)."""
         import pinocchio as pin
 
+        if not isinstance(xml, str):
+            raise InvalidInput("the URDF must be text", field="urdf", value=type(xml).__name__, expected="a str")
+        check_urdf(xml, source)
         try:
-            model = pin.buildModelFromXML(xml)
+            with quiet_native_stderr():
+                model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ModelError(f"Pinocchio cannot parse the URDF: {first}", field="urdf", value=source) from exc
@@ -204,7 +211,8 @@ class Robot:
         if self.urdf_text is None:
             raise ModelError("the robot was built without its URDF text", field="urdf", value=self.source)
         try:
-            return pin.buildGeomFromUrdfString(self.model, self.urdf_text, types[kind], package_dirs=list(self.package_dirs))
+            with quiet_native_stderr():
+                return pin.buildGeomFromUrdfString(self.model, self.urdf_text, types[kind], package_dirs=list(self.package_dirs))
         except (RuntimeError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ModelError(f"Pinocchio cannot build the {kind} geometry: {first}", field="urdf", value=self.source) from exc

@@ -20,15 +20,17 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._validate import finite_number, finite_vector
+from .._validate import MAX_URDF_BYTES, finite_number, finite_vector, read_text
 from ..errors import InvalidInput, ModelError
 from ..io import atomic_write_text
 from .rotations import matrix_to_rpy, rpy_to_matrix
+from .urdf_check import check_urdf, quiet_yourdfpy
 from .urdf_gen import GENERATED_MARK, LINK_RADIUS, _link_rgba, _segment_name, _segment_placement
 
 __all__ = [
@@ -58,24 +60,34 @@ class GeometryNotMovedWarning(UserWarning):
 def load_urdf(path: str | os.PathLike[str]) -> Any:
     """Load a URDF with yourdfpy (no meshes, no scene graph).
 
-    Mesh file names are written back as yourdfpy resolves them: the absolute path of the
-    file when it is found (``package://`` or relative to the URDF's folder), else as read;
-    so an edited URDF written anywhere still finds its meshes.
+    The file is read as robosculpt reads every URDF (a regular UTF-8 file of at most 64 MiB)
+    and its XML checked strictly first (:func:`~robosculpt.model.urdf_check.check_urdf`):
+    yourdfpy's own parser would guess its way through broken XML. Mesh file names are written
+    back as yourdfpy resolves them: the absolute path of the file when it is found
+    (``package://`` or relative to the URDF's folder), else as read; so an edited URDF written
+    anywhere still finds its meshes.
     """
+    return _load(path)[0]
+
+
+def _load(path: str | os.PathLike[str]) -> tuple[Any, str]:
+    """(yourdfpy model, text) of the URDF file ``path``, checked (see :func:`load_urdf`)."""
     import yourdfpy
 
     path = Path(path)
-    if not path.is_file():
-        raise InvalidInput("no such URDF file", field="urdf", value=str(path))
+    text = read_text(path, "urdf", MAX_URDF_BYTES, "URDF file")
+    check_urdf(text, str(path))
     try:
-        return yourdfpy.URDF.load(str(path.resolve()), build_scene_graph=False, load_meshes=False)
+        with quiet_yourdfpy():
+            return yourdfpy.URDF.load(str(path.resolve()), build_scene_graph=False, load_meshes=False), text
     except Exception as exc:  # yourdfpy raises lxml / ValueError / KeyError variants
         raise ModelError(f"yourdfpy cannot load the URDF: {exc}", field="urdf", value=str(path)) from exc
 
 
 def urdf_to_string(urdf: Any) -> str:
     """The URDF XML text of a yourdfpy model."""
-    text = urdf.write_xml_string()
+    with quiet_yourdfpy():  # it resolves mesh file names on writing too, and logs those it cannot find
+        text = urdf.write_xml_string()
     return text.decode("utf-8") if isinstance(text, bytes) else text
 
 
@@ -234,6 +246,7 @@ def edit_urdf(
     upper: float | None = None,
     base_xyz: Any = None,
     base_rpy: Any = None,
+    check: Callable[[str], object] | None = None,
 ) -> Any:
     """Load ``source``, apply the edits, optionally save to ``output``; return the model.
 
@@ -258,15 +271,15 @@ def edit_urdf(
         upper: New upper limit (rad or m).
         base_xyz: New base placement (m): the origin of ``base_fixed``.
         base_rpy: New base rotation (rad).
+        check: Called with the new URDF text before it is written (e.g. ``Robot.from_urdf_string``);
+            what it raises leaves ``output`` as it was. The text's XML is always checked
+            (:func:`~robosculpt.model.urdf_check.check_urdf`).
 
     Returns:
         The edited ``yourdfpy.URDF``.
     """
-    urdf = load_urdf(source)
-    try:
-        generated = is_generated(urdf, Path(source).read_text(encoding="utf-8", errors="replace"))
-    except OSError:
-        generated = is_generated(urdf)
+    urdf, source_text = _load(source)
+    generated = is_generated(urdf, source_text)
     if (xyz is not None or rpy is not None or lower is not None or upper is not None) and joint is None:
         raise InvalidInput("an origin or limit edit needs a joint", field="joint")
     if joint is not None:
@@ -281,6 +294,9 @@ def edit_urdf(
         if generated:
             declaration, sep, rest = text.partition("?>\n")
             text = f"{declaration}{sep}{_EDITED_HEADER}\n{rest}" if sep else f"{_EDITED_HEADER}\n{text}"
+        check_urdf(text, str(output))
+        if check is not None:
+            check(text)
         atomic_write_text(output, text)
     return urdf
 

@@ -119,6 +119,7 @@ class MeshcatServer:
         import meshcat
 
         if self._visualizer is None:
+            _own_zmq_context()
             with contextlib.redirect_stdout(io.StringIO()):
                 self._visualizer = meshcat.Visualizer(zmq_url=self.zmq_url)
         return self._visualizer
@@ -153,3 +154,18 @@ class MeshcatServer:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+def _own_zmq_context() -> None:
+    """Give this process its own zmq context for meshcat's visualizers.
+
+    meshcat's ``ViewerWindow`` shares one context made when meshcat is imported. A zmq context does
+    not survive ``fork``: a forked process that inherits one the parent has used lacks its I/O threads,
+    and its first request hangs. So each process makes its own before its first visualizer.
+    """
+    import zmq
+    from meshcat.visualizer import ViewerWindow
+
+    if getattr(ViewerWindow, "_robosculpt_pid", None) != os.getpid():
+        ViewerWindow.context = zmq.Context()
+        ViewerWindow._robosculpt_pid = os.getpid()
