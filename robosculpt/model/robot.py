@@ -95,8 +95,16 @@ class Robot:
         self.tool_id = model.getFrameId(tool_frame)
         self.nq = model.nq
         if model.nq != model.nv:
+            odd = [
+                f"{model.names[i]} ({model.joints[i].shortname()})"
+                for i in range(1, model.njoints)
+                if model.nqs[i] != model.nvs[i]
+            ]
             raise ModelError(
-                "only revolute and prismatic joints are supported", value=model.nq, expected=f"nq == nv ({model.nv})"
+                "only revolute and prismatic joints with limits are supported (a continuous, floating or planar joint is not)",
+                field="urdf",
+                value=", ".join(odd) or source,
+                expected="revolute or prismatic joints (a DH table's continuous joint is written with limits)",
             )
         if not 1 <= model.nq <= MAX_JOINTS:
             raise ModelError(
