@@ -219,11 +219,11 @@ class Scene:
         vis[PATHS["witness"]].set_object(g.Cylinder(1.0, radius=0.0007), g.MeshLambertMaterial(color=COLOURS["witness"]))
         red = g.MeshLambertMaterial(color=COLOURS["violation"], opacity=0.9, transparent=True)
         for obj in self.visual_model.geometryObjects:
-            if obj.meshPath.lower().endswith(".dae"):
-                continue  # a COLLADA mesh carries its own materials: it gets no red copy
-            with warnings.catch_warnings():  # nor does a mesh format meshcat cannot load
+            with warnings.catch_warnings():  # a mesh format meshcat cannot load gets no red copy, silently
                 warnings.simplefilter("ignore")
-                shape = self._viz.loadMeshFromFile(obj) if obj.meshPath else self._viz.loadPrimitive(obj)
+                shape = self._viz.loadPrimitive(obj)  # primitives (the generated links' cylinders) first
+                if shape is None and not obj.meshPath.lower().endswith(".dae"):  # COLLADA carries its own materials
+                    shape = self._viz.loadMeshFromFile(obj)
             if shape is None:
                 continue
             node = vis[f"{PATHS['visuals']}/{obj.name}/violation"]
