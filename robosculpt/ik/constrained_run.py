@@ -4,7 +4,8 @@ The loop of :mod:`robosculpt.ik.constrained`: each step the QP of
 :class:`~robosculpt.ik.qp_step.ConstrainedStep` at the desired sample of the path time tau (the
 sampled task where tau is a sample, :meth:`TaskSpec.evaluate` between samples when the path was
 slowed), then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
-``err_axis``, ``active`` (bits of :data:`~robosculpt.ik.constraints.ACTIVE_BITS`) and
+``err_axis``, ``task_residual`` (the rows' least-squares residual: a robot with fewer joints than
+rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.constraints.ACTIVE_BITS`) and
 ``min_distance_arm_head|arm_table|self`` (lower bounds of the group minima, exact below the
 influence distance) to the arrays of ``robosculpt ik``.
 """
@@ -127,6 +128,7 @@ def solve_constrained(
         "alpha": np.zeros(cap),
         "path_time": np.zeros(cap),
         "err_axis": np.zeros(cap),
+        "task_residual": np.zeros(cap),
         "active": np.zeros(cap, dtype=np.int64),
         **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
     }
@@ -147,6 +149,7 @@ def solve_constrained(
             out.rows.err_axis,
             out.active,
         )
+        extras["task_residual"][k] = out.residual
         if step.collisions is not None:
             for g, v in step.collisions.group_minimum(t_k).items():
                 extras[schema.min_distance(g)][k] = v

@@ -39,7 +39,9 @@ class Desired(NamedTuple):
 
 
 class StepOutcome(NamedTuple):
-    """The step's rate and scaling, the QP's exit flag, the rows' errors and the active bits."""
+    """The step's rate and scaling, the QP's exit flag, the rows' errors, the active bits, the Jacobian, and the
+    task rows' residual |A qdot - alpha ff - fb| (m/s, rad/s): 0 but for the least-squares fit of a robot with
+    fewer joints than rows, or where the constraints keep the tool off its path."""
 
     qdot: np.ndarray
     alpha: float
@@ -50,6 +52,7 @@ class StepOutcome(NamedTuple):
     active: int
     active_names: tuple[str, ...]
     J: np.ndarray
+    residual: float
 
 
 class ConstrainedStep:
@@ -123,7 +126,7 @@ class ConstrainedStep:
         h = np.concatenate([b[1] for b in blocks] + [np.zeros(0)])
         lower, upper = np.append(lo, 1.0 if feed_forward else 0.0), np.append(hi, 1.0 if feed_forward else 0.0)
         sol = solve_qp(H, f, lower, upper, G, h)  # first at full speed (alpha = 1) ...
-        if feed_forward and (not sol.ok or _residual(A, rows.fb, sol.x) > ON_PATH):
+        if feed_forward and (not sol.ok or self._held_off(H, f, A, rows.fb, sol.x, n)):
             lower[n] = 0.0  # ... and only when the constraints keep the tool off its path, let alpha drop
             slowed = solve_qp(H, f, lower, upper, G, h)
             sol = slowed if slowed.ok or not sol.ok else sol
@@ -132,7 +135,20 @@ class ConstrainedStep:
         if alpha > 1.0 - 1e-12 and feed_forward:
             alpha = 1.0
         active, active_names = self._active(sol.multipliers, lo, hi, qdot, names, n)
-        return StepOutcome(qdot, alpha, sol.ok, sol.exitflag, rows, float(e_q), active, active_names, J)
+        x = np.append(qdot, alpha)
+        return StepOutcome(qdot, alpha, sol.ok, sol.exitflag, rows, float(e_q), active, active_names, J, _residual(A, rows.fb, x))
+
+    def _held_off(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, fb: np.ndarray, x: np.ndarray, n: int) -> bool:
+        """True when the limits and constraints keep the tool off its path at full speed: the residual is
+        above that of the unconstrained fit (0 for a robot that can follow the rows; the least-squares
+        residual of one with fewer joints than rows, which slowing down must not trade for)."""
+        r = _residual(A, fb, x)
+        if r <= ON_PATH:
+            return False
+        wide = np.where(self.limits.locked, 0.0, 1e30)  # locked joints stay out of the fit
+        lower, upper = np.append(-wide, 1.0), np.append(wide, 1.0)
+        free = solve_qp(H, f, lower, upper, np.zeros((0, n + 1)), np.zeros(0))
+        return (not free.ok) or r > _residual(A, fb, free.x) + ON_PATH
 
     def _active(
         self, lam: np.ndarray, lo: np.ndarray, hi: np.ndarray, qdot: np.ndarray, names: list[str], n: int

@@ -71,6 +71,7 @@ def ik_summary_rows(result: IKResult) -> Rows:
         x = result.extras
         rows.append(("path speed alpha (min), path end", f"{x['alpha'].min():.4g}, {x['path_time'][-1]:.6g} s"))
         rows.append(("max tool-axis error", f"{x['err_axis'].max():.3e} rad"))
+        rows.append(("max task-row residual", f"{x['task_residual'].max():.3e} (m/s, rad/s; least squares)"))
         dists = [(g, float(x[f"min_distance_{g}"].min())) for g in ("arm_head", "arm_table", "self")]
         text = ", ".join(f"{g} {d * 1e3:.2f} mm" for g, d in dists if np.isfinite(d))
         rows.append(("min distance, dampers (lower bounds)", text or "no pair within the influence distance"))

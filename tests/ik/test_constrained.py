@@ -147,3 +147,24 @@ def test_other_robots_track_a_pose_path(name, q_ref):
     assert run.failure is None
     assert _path_error(robot, run, 100) <= 1e-6
     assert run.max_errors()[1] <= 1e-5
+
+
+def test_fewer_joints_than_rows_is_a_least_squares_fit_with_its_residual(robot):
+    """planar_rrp's three free joints cannot follow the full pose: the residual is reported, the position kept close."""
+    spec = TaskSpec.load("planar_rrp")
+    spec = replace(spec, path=type(spec.path)(spec.path.radius, 2, 4.0))
+    full = replace(ik.ConstrainedSettings.from_table(spec.ik), rows="full")
+    run = ik.run_spec(robot, spec, constrained=full).result
+    assert run.failure is None
+    residual = run.extras["task_residual"]
+    assert residual.max() > 1e-3  # three joints, six rows: the orientation rows cannot all be met
+    # the oracle: the residual is |A qdot - fb| of the rows at the recorded q and qdot, alpha = 1
+    k = run.n // 2
+    from robosculpt.ik.rows import task_rows
+
+    J = robot.jacobian(run.q[k])
+    T = robot.fk(run.q[k])
+    d = run.task
+    rows = task_rows("full", J, T[:3, :3], T[:3, 3], d.p[k], d.R[k], d.v[k], d.w[k], np.full(3, 60.0), np.full(3, 60.0))
+    expected = np.abs(rows.A @ run.qdot[k] - run.extras["alpha"][k] * rows.ff - rows.fb).max()
+    assert residual[k] == pytest.approx(expected, rel=1e-9, abs=1e-12)
