@@ -1,4 +1,4 @@
-"""Result files: the one atomic writer, and ``.npz``/JSON readers with clear errors.
+"""Result files: the one atomic writer, and the ``.npz`` reader with clear errors.
 
 Every file robosculpt writes goes through :func:`atomic_writer`: the bytes go to a
 hidden temporary file beside the target, which is renamed over the target only once
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import glob
-import json
 import os
 import tempfile
 import zipfile
@@ -33,7 +32,6 @@ __all__ = [
     "atomic_write_bytes",
     "save_npz",
     "load_npz",
-    "load_json",
     "output_folder",
     "check_output_file",
     "check_output_dir",
@@ -161,14 +159,3 @@ def load_npz(path: str | os.PathLike[str], required: tuple[str, ...] = ()) -> di
     if missing:
         raise InvalidInput("the file lacks required arrays", field=str(path), value=missing, expected=", ".join(required))
     return data
-
-
-def load_json(path: str | os.PathLike[str]) -> Any:
-    """Read a JSON file, or raise :class:`InvalidInput` naming the file."""
-    path = Path(path)
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise InvalidInput("no such file", field="file", value=str(path)) from exc
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InvalidInput(f"not a readable JSON file: {exc}", field="file", value=str(path)) from exc

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..model.collision import CollisionScene
 from ..model.robot import Robot
+from ..model.rotations import skew
 from ..task.cavity import Cone
 
 __all__ = ["StepContext", "Limit", "Constraint", "JointLimits", "ClearanceSphere", "CollisionAvoidance", "ACTIVE_BITS"]
@@ -66,9 +67,7 @@ class StepContext:
         if joint == 0:
             return np.zeros((3, self.robot.nq))
         J = self.joint_jacobian(joint)
-        r = point - self.robot.data.oMi[joint].translation
-        S = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-        return J[:3] - S @ J[3:]
+        return J[:3] - skew(point - self.robot.data.oMi[joint].translation) @ J[3:]
 
 
 class Limit(ABC):
@@ -101,7 +100,6 @@ class JointLimits(Limit):
         self.gain = gain
         self.v_max = np.minimum(np.asarray(robot.model.velocityLimit, dtype=float), max_speed)
         self.locked = np.zeros(robot.nq, dtype=bool) if locked is None else locked
-        self.last_kind = np.zeros(robot.nq, dtype=int)
 
     def bounds(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
         q, dt = ctx.q, ctx.dt
@@ -169,7 +167,6 @@ class CollisionAvoidance(Constraint):
             self.group_of[members] = group
         gm = scene.geom_model
         self.body = [gm.geometryObjects[i].parentJoint for i in range(gm.ngeoms)]
-        self.computed = 0
 
     def lower_bounds(self, time: float) -> np.ndarray:
         """A lower bound of every pair's distance at ``time`` (exact for the pairs computed then)."""
@@ -202,7 +199,6 @@ class CollisionAvoidance(Constraint):
             G.append(row)
             h.append(max(self.gain / ctx.dt * (d - margin), -self.recovery_speed))
             names.append(str(self.group_of[k]))
-        self.computed += near.size
         if not G:
             return np.zeros((0, r.nq)), np.zeros(0), []
         return np.array(G), np.array(h), names

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InvalidInput
+from ..model.rotations import orientation_error_matrix_L
 
 __all__ = ["ROWS", "TaskRows", "task_rows", "check_rows"]
 
@@ -73,7 +74,7 @@ def task_rows(
         P = R_e[:, :2].T
         A = np.vstack([J[:3], P @ J[3:]])
         return TaskRows(A, np.concatenate([v_d, P @ w_d]), np.concatenate([kp * e_p, P @ (ko * e_z)]), e_p, e_o, err_axis)
-    L = 0.5 * (np.trace(R_d.T @ R_e) * np.eye(3) - R_e @ R_d.T)
+    L = orientation_error_matrix_L(R_e, R_d)
     ff_w = np.linalg.solve(L, L.T @ w_d)
     fb_w = np.linalg.solve(L, ko * e_o)
     return TaskRows(J, np.concatenate([v_d, ff_w]), np.concatenate([kp * e_p, fb_w]), e_p, e_o, err_axis)

@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import schema
 from ..errors import InvalidInput
+from ..model.collision import DEFAULT_MARGIN
 from ..task.cavity import Cone
 
 if TYPE_CHECKING:
@@ -175,6 +176,10 @@ def singular_values(data: Data) -> Figure:
     return fig
 
 
+#: Legend labels of the collision pair groups.
+GROUP_LABELS = {"arm_head": "arm - head", "arm_table": "arm - table", "self": "self (non-adjacent links)"}
+
+
 def constraints(data: Data) -> Figure:
     """A constrained run: the path-speed scaling alpha and the path time reached (top), the minimum
     arm-head, arm-table and self distances the dampers saw (lower bounds) against the margin (bottom)."""
@@ -186,13 +191,13 @@ def constraints(data: Data) -> Figure:
     ax[0].plot(t, data[schema.PATH_TIME] / max(float(data[schema.PATH_TIME][-1]), 1e-12), "--", label="path time / end")
     ax[0].set_ylim(-0.05, 1.05)
     ax[0].set_ylabel("α, path progress")
-    for group, label in (("arm_head", "arm - head"), ("arm_table", "arm - table"), ("self", "self")):
+    for group, label in GROUP_LABELS.items():
         d = np.asarray(data.get(schema.min_distance(group), np.full(t.shape, np.inf)))
         # the collision report's exact distances (on collision_t) replace the dampers' when both were computed
         x = data[schema.COLLISION_T] if schema.COLLISION_T in data and d.shape != t.shape else t
         if np.isfinite(d).any():
             ax[1].plot(x, 1e3 * np.where(np.isfinite(d), d, np.nan), label=label)
-    margin = float(data[schema.COLLISION_MARGIN]) if schema.COLLISION_MARGIN in data else 0.005
+    margin = float(data[schema.COLLISION_MARGIN]) if schema.COLLISION_MARGIN in data else DEFAULT_MARGIN
     ax[1].axhline(1e3 * margin, color="red", ls="--", lw=1, label="safety margin")
     ax[1].set_ylabel("distance (mm)")
     ax[1].set_xlabel("time (s)")
@@ -210,7 +215,7 @@ def collision_distances(data: Data) -> Figure:
     plt = _plt()
     t = data[schema.COLLISION_T]
     fig, ax = plt.subplots(figsize=(8, 4))
-    labels = {"arm_head": "arm - head", "arm_table": "arm - table", "self": "self (non-adjacent links)"}
+    labels = GROUP_LABELS
     for group, label in labels.items():
         d = data.get(schema.min_distance(group))
         if d is not None and np.isfinite(d).any():
