@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..errors import RobosculptError
-from . import analysis, ik, model, task, view
+from . import analysis, ik, model, optimize, studio, task, view
 from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, check_outputs, sigterm_as_interrupt
 
 __all__ = ["main", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
@@ -26,7 +26,9 @@ COMMAND_GROUPS: tuple[Callable[[Any], None], ...] = (
     task.add_commands,  # task
     ik.add_commands,  # ik
     analysis.add_commands,  # manipulability, placement, collisions
+    optimize.add_commands,  # optimize
     view.add_commands,  # plot, view, report
+    studio.add_commands,  # studio
 )
 
 

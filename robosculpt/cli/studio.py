@@ -1,0 +1,112 @@
+"""``robosculpt studio``: the live redesign studio in the browser (viser, 127.0.0.1 only)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, Any
+
+from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
+
+if TYPE_CHECKING:
+    from ..model.robot import Robot
+    from ..task.spec import TaskSpec
+    from ..view.studio_design import DesignState
+
+
+def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | None]:
+    """The DH table of ``--dh`` (default: the committed one) as an editable design, or the robot of
+    ``--urdf`` / ``--robot`` (shown, not edited)."""
+    from .._resources import default_table_path
+    from ..model.dh import DHTable
+    from ..view.studio_design import DesignState
+
+    if args.urdf is not None or args.robot is not None:
+        return load_robot(args), None
+    state = DesignState(DHTable.load(args.dh if args.dh is not None else default_table_path()))
+    robot = state.robot
+    if args.tool_frame is not None:
+        from ..model.robot import Robot
+
+        robot = Robot.from_urdf_string(str(robot.urdf_text), args.tool_frame, str(robot.source))
+    return robot, state
+
+
+def _tasks(source: str) -> dict[str, TaskSpec]:
+    """The task given first, then the presets."""
+    from .._resources import preset_names
+    from ..task.spec import TaskSpec
+
+    first = TaskSpec.load(source)
+    tasks = {source: first}
+    for name in preset_names():
+        if name not in tasks:
+            tasks[name] = TaskSpec.load(name)
+    return tasks
+
+
+def cmd_studio(args: argparse.Namespace) -> int:
+    """Serve the studio on 127.0.0.1 until Ctrl-C, SIGTERM, ``--seconds`` or the parent's death."""
+    from ..io import check_output_file
+    from ..view.studio import Studio
+    from ..view.studio_server import StudioServer, die_with_parent
+
+    if args.seconds is not None:
+        from .._validate import finite_number
+
+        finite_number(args.seconds, "--seconds", positive=True)
+    check_output_file(f"{args.save_as}.toml", "--save-as")
+    robot, design = _robot_and_design(args)
+    tasks = _tasks(args.source)
+    from ..view.studio_run import RunRequest
+
+    RunRequest(tasks[args.source], args.rate, args.formulation).settings()  # refuse a bad formulation before serving
+    tasks[args.source].with_rate(args.rate)
+    with sigterm_as_interrupt():
+        die_with_parent()
+        server = StudioServer(args.port)
+        try:
+            server.start()
+            studio = Studio(server.server, robot, tasks, design, args.save_as, args.rate, args.formulation)
+            print(f"serving {server.url} (studio pid {server.pid}, 127.0.0.1 only); Ctrl-C to stop", flush=True)
+            try:
+                server.wait(args.seconds)
+            finally:
+                studio.close()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            server.stop()
+    print("studio stopped", flush=True)
+    return EXIT_OK
+
+
+def add_commands(sub: Any) -> None:
+    """Register ``studio``."""
+    p = sub.add_parser(
+        "studio",
+        help="live redesign studio in the browser: edit the DH table, move the patient, rerun the task",
+        description="Serve a page on 127.0.0.1 (viser) with the arm, the cavity and the head: a design panel "
+        "(the DH rows and the base pose, checked as `dh edit` checks them, with undo, redo, Save DH table and "
+        "Save URDF), a placement gizmo, joint sliders, and a run panel (Run in the background with a progress "
+        "bar and Cancel, a time scrubber, Play, the plots, Save run). It stops on Ctrl-C, SIGTERM, --seconds "
+        "or when its parent process dies. From another machine, forward the port (ssh -L).",
+    )
+    p.add_argument("source", nargs="?", default="task1", metavar="FILE_OR_PRESET", help="task file or preset (default task1)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--dh", metavar="TABLE", help="DH table TOML to edit (default: urdf/robosculpt_dh.toml)")
+    which.add_argument("--urdf", metavar="PATH", help="a URDF to show and run (no design panel)")
+    which.add_argument("--robot", metavar="NAME", help="a model of example-robot-data (no design panel)")
+    p.add_argument("--tool-frame", metavar="NAME", help="end-effector frame (default: 'tool' when the URDF has one)")
+    p.add_argument("--port", type=int, default=8080, help="first port tried (default 8080; the next free one is used)")
+    p.add_argument("--seconds", type=float, help="stop serving after this many seconds (default: Ctrl-C)")
+    p.add_argument(
+        "--save-as",
+        default="studio",
+        metavar="STEM",
+        help="file stem of the saved STEM.toml, STEM.urdf, STEM_run.npz (default: studio, in the current folder)",
+    )
+    p.add_argument("--rate", type=float, default=100.0, help="the run panel's rate at start (Hz, default 100)")
+    p.add_argument(
+        "--formulation", default="augmented", choices=("augmented", "constrained"), help="the run panel's formulation at start"
+    )
+    p.set_defaults(func=cmd_studio)
