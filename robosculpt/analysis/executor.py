@@ -1,0 +1,211 @@
+"""Where independent work items run: this process, local worker processes, or a Dask cluster.
+
+Every map of the package (workspace chunks, placements, a study's evaluations) goes through
+one seam, :class:`Executor`: ``map_unordered(fn, items)`` yields ``(i, fn(items[i]))`` as
+items finish, in any order; the callers put results back by index, so nothing depends on
+the number of workers or on which finishes first.
+
+* :class:`SerialExecutor`: this process (``workers=1``, tests, the one timed evaluation);
+* :class:`ProcessExecutor`: a ``spawn`` pool of this machine's cores (the workspace map's
+  default: it starts in a fraction of a second);
+* :class:`DaskExecutor`: Dask ``distributed``: a ``LocalCluster`` of single-threaded worker
+  processes bound to 127.0.0.1 (``address=None``), or an existing cluster at
+  ``tcp://HOST:PORT`` (``dask scheduler`` / ``dask worker``, or dask-jobqueue on SLURM/PBS).
+
+``fn`` must be a module-level function and ``items`` picklable: the workers import the
+package and build what they need (a robot from its URDF text) themselves.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, Protocol
+
+from .._validate import positive_int
+from ..errors import InvalidInput
+
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "open_executor", "worker_name", "CONNECT_TIMEOUT"]
+
+#: Seconds to wait for an external scheduler before calling it unreachable.
+CONNECT_TIMEOUT = 10.0
+
+
+def worker_name() -> str:
+    """``host:pid`` of the process running this call (the evaluations table's ``worker`` column)."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+class Executor(Protocol):
+    """Runs ``fn`` over items and yields ``(index, result)`` as they finish."""
+
+    workers: int
+    description: str
+    #: True when every worker runs on this machine (they may then write into shared files).
+    shares_host: bool
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]: ...
+
+    def close(self) -> None: ...
+
+
+class SerialExecutor:
+    """Every item in this process, in order."""
+
+    workers = 1
+    description = "this process"
+    shares_host = True
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+
+    def close(self) -> None:
+        return None
+
+
+def _indexed(args: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+    fn, i, item = args
+    return i, fn(item)
+
+
+class ProcessExecutor:
+    """A ``spawn`` pool of ``workers`` processes on this machine (started on first use)."""
+
+    shares_host = True
+
+    def __init__(self, workers: int | None = None, initializer: Callable[..., None] | None = None, initargs: tuple = ()) -> None:
+        self.workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
+        self.description = f"{self.workers} local processes"
+        self._init = (initializer, initargs)
+        self._pool: Any = None
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        if self._pool is None:
+            import multiprocessing as mp
+
+            initializer, initargs = self._init
+            self._pool = mp.get_context("spawn").Pool(self.workers, initializer=initializer, initargs=initargs)
+        yield from self._pool.imap_unordered(_indexed, [(fn, i, item) for i, item in enumerate(items)])
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+
+def _loopback_or_here(host: str) -> bool:
+    if host in ("127.0.0.1", "localhost", "::1", socket.gethostname()):
+        return True
+    try:
+        return host in {a[4][0] for a in socket.getaddrinfo(socket.gethostname(), None)}
+    except OSError:
+        return False
+
+
+def check_scheduler_address(address: str, field: str = "--scheduler") -> str:
+    """``tcp://HOST:PORT`` (or ``HOST:PORT``) checked for its form, not yet for an answer."""
+    if not isinstance(address, str) or not address.strip():
+        raise InvalidInput("must be a scheduler address", field=field, value=address, expected="tcp://HOST:PORT")
+    text = address.strip()
+    if "://" not in text:
+        text = "tcp://" + text
+    proto, _, rest = text.partition("://")
+    host, _, port = rest.rpartition(":")
+    if proto not in ("tcp", "tls", "inproc", "ucx", "ws", "wss") or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InvalidInput("not a scheduler address", field=field, value=address, expected="tcp://HOST:PORT")
+    return text
+
+
+class DaskExecutor:
+    """Dask ``distributed``: a LocalCluster (``address=None``) or the cluster at ``address``.
+
+    Args:
+        address: ``tcp://HOST:PORT`` of a running ``dask scheduler``, or None for a LocalCluster.
+        workers: LocalCluster worker processes (default: all cores), one thread each, on 127.0.0.1.
+        timeout: Seconds to wait for the scheduler (and, for an external one, for one worker).
+
+    Raises:
+        InvalidInput: the address is malformed, the scheduler does not answer, or it has no worker.
+    """
+
+    def __init__(self, address: str | None = None, workers: int | None = None, timeout: float = CONNECT_TIMEOUT) -> None:
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        self._cluster: Any = None
+        if address is None:
+            n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "--workers")
+            self._cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            self._client = Client(self._cluster)
+            self.description = f"Dask LocalCluster, {n} worker processes on 127.0.0.1"
+        else:
+            address = check_scheduler_address(address)
+            try:
+                self._client = Client(address, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                raise InvalidInput(
+                    f"no Dask scheduler answers ({type(exc).__name__})",
+                    field="--scheduler",
+                    value=address,
+                    expected="a running `dask scheduler` (with `dask worker`s) at that address",
+                ) from exc
+            try:
+                self._client.wait_for_workers(1, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                self._client.close()
+                raise InvalidInput(
+                    "the Dask scheduler has no worker", field="--scheduler", value=address, expected="at least one dask worker"
+                ) from exc
+            self.description = f"Dask scheduler {address}"
+        infos = self._client.scheduler_info()["workers"]
+        self.workers = sum(int(w.get("nthreads", 1)) for w in infos.values()) or 1
+        self.shares_host = all(_loopback_or_here(w.get("host", "")) for w in infos.values())
+        self.description += f" ({self.workers} threads)"
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
+        futures = self._client.map(fn, list(items), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for future in as_completed(futures):
+                yield index[future.key], future.result()
+        finally:
+            self._client.cancel([f for f in futures if not f.done()])
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def open_executor(scheduler: str | None = None, workers: int | None = None, *, local: str = "dask") -> Executor:
+    """The executor of ``--scheduler`` and ``--workers``: Dask at ``scheduler``; else ``local``:
+    ``"dask"``, a LocalCluster of ``workers`` processes; ``"process"``, a spawn pool (one worker:
+    this process). Close it when done.
+
+    Raises:
+        InvalidInput: ``--workers`` with ``--scheduler``, or an unreachable scheduler.
+    """
+    if scheduler is not None:
+        if workers is not None:
+            raise InvalidInput("--workers sizes a local cluster", field="--workers", expected="no --workers with --scheduler")
+        return DaskExecutor(scheduler)
+    if workers is not None:
+        positive_int(workers, "--workers")
+    if local == "process":
+        return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+    if local != "dask":
+        raise InvalidInput("unknown local executor", field="local", value=local, expected="'dask' or 'process'")
+    return DaskExecutor(None, workers)

@@ -1,0 +1,122 @@
+"""``DIR/evaluations.csv``: one row per evaluation, appended as evaluations finish, read back to resume.
+
+Columns: ``index``, the parameters (by name), every metric of
+:data:`~robosculpt.analysis.study_metrics.METRICS`, ``status``, ``feasible``, ``reason``,
+``violation``, ``seconds``, ``worker``. Numbers are written with ``repr`` (they read back to the
+same float); a failed evaluation's metrics are empty cells. Each row is one write followed by
+a flush and an fsync, so a killed study leaves complete rows and at most one partial last
+line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
+in index order, atomically.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from ..errors import InvalidInput
+from ..io import atomic_write_text
+from .study_eval import STATUSES, Evaluation
+from .study_file import Study
+from .study_metrics import METRICS
+
+__all__ = ["EvaluationTable", "columns"]
+
+_TAIL = ("status", "feasible", "reason", "violation", "seconds", "worker")
+
+
+def columns(study: Study) -> list[str]:
+    """The table's header."""
+    return ["index", *study.parameter_names, *METRICS, *_TAIL]
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def _row(study: Study, ev: Evaluation) -> list[str]:
+    metrics = [_number(ev.metrics[m]) if m in ev.metrics else "" for m in METRICS]
+    tail = [ev.status, str(ev.feasible).lower(), ev.reason, _number(ev.violation), f"{ev.seconds:.6f}", ev.worker]
+    return [str(ev.index), *(_number(v) for v in ev.values), *metrics, *tail]
+
+
+def _line(cells: list[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(cells)
+    return buf.getvalue()
+
+
+class EvaluationTable:
+    """The evaluations table of a study folder."""
+
+    def __init__(self, path: str | os.PathLike[str], study: Study) -> None:
+        self.path = Path(path)
+        self.study = study
+        self.columns = columns(study)
+
+    def create(self) -> None:
+        """Write the header (atomically): an empty table."""
+        atomic_write_text(self.path, _line(self.columns))
+
+    def append(self, ev: Evaluation) -> None:
+        """Add one row, flushed to disk."""
+        with open(self.path, "a", encoding="utf-8", newline="") as fh:
+            fh.write(_line(_row(self.study, ev)))
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    def rewrite(self, evaluations: Iterable[Evaluation]) -> None:
+        """The whole table in index order, atomically."""
+        rows = sorted(evaluations, key=lambda e: e.index)
+        atomic_write_text(self.path, _line(self.columns) + "".join(_line(_row(self.study, e)) for e in rows))
+
+    def read(self) -> dict[int, Evaluation]:
+        """The finished evaluations by index; a partial last line (a killed study) is cut off the file.
+
+        Raises:
+            InvalidInput: the header is not this study's, or a row is malformed.
+        """
+        text = self.path.read_text(encoding="utf-8")
+        if text and not text.endswith("\n"):
+            keep = text[: text.rfind("\n") + 1]
+            with open(self.path, "r+", encoding="utf-8") as fh:
+                fh.truncate(len(keep.encode("utf-8")))
+            text = keep
+        rows = list(csv.reader(io.StringIO(text)))
+        if not rows or rows[0] != self.columns:
+            raise InvalidInput(
+                "the evaluations table is not this study's (its columns differ)",
+                field=str(self.path),
+                value=rows[0][:4] if rows else [],
+                expected="the columns of " + self.study.source,
+            )
+        out: dict[int, Evaluation] = {}
+        for k, cells in enumerate(rows[1:], start=2):
+            ev = self._evaluation(cells, k)
+            if ev.index in out:
+                raise InvalidInput("a candidate appears twice", field=f"{self.path}: line {k}", value=ev.index)
+            out[ev.index] = ev
+        return out
+
+    def _evaluation(self, cells: list[str], line: int) -> Evaluation:
+        where = f"{self.path}: line {line}"
+        if len(cells) != len(self.columns):
+            raise InvalidInput("malformed row", field=where, value=len(cells), expected=f"{len(self.columns)} cells")
+        named = dict(zip(self.columns, cells, strict=True))
+        try:
+            index = int(named["index"])
+            values = tuple(float(named[p]) for p in self.study.parameter_names)
+            metrics = {m: float(named[m]) for m in METRICS if named[m] != ""}
+            violation, seconds = float(named["violation"]), float(named["seconds"])
+        except ValueError as exc:
+            raise InvalidInput(f"not a number: {exc}", field=where) from exc
+        status = named["status"]
+        if status not in STATUSES or (status != "failed" and len(metrics) != len(METRICS)):
+            raise InvalidInput("malformed row", field=where, value=status, expected=" | ".join(STATUSES) + " with every metric")
+        if any(math.isnan(v) for v in values) or index < 0:
+            raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and numeric parameters")
+        return Evaluation(index, values, metrics, status, named["reason"], violation, seconds, named["worker"])
