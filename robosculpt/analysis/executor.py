@@ -29,7 +29,7 @@ from ..errors import InvalidInput
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "open_executor", "worker_name", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for an external scheduler before calling it unreachable.
-CONNECT_TIMEOUT = 10.0
+CONNECT_TIMEOUT = 5.0
 
 
 def worker_name() -> str:

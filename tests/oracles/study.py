@@ -1,0 +1,123 @@
+"""A small study for the tests: Task 1's cone, two turns in 6 s, d3 and c_cl varied (seeded, budget 12)."""
+
+from __future__ import annotations
+
+import csv
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+SHORT_TASK = """name = "short"
+[cone]
+origin = [-0.15, 0.0, 0.15]
+rotation = [["y", 1.2217304763960306], ["z", 1.5707963267948966]]
+section_radius = 0.020
+opening_radius = 0.030
+section_depth = 0.020
+clearance_margin = 0.005
+height = 0.060
+[path]
+kind = "side_to_side"
+turns = 2
+duration = 6.0
+rate = 50.0
+[orientation]
+approach = "geometric"
+inclination = "tanh"
+nominal_inclination = 0.5235987755982988
+self_rotation = "minus_approach"
+"""
+
+STUDY = """[[parameter]]
+name = "joint3.d"
+lower = 0.06
+upper = 0.10
+[[parameter]]
+name = "cavity.clearance_margin"
+lower = 0.005
+upper = 0.020
+[[task]]
+file = "short.toml"
+integrator = "accurate"
+rate = {rate}
+[objective]
+maximize = "min_mu1"
+[[constraint]]
+metric = "min_head_distance"
+at_least = 0.005
+[[constraint]]
+metric = "max_err_pos"
+at_most = 1e-5
+[search]
+method = "{method}"
+budget = {budget}
+seed = 3
+"""
+
+#: Columns that differ between runs by nature (wall time, which process).
+VOLATILE = ("seconds", "worker")
+
+
+def write_study(folder: Path, *, method: str = "cmaes", budget: int = 12, rate: float = 50.0) -> Path:
+    (folder / "short.toml").write_text(SHORT_TASK)
+    path = folder / "study.toml"
+    path.write_text(STUDY.format(method=method, budget=budget, rate=rate))
+    return path
+
+
+def table(path: Path) -> list[dict[str, str]]:
+    """The evaluations table's rows without the volatile columns."""
+    with open(path, newline="") as fh:
+        return [{k: v for k, v in row.items() if k not in VOLATILE} for row in csv.DictReader(fh)]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def dask_cli() -> str:
+    return str(Path(sys.executable).with_name("dask"))
+
+
+class ExternalCluster:
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped (process groups) on exit."""
+
+    def __init__(self, workers: int = 2) -> None:
+        self.port = free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self.workers = workers
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def _start(self, *args: str) -> None:
+        env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+        p = subprocess.Popen(
+            [dask_cli(), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, env=env
+        )
+        self.procs.append(p)
+
+    def __enter__(self) -> ExternalCluster:
+        from distributed import Client
+
+        self._start("scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard")
+        for _ in range(self.workers):
+            self._start("worker", self.address, "--nthreads", "1", "--no-nanny", "--host", "127.0.0.1", "--no-dashboard")
+        with Client(self.address, timeout=60) as client:
+            client.wait_for_workers(self.workers, timeout=120)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                os.killpg(p.pid, 15)
+        deadline = time.monotonic() + 30
+        for p in self.procs:
+            try:
+                p.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, 9)
+                p.wait(10)
