@@ -21,12 +21,24 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
 
 from .._validate import positive_int
 from ..errors import InvalidInput
 
-__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "open_executor", "worker_name", "CONNECT_TIMEOUT"]
+__all__ = [
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "SharedArrays",
+    "SharedHandle",
+    "open_executor",
+    "worker_name",
+    "CONNECT_TIMEOUT",
+]
 
 #: Seconds to wait for an external scheduler before calling it unreachable.
 CONNECT_TIMEOUT = 5.0
@@ -94,6 +106,57 @@ class ProcessExecutor:
             self._pool.terminate()
             self._pool.join()
             self._pool = None
+
+
+class SharedHandle(NamedTuple):
+    """What a worker needs to write into :class:`SharedArrays`: the folder and each array's file name."""
+
+    folder: str
+    names: tuple[str, ...]
+
+    def open(self, name: str) -> np.ndarray:
+        """The array ``name``, memory-mapped for writing (a worker's view of the parent's array)."""
+        return np.load(os.path.join(self.folder, f"{name}.npy"), mmap_mode="r+")
+
+
+def _free_bytes(folder: str) -> int:
+    st = os.statvfs(folder)
+    return st.f_bavail * st.f_frsize
+
+
+class SharedArrays:
+    """Arrays in ``.npy`` files that workers on this host write into (no result pickled back, no concatenation).
+
+    The files live in a fresh folder under ``/dev/shm`` when it exists (else the temporary folder);
+    :meth:`release` removes the folder once the workers are done: the parent's mappings stay
+    valid until its arrays are dropped.
+
+    Args:
+        specs: name -> (shape, dtype) of each array.
+    """
+
+    def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
+        import tempfile
+
+        shm = "/dev/shm"
+        need = 2 * sum(int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in specs.values()) + (1 << 20)
+        base = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) and _free_bytes(shm) > need else None
+        self.folder = tempfile.mkdtemp(prefix="robosculpt-", dir=base)
+        self.arrays: dict[str, np.ndarray] = {}
+        try:
+            for name, (shape, dtype) in specs.items():
+                path = os.path.join(self.folder, f"{name}.npy")
+                self.arrays[name] = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape)
+        except BaseException:
+            self.release()
+            raise
+        self.handle = SharedHandle(self.folder, tuple(specs))
+
+    def release(self) -> None:
+        """Remove the files (the arrays stay readable here)."""
+        import shutil
+
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _loopback_or_here(host: str) -> bool:

@@ -5,8 +5,9 @@ random numbers of block b (``BLOCK`` samples) come from
 ``default_rng([seed, b])``, so the samples and their order do not depend on
 the chunk size or the number of worker processes. Each chunk is sampled,
 measured (:func:`robosculpt.model.measures_batch`, of J or J_aug) and filtered
-in a worker; only kept samples come back, so memory is one chunk per worker
-plus what is kept.
+in a worker (:mod:`robosculpt.analysis.executor`: a spawn pool, or Dask); workers on this
+host write their kept rows straight into shared files, so nothing is pickled back or
+concatenated, and memory is one chunk per worker plus the map.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from ..model.measures import check_jacobian, measures_batch, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
+from .executor import Executor, ProcessExecutor, SerialExecutor, SharedArrays
 from .grid import Grid
 
 __all__ = [
@@ -190,16 +192,26 @@ def _block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
 _WORKER: dict[str, Robot] = {}
 
 
-def _worker_init(urdf: str, tool_frame: str, package_dirs: tuple[str, ...]) -> None:
-    _WORKER["robot"] = Robot.from_urdf_string(urdf, tool_frame, source="<worker>", package_dirs=package_dirs)
+def _worker_init(urdf: str, tool_frame: str, package_dirs: tuple[str, ...]) -> Robot:
+    """The robot of a worker, built once per URDF and tool frame."""
+    key = f"{tool_frame}\n{urdf}"
+    if key not in _WORKER:
+        _WORKER.clear()
+        _WORKER[key] = Robot.from_urdf_string(urdf, tool_frame, source="<worker>", package_dirs=package_dirs)
+    return _WORKER[key]
 
 
-def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
-    """Sample blocks [b0, b1), measure and filter; return kept arrays (runs in a worker)."""
+def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray] | int:
+    """Sample blocks [b0, b1), measure and filter (runs in a worker).
+
+    With a :class:`~robosculpt.analysis.executor.SharedHandle` the kept rows are written into the
+    shared arrays at rows [first, first + kept) and only their count comes back; without one
+    (workers on other hosts) the kept arrays come back.
+    """
     import pinocchio as pin
 
-    box, seed, b0, b1, total, jacobian, space, filt = args
-    robot: Robot = _WORKER["robot"]
+    init, box, seed, b0, b1, total, jacobian, space, filt, shared = args
+    robot = _worker_init(*init)
     q = np.concatenate([_block_samples(box, seed, b) for b in range(b0, b1)])
     first = b0 * BLOCK
     n = min(q.shape[0], total - first)
@@ -217,7 +229,7 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
         rot[i] = M.rotation
     keep = filt.mask(pos, rot) if filt.active else np.ones(n, dtype=bool)
     meas = measures_batch(J[keep], jacobian, space)
-    return {
+    out = {
         schema.Q: q[keep],
         schema.POSITION: pos[keep],
         schema.ROTATION: rot[keep],
@@ -227,6 +239,57 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray]:
         schema.SIGMA: meas.sigma,
         schema.INDEX: np.flatnonzero(keep) + first,
     }
+    if shared is None:
+        return out
+    kept = int(keep.sum())
+    for name, value in out.items():
+        shared.open(name)[first : first + kept] = value  # the worker's mapping of the parent's array
+    return kept
+
+
+def _specs(robot: Robot, samples: int, jacobian: str, space: str) -> dict[str, tuple[tuple[int, ...], Any]]:
+    """(shape, dtype) of every array of a map of ``samples`` rows (at most that many are kept)."""
+    width = measures_batch(np.zeros((1, 6, robot.nq)), jacobian, space).sigma.shape[1]
+    rows = {schema.Q: (robot.nq,), schema.POSITION: (3,), schema.ROTATION: (3, 3), schema.SIGMA: (width,)}
+    keys = (schema.Q, schema.POSITION, schema.ROTATION, schema.MU1, schema.MU2, schema.MU3, schema.SIGMA)
+    return {k: ((samples, *rows.get(k, ())), np.float64) for k in keys} | {schema.INDEX: ((samples,), np.int64)}
+
+
+def _collect(
+    executor: Executor,
+    items: list[tuple[Any, ...]],
+    samples: int,
+    specs: dict[str, tuple[tuple[int, ...], Any]],
+    progress: Callable[[int, int], None] | None,
+) -> dict[str, np.ndarray]:
+    """Run the chunks on ``executor``; the kept rows of every array, in sample order.
+
+    Workers on this host write into :class:`~robosculpt.analysis.executor.SharedArrays`
+    (compacted here when a filter dropped rows); others send their kept rows back.
+    """
+    shared = SharedArrays(specs) if executor.shares_host else None
+    try:
+        results: dict[int, Any] = {}
+        done = 0
+        for i, out in executor.map_unordered(_chunk, [item + (shared.handle if shared else None,) for item in items]):
+            results[i] = out
+            done = min(samples, done + (items[i][4] - items[i][3]) * BLOCK)
+            if progress:
+                progress(done, samples)
+        if shared is None:
+            parts = [results[i] for i in range(len(items))]
+            return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        arrays, end = shared.arrays, 0
+        for i, item in enumerate(items):  # compact: chunk i's kept rows follow chunk i-1's
+            first, kept = item[3] * BLOCK, results[i]
+            if first != end and kept:
+                for a in arrays.values():
+                    a[end : end + kept] = a[first : first + kept]
+            end += kept
+        return {k: a[:end] for k, a in arrays.items()}
+    finally:
+        if shared is not None:
+            shared.release()
 
 
 def default_box(robot: Robot) -> SamplingBox:
@@ -250,6 +313,7 @@ def sample_workspace(
     chunk: int = 65536,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    executor: Executor | None = None,
 ) -> ManipulabilityMap:
     """Sample the workspace uniformly in q_mid +- dq and keep what passes the filter.
 
@@ -264,8 +328,10 @@ def sample_workspace(
         filter: Applied while sampling; None keeps everything.
         seed: Random seed; results do not depend on ``chunk`` or ``workers``.
         chunk: Samples per work item (rounded up to whole blocks of 4096).
-        workers: Worker processes (default: all cores; 1 runs in this process).
+        workers: Worker processes (default: all cores; 1 runs in this process), without ``executor``.
         progress: Optional callable ``progress(done, total)``.
+        executor: Where the chunks run (:mod:`robosculpt.analysis.executor`, e.g. a Dask cluster);
+            default: a spawn pool of ``workers`` processes, closed at the end.
     """
     import time
 
@@ -290,33 +356,20 @@ def sample_workspace(
     blocks_per_chunk = max(1, -(-chunk // BLOCK))
     nblocks = -(-samples // BLOCK)
     items = [
-        (box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, space, filt)
+        (init, box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, space, filt)
         for b in range(0, nblocks, blocks_per_chunk)
     ]
-    workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
     t0 = time.perf_counter()
-    parts: list[dict[str, np.ndarray]] = []
-    done = 0
-    if workers == 1 or len(items) == 1:
-        _worker_init(*init)
-        it = map(_chunk, items)
-        for part in it:
-            parts.append(part)
-            done = min(samples, done + blocks_per_chunk * BLOCK)
-            if progress:
-                progress(done, samples)
-    else:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(workers, initializer=_worker_init, initargs=init) as pool:
-            for part in pool.imap(_chunk, items):
-                parts.append(part)
-                done = min(samples, done + blocks_per_chunk * BLOCK)
-                if progress:
-                    progress(done, samples)
+    own = executor is None
+    if executor is None:
+        n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
+        executor = SerialExecutor() if n == 1 or len(items) == 1 else ProcessExecutor(n)
+    try:
+        cat = _collect(executor, items, samples, _specs(robot, samples, jacobian, space), progress)
+    finally:
+        if own:
+            executor.close()
     seconds = time.perf_counter() - t0
-    cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     return ManipulabilityMap(
         cat[schema.Q],
         cat[schema.POSITION],

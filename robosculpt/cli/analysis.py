@@ -41,21 +41,31 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
         ref = rpy_to_matrix(args.ref_rpy)
     filt = THESIS_FILTER if args.thesis_filter else Filter(box_min, box_max, ref, args.max_angle)
     robot = load_robot(args)
+    executor = None
+    if args.scheduler is not None:
+        from ..analysis.executor import open_executor
+
+        executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
-    result = sample_workspace(
-        args.samples,
-        args.preset,
-        robot=robot,
-        jacobian=args.jacobian,
-        space=args.space,
-        filter=filt,
-        seed=args.seed,
-        chunk=args.chunk,
-        workers=args.workers,
-        progress=progress,
-    )
-    if bar is not None:
-        bar.close()
+    try:
+        result = sample_workspace(
+            args.samples,
+            args.preset,
+            robot=robot,
+            jacobian=args.jacobian,
+            space=args.space,
+            filter=filt,
+            seed=args.seed,
+            chunk=args.chunk,
+            workers=args.workers,
+            progress=progress,
+            executor=executor,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        if executor is not None:
+            executor.close()
     if filt.active and not result.kept:
         sys.stderr.write(f"robosculpt: warning: the filter kept none of the {result.drawn} samples; the map is empty\n")
     grid = grid_measure(result.position, result.mu1, args.grid) if args.grid is not None and result.kept else None
@@ -107,7 +117,11 @@ def cmd_placement(args: argparse.Namespace) -> int:
         rotations = [spec.cone.rotation]
         if args.tilts:
             rotations = [spec.cone.rotation @ rot_x(a) for a in args.tilts]
-        runs = search_placements(robot, spec, origins, rotations, collision_check=check)
+        grid = [(f"origin {i}, rotation {j}", o, R) for i, o in enumerate(origins) for j, R in enumerate(rotations)]
+        runs = _placements(args, robot, spec, grid, check) if args.scheduler else None
+        runs = search_placements(robot, spec, origins, rotations, collision_check=check) if runs is None else runs
+    elif args.scheduler:
+        runs = _placements(args, robot, spec, thesis_placement_pair(spec), check, rank=False)
     else:
         runs = compare_placements(robot, spec, thesis_placement_pair(spec), collision_check=check)
     print(f"{'placement':22s} {'origin (m)':28s} {'min mu1':>10s} {'mean mu1':>10s} {'mean |qdot|':>12s}")
@@ -133,6 +147,26 @@ def cmd_placement(args: argparse.Namespace) -> int:
         save_npz(args.output, arrays)
         print(f"wrote {args.output}")
     return EXIT_OK
+
+
+def _placements(args: argparse.Namespace, robot: Any, spec: Any, placements: Any, check: Any, rank: bool = True) -> Any:
+    """The placements run on the Dask cluster of ``--scheduler`` (ranked as ``search_placements`` when ``rank``)."""
+    from ..analysis.executor import open_executor
+    from ..analysis.study_placement import map_placements, rank_placements
+
+    executor = open_executor(args.scheduler)
+    try:
+        runs = map_placements(robot, spec, placements, executor, check_collisions=check is not None)
+    finally:
+        executor.close()
+    return rank_placements(runs) if rank else runs
+
+
+def add_scheduler(p: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS``: run the work items on a running Dask cluster."""
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a running Dask scheduler, tcp://HOST:PORT (dask worker processes)"
+    )
 
 
 def cmd_collisions(args: argparse.Namespace) -> int:
@@ -192,6 +226,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--chunk", type=int, default=65536, help="samples per work item (memory bound)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    add_scheduler(p)
     add_quiet(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
     p.set_defaults(func=cmd_manipulability, output_kind="file")
@@ -206,6 +241,7 @@ def add_commands(sub: Any) -> None:
         action="store_true",
         help="reject placements whose run violates the collision margin (arm-head, arm-table, self)",
     )
+    add_scheduler(p)
     p.add_argument("-o", "--output", help=".npz file to write")
     p.set_defaults(func=cmd_placement, output_kind="file")
 

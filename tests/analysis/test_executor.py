@@ -1,0 +1,110 @@
+"""The executor seam: shared-file chunks against pickled ones, and manipulability / placement on an external Dask cluster."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from oracles.study import ExternalCluster
+
+from robosculpt import analysis as M
+from robosculpt.analysis.executor import ProcessExecutor, SerialExecutor, SharedArrays, check_scheduler_address
+from robosculpt.cli import main
+from robosculpt.errors import InvalidInput
+from robosculpt.io import load_npz
+from robosculpt.model import Robot
+
+KEYS = ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma", "index")
+
+
+class Remote(SerialExecutor):
+    """This process, posing as workers on another host: chunks come back pickled, nothing shared."""
+
+    shares_host = False
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        yield from reversed(list(super().map_unordered(fn, items)))  # and out of order
+
+
+def _same(a: M.ManipulabilityMap, b: M.ManipulabilityMap) -> None:
+    assert a.kept == b.kept
+    for k in KEYS:
+        x, y = getattr(a, k), getattr(b, k)
+        assert x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y), k
+
+
+@pytest.mark.parametrize("filt", [None, M.THESIS_FILTER])
+def test_shared_files_give_the_pickled_maps_bit_for_bit(filt: M.Filter | None) -> None:
+    kw: dict[str, Any] = dict(seed=7, chunk=4096, filter=filt)
+    shared = M.sample_workspace(10000, "wide", executor=SerialExecutor(), **kw)
+    pickled = M.sample_workspace(10000, "wide", executor=Remote(), **kw)
+    pool = ProcessExecutor(2)
+    try:
+        parallel = M.sample_workspace(10000, "wide", executor=pool, **kw)
+    finally:
+        pool.close()
+    _same(shared, pickled)
+    _same(shared, parallel)
+    if filt is not None:
+        assert 0 < shared.kept < 10000 and np.all(np.diff(shared.index) > 0)
+
+
+def test_map_rows_against_a_direct_computation() -> None:
+    """Each kept row is its own sample's measures (J_aug of Robot, numpy's SVD), not another row's."""
+    robot = Robot.default()
+    result = M.sample_workspace(9000, "wide", seed=2, chunk=4096, executor=SerialExecutor(), filter=M.THESIS_FILTER)
+    rng = np.random.default_rng(0)
+    for k in rng.choice(result.kept, size=min(5, result.kept), replace=False):
+        i = int(result.index[k])
+        block, row = divmod(i, M.BLOCK)
+        u = np.random.default_rng([2, block]).random((M.BLOCK, 7))[row]
+        q = M.PRESETS["wide"].q_mid + (2 * u - 1) * M.PRESETS["wide"].dq
+        assert np.array_equal(result.q[k], q)
+        s = np.linalg.svd(robot.jacobian_augmented(q), compute_uv=False)
+        assert result.sigma[k] == pytest.approx(s, rel=1e-9)
+        assert result.mu1[k] == pytest.approx(np.prod(s), rel=1e-9)
+
+
+def test_shared_arrays_are_released() -> None:
+    shared = SharedArrays({"a": ((4, 3), np.float64)})
+    shared.handle.open("a")[1:3] = 5.0
+    assert Path(shared.folder).is_dir() and shared.arrays["a"][1:3].sum() == 30.0
+    shared.release()
+    assert not Path(shared.folder).exists() and shared.arrays["a"][2, 0] == 5.0
+
+
+@pytest.mark.parametrize("address", ["", "localhost", "tcp://h:x", "ftp://h:1", "tcp://:80"])
+def test_bad_scheduler_addresses(address: str) -> None:
+    with pytest.raises(InvalidInput, match="scheduler"):
+        check_scheduler_address(address)
+
+
+@pytest.mark.subprocess
+def test_manipulability_and_placement_on_an_external_cluster(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    local, remote = tmp_path / "local.npz", tmp_path / "remote.npz"
+    common = ["manipulability", "--samples", "9000", "--chunk", "4096", "--seed", "4", "--quiet"]
+    assert main([*common, "--workers", "1", "-o", str(local)]) == 0
+    pl_local, pl_remote = tmp_path / "pl_local.npz", tmp_path / "pl_remote.npz"
+    placement = ["placement", "--task", str(tmp_path / "short.toml")]
+    from oracles.study import SHORT_TASK
+
+    (tmp_path / "short.toml").write_text(SHORT_TASK)
+    origins = ["--origins", "-0.15", "0", "0.15", "-0.15", "0", "0.17", "-0.13", "0", "0.15"]
+    assert main([*placement, *origins, "-o", str(pl_local)]) == 0
+    with ExternalCluster(2) as cluster:
+        assert main([*common, "--scheduler", cluster.address, "-o", str(remote)]) == 0
+        assert main([*placement, *origins, "--scheduler", cluster.address, "-o", str(pl_remote)]) == 0
+        assert main([*common, "--scheduler", cluster.address, "--workers", "2", "-o", str(remote)]) == 2
+    a, b = load_npz(local), load_npz(remote)
+    for k in KEYS:
+        assert np.array_equal(a[k], b[k]), k
+    a, b = load_npz(pl_local), load_npz(pl_remote)
+    assert sorted(a) == sorted(b)
+    for k in a:
+        if a[k].dtype.kind in "fiu":
+            assert np.array_equal(a[k], b[k]), k
+        else:
+            assert (a[k] == b[k]).all(), k
