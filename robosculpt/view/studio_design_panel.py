@@ -65,8 +65,10 @@ class DesignPanel:
                 save_urdf = gui.add_button("Save URDF")
             for i, joint in enumerate(table.joints, start=1):
                 with gui.add_folder(f"{joint.name} ({joint.type})", expand_by_default=i == 3):
+                    prismatic = joint.type == "prismatic"
                     for key, unit in DH_FIELDS:
-                        self._slider(joint.name, key, f"{key}{i} ({unit.split()[0]})", joint.type == "prismatic")
+                        unit = ("m" if prismatic else "rad") if unit == "rad or m" else unit
+                        self._slider(joint.name, key, f"{key}{i} ({unit})", prismatic)
             with gui.add_folder("base pose", expand_by_default=False):
                 for key, value in zip(BASE_FIELDS, state.current.base_values(), strict=True):
                     unit = "m" if key in ("x", "y", "z") else "rad"
