@@ -58,6 +58,21 @@ THETA = "theta"
 PHI = "phi"
 ALPHA = "alpha"
 TASK_NAME = "task_name"
+# mesh cavities (issue 14): the layered path, the generalised clearances, the meshes
+LAYER = "layer"
+SHAFT_CLEARANCE = "shaft_clearance"
+CRITICAL_CLEARANCE = "critical_clearance"
+SPHERE_CENTRE = "sphere_centre"
+SPHERE_RADIUS = "sphere_radius"
+CAVITY_VERTICES = "cavity_vertices"
+CAVITY_FACES = "cavity_faces"
+CAVITY_FRAME = "cavity_frame"
+CRITICAL_VERTICES = "critical_vertices"
+CRITICAL_FACES = "critical_faces"
+CRITICAL_FACE_OWNER = "critical_face_owner"
+CRITICAL_MARGINS = "critical_margins"
+CRITICAL_NAMES = "critical_names"
+MESH_TASK = (LAYER, SHAFT_CLEARANCE, CRITICAL_CLEARANCE, SPHERE_CENTRE, SPHERE_RADIUS)
 CONE_ORIGIN = "cone_origin"
 CONE_ROTATION = "cone_rotation"
 CONE_DIMS = "cone_dims"
@@ -196,6 +211,14 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
         CONE_ORIGIN: (3,),
         CONE_ROTATION: (3, 3),
         CONE_DIMS: (5,),
+        LAYER: ("n",),
+        SHAFT_CLEARANCE: ("n",),
+        CRITICAL_CLEARANCE: ("n",),
+        SPHERE_CENTRE: ("n", 3),
+        SPHERE_RADIUS: ("n",),
+        CAVITY_VERTICES: ("v", 3),
+        CAVITY_FACES: ("f", 3),
+        CAVITY_FRAME: (3, 4),
     },
     "run": {
         T: ("n",),
@@ -250,7 +273,7 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
     "trajectory": {T: ("n",), Q: ("n", "j"), P: ("n", 3), R: ("n", 3, 3)},
 }
 #: Arrays of text, not numbers.
-TEXT_ARRAYS = (LABELS,)
+TEXT_ARRAYS = (LABELS, CRITICAL_NAMES)
 #: Arrays of booleans; every other listed array holds integers or floats.
 BOOL_ARRAYS = (DLS_ACTIVE,)
 #: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.

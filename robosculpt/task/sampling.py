@@ -11,7 +11,7 @@ the analytic rates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from .. import schema
 from ..errors import InfeasibleTask
 from .cavity import Cone
+from .cavity_mesh import rim_clearance
 from .clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate
 from .orientation import Angles
 
@@ -72,6 +73,8 @@ class Task:
     theta: np.ndarray
     phi: np.ndarray
     alpha: np.ndarray
+    #: Arrays beyond the thesis's, written with the others (a mesh task's layers, clearances and meshes).
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -105,6 +108,7 @@ class Task:
         }
         out[schema.TASK_NAME] = np.array(self.spec.name)
         out.update(self.cone.arrays())
+        out.update(self.extras)
         out[schema.KIND] = np.array(schema.TASK.kind)
         return out
 
@@ -145,6 +149,11 @@ def sample(spec: TaskSpec, check: bool | None = None) -> Task:
     s = evaluate(spec, t)
     ec = edge_clearance(spec.cone, s.p, s.R[:, :, 2])
     _, disc = prismatic_setpoint(spec.cone, s.p, s.R[:, :, 2])
+    extras: dict[str, np.ndarray] = {}
+    if spec.mesh is not None:  # the section of a mesh: the clearance to the mesh's rim (4.15 generalised)
+        edge, crossing = rim_clearance(spec.mesh, s.p, s.R[:, :, 2])
+        ec = EdgeClearance(ec.m, ec.n, crossing, edge, ec.axis_normal)
+        extras = spec.mesh.arrays()
     if spec.check if check is None else check:
         check_feasible(spec, t, ec, disc, s.q7)
     w_fd = forward_difference_omega(s.R, 1.0 / spec.rate)
@@ -165,6 +174,7 @@ def sample(spec: TaskSpec, check: bool | None = None) -> Task:
         theta=s.angles.theta,
         phi=s.angles.phi,
         alpha=s.angles.alpha,
+        extras=extras,
     )
 
 

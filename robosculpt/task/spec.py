@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import os
+import pathlib
 import sys
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
@@ -41,6 +42,8 @@ from .._validate import MAX_TOML_BYTES, check_keys, finite_number, read_text
 from ..errors import InvalidInput
 from ..model.rotations import rotation_from_spec
 from .cavity import Cone
+from .cavity_mesh import MeshCavity
+from .mesh_file import CAVITY_KINDS, layered_spec_from_dict, mesh_cavity_from_tables
 from .orientation import OrientationLaw
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
@@ -90,7 +93,7 @@ IK_KEYS = {
     "max_speed",
     "lock",
 }
-_TOP_KEYS = {"name", "cone", "path", "orientation", "ik", "patient"}
+_TOP_KEYS = {"name", "cone", "cavity", "critical", "tool", "path", "orientation", "ik", "patient"}
 
 
 def _table(doc: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
@@ -191,6 +194,7 @@ class TaskSpec:
         ik: The raw ``[ik]`` table, validated by :mod:`robosculpt.ik`.
         patient: The raw ``[patient]`` table, validated by :mod:`robosculpt.analysis.collisions`.
         check: Whether :meth:`sample` raises on an infeasible sample.
+        mesh: The mesh cavity the cone was fitted to (a section path on a mesh), or None.
     """
 
     cone: Cone
@@ -202,6 +206,7 @@ class TaskSpec:
     ik: dict[str, Any] = field(default_factory=dict)
     patient: dict[str, Any] = field(default_factory=dict)
     check: bool = True
+    mesh: MeshCavity | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -232,27 +237,53 @@ class TaskSpec:
 
     # ----------------------------------------------------------------- I/O
     @classmethod
-    def from_dict(cls, doc: dict[str, Any], name: str = "task") -> TaskSpec:
-        """Build from a parsed task TOML document; every key is checked."""
+    def from_dict(cls, doc: dict[str, Any], name: str = "task", base: pathlib.Path | None = None) -> Any:
+        """Build from a parsed task TOML document; every key is checked.
+
+        A ``[cavity]`` of kind ``mesh`` or ``label`` with a ``layers`` path gives a
+        :class:`~robosculpt.task.mesh_task.MeshTaskSpec` (files relative to ``base``); with a section
+        path, a TaskSpec on the cone fitted to the mesh (:mod:`robosculpt.task.mesh_file`).
+        """
         check_keys(doc, _TOP_KEYS, "")
-        cone = cone_from_table(_table(doc, "cone", required=True))
-        path, rate = path_from_table(_table(doc, "path", required=True), cone.section_radius)
-        law = orientation_from_table(_table(doc, "orientation", required=False))
         ik = _table(doc, "ik", required=False)
         check_keys(ik, IK_KEYS, "ik")
         patient = _table(doc, "patient", required=False)
-        return cls(cone, path, law, rate, name=doc.get("name", name), ik=dict(ik), patient=dict(patient))
+        mesh = None
+        if "cavity" in doc:
+            cavity = _table(doc, "cavity", required=True)
+            if "cone" in doc:
+                raise InvalidInput("give the cavity once", field="[cavity]", expected="[cavity] or [cone], not both")
+            kind = cavity.get("kind")
+            if kind not in CAVITY_KINDS:
+                raise InvalidInput("unknown cavity kind", field="cavity.kind", value=kind, expected=" | ".join(CAVITY_KINDS))
+            if kind == "cone":
+                cone = cone_from_table({k: v for k, v in cavity.items() if k != "kind"})
+            else:
+                mesh = mesh_cavity_from_tables(cavity, doc.get("critical", []), base)
+                if _table(doc, "path", required=True).get("kind", "side_to_side") == "layers":
+                    return layered_spec_from_dict(doc, mesh, doc.get("name", name))
+                if "section_depth" not in cavity:
+                    raise InvalidInput("a section path on a mesh needs the section's depth", field="cavity.section_depth")
+                cone = mesh.fitted_cone(finite_number(cavity["section_depth"], "cavity.section_depth", positive=True))
+        else:
+            for key in ("critical", "tool"):
+                if key in doc:
+                    raise InvalidInput(f"[{key}] belongs to a mesh cavity", field=f"[{key}]", expected='[cavity] kind = "mesh"')
+            cone = cone_from_table(_table(doc, "cone", required=True))
+        path, rate = path_from_table(_table(doc, "path", required=True), cone.section_radius)
+        law = orientation_from_table(_table(doc, "orientation", required=False))
+        return cls(cone, path, law, rate, name=doc.get("name", name), ik=dict(ik), patient=dict(patient), mesh=mesh)
 
     @classmethod
-    def load(cls, file_or_preset: str | os.PathLike[str]) -> TaskSpec:
-        """Load a task TOML file or a preset name (``task1``, ``task2``)."""
+    def load(cls, file_or_preset: str | os.PathLike[str]) -> Any:
+        """Load a task TOML file or a preset name (``task1``, ``task2``, ``mastoid``)."""
         path = preset_path(file_or_preset)
         text = read_text(path, "task", MAX_TOML_BYTES, "task file")
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
-        return cls.from_dict(doc, name=path.stem)
+        return cls.from_dict(doc, name=path.stem, base=path.resolve().parent)
 
     def with_cone(self, **changes: Any) -> TaskSpec:
         """A copy with cone fields replaced (placement studies)."""

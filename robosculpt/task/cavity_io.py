@@ -1,0 +1,124 @@
+"""Reading segmented volumes: closed triangle meshes (STL, OBJ, PLY) and NIfTI label maps (issue 14).
+
+Both come back as a closed :class:`trimesh.Trimesh` in metres, in the file's frame. A label map
+becomes a mesh by marching cubes (scikit-image) of the voxels carrying ``label``, in the image's
+world coordinates (its affine, mm in NIfTI); the volume is padded by one empty voxel so that the
+surface is closed where the label touches the image's border.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._validate import regular_file
+from ..errors import InvalidInput
+
+__all__ = ["MESH_SUFFIXES", "LABEL_SUFFIXES", "UNITS", "load_volume", "load_mesh_file", "load_label_map"]
+
+MESH_SUFFIXES = (".stl", ".obj", ".ply")
+LABEL_SUFFIXES = (".nii", ".nii.gz")
+#: Length units of a file: metres per unit.
+UNITS = {"m": 1.0, "mm": 1e-3}
+#: Largest mesh or label map read (bytes).
+MAX_VOLUME_BYTES = 512 << 20
+
+
+def _suffix(path: Path) -> str:
+    name = path.name.lower()
+    return ".nii.gz" if name.endswith(".nii.gz") else path.suffix.lower()
+
+
+def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int | None = None) -> Any:
+    """A closed mesh (metres, file frame) from a mesh file or a label map.
+
+    Args:
+        path: the file (STL, OBJ, PLY, or NIfTI .nii / .nii.gz).
+        field: the task-file key naming it, for messages (``cavity.file``, ``critical[0].file``).
+        units: ``"mm"`` or ``"m"``: the unit of the file's coordinates (a label map's affine).
+        label: the label of the volume in a label map (default 1); not allowed for a mesh.
+
+    Raises:
+        InvalidInput: an unknown suffix or unit, a mesh that is not closed, an absent label.
+    """
+    if units not in UNITS:
+        raise InvalidInput("unknown unit", field=field.rsplit(".", 1)[0] + ".units", value=units, expected="'mm' or 'm'")
+    p = regular_file(path, field, MAX_VOLUME_BYTES)
+    suffix = _suffix(p)
+    if suffix in MESH_SUFFIXES:
+        if label is not None:
+            raise InvalidInput("a mesh has no labels", field=field.rsplit(".", 1)[0] + ".label", value=label)
+        mesh = load_mesh_file(p, field)
+    elif suffix in LABEL_SUFFIXES:
+        mesh = load_label_map(p, field, 1 if label is None else label)
+    else:
+        raise InvalidInput(
+            "unknown file type", field=field, value=p.name, expected="one of " + ", ".join(MESH_SUFFIXES + LABEL_SUFFIXES)
+        )
+    mesh.apply_scale(UNITS[units])
+    return mesh
+
+
+def load_mesh_file(path: Path, field: str) -> Any:
+    """A closed triangle mesh from STL, OBJ or PLY, outward normals (positive volume)."""
+    import trimesh
+
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many kinds on a damaged file
+        raise InvalidInput(f"cannot read the mesh: {type(exc).__name__}: {exc}", field=field, value=str(path)) from exc
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InvalidInput("the file holds no triangles", field=field, value=str(path), expected="a closed triangle mesh")
+    return _closed(loaded, field, str(path))
+
+
+def load_label_map(path: Path, field: str, label: int) -> Any:
+    """Marching cubes of the voxels equal to ``label``, in the image's world coordinates (its affine)."""
+    import nibabel as nib
+    import trimesh
+    from skimage.measure import marching_cubes
+
+    try:
+        image: Any = nib.load(str(path))
+        data = np.asanyarray(image.dataobj)
+    except Exception as exc:
+        raise InvalidInput(f"cannot read the label map: {type(exc).__name__}: {exc}", field=field, value=str(path)) from exc
+    if data.ndim != 3:
+        raise InvalidInput("a label map must be a 3-D image", field=field, value=data.shape, expected="(i, j, k)")
+    if not isinstance(label, int) or isinstance(label, bool):
+        raise InvalidInput("must be an integer", field=field.rsplit(".", 1)[0] + ".label", value=label)
+    mask = data == label
+    if not mask.any():
+        present = [int(v) for v in np.unique(data)[:10]]
+        raise InvalidInput(
+            f"label {label} is absent from the map",
+            field=field.rsplit(".", 1)[0] + ".label",
+            value=label,
+            expected=f"one of the labels present: {present}",
+        )
+    padded = np.pad(mask.astype(np.float32), 1)
+    verts, faces, _, _ = marching_cubes(padded, level=0.5)
+    verts -= 1.0  # undo the padding: voxel indices of the image
+    affine = np.asarray(image.affine, dtype=float)
+    world = verts @ affine[:3, :3].T + affine[:3, 3]
+    mesh = trimesh.Trimesh(world, faces, process=True)
+    return _closed(mesh, field, str(path))
+
+
+def _closed(mesh: Any, field: str, source: str) -> Any:
+    """The mesh with outward normals, or an error naming its open edges."""
+    if not mesh.is_watertight:
+        edges = np.sort(mesh.edges, axis=1)
+        _, counts = np.unique(edges, axis=0, return_counts=True)
+        open_edges = int((counts != 2).sum())
+        raise InvalidInput(
+            f"the mesh is not closed ({open_edges} edges not shared by exactly two triangles)",
+            field=field,
+            value=source,
+            expected="a closed (watertight) mesh of the volume",
+        )
+    if mesh.volume < 0:
+        mesh.invert()
+    return mesh

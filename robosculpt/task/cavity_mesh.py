@@ -1,0 +1,312 @@
+"""A segmented cavity placed at the patient (issue 14; the thesis's recommendation 7.2).
+
+The volume to remove is a closed mesh (:mod:`robosculpt.task.cavity_io`) placed in the robot's
+base frame by ``origin + R p_file``. The *access frame* generalises the cone's section frame
+(4.1.1): its z axis z_s is ``access`` (out of the cavity), its x and y axes are those of R turned
+by the smallest rotation taking the file's z onto ``access``, and its origin o_b is the centroid of
+the *opening*: the cavity's section just below its highest point along z_s. Local coordinates
+``l = R_s^T (p - o_b)`` have l_z <= 0 inside the cavity; the bone is what lies below the opening
+plane l_z = 0 outside the cavity.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import schema
+from .._validate import finite_number, finite_vector
+from ..errors import InvalidInput
+from .cavity import Cone
+
+__all__ = ["MeshCavity", "CriticalStructure", "minimal_rotation", "rim_clearance", "meshes_from_arrays", "MIN_OPENING_SHARE"]
+
+#: The opening's section must hold at least this share of the cavity's largest section.
+MIN_OPENING_SHARE = 0.10
+#: Sections sampled to find the largest one.
+_PROBE_SECTIONS = 24
+
+
+def minimal_rotation(u: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking e_z onto the unit vector ``u`` (3,): about e_z x u by acos(u_z)."""
+    u = np.asarray(u, dtype=float) / np.linalg.norm(u)
+    c = float(u[2])
+    if c < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])  # pi about x
+    k = np.array([-u[1], u[0], 0.0])  # e_z x u, |k| = sin(angle)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + K + K @ K / (1.0 + c)
+
+
+@dataclass(frozen=True, eq=False)
+class CriticalStructure:
+    """A structure the burr and shaft keep ``margin`` (m) away from: a closed mesh in the world (m)."""
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    margin: float
+
+    def trimesh(self) -> Any:
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+
+
+@dataclass(frozen=True, eq=False)
+class MeshCavity:
+    """A closed cavity mesh in the world with its access frame (module docstring).
+
+    Attributes:
+        vertices: (V, 3) m, world; faces: (F, 3) vertex indices, outward normals.
+        rotation: R_s, the access frame (z_s = access, out of the cavity).
+        opening_centre: o_b (m), the centroid of the opening, on the opening plane.
+        clearance_margin: c_cl (m) of the clearance sphere (4.21).
+        critical: the structures to keep away from.
+        source: the file the mesh came from, for messages.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    rotation: np.ndarray
+    opening_centre: np.ndarray
+    clearance_margin: float = 0.005
+    critical: tuple[CriticalStructure, ...] = field(default_factory=tuple)
+    source: str = "cavity"
+
+    # --------------------------------------------------------------- placement
+    @classmethod
+    def place(
+        cls,
+        mesh: Any,
+        *,
+        origin: Any,
+        rotation: np.ndarray,
+        access: Any,
+        clearance_margin: float = 0.005,
+        critical: tuple[tuple[str, Any, float], ...] = (),
+        source: str = "cavity",
+    ) -> MeshCavity:
+        """Place a file-frame mesh (m) at ``origin + rotation p`` and find its opening along ``access``.
+
+        Args:
+            mesh: a closed trimesh in the file's frame (m).
+            origin: where the file's origin sits in the base frame (m).
+            rotation: the file frame's orientation in the base frame.
+            access: out of the cavity, in the file's frame (any length > 0).
+            clearance_margin: c_cl (m).
+            critical: (name, file-frame mesh, margin) of each critical structure.
+            source: for messages.
+
+        Raises:
+            InvalidInput: a zero access vector, or no opening along it.
+        """
+        origin = finite_vector(origin, "cavity.origin", 3)
+        a = finite_vector(access, "cavity.access", 3)
+        if np.linalg.norm(a) < 1e-12:
+            raise InvalidInput("the access direction is zero", field="cavity.access", value=a.tolist(), expected="a direction")
+        R_s = rotation @ minimal_rotation(a)
+        world = np.asarray(mesh.vertices) @ rotation.T + origin
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        local = (world - origin) @ R_s
+        top = float(local[:, 2].max())
+        opening, biggest = _opening_section(local, faces, top)
+        if opening is None or opening.area < MIN_OPENING_SHARE * biggest:
+            area = 0.0 if opening is None else opening.area
+            raise InvalidInput(
+                f"the cavity has no opening along the access direction (its section just below the top holds "
+                f"{area * 1e6:.3g} mm^2, under {MIN_OPENING_SHARE:.0%} of its largest section, {biggest * 1e6:.3g} mm^2)",
+                field="cavity.access",
+                value=a.tolist(),
+                expected="the direction out of the cavity, in the file's frame",
+            )
+        c = opening.centroid
+        o_b = origin + R_s @ np.array([c.x, c.y, top])
+        crit = tuple(
+            CriticalStructure(name, np.asarray(m.vertices) @ rotation.T + origin, np.asarray(m.faces, dtype=np.int64), margin)
+            for name, m, margin in critical
+        )
+        c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
+        return cls(world, faces, R_s, o_b, c_cl, crit, source)
+
+    # --------------------------------------------------------------- frames
+    @property
+    def z_axis(self) -> np.ndarray:
+        return self.rotation[:, 2]
+
+    def to_local(self, points: np.ndarray) -> np.ndarray:
+        """World points (..., 3) in the access frame: R_s^T (p - o_b)."""
+        return (np.asarray(points) - self.opening_centre) @ self.rotation
+
+    def to_world(self, local: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_local`."""
+        return self.opening_centre + np.asarray(local) @ self.rotation.T
+
+    @functools.cached_property
+    def local_vertices(self) -> np.ndarray:
+        return self.to_local(self.vertices)
+
+    @property
+    def depth(self) -> float:
+        """Depth (m) of the cavity's lowest point below the opening plane."""
+        return float(-self.local_vertices[:, 2].min())
+
+    def trimesh(self) -> Any:
+        """The cavity as a trimesh in the world (m)."""
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+
+    # --------------------------------------------------------------- sections
+    def section(self, height: float) -> Any:
+        """The cavity's section at local height ``height`` (m, <= 0): a shapely (Multi)Polygon in local x, y."""
+        return _section(self.local_vertices, self.faces, float(height))
+
+    @functools.cached_property
+    def opening(self) -> Any:
+        """The opening: the section just below the opening plane (shapely, local x, y)."""
+        return self.section(-_top_offset(self.depth))
+
+    @property
+    def opening_radius(self) -> float:
+        """r_b: the farthest rim point from o_b (m)."""
+        return float(np.linalg.norm(self.rim_points_local()[:, :2], axis=1).max())
+
+    def rim_points_local(self) -> np.ndarray:
+        """The opening's outline (closed rings) as local points on the opening plane, (K, 3)."""
+        rings = [np.asarray(g.exterior.coords) for g in _polygons(self.opening)]
+        pts = np.vstack(rings)
+        return np.column_stack([pts, np.zeros(len(pts))])
+
+    def volume(self) -> float:
+        """The cavity's volume (m^3)."""
+        return float(self.trimesh().volume)
+
+    # --------------------------------------------------------------- result files
+    def fitted_cone(self, section_depth: float) -> Cone:
+        """The cone of a section path on this cavity: o_s = o_b - hbar_s z_s, r_s and r_b the equivalent radii
+        sqrt(A / pi) of the section at depth hbar_s and of the opening."""
+        section = self.section(-section_depth)
+        if section.is_empty:
+            raise InvalidInput(
+                "the cavity has no section at this depth",
+                field="cavity.section_depth",
+                value=section_depth,
+                expected=f"< the cavity's depth, {self.depth:.4g} m",
+            )
+        return Cone(
+            origin=self.opening_centre - section_depth * self.z_axis,
+            rotation=self.rotation,
+            section_radius=float(np.sqrt(section.area / np.pi)),
+            opening_radius=float(np.sqrt(self.opening.area / np.pi)),
+            section_depth=section_depth,
+            clearance_margin=self.clearance_margin,
+            height=max(self.depth, section_depth),
+        )
+
+    def frame_cone(self, section_depth: float, section_radius: float) -> Cone:
+        """The cone sharing the access frame: o_s = o_b - hbar_s z_s, r_b, c_cl (for the patient and the sphere of (4.21))."""
+        r_b = self.opening_radius
+        return Cone(
+            origin=self.opening_centre - section_depth * self.z_axis,
+            rotation=self.rotation,
+            section_radius=min(section_radius, 0.999 * r_b),
+            opening_radius=r_b,
+            section_depth=section_depth,
+            clearance_margin=self.clearance_margin,
+            height=max(self.depth, section_depth),
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The meshes of a task file: the cavity, the critical structures (concatenated), their margins."""
+        out = {
+            schema.CAVITY_VERTICES: self.vertices,
+            schema.CAVITY_FACES: self.faces,
+            schema.CAVITY_FRAME: np.column_stack([self.rotation, self.opening_centre]),
+        }
+        if self.critical:
+            offsets = np.cumsum([0] + [len(c.vertices) for c in self.critical])
+            out[schema.CRITICAL_VERTICES] = np.vstack([c.vertices for c in self.critical])
+            out[schema.CRITICAL_FACES] = np.vstack([c.faces + o for c, o in zip(self.critical, offsets, strict=False)])
+            out[schema.CRITICAL_FACE_OWNER] = np.concatenate([np.full(len(c.faces), i) for i, c in enumerate(self.critical)])
+            out[schema.CRITICAL_MARGINS] = np.array([c.margin for c in self.critical])
+            out[schema.CRITICAL_NAMES] = np.array([c.name for c in self.critical])
+        return out
+
+
+def rim_clearance(cavity: MeshCavity, p_world: np.ndarray, z_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d_cl, k_cl) of (4.15) generalised: the signed distance (+ inside) from where the tool axis crosses the
+    opening plane to the rim, and how far along the axis that crossing is (m)."""
+    import shapely
+
+    w = cavity.to_local(p_world)
+    z = np.asarray(z_d) @ cavity.rotation
+    ok = np.abs(z[:, 2]) > 1e-9
+    k = np.divide(w[:, 2], z[:, 2], out=np.full(len(w), -np.inf), where=ok)
+    m = w[:, 0] - np.where(ok, k, 0.0) * z[:, 0]
+    n = w[:, 1] - np.where(ok, k, 0.0) * z[:, 1]
+    pts = shapely.points(m, n)
+    dist = shapely.distance(cavity.opening.boundary, pts)
+    inside = shapely.contains_xy(cavity.opening, m, n)
+    return np.where(ok, np.where(inside, dist, -dist), -np.inf), k
+
+
+def meshes_from_arrays(data: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, vertices, faces) of the cavity and each critical structure saved by :meth:`MeshCavity.arrays`."""
+    out: list[tuple[str, np.ndarray, np.ndarray]] = []
+    if schema.CAVITY_VERTICES not in data:
+        return out
+    out.append(("cavity", np.asarray(data[schema.CAVITY_VERTICES]), np.asarray(data[schema.CAVITY_FACES])))
+    if schema.CRITICAL_VERTICES in data:
+        verts = np.asarray(data[schema.CRITICAL_VERTICES])
+        faces = np.asarray(data[schema.CRITICAL_FACES])
+        owner = np.asarray(data[schema.CRITICAL_FACE_OWNER])
+        names = [str(n) for n in np.asarray(data[schema.CRITICAL_NAMES]).ravel()]
+        for i, name in enumerate(names):
+            f = faces[owner == i]
+            used = np.unique(f)
+            remap = np.full(len(verts), -1)
+            remap[used] = np.arange(len(used))
+            out.append((name, verts[used], remap[f]))
+    return out
+
+
+def _top_offset(depth: float) -> float:
+    """How far below the top the opening is cut (m): a hair, so that the flat cap is not sectioned."""
+    return max(1e-6, 1e-3 * depth)
+
+
+def _opening_section(local: np.ndarray, faces: np.ndarray, top: float) -> tuple[Any, float]:
+    depth = top - float(local[:, 2].min())
+    heights = top - depth * (np.arange(1, _PROBE_SECTIONS) / _PROBE_SECTIONS)
+    biggest = max((_section(local, faces, float(h)).area for h in heights), default=0.0)
+    opening = _section(local, faces, top - _top_offset(depth))
+    return (None if opening.is_empty else opening), biggest
+
+
+def _section(local: np.ndarray, faces: np.ndarray, height: float) -> Any:
+    """shapely geometry of the mesh's section by the plane l_z = height (empty when it misses)."""
+    import trimesh
+    from shapely.geometry import MultiPolygon
+    from shapely.ops import unary_union
+
+    mesh = trimesh.Trimesh(local, faces, process=False)
+    lines = trimesh.intersections.mesh_plane(mesh, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, height]))
+    if len(lines) < 3:
+        return MultiPolygon()
+    path = trimesh.load_path(lines[:, :, :2])
+    polys = list(path.polygons_full)
+    if not polys:
+        return MultiPolygon()
+    return unary_union([p.buffer(0) for p in polys])
+
+
+def _polygons(geometry: Any) -> list[Any]:
+    """The polygons of a shapely Polygon or MultiPolygon, largest first."""
+    if geometry.is_empty:
+        return []
+    geoms = list(geometry.geoms) if hasattr(geometry, "geoms") else [geometry]
+    return sorted((g for g in geoms if g.geom_type == "Polygon" and not g.is_empty), key=lambda g: -g.area)

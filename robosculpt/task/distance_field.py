@@ -1,0 +1,150 @@
+"""Signed distances to the bone and to the critical structures on a voxel grid (issue 14).
+
+The orientation search asks millions of "how far is this point from the bone?" questions; an
+exact mesh query is some 10 us each, a trilinear look-up in a precomputed field well under 0.1 us.
+Each field is the Euclidean distance transform (scipy) of an occupancy grid in the cavity's access
+frame: positive outside the set, negative inside, in metres, exact to about half a voxel
+(``pitch * sqrt(3) / 2`` at worst; the tests compare it with trimesh's exact signed distance).
+
+The bone is what lies below the opening plane outside the cavity. Above that plane (l_z > 0) its
+distance is closed-form: ``l_z`` over the skull outside the opening, ``hypot(l_z, d_rim)`` over the
+opening, with d_rim the in-plane distance to the rim from a 2-D field of the opening.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .cavity_mesh import MeshCavity
+
+__all__ = ["Grid", "CavityFields", "cavity_fields", "occupancy"]
+
+#: Distance (m) reported for points far from any critical structure (none inside the grid).
+FAR = 1.0
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Voxel centres ``origin + pitch * (i, j, k)`` of shape ``shape`` in the access frame (m)."""
+
+    origin: np.ndarray
+    pitch: float
+    shape: tuple[int, int, int]
+
+    def axis(self, i: int) -> np.ndarray:
+        return self.origin[i] + self.pitch * np.arange(self.shape[i])
+
+    def index(self, local: np.ndarray) -> np.ndarray:
+        """Fractional voxel indices (3, N) of local points (N, 3)."""
+        return ((np.asarray(local) - self.origin) / self.pitch).T
+
+
+def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
+    """Voxels whose centre lies inside the closed mesh (given in the grid's frame), by ray parity along z.
+
+    One ray a column (nudged off the voxel centres so that it misses edges and vertices); a voxel
+    is inside when an odd number of crossings lie below its centre.
+    """
+    xs, ys, zs = grid.axis(0), grid.axis(1), grid.axis(2)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    nudge = grid.pitch * np.array([1.234567e-3, 2.345678e-3])
+    starts = np.column_stack([X.ravel() + nudge[0], Y.ravel() + nudge[1], np.full(X.size, zs[0] - 10 * grid.pitch)])
+    dirs = np.tile([0.0, 0.0, 1.0], (X.size, 1))
+    locs, ray_idx, _ = mesh.ray.intersects_location(starts, dirs, multiple_hits=True)
+    inside = np.zeros(grid.shape, dtype=bool)
+    if len(ray_idx) == 0:
+        return inside
+    order = np.lexsort((locs[:, 2], ray_idx))
+    ray_idx, hz = ray_idx[order], locs[order, 2]
+    for col, z in zip(*_group(ray_idx, hz), strict=True):
+        below = np.searchsorted(z, zs)  # crossings below each voxel centre
+        inside.reshape(-1, grid.shape[2])[col] = (below % 2) == 1
+    return inside
+
+
+def _group(keys: np.ndarray, values: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
+    cuts = np.flatnonzero(np.diff(keys)) + 1
+    groups = np.split(values, cuts)
+    firsts = np.concatenate([[0], cuts])
+    return [int(keys[i]) for i in firsts], groups
+
+
+def signed_distance(mask: np.ndarray, pitch: float) -> np.ndarray:
+    """Signed distance (m) to the set ``mask`` of voxels: + outside, - inside, half a voxel at its border."""
+    from scipy.ndimage import distance_transform_edt
+
+    if not mask.any():
+        return np.full(mask.shape, FAR)
+    if mask.all():
+        return np.full(mask.shape, -FAR)
+    outside = distance_transform_edt(~mask)
+    inside = distance_transform_edt(mask)
+    return np.where(mask, -(inside - 0.5), outside - 0.5) * pitch
+
+
+@dataclass(frozen=True, eq=False)
+class CavityFields:
+    """The distance fields of one cavity: bone (3-D), opening (2-D, + inside), critical structures (3-D)."""
+
+    grid: Grid
+    bone: np.ndarray
+    opening: np.ndarray
+    critical: tuple[tuple[np.ndarray, float], ...]
+    inside: np.ndarray
+
+    def _sample(self, values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        from scipy.ndimage import map_coordinates
+
+        return np.asarray(map_coordinates(values, idx, order=1, mode="nearest"))
+
+    def bone_distance(self, local: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of local points (N, 3) to the bone: + in the cavity or the air above it."""
+        local = np.asarray(local, dtype=float)
+        out = self._sample(self.bone, self.grid.index(local))
+        above = local[:, 2] > 0.0
+        if above.any():
+            z = local[above, 2]
+            d_rim = self._sample(self.opening, self.grid.index(local[above])[:2])
+            out[above] = np.where(d_rim > 0.0, np.hypot(z, d_rim), z)
+        return out
+
+    def critical_clearance(self, local: np.ndarray) -> np.ndarray:
+        """min over the critical structures of (signed distance - margin), m, at local points (N, 3); FAR when none."""
+        local = np.asarray(local, dtype=float)
+        out = np.full(len(local), FAR)
+        top = self.grid.origin[2] + self.pitch * (self.grid.shape[2] - 1)
+        above = np.maximum(local[:, 2] - top, 0.0)  # beyond the grid's top: a lower bound
+        idx = self.grid.index(local)
+        for values, margin in self.critical:
+            out = np.minimum(out, self._sample(values, idx) + above - margin)
+        return out
+
+    @property
+    def pitch(self) -> float:
+        return self.grid.pitch
+
+
+def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityFields:
+    """Fields over the cavity's local bounding box grown by ``margin`` (m) sideways and below, to just above the opening."""
+    import trimesh
+
+    lo = cavity.local_vertices.min(axis=0) - margin
+    hi = cavity.local_vertices.max(axis=0) + margin
+    hi[2] = 2.0 * pitch
+    shape = tuple(int(n) for n in np.ceil((hi - lo) / pitch).astype(int) + 1)
+    grid = Grid(lo, pitch, (shape[0], shape[1], shape[2]))
+    local_mesh = trimesh.Trimesh(cavity.local_vertices, cavity.faces, process=False)
+    inside = occupancy(local_mesh, grid)
+    below = grid.axis(2) <= 0.0
+    bone = ~inside & below[None, None, :]
+    bone_field = signed_distance(bone, pitch)
+    top = int(np.flatnonzero(below)[-1])
+    opening_field = -signed_distance(inside[:, :, top], pitch)  # + inside the opening: distance to the rim
+    critical = tuple(
+        (signed_distance(occupancy(trimesh.Trimesh(cavity.to_local(c.vertices), c.faces, process=False), grid), pitch), c.margin)
+        for c in cavity.critical
+    )
+    return CavityFields(grid, bone_field, opening_field, critical, inside)
