@@ -1,0 +1,136 @@
+"""``robosculpt studio``'s process lifecycle (issue 16): 127.0.0.1 only, port fallback, and no process
+or listening socket left after ``--seconds``, SIGINT, SIGTERM or the parent's death; bad options in one line."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+
+from robosculpt.cli import main
+
+
+def _listeners(port: int) -> list[str]:
+    """Local addresses (hex, as /proc/net/tcp writes them) listening on ``port``."""
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as fh:
+            for line in fh.readlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:
+                    out.append(local.rsplit(":", 1)[0])
+    return out
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def _start(tmp_path, *extra: str) -> tuple[subprocess.Popen[str], int, int]:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robosculpt", "studio", "task2", "--save-as", str(tmp_path / "s"), *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    line = proc.stdout.readline()
+    match = re.search(r"serving http://127\.0\.0\.1:(\d+)/ \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
+    assert match, line + (proc.stderr.read() if proc.poll() is not None else "")
+    return proc, int(match.group(1)), int(match.group(2))
+
+
+@pytest.mark.subprocess
+def test_seconds_stops_it_and_it_binds_loopback_only(tmp_path):
+    proc, port, pid = _start(tmp_path, "--port", "0", "--seconds", "4")
+    assert pid == proc.pid
+    assert _listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on 0.0.0.0 or ::
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as reply:
+        assert b"<title>Viser</title>" in reply.read()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert out.strip().endswith("studio stopped") and err == ""
+    assert _gone(pid) and not _listeners(port)
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_it(tmp_path, sig):
+    proc, port, pid = _start(tmp_path, "--port", "0")
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "studio stopped" in out
+    assert _gone(pid) and not _listeners(port)
+
+
+@pytest.mark.subprocess
+def test_the_port_falls_back_when_taken(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        busy = taken.getsockname()[1]
+        proc, port, _ = _start(tmp_path, "--port", str(busy), "--seconds", "2")
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert port > busy
+
+
+@pytest.mark.subprocess
+def test_it_dies_with_its_parent(tmp_path):
+    code = (
+        "import subprocess, sys; p = subprocess.Popen([sys.executable, '-m', 'robosculpt', 'studio', '--port', '0', "
+        f"'--save-as', {str(tmp_path / 's')!r}], stdout=subprocess.PIPE, text=True); "
+        "print(p.stdout.readline(), flush=True); import time; time.sleep(120)"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    line = parent.stdout.readline()
+    match = re.search(r":(\d+)/ \(studio pid (\d+)", line)
+    assert match, line
+    port, pid = int(match.group(1)), int(match.group(2))
+    assert not _gone(pid)
+    parent.kill()  # no finally, no atexit: only the parent-death signal stops the studio
+    parent.wait()
+    deadline = time.monotonic() + 30
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _gone(pid) and not _listeners(port)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["studio", "--port", "70000"], "--port"),
+        (["studio", "--seconds", "-1"], "--seconds"),
+        (["studio", "nope"], "nope"),
+        (["studio", "--dh", "missing.toml"], "missing.toml"),
+        (["studio", "--rate", "0"], "rate"),
+        (["studio", "--save-as", "no/such/folder/x"], "output folder does not exist"),
+        (["studio", "--formulation", "sideways"], "sideways"),
+    ],
+)
+def test_bad_options_one_line_exit_2(args, needle, tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
+    try:
+        status = main(args)
+    except SystemExit as exc:  # argparse's own refusals (the Parser's one line)
+        status = exc.code
+    assert status == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("robosculpt: error:") and needle in err[0], err
+
+
+def test_studio_needs_no_viser_to_build_the_parser():
+    code = "import sys; from robosculpt.cli import build_parser; build_parser(); print('viser' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=os.environ)
+    assert out.stdout.strip() == "False", out.stderr

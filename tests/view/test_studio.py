@@ -1,0 +1,131 @@
+"""The studio's state and runs (issue 16), in-process, against independent oracles: the plain DH
+product (3.4) for the rebuilt arm, yourdfpy for the saved URDF, the CLI for messages and run files."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from robosculpt._resources import default_table_path
+from robosculpt.cli import main
+from robosculpt.errors import InvalidInput
+from robosculpt.ik import run_spec
+from robosculpt.io import load_npz
+from robosculpt.model import DHTable
+from robosculpt.task import TaskSpec
+from robosculpt.view.studio_design import DesignState, error_line
+from robosculpt.view.studio_run import Cancelled, RunRequest, RunWorker, execute
+from robosculpt.view.studio_run_panel import sample_at
+
+
+@pytest.fixture()
+def state():
+    return DesignState(DHTable.load(default_table_path()))
+
+
+def test_a_change_rebuilds_the_arm_as_the_dh_product(state):
+    rng = np.random.default_rng(16)
+    state.set_field("joint3", "d", 0.13)
+    state.set_field("joint5", "a", 0.02)
+    table = DHTable.load(default_table_path()).with_joint("joint3", d=0.13).with_joint("joint5", a=0.02)
+    for _ in range(20):
+        q = np.r_[rng.uniform(-np.pi, np.pi, 6), rng.uniform(0.0, 0.08)]
+        assert np.allclose(state.robot.fk(q), table.fk(q), atol=1e-12)  # Pinocchio of the new URDF == (3.4)
+    state.set_base((0.1, -0.05, 0.2), (0.0, 0.0, 0.3))
+    q = np.r_[rng.uniform(-1, 1, 6), 0.04]
+    assert np.allclose(state.robot.fk(q)[:3, 3], _based(table, q), atol=1e-12)  # world -> base: Rz(0.3), then xyz
+
+
+def _based(table: DHTable, q: np.ndarray) -> np.ndarray:
+    c, s = math.cos(0.3), math.sin(0.3)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return R @ table.fk(q)[:3, 3] + np.array([0.1, -0.05, 0.2])
+
+
+@pytest.mark.parametrize(
+    ("joint", "key", "value"),
+    [("joint7", "upper", -0.01), ("joint3", "upper", -4.0), ("joint3", "lower", 4.0), ("joint2", "d", 1e3)],
+)
+def test_a_refused_value_leaves_the_model_and_says_what_the_cli_says(state, tmp_path, capfd, joint, key, value):
+    before = state.current
+    with pytest.raises(InvalidInput) as caught:
+        state.set_field(joint, key, value)
+    assert state.current is before and not state.can_undo
+    assert (
+        main(["dh", "edit", str(default_table_path()), "--joint", joint, f"--{key}", repr(value), "-o", str(tmp_path / "x.toml")])
+        == 2
+    )
+    assert error_line(caught.value) == capfd.readouterr().err.strip()
+
+
+def test_undo_and_redo(state):
+    d0 = state.current.value("joint3", "d")
+    state.set_field("joint3", "d", 0.10)
+    state.set_field("joint3", "d", 0.12)
+    assert state.undo().value("joint3", "d") == 0.10
+    assert state.undo().value("joint3", "d") == d0 and state.undo() is None
+    assert state.redo().value("joint3", "d") == 0.10 and state.can_redo
+    state.set_field("joint4", "a", 0.01)  # a new change drops the redo stack
+    assert not state.can_redo and state.current.value("joint3", "d") == 0.10
+
+
+def test_saved_files_are_the_design(state, tmp_path):
+    import yourdfpy
+
+    state.set_field("joint3", "d", 0.13)
+    urdf = state.save_urdf(tmp_path / "d3.urdf")
+    toml = state.save_table(tmp_path / "d3.toml")
+    joint3 = yourdfpy.URDF.load(str(urdf), load_meshes=False, build_scene_graph=False).joint_map["joint3"]
+    # joint3's origin is Tx(a2) Rx(alpha2) Tz(d3) in its parent link (dh_to_urdf's layout): (0, d3, 0) for alpha2 = -pi/2
+    assert np.allclose(np.asarray(joint3.origin)[:3, 3], [0.0, 0.13, 0.0], atol=1e-12)
+    assert DHTable.load(toml) == state.table
+    out = tmp_path / "again.urdf"
+    assert main(["dh2urdf", str(toml), "-o", str(out)]) == 0
+    assert out.read_text() == urdf.read_text()  # the same URDF as the CLI's
+    with pytest.raises(InvalidInput, match="output folder does not exist"):
+        state.save_urdf(tmp_path / "nope" / "x.urdf")
+
+
+def test_a_run_is_run_spec_and_its_file_opens_everywhere(robot, tmp_path, capsys):
+    spec = TaskSpec.load("task1")
+    done = execute(robot, RunRequest(spec, 100.0), threading.Event())
+    reference = run_spec(robot, spec.with_rate(100.0)).result
+    assert np.array_equal(done.run.result.q, reference.q)
+    assert done.collisions is not None and done.collisions.first_violation["arm_head"] is not None  # the thesis's 2.9 mm
+    path = done.save(tmp_path / "run.npz")
+    data = load_npz(path)
+    assert str(data["robot_sha256"]) == robot.sha256 and str(data["result_kind"]) == "run"
+    assert np.array_equal(data["q"], reference.q)
+    assert main(["collisions", str(path)]) == 4  # the margin is violated (exit 4): link 5 2.9 mm into the head
+    assert "arm_head   min -0.00294" in capsys.readouterr().out
+    assert main(["view", str(path), "--html", str(tmp_path / "s.html"), "--no-collisions"]) == 0
+
+
+def test_cancel_stops_a_run(robot):
+    cancel = threading.Event()
+    cancel.set()
+    with pytest.raises(Cancelled):
+        execute(robot, RunRequest(TaskSpec.load("task1"), 800.0), cancel)
+    said: list[tuple[str, bool]] = []
+    worker = RunWorker(lambda f, s: None, lambda done: said.append(("done", False)), lambda m, c: said.append((m, c)))
+    assert worker.start(robot, RunRequest(TaskSpec.load("task1"), 800.0, "constrained"))
+    assert not worker.start(robot, RunRequest(TaskSpec.load("task1"), 100.0))  # one at a time
+    worker.cancel()
+    worker.join(60)
+    assert said == [("run cancelled", True)]
+
+
+def test_bad_run_settings_are_reported(robot):
+    said = []
+    worker = RunWorker(lambda f, s: None, lambda done: None, lambda m, c: said.append((m, c)))
+    worker.start(robot, RunRequest(TaskSpec.load("task1"), 100.0, "sideways"))
+    worker.join(30)
+    assert len(said) == 1 and said[0][0].startswith("robosculpt: error:") and "sideways" in said[0][0]
+
+
+def test_sample_at_picks_the_nearest_sample():
+    t = np.array([0.0, 0.1, 0.2, 0.3])
+    assert [sample_at(t, x) for x in (-1.0, 0.04, 0.06, 0.29, 5.0)] == [0, 0, 1, 3, 3]
