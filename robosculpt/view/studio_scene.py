@@ -79,6 +79,7 @@ class StudioScene:
         self.robot = robot
         self.spec = spec
         self.gizmo: Any = None
+        self._achieved: Any = None
         server.scene.set_up_direction("+z")
         self.set_robot(robot)
         if spec is not None:
@@ -183,10 +184,13 @@ class StudioScene:
 
     def set_achieved(self, points: np.ndarray | None) -> None:
         """The achieved tool-tip path of a run (world, m), or None to remove it."""
-        if points is None or len(points) < 2:
-            self.server.scene.remove_by_name("/achieved") if hasattr(self.server.scene, "remove_by_name") else None
-            return
-        self.server.scene.add_line_segments("/achieved", _polyline(points), rgb(COLOURS["achieved"]), thickness=0.0008)
+        if self._achieved is not None:
+            self._achieved.remove()
+            self._achieved = None
+        if points is not None and len(points) >= 2:
+            self._achieved = self.server.scene.add_line_segments(
+                "/achieved", _polyline(points), rgb(COLOURS["achieved"]), thickness=0.0008
+            )
 
     def _camera(self) -> None:
         """Look at the middle of the base and the cavity from the side and above."""
