@@ -23,13 +23,13 @@ import numpy as np
 from .. import schema
 from .._validate import bounded_int, finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
-from ..io import save_npz
 from ..model.measures import check_jacobian, measures_batch, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
-from .executor import Executor, ProcessExecutor, SerialExecutor, SharedArrays
+from .executor import Executor, ProcessExecutor, SerialExecutor
 from .grid import Grid
+from .map_store import collect_chunks, map_specs, save_npz_stored
 
 __all__ = [
     "SamplingBox",
@@ -220,13 +220,12 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray] | int:
     rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     cfj, oMf = pin.computeFrameJacobian, d.oMf
     J = np.empty((n, 6, robot.nq))
-    pos = np.empty((n, 3))
-    rot = np.empty((n, 3, 3))
-    for i in range(n):
-        J[i] = np.reshape(cfj(m, d, q[i], fid, rf), (6, -1))  # a 1-joint Jacobian comes back as (6,)
-        M = oMf[fid]
-        pos[i] = M.translation
-        rot[i] = M.rotation
+    T = np.empty((n, 4, 4))
+    rows = J.reshape(n, 6) if robot.nq == 1 else J  # a 1-joint Jacobian comes back as (6,)
+    for i, qi in enumerate(q):  # the hot loop: one call and one copy each
+        rows[i] = cfj(m, d, qi, fid, rf)
+        T[i] = oMf[fid].homogeneous
+    pos, rot = T[:, :3, 3], T[:, :3, :3]
     keep = filt.mask(pos, rot) if filt.active else np.ones(n, dtype=bool)
     meas = measures_batch(J[keep], jacobian, space)
     out = {
@@ -245,51 +244,6 @@ def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray] | int:
     for name, value in out.items():
         shared.open(name)[first : first + kept] = value  # the worker's mapping of the parent's array
     return kept
-
-
-def _specs(robot: Robot, samples: int, jacobian: str, space: str) -> dict[str, tuple[tuple[int, ...], Any]]:
-    """(shape, dtype) of every array of a map of ``samples`` rows (at most that many are kept)."""
-    width = measures_batch(np.zeros((1, 6, robot.nq)), jacobian, space).sigma.shape[1]
-    rows = {schema.Q: (robot.nq,), schema.POSITION: (3,), schema.ROTATION: (3, 3), schema.SIGMA: (width,)}
-    keys = (schema.Q, schema.POSITION, schema.ROTATION, schema.MU1, schema.MU2, schema.MU3, schema.SIGMA)
-    return {k: ((samples, *rows.get(k, ())), np.float64) for k in keys} | {schema.INDEX: ((samples,), np.int64)}
-
-
-def _collect(
-    executor: Executor,
-    items: list[tuple[Any, ...]],
-    samples: int,
-    specs: dict[str, tuple[tuple[int, ...], Any]],
-    progress: Callable[[int, int], None] | None,
-) -> dict[str, np.ndarray]:
-    """Run the chunks on ``executor``; the kept rows of every array, in sample order.
-
-    Workers on this host write into :class:`~robosculpt.analysis.executor.SharedArrays`
-    (compacted here when a filter dropped rows); others send their kept rows back.
-    """
-    shared = SharedArrays(specs) if executor.shares_host else None
-    try:
-        results: dict[int, Any] = {}
-        done = 0
-        for i, out in executor.map_unordered(_chunk, [item + (shared.handle if shared else None,) for item in items]):
-            results[i] = out
-            done = min(samples, done + (items[i][4] - items[i][3]) * BLOCK)
-            if progress:
-                progress(done, samples)
-        if shared is None:
-            parts = [results[i] for i in range(len(items))]
-            return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-        arrays, end = shared.arrays, 0
-        for i, item in enumerate(items):  # compact: chunk i's kept rows follow chunk i-1's
-            first, kept = item[3] * BLOCK, results[i]
-            if first != end and kept:
-                for a in arrays.values():
-                    a[end : end + kept] = a[first : first + kept]
-            end += kept
-        return {k: a[:end] for k, a in arrays.items()}
-    finally:
-        if shared is not None:
-            shared.release()
 
 
 def default_box(robot: Robot) -> SamplingBox:
@@ -365,7 +319,7 @@ def sample_workspace(
         n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
         executor = SerialExecutor() if n == 1 or len(items) == 1 else ProcessExecutor(n)
     try:
-        cat = _collect(executor, items, samples, _specs(robot, samples, jacobian, space), progress)
+        cat = collect_chunks(executor, _chunk, items, map_specs(robot, samples, jacobian, space), BLOCK, progress)
     finally:
         if own:
             executor.close()
@@ -394,4 +348,4 @@ def save_map(path: str | Path, result: ManipulabilityMap, grid: Grid | None = No
     arrays = result.arrays()
     if grid is not None:
         arrays.update(grid.arrays())
-    save_npz(path, arrays)
+    save_npz_stored(path, arrays)
