@@ -199,7 +199,7 @@ def check_outputs(args: argparse.Namespace) -> None:
             check_output_dir(args.output, "--output")
         elif kind == "file":
             check_output_file(args.output, "--output")
-    for option in ("html", "screenshot"):
+    for option in ("html", "screenshot", "csv"):
         if getattr(args, option, None):
             check_output_file(getattr(args, option), f"--{option}")
 

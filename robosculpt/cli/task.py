@@ -24,19 +24,38 @@ def cmd_task(args: argparse.Namespace) -> int:
     record = RobotRecord.of(robot)
     if record is not None:
         arrays.update(record.arrays())
+    if args.csv is not None:
+        write_pose_csv(args.csv, task)
     save_npz(args.output, arrays)
     s = task.summary()
     print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz ({elapsed * 1e3:.1f} ms)")
     print_table(task_summary_rows(task))
+    if args.csv is not None:
+        print(f"wrote {args.csv} ({task.n} poses)")
     print(f"wrote {args.output}")
     return EXIT_OK
 
 
+def write_pose_csv(path: str, task: Any) -> None:
+    """The timed tool-pose stream for a controller: t (s), position (m), tool axis z_d (unit), q7_d (m), layer."""
+    import numpy as np
+
+    from .. import schema
+    from ..io import atomic_writer
+
+    layer = task.extras.get(schema.LAYER, np.zeros(task.n, dtype=np.int64))
+    table = np.column_stack([task.t, task.p, task.R[:, :, 2], task.q7, layer])
+    with atomic_writer(path, "w") as fh:
+        fh.write("t_s,x_m,y_m,z_m,axis_x,axis_y,axis_z,q7_m,layer\n")
+        np.savetxt(fh, table, delimiter=",", fmt=["%.6f"] + ["%.9g"] * 7 + ["%d"])
+
+
 def add_commands(sub: Any) -> None:
     """Register ``task``."""
-    p = sub.add_parser("task", help="sample a task (file or preset task1/task2) into arrays")
+    p = sub.add_parser("task", help="sample a task (file or preset task1, task2, mastoid) into arrays")
     p.add_argument("task", metavar="FILE_OR_PRESET")
     p.add_argument("--rate", type=float, help="override the sampling rate (Hz)")
     add_urdf(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")
+    p.add_argument("--csv", metavar="POSES.csv", help="also write the timed tool poses (t, position, axis, q7_d, layer) as CSV")
     p.set_defaults(func=cmd_task, output_kind="file")

@@ -171,6 +171,11 @@ class MeshCavity:
         return self.section(-_top_offset(self.depth))
 
     @property
+    def top_offset(self) -> float:
+        """How far below the opening plane its section is cut (m): a hair, so that the flat cap is not sectioned."""
+        return _top_offset(self.depth)
+
+    @property
     def opening_radius(self) -> float:
         """r_b: the farthest rim point from o_b (m)."""
         return float(np.linalg.norm(self.rim_points_local()[:, :2], axis=1).max())
@@ -276,7 +281,7 @@ def meshes_from_arrays(data: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
 
 def _top_offset(depth: float) -> float:
     """How far below the top the opening is cut (m): a hair, so that the flat cap is not sectioned."""
-    return max(1e-6, 1e-3 * depth)
+    return max(1e-8, 1e-6 * depth)
 
 
 def _opening_section(local: np.ndarray, faces: np.ndarray, top: float) -> tuple[Any, float]:

@@ -55,7 +55,7 @@ def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: flo
     from shapely.geometry import MultiPolygon
 
     region = None
-    top = -1e-3 * cavity.depth
+    top = -cavity.top_offset
     for dz in np.linspace(-radius, radius, ERODE_STEPS):
         h = round(height + float(dz), 12)
         if h >= top:

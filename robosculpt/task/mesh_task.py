@@ -148,6 +148,17 @@ class MeshTaskSpec:
             return replace(self, stroke=(float(robot.limits.lower[-1]), float(robot.limits.upper[-1])), plan=self.layer_plan)
         return self
 
+    def coverage(self, positions: np.ndarray) -> float:
+        """Share of the cavity's volume (its voxels in the distance fields' grid) within the burr's radius of a position (world, m)."""
+        from scipy.spatial import cKDTree
+
+        fields = self.layer_plan.fields
+        g = fields.grid
+        idx = np.argwhere(fields.inside)
+        voxels = g.origin + g.pitch * idx
+        dist, _ = cKDTree(self.cavity.to_local(positions)).query(voxels, distance_upper_bound=self.tool.burr_radius)
+        return float(np.isfinite(dist).mean()) if len(voxels) else 0.0
+
     # ------------------------------------------------------------------ evaluation
     def sphere(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clearance-sphere centre (N, 3) and radius (N,) at times t: the layer's, blended over the moves between layers."""

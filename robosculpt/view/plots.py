@@ -36,6 +36,7 @@ from .figure_base import Data, save
 from .figure_base import need as _need
 from .figure_base import pyplot as _plt
 from .figure_base import title as _title
+from .layer_plots import layers
 from .map_plots import grid_section, placement_comparison, point_cloud
 
 
@@ -243,12 +244,14 @@ CAPTIONS = {
     "point_cloud": "Figures 6.1-6.2 and 6.5: sampled tool positions coloured by mu1",
     "grid_section": "Figure 6.3: a horizontal section of the gridded mean mu1",
     "placement_comparison": "Figure 6.7: mu1 and the joint-velocity norm along the task at each placement",
+    "layers": "Beyond the thesis (7.2): the burr-centre path of each layer of a mesh cavity over its section",
 }
 
 #: The figures of each kind of result file (:mod:`robosculpt.schema`), in the order they are drawn.
 FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
     schema.RUN.kind: (
         ("task_views", task_views),
+        ("layers", layers),
         ("desired_task", desired_task),
         ("joints", joints),
         ("errors", errors),
@@ -256,13 +259,18 @@ FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
         ("collision_distances", collision_distances),
         ("constraints", constraints),
     ),
-    schema.TASK.kind: (("task_views", task_views), ("desired_task", desired_task)),
+    schema.TASK.kind: (("task_views", task_views), ("layers", layers), ("desired_task", desired_task)),
     schema.MAP.kind: (("point_cloud", point_cloud), ("grid_section", grid_section)),
     schema.PLACEMENT.kind: (("placement_comparison", placement_comparison),),
     schema.TRAJECTORY.kind: (("joints", joints),),
 }
 #: Figures drawn only when the file holds their arrays (collisions computed, a grid asked for).
-_OPTIONAL = {"collision_distances": schema.COLLISION_T, "grid_section": schema.GRID_MEAN, "constraints": schema.PATH_TIME}
+_OPTIONAL = {
+    "collision_distances": schema.COLLISION_T,
+    "grid_section": schema.GRID_MEAN,
+    "constraints": schema.PATH_TIME,
+    "layers": schema.LAYER,
+}
 
 
 def figures_for(data: Data) -> list[str]:

@@ -15,6 +15,7 @@ from ..errors import InvalidInput
 from ..ik.failure import Failure
 from ..ik.result import IKResult
 from ..task.cavity import Cone
+from ..task.cavity_mesh import meshes_from_arrays
 from ..task.patient import PatientModel
 from .text import failure_text
 
@@ -45,6 +46,7 @@ class RunView:
         failure: why the run stopped early, or None.
         info: (label, value) rows shown in the page's legend.
         recorded_patient: the patient model a run file records (it wins over ``patient``).
+        meshes: (name, vertices, faces) of a mesh cavity and its critical structures (drawn instead of the cone).
     """
 
     name: str
@@ -57,6 +59,7 @@ class RunView:
     failure: str | None = None
     info: tuple[tuple[str, str], ...] = ()
     recorded_patient: PatientModel | None = None
+    meshes: tuple[tuple[str, np.ndarray, np.ndarray], ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "p_desired", "R_desired"):
@@ -132,6 +135,7 @@ class RunView:
             dict(patient if patient is not None else task.spec.patient),
             None if result.failure is None else failure_text(result.failure),
             info,
+            meshes=tuple(meshes_from_arrays(task.extras)),
         )
 
     @classmethod
@@ -179,6 +183,7 @@ class RunView:
             failure,
             tuple(info),
             recorded,
+            tuple(meshes_from_arrays(data)),
         )
 
 

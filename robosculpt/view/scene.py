@@ -45,7 +45,7 @@ from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
 from ..task.cavity import Cone
-from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, pose, segment_transform, translation
+from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, draw_meshes, pose, segment_transform, translation
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
 
@@ -169,7 +169,9 @@ class Scene:
         vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
         vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
 
-        if cone is not None:
+        if run.meshes:
+            draw_meshes(vis, run.meshes)
+        elif cone is not None:
             self._draw_cavity(g, cone)
         self._draw_patient(g)
         if run.p_desired is not None:
@@ -353,6 +355,8 @@ class Scene:
             )
         task = self.run.cone is not None
         keys = [("cone", "cone (r_b, r_s, h_c)"), ("clearance_sphere", "clearance sphere s_cl"), ("desired", "desired path")]
+        if self.run.meshes:
+            keys = [("cone", "cavity"), ("critical", "critical structures"), ("desired", "desired path")]
         keys = (keys if task else []) + [("achieved", "achieved path")] + ([("tool_axes", "desired tool axes")] if task else [])
         keys += [("witness", "closest-pair witness"), ("violation", "link within the margin")]
         rows += [swatch(key, label) for key, label in keys]

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import schema
+
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
     from ..ik.failure import Failure
@@ -113,4 +115,20 @@ def task_summary_rows(task: Task) -> Rows:
         ("min crossing depth k_cl", f"{s['min_crossing_depth_m']:.6g} m"),
         ("q7_d range", f"{s['q7_min_m']:.6g} .. {s['q7_max_m']:.6g} m"),
         ("sphere radius s_cl", f"{s['sphere_radius_m']:.6g} m"),
+    ] + mesh_task_rows(task)
+
+
+def mesh_task_rows(task: Task) -> Rows:
+    """The rows of a mesh task (issue 14): layers, shaft and critical clearances, coverage; [] for a cone task."""
+    e = task.extras
+    if schema.LAYER not in e:
+        return []
+    rows = [
+        ("layers", f"{int(e[schema.LAYER].max())}, path {float(np.linalg.norm(np.diff(task.p, axis=0), axis=1).sum()):.4g} m"),
+        ("min shaft clearance", f"{float(e[schema.SHAFT_CLEARANCE].min()):.6g} m"),
+        ("min critical clearance", f"{float(e[schema.CRITICAL_CLEARANCE].min()):.6g} m (beyond each margin)"),
     ]
+    coverage = getattr(task.spec, "coverage", None)
+    if coverage is not None:
+        rows.append(("volume within the burr's reach", f"{coverage(task.p):.1%}"))
+    return rows

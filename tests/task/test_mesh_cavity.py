@@ -1,0 +1,250 @@
+"""Mesh cavities (issue 14): the layered path, the axis search and the clearances, against trimesh's exact geometry.
+
+Oracles: trimesh's closest points and containment on the cavity and nerve meshes (not the distance
+fields the planner uses), an independent voxel grid for the coverage, the thesis's cone task for the
+cross-check, the sphere equation for q7_d, and the feed and acceleration limits.
+"""
+
+import numpy as np
+import pytest
+import trimesh
+
+from robosculpt import schema
+from robosculpt.errors import InvalidInput
+from robosculpt.task.spec import TaskSpec
+
+RNG = np.random.default_rng(14)
+
+
+def wall_distance(spec, points_world):
+    """Exact signed distance of points to the bone (+ inside the cavity), from the cavity's wall faces (cap excluded)."""
+    cav = spec.cavity
+    local = cav.local_vertices
+    cap = local[cav.faces][:, :, 2].min(axis=1) > -2e-5
+    wall = trimesh.Trimesh(cav.vertices, cav.faces[~cap], process=False)
+    _, dist, _ = trimesh.proximity.closest_point(wall, points_world)
+    inside = cav.trimesh().contains(points_world)
+    above = cav.to_local(points_world)[:, 2] > -1e-9  # on or above the opening plane: air over the opening
+    return np.where(inside | above, dist, -dist)
+
+
+@pytest.fixture(scope="module")
+def mastoid():
+    spec = TaskSpec.load("mastoid")
+    return spec, spec.sample()
+
+
+def test_mastoid_burr_centres_stay_a_burr_radius_inside_the_wall(mastoid):
+    spec, task = mastoid
+    pick = np.arange(0, task.n, 15)
+    d = wall_distance(spec, task.p[pick])
+    assert d.min() >= spec.tool.burr_radius - 1e-4, d.min()
+    assert len(np.unique(task.extras[schema.LAYER])) >= 8  # a 12 mm deep cavity in 1 mm layers
+
+
+def test_mastoid_coverage_of_an_independent_voxel_grid(mastoid):
+    spec, task = mastoid
+    mesh = spec.cavity.trimesh()
+    lo, hi = mesh.bounds
+    axes = [np.arange(lo[k] + 2e-4, hi[k], 4e-4) for k in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    voxels = grid[mesh.contains(grid)]
+    from scipy.spatial import cKDTree
+
+    dist, _ = cKDTree(task.p).query(voxels, distance_upper_bound=spec.tool.burr_radius)
+    share = np.isfinite(dist).mean()
+    assert share >= 0.95, share
+    assert abs(spec.coverage(task.p) - share) < 0.02  # the planner's own figure agrees
+
+
+def test_mastoid_shaft_clearance_nonnegative_and_matches_exact_geometry(mastoid):
+    spec, task = mastoid
+    shaft = task.extras[schema.SHAFT_CLEARANCE]
+    assert shaft.min() >= 0.0
+    pick = RNG.choice(task.n, 300, replace=False)
+    lam = np.linspace(0.0, spec.tool.shaft_length, 13)
+    pts = task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]
+    exact = wall_distance(spec, pts.reshape(-1, 3)).reshape(len(pick), -1).min(axis=1) - spec.tool.shaft_radius
+    assert exact.min() >= 0.0
+    assert np.abs(exact - shaft[pick]).max() < 3.5e-4  # the distance field's documented accuracy (pitch 0.2 mm)
+
+
+def test_mastoid_keeps_the_nerve_beyond_its_margin(mastoid):
+    spec, task = mastoid
+    nerve = spec.cavity.critical[0]
+    mesh = nerve.trimesh()
+    pick = np.arange(0, task.n, 25)
+    burr = -trimesh.proximity.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius
+    lam = np.linspace(0.0, spec.tool.shaft_length, 9)
+    pts = (task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]).reshape(-1, 3)
+    shaft = -trimesh.proximity.signed_distance(mesh, pts) - spec.tool.shaft_radius
+    assert burr.min() >= nerve.margin
+    assert shaft.min() >= nerve.margin
+    assert task.extras[schema.CRITICAL_CLEARANCE].min() >= 0.0
+
+
+def test_mastoid_q7_puts_frame6_on_the_layer_sphere_and_the_timing_obeys_the_limits(mastoid):
+    spec, task = mastoid
+    e = task.extras
+    frame6 = task.p - task.q7[:, None] * task.R[:, :, 2]
+    np.testing.assert_allclose(np.linalg.norm(frame6 - e[schema.SPHERE_CENTRE], axis=1), e[schema.SPHERE_RADIUS], atol=1e-12)
+    assert np.abs(np.diff(task.q7)).max() < 1e-4  # continuous across the layer changes (blended spheres)
+    speed = np.linalg.norm(task.v, axis=1)
+    assert speed.max() <= spec.tool.feed_rate * 1.02
+    accel = np.linalg.norm(np.diff(task.v, axis=0), axis=1) * spec.rate
+    assert accel.max() <= 2.0 * spec.tool.accel_limit
+    # omega_d: the exact rate agrees with the forward difference (5.26) to O(dt)
+    assert np.abs(task.w - task.w_exact)[:-1].max() < 0.02
+
+
+def test_mastoid_plot_and_csv(mastoid, tmp_path):
+    from robosculpt.cli import main
+
+    assert main(["task", "mastoid", "-o", str(tmp_path / "t.npz"), "--csv", str(tmp_path / "p.csv")]) == 0
+    rows = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
+    spec, task = mastoid
+    assert rows.shape == (task.n, 9)
+    np.testing.assert_allclose(rows[:, 1:4], task.p, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(rows[:, 4:7], axis=1), 1.0, atol=1e-8)
+    assert main(["plot", str(tmp_path / "t.npz"), "-o", str(tmp_path)]) == 0
+    assert (tmp_path / "layers.png").stat().st_size > 10_000
+
+
+def slanted_cavity(tmp_path):
+    """A bowl leaning 35 degrees: seen along z its far wall overhangs, so a vertical shaft would scrape it."""
+    bowl = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
+    bowl.apply_scale([6.0, 5.0, 14.0])
+    bowl = trimesh.intersections.slice_mesh_plane(bowl, [0, 0, -1], [0, 0, 0], cap=True)  # the lower half
+    bowl.apply_transform(trimesh.transformations.rotation_matrix(np.radians(35), [1, 0, 0]))
+    top = bowl.bounds[1][2]
+    bowl = trimesh.intersections.slice_mesh_plane(bowl, [0, 0, -1], [0, 0, top - 3.0], cap=True)
+    bowl.apply_translation([0, 0, -bowl.bounds[1][2]])
+    assert bowl.is_watertight
+    bowl.export(tmp_path / "slanted.stl")
+    return tmp_path / "slanted.stl"
+
+
+def layered_doc(file, **tool):
+    return {
+        "cavity": {
+            "kind": "mesh", "file": str(file), "units": "mm", "access": [0.0, 0.0, 1.0],
+            "origin": [-0.13120615758428104, 0.0, 0.15684040286651337],
+            "rotation": [["y", 1.2217304763960306], ["z", 1.5707963267948966]], "clearance_margin": 0.015,
+        },
+        "tool": {"burr_radius": 0.0015, "shaft_radius": 0.0008, **tool},
+        "path": {"kind": "layers", "pattern": "raster", "rate": 100.0},
+    }  # fmt: skip
+
+
+def test_a_second_cavity_the_search_leans_the_axis_off_the_overhang(tmp_path):
+    doc = layered_doc(slanted_cavity(tmp_path))
+    spec = TaskSpec.from_dict(doc, "slanted")
+    task = spec.sample(check=False)
+    shaft = task.extras[schema.SHAFT_CLEARANCE]
+    upright = TaskSpec.from_dict({**doc, "orientation": {"max_inclination": 0.0}}, "upright").sample(check=False)
+    assert task.phi.max() > 0.2  # it leans
+    assert shaft.min() > upright.extras[schema.SHAFT_CLEARANCE].min() + 5e-4  # and gains clearance by it
+    pick = np.arange(0, task.n, 10)
+    assert wall_distance(spec, task.p[pick]).min() >= spec.tool.burr_radius - 1e-4
+    from scipy.spatial import cKDTree
+
+    mesh = spec.cavity.trimesh()
+    lo, hi = mesh.bounds
+    grid = np.stack(np.meshgrid(*[np.arange(lo[k], hi[k], 4e-4) for k in range(3)], indexing="ij"), -1).reshape(-1, 3)
+    voxels = grid[mesh.contains(grid)]
+    dist, _ = cKDTree(task.p).query(voxels, distance_upper_bound=spec.tool.burr_radius)
+    assert np.isfinite(dist).mean() >= 0.9  # raster with a finishing ring; the overhang's lip is out of reach
+
+
+def test_the_cone_as_a_mesh_gives_the_thesis_task(tmp_path):
+    cone = trimesh.creation.cone(radius=0.030, height=0.060, sections=720)
+    cone.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1, 0, 0]))  # apex down, base (the opening) at z = 0
+    cone.export(tmp_path / "cone.stl")
+    ref = TaskSpec.load("task1").with_rate(50.0)
+    doc = {
+        "cavity": {
+            "kind": "mesh", "file": str(tmp_path / "cone.stl"), "units": "m", "access": [0.0, 0.0, 1.0],
+            "origin": (ref.cone.opening_centre).tolist(), "rotation": ref.cone.rotation.tolist(),
+            "section_depth": 0.020, "clearance_margin": 0.005,
+        },
+        "path": {"kind": "side_to_side", "turns": 10, "duration": 60.0, "rate": 50.0},
+    }  # fmt: skip
+    spec = TaskSpec.from_dict(doc, "cone_mesh")
+    a, b = ref.sample(), spec.sample()
+    assert abs(spec.cone.section_radius - 0.020) < 1e-6 and abs(spec.cone.opening_radius - 0.030) < 1e-6
+    np.testing.assert_allclose(b.p, a.p, atol=1e-6)
+    np.testing.assert_allclose(b.R, a.R, atol=1e-4)
+    np.testing.assert_allclose(b.edge_clearance, a.edge_clearance, atol=1e-4)
+    np.testing.assert_allclose(b.q7, a.q7, atol=1e-5)
+
+
+# ---------------------------------------------------------------------- bad input: one clear error each
+def test_a_mesh_that_is_not_closed_is_refused(tmp_path):
+    open_mesh = trimesh.creation.box([10, 10, 10])
+    open_mesh.update_faces(np.arange(len(open_mesh.faces)) != 0)
+    open_mesh.export(tmp_path / "open.stl")
+    with pytest.raises(InvalidInput, match="not closed") as err:
+        TaskSpec.from_dict(layered_doc(tmp_path / "open.stl"), "x")
+    assert err.value.field == "cavity.file"
+
+
+def test_an_absent_label_is_refused(tmp_path):
+    import nibabel as nib
+
+    data = np.zeros((8, 8, 8), dtype=np.uint8)
+    data[2:6, 2:6, 2:6] = 3
+    nib.save(nib.Nifti1Image(data, np.eye(4)), str(tmp_path / "l.nii.gz"))
+    doc = layered_doc(tmp_path / "l.nii.gz")
+    doc["cavity"]["kind"] = "label"
+    with pytest.raises(InvalidInput, match="label 1 is absent") as err:
+        TaskSpec.from_dict(doc, "x")
+    assert err.value.field == "cavity.label" and "[0, 3]" in str(err.value)
+
+
+def test_a_label_map_becomes_a_mesh_of_its_voxels_volume(tmp_path):
+    from robosculpt.task.cavity_io import load_volume
+
+    data = np.zeros((30, 30, 30), dtype=np.uint8)
+    X, Y, Z = np.meshgrid(*[np.arange(30)] * 3, indexing="ij")
+    data[(X - 15) ** 2 + (Y - 14) ** 2 + (Z - 15) ** 2 < 100] = 1
+    affine = np.diag([0.5, 0.5, 0.5, 1.0])
+    import nibabel as nib
+
+    nib.save(nib.Nifti1Image(data, affine), str(tmp_path / "ball.nii"))
+    mesh = load_volume(tmp_path / "ball.nii", "cavity.file", units="mm", label=1)
+    assert mesh.is_watertight
+    assert mesh.volume == pytest.approx(data.sum() * 0.125e-9, rel=0.05)
+    assert mesh.centroid == pytest.approx([7.5e-3, 7.0e-3, 7.5e-3], abs=1e-4)  # the affine's world coordinates
+
+
+def test_an_access_direction_with_no_opening_is_refused(tmp_path):
+    doc = layered_doc(slanted_cavity(tmp_path))
+    doc["cavity"]["access"] = [1.0, 0.0, 0.0]
+    with pytest.raises(InvalidInput, match="no opening") as err:
+        TaskSpec.from_dict(doc, "x")
+    assert err.value.field == "cavity.access"
+
+
+def test_a_burr_larger_than_the_narrowest_section_is_refused_with_its_layer(tmp_path):
+    # an hourglass: wide opening, a 2 mm waist 4 mm down, a wide chamber below
+    outline = [(0.0, 0.0), (8.0, 0.0), (8.0, -3.0), (1.0, -4.0), (1.0, -5.0), (8.0, -6.0), (8.0, -12.0), (0.0, -12.0)]
+    from shapely.geometry import Polygon
+
+    solid = trimesh.creation.revolve(np.asarray(Polygon(outline).exterior.coords)[:-1][:, [0, 1]], sections=64)
+    solid.export(tmp_path / "waist.stl")
+    doc = layered_doc(tmp_path / "waist.stl", burr_radius=0.0015)
+    with pytest.raises(InvalidInput, match="narrow") as err:
+        TaskSpec.from_dict(doc, "x").layer_plan
+    assert err.value.field == "tool.burr_radius" and err.value.index is not None
+    assert "layer" in str(err.value)
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    from robosculpt.cli import main
+
+    (tmp_path / "bad.toml").write_text('[cavity]\nkind = "mesh"\nfile = "missing.stl"\naccess=[0,0,1]\norigin=[0,0,0]\n'
+                                       'rotation=[["z",0.0]]\n[path]\nkind="layers"\nrate=100.0\n')  # fmt: skip
+    assert main(["task", str(tmp_path / "bad.toml"), "-o", str(tmp_path / "t.npz")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cavity.file" in err[0] and "missing.stl" in err[0]
+    assert not (tmp_path / "t.npz").exists()
