@@ -37,8 +37,9 @@ def _study(method: str, budget: int) -> Study:
     return Study.from_text(text, STUDY.parent, str(STUDY))
 
 
-def throughput(workers: int, evaluations: int) -> float:
-    """Evaluations per second of a random study on a LocalCluster of ``workers`` (its start excluded)."""
+def throughput(workers: int, evaluations: int) -> tuple[float, float]:
+    """(evaluations per second, median seconds of one evaluation in its worker) of a random study on a
+    LocalCluster of ``workers`` (its start excluded): the second tells a busy machine from a poor scaling."""
     executor = DaskExecutor(None, workers)
     try:
         warm = _study("random", workers)  # every worker imports and compiles once
@@ -46,8 +47,9 @@ def throughput(workers: int, evaluations: int) -> float:
             run_study(StudyFolder(Path(tmp) / "warm", warm), executor)
             study = _study("random", evaluations)
             t0 = time.perf_counter()
-            run_study(StudyFolder(Path(tmp) / "run", study), executor)
-            return evaluations / (time.perf_counter() - t0)
+            result = run_study(StudyFolder(Path(tmp) / "run", study), executor)
+            rate = evaluations / (time.perf_counter() - t0)
+            return rate, float(np.median([e.seconds for e in result.evaluations]))
     finally:
         executor.close()
 
@@ -88,8 +90,13 @@ def main() -> None:
     rates = {}
     for workers in (1, 2):
         runs = [throughput(workers, args.evaluations) for _ in range(args.repeats)]
-        rates[workers] = float(np.median(runs))
-        print(f"{workers} worker(s): " + ", ".join(f"{r:.3f}" for r in runs) + f" evaluations/s (median {rates[workers]:.3f})")
+        rates[workers] = float(np.median([r for r, _ in runs]))
+        each = float(np.median([s for _, s in runs]))
+        print(
+            f"{workers} worker(s): "
+            + ", ".join(f"{r:.3f}" for r, _ in runs)
+            + f" evaluations/s (median {rates[workers]:.3f}); one evaluation {each:.2f} s (median)"
+        )
     print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (goal >= 1.7x)")
     if not args.skip_study:
         the_study()
