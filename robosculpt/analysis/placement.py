@@ -21,7 +21,7 @@ from ..ik.result import IKResult
 from ..ik.settings import gains_from_task
 from ..model.robot import Robot
 from ..model.rotations import check_rotation
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 
 __all__ = [
     "PlacementRun",
@@ -69,7 +69,7 @@ class PlacementRun:
 
 def run_placement(
     robot: Robot,
-    spec: TaskSpec,
+    spec: AnyTaskSpec,
     origin: Any,
     rotation: Any,
     label: str = "",
@@ -100,18 +100,20 @@ def run_placement(
 TEST2_OFFSET = np.array([-0.03, 0.0, 0.05])
 
 
-def thesis_placement_pair(spec: TaskSpec) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def thesis_placement_pair(spec: AnyTaskSpec) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """Test 1 (Task 1's placement) and Test 2 (moved by :data:`TEST2_OFFSET`, up and away from the base)."""
     c = spec.cone
     return [("Test 1", c.origin, c.rotation), ("Test 2", c.origin + TEST2_OFFSET, c.rotation)]
 
 
-def compare_placements(robot: Robot, spec: TaskSpec, placements: Iterable[tuple[str, Any, Any]], **kw: Any) -> list[PlacementRun]:
+def compare_placements(
+    robot: Robot, spec: AnyTaskSpec, placements: Iterable[tuple[str, Any, Any]], **kw: Any
+) -> list[PlacementRun]:
     """Run the same task at each (label, origin, rotation) placement."""
     return [run_placement(robot, spec, o, R, label, **kw) for label, o, R in placements]
 
 
-def search_placements(robot: Robot, spec: TaskSpec, origins: Any, rotations: Any, **kw: Any) -> list[PlacementRun]:
+def search_placements(robot: Robot, spec: AnyTaskSpec, origins: Any, rotations: Any, **kw: Any) -> list[PlacementRun]:
     """Every combination of cone origins and rotations, feasible ones ranked by (min mu1, mean mu1), best first.
 
     Infeasible placements come last, each with its reason.

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 if TYPE_CHECKING:
     from ..ik.integrators import SpecRun
     from ..model.robot import Robot
-    from ..task.spec import TaskSpec
+    from ..task.spec_protocol import AnyTaskSpec
 
 #: Exit codes (the README's table): done, bad input, a run that stopped early, a safety margin violated.
 EXIT_OK = 0
@@ -121,7 +121,7 @@ def add_formulation(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lock", nargs="+", metavar="JOINT[=VALUE]", help="constrained: joints held at q0 or at a value")
 
 
-def formulation_settings(args: argparse.Namespace, spec: TaskSpec) -> dict[str, Any]:
+def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[str, Any]:
     """``formulation`` and ``constrained`` keywords of :func:`robosculpt.ik.run_spec` from the options and ``[ik]``."""
     from ..errors import InvalidInput
 
@@ -139,7 +139,7 @@ def formulation_settings(args: argparse.Namespace, spec: TaskSpec) -> dict[str, 
     return {"formulation": formulation}
 
 
-def load_task_spec(source: str, rate: float | None = None) -> TaskSpec:
+def load_task_spec(source: str, rate: float | None = None) -> AnyTaskSpec:
     """A task file or preset, optionally resampled at ``rate`` (Hz)."""
     from ..task.spec import TaskSpec
 
@@ -163,7 +163,7 @@ def progress_bar(args: argparse.Namespace, total: int, desc: str) -> tuple[Any, 
     return bar, callback
 
 
-def run_spec_with_progress(args: argparse.Namespace, robot: Robot, spec: TaskSpec, **settings: Any) -> SpecRun:
+def run_spec_with_progress(args: argparse.Namespace, robot: Robot, spec: AnyTaskSpec, **settings: Any) -> SpecRun:
     """:func:`robosculpt.ik.run_spec` with a progress bar on a terminal (see :func:`progress_bar`)."""
     from ..ik.integrators import run_spec
 

@@ -29,10 +29,10 @@ MAX_STARTS = 1000
 
 if TYPE_CHECKING:
     from ..ik.settings import Gains
-    from ..task.spec import TaskSpec
+    from ..task.spec_protocol import AnyTaskSpec
 
 
-def gains_of(args: argparse.Namespace, spec: TaskSpec) -> Gains:
+def gains_of(args: argparse.Namespace, spec: AnyTaskSpec) -> Gains:
     """``--gains KP KO KQ``, ``--gain K`` or the task's ``[ik]`` gains."""
     from ..ik.settings import Gains, gains_from_task
 

@@ -9,7 +9,7 @@ from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
-    from ..task.spec import TaskSpec
+    from ..task.spec_protocol import AnyTaskSpec
     from ..view.studio_design import DesignState
 
 
@@ -31,7 +31,7 @@ def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | No
     return robot, state
 
 
-def _tasks(source: str) -> dict[str, TaskSpec]:
+def _tasks(source: str) -> dict[str, AnyTaskSpec]:
     """The task given first, then the presets."""
     from .._resources import preset_names
     from ..task.spec import TaskSpec

@@ -27,7 +27,7 @@ from ..errors import InvalidInput
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
 from ..task.sampling import Task
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from . import _kernels as K
 from . import _layout as L
 from .constrained import ConstrainedSettings, check_formulation
@@ -265,7 +265,7 @@ def solve_accurate(
 
 def solve(
     robot: Robot,
-    task: Task | TaskSpec,
+    task: Task | AnyTaskSpec,
     q0: Any = None,
     gains: Gains | None = None,
     *,
@@ -274,7 +274,7 @@ def solve(
 ) -> IKResult:
     """Track a task with the thesis (Euler) or the accurate (RK4) integrator; see the module docstring."""
     check_integrator(integrator)
-    if isinstance(task, TaskSpec):
+    if not isinstance(task, Task):  # a specification: sample it
         task = task.sample()
     fn = solve_thesis if integrator == "thesis" else solve_accurate
     return fn(robot, task, q0, gains, **kwargs)
@@ -290,7 +290,7 @@ class SpecRun:
 
 def run_spec(
     robot: Robot,
-    spec: TaskSpec,
+    spec: AnyTaskSpec,
     *,
     integrator: str | None = None,
     gains: Gains | None = None,

@@ -22,7 +22,7 @@ from . import _layout as L
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
-    from ..task.spec import TaskSpec
+    from ..task.spec_protocol import AnyTaskSpec
 
 __all__ = [
     "Gains",
@@ -234,7 +234,7 @@ def check_integrator(integrator: str) -> str:
     return integrator
 
 
-def gains_from_task(spec: TaskSpec) -> Gains:
+def gains_from_task(spec: AnyTaskSpec) -> Gains:
     """Gains of a task file's ``[ik]`` table (default 1)."""
     ik = spec.ik
     return Gains.of(ik.get("gain_position", 1.0), ik.get("gain_orientation", 1.0), ik.get("gain_prismatic", 1.0))

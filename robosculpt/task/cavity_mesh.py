@@ -132,6 +132,16 @@ class MeshCavity:
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
         return cls(world, faces, R_s, o_b, c_cl, crit, source)
 
+    def moved(self, move: Any, turn: np.ndarray, clearance_margin: float) -> MeshCavity:
+        """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
+        from dataclasses import replace
+
+        crit = tuple(replace(c, vertices=move(c.vertices)) for c in self.critical)
+        c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
+        return MeshCavity(
+            move(self.vertices), self.faces, turn @ self.rotation, move(self.opening_centre), c_cl, crit, self.source
+        )
+
     # --------------------------------------------------------------- frames
     @property
     def z_axis(self) -> np.ndarray:

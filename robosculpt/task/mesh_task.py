@@ -141,7 +141,26 @@ class MeshTaskSpec:
         return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self.layer_plan)
 
     def with_cone(self, **changes: Any) -> MeshTaskSpec:
-        raise InvalidInput("a mesh cavity is placed by its [cavity] origin and rotation", field="cone", value=sorted(changes))
+        """The cavity moved rigidly so that its frame cone's o_s and R_s become ``origin`` and ``rotation``, and/or
+        with another c_cl (``clearance_margin``): placement studies. The plan moves with it (the toolpath and
+        the distance fields are in the access frame)."""
+        from .._validate import finite_vector
+        from ..model.rotations import check_rotation
+
+        extra = sorted(set(changes) - {"origin", "rotation", "clearance_margin"})
+        if extra:
+            raise InvalidInput(
+                "a mesh cavity's shape is its file", field=f"cone.{extra[0]}", expected="origin, rotation or clearance_margin"
+            )
+        cone, plan = self.cone, self.layer_plan
+        R = check_rotation(changes.get("rotation", cone.rotation), "cone.rotation")
+        o = finite_vector(changes.get("origin", cone.origin), "cone.origin", 3)
+        turn = R @ cone.rotation.T
+        move = lambda x: o + (np.asarray(x) - cone.origin) @ turn.T  # noqa: E731
+        c_cl = float(changes.get("clearance_margin", self.cavity.clearance_margin))
+        cavity = self.cavity.moved(move, turn, c_cl)
+        radii = plan.sphere_radii + (c_cl - self.cavity.clearance_margin)
+        return replace(self, cavity=cavity, plan=LayerPlan(plan.toolpath, plan.fields, move(plan.sphere_centres), radii))
 
     def for_robot(self, robot: Robot) -> MeshTaskSpec:
         if robot.nq and robot.is_prismatic[-1]:
@@ -149,7 +168,8 @@ class MeshTaskSpec:
         return self
 
     def coverage(self, positions: np.ndarray) -> float:
-        """Share of the cavity's volume (its voxels in the distance fields' grid) within the burr's radius of a position (world, m)."""
+        """Share of the cavity's volume (its voxels in the distance fields' grid) within the burr's radius of a
+        position (world, m)."""
         from scipy.spatial import cKDTree
 
         fields = self.layer_plan.fields

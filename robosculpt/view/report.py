@@ -35,7 +35,7 @@ from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz
 from ..model.robot import Robot
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from . import plots
 from .run_view import RunView, SceneOptions
 from .static_page import export_html
@@ -118,7 +118,7 @@ def _index_html(
 
 def write_report(
     robot: Robot,
-    spec: TaskSpec,
+    spec: AnyTaskSpec,
     folder: str | os.PathLike[str],
     *,
     collisions: bool = True,

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import RobosculptError
 from ..model.robot import Robot
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from .studio_design import Design, DesignState, error_line
 from .studio_design_panel import DesignPanel
 from .studio_run import RunRequest, RunWorker, StudioRun
@@ -51,7 +51,7 @@ class Studio:
         self,
         server: Any,
         robot: Robot,
-        tasks: dict[str, TaskSpec],
+        tasks: dict[str, AnyTaskSpec],
         design: DesignState | None = None,
         save_as: str = "studio",
         rate: float = 100.0,

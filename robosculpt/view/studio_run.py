@@ -30,7 +30,7 @@ from ..ik.constrained import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
 from ..io import check_output_file, save_npz
 from ..model.robot import Robot
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 
 __all__ = ["RunRequest", "StudioRun", "RunWorker", "Cancelled", "FORMULATIONS"]
 
@@ -56,7 +56,7 @@ class RunRequest:
         collisions: Compute the distances along the run (every 8th sample).
     """
 
-    spec: TaskSpec
+    spec: AnyTaskSpec
     rate: float
     formulation: str = "augmented"
     collisions: bool = True

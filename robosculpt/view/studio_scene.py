@@ -26,7 +26,7 @@ import numpy as np
 
 from ..model.robot import Robot
 from ..task.patient import PatientModel
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from .nodes import COLOURS
 
 __all__ = ["StudioScene", "rgb", "wxyz"]
@@ -53,6 +53,14 @@ def _matrix(q: Any) -> np.ndarray:
     return np.asarray(tf.SO3(np.asarray(q, dtype=float)).as_matrix())
 
 
+def cavity_meshes(spec: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, vertices, faces) of a task's mesh cavity and its critical structures (world, m); [] for a cone."""
+    cavity = getattr(spec, "cavity", None) or getattr(spec, "mesh", None)
+    if cavity is None:
+        return []
+    return [("cavity", cavity.vertices, cavity.faces)] + [(c.name, c.vertices, c.faces) for c in cavity.critical]
+
+
 def _polyline(points: np.ndarray) -> np.ndarray:
     """(N, 3) points as (N - 1, 2, 3) line segments, at most PATH_POINTS vertices."""
     stride = max(1, -(-points.shape[0] // PATH_POINTS))
@@ -69,7 +77,7 @@ class StudioScene:
         spec: The task (its cavity and patient), or None for the arm alone.
     """
 
-    def __init__(self, server: Any, robot: Robot, spec: TaskSpec | None) -> None:
+    def __init__(self, server: Any, robot: Robot, spec: AnyTaskSpec | None) -> None:
         import pinocchio as pin
 
         self._pin = pin
@@ -80,6 +88,7 @@ class StudioScene:
         self.spec = spec
         self.gizmo: Any = None
         self._achieved: Any = None
+        self._critical: list[Any] = []
         server.scene.set_up_direction("+z")
         self.set_robot(robot)
         if spec is not None:
@@ -150,7 +159,7 @@ class StudioScene:
         return {obj.name: np.asarray(h.position) for obj, h in zip(self.visual.geometryObjects, self._handles, strict=True)}
 
     # ------------------------------------------------------------------ the task
-    def set_task(self, spec: TaskSpec) -> None:
+    def set_task(self, spec: AnyTaskSpec) -> None:
         """Draw the cavity, the clearance sphere, the head and the desired path on the placement gizmo."""
         self.spec = spec
         cone = spec.cone
@@ -159,11 +168,23 @@ class StudioScene:
             "/placement", scale=0.08, position=cone.origin, wxyz=wxyz(cone.rotation), depth_test=False
         )
         local = lambda p: (np.asarray(p) - cone.origin) @ cone.rotation  # noqa: E731  world -> section frame
-        vertices, faces = cone.mesh()
+        for handle in self._critical:
+            handle.remove()
+        self._critical = []
+        meshes = cavity_meshes(spec)
+        if meshes:  # a mesh cavity: its mesh in the cone's place, the critical structures beside it
+            (_, vertices, faces), critical = meshes[0], meshes[1:]
+            for i, (_, v, f) in enumerate(critical):
+                self._critical.append(
+                    scene.add_mesh_simple(f"/placement/critical_{i}", local(v), f, color=rgb(COLOURS["critical"]), opacity=0.9)
+                )
+        else:
+            vertices, faces = cone.mesh()
         scene.add_mesh_simple("/placement/cone", local(vertices), faces, color=rgb(COLOURS["cone"]), opacity=0.6, side="double")
         scene.add_icosphere(
-            "/placement/sphere", radius=float(cone.sphere_radius), color=rgb(COLOURS["clearance_sphere"]), opacity=0.15
-        )
+            "/placement/sphere", radius=float(cone.sphere_radius), color=rgb(COLOURS["clearance_sphere"]), opacity=0.15,
+            visible=not meshes,
+        )  # fmt: skip
         head = PatientModel.for_cone(cone, spec.patient)
         scene.add_icosphere(
             "/placement/head",

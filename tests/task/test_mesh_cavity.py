@@ -248,3 +248,17 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cavity.file" in err[0] and "missing.stl" in err[0]
     assert not (tmp_path / "t.npz").exists()
+
+
+def test_solve_takes_a_mesh_task_spec_and_the_constrained_step_its_sphere(mastoid, robot):
+    from robosculpt.ik import initial_configuration, solve
+
+    spec, task = mastoid
+    q0 = initial_configuration(robot, task).q
+    result = solve(robot, spec.with_rate(100.0).for_robot(robot), q0, integrator="accurate")
+    assert result.failure is None
+    assert np.linalg.norm(result.err_pos, axis=1).max() < 1e-6
+    # the frame cone (for the head and the inequality sphere) shares the access frame and reaches the deepest layer
+    cone = spec.cone
+    np.testing.assert_allclose(cone.opening_centre, spec.cavity.opening_centre, atol=1e-15)
+    assert cone.section_depth == pytest.approx(-spec.layer_plan.toolpath.heights[-1])

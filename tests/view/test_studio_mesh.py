@@ -1,0 +1,42 @@
+"""The studio with a mesh cavity (issues 14 and 16): the cavity and the nerve drawn, the placement moving them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robosculpt.model.rotations import rot_x
+from robosculpt.task import TaskSpec
+from robosculpt.view.studio_scene import StudioScene
+from robosculpt.view.studio_server import StudioServer
+
+
+@pytest.fixture(scope="module")
+def mastoid_spec():
+    return TaskSpec.load("mastoid")
+
+
+def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spec, robot):
+    with StudioServer(port=8290) as studio_server:
+        scene = StudioScene(studio_server.server, robot, mastoid_spec)
+        cone = mastoid_spec.cone
+        nerve = mastoid_spec.cavity.critical[0]
+        assert len(scene._critical) == 1
+        np.testing.assert_allclose(scene._critical[0].vertices, (nerve.vertices - cone.origin) @ cone.rotation, atol=1e-6)
+        scene.set_task(TaskSpec.load("task1"))  # a cone task again: the nerve goes
+        assert scene._critical == []
+
+
+def test_moving_a_mesh_cavity_moves_its_task_rigidly(mastoid_spec):
+    spec = mastoid_spec.with_rate(50.0)
+    c = spec.cone
+    moved = spec.with_cone(origin=c.origin + np.array([0.0, 0.01, 0.02]), rotation=c.rotation @ rot_x(0.1))
+    a, b = spec.sample(check=False), moved.sample(check=False)
+    # the same task in the moved access frame: local positions, q7_d and clearances unchanged
+    np.testing.assert_allclose(moved.cavity.to_local(b.p), spec.cavity.to_local(a.p), atol=1e-12)
+    np.testing.assert_allclose(b.q7, a.q7, atol=1e-12)
+    np.testing.assert_allclose(b.edge_clearance, a.edge_clearance, atol=1e-9)
+    np.testing.assert_allclose(moved.cone.origin, c.origin + np.array([0.0, 0.01, 0.02]), atol=1e-12)
+    # and the head follows the cavity (it is placed at the frame cone)
+    wider = spec.with_cone(clearance_margin=0.020).sample(check=False)
+    assert np.all(wider.q7 > a.q7)  # a larger c_cl puts frame 6 farther out
