@@ -234,7 +234,7 @@ def test_a_burr_larger_than_the_narrowest_section_is_refused_with_its_layer(tmp_
     solid.export(tmp_path / "waist.stl")
     doc = layered_doc(tmp_path / "waist.stl", burr_radius=0.0015)
     with pytest.raises(InvalidInput, match="narrow") as err:
-        TaskSpec.from_dict(doc, "x").layer_plan
+        _ = TaskSpec.from_dict(doc, "x").layer_plan
     assert err.value.field == "tool.burr_radius" and err.value.index is not None
     assert "layer" in str(err.value)
 
