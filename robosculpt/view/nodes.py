@@ -29,7 +29,7 @@ PATHS = {
 }
 
 #: Colours (0xRRGGBB). The cone's orange and the links' blue are what the browser test looks for.
-COLOURS = {
+COLOURS: dict[str, Any] = {
     "cone": 0xE8740C,
     "section": 0xB34700,
     "opening": 0x222222,
@@ -42,6 +42,7 @@ COLOURS = {
     "witness": 0xFFC400,
     "violation": 0xFF0000,
     "critical": 0xC71585,
+    "layers": (0x111111, 0x1F6F8B),  # a mesh task's desired path, alternate layers
 }
 Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # three.js y -> world z
 

@@ -47,6 +47,7 @@ class RunView:
         info: (label, value) rows shown in the page's legend.
         recorded_patient: the patient model a run file records (it wins over ``patient``).
         meshes: (name, vertices, faces) of a mesh cavity and its critical structures (drawn instead of the cone).
+        layers: the layer of each sample of a mesh task (N,), or None.
     """
 
     name: str
@@ -60,6 +61,7 @@ class RunView:
     info: tuple[tuple[str, str], ...] = ()
     recorded_patient: PatientModel | None = None
     meshes: tuple[tuple[str, np.ndarray, np.ndarray], ...] = ()
+    layers: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "p_desired", "R_desired"):
@@ -136,6 +138,7 @@ class RunView:
             None if result.failure is None else failure_text(result.failure),
             info,
             meshes=tuple(meshes_from_arrays(task.extras)),
+            layers=task.extras[schema.LAYER][:n] if schema.LAYER in task.extras else None,
         )
 
     @classmethod
@@ -184,6 +187,7 @@ class RunView:
             tuple(info),
             recorded,
             tuple(meshes_from_arrays(data)),
+            data[schema.LAYER][:n] if schema.LAYER in data else None,
         )
 
 

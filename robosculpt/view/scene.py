@@ -174,7 +174,11 @@ class Scene:
         elif cone is not None:
             self._draw_cavity(g, cone)
         self._draw_patient(g)
-        if run.p_desired is not None:
+        if run.p_desired is not None and run.layers is not None:  # a mesh task: one line a layer, two shades
+            for k in np.unique(run.layers[self.path_samples]):
+                pick = self.path_samples[run.layers[self.path_samples] == k]
+                self._line(f"{PATHS['desired']}/layer_{int(k):03d}", run.p_desired[pick], COLOURS["layers"][int(k) % 2])
+        elif run.p_desired is not None:
             self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
         achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
         self._line(PATHS["achieved"], achieved, COLOURS["achieved"])

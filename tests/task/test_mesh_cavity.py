@@ -262,3 +262,35 @@ def test_solve_takes_a_mesh_task_spec_and_the_constrained_step_its_sphere(mastoi
     cone = spec.cone
     np.testing.assert_allclose(cone.opening_centre, spec.cavity.opening_centre, atol=1e-15)
     assert cone.section_depth == pytest.approx(-spec.layer_plan.toolpath.heights[-1])
+
+
+def test_the_shipped_label_map_is_the_shipped_mesh():
+    from robosculpt._resources import presets_dir
+    from robosculpt.task.cavity_io import load_volume
+
+    folder = presets_dir() / "mastoid"
+    stl = load_volume(folder / "cavity.stl", "cavity.file", units="mm")
+    nii = load_volume(folder / "cavity.nii.gz", "cavity.file", units="mm", label=1)
+    assert nii.is_watertight and stl.is_watertight
+    assert nii.volume == pytest.approx(stl.volume, rel=0.01)
+    np.testing.assert_allclose(nii.bounds, stl.bounds, atol=2.6e-4)  # a voxel (0.25 mm)
+    ext = (stl.bounds[1] - stl.bounds[0]) * 1e3
+    assert 18 < ext[0] < 24 and 12 < ext[1] < 17 and 11 < ext[2] < 13  # about 20 x 15 x 12 mm
+    assert stl.volume / stl.convex_hull.volume < 0.995  # not convex (the dent)
+
+
+def test_a_cone_written_in_cavity_is_the_cone():
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:
+        import tomli as tomllib
+    from robosculpt._resources import preset_path
+
+    doc = tomllib.loads(preset_path("task1").read_text())
+    a = TaskSpec.from_dict(doc, "task1").with_rate(50.0).sample()
+    doc["cavity"] = {"kind": "cone", **doc.pop("cone")}
+    b = TaskSpec.from_dict(doc, "task1").with_rate(50.0).sample()
+    for key, value in a.arrays().items():
+        np.testing.assert_array_equal(b.arrays()[key], value)
