@@ -4,7 +4,9 @@
 * :func:`grid_measure`: gridded measures (figure 6.3);
 * :func:`compare_placements`, :func:`search_placements`: a task at several cavity poses;
 * :class:`CollisionScene`, :func:`collision_report`: arm-head, arm-table and self distances
-  (coal through Pinocchio).
+  (coal through Pinocchio);
+* :func:`run_study`, :class:`StudyFolder`: design and placement studies over several tasks
+  (issue 15) on an executor of :mod:`~robosculpt.analysis.executor` (in-process, processes, Dask).
 """
 
 from ..task.patient import PATIENT_KEYS, PatientModel
@@ -17,7 +19,9 @@ from .collisions import (
     collision_violation,
     distances_along,
 )
+from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, open_executor
 from .grid import Grid, grid_measure
+from .optimize import StudyFolder, StudyResult, run_study
 from .placement import (
     TEST2_OFFSET,
     CollisionCheck,
@@ -58,4 +62,12 @@ __all__ = [
     "SamplingBox",
     "sample_workspace",
     "save_map",
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "open_executor",
+    "StudyFolder",
+    "StudyResult",
+    "run_study",
 ]

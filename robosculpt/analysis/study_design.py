@@ -18,7 +18,7 @@ import numpy as np
 from ..model.dh import DHTable, Placement
 from ..model.robot import Robot
 from ..model.rotations import rot_x, rot_y
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from .study_file import Study
 
 __all__ = ["Design", "build_design"]
@@ -30,7 +30,7 @@ class Design:
 
     urdf: str
     table: DHTable | None
-    specs: tuple[TaskSpec, ...]
+    specs: tuple[AnyTaskSpec, ...]
     tool_frame: str | None
     package_dirs: tuple[str, ...]
 
@@ -77,7 +77,7 @@ def _urdf(text: str, changes: list[tuple[tuple[str, str, Any], float]]) -> str:
     return urdf_to_string(urdf)
 
 
-def _spec(spec: TaskSpec, changes: list[tuple[tuple[str, str, Any], float]]) -> TaskSpec:
+def _spec(spec: AnyTaskSpec, changes: list[tuple[tuple[str, str, Any], float]]) -> AnyTaskSpec:
     cone = spec.cone
     origin, tilt, cone_changes = cone.origin.copy(), [0.0, 0.0], {}
     for (_, a, b), v in changes:

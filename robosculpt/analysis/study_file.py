@@ -30,7 +30,7 @@ import hashlib
 import os
 import re
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,7 @@ from ..errors import InvalidInput
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
 from ..task.spec import IK_KEYS, TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from .study_metrics import Metric, metric
 
 if sys.version_info >= (3, 11):
@@ -99,12 +100,12 @@ class StudyTask:
     ik: dict[str, Any]
     stride: int
 
-    def spec(self) -> TaskSpec:
+    def spec(self) -> AnyTaskSpec:
         """The task as the study runs it (before the cavity parameters move it)."""
         spec = TaskSpec.from_dict(self.doc, self.name)
         if self.rate is not None:
             spec = spec.with_rate(self.rate)
-        return replace(spec, ik={**spec.ik, **self.ik})
+        return spec.with_ik({**spec.ik, **self.ik})
 
 
 @dataclass(frozen=True)
@@ -324,7 +325,7 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     return task
 
 
-def _check_ik(spec: TaskSpec) -> None:
+def _check_ik(spec: AnyTaskSpec) -> None:
     """The task's IK settings, as :func:`robosculpt.ik.run_spec` will read them."""
     from ..ik.constrained import ConstrainedSettings, check_formulation
     from ..ik.settings import check_integrator, gains_from_task

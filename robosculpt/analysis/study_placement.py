@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..model.robot import Robot
-from ..task.spec import TaskSpec
+from ..task.spec_protocol import AnyTaskSpec
 from .executor import Executor
 from .placement import PlacementRun, run_placement
 from .workspace import _worker_init
@@ -36,7 +36,7 @@ def _one(item: tuple[Any, ...]) -> PlacementRun:
 
 def map_placements(
     robot: Robot,
-    spec: TaskSpec,
+    spec: AnyTaskSpec,
     placements: Iterable[tuple[str, Any, Any]],
     executor: Executor,
     *,

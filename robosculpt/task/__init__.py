@@ -9,11 +9,11 @@ from .._resources import preset_names, preset_path
 from .cavity import Cone
 from .cavity_mesh import CriticalStructure, MeshCavity
 from .clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate
+from .mesh_task import MeshTaskSpec
 from .orientation import Angles, OrientationLaw
 from .paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
 from .patient import BASE_PLANE_Z, PATIENT_KEYS, PatientModel
 from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
-from .mesh_task import MeshTaskSpec
 from .spec import DEFAULT_STROKE, IK_KEYS, PATH_KINDS, TaskSpec, load_task, with_rate
 from .spec_protocol import AnyTaskSpec
 from .tool import Tool

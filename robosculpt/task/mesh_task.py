@@ -140,6 +140,10 @@ class MeshTaskSpec:
 
         return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self.layer_plan)
 
+    def with_ik(self, ik: dict[str, Any]) -> MeshTaskSpec:
+        """The same task with another ``[ik]`` table."""
+        return replace(self, ik=dict(ik), plan=self.layer_plan)
+
     def with_cone(self, **changes: Any) -> MeshTaskSpec:
         """The cavity moved rigidly so that its frame cone's o_s and R_s become ``origin`` and ``rotation``, and/or
         with another c_cl (``clearance_margin``): placement studies. The plan moves with it (the toolpath and

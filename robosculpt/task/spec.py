@@ -48,6 +48,7 @@ from .orientation import OrientationLaw
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
 from .sampling import DesiredState, Task, evaluate, sample
+from .spec_protocol import AnyTaskSpec
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
@@ -237,7 +238,7 @@ class TaskSpec:
 
     # ----------------------------------------------------------------- I/O
     @classmethod
-    def from_dict(cls, doc: dict[str, Any], name: str = "task", base: pathlib.Path | None = None) -> Any:
+    def from_dict(cls, doc: dict[str, Any], name: str = "task", base: pathlib.Path | None = None) -> AnyTaskSpec:
         """Build from a parsed task TOML document; every key is checked.
 
         A ``[cavity]`` of kind ``mesh`` or ``label`` with a ``layers`` path gives a
@@ -275,7 +276,7 @@ class TaskSpec:
         return cls(cone, path, law, rate, name=doc.get("name", name), ik=dict(ik), patient=dict(patient), mesh=mesh)
 
     @classmethod
-    def load(cls, file_or_preset: str | os.PathLike[str]) -> Any:
+    def load(cls, file_or_preset: str | os.PathLike[str]) -> AnyTaskSpec:
         """Load a task TOML file or a preset name (``task1``, ``task2``, ``mastoid``)."""
         path = preset_path(file_or_preset)
         text = read_text(path, "task", MAX_TOML_BYTES, "task file")
@@ -292,6 +293,10 @@ class TaskSpec:
     def with_rate(self, rate: float) -> TaskSpec:
         """The same task sampled at another rate (Hz)."""
         return replace(self, rate=finite_number(rate, "rate", positive=True))
+
+    def with_ik(self, ik: dict[str, Any]) -> TaskSpec:
+        """The same task with another ``[ik]`` table."""
+        return replace(self, ik=dict(ik))
 
     def for_robot(self, robot: Robot) -> TaskSpec:
         """The same task with the prismatic stroke of ``robot``'s last joint for the check of (4.20)."""
@@ -316,7 +321,7 @@ def with_rate(spec: TaskSpec, rate: float) -> TaskSpec:
 
 def load_task(file_or_preset: str | os.PathLike[str], **overrides: Any) -> Task:
     """Load and sample a task file or preset in one call."""
-    spec = TaskSpec.load(file_or_preset)
+    spec: Any = TaskSpec.load(file_or_preset)
     if overrides:
         spec = replace(spec, **overrides)
     return spec.sample()
