@@ -98,9 +98,8 @@ def main(out: Path) -> None:
     nerve = nerve_mesh(mesh)
     nerve.export(out / "nerve.stl")
     ext = mesh.bounds[1] - mesh.bounds[0]
-    print(
-        f"cavity: {len(mesh.faces)} faces, {ext[0]:.1f} x {ext[1]:.1f} x {ext[2]:.1f} mm, {mesh.volume:.0f} mm^3, watertight {mesh.is_watertight}"
-    )
+    size = f"{ext[0]:.1f} x {ext[1]:.1f} x {ext[2]:.1f} mm"
+    print(f"cavity: {len(mesh.faces)} faces, {size}, {mesh.volume:.0f} mm^3, watertight {mesh.is_watertight}")
     print(f"nerve: {len(nerve.faces)} faces, watertight {nerve.is_watertight}")
     print(f"labels: {int(labels.sum())} voxels of {PITCH} mm ({labels.sum() * PITCH**3:.0f} mm^3); wrote {out}")
 
