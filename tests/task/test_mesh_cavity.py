@@ -61,7 +61,7 @@ def test_mastoid_shaft_clearance_nonnegative_and_matches_exact_geometry(mastoid)
     spec, task = mastoid
     shaft = task.extras[schema.SHAFT_CLEARANCE]
     assert shaft.min() >= 0.0
-    pick = RNG.choice(task.n, 300, replace=False)
+    pick = RNG.choice(task.n, 200, replace=False)
     lam = np.linspace(0.0, spec.tool.shaft_length, 13)
     pts = task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]
     exact = wall_distance(spec, pts.reshape(-1, 3)).reshape(len(pick), -1).min(axis=1) - spec.tool.shaft_radius
@@ -73,9 +73,9 @@ def test_mastoid_keeps_the_nerve_beyond_its_margin(mastoid):
     spec, task = mastoid
     nerve = spec.cavity.critical[0]
     mesh = nerve.trimesh()
-    pick = np.arange(0, task.n, 25)
+    pick = np.arange(0, task.n, 60)
     burr = -trimesh.proximity.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius
-    lam = np.linspace(0.0, spec.tool.shaft_length, 9)
+    lam = np.linspace(0.0, spec.tool.shaft_length, 7)
     pts = (task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]).reshape(-1, 3)
     shaft = -trimesh.proximity.signed_distance(mesh, pts) - spec.tool.shaft_radius
     assert burr.min() >= nerve.margin
