@@ -4,8 +4,9 @@ From the opening down, the cavity is cut by planes normal to the access directio
 ``layer_depth``. In each layer the burr's centre keeps to the *burr region*: the points at least the
 burr radius r from the wall in 3-D, i.e. the cavity eroded by a ball of radius r. With the cavity as
 a stack of sections S(h), that is the intersection over dz in [-r, r] of S(h + dz) offset inwards by
-sqrt(r^2 - dz^2) (shapely), sampled at :data:`ERODE_STEPS` heights, less a tolerance for the
-smoothing; above the opening plane there is air, not bone, so those heights impose nothing. The
+sqrt(r^2 - dz^2) (shapely), sampled at :data:`ERODE_STEPS` heights and at the opening plane, less
+a tolerance for the smoothing; above the opening plane there is air, not bone, so those heights
+impose nothing. The
 region is filled with contour-parallel rings (``contour``) or raster lines and a finishing ring
 (``raster``) at the step-over; rings, lines and layers are joined by moves that stay in the region
 (straight when the segment lies inside it, else along its outline).
@@ -56,10 +57,11 @@ def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: flo
 
     region = None
     top = -cavity.top_offset
-    for dz in np.linspace(-radius, radius, ERODE_STEPS):
-        h = round(height + float(dz), 12)
-        if h >= top:
-            continue
+    offsets = [float(dz) for dz in np.linspace(-radius, radius, ERODE_STEPS) if height + dz < top]
+    if height + radius >= top:  # the ball reaches the opening plane: the rim bounds it there too
+        offsets.append(top - height)
+    for dz in offsets:
+        h = round(height + dz, 12)
         if h not in sections:
             sections[h] = cavity.section(h)
         s = sections[h]
