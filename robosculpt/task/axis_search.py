@@ -3,7 +3,8 @@
 The thesis's geometric law (4.4)-(4.7) tilts the tool away from the cone's wall in closed form. For
 any cavity the axis is searched instead. At keyframes every ``key_step`` seconds along the path, each
 candidate axis d (into the cavity) within the inclination bound phi_max of -z_s is scored by the
-clearance of the shaft, a capsule from the burr's centre c back along -d for ``shaft_length``:
+clearance of the shaft, a capsule along -d from where it leaves the burr (the burr's radius r from
+its centre c) to ``shaft_length`` from c:
 
     c_shaft(d) = min over the shaft's axis of (distance to the bone) - shaft_radius
     c_crit(d)  = min over the burr's centre and the shaft's axis of (distance to each critical
@@ -11,7 +12,8 @@ clearance of the shaft, a capsule from the burr's centre c back along -d for ``s
     score(d)   = min(c_shaft, c_crit, c_sat) - w_tilt phi(d)
 
 so that the axis leans only as far as clearance needs (c_sat, the clearance beyond which nothing is
-gained; w_tilt a small price on inclination). The sequence of axes maximises
+gained, ``[orientation] clearance_target``, 0.5 mm by default; w_tilt a small price on inclination:
+a leaning tool moves the arm, and the arm is not in this score). The sequence of axes maximises
 
     sum_k score_k(d_k) - w_turn sum_k angle(d_k, d_{k+1})^2
 
@@ -43,7 +45,7 @@ class AxisSearch:
     rings: int = 4
     per_ring: int = 8
     key_step: float = 0.1
-    saturation: float = 0.002
+    saturation: float = 0.0005
     tilt_weight: float = 0.001
     turn_weight: float = 0.005
     smoothing: float = 0.5
@@ -79,7 +81,7 @@ def shaft_clearances(
     """(c_shaft, c_crit) of burr centres (N, 3) with axes (N, 3) or (N, C, 3): shapes (N,) or (N, C)."""
     single = axes.ndim == 2
     ax = axes[:, None, :] if single else axes
-    lam = np.linspace(0.0, tool.shaft_length, points)
+    lam = np.linspace(min(tool.burr_radius, tool.shaft_length), tool.shaft_length, points)  # from the burr's surface
     pts = centres[:, None, None, :] - lam[None, None, :, None] * ax[:, :, None, :]
     flat = pts.reshape(-1, 3)
     shape = pts.shape[:3]

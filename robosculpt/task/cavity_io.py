@@ -22,6 +22,8 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply")
 LABEL_SUFFIXES = (".nii", ".nii.gz")
 #: Length units of a file: metres per unit.
 UNITS = {"m": 1.0, "mm": 1e-3}
+#: Largest extent (m) of a cavity or a critical structure: an ear is centimetres (a wrong unit is 1000x off).
+MAX_VOLUME_SIZE = 0.3
 #: Largest mesh or label map read (bytes).
 MAX_VOLUME_BYTES = 512 << 20
 
@@ -31,7 +33,7 @@ def _suffix(path: Path) -> str:
     return ".nii.gz" if name.endswith(".nii.gz") else path.suffix.lower()
 
 
-def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int | None = None) -> Any:
+def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int | None = None, kind: str | None = None) -> Any:
     """A closed mesh (metres, file frame) from a mesh file or a label map.
 
     Args:
@@ -39,6 +41,7 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
         field: the task-file key naming it, for messages (``cavity.file``, ``critical[0].file``).
         units: ``"mm"`` or ``"m"``: the unit of the file's coordinates (a label map's affine).
         label: the label of the volume in a label map (default 1); not allowed for a mesh.
+        kind: ``"mesh"`` or ``"label"`` when the task file says which (checked against the suffix).
 
     Raises:
         InvalidInput: an unknown suffix or unit, a mesh that is not closed, an absent label.
@@ -47,6 +50,12 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
         raise InvalidInput("unknown unit", field=field.rsplit(".", 1)[0] + ".units", value=units, expected="'mm' or 'm'")
     p = regular_file(path, field, MAX_VOLUME_BYTES)
     suffix = _suffix(p)
+    if kind is not None and suffix in (MESH_SUFFIXES if kind == "label" else LABEL_SUFFIXES):
+        wanted = LABEL_SUFFIXES if kind == "label" else MESH_SUFFIXES
+        raise InvalidInput(
+            f'a {kind} cavity is read from {" / ".join(wanted)}', field=field, value=p.name,
+            expected=f'kind = "{"mesh" if kind == "label" else "label"}" for this file, or a {" / ".join(wanted)} file',
+        )  # fmt: skip
     if suffix in MESH_SUFFIXES:
         if label is not None:
             raise InvalidInput("a mesh has no labels", field=field.rsplit(".", 1)[0] + ".label", value=label)
@@ -58,6 +67,12 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
             "unknown file type", field=field, value=p.name, expected="one of " + ", ".join(MESH_SUFFIXES + LABEL_SUFFIXES)
         )
     mesh.apply_scale(UNITS[units])
+    size = float(np.max(mesh.extents))
+    if size > MAX_VOLUME_SIZE:
+        raise InvalidInput(
+            f"the volume is {size:.4g} m across", field=field.rsplit(".", 1)[0] + ".units", value=units,
+            expected=f"a volume at most {MAX_VOLUME_SIZE:g} m across (are the file's units {'mm' if units == 'm' else 'm'}?)",
+        )  # fmt: skip
     return mesh
 
 
@@ -89,6 +104,11 @@ def load_label_map(path: Path, field: str, label: int) -> Any:
         raise InvalidInput("a label map must be a 3-D image", field=field, value=data.shape, expected="(i, j, k)")
     if not isinstance(label, int) or isinstance(label, bool):
         raise InvalidInput("must be an integer", field=field.rsplit(".", 1)[0] + ".label", value=label)
+    if label == 0:
+        raise InvalidInput(
+            "label 0 is a label map's background", field=field.rsplit(".", 1)[0] + ".label", value=label,
+            expected="the label of the segmented volume (usually 1)",
+        )  # fmt: skip
     mask = data == label
     if not mask.any():
         present = [int(v) for v in np.unique(data)[:10]]

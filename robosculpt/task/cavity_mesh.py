@@ -26,6 +26,12 @@ __all__ = ["MeshCavity", "CriticalStructure", "minimal_rotation", "rim_clearance
 
 #: The opening's section must hold at least this share of the cavity's largest section.
 MIN_OPENING_SHARE = 0.10
+#: Faces of the cap look out within this angle (rad) of the access direction.
+CAP_ANGLE = np.radians(25.0)
+#: The cap's area-weighted mean normal is at least this long (1 for a flat cap).
+CAP_FLATNESS = 0.95
+#: The wall meets the cap at a crease: the faces just beyond the cap turn (median) at least this far (rad).
+CAP_CREASE = np.radians(32.0)
 #: Sections sampled to find the largest one.
 _PROBE_SECTIONS = 24
 
@@ -76,6 +82,7 @@ class MeshCavity:
     clearance_margin: float = 0.005
     critical: tuple[CriticalStructure, ...] = field(default_factory=tuple)
     source: str = "cavity"
+    skull: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -112,25 +119,35 @@ class MeshCavity:
         world = np.asarray(mesh.vertices) @ rotation.T + origin
         faces = np.asarray(mesh.faces, dtype=np.int64)
         local = (world - origin) @ R_s
-        top = float(local[:, 2].max())
-        opening, biggest = _opening_section(local, faces, top)
+        cap = _cap_plane(local, faces)
+        if cap is None:
+            raise InvalidInput(
+                "the cavity has no opening along the access direction (no flat face of it looks out within 25 degrees of it)",
+                field="cavity.access",
+                value=a.tolist(),
+                expected="the direction out of the cavity through its opening, in the file's frame",
+            )
+        plane, rim = cap
+        opening, biggest = _opening_section(local, faces, rim)
         if opening is None or opening.area < MIN_OPENING_SHARE * biggest:
             area = 0.0 if opening is None else opening.area
             raise InvalidInput(
-                f"the cavity has no opening along the access direction (its section just below the top holds "
+                f"the cavity has no opening along the access direction (its section at the rim's lowest point holds "
                 f"{area * 1e6:.3g} mm^2, under {MIN_OPENING_SHARE:.0%} of its largest section, {biggest * 1e6:.3g} mm^2)",
                 field="cavity.access",
                 value=a.tolist(),
                 expected="the direction out of the cavity, in the file's frame",
             )
         c = opening.centroid
-        o_b = origin + R_s @ np.array([c.x, c.y, top])
+        o_b = origin + R_s @ np.array([c.x, c.y, rim])
         crit = tuple(
             CriticalStructure(name, np.asarray(m.vertices) @ rotation.T + origin, np.asarray(m.faces, dtype=np.int64), margin)
             for name, m, margin in critical
         )
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
-        return cls(world, faces, R_s, o_b, c_cl, crit, source)
+        # the skull's plane z = a x + b y + c in the access frame (origin o_b): the cap's plane extended
+        skull = np.array([plane[0], plane[1], plane[0] * c.x + plane[1] * c.y + plane[2] - rim])
+        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull)
 
     def moved(self, move: Any, turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
@@ -139,8 +156,9 @@ class MeshCavity:
         crit = tuple(replace(c, vertices=move(c.vertices)) for c in self.critical)
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
         return MeshCavity(
-            move(self.vertices), self.faces, turn @ self.rotation, move(self.opening_centre), c_cl, crit, self.source
-        )
+            move(self.vertices), self.faces, turn @ self.rotation, move(self.opening_centre), c_cl, crit, self.source,
+            self.skull,
+        )  # fmt: skip
 
     # --------------------------------------------------------------- frames
     @property
@@ -163,6 +181,16 @@ class MeshCavity:
     def depth(self) -> float:
         """Depth (m) of the cavity's lowest point below the opening plane."""
         return float(-self.local_vertices[:, 2].min())
+
+    @property
+    def top_height(self) -> float:
+        """Height (m) of the cavity's highest point above the opening plane: 0 for a flat cap square to the access."""
+        return max(float(self.local_vertices[:, 2].max()), 0.0)
+
+    def skull_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Height (m, access frame) of the skull's surface over (x, y): the cap's plane extended (0 for a flat cap)."""
+        a, b, c = self.skull
+        return np.asarray(a * np.asarray(x) + b * np.asarray(y) + c)
 
     def trimesh(self) -> Any:
         """The cavity as a trimesh in the world (m)."""
@@ -294,11 +322,53 @@ def _top_offset(depth: float) -> float:
     return max(1e-8, 1e-6 * depth)
 
 
-def _opening_section(local: np.ndarray, faces: np.ndarray, top: float) -> tuple[Any, float]:
-    depth = top - float(local[:, 2].min())
-    heights = top - depth * (np.arange(1, _PROBE_SECTIONS) / _PROBE_SECTIONS)
+def _cap_plane(local: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The cap's plane (a, b, c: z = a x + b y + c) and the opening plane's height (its lowest point over the cap),
+    or None when the cavity has no cap.
+
+    The cap is the faces that look out along z (outward normal within :data:`CAP_ANGLE` of it) with
+    nothing of the cavity above them. The cap must be nearly flat (its area-weighted mean normal at
+    least :data:`CAP_FLATNESS` long) and meet the wall at a crease (:data:`CAP_CREASE`): a patch of
+    the wall seen from the side is not an opening. The plane fitted to the cap, at its lowest point
+    over the cap, is the height of the opening plane: a tilted cap puts it at its rim's lowest
+    point, so that the opening's section is whole.
+    """
+    import trimesh
+
+    mesh = trimesh.Trimesh(local, faces, process=False)
+    normals, areas = mesh.face_normals, mesh.area_faces
+    up = np.flatnonzero(normals[:, 2] > np.cos(CAP_ANGLE))
+    if up.size == 0:
+        return None
+    span = float(np.ptp(local[:, 2]))
+    starts = mesh.triangles_center[up] + np.array([0.0, 0.0, 1e-4 * span])
+    hidden = mesh.ray.intersects_any(starts, np.tile([0.0, 0.0, 1.0], (up.size, 1)))
+    cap = up[~hidden]
+    if cap.size == 0:
+        return None
+    mean = (normals[cap] * areas[cap, None]).sum(axis=0) / areas[cap].sum()
+    if np.linalg.norm(mean) < CAP_FLATNESS:
+        return None
+    in_cap = np.zeros(len(faces), dtype=bool)
+    in_cap[cap] = True
+    pairs = mesh.face_adjacency
+    edge = in_cap[pairs[:, 0]] != in_cap[pairs[:, 1]]
+    beyond = np.where(in_cap[pairs[edge, 0]], pairs[edge, 1], pairs[edge, 0])
+    if beyond.size == 0 or np.median(normals[beyond, 2]) > np.cos(CAP_CREASE):
+        return None  # the faces around it turn away smoothly: a patch of the wall, not where the skull cuts the cavity
+    # the cap's plane, fitted by area-weighted least squares (marching cubes' slivers at the crease weigh nothing)
+    centres, w = mesh.triangles_center[cap], np.sqrt(areas[cap])
+    A = np.column_stack([centres[:, 0], centres[:, 1], np.ones(cap.size)]) * w[:, None]
+    coef, *_ = np.linalg.lstsq(A, centres[:, 2] * w, rcond=None)
+    footprint = local[np.unique(faces[cap])]
+    return coef, float((footprint[:, 0] * coef[0] + footprint[:, 1] * coef[1] + coef[2]).min())
+
+
+def _opening_section(local: np.ndarray, faces: np.ndarray, rim: float) -> tuple[Any, float]:
+    depth = rim - float(local[:, 2].min())
+    heights = rim - depth * (np.arange(1, _PROBE_SECTIONS) / _PROBE_SECTIONS)
     biggest = max((_section(local, faces, float(h)).area for h in heights), default=0.0)
-    opening = _section(local, faces, top - _top_offset(depth))
+    opening = _section(local, faces, rim - _top_offset(depth))
     return (None if opening.is_empty else opening), biggest
 
 

@@ -6,9 +6,11 @@ Each field is the Euclidean distance transform (scipy) of an occupancy grid in t
 frame: positive outside the set, negative inside, in metres, exact to about half a voxel
 (``pitch * sqrt(3) / 2`` at worst; the tests compare it with trimesh's exact signed distance).
 
-The bone is what lies below the opening plane outside the cavity. Above that plane (l_z > 0) its
-distance is closed-form: ``l_z`` over the skull outside the opening, ``hypot(l_z, d_rim)`` over the
-opening, with d_rim the in-plane distance to the rim from a 2-D field of the opening.
+The bone is what lies below the skull outside the cavity, the skull taken as the plane through the
+cavity's highest point (the opening plane for a flat cap square to the access; above it for a
+tilted one, which errs on the safe side). Above that plane its distance is closed-form: the height
+over the skull outside the opening, ``hypot(height, d_rim)`` over it, with d_rim the in-plane
+distance to the rim from a 2-D field of the opening.
 """
 
 from __future__ import annotations
@@ -94,6 +96,7 @@ class CavityFields:
     opening: np.ndarray
     critical: tuple[tuple[np.ndarray, float], ...]
     inside: np.ndarray
+    ceiling: float = 0.0
 
     def _sample(self, values: np.ndarray, idx: np.ndarray) -> np.ndarray:
         from scipy.ndimage import map_coordinates
@@ -104,9 +107,9 @@ class CavityFields:
         """Signed distance (m) of local points (N, 3) to the bone: + in the cavity or the air above it."""
         local = np.asarray(local, dtype=float)
         out = self._sample(self.bone, self.grid.index(local))
-        above = local[:, 2] > 0.0
+        above = local[:, 2] > self.ceiling
         if above.any():
-            z = local[above, 2]
+            z = local[above, 2] - self.ceiling
             d_rim = self._sample(self.opening, self.grid.index(local[above])[:2])
             out[above] = np.where(d_rim > 0.0, np.hypot(z, d_rim), z)
         return out
@@ -133,18 +136,21 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
 
     lo = cavity.local_vertices.min(axis=0) - margin
     hi = cavity.local_vertices.max(axis=0) + margin
-    hi[2] = 2.0 * pitch
+    corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+    ceiling = max(float(cavity.skull_height(corners[:, 0], corners[:, 1]).max()), 0.0)  # the skull's highest point on the grid
+    hi[2] = ceiling + 2.0 * pitch
     shape = tuple(int(n) for n in np.ceil((hi - lo) / pitch).astype(int) + 1)
     grid = Grid(lo, pitch, (shape[0], shape[1], shape[2]))
     local_mesh = trimesh.Trimesh(cavity.local_vertices, cavity.faces, process=False)
     inside = occupancy(local_mesh, grid)
-    below = grid.axis(2) <= 0.0
-    bone = ~inside & below[None, None, :]
+    X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
+    skull = cavity.skull_height(X, Y)
+    bone = ~inside & (grid.axis(2)[None, None, :] <= skull[:, :, None])
     bone_field = signed_distance(bone, pitch)
-    top = int(np.flatnonzero(below)[-1])
+    top = int(np.flatnonzero(grid.axis(2) <= 0.0)[-1])
     opening_field = -signed_distance(inside[:, :, top], pitch)  # + inside the opening: distance to the rim
     critical = tuple(
         (signed_distance(occupancy(trimesh.Trimesh(cavity.to_local(c.vertices), c.faces, process=False), grid), pitch), c.margin)
         for c in cavity.critical
     )
-    return CavityFields(grid, bone_field, opening_field, critical, inside)
+    return CavityFields(grid, bone_field, opening_field, critical, inside, ceiling)

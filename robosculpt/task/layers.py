@@ -9,7 +9,8 @@ a tolerance for the smoothing; above the opening plane there is air, not bone, s
 impose nothing. The
 region is filled with contour-parallel rings (``contour``) or raster lines and a finishing ring
 (``raster``) at the step-over; rings, lines and layers are joined by moves that stay in the region
-(straight when the segment lies inside it, else along its outline).
+(straight when the segment lies inside it, else along its outline). Below the last whole layer, a
+bottom layer sits at the deepest height where the burr still fits (bisection).
 """
 
 from __future__ import annotations
@@ -28,6 +29,10 @@ __all__ = ["Toolpath", "plan_layers", "burr_region", "PATTERNS", "ERODE_STEPS"]
 PATTERNS = ("contour", "raster")
 #: Heights dz in [-r, r] at which the erosion by the burr's ball is sampled (odd: dz = 0 among them).
 ERODE_STEPS = 9
+#: A bottom layer is added below the last one when it is at least this share of a layer deeper.
+BOTTOM_STEP = 0.2
+#: Bisections for the bottom layer's height.
+BISECTIONS = 5
 #: Share of the cavity's volume allowed below the last layer's reach before it is an error.
 UNREACHED_SHARE = 0.05
 
@@ -56,7 +61,7 @@ def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: flo
     from shapely.geometry import MultiPolygon
 
     region = None
-    top = -cavity.top_offset
+    top = -cavity.top_offset  # above the opening plane the wall is taken as the rim's extrusion (the opening's section)
     offsets = [float(dz) for dz in np.linspace(-radius, radius, ERODE_STEPS) if height + dz < top]
     if height + radius >= top:  # the ball reaches the opening plane: the rim bounds it there too
         offsets.append(top - height)
@@ -99,6 +104,11 @@ def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) 
         heights.append(h)
         regions.append(region)
         k += 1
+    if regions:  # the bottom: the deepest height between the last layer and the next where the burr still fits
+        bottom = _deepest(cavity, heights[-1], -k * tool.layer_depth, r, tolerance, sections)
+        if bottom is not None and heights[-1] - bottom[0] > BOTTOM_STEP * tool.layer_depth:
+            heights.append(bottom[0])
+            regions.append(bottom[1])
     if not regions:
         raise InvalidInput(
             f"the burr (radius {r * 1e3:.3g} mm) does not fit the cavity's first layer at depth {tool.layer_depth * 1e3:.3g} mm",
@@ -123,6 +133,21 @@ def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) 
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
     centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
     return Toolpath(points[keep], layer[keep], np.array(heights), tuple(regions), centroids)
+
+
+def _deepest(
+    cavity: MeshCavity, good: float, bad: float, radius: float, tolerance: float, sections: dict[float, Any]
+) -> tuple[float, Any] | None:
+    """Bisect (local heights, m) between a layer that fits the burr and a deeper one that does not."""
+    best = None
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (good + bad)
+        region = burr_region(cavity, mid, radius, tolerance, sections)
+        if region.is_empty or region.area < 1e-12:
+            bad = mid
+        else:
+            good, best = mid, (mid, region)
+    return best
 
 
 def _check_reachable(region: Any, above: Any, layer: int, height: float) -> None:

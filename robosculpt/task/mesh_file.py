@@ -20,6 +20,7 @@
     rate = 200.0
     [orientation]
     max_inclination = 0.5236      # rad, the bound of the axis search
+    clearance_target = 0.0005     # m: the shaft's clearance beyond which the search does not lean the tool
 
 A section path (``side_to_side``, ``up_and_down``, ``spiral``, ``raster``) on a mesh mills the section
 at ``cavity.section_depth`` below the opening as the thesis does, on the cone fitted there
@@ -49,7 +50,7 @@ CAVITY_KINDS = ("cone", "mesh", "label")
 MESH_CAVITY_KEYS = {"kind", "file", "label", "units", "access", "origin", "rotation", "clearance_margin", "section_depth"}
 _CRITICAL_KEYS = {"file", "label", "margin", "name"}
 _LAYER_PATH_KEYS = {"kind", "pattern", "rate"}
-_SEARCH_KEYS = {"max_inclination", "self_rotation", "smoothing"}
+_SEARCH_KEYS = {"max_inclination", "self_rotation", "smoothing", "clearance_target"}
 
 
 def _relative(base: Path | None, name: Any, field: str) -> Path:
@@ -71,7 +72,7 @@ def mesh_cavity_from_tables(cavity: dict[str, Any], critical: Any, base: Path | 
     if kind == "mesh" and label is not None:
         raise InvalidInput("a mesh has no labels", field="cavity.label", value=label, expected='kind = "label"')
     path = _relative(base, cavity["file"], "cavity.file")
-    mesh = load_volume(path, "cavity.file", units=units, label=(1 if label is None else label) if kind == "label" else None)
+    mesh = load_volume(path, "cavity.file", units=units, label=label, kind=kind)
     if not isinstance(critical, list):
         raise InvalidInput("must be an array of tables ([[critical]])", field="critical")
     structures = []
@@ -125,7 +126,9 @@ def layered_spec_from_dict(doc: dict[str, Any], cavity: MeshCavity, name: str) -
             "the axis must point into the cavity", field="orientation.max_inclination", value=max_inc, expected="< pi/2"
         )
     search = AxisSearch(
-        max_inclination=max_inc, smoothing=finite_number(ori.get("smoothing", 0.5), "orientation.smoothing", nonneg=True)
+        max_inclination=max_inc,
+        smoothing=finite_number(ori.get("smoothing", 0.5), "orientation.smoothing", nonneg=True),
+        saturation=finite_number(ori.get("clearance_target", 0.0005), "orientation.clearance_target", positive=True),
     )
     tool = tool_from_table(doc.get("tool", {}))
     return MeshTaskSpec(

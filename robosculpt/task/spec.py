@@ -220,6 +220,13 @@ class TaskSpec:
                 value=steps,
                 expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
             )
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            raise InvalidInput(
+                "duration * rate must be a whole number of steps",
+                field="path.rate",
+                value=self.rate,
+                expected=f"a rate making duration * rate an integer ({self.duration:g} s * {self.rate:g} Hz = {steps:.6g})",
+            )
         if round(steps) < 1:
             raise InvalidInput(
                 "too few samples: a task needs at least two (duration * rate >= 1)",
@@ -269,7 +276,9 @@ class TaskSpec:
         else:
             for key in ("critical", "tool"):
                 if key in doc:
-                    raise InvalidInput(f"[{key}] belongs to a mesh cavity", field=f"[{key}]", expected='[cavity] kind = "mesh"')
+                    raise InvalidInput(
+                        f"[{key}] belongs to a mesh cavity", field=f"[{key}]", expected='[cavity] kind = "mesh" or "label"'
+                    )
             cone = cone_from_table(_table(doc, "cone", required=True))
         path, rate = path_from_table(_table(doc, "path", required=True), cone.section_radius)
         law = orientation_from_table(_table(doc, "orientation", required=False))

@@ -3,9 +3,10 @@
 1. The polyline is resampled every :data:`NODE_SPACING` of arc length and its corners rounded by a
    Gaussian filter of width ``corner_radius`` (the path moves at most about that much, inwards at
    convex corners); a cubic spline through the nodes, in arc length s, makes it C^2.
-2. The speed along s is at most the feed rate f, at most sqrt(a_max kappa^-1) where the curvature
-   is kappa (normal acceleration), and changes by at most a_max (tangential: v dv/ds <= a_max),
-   starting and ending at rest (a forward and a backward pass).
+2. The speed along s is at most the feed rate f, at most sqrt(a_n / kappa) where the curvature is
+   kappa (normal acceleration), and changes by at most a_t (tangential: v dv/ds <= a_t), starting
+   and ending at rest (a forward and a backward pass); a_n = a_t = a_max / sqrt(2), so that the
+   whole acceleration stays within a_max.
 3. t(s) follows; s(t) is a cubic spline through the nodes, stretched so that the duration is a whole
    number of samples at the task's rate; positions, velocities and accelerations follow by the chain
    rule at any time.
@@ -99,7 +100,9 @@ def time_path(
 
 
 def _speed_profile(geometry: Any, s: np.ndarray, feed: float, accel: float) -> np.ndarray:
-    """v(s) at the nodes: min(f, sqrt(a / kappa)), then the tangential limit forwards and backwards, 0 at both ends."""
+    """v(s) at the nodes: min(f, sqrt(a_n / kappa)), then the tangential limit a_t forwards and backwards, 0 at both
+    ends; a_n = a_t = a / sqrt(2), so that the whole acceleration stays within a."""
+    accel = accel / np.sqrt(2.0)
     d1, d2 = np.asarray(geometry(s, 1)), np.asarray(geometry(s, 2))
     speed = np.linalg.norm(d1, axis=1)
     kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-12) ** 3

@@ -22,8 +22,8 @@ MAX_TOOL_LENGTH = 0.5
 class Tool:
     """Attributes:
     burr_radius: r of the spherical burr (m).
-    shaft_radius: of the shaft, a capsule from the burr's centre (m).
-    shaft_length: of the shaft from the burr's centre (m).
+    shaft_radius: of the shaft, a capsule from the burr's surface (m).
+    shaft_length: how far the shaft reaches from the burr's centre (m).
     step_over: fraction of the burr's diameter between neighbouring passes (0 < . <= 1).
     layer_depth: between layers (m).
     feed_rate: along the path (m/s).

@@ -283,6 +283,8 @@ def figures_for(data: Data) -> list[str]:
             expected="a file written by robosculpt task, ik, manipulability or placement",
         )
     stems = [stem for stem, _ in FIGURES[kind.kind] if stem not in _OPTIONAL or _OPTIONAL[stem] in data]
+    if schema.CAVITY_VERTICES in data:  # a mesh cavity: its layers' figure, not the cone section's
+        stems = [stem for stem in stems if stem != "task_views"]
     if kind is schema.TRAJECTORY and schema.QDDOT not in data:
         raise InvalidInput(
             "nothing to plot: a bare joint trajectory has no rates", field="file", expected="a run of robosculpt ik"

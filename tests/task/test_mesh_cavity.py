@@ -62,7 +62,7 @@ def test_mastoid_shaft_clearance_nonnegative_and_matches_exact_geometry(mastoid)
     shaft = task.extras[schema.SHAFT_CLEARANCE]
     assert shaft.min() >= 0.0
     pick = RNG.choice(task.n, 200, replace=False)
-    lam = np.linspace(0.0, spec.tool.shaft_length, 13)
+    lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 13)  # from where the shaft leaves the burr
     pts = task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]
     exact = wall_distance(spec, pts.reshape(-1, 3)).reshape(len(pick), -1).min(axis=1) - spec.tool.shaft_radius
     assert exact.min() >= 0.0
@@ -75,7 +75,7 @@ def test_mastoid_keeps_the_nerve_beyond_its_margin(mastoid):
     mesh = nerve.trimesh()
     pick = np.arange(0, task.n, 60)
     burr = -trimesh.proximity.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius
-    lam = np.linspace(0.0, spec.tool.shaft_length, 7)
+    lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 7)
     pts = (task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]).reshape(-1, 3)
     shaft = -trimesh.proximity.signed_distance(mesh, pts) - spec.tool.shaft_radius
     assert burr.min() >= nerve.margin
@@ -92,7 +92,8 @@ def test_mastoid_q7_puts_frame6_on_the_layer_sphere_and_the_timing_obeys_the_lim
     speed = np.linalg.norm(task.v, axis=1)
     assert speed.max() <= spec.tool.feed_rate * 1.02
     accel = np.linalg.norm(np.diff(task.v, axis=0), axis=1) * spec.rate
-    assert accel.max() <= 2.0 * spec.tool.accel_limit
+    assert np.percentile(accel, 99.9) <= 1.05 * spec.tool.accel_limit  # the time law's bound
+    assert accel.max() <= 1.6 * spec.tool.accel_limit  # and s(t)'s spline overshooting where the path turns back
     # omega_d: the exact rate agrees with the forward difference (5.26) to O(dt)
     assert np.abs(task.w - task.w_exact)[:-1].max() < 0.02
 
@@ -294,3 +295,26 @@ def test_a_cone_written_in_cavity_is_the_cone():
     b = TaskSpec.from_dict(doc, "task1").with_rate(50.0).sample()
     for key, value in a.arrays().items():
         np.testing.assert_array_equal(b.arrays()[key], value)
+
+
+def test_an_access_tilted_from_the_cap_still_finds_the_opening(tmp_path):
+    """A real skull's surface is never square to the chosen access: 0.6 degrees off still plans and clears."""
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:
+        import tomli as tomllib
+    from robosculpt._resources import preset_path
+
+    path = preset_path("mastoid")
+    doc = tomllib.loads(path.read_text())
+    doc["cavity"]["access"] = [0.01, 0.0, 1.0]
+    doc["path"]["rate"] = 20.0
+    spec = TaskSpec.from_dict(doc, "tilted", base=path.resolve().parent)
+    task = spec.sample()  # feasible: it raises otherwise
+    tilt = np.arccos(1.0 / np.hypot(0.01, 1.0))
+    assert spec.cavity.top_height == pytest.approx(np.tan(tilt) * 20.7e-3, rel=0.15)  # the cap rises across the opening
+    assert task.extras[schema.SHAFT_CLEARANCE].min() >= 0.0
+    assert wall_distance(spec, task.p[::4]).min() >= spec.tool.burr_radius - 1e-4
+    assert spec.coverage(task.p) >= 0.95
