@@ -8,7 +8,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, add_quiet, print_table, progress_bar
+from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, print_table, progress_bar
 
 if TYPE_CHECKING:
     from ..analysis.optimize import StudyResult
@@ -80,12 +80,13 @@ def _finish(args: argparse.Namespace, result: StudyResult) -> int:
         for c in study.constraints:
             rows.append((f"  {c.metric.name}", f"{best.metrics[c.metric.name]:.6g} ({'>=' if c.at_least else '<='} {c.bound:g})"))
         rows += _write_best(args, study, best, out / "best")
-    else:
-        sys.stderr.write("robosculpt: warning: no candidate meets the constraints; no best/ written\n")
     figures = plot_study(result, out / "figures")
     rows.append(("figures", f"{len(figures) // 2} in {out / 'figures'}"))
     print_table(rows)
     print(f"wrote {out}")
+    if best is None:  # last, so that a script sees it after the table, and the status says it
+        sys.stderr.write("robosculpt: no candidate meets the constraints; no best/ written\n")
+        return EXIT_RUN_FAILED
     return EXIT_OK
 
 

@@ -110,3 +110,13 @@ def test_resume_after_a_kill_finishes_the_budget_without_repeats(tmp_path: Path)
     assert main(["optimize", str(path), "-o", str(fresh), "--workers", "1", "--quiet", "--no-report"]) == 0
     assert rows == table(fresh / "evaluations.csv")  # the same study as one that was never killed
     assert (out / "best" / "dh.toml").is_file() and (out / "figures" / "convergence.png").is_file()
+
+
+def test_a_study_with_no_feasible_candidate_exits_3_after_its_table(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    path = write_study(tmp_path, method="random", budget=2)
+    path.write_text(path.read_text().replace("at_least = 0.005", "at_least = 1.0"))  # 1 m from the head: impossible
+    out = tmp_path / "out"
+    assert main(["optimize", str(path), "-o", str(out), "--workers", "1", "--quiet", "--no-report"]) == 3
+    captured = capfd.readouterr()
+    assert captured.err.strip().splitlines()[-1] == "robosculpt: no candidate meets the constraints; no best/ written"
+    assert len(table(out / "evaluations.csv")) == 2 and not (out / "best").exists()
