@@ -44,19 +44,19 @@ def _umask() -> int:
     return mask
 
 
-def output_folder(path: str | os.PathLike[str]) -> Path:
-    """The folder ``path`` will be written into; raise :class:`InvalidInput` unless it exists."""
+def output_folder(path: str | os.PathLike[str], field: str = "output") -> Path:
+    """The folder ``path`` will be written into; raise :class:`InvalidInput` (naming ``field``) unless it exists."""
     folder = Path(path).parent
     folder = folder if str(folder) else Path(".")
     if not folder.is_dir():
-        raise InvalidInput("output folder does not exist", field="output", value=str(folder))
+        raise InvalidInput("output folder does not exist", field=field, value=str(folder))
     return folder
 
 
 def check_output_file(path: str | os.PathLike[str], field: str = "output") -> Path:
     """Check, before any work, that ``path`` can be written: its folder exists and is writable, it is no folder."""
     target = Path(path)
-    folder = output_folder(target)
+    folder = output_folder(target, field)
     if target.is_dir():
         raise InvalidInput("the output is a folder", field=field, value=str(target), expected="a file path")
     if target.exists() and not target.is_file():

@@ -46,14 +46,16 @@ def _tasks(source: str) -> dict[str, AnyTaskSpec]:
 
 def cmd_studio(args: argparse.Namespace) -> int:
     """Serve the studio on 127.0.0.1 until Ctrl-C, SIGTERM, ``--seconds`` or the parent's death."""
+    from .._validate import MAX_TOML_BYTES, finite_number, regular_file
     from ..io import check_output_file
     from ..view.studio import Studio
     from ..view.studio_server import StudioServer, die_with_parent
 
     if args.seconds is not None:
-        from .._validate import finite_number
-
         finite_number(args.seconds, "--seconds", positive=True)
+    finite_number(args.rate, "--rate", positive=True)
+    if args.dh is not None:
+        regular_file(args.dh, "--dh", MAX_TOML_BYTES, "DH table")
     check_output_file(f"{args.save_as}.toml", "--save-as")
     robot, design = _robot_and_design(args)
     tasks = _tasks(args.source)

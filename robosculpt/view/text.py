@@ -125,8 +125,11 @@ def mesh_task_rows(task: Task) -> Rows:
         return []
     rows = [
         ("layers", f"{int(e[schema.LAYER].max())}, path {float(np.linalg.norm(np.diff(task.p, axis=0), axis=1).sum()):.4g} m"),
-        ("min shaft clearance", f"{float(e[schema.SHAFT_CLEARANCE].min()):.6g} m"),
-        ("min critical clearance", f"{float(e[schema.CRITICAL_CLEARANCE].min()):.6g} m (beyond each margin)"),
+        ("min shaft clearance", f"{float(e[schema.SHAFT_CLEARANCE].min()):.6g} m (the shaft's surface to the bone)"),
+        (
+            "min critical clearance",
+            f"{float(e[schema.CRITICAL_CLEARANCE].min()):.6g} m (burr and shaft surfaces, beyond the margin)",
+        ),
     ]
     coverage = getattr(task.spec, "coverage", None)
     if coverage is not None:
