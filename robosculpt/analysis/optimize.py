@@ -7,7 +7,9 @@ metrics) through an :class:`~robosculpt.analysis.executor.Executor`, and appends
 evaluation to ``DIR/evaluations.csv`` (:mod:`~robosculpt.analysis.study_table`), so that a killed
 study resumes without redoing any. The folder::
 
-    study.toml          the study file as run (a resumed study must be the same text)
+    study.toml          the study file as run (a resumed study must be the same text; its relative paths
+                        are those of the original's folder)
+    inputs.json         sha256 of the robot and of each task file (a resumed study must have the same)
     evaluations.csv     one row per evaluation, in index order once the study ends
     summary.json        the best feasible candidate, counts, time, executor, robot and version
 
@@ -85,6 +87,19 @@ class StudyFolder:
                     value=str(self.folder),
                     expected=f"the study of {copy}",
                 )
+            recorded = self.folder / "inputs.json"
+            if recorded.is_file():
+                import json
+
+                before = json.loads(recorded.read_text(encoding="utf-8"))
+                changed = [k for k, v in study.inputs().items() if before.get(k) != v]
+                if changed:
+                    raise InvalidInput(
+                        f"the study's {changed[0]} changed since its evaluations were made",
+                        field="--resume",
+                        value=str(self.folder),
+                        expected="the same robot and task files (or a new folder)",
+                    )
             self.done = self.table.read()
         elif self.table.path.exists():
             raise InvalidInput(
@@ -96,7 +111,10 @@ class StudyFolder:
         """Create the folder, the study's copy and (new study) the empty table."""
         self.folder.mkdir(parents=True, exist_ok=True)
         if not self.resume:
+            import json
+
             atomic_write_text(self.folder / "study.toml", self.study.text)
+            atomic_write_text(self.folder / "inputs.json", json.dumps(self.study.inputs(), indent=1) + "\n")
             self.table.create()
 
 

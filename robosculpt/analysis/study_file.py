@@ -99,10 +99,11 @@ class StudyTask:
     rate: float | None
     ik: dict[str, Any]
     stride: int
+    base: Path | None = None  # the task file's folder: a mesh cavity's files are relative to it
 
     def spec(self) -> AnyTaskSpec:
         """The task as the study runs it (before the cavity parameters move it)."""
-        spec = TaskSpec.from_dict(self.doc, self.name)
+        spec = TaskSpec.from_dict(self.doc, self.name, base=self.base)
         if self.rate is not None:
             spec = spec.with_rate(self.rate)
         return spec.with_ik({**spec.ik, **self.ik})
@@ -166,6 +167,17 @@ class Study:
     @property
     def sha256(self) -> str:
         return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+    def inputs(self) -> dict[str, str]:
+        """sha256 of everything the evaluations are made of besides the study's text: the robot and each task file."""
+        import json
+
+        robot = self.robot.urdf if self.robot.urdf is not None else repr(self.robot.table)
+        out = {"robot": hashlib.sha256(f"{robot}\n{self.robot.tool_frame}".encode()).hexdigest()}
+        for task in self.tasks:
+            doc = json.dumps(task.doc, sort_keys=True, default=str)
+            out[f"task {task.label}"] = hashlib.sha256(doc.encode()).hexdigest()
+        return out
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -317,7 +329,7 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     if not isinstance(label, str) or not re.fullmatch(r"[\w.-]{1,64}", label):
         raise InvalidInput("must be a short name", field=f"{where}.name", value=label, expected="letters, digits, _ . -")
     ik = {k: v for k, v in row.items() if k in IK_KEYS}
-    task = StudyTask(label, doc, path.stem, rate, ik, stride)
+    task = StudyTask(label, doc, path.stem, rate, ik, stride, path.resolve().parent)
     try:
         _check_ik(task.spec())
     except InvalidInput as exc:

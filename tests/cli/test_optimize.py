@@ -120,3 +120,14 @@ def test_a_study_with_no_feasible_candidate_exits_3_after_its_table(tmp_path: Pa
     captured = capfd.readouterr()
     assert captured.err.strip().splitlines()[-1] == "robosculpt: no candidate meets the constraints; no best/ written"
     assert len(table(out / "evaluations.csv")) == 2 and not (out / "best").exists()
+
+
+def test_resume_refuses_a_changed_task_file(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    path = write_study(tmp_path, method="random", budget=2)
+    out = tmp_path / "out"
+    assert main(["optimize", str(path), "-o", str(out), "--workers", "1", "--quiet", "--no-report"]) == 0
+    capfd.readouterr()
+    task = tmp_path / "short.toml"
+    task.write_text(task.read_text().replace("turns = 2", "turns = 4"))
+    assert main(["optimize", str(path), "-o", str(out), "--workers", "1", "--quiet", "--no-report", "--resume"]) == 2
+    assert "task short changed since its evaluations were made" in _one_error_line(capfd)
