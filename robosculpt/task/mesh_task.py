@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import schema
-from ..errors import InfeasibleTask, InvalidInput
+from ..errors import InvalidInput
 from ..model.rotations import rot_x
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import Cone
@@ -36,7 +36,7 @@ from .distance_field import CavityFields, cavity_fields
 from .layers import Toolpath, plan_layers
 from .orientation import Angles
 from .paths import smoothstep
-from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
+from .sampling import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
 from .timing import TimedPath, time_path
 
 if TYPE_CHECKING:
@@ -303,13 +303,7 @@ def _check(
     for message, bad, values, what in checks:
         if np.any(bad):
             idx = np.flatnonzero(bad)
-            worst = idx[np.argmin(values[idx])]
-            shown = q7[worst] if what == "q7_d" else values[worst]
-            times = ", ".join(f"{t[i]:.4g}" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
-            raise InfeasibleTask(
-                f"{message} at {idx.size} of {t.size} samples (t = {times} s; worst {what} = {shown:.4g} at "
-                f"t = {t[worst]:.4g} s, layer {int(abs(spec.timed.label(t[worst : worst + 1])[0]))})",
-                field=spec.name,
-                time=float(t[idx[0]]),
-                index=int(idx[0]),
-            )
+            worst = int(idx[np.argmin(values[idx])])
+            shown = float(q7[worst] if what == "q7_d" else values[worst])
+            layer = int(abs(spec.timed.label(t[worst : worst + 1])[0]))
+            raise_violation(spec.name, t, message, idx, worst, what, shown, f"layer {layer}")

@@ -26,7 +26,7 @@ from .orientation import Angles
 if TYPE_CHECKING:
     from .spec import TaskSpec
 
-__all__ = ["DesiredState", "Task", "evaluate", "sample", "forward_difference", "forward_difference_omega"]
+__all__ = ["DesiredState", "Task", "evaluate", "sample", "forward_difference", "forward_difference_omega", "raise_violation"]
 
 
 @dataclass(frozen=True)
@@ -216,14 +216,21 @@ def check_feasible(spec: TaskSpec, t: np.ndarray, ec: EdgeClearance, disc: np.nd
         if np.any(bad):
             idx = np.flatnonzero(bad)
             worst = idx[np.argmin(values[idx])] if what != "q7_d" else idx[np.argmax(np.abs(values[idx] - 0.5 * (lo + hi)))]
-            times = ", ".join(f"{t[i]:.4g}" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
-            raise InfeasibleTask(
-                f"{message} at {idx.size} of {t.size} samples (t = {times} s; worst {what} = "
-                f"{values[worst]:.4g} at t = {t[worst]:.4g} s, expected {expected})",
-                field=spec.name,
-                time=float(t[idx[0]]),
-                index=int(idx[0]),
-            )
+            raise_violation(spec.name, t, message, idx, int(worst), what, float(values[worst]), f"expected {expected}")
+
+
+def raise_violation(
+    name: str, t: np.ndarray, message: str, idx: np.ndarray, worst: int, what: str, value: float, tail: str
+) -> None:
+    """Raise :class:`InfeasibleTask`: ``message`` at the samples ``idx`` (the first five times), the worst value and ``tail``."""
+    times = ", ".join(f"{t[i]:.4g}" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
+    raise InfeasibleTask(
+        f"{message} at {idx.size} of {t.size} samples (t = {times} s; worst {what} = "
+        f"{value:.4g} at t = {t[worst]:.4g} s, {tail})",
+        field=name,
+        time=float(t[idx[0]]),
+        index=int(idx[0]),
+    )
 
 
 def forward_difference_omega(R: np.ndarray, dt: float) -> np.ndarray:
