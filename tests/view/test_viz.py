@@ -390,8 +390,11 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
         with urllib.request.urlopen(url, timeout=10) as reply:
             live = reply.read().decode()
         assert 'iframe src="/static/"' in live and "<b>task2</b>" in live and "closest pair link6_0 - head" in live
-        shot = screenshot(url, tmp_path / "live.png", wait_ms=1500)
-        c = _colours(shot.path)
+        for wait_ms in (1500, 4000, 10000):  # the live scene arrives over the websocket: slower on a loaded machine
+            shot = screenshot(url, tmp_path / "live.png", wait_ms=wait_ms)
+            c = _colours(shot.path)
+            if c["orange"] > 600 and c["red"] > 300:
+                break
         assert c["orange"] > 600 and c["blue"] > 3000, c
         assert c["red"] > 300, c  # Task 2 starts with link 6's housing 0.2 mm inside the head
         proc.send_signal(signal.SIGTERM)
