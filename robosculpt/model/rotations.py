@@ -1,4 +1,4 @@
-"""Elementary rotations, skew matrices and the orientation error (appendix A, B.1).
+"""Elementary rotations, skew matrices, the orientation error (appendix A, B.1) and the smallest rotation onto an axis.
 
 All functions accept angles in radians. Batched variants take arrays of
 angles and return stacks of shape ``(N, 3, 3)``.
@@ -28,6 +28,8 @@ __all__ = [
     "rotation_angle",
     "check_rotation",
     "rotation_from_spec",
+    "minimal_rotation",
+    "minimal_rotations",
 ]
 
 
@@ -202,3 +204,21 @@ def rotation_from_spec(spec: Any, field: str) -> np.ndarray:
             R = R @ _AXES[axis.lower()](float(angle))
         return R
     return check_rotation(spec, field)
+
+
+def minimal_rotation(u: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking e_z onto ``u`` (3,, any length > 0): about e_z x u by acos(u_z)."""
+    u = np.asarray(u, dtype=float)
+    return minimal_rotations((u / np.linalg.norm(u))[None])[0]
+
+
+def minimal_rotations(u: np.ndarray) -> np.ndarray:
+    """The smallest rotations taking e_z onto the unit vectors u (N, 3): I + K + K^2 / (1 + u_z), K = [e_z x u]x;
+    pi about x where u = -e_z."""
+    n = len(u)
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 2], K[:, 1, 2] = u[:, 0], u[:, 1]
+    K[:, 2, 0], K[:, 2, 1] = -u[:, 0], -u[:, 1]
+    R = np.eye(3) + K + (K @ K) / np.maximum(1.0 + u[:, 2], 1e-12)[:, None, None]
+    R[u[:, 2] < -1.0 + 1e-12] = np.diag([1.0, -1.0, -1.0])
+    return R

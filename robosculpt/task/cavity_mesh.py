@@ -4,9 +4,10 @@ The volume to remove is a closed mesh (:mod:`robosculpt.task.cavity_io`) placed 
 base frame by ``origin + R p_file``. The *access frame* generalises the cone's section frame
 (4.1.1): its z axis z_s is ``access`` (out of the cavity), its x and y axes are those of R turned
 by the smallest rotation taking the file's z onto ``access``, and its origin o_b is the centroid of
-the *opening*: the cavity's section just below its highest point along z_s. Local coordinates
-``l = R_s^T (p - o_b)`` have l_z <= 0 inside the cavity; the bone is what lies below the opening
-plane l_z = 0 outside the cavity.
+the *opening*: the cavity's section just below the opening plane, normal to z_s through the lowest
+rim point of the cap (where the skull cuts the cavity). Local coordinates ``l = R_s^T (p - o_b)``
+have l_z <= 0 inside the cavity below the opening; the bone is what lies below the skull (the cap's
+plane extended) outside the cavity.
 """
 
 from __future__ import annotations
@@ -20,9 +21,18 @@ import numpy as np
 from .. import schema
 from .._validate import finite_number, finite_vector
 from ..errors import InvalidInput
+from ..model.rotations import minimal_rotation
 from .cavity import Cone
+from .clearance import PARALLEL_TOL, axis_crossing
 
-__all__ = ["MeshCavity", "CriticalStructure", "minimal_rotation", "rim_clearance", "meshes_from_arrays", "MIN_OPENING_SHARE"]
+__all__ = [
+    "MeshCavity",
+    "CriticalStructure",
+    "rim_clearance",
+    "meshes_from_arrays",
+    "polygons",
+    "MIN_OPENING_SHARE",
+]
 
 #: The opening's section must hold at least this share of the cavity's largest section.
 MIN_OPENING_SHARE = 0.10
@@ -34,17 +44,6 @@ CAP_FLATNESS = 0.95
 CAP_CREASE = np.radians(32.0)
 #: Sections sampled to find the largest one.
 _PROBE_SECTIONS = 24
-
-
-def minimal_rotation(u: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking e_z onto the unit vector ``u`` (3,): about e_z x u by acos(u_z)."""
-    u = np.asarray(u, dtype=float) / np.linalg.norm(u)
-    c = float(u[2])
-    if c < -1.0 + 1e-12:
-        return np.diag([1.0, -1.0, -1.0])  # pi about x
-    k = np.array([-u[1], u[0], 0.0])  # e_z x u, |k| = sin(angle)
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + K + K @ K / (1.0 + c)
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +118,8 @@ class MeshCavity:
         world = np.asarray(mesh.vertices) @ rotation.T + origin
         faces = np.asarray(mesh.faces, dtype=np.int64)
         local = (world - origin) @ R_s
-        cap = _cap_plane(local, faces)
+        local_mesh = _trimesh(local, faces)
+        cap = _cap_plane(local_mesh)
         if cap is None:
             raise InvalidInput(
                 "the cavity has no opening along the access direction (no flat face of it looks out within 25 degrees of it)",
@@ -128,7 +128,7 @@ class MeshCavity:
                 expected="the direction out of the cavity through its opening, in the file's frame",
             )
         plane, rim = cap
-        opening, biggest = _opening_section(local, faces, rim)
+        opening, biggest = _opening_section(local_mesh, rim)
         if opening is None or opening.area < MIN_OPENING_SHARE * biggest:
             area = 0.0 if opening is None else opening.area
             raise InvalidInput(
@@ -177,6 +177,11 @@ class MeshCavity:
     def local_vertices(self) -> np.ndarray:
         return self.to_local(self.vertices)
 
+    @functools.cached_property
+    def local_mesh(self) -> Any:
+        """The cavity as a trimesh in the access frame (m), built once for every section and field."""
+        return _trimesh(self.local_vertices, self.faces)
+
     @property
     def depth(self) -> float:
         """Depth (m) of the cavity's lowest point below the opening plane."""
@@ -194,19 +199,17 @@ class MeshCavity:
 
     def trimesh(self) -> Any:
         """The cavity as a trimesh in the world (m)."""
-        import trimesh
-
-        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+        return _trimesh(self.vertices, self.faces)
 
     # --------------------------------------------------------------- sections
     def section(self, height: float) -> Any:
         """The cavity's section at local height ``height`` (m, <= 0): a shapely (Multi)Polygon in local x, y."""
-        return _section(self.local_vertices, self.faces, float(height))
+        return _section(self.local_mesh, float(height))
 
     @functools.cached_property
     def opening(self) -> Any:
         """The opening: the section just below the opening plane (shapely, local x, y)."""
-        return self.section(-_top_offset(self.depth))
+        return self.section(-self.top_offset)
 
     @property
     def top_offset(self) -> float:
@@ -220,13 +223,17 @@ class MeshCavity:
 
     def rim_points_local(self) -> np.ndarray:
         """The opening's outline (closed rings) as local points on the opening plane, (K, 3)."""
-        rings = [np.asarray(g.exterior.coords) for g in _polygons(self.opening)]
+        rings = [np.asarray(g.exterior.coords) for g in polygons(self.opening)]
         pts = np.vstack(rings)
         return np.column_stack([pts, np.zeros(len(pts))])
 
     def volume(self) -> float:
         """The cavity's volume (m^3)."""
-        return float(self.trimesh().volume)
+        return float(self.local_mesh.volume)
+
+    def meshes(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(name, vertices, faces) of the cavity and each critical structure, in the world (m)."""
+        return [("cavity", self.vertices, self.faces)] + [(c.name, c.vertices, c.faces) for c in self.critical]
 
     # --------------------------------------------------------------- result files
     def fitted_cone(self, section_depth: float) -> Cone:
@@ -240,24 +247,20 @@ class MeshCavity:
                 value=section_depth,
                 expected=f"< the cavity's depth, {self.depth:.4g} m",
             )
-        return Cone(
-            origin=self.opening_centre - section_depth * self.z_axis,
-            rotation=self.rotation,
-            section_radius=float(np.sqrt(section.area / np.pi)),
-            opening_radius=float(np.sqrt(self.opening.area / np.pi)),
-            section_depth=section_depth,
-            clearance_margin=self.clearance_margin,
-            height=max(self.depth, section_depth),
-        )
+        return self._cone(section_depth, float(np.sqrt(section.area / np.pi)), float(np.sqrt(self.opening.area / np.pi)))
 
     def frame_cone(self, section_depth: float, section_radius: float) -> Cone:
         """The cone sharing the access frame: o_s = o_b - hbar_s z_s, r_b, c_cl (for the patient and the sphere of (4.21))."""
         r_b = self.opening_radius
+        return self._cone(section_depth, min(section_radius, 0.999 * r_b), r_b)
+
+    def _cone(self, section_depth: float, section_radius: float, opening_radius: float) -> Cone:
+        """The cone in the access frame with o_s = o_b - hbar_s z_s, reaching the cavity's bottom."""
         return Cone(
             origin=self.opening_centre - section_depth * self.z_axis,
             rotation=self.rotation,
-            section_radius=min(section_radius, 0.999 * r_b),
-            opening_radius=r_b,
+            section_radius=section_radius,
+            opening_radius=opening_radius,
             section_depth=section_depth,
             clearance_margin=self.clearance_margin,
             height=max(self.depth, section_depth),
@@ -285,14 +288,10 @@ def rim_clearance(cavity: MeshCavity, p_world: np.ndarray, z_d: np.ndarray) -> t
     opening plane to the rim, and how far along the axis that crossing is (m)."""
     import shapely
 
-    w = cavity.to_local(p_world)
-    z = np.asarray(z_d) @ cavity.rotation
-    ok = np.abs(z[:, 2]) > 1e-9
-    k = np.divide(w[:, 2], z[:, 2], out=np.full(len(w), -np.inf), where=ok)
-    m = w[:, 0] - np.where(ok, k, 0.0) * z[:, 0]
-    n = w[:, 1] - np.where(ok, k, 0.0) * z[:, 1]
-    pts = shapely.points(m, n)
-    dist = shapely.distance(cavity.opening.boundary, pts)
+    m, n, k, zz = axis_crossing(cavity.opening_centre, cavity.rotation, p_world, z_d)
+    ok = np.abs(zz) > PARALLEL_TOL
+    m, n = np.where(ok, m, 0.0), np.where(ok, n, 0.0)
+    dist = shapely.distance(cavity.opening.boundary, shapely.points(m, n))
     inside = shapely.contains_xy(cavity.opening, m, n)
     return np.where(ok, np.where(inside, dist, -dist), -np.inf), k
 
@@ -322,7 +321,13 @@ def _top_offset(depth: float) -> float:
     return max(1e-8, 1e-6 * depth)
 
 
-def _cap_plane(local: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, float] | None:
+def _trimesh(vertices: np.ndarray, faces: np.ndarray) -> Any:
+    import trimesh
+
+    return trimesh.Trimesh(vertices, faces, process=False)
+
+
+def _cap_plane(mesh: Any) -> tuple[np.ndarray, float] | None:
     """The cap's plane (a, b, c: z = a x + b y + c) and the opening plane's height (its lowest point over the cap),
     or None when the cavity has no cap.
 
@@ -333,9 +338,7 @@ def _cap_plane(local: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, float]
     over the cap, is the height of the opening plane: a tilted cap puts it at its rim's lowest
     point, so that the opening's section is whole.
     """
-    import trimesh
-
-    mesh = trimesh.Trimesh(local, faces, process=False)
+    local, faces = mesh.vertices, mesh.faces
     normals, areas = mesh.face_normals, mesh.area_faces
     up = np.flatnonzero(normals[:, 2] > np.cos(CAP_ANGLE))
     if up.size == 0:
@@ -364,21 +367,20 @@ def _cap_plane(local: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, float]
     return coef, float((footprint[:, 0] * coef[0] + footprint[:, 1] * coef[1] + coef[2]).min())
 
 
-def _opening_section(local: np.ndarray, faces: np.ndarray, rim: float) -> tuple[Any, float]:
-    depth = rim - float(local[:, 2].min())
+def _opening_section(mesh: Any, rim: float) -> tuple[Any, float]:
+    depth = rim - float(mesh.vertices[:, 2].min())
     heights = rim - depth * (np.arange(1, _PROBE_SECTIONS) / _PROBE_SECTIONS)
-    biggest = max((_section(local, faces, float(h)).area for h in heights), default=0.0)
-    opening = _section(local, faces, rim - _top_offset(depth))
+    biggest = max((_section(mesh, float(h)).area for h in heights), default=0.0)
+    opening = _section(mesh, rim - _top_offset(depth))
     return (None if opening.is_empty else opening), biggest
 
 
-def _section(local: np.ndarray, faces: np.ndarray, height: float) -> Any:
+def _section(mesh: Any, height: float) -> Any:
     """shapely geometry of the mesh's section by the plane l_z = height (empty when it misses)."""
     import trimesh
     from shapely.geometry import MultiPolygon
     from shapely.ops import unary_union
 
-    mesh = trimesh.Trimesh(local, faces, process=False)
     lines = trimesh.intersections.mesh_plane(mesh, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, height]))
     if len(lines) < 3:
         return MultiPolygon()
@@ -389,9 +391,9 @@ def _section(local: np.ndarray, faces: np.ndarray, height: float) -> Any:
     return unary_union([p.buffer(0) for p in polys])
 
 
-def _polygons(geometry: Any) -> list[Any]:
-    """The polygons of a shapely Polygon or MultiPolygon, largest first."""
+def polygons(geometry: Any) -> list[Any]:
+    """The polygons of a shapely Polygon or MultiPolygon, in its order."""
     if geometry.is_empty:
         return []
     geoms = list(geometry.geoms) if hasattr(geometry, "geoms") else [geometry]
-    return sorted((g for g in geoms if g.geom_type == "Polygon" and not g.is_empty), key=lambda g: -g.area)
+    return [g for g in geoms if g.geom_type == "Polygon" and not g.is_empty]

@@ -14,7 +14,7 @@ import numpy as np
 
 from .cavity import Cone
 
-__all__ = ["EdgeClearance", "edge_clearance", "prismatic_setpoint", "prismatic_setpoint_rate"]
+__all__ = ["EdgeClearance", "edge_clearance", "axis_crossing", "prismatic_setpoint", "prismatic_setpoint_rate"]
 
 #: |z_d . z_s| below this means the tool axis is parallel to the opening plane.
 PARALLEL_TOL = 1e-9
@@ -48,15 +48,26 @@ def edge_clearance(cone: Cone, p_world: np.ndarray, z_d: np.ndarray) -> EdgeClea
         p_world: Tool positions o_d (N, 3), m.
         z_d: Tool axes (N, 3), unit.
     """
-    w = (np.asarray(p_world) - cone.opening_centre) @ cone.rotation
-    z = np.asarray(z_d) @ cone.rotation
+    m, n, k, zz = axis_crossing(cone.opening_centre, cone.rotation, p_world, z_d)
+    ok = np.abs(zz) > PARALLEL_TOL
+    d = np.where(ok, cone.opening_radius - np.hypot(np.where(ok, m, 0), np.where(ok, n, 0)), -np.inf)
+    return EdgeClearance(m, n, k, d, zz)
+
+
+def axis_crossing(
+    opening_centre: np.ndarray, rotation: np.ndarray, p_world: np.ndarray, z_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(m, n, k_cl, z_d . z_s) of (4.11): where the tool axis crosses the opening plane through ``opening_centre``
+    normal to ``rotation``'s z, in that frame's x, y (m), and how far along the axis (m); m, n, k_cl are -inf
+    where the axis is parallel to the plane (|z_d . z_s| <= :data:`PARALLEL_TOL`)."""
+    w = (np.asarray(p_world) - opening_centre) @ rotation
+    z = np.asarray(z_d) @ rotation
     zz = z[:, 2]
     ok = np.abs(zz) > PARALLEL_TOL
     k = np.divide(w[:, 2], zz, out=np.full_like(zz, -np.inf), where=ok)
     m = np.where(ok, w[:, 0] - np.where(ok, k, 0.0) * z[:, 0], -np.inf)
     n = np.where(ok, w[:, 1] - np.where(ok, k, 0.0) * z[:, 1], -np.inf)
-    d = np.where(ok, cone.opening_radius - np.hypot(np.where(ok, m, 0), np.where(ok, n, 0)), -np.inf)
-    return EdgeClearance(m, n, k, d, zz)
+    return m, n, k, zz
 
 
 def prismatic_setpoint(cone: Cone, p_world: np.ndarray, z_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

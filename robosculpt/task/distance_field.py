@@ -141,8 +141,7 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
     hi[2] = ceiling + 2.0 * pitch
     shape = tuple(int(n) for n in np.ceil((hi - lo) / pitch).astype(int) + 1)
     grid = Grid(lo, pitch, (shape[0], shape[1], shape[2]))
-    local_mesh = trimesh.Trimesh(cavity.local_vertices, cavity.faces, process=False)
-    inside = occupancy(local_mesh, grid)
+    inside = occupancy(cavity.local_mesh, grid)
     X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
     skull = cavity.skull_height(X, Y)
     bone = ~inside & (grid.axis(2)[None, None, :] <= skull[:, :, None])

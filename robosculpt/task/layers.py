@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput
-from .cavity_mesh import MeshCavity
+from .cavity_mesh import MeshCavity, polygons
 from .tool import Tool
 
 __all__ = ["Toolpath", "plan_layers", "burr_region", "PATTERNS", "ERODE_STEPS"]
@@ -151,7 +151,7 @@ def _deepest(
 
 
 def _check_reachable(region: Any, above: Any, layer: int, height: float) -> None:
-    for g in _polygons(region):
+    for g in polygons(region):
         if not g.intersects(above):
             raise InvalidInput(
                 f"layer {layer} at depth {-height * 1e3:.3g} mm: a pocket of {g.area * 1e6:.3g} mm^2 cannot be reached from the "
@@ -182,16 +182,9 @@ def _check_unreached(cavity: MeshCavity, reach: float, layer: int, tool: Tool) -
         )
 
 
-def _polygons(geometry: Any) -> list[Any]:
-    if geometry.is_empty:
-        return []
-    geoms = list(geometry.geoms) if hasattr(geometry, "geoms") else [geometry]
-    return [g for g in geoms if g.geom_type == "Polygon" and not g.is_empty]
-
-
 def _rings(geometry: Any) -> list[np.ndarray]:
     out = []
-    for g in _polygons(geometry):
+    for g in polygons(geometry):
         out.append(np.asarray(g.exterior.coords)[:, :2])
         out.extend(np.asarray(i.coords)[:, :2] for i in g.interiors)
     return out
@@ -245,7 +238,7 @@ def _link(a: np.ndarray, b: np.ndarray, region: Any) -> np.ndarray:
 
     if region.buffer(1e-7).covers(LineString([a, b])):
         return np.array([a, b])
-    poly = min(_polygons(region), key=lambda g: g.distance(Point(a)))
+    poly = min(polygons(region), key=lambda g: g.distance(Point(a)))
     pts = np.asarray(poly.exterior.coords)[:-1, :2]
     n = len(pts)
     ia = int(np.argmin(np.linalg.norm(pts - a, axis=1)))

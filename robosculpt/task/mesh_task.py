@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import schema
 from ..errors import InvalidInput
-from ..model.rotations import rot_x
+from ..model.rotations import minimal_rotations, rot_x
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import Cone
 from .cavity_mesh import MeshCavity, rim_clearance
@@ -42,7 +42,7 @@ from .timing import TimedPath, time_path
 if TYPE_CHECKING:
     from ..model.robot import Robot
 
-__all__ = ["MeshTaskSpec", "LayerPlan", "RATE_STEP", "minimal_rotations"]
+__all__ = ["MeshTaskSpec", "LayerPlan", "RATE_STEP"]
 
 #: Step (s) of the central differences of the rates.
 RATE_STEP = 1e-4
@@ -202,18 +202,19 @@ class MeshTaskSpec:
             radius[moving] = r[jm] + s * (r[jm + 1] - r[jm])
         return centre, radius
 
-    def _pose(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World positions (N, 3), rotations R_d (N, 3, 3) and q7_d (with its discriminant) at times t."""
+    def _pose(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Local and world positions (N, 3), rotations R_d (N, 3, 3) and the axis u in R_s Rx(pi) (N, 3) at times t."""
         cav = self.cavity
-        p = cav.to_world(self.timed.position(t))
+        local = self.timed.position(t)
         d = self.axes.axis(t)  # local, into the cavity
         u = d * np.array([1.0, -1.0, -1.0])  # Rx(pi)^T d: the axis in the frame R_s Rx(pi)
         pre = cav.rotation @ rot_x(np.pi)
         R = np.einsum("ij,njk->nik", pre, minimal_rotations(u))
-        return p, R, u
+        return local, cav.to_world(local), R, u
 
-    def _q7(self, t: np.ndarray, p: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        centre, radius = self.sphere(t)
+    @staticmethod
+    def _q7(p: np.ndarray, z: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q7_d, discriminant) of (4.20) on the sphere (centre, radius) per sample; -inf where it has no root."""
         v = p - centre
         b = np.einsum("ij,ij->i", z, v)
         disc = b * b - np.einsum("ij,ij->i", v, v) + radius**2
@@ -223,18 +224,17 @@ class MeshTaskSpec:
         """The desired task at times t (s), vectorised (module docstring)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         h = RATE_STEP
-        p, R, u = self._pose(t)
-        _, Rp, up = self._pose(t + h)
-        _, Rm, um = self._pose(t - h)
+        local, p, R, u = self._pose(t)
+        _, pp, Rp, up = self._pose(t + h)
+        _, pm, Rm, um = self._pose(t - h)
         w = _vee(np.einsum("nij,nkj->nik", (Rp - Rm) / (2 * h), R))
-        q7, _ = self._q7(t, p, R[:, :, 2])
-        pp, pm = self.cavity.to_world(self.timed.position(t + h)), self.cavity.to_world(self.timed.position(t - h))
-        q7dot = (self._q7(t + h, pp, Rp[:, :, 2])[0] - self._q7(t - h, pm, Rm[:, :, 2])[0]) / (2 * h)
+        q7, _ = self._q7(p, R[:, :, 2], *self.sphere(t))
+        q7dot = (self._q7(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - self._q7(pm, Rm[:, :, 2], *self.sphere(t - h))[0]) / (2 * h)
         ang, ang_p, ang_m = _angles(u), _angles(up), _angles(um)
         rates = [(a - b) / (2 * h) for a, b in zip(ang_p, ang_m, strict=True)]
         angles = Angles(ang[0], ang[1], ang[2], rates[0], rates[1], rates[2])
         v = self.timed.velocity(t) @ self.cavity.rotation.T
-        return DesiredState(t, p, R, v, w, q7, q7dot, angles, self.timed.position(t))
+        return DesiredState(t, p, R, v, w, q7, q7dot, angles, local)
 
     def sample(self, check: bool | None = None) -> Task:
         """Sample at the rate; raise :class:`InfeasibleTask` at the first violated clearance or set-point."""
@@ -242,13 +242,13 @@ class MeshTaskSpec:
         t = np.arange(n) / self.rate
         s = self.evaluate(t)
         z = s.R[:, :, 2]
-        _, disc = self._q7(t, s.p, z)
+        centre, radius = self.sphere(t)
+        _, disc = self._q7(s.p, z, centre, radius)
         local_axis = z @ self.cavity.rotation
         shaft, crit = shaft_clearances(self.layer_plan.fields, self.tool, s.p_section, local_axis, self.search.shaft_points)
         edge, crossing = rim_clearance(self.cavity, s.p, z)
         if self.check if check is None else check:
             _check(self, t, edge, crossing, shaft, crit, disc, s.q7)
-        centre, radius = self.sphere(t)
         extras = {
             schema.LAYER: np.abs(self.timed.label(t)).astype(np.int64),
             schema.SHAFT_CLEARANCE: shaft,
@@ -264,15 +264,6 @@ class MeshTaskSpec:
             edge_clearance=edge, crossing_depth=crossing, theta=s.angles.theta, phi=s.angles.phi,
             alpha=s.angles.alpha, extras=extras,
         )  # fmt: skip
-
-
-def minimal_rotations(u: np.ndarray) -> np.ndarray:
-    """The smallest rotations taking e_z onto the unit vectors u (N, 3): I + K + K^2 / (1 + u_z), K = [e_z x u]x."""
-    n = len(u)
-    K = np.zeros((n, 3, 3))
-    K[:, 0, 2], K[:, 1, 2] = u[:, 0], u[:, 1]
-    K[:, 2, 0], K[:, 2, 1] = -u[:, 0], -u[:, 1]
-    return np.eye(3) + K + (K @ K) / np.maximum(1.0 + u[:, 2], 1e-12)[:, None, None]
 
 
 def _angles(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -116,6 +116,18 @@ def cone_from_table(c: dict[str, Any]) -> Cone:
     return Cone(origin=c["origin"], rotation=rotation_from_spec(c["rotation"], "cone.rotation"), **kwargs)
 
 
+def check_whole_steps(duration: float, rate: float) -> None:
+    """Raise unless duration (s) * rate (Hz) is a whole number of steps (to 1e-6 relative)."""
+    steps = duration * rate
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise InvalidInput(
+            "duration * rate must be a whole number of steps",
+            field="path.rate",
+            value=rate,
+            expected=f"a rate making duration*rate an integer (got {steps})",
+        )
+
+
 def path_from_table(p: dict[str, Any], section_radius: float) -> tuple[SectionPath, float]:
     """``[path]``: the section path of section 4.1.2 and the sampling rate (Hz)."""
     check_keys(p, _PATH_KEYS, "path")
@@ -135,13 +147,7 @@ def path_from_table(p: dict[str, Any], section_radius: float) -> tuple[SectionPa
             value=steps,
             expected=f"at most {MAX_SAMPLES} samples (lower the rate or the duration)",
         )
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        raise InvalidInput(
-            "duration * rate must be a whole number of steps",
-            field="path.rate",
-            value=rate,
-            expected=f"a rate making duration*rate an integer (got {steps})",
-        )
+    check_whole_steps(duration, rate)
     allowed = _PATH_PARAMETERS[kind]
     extra = sorted((set(p) - {"kind", "duration", "rate"}) - allowed)
     if extra:
@@ -220,13 +226,7 @@ class TaskSpec:
                 value=steps,
                 expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
             )
-        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-            raise InvalidInput(
-                "duration * rate must be a whole number of steps",
-                field="path.rate",
-                value=self.rate,
-                expected=f"a rate making duration * rate an integer ({self.duration:g} s * {self.rate:g} Hz = {steps:.6g})",
-            )
+        check_whole_steps(self.duration, self.rate)
         if round(steps) < 1:
             raise InvalidInput(
                 "too few samples: a task needs at least two (duration * rate >= 1)",

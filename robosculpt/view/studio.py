@@ -237,11 +237,8 @@ class Studio:
             return
         try:
             out = done.save(path)
-        except RobosculptError as exc:
+        except (RobosculptError, OSError) as exc:
             self.notify("not saved", error_line(exc), True)
-            return
-        except OSError as exc:
-            self.notify("not saved", f"robosculpt: error: {exc.filename}: {exc.strerror}", True)
             return
         self.notify("saved", f"wrote {out}")
 

@@ -30,8 +30,11 @@ DH_FIELDS = (("d", "m"), ("a", "m"), ("alpha", "rad"), ("theta", "rad"), ("lower
 BASE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
-def error_line(exc: RobosculptError) -> str:
-    """The line the CLI prints for ``exc`` (``robosculpt: error: ...``, whitespace folded as in ``cli.main``)."""
+def error_line(exc: RobosculptError | OSError) -> str:
+    """The line the CLI prints for ``exc`` (``robosculpt: error: ...``, whitespace folded as in ``cli.main``); for a
+    file that cannot be written, its name and the system's reason, as ``cli.main`` prints them."""
+    if isinstance(exc, OSError):
+        return f"robosculpt: error: {exc.filename}: {exc.strerror}"
     return "robosculpt: error: " + " ".join(str(exc).split())
 
 

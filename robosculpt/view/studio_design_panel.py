@@ -142,10 +142,7 @@ class DesignPanel:
 
                 raise InvalidInput("needs a file stem", field="save as", expected="e.g. designs/d3_130")
             path = self.state.save_table(f"{stem}.toml") if kind == "toml" else self.state.save_urdf(f"{stem}.urdf")
-        except RobosculptError as exc:
+        except (RobosculptError, OSError) as exc:
             self.notify("not saved", error_line(exc), True)
-            return
-        except OSError as exc:
-            self.notify("not saved", f"robosculpt: error: {exc.filename}: {exc.strerror}", True)
             return
         self.notify("saved", f"wrote {path}", False)

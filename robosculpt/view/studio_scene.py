@@ -56,9 +56,7 @@ def _matrix(q: Any) -> np.ndarray:
 def cavity_meshes(spec: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """(name, vertices, faces) of a task's mesh cavity and its critical structures (world, m); [] for a cone."""
     cavity = getattr(spec, "cavity", None) or getattr(spec, "mesh", None)
-    if cavity is None:
-        return []
-    return [("cavity", cavity.vertices, cavity.faces)] + [(c.name, c.vertices, c.faces) for c in cavity.critical]
+    return [] if cavity is None else cavity.meshes()
 
 
 def _polyline(points: np.ndarray) -> np.ndarray:

@@ -274,3 +274,13 @@ def test_cone_round_trips_through_result_arrays(task1_spec, tmp_path):
         Cone.from_arrays({"cone_origin": cone.origin})
     with pytest.raises(InvalidInput, match="cone_dims needs 5 values"):
         Cone.from_arrays({**cone.arrays(), "cone_dims": np.ones(4)})
+
+
+def test_a_rate_that_does_not_divide_the_duration_is_refused_on_the_command_line(tmp_path, capsys):
+    from robosculpt.cli import main
+
+    assert main(["task", "task1", "--rate", "3.33", "-o", str(tmp_path / "t.npz")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["robosculpt: error: path.rate: duration * rate must be a whole number of steps (got 3.33, expected a "
+                   "rate making duration*rate an integer (got 199.8))"]  # fmt: skip
+    assert not (tmp_path / "t.npz").exists()
