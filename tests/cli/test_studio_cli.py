@@ -13,28 +13,9 @@ import time
 import urllib.request
 
 import pytest
+from oracles.processes import gone, listeners
 
 from robosculpt.cli import main
-
-
-def _listeners(port: int) -> list[str]:
-    """Local addresses (hex, as /proc/net/tcp writes them) listening on ``port``."""
-    out = []
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        with open(table) as fh:
-            for line in fh.readlines()[1:]:
-                local, state = line.split()[1], line.split()[3]
-                if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:
-                    out.append(local.rsplit(":", 1)[0])
-    return out
-
-
-def _gone(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except FileNotFoundError:
-        return True
 
 
 def _start(tmp_path, *extra: str) -> tuple[subprocess.Popen[str], int, int]:
@@ -54,13 +35,13 @@ def _start(tmp_path, *extra: str) -> tuple[subprocess.Popen[str], int, int]:
 def test_seconds_stops_it_and_it_binds_loopback_only(tmp_path):
     proc, port, pid = _start(tmp_path, "--port", "0", "--seconds", "4")
     assert pid == proc.pid
-    assert _listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on 0.0.0.0 or ::
+    assert listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on 0.0.0.0 or ::
     with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as reply:
         assert b"<title>Viser</title>" in reply.read()
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert out.strip().endswith("studio stopped") and err == ""
-    assert _gone(pid) and not _listeners(port)
+    assert gone(pid) and not listeners(port)
 
 
 @pytest.mark.subprocess
@@ -71,7 +52,7 @@ def test_a_signal_stops_it(tmp_path, sig):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert "studio stopped" in out
-    assert _gone(pid) and not _listeners(port)
+    assert gone(pid) and not listeners(port)
 
 
 @pytest.mark.subprocess
@@ -98,13 +79,13 @@ def test_it_dies_with_its_parent(tmp_path):
     match = re.search(r":(\d+)/ \(studio pid (\d+)", line)
     assert match, line
     port, pid = int(match.group(1)), int(match.group(2))
-    assert not _gone(pid)
+    assert not gone(pid)
     parent.kill()  # no finally, no atexit: only the parent-death signal stops the studio
     parent.wait()
     deadline = time.monotonic() + 30
-    while not _gone(pid) and time.monotonic() < deadline:
+    while not gone(pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert _gone(pid) and not _listeners(port)
+    assert gone(pid) and not listeners(port)
 
 
 @pytest.mark.parametrize(

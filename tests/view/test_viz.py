@@ -16,6 +16,7 @@ import urllib.request
 
 import numpy as np
 import pytest
+from oracles.processes import gone, listeners
 
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput, ViewerError
@@ -37,15 +38,6 @@ from robosculpt.view import (
 )
 
 needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed (apt-get install -y chromium)")
-
-
-def _gone(pid: int) -> bool:
-    """True when no live process has this pid (a zombie counts as gone: it runs nothing)."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except FileNotFoundError:
-        return True
 
 
 @pytest.fixture(scope="module")
@@ -248,15 +240,6 @@ def test_witness_segment_matches_the_distance(robot, task1_run):
 
 
 # ------------------------------------------------------------------------- server and live playback
-def _listeners(port: int) -> list[str]:
-    out = []
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        with open(table) as fh:
-            for line in fh.readlines()[1:]:
-                local, state = line.split()[1], line.split()[3]
-                if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:
-                    out.append(local.rsplit(":", 1)[0])
-    return out
 
 
 class _FakeClock:
@@ -282,7 +265,7 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run, monkeypatch
     try:
         port = int(re.search(r":(\d+)/", server.web_url).group(1))
         assert server.web_url.startswith("http://127.0.0.1:")
-        assert _listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on :: or 0.0.0.0
+        assert listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on :: or 0.0.0.0
         assert server.zmq_url.startswith("tcp://127.0.0.1:")
         server.set_legend("<div>legend of the test</div>")
         with urllib.request.urlopen(server.page_url, timeout=10) as reply:
@@ -300,7 +283,7 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run, monkeypatch
             assert np.allclose(state[path]["transform"], last[path], atol=1e-12)
     finally:
         server.stop()
-    assert _gone(pid) and not session_processes(pid)
+    assert gone(pid) and not session_processes(pid)
     assert not os.path.exists(legend_file)
     server.stop()  # twice is fine
 
@@ -315,13 +298,13 @@ def test_server_dies_with_its_parent(tmp_path):
     env = {**os.environ, "TMPDIR": str(tmp_path)}
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
     pid = int(parent.stdout.readline())
-    assert not _gone(pid)
+    assert not gone(pid)
     parent.kill()  # no atexit, no finally: only the parent-death signal can stop the server
     parent.wait()
     deadline = time.monotonic() + 10
-    while not _gone(pid) and time.monotonic() < deadline:
+    while not gone(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert _gone(pid)
+    assert gone(pid)
 
 
 # ------------------------------------------------------------------------- real browser
@@ -352,7 +335,7 @@ def test_browser_shows_arm_cone_and_replays_the_collision(window_page, tmp_path)
     early = screenshot(window_page, tmp_path / "early.png", wait_ms=200)
     late = screenshot(window_page, tmp_path / "late.png", wait_ms=2500)  # t = 9.0 s, before the 3 s clip ends
     for pid in early.pids + late.pids:
-        assert _gone(pid) and not session_processes(pid)
+        assert gone(pid) and not session_processes(pid)
     c0, c1 = _colours(early.path), _colours(late.path)
     assert c0["orange"] > 600 and c0["blue"] > 3000, c0
     assert c0["red"] < 200, c0  # only the legend's swatch: nothing is within the margin at t = 6.5 s
@@ -405,8 +388,8 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
             proc.wait()
     assert proc.returncode == 0, err
     assert "meshcat server stopped" in out
-    assert _gone(server_pid) and not session_processes(server_pid)
-    assert all(_gone(pid) and not session_processes(pid) for pid in shot.pids)
+    assert gone(server_pid) and not session_processes(server_pid)
+    assert all(gone(pid) and not session_processes(pid) for pid in shot.pids)
 
 
 # ------------------------------------------------------------------------- CLI and report
@@ -535,7 +518,7 @@ def test_screenshot_retries_a_hung_browser_and_kills_it(tmp_path):
     page.write_text("<html><body>x</body></html>")
     shot = screenshot(page, tmp_path / "s.png", chromium=str(fake), timeout=2, attempts=2)
     assert len(shot.pids) == 2 and (tmp_path / "s.png").read_bytes() == png.read_bytes()
-    assert all(_gone(pid) for pid in shot.pids)  # the hung one was killed
+    assert all(gone(pid) for pid in shot.pids)  # the hung one was killed
     (tmp_path / "tried").unlink()
     with pytest.raises(ViewerError, match="did not finish within 2 s in 1 attempt"):
         screenshot(page, tmp_path / "s2.png", chromium=str(fake), timeout=2, attempts=1)
