@@ -147,11 +147,20 @@ def _number_input(driver, label: str):
 
 
 def _type(driver, label: str, text: str) -> None:
+    from selenium.common.exceptions import ElementClickInterceptedException
     from selenium.webdriver.common.keys import Keys
 
     box = _number_input(driver, label)
     assert box is not None, label
-    box.click()
+    for _ in range(25):  # a folder that has just opened is still sliding: click once it has come to rest
+        try:
+            box.click()
+            break
+        except ElementClickInterceptedException:
+            time.sleep(0.2)
+            box = _number_input(driver, label)
+    else:
+        box.click()  # still covered: let Selenium say by what
     box.send_keys(Keys.CONTROL, "a")
     box.send_keys(text)
     box.send_keys(Keys.ENTER)
