@@ -100,22 +100,27 @@ def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO
 
     Args:
         path: The file to (re)write.
-        mode: ``"wb"`` (binary) or ``"w"`` (UTF-8 text).
+        mode: ``"wb"`` (binary), ``"w"`` (UTF-8 text) or ``"w+b"`` (binary, readable and mappable:
+            the handle's ``name`` is then the temporary file's path).
 
     Raises:
         InvalidInput: The output folder does not exist.
     """
-    if mode not in ("wb", "w"):
-        raise InvalidInput("unsupported mode", field="mode", value=mode, expected="'wb' or 'w'")
+    if mode not in ("wb", "w", "w+b"):
+        raise InvalidInput("unsupported mode", field="mode", value=mode, expected="'wb', 'w' or 'w+b'")
     target = Path(path)
     folder = output_folder(target)
     _remove_stale_temporaries(folder, target.name)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
     try:
         os.fchmod(fd, 0o666 & ~_umask())
-        encoding = None if mode == "wb" else "utf-8"
-        with os.fdopen(fd, mode, encoding=encoding) as fh:
-            yield fh
+        if mode == "w+b":
+            os.close(fd)
+            with open(tmp, "r+b") as fh:
+                yield fh
+        else:
+            with os.fdopen(fd, mode, encoding=None if mode == "wb" else "utf-8") as fh:
+                yield fh
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

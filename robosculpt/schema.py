@@ -128,6 +128,8 @@ MU2 = "mu2"
 MU3 = "mu3"
 INDEX = "index"
 JACOBIAN = "jacobian"
+#: What computed a map: ``kernel`` (numba) or ``pinocchio``.
+ENGINE = "engine"
 DRAWN = "drawn"
 SECONDS = "seconds"
 Q_MID = "q_mid"

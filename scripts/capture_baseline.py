@@ -5,11 +5,15 @@ writes ``tests/data/baseline.json``: the exit status, the printed lines (timings
 absolute paths dropped, see :func:`normalise`) and, for every output file, the dtype,
 shape and sha256 of each array (wall-clock arrays excluded). ``tests/cli/test_thesis_mode.py``
 reruns the same commands and asserts 0 difference. Regenerate only when a change is
-meant to move the numbers, and say so in the commit. The one edit by hand since the move:
-the exit status of ``ik --check-collisions``, ``collisions`` and ``report`` became 4 (safety
-margin violated) with the any-robot issue.
+meant to move the numbers, and say so in the commit. Edits by hand since the move:
 
-    python scripts/capture_baseline.py
+* the exit status of ``ik --check-collisions``, ``collisions`` and ``report`` became 4 (safety
+  margin violated) with the any-robot issue;
+* the two maps' commands gained ``--engine pinocchio`` when the numba engine became the
+  default (issue 15): the engine they were recorded with still gives them bit for bit. The
+  default engine's two maps (``*_kernel``) were recorded then with ``--only``.
+
+    python scripts/capture_baseline.py [--only NAME ...]
 """
 
 from __future__ import annotations
@@ -34,12 +38,31 @@ COMMANDS: dict[str, dict] = {
     "ik_task1_collisions": {"argv": ["ik", "task1", "--check-collisions", "-o", "ikc.npz", "--quiet"], "files": ["ikc.npz"]},
     "collisions_task1": {"argv": ["collisions", "ikc.npz", "--stride", "4"], "files": [], "after": "ik_task1_collisions"},
     "manipulability": {
-        "argv": ["manipulability", "--samples", "20000", "--grid", "0.01", "-o", "map.npz", "--quiet"],
+        "argv": ["manipulability", "--samples", "20000", "--grid", "0.01", "--engine", "pinocchio", "-o", "map.npz", "--quiet"],
         "files": ["map.npz"],
     },
     "manipulability_filtered": {
-        "argv": ["manipulability", "--samples", "20000", "--thesis-filter", "--jacobian", "geometric", "-o", "mapf.npz"],
+        "argv": [
+            "manipulability",
+            "--samples",
+            "20000",
+            "--thesis-filter",
+            "--jacobian",
+            "geometric",
+            "--engine",
+            "pinocchio",
+            "-o",
+            "mapf.npz",
+        ],
         "files": ["mapf.npz"],
+    },
+    "manipulability_kernel": {
+        "argv": ["manipulability", "--samples", "20000", "--grid", "0.01", "-o", "mapk.npz", "--quiet"],
+        "files": ["mapk.npz"],
+    },
+    "manipulability_filtered_kernel": {
+        "argv": ["manipulability", "--samples", "20000", "--thesis-filter", "--jacobian", "geometric", "-o", "mapfk.npz"],
+        "files": ["mapfk.npz"],
     },
     "placement": {"argv": ["placement", "-o", "place.npz"], "files": ["place.npz"]},
     "placement_search": {
@@ -90,12 +113,16 @@ def digest_file(path: Path) -> dict:
     return out
 
 
-def run_all(runner) -> dict:
-    """Run every command with ``runner(argv, cwd) -> (status, stdout)``; return the record."""
+def run_all(runner, only=None) -> dict:
+    """Run every command (or those named in ``only``, and what they need) with ``runner(argv, cwd) -> (status, stdout)``."""
     record = {}
+    wanted = set(only or COMMANDS)
+    wanted |= {COMMANDS[n]["after"] for n in list(wanted) if n in COMMANDS and "after" in COMMANDS[n]}
     with tempfile.TemporaryDirectory() as tmp:
         cwd = Path(tmp)
         for name, cmd in COMMANDS.items():
+            if name not in wanted:
+                continue
             status, stdout = runner(cmd["argv"], cwd)
             record[name] = {
                 "argv": cmd["argv"],
@@ -111,7 +138,23 @@ def _subprocess_runner(argv, cwd):
     return proc.returncode, proc.stdout
 
 
-if __name__ == "__main__":
+def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="record these commands, keep the others' records")
+    args = parser.parse_args()
     out = Path(__file__).resolve().parent.parent / "tests" / "data" / "baseline.json"
-    out.write_text(json.dumps(run_all(_subprocess_runner), indent=1) + "\n")
+    record = run_all(_subprocess_runner, args.only)
+    if args.only:
+        unknown = sorted(set(args.only) - set(COMMANDS))
+        if unknown:
+            parser.error(f"no such command: {', '.join(unknown)}")
+        record = json.loads(out.read_text()) | record
+        record = {name: record[name] for name in COMMANDS}
+    out.write_text(json.dumps(record, indent=1) + "\n")
     print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

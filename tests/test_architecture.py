@@ -151,7 +151,7 @@ def test_graph_reader_sees_the_package():
     assert {owner(m) for m in MODULES} == set(SUBPACKAGES) | {"root"}
     edges = {(i.importer, i.target) for i in IMPORTS}
     assert (f"{ROOT_NAME}.ik.online", f"{ROOT_NAME}.ik._kernels") in edges  # "from . import _kernels as K"
-    assert (f"{ROOT_NAME}.__main__", f"{ROOT_NAME}.cli") in edges  # "from .cli import main": the package, not a module
+    assert (f"{ROOT_NAME}.__main__", f"{ROOT_NAME}.cli") in edges  # "from .cli import run": the package, not a module
     # function-level imports are read: the CLI imports its heavy modules inside its commands
     assert any(i.importer.startswith(f"{ROOT_NAME}.cli.") and i.target.startswith(f"{ROOT_NAME}.view.") for i in IMPORTS)
     # TYPE_CHECKING blocks are recognised (the root's facade)

@@ -1,6 +1,7 @@
 """Analyses over many configurations or runs (chapter 6, beyond 7.2): maps, grids, placement, collisions.
 
-* :func:`sample_workspace` and :class:`Filter`: manipulability maps (6.3)-(6.6);
+* :func:`sample_workspace` and :class:`Filter`: manipulability maps (6.3)-(6.6), by the numba
+  engine or Pinocchio (:data:`ENGINES`, :func:`pick_engine`);
 * :func:`grid_measure`: gridded measures (figure 6.3);
 * :func:`compare_placements`, :func:`search_placements`: a task at several cavity poses;
 * :class:`CollisionScene`, :func:`collision_report`: arm-head, arm-table and self distances
@@ -19,7 +20,7 @@ from .collisions import (
     collision_violation,
     distances_along,
 )
-from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, open_executor
+from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, ThreadExecutor, open_executor
 from .grid import Grid, grid_measure
 from .optimize import StudyFolder, StudyResult, run_study
 from .placement import (
@@ -32,7 +33,18 @@ from .placement import (
     search_placements,
     thesis_placement_pair,
 )
-from .workspace import BLOCK, PRESETS, THESIS_FILTER, Filter, ManipulabilityMap, SamplingBox, sample_workspace, save_map
+from .workspace import (
+    BLOCK,
+    ENGINES,
+    PRESETS,
+    THESIS_FILTER,
+    Filter,
+    ManipulabilityMap,
+    SamplingBox,
+    pick_engine,
+    sample_workspace,
+    save_map,
+)
 
 __all__ = [
     "GROUPS",
@@ -55,6 +67,8 @@ __all__ = [
     "search_placements",
     "thesis_placement_pair",
     "BLOCK",
+    "ENGINES",
+    "pick_engine",
     "PRESETS",
     "THESIS_FILTER",
     "Filter",
@@ -65,6 +79,7 @@ __all__ = [
     "Executor",
     "SerialExecutor",
     "ProcessExecutor",
+    "ThreadExecutor",
     "DaskExecutor",
     "open_executor",
     "StudyFolder",

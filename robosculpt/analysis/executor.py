@@ -6,6 +6,8 @@ items finish, in any order; the callers put results back by index, so nothing de
 the number of workers or on which finishes first.
 
 * :class:`SerialExecutor`: this process (``workers=1``, tests, the one timed evaluation);
+* :class:`ThreadExecutor`: threads of this process, for work that releases the GIL (the
+  workspace map's numba engine): nothing to start, pickle or copy;
 * :class:`ProcessExecutor`: a ``spawn`` pool of this machine's cores (the workspace map's
   default: it starts in a fraction of a second);
 * :class:`DaskExecutor`: Dask ``distributed``: a ``LocalCluster`` of single-threaded worker
@@ -13,7 +15,8 @@ the number of workers or on which finishes first.
   ``tcp://HOST:PORT`` (``dask scheduler`` / ``dask worker``, or dask-jobqueue on SLURM/PBS).
 
 ``fn`` must be a module-level function and ``items`` picklable: the workers import the
-package and build what they need (a robot from its URDF text) themselves.
+package and build what they need (a robot from its URDF text) themselves. Executors whose
+workers share this process's memory (``shares_memory``) get the result arrays themselves.
 """
 
 from __future__ import annotations
@@ -21,20 +24,22 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from .._validate import positive_int
 from ..errors import InvalidInput
+from ..npz_file import MappedArrays
 
 __all__ = [
     "Executor",
     "SerialExecutor",
     "ProcessExecutor",
+    "ThreadExecutor",
     "DaskExecutor",
     "SharedArrays",
-    "SharedHandle",
+    "MemoryArrays",
     "open_executor",
     "worker_name",
     "CONNECT_TIMEOUT",
@@ -56,6 +61,8 @@ class Executor(Protocol):
     description: str
     #: True when every worker runs on this machine (they may then write into shared files).
     shares_host: bool
+    #: True when every worker runs in this process (they may then write into its arrays).
+    shares_memory: bool
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]: ...
 
@@ -68,6 +75,7 @@ class SerialExecutor:
     workers = 1
     description = "this process"
     shares_host = True
+    shares_memory = True
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         for i, item in enumerate(items):
@@ -82,10 +90,43 @@ def _indexed(args: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
     return i, fn(item)
 
 
+class ThreadExecutor:
+    """``workers`` threads of this process (for functions that release the GIL, e.g. numba ``nogil`` kernels)."""
+
+    shares_host = True
+    shares_memory = True
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
+        self.description = f"{self.workers} threads"
+        self._pool: Any = None
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="robosculpt")
+        pending = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield pending.pop(future), future.result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
 class ProcessExecutor:
     """A ``spawn`` pool of ``workers`` processes on this machine (started on first use)."""
 
     shares_host = True
+    shares_memory = False
 
     def __init__(self, workers: int | None = None, initializer: Callable[..., None] | None = None, initargs: tuple = ()) -> None:
         self.workers = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
@@ -108,15 +149,23 @@ class ProcessExecutor:
             self._pool = None
 
 
-class SharedHandle(NamedTuple):
-    """What a worker needs to write into :class:`SharedArrays`: the folder and each array's file name."""
+class MemoryArrays:
+    """Arrays in this process's memory, for workers that share it (:class:`ThreadExecutor`, :class:`SerialExecutor`).
 
-    folder: str
-    names: tuple[str, ...]
+    Args:
+        specs: name -> (shape, dtype) of each array.
+    """
+
+    def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
+        self.arrays = {name: np.empty(shape, dtype) for name, (shape, dtype) in specs.items()}
+        self.handle = self
 
     def open(self, name: str) -> np.ndarray:
-        """The array ``name``, memory-mapped for writing (a worker's view of the parent's array)."""
-        return np.load(os.path.join(self.folder, f"{name}.npy"), mmap_mode="r+")
+        """The array ``name`` itself."""
+        return self.arrays[name]
+
+    def release(self) -> None:
+        """Nothing to remove."""
 
 
 def _free_bytes(folder: str) -> int:
@@ -125,11 +174,12 @@ def _free_bytes(folder: str) -> int:
 
 
 class SharedArrays:
-    """Arrays in ``.npy`` files that workers on this host write into (no result pickled back, no concatenation).
+    """Arrays in one scratch file that workers on this host write into (no result pickled back, no concatenation).
 
-    The files live in a fresh folder under ``/dev/shm`` when it exists (else the temporary folder);
-    :meth:`release` removes the folder once the workers are done: the parent's mappings stay
-    valid until its arrays are dropped.
+    The file lives in a fresh folder under ``/dev/shm`` when it exists (else the temporary folder);
+    each array starts on a 64-byte boundary. Workers map it through ``handle``
+    (a :class:`~robosculpt.npz_file.MappedHandle`); :meth:`release` removes the folder once they
+    are done: the parent's mappings stay valid until its arrays are dropped.
 
     Args:
         specs: name -> (shape, dtype) of each array.
@@ -138,22 +188,30 @@ class SharedArrays:
     def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
         import tempfile
 
+        layout, end = {}, 0
+        for name, (shape, dtype) in specs.items():
+            layout[name] = (end, tuple(shape), np.dtype(dtype).str)
+            end += -(-int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize // 64) * 64
         shm = "/dev/shm"
-        need = 2 * sum(int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in specs.values()) + (1 << 20)
-        base = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) and _free_bytes(shm) > need else None
+        base = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) and _free_bytes(shm) > 2 * end + (1 << 20) else None
         self.folder = tempfile.mkdtemp(prefix="robosculpt-", dir=base)
-        self.arrays: dict[str, np.ndarray] = {}
         try:
-            for name, (shape, dtype) in specs.items():
-                path = os.path.join(self.folder, f"{name}.npy")
-                self.arrays[name] = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape)
+            path = os.path.join(self.folder, "arrays")
+            with open(path, "wb") as fh:
+                fh.truncate(max(end, 1))
+            mapped = MappedArrays(path, layout)
         except BaseException:
             self.release()
             raise
-        self.handle = SharedHandle(self.folder, tuple(specs))
+        self.arrays = mapped.arrays
+        self.handle = mapped.handle
+
+    def open(self, name: str) -> np.ndarray:
+        """The array ``name`` as mapped here."""
+        return self.arrays[name]
 
     def release(self) -> None:
-        """Remove the files (the arrays stay readable here)."""
+        """Remove the file (the arrays stay readable here)."""
         import shutil
 
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -234,6 +292,7 @@ class DaskExecutor:
         infos = self._client.scheduler_info()["workers"]
         self.workers = sum(int(w.get("nthreads", 1)) for w in infos.values()) or 1
         self.shares_host = all(_loopback_or_here(w.get("host", "")) for w in infos.values())
+        self.shares_memory = False
         self.description += f" ({self.workers} threads)"
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:

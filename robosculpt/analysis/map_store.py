@@ -1,28 +1,29 @@
-"""A map's arrays on their way to the file: shared files the workers write into, and the npz written from them.
+"""A map's arrays on their way to the file: where the workers write their rows, and the file written from them.
 
-:func:`collect_chunks` gathers a sampled map: workers on this host write their kept rows into
-:class:`~robosculpt.analysis.executor.SharedArrays` (nothing pickled back, no concatenation;
-the rows are compacted in place when a filter dropped some), workers elsewhere send them back.
-:func:`save_npz_stored` writes a result file as :func:`numpy.savez` does (an uncompressed zip
-of ``.npy`` members, the same arrays), but from the arrays' own memory: no copy on save.
+:func:`collect_chunks` gathers a sampled map without pickling it back or concatenating it:
+
+* given an :class:`~robosculpt.npz_file.NpzWriter` (an unfiltered map, whose size is known),
+  the arrays are the output file's own members, memory-mapped: threads and processes of this
+  host write their rows into the file, and saving it writes only the CRCs and the small arrays;
+* else threads write into arrays of this process (:class:`~robosculpt.analysis.executor.MemoryArrays`)
+  and processes of this host into a scratch file (:class:`~robosculpt.analysis.executor.SharedArrays`),
+  compacted in place when a filter dropped rows; workers elsewhere send their rows back.
 """
 
 from __future__ import annotations
 
-import os
-import zipfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from .. import schema
-from ..io import atomic_writer
 from ..model.measures import measures_batch
 from ..model.robot import Robot
-from .executor import Executor, SharedArrays
+from ..npz_file import MappedArrays, NpzWriter
+from .executor import Executor, MemoryArrays, SharedArrays
 
-__all__ = ["Specs", "map_specs", "collect_chunks", "save_npz_stored"]
+__all__ = ["Specs", "map_specs", "collect_chunks"]
 
 #: name -> (shape, dtype) of the arrays of a map.
 Specs = dict[str, tuple[tuple[int, ...], Any]]
@@ -43,19 +44,27 @@ def collect_chunks(
     specs: Specs,
     block: int,
     progress: Callable[[int, int], None] | None,
+    destination: NpzWriter | None = None,
 ) -> dict[str, np.ndarray]:
     """Run ``chunk`` over ``items`` (blocks ``item[3]:item[4]`` of ``block`` samples each, the item's
-    last element the shared handle or None) on ``executor``; the kept rows of every array, in sample order.
+    last element where to write, or None) on ``executor``; the kept rows of every array, in sample order.
 
-    Workers on this host write into :class:`~robosculpt.analysis.executor.SharedArrays`
-    (compacted here when a filter dropped rows); others send their kept rows back.
+    Args:
+        destination: The output file, when every sample is kept (its members are then the arrays).
     """
     samples = next(iter(specs.values()))[0][0]
-    shared = SharedArrays(specs) if executor.shares_host else None
+    shared: MemoryArrays | SharedArrays | MappedArrays | None = None
+    if destination is not None and executor.shares_host:
+        shared = destination.allocate(specs)
+    elif executor.shares_memory:
+        shared = MemoryArrays(specs)
+    elif executor.shares_host:
+        shared = SharedArrays(specs)
+    where = shared if executor.shares_memory else getattr(shared, "handle", None)
     try:
         results: dict[int, Any] = {}
         done = 0
-        for i, out in executor.map_unordered(chunk, [item + (shared.handle if shared else None,) for item in items]):
+        for i, out in executor.map_unordered(chunk, [item + (where,) for item in items]):
             results[i] = out
             done = min(samples, done + (items[i][4] - items[i][3]) * block)
             if progress:
@@ -70,26 +79,9 @@ def collect_chunks(
                 for a in arrays.values():
                     a[end : end + kept] = a[first : first + kept]
             end += kept
-        return {k: a[:end] for k, a in arrays.items()}
+        if isinstance(shared, MappedArrays) and end != samples:
+            raise RuntimeError("a map written into its file must keep every sample")
+        return {k: a if end == a.shape[0] else a[:end] for k, a in arrays.items()}
     finally:
-        if shared is not None:
+        if isinstance(shared, SharedArrays):
             shared.release()
-
-
-def save_npz_stored(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> None:
-    """Write named arrays as an uncompressed ``.npz``, atomically, each member straight from its array's memory.
-
-    Read back by :func:`numpy.load` exactly as a :func:`numpy.savez` file (``.npy`` version 1.0
-    headers); arrays of Python objects are refused, as ``allow_pickle=False`` readers would.
-    """
-    with atomic_writer(path, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED, allowZip64=True) as zf:
-        for name, value in arrays.items():
-            arr = np.asarray(value)
-            if arr.dtype.hasobject:
-                raise TypeError(f"{name}: arrays of Python objects are not written")
-            if not arr.flags.c_contiguous:
-                arr = arr.copy(order="C")  # a strided view (z_axis); the big arrays are contiguous
-            with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
-                np.lib.format.write_array_header_1_0(member, np.lib.format.header_data_from_array_1_0(arr))
-                if arr.size:
-                    member.write(arr.reshape(-1).data)  # the array's own buffer

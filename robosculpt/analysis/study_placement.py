@@ -15,15 +15,15 @@ import numpy as np
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from .executor import Executor
+from .map_chunk import worker_robot
 from .placement import PlacementRun, run_placement
-from .workspace import _worker_init
 
 __all__ = ["map_placements", "rank_placements"]
 
 
 def _one(item: tuple[Any, ...]) -> PlacementRun:
     init, spec, label, origin, rotation, check = item
-    robot = _worker_init(*init)
+    robot = worker_robot(*init)
     collision_check = None
     if check:
         from .collisions import collision_violation

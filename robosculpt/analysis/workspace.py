@@ -1,13 +1,13 @@
 """Workspace sampling for the manipulability maps (chapter 6): boxes, filters, the map.
 
-Sampling draws q uniformly in q_mid +- dq ((6.3) "narrow", (6.4) "wide"). The
-random numbers of block b (``BLOCK`` samples) come from
-``default_rng([seed, b])``, so the samples and their order do not depend on
-the chunk size or the number of worker processes. Each chunk is sampled,
-measured (:func:`robosculpt.model.measures_batch`, of J or J_aug) and filtered
-in a worker (:mod:`robosculpt.analysis.executor`: a spawn pool, or Dask); workers on this
-host write their kept rows straight into shared files, so nothing is pickled back or
-concatenated, and memory is one chunk per worker plus the map.
+Sampling draws q uniformly in q_mid +- dq ((6.3) "narrow", (6.4) "wide"), in blocks whose
+random numbers do not depend on the chunk size, the engine or the number of workers
+(:mod:`robosculpt.analysis.map_chunk`). Each chunk is sampled, filtered and measured
+(:func:`robosculpt.model.measures_batch`, of J or J_aug) where the executor runs it
+(:mod:`robosculpt.analysis.executor`): by default threads of this process running the numba
+engine, which write the kept rows straight into the map's arrays; else a spawn pool or Dask,
+whose workers on this host write into shared files. Nothing is pickled back or concatenated,
+and memory is the map plus a block per worker.
 """
 
 from __future__ import annotations
@@ -16,20 +16,22 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .. import schema
 from .._validate import bounded_int, finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
-from ..model.measures import check_jacobian, measures_batch, task_rows
+from ..model.chain import KinematicChain
+from ..model.measures import check_jacobian, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
-from .executor import Executor, ProcessExecutor, SerialExecutor
+from ..npz_file import NpzWriter, save_npz_stored
+from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
-from .map_store import collect_chunks, map_specs, save_npz_stored
+from .map_chunk import BLOCK, ENGINES, engine_source, sample_chunk
+from .map_store import collect_chunks, map_specs
 
 __all__ = [
     "SamplingBox",
@@ -40,9 +42,9 @@ __all__ = [
     "sample_workspace",
     "save_map",
     "BLOCK",
+    "ENGINES",
+    "pick_engine",
 ]
-
-BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,8 @@ class ManipulabilityMap:
         jacobian: which Jacobian the measures are of; drawn: samples drawn;
         seconds: wall time; box: the sampling box; filter: the filter applied;
         index: index of each kept sample among all drawn (K,).
-        space: the task rows of J the measures use; robot: the robot sampled (provenance).
+        space: the task rows of J the measures use; robot: the robot sampled (provenance);
+        engine: what computed it (``kernel`` or ``pinocchio``, :data:`~robosculpt.analysis.map_chunk.ENGINES`).
     """
 
     q: np.ndarray
@@ -156,6 +159,7 @@ class ManipulabilityMap:
     filter: Filter
     space: str = "full"
     robot: RobotRecord | None = None
+    engine: str = "pinocchio"
 
     @property
     def kept(self) -> int:
@@ -180,70 +184,8 @@ class ManipulabilityMap:
             schema.DQ: self.box.dq,
             schema.KIND: np.array(schema.MAP.kind),
             schema.SPACE: np.array(self.space),
+            schema.ENGINE: np.array(self.engine),
         } | (self.robot.arrays() if self.robot is not None else {})
-
-
-def _block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
-    rng = np.random.default_rng([seed, block])
-    u = rng.random((BLOCK, box.q_mid.shape[0]))
-    return box.q_mid + (2.0 * u - 1.0) * box.dq
-
-
-_WORKER: dict[str, Robot] = {}
-
-
-def _worker_init(urdf: str, tool_frame: str, package_dirs: tuple[str, ...]) -> Robot:
-    """The robot of a worker, built once per URDF and tool frame."""
-    key = f"{tool_frame}\n{urdf}"
-    if key not in _WORKER:
-        _WORKER.clear()
-        _WORKER[key] = Robot.from_urdf_string(urdf, tool_frame, source="<worker>", package_dirs=package_dirs)
-    return _WORKER[key]
-
-
-def _chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray] | int:
-    """Sample blocks [b0, b1), measure and filter (runs in a worker).
-
-    With a :class:`~robosculpt.analysis.executor.SharedHandle` the kept rows are written into the
-    shared arrays at rows [first, first + kept) and only their count comes back; without one
-    (workers on other hosts) the kept arrays come back.
-    """
-    import pinocchio as pin
-
-    init, box, seed, b0, b1, total, jacobian, space, filt, shared = args
-    robot = _worker_init(*init)
-    q = np.concatenate([_block_samples(box, seed, b) for b in range(b0, b1)])
-    first = b0 * BLOCK
-    n = min(q.shape[0], total - first)
-    q = q[:n]
-    m, d, fid = robot.model, robot.data, robot.tool_id
-    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    cfj, oMf = pin.computeFrameJacobian, d.oMf
-    J = np.empty((n, 6, robot.nq))
-    T = np.empty((n, 4, 4))
-    rows = J.reshape(n, 6) if robot.nq == 1 else J  # a 1-joint Jacobian comes back as (6,)
-    for i, qi in enumerate(q):  # the hot loop: one call and one copy each
-        rows[i] = cfj(m, d, qi, fid, rf)
-        T[i] = oMf[fid].homogeneous
-    pos, rot = T[:, :3, 3], T[:, :3, :3]
-    keep = filt.mask(pos, rot) if filt.active else np.ones(n, dtype=bool)
-    meas = measures_batch(J[keep], jacobian, space)
-    out = {
-        schema.Q: q[keep],
-        schema.POSITION: pos[keep],
-        schema.ROTATION: rot[keep],
-        schema.MU1: meas.mu1,
-        schema.MU2: meas.mu2,
-        schema.MU3: meas.mu3,
-        schema.SIGMA: meas.sigma,
-        schema.INDEX: np.flatnonzero(keep) + first,
-    }
-    if shared is None:
-        return out
-    kept = int(keep.sum())
-    for name, value in out.items():
-        shared.open(name)[first : first + kept] = value  # the worker's mapping of the parent's array
-    return kept
 
 
 def default_box(robot: Robot) -> SamplingBox:
@@ -253,6 +195,31 @@ def default_box(robot: Robot) -> SamplingBox:
     half = 0.5 * (robot.limits.upper - robot.limits.lower)
     half = np.where(robot.is_prismatic, half, np.minimum(half, np.pi))
     return SamplingBox(robot.q_mid, half)
+
+
+def pick_engine(robot: Robot, engine: str | None) -> str:
+    """``engine`` checked against :data:`~robosculpt.analysis.map_chunk.ENGINES`; None: ``kernel``
+    when the robot's joints form a :class:`~robosculpt.model.chain.KinematicChain`, else ``pinocchio``."""
+    if engine is None:
+        return "kernel" if KinematicChain.of(robot) is not None else "pinocchio"
+    if engine not in ENGINES:
+        raise InvalidInput("unknown engine", field="engine", value=engine, expected="'kernel' or 'pinocchio'")
+    if engine == "kernel" and KinematicChain.of(robot) is None:
+        raise InvalidInput(
+            "the kernel engine needs revolute and prismatic joints with fixed axes",
+            field="engine",
+            value=engine,
+            expected="'pinocchio' for this robot",
+        )
+    return engine
+
+
+def _local_executor(engine: str, workers: int | None, items: int) -> Executor:
+    """Threads for the kernel engine (it releases the GIL), a spawn pool for Pinocchio; one: this process."""
+    n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
+    if n == 1 or items == 1:
+        return SerialExecutor()
+    return ThreadExecutor(n) if engine == "kernel" else ProcessExecutor(n)
 
 
 def sample_workspace(
@@ -268,6 +235,8 @@ def sample_workspace(
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     executor: Executor | None = None,
+    engine: str | None = None,
+    into: NpzWriter | None = None,
 ) -> ManipulabilityMap:
     """Sample the workspace uniformly in q_mid +- dq and keep what passes the filter.
 
@@ -280,12 +249,19 @@ def sample_workspace(
             augmented where the robot has RoBoSculpt's clearance joint, else geometric.
         space: Task rows of J: ``full``, ``position`` or ``orientation``.
         filter: Applied while sampling; None keeps everything.
-        seed: Random seed; results do not depend on ``chunk`` or ``workers``.
+        seed: Random seed; results do not depend on ``chunk``, ``workers`` or the executor.
         chunk: Samples per work item (rounded up to whole blocks of 4096).
-        workers: Worker processes (default: all cores; 1 runs in this process), without ``executor``.
+        workers: Threads or worker processes (default: all cores; 1 runs in this process), without ``executor``.
         progress: Optional callable ``progress(done, total)``.
         executor: Where the chunks run (:mod:`robosculpt.analysis.executor`, e.g. a Dask cluster);
-            default: a spawn pool of ``workers`` processes, closed at the end.
+            default: threads (the kernel engine) or a spawn pool (Pinocchio) of ``workers``, closed at the end.
+        engine: ``"kernel"`` (numba: the kinematic chain and Jacobi singular values) or
+            ``"pinocchio"`` (Pinocchio's Jacobian and LAPACK's SVD, one sample at a time; the
+            reference); None: the kernel where the robot's joints allow it. The two agree to
+            about 1e-14 (the tests), not bit for bit.
+        into: The output file (:func:`robosculpt.npz_file.npz_writer`): without a filter, the map's
+            arrays are laid out in it and the workers of this host write into it, so that
+            :func:`save_map` into the same writer copies nothing. With a filter it is not used here.
     """
     import time
 
@@ -295,6 +271,7 @@ def sample_workspace(
     robot = robot or Robot.default()
     jacobian = check_jacobian(jacobian or ("augmented" if robot.is_robosculpt else "geometric"))
     task_rows(np.zeros((6, robot.nq)), space)
+    engine = pick_engine(robot, engine)
     if box is None:
         box = default_box(robot)
     elif isinstance(box, str):
@@ -306,20 +283,20 @@ def sample_workspace(
             "the sampling box does not fit the robot", field="preset", value=box.q_mid.shape[0], expected=f"{robot.nq} joints"
         )
     filt = filter or Filter()
-    init = (robot.urdf_text or "", robot.tool_frame, robot.package_dirs)
+    source = engine_source(robot, engine)
     blocks_per_chunk = max(1, -(-chunk // BLOCK))
     nblocks = -(-samples // BLOCK)
     items = [
-        (init, box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, space, filt)
+        (source, box, seed, b, min(b + blocks_per_chunk, nblocks), samples, jacobian, space, filt)
         for b in range(0, nblocks, blocks_per_chunk)
     ]
     t0 = time.perf_counter()
     own = executor is None
     if executor is None:
-        n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
-        executor = SerialExecutor() if n == 1 or len(items) == 1 else ProcessExecutor(n)
+        executor = _local_executor(engine, workers, len(items))
     try:
-        cat = collect_chunks(executor, _chunk, items, map_specs(robot, samples, jacobian, space), BLOCK, progress)
+        specs = map_specs(robot, samples, jacobian, space)
+        cat = collect_chunks(executor, sample_chunk, items, specs, BLOCK, progress, None if filt.active else into)
     finally:
         if own:
             executor.close()
@@ -340,12 +317,16 @@ def sample_workspace(
         filt,
         space,
         RobotRecord.of(robot),
+        engine,
     )
 
 
-def save_map(path: str | Path, result: ManipulabilityMap, grid: Grid | None = None) -> None:
-    """Write a map (and its grid) as a ``map`` result file, atomically."""
+def save_map(path: str | Path | NpzWriter, result: ManipulabilityMap, grid: Grid | None = None) -> None:
+    """Write a map (and its grid) as a ``map`` result file, atomically, or finish the writer it was sampled into."""
     arrays = result.arrays()
     if grid is not None:
         arrays.update(grid.arrays())
-    save_npz_stored(path, arrays)
+    if isinstance(path, NpzWriter):
+        path.finish(arrays)
+    else:
+        save_npz_stored(path, arrays)

@@ -12,13 +12,13 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from ..errors import RobosculptError
 from . import analysis, ik, model, optimize, studio, task, view
 from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, check_outputs, sigterm_as_interrupt
 
-__all__ = ["main", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
+__all__ = ["main", "run", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
 
 #: The command groups, in the order ``robosculpt --help`` lists them.
 COMMAND_GROUPS: tuple[Callable[[Any], None], ...] = (
@@ -91,10 +91,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
+def run() -> NoReturn:
+    """The console script and ``python -m robosculpt``: :func:`main`, then exit with its status.
+
+    The objects alive at exit are frozen first (:func:`gc.freeze`), so that the interpreter's last
+    collections do not walk them all (numba's alone cost 0.2-0.3 s here); files, servers and
+    pools have been closed by then, and exit handlers still run.
+    """
+    import gc
+
+    status = main()
+    gc.freeze()
+    raise SystemExit(status)
+
+
 def _error(message: str) -> int:
     sys.stderr.write("robosculpt: error: " + " ".join(message.split()) + "\n")
     return EXIT_USAGE
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

@@ -21,6 +21,7 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     from ..analysis.grid import grid_measure
     from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
     from ..model.rotations import rpy_to_matrix
+    from ..npz_file import npz_writer
 
     bounded_int(args.samples, "--samples", MAX_SAMPLES)
     bounded_int(args.seed, "--seed", 2**63 - 1, lower=0)
@@ -47,33 +48,37 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
 
         executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
-    try:
-        result = sample_workspace(
-            args.samples,
-            args.preset,
-            robot=robot,
-            jacobian=args.jacobian,
-            space=args.space,
-            filter=filt,
-            seed=args.seed,
-            chunk=args.chunk,
-            workers=args.workers,
-            progress=progress,
-            executor=executor,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-        if executor is not None:
-            executor.close()
-    if filt.active and not result.kept:
-        sys.stderr.write(f"robosculpt: warning: the filter kept none of the {result.drawn} samples; the map is empty\n")
-    grid = grid_measure(result.position, result.mu1, args.grid) if args.grid is not None and result.kept else None
-    save_map(args.output, result, grid)
+    with npz_writer(args.output) as out:  # an unfiltered map is sampled into the file itself
+        try:
+            result = sample_workspace(
+                args.samples,
+                args.preset,
+                robot=robot,
+                jacobian=args.jacobian,
+                space=args.space,
+                filter=filt,
+                seed=args.seed,
+                chunk=args.chunk,
+                workers=args.workers,
+                progress=progress,
+                executor=executor,
+                engine=args.engine,
+                into=out,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+            if executor is not None:
+                executor.close()
+        if filt.active and not result.kept:
+            sys.stderr.write(f"robosculpt: warning: the filter kept none of the {result.drawn} samples; the map is empty\n")
+        grid = grid_measure(result.position, result.mu1, args.grid) if args.grid is not None and result.kept else None
+        save_map(out, result, grid)
     rows = [
         ("samples drawn / kept", f"{result.drawn} / {result.kept}"),
         ("time", f"{result.seconds:.2f} s ({result.seconds / result.drawn * 1e6:.2f} us per sample)"),
         ("Jacobian", result.jacobian),
+        ("engine", result.engine),
     ]
     if result.kept:
         qs = np.quantile(result.mu1, [0.0, 0.05, 0.5, 0.95, 1.0])
@@ -225,7 +230,15 @@ def add_commands(sub: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--chunk", type=int, default=65536, help="samples per work item (memory bound)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--workers", type=int, default=None, help="threads (the kernel engine) or worker processes (default: all cores)"
+    )
+    p.add_argument(
+        "--engine",
+        choices=("kernel", "pinocchio"),
+        help="kernel: the robot's kinematic chain and Jacobi singular values in numba (the default where its joints "
+        "allow it); pinocchio: Pinocchio's Jacobian and LAPACK's SVD, one sample at a time (the reference)",
+    )
     add_scheduler(p)
     add_quiet(p)
     p.add_argument("-o", "--output", required=True, help=".npz file to write")

@@ -2,10 +2,12 @@
 
 Data flows DH table (:class:`DHTable`) -> URDF (:func:`dh_to_urdf`, edited by
 :func:`edit_urdf`) -> :class:`Robot` (Pinocchio model, FK, Jacobians, limits) ->
-J_aug and the manipulability measures (:func:`augment`, :func:`measures_batch`).
+J_aug and the manipulability measures (:func:`augment`, :func:`measures_batch`); the joints as
+arrays for the maps' batched kernels (:class:`KinematicChain`).
 Nothing here imports meshcat or matplotlib.
 """
 
+from .chain import KinematicChain
 from .collision import DEFAULT_MARGIN, GROUPS, CollisionScene, Environment, Obstacle
 from .dh import CONTINUOUS_LIMIT, CONVENTIONS, JOINT_TYPES, DHJoint, DHTable, Placement, dh_transform
 from .measures import JACOBIANS, Measures, augment, measures_batch
@@ -60,6 +62,7 @@ __all__ = [
     "GENERATED_MARK",
     "Robot",
     "JointLimits",
+    "KinematicChain",
     "Measures",
     "augment",
     "measures_batch",

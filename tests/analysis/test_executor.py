@@ -11,11 +11,12 @@ import pytest
 from oracles.study import ExternalCluster
 
 from robosculpt import analysis as M
-from robosculpt.analysis.executor import ProcessExecutor, SerialExecutor, SharedArrays, check_scheduler_address
+from robosculpt.analysis.executor import ProcessExecutor, SerialExecutor, SharedArrays, ThreadExecutor, check_scheduler_address
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.io import load_npz
 from robosculpt.model import Robot
+from robosculpt.npz_file import npz_writer
 
 KEYS = ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma", "index")
 
@@ -24,6 +25,7 @@ class Remote(SerialExecutor):
     """This process, posing as workers on another host: chunks come back pickled, nothing shared."""
 
     shares_host = False
+    shares_memory = False
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         yield from reversed(list(super().map_unordered(fn, items)))  # and out of order
@@ -108,3 +110,84 @@ def test_manipulability_and_placement_on_an_external_cluster(tmp_path: Path, cap
             assert np.array_equal(a[k], b[k]), k
         else:
             assert (a[k] == b[k]).all(), k
+
+
+def _slow_square(x: int) -> int:
+    import time
+
+    time.sleep(0.02 * (3 - x % 3))  # later items finish first
+    if x == 99:
+        raise ValueError("item 99")
+    return x * x
+
+
+def test_thread_executor_yields_every_index_once_as_items_finish() -> None:
+    pool = ThreadExecutor(2)
+    try:
+        got = list(pool.map_unordered(_slow_square, list(range(9))))
+        assert sorted(got) == [(i, i * i) for i in range(9)]
+        assert [i for i, _ in got] != list(range(9))  # in the order they finished, not submitted
+        with pytest.raises(ValueError, match="item 99"):
+            list(pool.map_unordered(_slow_square, [1, 99, 2]))
+    finally:
+        pool.close()
+        pool.close()  # twice is harmless
+
+
+@pytest.mark.parametrize("filt", [None, M.THESIS_FILTER])
+def test_every_executor_gives_the_kernel_map_bit_for_bit(filt: M.Filter | None) -> None:
+    """Threads, this process, a spawn pool and workers elsewhere: the same arrays, to the last bit."""
+    kw: dict[str, Any] = dict(seed=3, chunk=4096, filter=filt, engine="kernel")
+    reference = M.sample_workspace(13000, "wide", executor=SerialExecutor(), **kw)
+    assert reference.engine == "kernel"
+    for executor in (ThreadExecutor(2), Remote(), ProcessExecutor(2)):
+        try:
+            _same(reference, M.sample_workspace(13000, "wide", executor=executor, **kw))
+        finally:
+            executor.close()
+
+
+@pytest.mark.parametrize("make", [SerialExecutor, lambda: ThreadExecutor(2), lambda: ProcessExecutor(2), Remote])
+def test_a_map_sampled_into_its_file(tmp_path: Path, make: Callable[[], Any]) -> None:
+    """Workers of this host write into the output file's members; others' rows are written at the end."""
+    reference = M.sample_workspace(9000, "wide", seed=4, chunk=4096, executor=SerialExecutor())
+    executor = make()
+    path = tmp_path / "map.npz"
+    try:
+        with npz_writer(path) as out:
+            result = M.sample_workspace(9000, "wide", seed=4, chunk=4096, executor=executor, into=out)
+            M.save_map(out, result)
+    finally:
+        executor.close()
+    _same(reference, result)
+    data = load_npz(path)
+    for k in KEYS:
+        assert np.array_equal(data[k], getattr(reference, k)), k
+    assert str(data["engine"]) == "kernel" and np.array_equal(data["z_axis"], reference.rotation[:, :, 2])
+
+
+def test_the_engines_agree() -> None:
+    """The numba kernel against Pinocchio and LAPACK (the reference engine): the same samples, measures to 1e-13."""
+    kw: dict[str, Any] = dict(seed=8, chunk=4096, workers=1)
+    kernel = M.sample_workspace(6000, "wide", engine="kernel", **kw)
+    pinocchio = M.sample_workspace(6000, "wide", engine="pinocchio", **kw)
+    assert (kernel.engine, pinocchio.engine) == ("kernel", "pinocchio")
+    assert np.array_equal(kernel.q, pinocchio.q) and np.array_equal(kernel.index, pinocchio.index)
+    for k, tol in (("position", 1e-15), ("rotation", 1e-14), ("sigma", 1e-13), ("mu1", 1e-16), ("mu2", 1e-13)):
+        assert np.abs(getattr(kernel, k) - getattr(pinocchio, k)).max() < tol, k
+    threads = M.sample_workspace(6000, "wide", engine="pinocchio", seed=8, chunk=4096, executor=ThreadExecutor(2))
+    _same(pinocchio, threads)  # each thread its own Pinocchio Data
+
+
+def test_an_engine_the_robot_cannot_use() -> None:
+    import pinocchio as pin
+
+    model = pin.Model()
+    joint = model.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "slide")
+    model.addFrame(pin.Frame("tool", joint, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    robot = Robot(model, "tool")
+    assert M.pick_engine(robot, None) == "pinocchio"
+    with pytest.raises(InvalidInput, match="engine: the kernel engine needs"):
+        M.sample_workspace(10, robot=robot, engine="kernel")
+    with pytest.raises(InvalidInput, match="engine: unknown engine"):
+        M.sample_workspace(10, engine="fast")

@@ -150,3 +150,49 @@ def test_cli_manipulability(tmp_path, capsys):
         assert z["q"].shape == (5000, 7) and int(z["grid_count"].sum()) == 5000
     assert main(["manipulability", "--samples", "-3", "-o", str(out)]) == 2
     assert main(["manipulability", "--samples", "10", "--box", "0", "0", "0", "0", "1", "1", "-o", str(out)]) == 2
+
+
+@pytest.mark.parametrize("extra", [[], ["--thesis-filter"], ["--engine", "pinocchio"]])
+def test_cli_map_file_is_the_sampled_map(tmp_path, capsys, extra):
+    """The file the command samples into (unfiltered) or writes after (filtered) holds the API's map, bit for bit."""
+    out = tmp_path / "map.npz"
+    argv = ["manipulability", "--samples", "9000", "--chunk", "4096", "--seed", "2", *extra, "-o", str(out), "--quiet"]
+    assert main(argv) == 0
+    engine = "pinocchio" if "pinocchio" in extra else "kernel"
+    assert f"engine                         {engine}" in capsys.readouterr().out
+    filt = M.THESIS_FILTER if "--thesis-filter" in extra else None
+    api = M.sample_workspace(9000, seed=2, chunk=4096, filter=filt, engine=engine, workers=1)
+    with np.load(out) as z:
+        for k in ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma", "index"):
+            assert np.array_equal(z[k], getattr(api, k)), k
+        assert str(z["engine"]) == engine and z["q"].shape[0] == api.kept
+    assert [p.name for p in tmp_path.iterdir()] == ["map.npz"]  # no temporary left beside it
+
+
+def test_cli_refuses_an_unknown_engine(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["manipulability", "--samples", "10", "--engine", "fast", "-o", str(tmp_path / "m.npz")])
+    assert stop.value.code == 2
+    assert "engine" in capsys.readouterr().err and not (tmp_path / "m.npz").exists()
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_map_leaves_no_file(tmp_path, sig):
+    """Stopped while its threads write into the output file: exit 130, and neither the file nor its temporary remains."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "m.npz"
+    argv = [sys.executable, "-m", "robosculpt", "manipulability", "--samples", "20000000", "-o", str(out), "--quiet"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the temporary appears once sampling starts
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.strip() == "robosculpt: interrupted"
+    assert list(tmp_path.iterdir()) == []
