@@ -13,18 +13,23 @@ ODD_TREE = """<robot name="odd">
   <link name="base"/><link name="a"/><link name="b"/><link name="c"/><link name="d"/><link name="e"/>
   <link name="branch"/><link name="tip"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
-    <origin xyz="0.1 0.02 0.3" rpy="0.3 -0.2 0.5"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3"/></joint>
+    <origin xyz="0.1 0.02 0.3" rpy="0.3 -0.2 0.5"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
   <joint name="j2" type="prismatic"><parent link="a"/><child link="b"/>
-    <origin xyz="0 0.1 0.05" rpy="0 0.4 0"/><axis xyz="0.48 0.6 0.64"/><limit lower="-1" upper="1"/></joint>
+    <origin xyz="0 0.1 0.05" rpy="0 0.4 0"/><axis xyz="0.48 0.6 0.64"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
   <joint name="fixed" type="fixed"><parent link="b"/><child link="c"/><origin xyz="0.03 0 0.2" rpy="1.0 0 0.3"/></joint>
   <joint name="j3" type="revolute"><parent link="c"/><child link="d"/>
-    <origin xyz="0.2 0 0" rpy="0 0 0.7"/><axis xyz="0 0 -1"/><limit lower="-3" upper="3"/></joint>
+    <origin xyz="0.2 0 0" rpy="0 0 0.7"/><axis xyz="0 0 -1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
   <joint name="j4" type="revolute"><parent link="b"/><child link="branch"/>
-    <origin xyz="0 0.3 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3"/></joint>
+    <origin xyz="0 0.3 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
   <joint name="tool_mount" type="fixed"><parent link="d"/><child link="tip"/>
     <origin xyz="0.05 0.01 0.12" rpy="0.2 0.1 -0.4"/></joint>
   <joint name="j5" type="prismatic"><parent link="tip"/><child link="e"/>
-    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="0" upper="0.1" effort="1" velocity="1"/></joint>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.1" effort="1" velocity="1"/></joint>
 </robot>"""
 
 
@@ -46,16 +51,18 @@ def _random_q(robot: Robot, n: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(lo, hi, (n, robot.nq))
 
 
-def _robots():
-    yield "robosculpt", Robot.default()
-    yield "ur5", Robot.from_example_robot_data("ur5")
-    yield "panda", Robot.from_example_robot_data("panda")  # the fingers are a branch the tool is not on
-    yield "odd tree, tool on tip", Robot.from_urdf_string(ODD_TREE, "tip")
-    yield "odd tree, tool on e", Robot.from_urdf_string(ODD_TREE, "e")
+ROBOTS = {
+    "robosculpt": Robot.default,
+    "ur5": lambda: Robot.from_example_robot_data("ur5"),
+    "panda": lambda: Robot.from_example_robot_data("panda"),  # the fingers are a branch the tool is not on
+    "odd tree, tool on tip": lambda: Robot.from_urdf_string(ODD_TREE, "tip"),
+    "odd tree, tool on e": lambda: Robot.from_urdf_string(ODD_TREE, "e"),
+}
 
 
-@pytest.mark.parametrize("name, robot", list(_robots()), ids=[n for n, _ in _robots()])
-def test_pose_and_jacobian_equal_pinocchios(name: str, robot: Robot) -> None:
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_pose_and_jacobian_equal_pinocchios(name: str) -> None:
+    robot = ROBOTS[name]()
     chain = KinematicChain.of(robot)
     assert chain is not None and chain.nq == robot.nq
     q = _random_q(robot, 300, seed=11)
@@ -109,7 +116,8 @@ def test_a_joint_the_chain_does_not_describe_gives_none() -> None:
 def test_one_joint_robot() -> None:
     urdf = """<robot name="one"><link name="base"/><link name="arm"/>
       <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><origin xyz="0 0 0.1"/>
-      <axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint></robot>"""
+      <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
     robot = Robot.from_urdf_string(urdf, "arm")
     chain = KinematicChain.of(robot)
     assert chain is not None
