@@ -88,8 +88,17 @@ COMMANDS: dict[str, dict] = {
     "report_task1": {"argv": ["report", "task1", "-o", "rep", "--quiet"], "files": ["rep/run.npz", "rep/summary.json"]},
 }
 
-#: Arrays and summary keys that hold wall-clock times.
-TIMING_KEYS = {"step_time", "seconds", "step_time_us", "total_time_s"}
+#: Arrays and summary keys that hold wall-clock times, or where and with which release it ran
+#: (the checkout's absolute paths, the version), not what it computed.
+TIMING_KEYS = {
+    "step_time",
+    "seconds",
+    "step_time_us",
+    "total_time_s",
+    "robot_source",
+    "robot_package_dirs",
+    "robosculpt_version",
+}
 _DROP = re.compile(r"time per step|us per configuration|us per sample|\d ms\)|files beside it in|^\s+robot\s")
 
 
