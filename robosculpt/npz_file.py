@@ -88,10 +88,16 @@ class MappedArrays:
 
 
 class NpzWriter:
-    """Writes an ``.npz`` archive into ``fh`` (opened ``"w+b"`` at its start); see the module's docstring."""
+    """Writes an ``.npz`` archive into ``fh`` (opened ``"w+b"`` at its start); see the module's docstring.
 
-    def __init__(self, fh: IO[bytes]) -> None:
+    Args:
+        fh: The file, opened ``"w+b"``.
+        target: The path the file will have (for messages).
+    """
+
+    def __init__(self, fh: IO[bytes], target: str | None = None) -> None:
         self._fh = fh
+        self._target = target or str(fh.name)
         self._members: list[_Member] = []
         self._mapped: dict[str, np.memmap] = {}
         self._end = 0
@@ -102,7 +108,8 @@ class NpzWriter:
     def _local_header(self, name: bytes, crc: int, size: int) -> bytes:
         extra = struct.pack("<2H2Q", 1, 16, size, size)
         t, d = self._time
-        return _LOCAL.pack(b"PK\x03\x04", _VERSION, 0, 0, 0, t, d, crc, _ZIP64, _ZIP64, len(name), len(extra)) + name + extra
+        flags = _utf8(name)
+        return _LOCAL.pack(b"PK\x03\x04", _VERSION, 0, flags, 0, t, d, crc, _ZIP64, _ZIP64, len(name), len(extra)) + name + extra
 
     def _place(self, name: str, shape: tuple[int, ...], dtype: Any) -> tuple[_Member, int]:
         encoded = f"{name}.npy".encode()
@@ -123,11 +130,37 @@ class NpzWriter:
         for name, (shape, dtype) in specs.items():
             _, data = self._place(name, tuple(shape), dtype)
             layout[name] = (data, tuple(shape), np.dtype(dtype).str)
-        self._fh.truncate(self._end)
-        self._fh.flush()
+        self._reserve(self._end)
         mapped = MappedArrays(str(self._fh.name), layout)
         self._mapped = dict(mapped.arrays)
         return mapped
+
+    def _reserve(self, size: int) -> None:
+        """Give the file its ``size`` bytes on disk now: a mapped page with no disk behind it kills the process (SIGBUS)."""
+        import errno
+
+        from .errors import InvalidInput
+
+        self._fh.flush()
+        try:
+            os.posix_fallocate(self._fh.fileno(), 0, size)
+        except OSError as exc:
+            if exc.errno == errno.ENOSPC:
+                raise InvalidInput(
+                    "not enough free disk space for the file",
+                    field=self._target,
+                    expected=f"{size / 1e6:.0f} MB free in its folder",
+                ) from exc
+            if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS):
+                raise
+            st = os.fstatvfs(self._fh.fileno())  # a file system without fallocate: check the space instead
+            if st.f_bavail * st.f_frsize < size:
+                raise InvalidInput(
+                    "not enough free disk space for the file",
+                    field=self._target,
+                    expected=f"{size / 1e6:.0f} MB free in its folder",
+                ) from exc
+            self._fh.truncate(size)
 
     def _write_member(self, name: str, array: np.ndarray) -> None:
         member, data = self._place(name, array.shape, array.dtype)
@@ -147,6 +180,7 @@ class NpzWriter:
             given = arrays.get(name, mapped)
             if not (isinstance(given, np.ndarray) and given.shape == mapped.shape and np.shares_memory(given, mapped)):
                 raise ValueError(f"{name}: an allocated member must be written through its mapped array")
+            mapped.flags.writeable = False  # the file's CRC is taken now: later writes would break it
         with _pool() as pool:  # the members' CRC-32s side by side (zlib releases the GIL)
             crcs = list(pool.map(lambda m: zlib.crc32(_bytes(self._mapped[m.key]), zlib.crc32(m.header)), self._members))
         for member, crc in zip(list(self._members), crcs, strict=True):
@@ -169,31 +203,11 @@ class NpzWriter:
         entries = []
         for m in self._members:
             extra = struct.pack("<2H3Q", 1, 24, m.size, m.size, m.offset)
-            entries.append(
-                _CENTRAL.pack(
-                    b"PK\x01\x02",
-                    _VERSION,
-                    3,
-                    _VERSION,
-                    0,
-                    0,
-                    0,
-                    t,
-                    d,
-                    self._crcs[m.name],
-                    _ZIP64,
-                    _ZIP64,
-                    len(m.name),
-                    len(extra),
-                    0,
-                    0,
-                    0,
-                    0o600 << 16,
-                    _ZIP64,
-                )
-                + m.name
-                + extra
-            )
+            version = (_VERSION, 3, _VERSION, 0)  # made by 4.5 on Unix, needs 4.5, reserved
+            sizes = (self._crcs[m.name], _ZIP64, _ZIP64, len(m.name), len(extra), 0)  # CRC, sizes in the extra; no comment
+            place = (0, 0, 0o600 << 16, _ZIP64)  # disk, internal and external (rw-------) attributes, offset in the extra
+            header = _CENTRAL.pack(b"PK\x01\x02", *version, _utf8(m.name), 0, t, d, *sizes, *place)
+            entries.append(header + m.name + extra)
         directory = b"".join(entries)
         count, end64 = len(entries), start + len(directory)
         tail = _END64.pack(b"PK\x06\x06", 44, _VERSION, _VERSION, 0, 0, count, count, len(directory), start)
@@ -202,6 +216,11 @@ class NpzWriter:
         self._fh.seek(start)
         self._fh.write(directory + tail)
         self._fh.flush()
+
+
+def _utf8(name: bytes) -> int:
+    """The general-purpose flag of a member's name: bit 11 (UTF-8) unless it is ASCII, as :mod:`zipfile` sets it."""
+    return 0 if name.isascii() else 0x800
 
 
 def _bytes(array: np.ndarray) -> Any:
@@ -221,7 +240,7 @@ def _pool() -> Iterator[Any]:
 def npz_writer(path: str | os.PathLike[str]) -> Iterator[NpzWriter]:
     """An :class:`NpzWriter` on a temporary file beside ``path``, renamed to ``path`` once finished."""
     with atomic_writer(path, "w+b") as fh:
-        writer = NpzWriter(fh)
+        writer = NpzWriter(fh, str(path))
         yield writer
         if not writer._finished:
             raise RuntimeError("the npz writer was not finished")

@@ -20,6 +20,7 @@ ARRAYS = {
     "flags": np.array([True, False, True]),
     "strided": np.random.default_rng(1).standard_normal((10, 3, 3))[:, :, 2],
     "scalar": np.array(3.5),
+    "μ1 ünïcode": np.arange(3.0),  # a non-ASCII name: the UTF-8 flag
 }
 
 

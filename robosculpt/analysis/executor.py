@@ -30,7 +30,7 @@ import numpy as np
 
 from .._validate import positive_int
 from ..errors import InvalidInput
-from ..npz_file import MappedArrays
+from ..npz_file import MappedArrays, MappedHandle
 
 __all__ = [
     "Executor",
@@ -39,6 +39,7 @@ __all__ = [
     "ThreadExecutor",
     "DaskExecutor",
     "SharedArrays",
+    "SharedHandle",
     "MemoryArrays",
     "open_executor",
     "worker_name",
@@ -166,6 +167,10 @@ class MemoryArrays:
 
     def release(self) -> None:
         """Nothing to remove."""
+
+
+#: What a worker gets to write into :class:`SharedArrays` (the file's path and each array's place).
+SharedHandle = MappedHandle
 
 
 def _free_bytes(folder: str) -> int:

@@ -7,7 +7,9 @@
   host write their rows into the file, and saving it writes only the CRCs and the small arrays;
 * else threads write into arrays of this process (:class:`~robosculpt.analysis.executor.MemoryArrays`)
   and processes of this host into a scratch file (:class:`~robosculpt.analysis.executor.SharedArrays`),
-  compacted in place when a filter dropped rows; workers elsewhere send their rows back.
+  compacted in place when a filter dropped rows; threads of a filtered map, and workers
+  elsewhere, hand their kept rows back (a thread's without a copy), so that memory follows the
+  rows kept, not the samples drawn.
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ import numpy as np
 from .. import schema
 from ..model.measures import measures_batch
 from ..model.robot import Robot
-from ..npz_file import MappedArrays, NpzWriter
+from ..npz_file import MappedArrays, NpzWriter, save_npz_stored
 from .executor import Executor, MemoryArrays, SharedArrays
 
-__all__ = ["Specs", "map_specs", "collect_chunks"]
+__all__ = ["Specs", "map_specs", "collect_chunks", "save_npz_stored"]
 
 #: name -> (shape, dtype) of the arrays of a map.
 Specs = dict[str, tuple[tuple[int, ...], Any]]
@@ -45,19 +47,21 @@ def collect_chunks(
     block: int,
     progress: Callable[[int, int], None] | None,
     destination: NpzWriter | None = None,
+    filtered: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run ``chunk`` over ``items`` (blocks ``item[3]:item[4]`` of ``block`` samples each, the item's
     last element where to write, or None) on ``executor``; the kept rows of every array, in sample order.
 
     Args:
         destination: The output file, when every sample is kept (its members are then the arrays).
+        filtered: True when a filter may drop samples (``destination`` is then not used).
     """
     samples = next(iter(specs.values()))[0][0]
     shared: MemoryArrays | SharedArrays | MappedArrays | None = None
-    if destination is not None and executor.shares_host:
+    if destination is not None and executor.shares_host and not filtered:
         shared = destination.allocate(specs)
     elif executor.shares_memory:
-        shared = MemoryArrays(specs)
+        shared = None if filtered else MemoryArrays(specs)
     elif executor.shares_host:
         shared = SharedArrays(specs)
     where = shared if executor.shares_memory else getattr(shared, "handle", None)

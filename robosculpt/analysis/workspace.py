@@ -296,7 +296,7 @@ def sample_workspace(
         executor = _local_executor(engine, workers, len(items))
     try:
         specs = map_specs(robot, samples, jacobian, space)
-        cat = collect_chunks(executor, sample_chunk, items, specs, BLOCK, progress, None if filt.active else into)
+        cat = collect_chunks(executor, sample_chunk, items, specs, BLOCK, progress, into, filt.active)
     finally:
         if own:
             executor.close()
@@ -322,7 +322,11 @@ def sample_workspace(
 
 
 def save_map(path: str | Path | NpzWriter, result: ManipulabilityMap, grid: Grid | None = None) -> None:
-    """Write a map (and its grid) as a ``map`` result file, atomically, or finish the writer it was sampled into."""
+    """Write a map (and its grid) as a ``map`` result file, atomically, or finish the writer it was sampled into.
+
+    A map sampled into its file keeps the file's mapped arrays: once saved they are read-only
+    (copy one to change it), since a write would no longer match the file's CRC.
+    """
     arrays = result.arrays()
     if grid is not None:
         arrays.update(grid.arrays())

@@ -203,7 +203,9 @@ def jacobi_singular_values(
     """Singular values, descending, of M = J[row_start:row_stop] (with the row e_N^T below it if
     ``augmented``, (5.32)) for each J of ``jacobian`` (n, 6, N), into ``sigma`` (n, min(rows, N)).
 
-    Returns the number of matrices whose rotations had not converged after ``max_sweeps`` sweeps.
+    Each matrix is scaled by a power of two (exact) that brings its largest entry into [0.5, 1),
+    so that squares neither overflow nor underflow. Returns the number of matrices whose
+    rotations had not converged after ``max_sweeps`` sweeps.
     """
     n, _, cols = jacobian.shape
     rows = row_stop - row_start + (1 if augmented else 0)
@@ -213,10 +215,16 @@ def jacobi_singular_values(
     tolerance = (length * _ORTHOGONAL) ** 2
     vectors = np.empty((nv, length, LANES))
     norms = np.empty(nv)
+    exponent = np.zeros(LANES, dtype=np.int64)
     failed = 0
     for first in range(0, n, LANES):
         for lane in range(LANES):
             k = first + lane
+            largest = 1.0 if augmented else 0.0
+            for i in range(row_stop - row_start if k < n else 0):
+                for j in range(cols):
+                    largest = max(largest, abs(jacobian[k, row_start + i, j]))
+            exponent[lane] = math.frexp(largest)[1]
             for i in range(rows):
                 for j in range(cols):
                     if k >= n:
@@ -225,6 +233,7 @@ def jacobi_singular_values(
                         value = jacobian[k, row_start + i, j]
                     else:
                         value = 1.0 if j == cols - 1 else 0.0
+                    value = math.ldexp(value, -exponent[lane])
                     if by_rows:
                         vectors[i, j, lane] = value
                     else:
@@ -236,7 +245,7 @@ def jacobi_singular_values(
                 s = 0.0
                 for i in range(length):
                     s += vectors[p, i, lane] * vectors[p, i, lane]
-                norms[p] = math.sqrt(s)
+                norms[p] = math.ldexp(math.sqrt(s), exponent[lane])
             for p in range(1, nv):  # insertion sort, descending (nv <= 7)
                 v = norms[p]
                 i = p - 1

@@ -160,6 +160,9 @@ def test_a_map_sampled_into_its_file(tmp_path: Path, make: Callable[[], Any]) ->
     finally:
         executor.close()
     _same(reference, result)
+    if executor.shares_host:  # the map's arrays are the file's: read-only once its CRCs are taken
+        with pytest.raises(ValueError, match="read-only"):
+            result.mu1[0] = 1.0
     data = load_npz(path)
     for k in KEYS:
         assert np.array_equal(data[k], getattr(reference, k)), k

@@ -196,3 +196,50 @@ def test_an_interrupted_map_leaves_no_file(tmp_path, sig):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and err.strip() == "robosculpt: interrupted"
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.subprocess
+def test_a_filtered_map_needs_memory_for_the_rows_kept_not_the_samples_drawn():
+    """4e6 samples through the thesis filter keep ~24k rows: the process stays near its size at start."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, sys, tempfile, os\n"
+        "from robosculpt.cli import main\n"
+        "out = os.path.join(tempfile.mkdtemp(), 'f.npz')\n"
+        "assert main(['manipulability', '--samples', '4000000', '--thesis-filter', '-o', out, '--quiet']) == 0\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
+    small = (
+        "import resource; import robosculpt.analysis, robosculpt.cli; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()[-1])
+    start = int(subprocess.run([sys.executable, "-c", small], capture_output=True, text=True, check=True).stdout.split()[-1])
+    assert peak - start < 250_000, f"{(peak - start) / 1e3:.0f} MB more than at start"  # KiB; 264 MB unfiltered
+
+
+@pytest.mark.subprocess
+def test_a_full_disk_is_one_error_line_and_no_file(tmp_path):
+    """An 8 MB file system for a 24 MB map: refused before any sampling (a mapped page without disk would kill it)."""
+    import shutil
+    import subprocess
+    import sys
+
+    folder = tmp_path / "small"
+    folder.mkdir()
+    mount = shutil.which("mount")
+    if mount is None or subprocess.run([mount, "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(folder)]).returncode:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        argv = [sys.executable, "-m", "robosculpt", "manipulability", "--samples", "100000", "-o", str(folder / "m.npz")]
+        proc = subprocess.run([*argv, "--quiet"], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert (
+            proc.stderr.count("\n") == 1
+            and "not enough free disk space" in proc.stderr
+            and "(expected 24 MB free in its folder)" in proc.stderr
+        )
+        assert list(folder.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(folder)])

@@ -87,3 +87,12 @@ def test_refuses_a_non_finite_jacobian() -> None:
         measures_batch(J, "augmented", method="jacobi")
     with pytest.raises(InvalidInput, match="method"):
         measures_batch(J, "augmented", method="qr")
+
+
+@pytest.mark.parametrize("scale", [1e-150, 1e-30, 1e30, 1e160])
+def test_entries_far_from_one_neither_overflow_nor_underflow(scale: float) -> None:
+    J = np.random.default_rng(2).standard_normal((70, 6, 7))
+    ref = measures_batch(J, "geometric", method="jacobi").sigma
+    with np.errstate(over="ignore"):  # mu1 = prod(sigma) of the largest is inf; the sigmas are not
+        got = measures_batch(J * scale, "geometric", method="jacobi").sigma
+    assert np.allclose(got / scale, ref, rtol=1e-14, atol=0)
