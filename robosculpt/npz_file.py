@@ -142,25 +142,21 @@ class NpzWriter:
         from .errors import InvalidInput
 
         self._fh.flush()
+        fd = self._fh.fileno()
         try:
-            os.posix_fallocate(self._fh.fileno(), 0, size)
+            os.posix_fallocate(fd, 0, size)
+            room = True
         except OSError as exc:
-            if exc.errno == errno.ENOSPC:
-                raise InvalidInput(
-                    "not enough free disk space for the file",
-                    field=self._target,
-                    expected=f"{size / 1e6:.0f} MB free in its folder",
-                ) from exc
-            if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS):
+            if exc.errno not in (errno.ENOSPC, errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS):
                 raise
-            st = os.fstatvfs(self._fh.fileno())  # a file system without fallocate: check the space instead
-            if st.f_bavail * st.f_frsize < size:
-                raise InvalidInput(
-                    "not enough free disk space for the file",
-                    field=self._target,
-                    expected=f"{size / 1e6:.0f} MB free in its folder",
-                ) from exc
-            self._fh.truncate(size)
+            st = os.fstatvfs(fd)  # no room, or a file system without fallocate: then check the space instead
+            room = exc.errno != errno.ENOSPC and st.f_bavail * st.f_frsize >= size
+            if room:
+                self._fh.truncate(size)
+        if not room:
+            raise InvalidInput(
+                "not enough free disk space for the file", field=self._target, expected=f"{size / 1e6:.0f} MB free in its folder"
+            )
 
     def _write_member(self, name: str, array: np.ndarray) -> None:
         member, data = self._place(name, array.shape, array.dtype)
@@ -181,7 +177,9 @@ class NpzWriter:
             if not (isinstance(given, np.ndarray) and given.shape == mapped.shape and np.shares_memory(given, mapped)):
                 raise ValueError(f"{name}: an allocated member must be written through its mapped array")
             mapped.flags.writeable = False  # the file's CRC is taken now: later writes would break it
-        with _pool() as pool:  # the members' CRC-32s side by side (zlib releases the GIL)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # the members' CRC-32s side by side (zlib releases the GIL)
             crcs = list(pool.map(lambda m: zlib.crc32(_bytes(self._mapped[m.key]), zlib.crc32(m.header)), self._members))
         for member, crc in zip(list(self._members), crcs, strict=True):
             self._crcs[member.name] = crc
@@ -226,14 +224,6 @@ def _utf8(name: bytes) -> int:
 def _bytes(array: np.ndarray) -> Any:
     """The bytes of a C-contiguous array, without a copy."""
     return array.reshape(-1).view(np.uint8) if array.size else b""
-
-
-@contextlib.contextmanager
-def _pool() -> Iterator[Any]:
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
-        yield pool
 
 
 @contextlib.contextmanager

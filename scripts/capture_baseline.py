@@ -90,7 +90,7 @@ COMMANDS: dict[str, dict] = {
 
 #: Arrays and summary keys that hold wall-clock times, or where and with which release it ran
 #: (the checkout's absolute paths, the version), not what it computed.
-TIMING_KEYS = {
+UNRECORDED_KEYS = {
     "step_time",
     "seconds",
     "step_time_us",
@@ -111,11 +111,11 @@ def digest_file(path: Path) -> dict:
     """{array: [dtype, shape, sha256]} of an .npz; the JSON itself (timings dropped) for .json."""
     if path.suffix == ".json":
         data = json.loads(path.read_text())
-        return {k: v for k, v in data.items() if k not in TIMING_KEYS}
+        return {k: v for k, v in data.items() if k not in UNRECORDED_KEYS}
     out = {}
     with np.load(path, allow_pickle=False) as z:
         for k in sorted(z.files):
-            if k in TIMING_KEYS:
+            if k in UNRECORDED_KEYS:
                 continue
             a = np.ascontiguousarray(z[k])
             out[k] = [a.dtype.str, list(a.shape), hashlib.sha256(a.tobytes()).hexdigest()]

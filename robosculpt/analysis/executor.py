@@ -159,14 +159,10 @@ class MemoryArrays:
 
     def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
         self.arrays = {name: np.empty(shape, dtype) for name, (shape, dtype) in specs.items()}
-        self.handle = self
 
     def open(self, name: str) -> np.ndarray:
         """The array ``name`` itself."""
         return self.arrays[name]
-
-    def release(self) -> None:
-        """Nothing to remove."""
 
 
 #: What a worker gets to write into :class:`SharedArrays` (the file's path and each array's place).
@@ -210,10 +206,6 @@ class SharedArrays:
             raise
         self.arrays = mapped.arrays
         self.handle = mapped.handle
-
-    def open(self, name: str) -> np.ndarray:
-        """The array ``name`` as mapped here."""
-        return self.arrays[name]
 
     def release(self) -> None:
         """Remove the file (the arrays stay readable here)."""

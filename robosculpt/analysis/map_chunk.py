@@ -29,7 +29,7 @@ from ..model.robot import Robot
 if TYPE_CHECKING:
     from .workspace import SamplingBox
 
-__all__ = ["BLOCK", "ENGINES", "block_samples", "sample_chunk", "engine_source", "worker_robot"]
+__all__ = ["BLOCK", "ENGINES", "block_samples", "sample_chunk", "urdf_source", "worker_robot"]
 
 #: Samples per block of random numbers.
 BLOCK = 4096
@@ -48,13 +48,8 @@ def block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
     return box.q_mid + (2.0 * u - 1.0) * box.dq
 
 
-def engine_source(robot: Robot, engine: str) -> KinematicChain | UrdfSource:
-    """What a work item carries to compute ``robot`` with ``engine``: its chain, or its URDF."""
-    if engine == "kernel":
-        chain = KinematicChain.of(robot)
-        if chain is None:
-            raise ValueError("the robot has no kinematic chain")  # the caller picked the engine from KinematicChain.of
-        return chain
+def urdf_source(robot: Robot) -> UrdfSource:
+    """What a ``pinocchio`` work item carries to rebuild ``robot`` in its worker."""
     return (robot.urdf_text or "", robot.tool_frame, robot.package_dirs)
 
 

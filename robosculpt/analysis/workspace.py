@@ -30,7 +30,7 @@ from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
 from ..npz_file import NpzWriter, save_npz_stored
 from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
-from .map_chunk import BLOCK, ENGINES, engine_source, sample_chunk
+from .map_chunk import BLOCK, ENGINES, sample_chunk, urdf_source
 from .map_store import collect_chunks, map_specs
 
 __all__ = [
@@ -197,21 +197,25 @@ def default_box(robot: Robot) -> SamplingBox:
     return SamplingBox(robot.q_mid, half)
 
 
-def pick_engine(robot: Robot, engine: str | None) -> str:
-    """``engine`` checked against :data:`~robosculpt.analysis.map_chunk.ENGINES`; None: ``kernel``
-    when the robot's joints form a :class:`~robosculpt.model.chain.KinematicChain`, else ``pinocchio``."""
-    if engine is None:
-        return "kernel" if KinematicChain.of(robot) is not None else "pinocchio"
-    if engine not in ENGINES:
+def _engine_and_chain(robot: Robot, engine: str | None) -> tuple[str, KinematicChain | None]:
+    """The engine (see :func:`pick_engine`) and, for ``kernel``, the robot's chain it runs on."""
+    if engine is not None and engine not in ENGINES:
         raise InvalidInput("unknown engine", field="engine", value=engine, expected="'kernel' or 'pinocchio'")
-    if engine == "kernel" and KinematicChain.of(robot) is None:
+    chain = KinematicChain.of(robot) if engine != "pinocchio" else None
+    if engine == "kernel" and chain is None:
         raise InvalidInput(
             "the kernel engine needs revolute and prismatic joints with fixed axes",
             field="engine",
             value=engine,
             expected="'pinocchio' for this robot",
         )
-    return engine
+    return ("kernel" if chain is not None else "pinocchio"), chain
+
+
+def pick_engine(robot: Robot, engine: str | None) -> str:
+    """``engine`` checked against :data:`~robosculpt.analysis.map_chunk.ENGINES`; None: ``kernel``
+    when the robot's joints form a :class:`~robosculpt.model.chain.KinematicChain`, else ``pinocchio``."""
+    return _engine_and_chain(robot, engine)[0]
 
 
 def _local_executor(engine: str, workers: int | None, items: int) -> Executor:
@@ -271,7 +275,7 @@ def sample_workspace(
     robot = robot or Robot.default()
     jacobian = check_jacobian(jacobian or ("augmented" if robot.is_robosculpt else "geometric"))
     task_rows(np.zeros((6, robot.nq)), space)
-    engine = pick_engine(robot, engine)
+    engine, chain = _engine_and_chain(robot, engine)
     if box is None:
         box = default_box(robot)
     elif isinstance(box, str):
@@ -283,7 +287,7 @@ def sample_workspace(
             "the sampling box does not fit the robot", field="preset", value=box.q_mid.shape[0], expected=f"{robot.nq} joints"
         )
     filt = filter or Filter()
-    source = engine_source(robot, engine)
+    source = chain if chain is not None else urdf_source(robot)
     blocks_per_chunk = max(1, -(-chunk // BLOCK))
     nblocks = -(-samples // BLOCK)
     items = [

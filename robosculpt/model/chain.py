@@ -103,19 +103,16 @@ class KinematicChain:
             moves_tool=moves,
         )
 
-    def kinematics(
-        self, q: np.ndarray, out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tool position (n, 3) m, rotation (n, 3, 3) and 6xN Jacobian (n, 6, nq) of each row of q (n, nq).
 
         Args:
-            q: Configurations, rad or m; C-contiguous float64 (no other check: a hot path).
-            out: Arrays to write into instead of new ones (same shapes).
+            q: Configurations (n, nq), rad or m (no other check: a hot path).
         """
         from ._kernels import chain_kinematics
 
         n = q.shape[0]
-        position, rotation, jacobian = out or (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, self.nq)))
+        position, rotation, jacobian = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, self.nq))
         chain_kinematics(
             q=np.ascontiguousarray(q, dtype=float),
             parent=self.parent,
