@@ -13,22 +13,13 @@ import time
 import urllib.request
 
 import pytest
-from oracles.processes import gone, listeners
+from oracles.processes import gone, listeners, start_studio
 
 from robosculpt.cli import main
 
 
 def _start(tmp_path, *extra: str) -> tuple[subprocess.Popen[str], int, int]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robosculpt", "studio", "task2", "--save-as", str(tmp_path / "s"), *extra],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    line = proc.stdout.readline()
-    match = re.search(r"serving http://127\.0\.0\.1:(\d+)/ \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
-    assert match, line + (proc.stderr.read() if proc.poll() is not None else "")
-    return proc, int(match.group(1)), int(match.group(2))
+    return start_studio("task2", "--save-as", str(tmp_path / "s"), *extra)
 
 
 @pytest.mark.subprocess

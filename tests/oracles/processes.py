@@ -1,6 +1,10 @@
-"""What the kernel says of processes and sockets (/proc), for the tests that leave nothing behind."""
+"""What the kernel says of processes and sockets (/proc), for the tests that leave nothing behind, and the studio they start."""
 
 from __future__ import annotations
+
+import re
+import subprocess
+import sys
 
 
 def gone(pid: int) -> bool:
@@ -22,3 +26,14 @@ def listeners(port: int) -> list[str]:
                 if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:
                     out.append(local.rsplit(":", 1)[0])
     return out
+
+
+def start_studio(*args: str) -> tuple[subprocess.Popen[str], int, int]:
+    """``robosculpt studio ARGS`` in a new process: (process, port, the studio's pid) from the line it prints first."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robosculpt", "studio", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    line = proc.stdout.readline() if proc.stdout else ""
+    match = re.search(r"serving http://127\.0\.0\.1:(\d+)/ \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
+    assert match, line + (proc.stderr.read() if proc.stderr and proc.poll() is not None else "")
+    return proc, int(match.group(1)), int(match.group(2))

@@ -10,16 +10,14 @@ from __future__ import annotations
 import io
 import math
 import os
-import re
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles.processes import start_studio
 
 from robosculpt.cli import main
 from robosculpt.view import find_chromium
@@ -68,15 +66,8 @@ def studio(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("studio")
     stem = folder / "design"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robosculpt", "studio", "task1", "--port", "0", "--seconds", "600", "--save-as", str(stem)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    line = proc.stdout.readline()
-    match = re.search(r"serving (http://127\.0\.0\.1:\d+/) \(studio pid (\d+)", line)
-    assert match, line + (proc.stderr.read() if proc.poll() is not None else "")
+    proc, port, _ = start_studio("task1", "--port", "0", "--seconds", "600", "--save-as", str(stem))
+    url = f"http://127.0.0.1:{port}/"
     profile = tempfile.mkdtemp(prefix="robosculpt-selenium-")
     options = Options()
     options.binary_location = find_chromium()
@@ -87,9 +78,9 @@ def studio(tmp_path_factory):
     options.set_capability("goog:loggingPrefs", {"performance": "ALL"})
     driver = webdriver.Chrome(options=options, service=Service(CHROMEDRIVER))
     try:
-        driver.get(match.group(1))
+        driver.get(url)
         assert _wait(lambda: "Connected" in driver.execute_script("return document.body.innerText"), 60)
-        yield driver, match.group(1), stem, proc
+        yield driver, url, stem, proc
     finally:
         driver.quit()
         proc.terminate()
