@@ -32,7 +32,8 @@ ROBOT_TOOL_FRAME = "robot_tool_frame"
 ROBOT_SOURCE = "robot_source"
 ROBOT_PACKAGE_DIRS = "robot_package_dirs"
 VERSION = "robosculpt_version"
-PROVENANCE = (ROBOT_URDF, ROBOT_SHA256, ROBOT_TOOL_FRAME, ROBOT_SOURCE, ROBOT_PACKAGE_DIRS, VERSION)
+SOFTWARE_VERSIONS = "software_versions"  # "name version" of robosculpt and its numerical stack, one a row
+PROVENANCE = (ROBOT_URDF, ROBOT_SHA256, ROBOT_TOOL_FRAME, ROBOT_SOURCE, ROBOT_PACKAGE_DIRS, VERSION, SOFTWARE_VERSIONS)
 
 # ---------------------------------------------------------------- the patient a run was checked against
 PATIENT_CENTRE = "patient_centre"

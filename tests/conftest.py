@@ -1,6 +1,7 @@
 """Shared fixtures. Tests do not depend on the working directory: data paths come from
 :mod:`robosculpt._resources`, and ``tests/`` is put on ``sys.path`` for :mod:`oracles`."""
 
+import signal
 import sys
 from pathlib import Path
 
@@ -16,6 +17,15 @@ from robosculpt.task import TaskSpec  # noqa: E402
 
 #: Folder of the tests' own data (the baseline of the CLI's output).
 DATA = TESTS / "data"
+
+
+def pytest_configure(config):
+    """The processes the tests start rely on SIGINT reaching them as Ctrl-C would: a suite started with
+    SIGINT ignored (a background job of a script, some CI runners) would pass that on to every child,
+    whose Python then never raises KeyboardInterrupt. Catch it here, so that children start with the
+    default disposition, whatever this process was started with."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")

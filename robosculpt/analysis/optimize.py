@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import InvalidInput
 from ..io import atomic_write_text
-from ..model.provenance import package_version
+from ..model.provenance import package_version, software_versions
 from .executor import Executor
 from .study_design import build_design
 from .study_eval import Evaluation, evaluate, loss
@@ -178,6 +178,7 @@ def _summary(result: StudyResult) -> dict[str, Any]:
         "seconds": result.seconds,
         "executor": result.executor,
         "robosculpt_version": package_version(),
+        "software_versions": list(software_versions()),
         "best": None
         if best is None
         else {

@@ -1,7 +1,8 @@
-"""What robot a result was computed with: the URDF text, its sha256, the tool frame, the version.
+"""What robot a result was computed with: the URDF text, its sha256, the tool frame, the versions.
 
 Every result file (task, run, map, placement) and a report's ``summary.json`` carry a
-:class:`RobotRecord`; commands that read a result rebuild the recorded robot from it
+:class:`RobotRecord` and the versions of the numerical stack that computed it
+(:func:`software_versions`); commands that read a result rebuild the recorded robot from it
 (:meth:`RobotRecord.robot`), so that no later command judges a run with another robot.
 """
 
@@ -10,6 +11,8 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cache
+from importlib import metadata
 from typing import Any
 
 import numpy as np
@@ -18,7 +21,11 @@ from .. import schema
 from ..errors import InvalidInput
 from .robot import Robot
 
-__all__ = ["RobotRecord", "package_version"]
+__all__ = ["RobotRecord", "package_version", "software_versions", "NUMERICAL_STACK"]
+
+#: The distributions whose releases change a result's last bits (SIMD kernels, LAPACK/BLAS builds,
+#: the compiled kinematics, the JIT, the QP solver): recorded beside robosculpt's own version.
+NUMERICAL_STACK = ("numpy", "scipy", "pin", "coal", "numba", "daqp")
 
 
 def package_version() -> str:
@@ -26,6 +33,23 @@ def package_version() -> str:
     from .. import __version__
 
     return __version__
+
+
+@cache
+def software_versions() -> tuple[str, ...]:
+    """``"name version"`` of robosculpt and of each distribution of :data:`NUMERICAL_STACK`
+    (``"name absent"`` where it is not installed), as recorded in result files.
+
+    ``requirements/tested.txt`` pins the versions the test suite last ran with: installing it
+    reproduces a recorded result to the last bit on the same CPU.
+    """
+    out = [f"robosculpt {package_version()}"]
+    for name in NUMERICAL_STACK:
+        try:
+            out.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{name} absent")
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -64,6 +88,7 @@ class RobotRecord:
             schema.ROBOT_SOURCE: np.array(self.source),
             schema.ROBOT_PACKAGE_DIRS: np.array(list(self.package_dirs), dtype=str),
             schema.VERSION: np.array(self.version),
+            schema.SOFTWARE_VERSIONS: np.array(software_versions(), dtype=str),
         }
 
     def summary(self) -> dict[str, Any]:
@@ -74,6 +99,7 @@ class RobotRecord:
             "source": self.source,
             "package_dirs": list(self.package_dirs),
             "robosculpt_version": self.version,
+            "software_versions": list(software_versions()),
             "urdf": self.urdf,
         }
 

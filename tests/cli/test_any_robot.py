@@ -46,6 +46,7 @@ def test_every_result_records_its_robot(tmp_path, variant_run):
     assert str(run[schema.ROBOT_SHA256]) == hashlib.sha256(variant.read_bytes()).hexdigest()
     assert str(run[schema.ROBOT_TOOL_FRAME]) == "tool"
     assert str(run[schema.VERSION]) == __import__("robosculpt").__version__
+    assert_stack_versions(run[schema.SOFTWARE_VERSIONS].tolist())
     assert run[schema.PATIENT_SEMI_AXES].tolist() == [0.08, 0.10, 0.12]  # the patient it was checked against
     default_sha = hashlib.sha256(default_urdf_path().read_bytes()).hexdigest()
     task = short_task(tmp_path)
@@ -59,6 +60,7 @@ def test_every_result_records_its_robot(tmp_path, variant_run):
         with np.load(argv[argv.index("-o") + 1]) as z:
             assert str(z[schema.KIND]) == kind
             assert str(z[schema.ROBOT_SHA256]) == default_sha, kind
+            assert_stack_versions(z[schema.SOFTWARE_VERSIONS].tolist())
 
 
 def test_summary_json_records_robot_and_patient(tmp_path):
@@ -67,6 +69,24 @@ def test_summary_json_records_robot_and_patient(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robot"]["sha256"] == hashlib.sha256(default_urdf_path().read_bytes()).hexdigest()
     assert summary["robot"]["urdf"] == default_urdf_path().read_text()
+    assert_stack_versions(summary["robot"]["software_versions"])
+
+
+def assert_stack_versions(recorded):
+    """The numerical stack's versions, as each module reports its own (not as the package's metadata look-up)."""
+    import coal
+    import daqp  # noqa: F401  (no __version__: its distribution's metadata is the only record)
+    import numba
+    import pinocchio
+    import scipy
+
+    want = {"robosculpt": __import__("robosculpt").__version__, "numpy": np.__version__, "scipy": scipy.__version__}
+    want |= {"pin": pinocchio.__version__, "coal": coal.__version__, "numba": numba.__version__}
+    got = dict(line.split(" ", 1) for line in recorded)
+    assert list(got) == ["robosculpt", "numpy", "scipy", "pin", "coal", "numba", "daqp"]
+    for name, version in want.items():
+        assert got[name] == version, name
+    assert got["daqp"][0].isdigit()
 
 
 def test_collisions_use_the_recorded_variant(variant_run, capsys):

@@ -106,3 +106,12 @@ def test_studio_needs_no_viser_to_build_the_parser():
     code = "import sys; from robosculpt.cli import build_parser; build_parser(); print('viser' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=os.environ)
     assert out.stdout.strip() == "False", out.stderr
+
+
+@pytest.mark.subprocess
+def test_children_start_with_sigint_at_its_default():
+    """What the signal tests rely on, even when the suite itself was started with SIGINT ignored
+    (tests/conftest.py): a child Python gets Ctrl-C as KeyboardInterrupt."""
+    code = "import signal; print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
+    assert out.strip() == "True"

@@ -230,12 +230,19 @@ def test_singular_start_stops_at_sample_0(robot, task4, integrator):
     assert res.sigma[0, -1] == pytest.approx(sigma, abs=1e-15)
 
 
+def assert_exactly_singular_row(res, k):
+    """Row k is at an exactly singular q: LAPACK's sigma_min is 0 or rounding (4.4e-19 on some CPUs, 0 on others),
+    so the condition number is inf or beyond 1e15, never a moderate figure."""
+    assert res.sigma[k, -1] <= 1e-15 * res.sigma[k, 0]
+    assert res.condition[k] >= 1e15
+
+
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_singular_start_kept_row_is_finite(robot, task4, integrator):
     """The one kept row of a run singular at sample 0 is finite but for its condition number, honestly inf there."""
     res = ik.solve(robot, task4, Q_SINGULAR, integrator=integrator, on_failure="return")
     assert res.failure.status is Status.SINGULAR
-    assert res.sigma[0, -1] == 0.0 and res.condition[0] == np.inf
+    assert_exactly_singular_row(res, 0)
     assert_kept_clean(res, robot, allow=("condition",))
 
 
@@ -257,8 +264,8 @@ def test_dls_fallback_continues_through_the_singular_start(robot, task4, integra
     lam = ik.DLS_DAMPING
     expected = Ja.T @ np.linalg.solve(Ja @ Ja.T + lam * lam * np.eye(7), rhs)
     np.testing.assert_allclose(res.qdot[0], expected, rtol=0, atol=1e-7 * np.abs(expected).max())
-    # a completed run: q0 is exactly singular (sigma_min = 0), so its condition number is honestly inf
-    assert res.sigma[0, -1] == 0.0 and res.condition[0] == np.inf
+    # a completed run: q0 is exactly singular (sigma_min = 0 in exact arithmetic): its condition number is huge or inf
+    assert_exactly_singular_row(res, 0)
     assert_kept_clean(res, robot, allow=("condition",))
     assert np.all(np.isfinite(res.condition[res.sigma[:, -1] > 0]))
 
