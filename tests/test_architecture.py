@@ -36,7 +36,7 @@ import robosculpt
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
 SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "cli")
-SHARED_PRIVATE = {f"{ROOT_NAME}._validate", f"{ROOT_NAME}._resources"}
+SHARED_PRIVATE = {f"{ROOT_NAME}._validate", f"{ROOT_NAME}._resources", f"{ROOT_NAME}._lazy"}
 MAX_LINES = 400
 ALLOWED = {
     "model": set(),
@@ -352,3 +352,18 @@ def test_importing_the_core_loads_no_gui_library(tmp_path):
     assert Path(lines[0]).resolve() == PKG / "__init__.py"
     loaded = lines[1].split() if len(lines) > 1 else []
     assert not loaded, f"importing the core loaded: {loaded}"
+
+
+@pytest.mark.parametrize("package", ["view", "analysis"])
+def test_lazy_names_resolve_to_their_modules(package):
+    """Every name a lazy package offers (robosculpt._lazy) is the object its module defines, and an unknown one is refused."""
+    import importlib
+
+    mod = importlib.import_module(f"{ROOT_NAME}.{package}")
+    for name in mod.__all__:
+        value = getattr(mod, name)
+        source = importlib.import_module(mod._EXPORTS[name], mod.__name__)
+        assert value is (source if mod._EXPORTS[name] == f".{name}" else getattr(source, name)), name
+        assert name in dir(mod)
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        mod.nothing  # noqa: B018

@@ -8,81 +8,92 @@
   (coal through Pinocchio);
 * :func:`run_study`, :class:`StudyFolder`: design and placement studies over several tasks
   (issue 15) on an executor of :mod:`~robosculpt.analysis.executor` (in-process, processes, Dask).
+
+Each name is imported on first use (:mod:`robosculpt._lazy`).
 """
 
-from ..task.patient import PATIENT_KEYS, PatientModel
-from .collisions import (
-    GROUPS,
-    CollisionReport,
-    CollisionScene,
-    GroupSummary,
-    collision_report,
-    collision_violation,
-    distances_along,
-)
-from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, ThreadExecutor, open_executor
-from .grid import Grid, grid_measure
-from .optimize import StudyFolder, StudyResult, run_study
-from .placement import (
-    TEST2_OFFSET,
-    CollisionCheck,
-    PlacementRun,
-    compare_placements,
-    placement_arrays,
-    run_placement,
-    search_placements,
-    thesis_placement_pair,
-)
-from .workspace import (
-    BLOCK,
-    ENGINES,
-    PRESETS,
-    THESIS_FILTER,
-    Filter,
-    ManipulabilityMap,
-    SamplingBox,
-    pick_engine,
-    sample_workspace,
-    save_map,
-)
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "GROUPS",
-    "CollisionReport",
-    "CollisionScene",
-    "GroupSummary",
-    "PatientModel",
-    "PATIENT_KEYS",
-    "collision_report",
-    "collision_violation",
-    "distances_along",
-    "Grid",
-    "grid_measure",
-    "TEST2_OFFSET",
-    "CollisionCheck",
-    "PlacementRun",
-    "compare_placements",
-    "placement_arrays",
-    "run_placement",
-    "search_placements",
-    "thesis_placement_pair",
-    "BLOCK",
-    "ENGINES",
-    "pick_engine",
-    "PRESETS",
-    "THESIS_FILTER",
-    "Filter",
-    "ManipulabilityMap",
-    "SamplingBox",
-    "sample_workspace",
-    "save_map",
-    "Executor",
-    "SerialExecutor",
-    "ProcessExecutor",
-    "ThreadExecutor",
-    "DaskExecutor",
-    "open_executor",
-    "StudyFolder",
-    "StudyResult",
-    "run_study",
-]
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from ..task.patient import PATIENT_KEYS, PatientModel
+    from .collisions import (
+        GROUPS,
+        CollisionReport,
+        CollisionScene,
+        GroupSummary,
+        collision_report,
+        collision_violation,
+        distances_along,
+    )
+    from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, ThreadExecutor, open_executor
+    from .grid import Grid, grid_measure
+    from .optimize import StudyFolder, StudyResult, run_study
+    from .placement import (
+        TEST2_OFFSET,
+        CollisionCheck,
+        PlacementRun,
+        compare_placements,
+        placement_arrays,
+        run_placement,
+        search_placements,
+        thesis_placement_pair,
+    )
+    from .workspace import (
+        BLOCK,
+        ENGINES,
+        PRESETS,
+        THESIS_FILTER,
+        Filter,
+        ManipulabilityMap,
+        SamplingBox,
+        pick_engine,
+        sample_workspace,
+        save_map,
+    )
+
+#: Each name and the module that defines it, imported on first use.
+_EXPORTS = {
+    "GROUPS": ".collisions",
+    "CollisionReport": ".collisions",
+    "CollisionScene": ".collisions",
+    "GroupSummary": ".collisions",
+    "PatientModel": "..task.patient",
+    "PATIENT_KEYS": "..task.patient",
+    "collision_report": ".collisions",
+    "collision_violation": ".collisions",
+    "distances_along": ".collisions",
+    "Grid": ".grid",
+    "grid_measure": ".grid",
+    "TEST2_OFFSET": ".placement",
+    "CollisionCheck": ".placement",
+    "PlacementRun": ".placement",
+    "compare_placements": ".placement",
+    "placement_arrays": ".placement",
+    "run_placement": ".placement",
+    "search_placements": ".placement",
+    "thesis_placement_pair": ".placement",
+    "BLOCK": ".workspace",
+    "ENGINES": ".workspace",
+    "pick_engine": ".workspace",
+    "PRESETS": ".workspace",
+    "THESIS_FILTER": ".workspace",
+    "Filter": ".workspace",
+    "ManipulabilityMap": ".workspace",
+    "SamplingBox": ".workspace",
+    "sample_workspace": ".workspace",
+    "save_map": ".workspace",
+    "Executor": ".executor",
+    "SerialExecutor": ".executor",
+    "ProcessExecutor": ".executor",
+    "ThreadExecutor": ".executor",
+    "DaskExecutor": ".executor",
+    "open_executor": ".executor",
+    "StudyFolder": ".optimize",
+    "StudyResult": ".optimize",
+    "run_study": ".optimize",
+}
+
+__all__ = list(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

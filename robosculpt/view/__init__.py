@@ -6,57 +6,67 @@
   live on 127.0.0.1 or as one offline page; :func:`screenshot`: headless Chromium;
 * :func:`write_report`: task -> IK -> collisions -> figures -> scene -> ``index.html``.
 
-matplotlib and meshcat are imported when a figure or a scene is made, not on import.
+Each name is imported on first use (:mod:`robosculpt._lazy`): ``robosculpt ik`` prints its tables
+through :mod:`~robosculpt.view.text` without importing the scene, the figures or the report.
 """
 
-from . import plots
-from .browser import CHROMIUM_FLAGS, Screenshot, find_chromium, screenshot, session_processes
-from .meshcat_server import MeshcatServer
-from .nodes import COLOURS, PATHS
-from .report import Report, write_report
-from .run_view import RunView, SceneOptions, decimate
-from .safety import SafetyTrack
-from .scene import Scene
-from .static_page import SceneExport, export_html, play, read_static_html, serve
-from .text import (
-    collision_rows,
-    collision_text,
-    failure_text,
-    format_vector,
-    ik_summary_rows,
-    table,
-    task_summary_rows,
-    violation_lines,
-)
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "plots",
-    "CHROMIUM_FLAGS",
-    "Screenshot",
-    "find_chromium",
-    "screenshot",
-    "session_processes",
-    "MeshcatServer",
-    "COLOURS",
-    "PATHS",
-    "Report",
-    "write_report",
-    "RunView",
-    "SceneOptions",
-    "decimate",
-    "SafetyTrack",
-    "Scene",
-    "SceneExport",
-    "export_html",
-    "play",
-    "read_static_html",
-    "serve",
-    "collision_rows",
-    "collision_text",
-    "failure_text",
-    "format_vector",
-    "ik_summary_rows",
-    "table",
-    "task_summary_rows",
-    "violation_lines",
-]
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from . import plots
+    from .browser import CHROMIUM_FLAGS, Screenshot, find_chromium, screenshot, session_processes
+    from .meshcat_server import MeshcatServer
+    from .nodes import COLOURS, PATHS
+    from .report import Report, write_report
+    from .run_view import RunView, SceneOptions, decimate
+    from .safety import SafetyTrack
+    from .scene import Scene
+    from .static_page import SceneExport, export_html, play, read_static_html, serve
+    from .text import (
+        collision_rows,
+        collision_text,
+        failure_text,
+        format_vector,
+        ik_summary_rows,
+        table,
+        task_summary_rows,
+        violation_lines,
+    )
+
+#: Each name and the module that defines it, imported on first use.
+_EXPORTS = {
+    "plots": ".plots",
+    "CHROMIUM_FLAGS": ".browser",
+    "Screenshot": ".browser",
+    "find_chromium": ".browser",
+    "screenshot": ".browser",
+    "session_processes": ".browser",
+    "MeshcatServer": ".meshcat_server",
+    "COLOURS": ".nodes",
+    "PATHS": ".nodes",
+    "Report": ".report",
+    "write_report": ".report",
+    "RunView": ".run_view",
+    "SceneOptions": ".run_view",
+    "decimate": ".run_view",
+    "SafetyTrack": ".safety",
+    "Scene": ".scene",
+    "SceneExport": ".static_page",
+    "export_html": ".static_page",
+    "play": ".static_page",
+    "read_static_html": ".static_page",
+    "serve": ".static_page",
+    "collision_rows": ".text",
+    "collision_text": ".text",
+    "failure_text": ".text",
+    "format_vector": ".text",
+    "ik_summary_rows": ".text",
+    "table": ".text",
+    "task_summary_rows": ".text",
+    "violation_lines": ".text",
+}
+
+__all__ = list(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -119,3 +119,19 @@ def test_cli_ik_argument_errors(args, needle, capsys, tmp_path, monkeypatch):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+
+
+@pytest.mark.subprocess
+def test_ik_prints_its_tables_without_the_view_and_the_analyses(tmp_path):
+    """Command start-up is part of every command: ``robosculpt ik`` imports the text tables only, not the
+    scene, the figures, the report, the analyses or their libraries (robosculpt._lazy)."""
+    code = (
+        "import sys\n"
+        "from robosculpt.cli import main\n"
+        f"assert main(['ik', 'task1', '--rate', '10', '-o', {str(tmp_path / 'r.npz')!r}, '--quiet']) == 0\n"
+        "heavy = ('matplotlib', 'meshcat', 'viser', 'dask', 'distributed', 'trimesh', 'shapely', 'skimage', 'nibabel')\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('robosculpt.view', 'robosculpt.analysis')) or m in heavy))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "['robosculpt.view', 'robosculpt.view.text']"
