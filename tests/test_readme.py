@@ -47,3 +47,31 @@ def test_layout_names_every_module():
     assert not missing, f"the README's Layout lacks {missing}"
     for folder in {m.parent for m in modules if str(m.parent) != "."}:
         assert f"{folder}/" in layout, folder
+
+
+def test_tested_versions_pin_every_dependency():
+    """requirements/tested.txt, the README's way to reproduce a result exactly, pins one version of every
+    dependency pyproject.toml names (the run's and the tests') and of the numerical stack results record."""
+    from packaging.requirements import Requirement
+
+    from robosculpt.model.provenance import NUMERICAL_STACK
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+
+    def canonical(name: str) -> str:
+        return re.sub(r"[-_.]+", "-", name).lower()
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    wanted = {canonical(Requirement(r).name) for r in project["dependencies"] + project["optional-dependencies"]["test"]}
+    wanted |= set(NUMERICAL_STACK)
+    pins = {}
+    for line in (ROOT / "requirements" / "tested.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, sep, version = line.partition("==")
+            assert sep and version.strip(), line
+            pins[canonical(name)] = version.strip()
+    missing = sorted(w for w in wanted if w not in pins and not (w == "tomli" and sys.version_info >= (3, 11)))
+    assert missing == [], f"requirements/tested.txt pins no version of {missing}"
