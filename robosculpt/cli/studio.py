@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
+import sys
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
@@ -44,12 +48,26 @@ def _tasks(source: str) -> dict[str, AnyTaskSpec]:
     return tasks
 
 
+@contextlib.contextmanager
+def _log_on_stderr(log: logging.Logger) -> Iterator[None]:
+    """The studio's log on stderr, one ``robosculpt: studio: ...`` line a record, while it serves."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("robosculpt: studio: %(message)s"))
+    log.addHandler(handler)
+    log.propagate = False
+    try:
+        yield
+    finally:
+        log.removeHandler(handler)
+        log.propagate = True
+
+
 def cmd_studio(args: argparse.Namespace) -> int:
     """Serve the studio on 127.0.0.1 until Ctrl-C, SIGTERM, ``--seconds`` or the parent's death."""
     from .._validate import MAX_TOML_BYTES, finite_number, regular_file
     from ..io import check_output_file
     from ..view.studio import Studio
-    from ..view.studio_server import StudioServer, die_with_parent
+    from ..view.studio_server import LOG, StudioServer, die_with_parent
 
     if args.seconds is not None:
         finite_number(args.seconds, "--seconds", positive=True)
@@ -63,7 +81,7 @@ def cmd_studio(args: argparse.Namespace) -> int:
 
     RunRequest(tasks[args.source], args.rate, args.formulation).settings()  # refuse a bad formulation before serving
     tasks[args.source].with_rate(args.rate)
-    with sigterm_as_interrupt():
+    with sigterm_as_interrupt(), _log_on_stderr(LOG):
         die_with_parent()
         server = StudioServer(args.port)
         try:
@@ -91,7 +109,10 @@ def add_commands(sub: Any) -> None:
         "(the DH rows and the base pose, checked as `dh edit` checks them, with undo, redo, Save DH table and "
         "Save URDF), a placement gizmo, joint sliders, and a run panel (Run in the background with a progress "
         "bar and Cancel, a time scrubber, Play, the plots, Save run). It stops on Ctrl-C, SIGTERM, --seconds "
-        "or when its parent process dies. From another machine, forward the port (ssh -L).",
+        "or when its parent process dies. The URL it prints carries a secret token (?token=...): open that URL; "
+        "a request without it, from another web page (Origin) or under another host name (Host) is refused. "
+        "Names typed in the page are saved in the folder of --save-as (an absolute path typed there is saved "
+        "where it says). From another machine, forward the same port (ssh -L PORT:127.0.0.1:PORT).",
     )
     p.add_argument("source", nargs="?", default="task1", metavar="FILE_OR_PRESET", help="task file or preset (default task1)")
     which = p.add_mutually_exclusive_group()
@@ -105,7 +126,8 @@ def add_commands(sub: Any) -> None:
         "--save-as",
         default="studio",
         metavar="STEM",
-        help="file stem of the saved STEM.toml, STEM.urdf, STEM_run.npz (default: studio, in the current folder)",
+        help="file stem of the saved STEM.toml, STEM.urdf, STEM_run.npz (default: studio, in the current folder); "
+        "its folder is where the page's saves go",
     )
     p.add_argument("--rate", type=float, default=100.0, help="the run panel's rate at start (Hz, default 100)")
     p.add_argument(

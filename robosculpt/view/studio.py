@@ -28,6 +28,7 @@ from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from .studio_design import Design, DesignState, error_line
 from .studio_design_panel import DesignPanel
+from .studio_io import SaveFolder, guarded
 from .studio_run import RunRequest, RunWorker, StudioRun
 from .studio_run_panel import Player, RunPanel, sample_at
 from .studio_scene import StudioScene
@@ -43,7 +44,8 @@ class Studio:
         robot: The robot (for a DH table: ``design.robot``).
         tasks: The tasks offered, by name; the first is selected.
         design: The DH table being edited, or None (a URDF: no design panel).
-        save_as: File stem of Save DH table / Save URDF; the run is saved as ``STEM_run.npz``.
+        save_as: File stem of Save DH table / Save URDF; the run is saved as ``STEM_run.npz``. Its folder is
+            the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.view.studio_io.SaveFolder`).
         rate: The run panel's rate (Hz) at start; formulation: its formulation.
     """
 
@@ -64,17 +66,19 @@ class Studio:
         self.task_name = next(iter(self.tasks))
         self.spec = self.tasks[self.task_name]
         self.q = np.array(robot.q_mid, dtype=float)
+        self.files, stem = SaveFolder.of_stem(save_as)
         server.gui.configure_theme(control_layout="fixed", control_width="large", show_logo=False)
         self.scene = StudioScene(server, robot, self.spec)
-        self.scene.gizmo.on_update(lambda event: self._placement_moved())
+        self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
+        server.gui.add_markdown(f"saves go to `{self.files.folder}` (type an absolute path to save elsewhere)")
         self.design_panel = (
-            DesignPanel(server, design, self._design_changed, self.notify, save_as) if design is not None else None
+            DesignPanel(server, design, self._design_changed, self.notify, stem, self.files) if design is not None else None
         )
         if design is None:
             server.gui.add_markdown(f"robot **{robot.source}**: the design panel edits DH tables (start with `--dh`)")
         self._pose_panel()
         self.panel = RunPanel(server, list(self.tasks), self.task_name, rate, formulation)
-        self.panel.save_as.value = f"{save_as}_run.npz"
+        self.panel.save_as.value = f"{stem}_run.npz"
         self.worker = RunWorker(self._progress, self._finished, self._failed)
         self.player = Player(self.panel.time, speed=1.0, on_stop=lambda: setattr(self.panel.play, "label", "Play"))
         self._wire_run_panel()
@@ -105,7 +109,7 @@ class Studio:
             for k, name in enumerate(robot.joint_names):
                 lo, hi = self._slider_limits(k)
                 handle = gui.add_slider(f"q{k + 1} {name}", lo, hi, (hi - lo) / 500.0, float(np.clip(self.q[k], lo, hi)))
-                handle.on_update(lambda event, k=k: self._joint_moved(k, float(event.target.value)))
+                handle.on_update(guarded(lambda event, k=k: self._joint_moved(k, float(event.target.value)), f"joint {k + 1}"))
                 self.joint_sliders.append(handle)
 
     def _slider_limits(self, k: int) -> tuple[float, float]:
@@ -147,19 +151,19 @@ class Studio:
     # ------------------------------------------------------------------ runs
     def _wire_run_panel(self) -> None:
         p = self.panel
-        p.run.on_click(lambda event: self.start_run())
-        p.cancel.on_click(lambda event: self.worker.cancel())
-        p.task.on_update(lambda event: self._task_chosen(str(event.target.value)))
-        p.time.on_update(lambda event: self._scrub(float(event.target.value)))
-        p.play.on_click(lambda event: self._play())
-        p.save.on_click(lambda event: self.save_run(str(p.save_as.value)))
+        p.run.on_click(guarded(lambda event: self.start_run(), "Run"))
+        p.cancel.on_click(guarded(lambda event: self.worker.cancel(), "Cancel"))
+        p.task.on_update(guarded(lambda event: self._task_chosen(str(event.target.value)), "the task"))
+        p.time.on_update(guarded(lambda event: self._scrub(float(event.target.value)), "the time"))
+        p.play.on_click(guarded(lambda event: self._play(), "Play"))
+        p.save.on_click(guarded(lambda event: self.save_run(str(p.save_as.value)), "Save run"))
 
     def _task_chosen(self, name: str) -> None:
         with self._lock:
             self.task_name = name
             self.spec = self.tasks[name]
             self.scene.set_task(self.spec)
-            self.scene.gizmo.on_update(lambda event: self._placement_moved())
+            self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
             self.scene.set_achieved(None)
 
     def start_run(self) -> bool:
@@ -229,14 +233,15 @@ class Studio:
             self.panel.play.label = "Pause"
             self.player.start()
 
-    def save_run(self, path: str) -> None:
-        """Write the last run as a RUN.npz (``robosculpt ik``'s arrays, with the robot's record)."""
+    def save_run(self, name: str) -> None:
+        """Write the last run as a RUN.npz (``robosculpt ik``'s arrays, with the robot's record); ``name`` is
+        the "run file" box's text (:meth:`SaveFolder.path`)."""
         done = self.last_run
         if done is None:
             self.notify("not saved", "robosculpt: error: no run yet (press Run)", True)
             return
         try:
-            out = done.save(path)
+            out = done.save(self.files.path(name, "run file"))
         except (RobosculptError, OSError) as exc:
             self.notify("not saved", error_line(exc), True)
             return

@@ -16,6 +16,7 @@ from typing import Any
 
 from ..errors import RobosculptError
 from .studio_design import BASE_FIELDS, DH_FIELDS, Design, DesignState, error_line
+from .studio_io import SaveFolder, guarded
 
 __all__ = ["DesignPanel", "slider_range"]
 
@@ -45,11 +46,14 @@ class DesignPanel:
         state: The design being edited.
         on_design: Called with the new design after every accepted change, undo or redo.
         notify: Shows a notification (title, body, is_error).
-        save_as: Default file stem of the saved table (``STEM.toml``) and URDF (``STEM.urdf``).
+        save_as: Default file stem of the saved table (``STEM.toml``) and URDF (``STEM.urdf``), in ``files``.
+        files: The studio's folder: what the "save as" box names (:meth:`SaveFolder.path`).
     """
 
-    def __init__(self, server: Any, state: DesignState, on_design: DesignHook, notify: Notify, save_as: str) -> None:
-        self.server, self.state, self.on_design, self.notify = server, state, on_design, notify
+    def __init__(
+        self, server: Any, state: DesignState, on_design: DesignHook, notify: Notify, save_as: str, files: SaveFolder
+    ) -> None:
+        self.server, self.state, self.on_design, self.notify, self.files = server, state, on_design, notify, files
         self.sliders: dict[tuple[str, str], Any] = {}
         self._syncing = False
         gui = server.gui
@@ -60,7 +64,7 @@ class DesignPanel:
             with gui.add_folder("undo / save", expand_by_default=True):
                 self.undo_button = gui.add_button("Undo", disabled=True)
                 self.redo_button = gui.add_button("Redo", disabled=True)
-                self.save_as = gui.add_text("save as", initial_value=save_as, hint="file stem: STEM.toml, STEM.urdf")
+                self.save_as = gui.add_text("save as", initial_value=save_as, hint="file stem in the studio's folder: STEM.toml, STEM.urdf")
                 save_table = gui.add_button("Save DH table")
                 save_urdf = gui.add_button("Save URDF")
             for i, joint in enumerate(table.joints, start=1):
@@ -74,18 +78,18 @@ class DesignPanel:
                     unit = "m" if key in ("x", "y", "z") else "rad"
                     lo, hi, step = (-1.0, 1.0, 0.001) if unit == "m" else (-math.pi, math.pi, 0.01)
                     handle = gui.add_slider(f"base {key} ({unit})", lo, hi, step, float(value))
-                    handle.on_update(self._base_changed)
+                    handle.on_update(guarded(self._base_changed, f"base {key}"))
                     self.sliders[("base", key)] = handle
-        self.undo_button.on_click(lambda event: self._step(self.state.undo()))
-        self.redo_button.on_click(lambda event: self._step(self.state.redo()))
-        save_table.on_click(lambda event: self._save("toml"))
-        save_urdf.on_click(lambda event: self._save("urdf"))
+        self.undo_button.on_click(guarded(lambda event: self._step(self.state.undo()), "Undo"))
+        self.redo_button.on_click(guarded(lambda event: self._step(self.state.redo()), "Redo"))
+        save_table.on_click(guarded(lambda event: self._save("toml"), "Save DH table"))
+        save_urdf.on_click(guarded(lambda event: self._save("urdf"), "Save URDF"))
 
     def _slider(self, joint: str, key: str, label: str, prismatic: bool) -> None:
         value = self.state.current.value(joint, key)
         lo, hi, step = slider_range(key, value, prismatic)
         handle = self.server.gui.add_slider(label, lo, hi, step, value)
-        handle.on_update(lambda event: self._field_changed(joint, key, event.target.value))
+        handle.on_update(guarded(lambda event: self._field_changed(joint, key, event.target.value), label))
         self.sliders[(joint, key)] = handle
 
     # ------------------------------------------------------------------ changes
@@ -141,7 +145,8 @@ class DesignPanel:
                 from ..errors import InvalidInput
 
                 raise InvalidInput("needs a file stem", field="save as", expected="e.g. designs/d3_130")
-            path = self.state.save_table(f"{stem}.toml") if kind == "toml" else self.state.save_urdf(f"{stem}.urdf")
+            path = self.files.path(f"{stem}.{kind}", "save as")
+            path = self.state.save_table(path) if kind == "toml" else self.state.save_urdf(path)
         except (RobosculptError, OSError) as exc:
             self.notify("not saved", error_line(exc), True)
             return

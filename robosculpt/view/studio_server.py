@@ -5,7 +5,11 @@ is a thread of it; runs are threads of it too), so stopping the process stops ev
 
 * the server binds the loopback interface only (``host="127.0.0.1"``); when the port is
   taken viser tries the next ones (port fallback), and :attr:`StudioServer.url` names the
-  port it bound;
+  port it bound and carries the session's secret (``?token=...``);
+* every request passes a :class:`~robosculpt.view.loopback.Gate` (loopback ``Host``, the
+  server's own ``Origin`` on the websocket, the token or its cookie), installed by
+  :mod:`robosculpt.view._viser_guard`; refusals and malformed messages are one line each
+  on the logger ``robosculpt.view.studio``;
 * :func:`die_with_parent` asks Linux to send this process SIGTERM when its parent dies
   (``PR_SET_PDEATHSIG``), as the meshcat server of ``view --open`` does;
 * :meth:`StudioServer.wait` returns after ``seconds`` (or never); Ctrl-C and SIGTERM
@@ -26,8 +30,11 @@ from typing import Any
 
 from .._validate import finite_number
 from ..errors import InvalidInput, ViewerError
+from ._viser_guard import guarded_viser
+from .loopback import Gate, new_token
+from .studio_io import LOG
 
-__all__ = ["StudioServer", "die_with_parent", "HOST", "DEFAULT_PORT"]
+__all__ = ["StudioServer", "die_with_parent", "HOST", "DEFAULT_PORT", "LOG"]
 
 #: The only interface the studio listens on.
 HOST = "127.0.0.1"
@@ -61,13 +68,14 @@ class StudioServer:
             raise InvalidInput("not a TCP port", field="--port", value=port, expected="an integer in 0..65535")
         self.requested_port = port
         self.server: Any = None
+        #: The session's secret: in :attr:`url`, required of every request.
+        self.token = new_token()
+        self.gate = Gate(self.token, "studio")
 
     def start(self) -> StudioServer:
-        import viser
-
         try:
             with contextlib.redirect_stdout(io.StringIO()):
-                self.server = viser.ViserServer(host=HOST, port=self.requested_port, verbose=False)
+                self.server = guarded_viser(self.gate, host=HOST, port=self.requested_port, verbose=False)
         except OSError as exc:
             raise ViewerError(f"cannot start the studio's server: {exc}", field="--port", value=self.requested_port) from None
         return self
@@ -80,8 +88,8 @@ class StudioServer:
 
     @property
     def url(self) -> str:
-        """The page's address (loopback only)."""
-        return f"http://{HOST}:{self.port}/"
+        """The page's address (loopback only), with the session's token."""
+        return f"http://{HOST}:{self.port}/{self.gate.url_query()}"
 
     @property
     def pid(self) -> int:
