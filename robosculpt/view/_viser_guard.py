@@ -13,7 +13,8 @@ replaces that public ``websockets`` function for the span of the constructor by 
   websocket message makes of viser's consumer; the connection is dropped, the server serves on).
 
 The event loop's exception handler is set too (asyncio's public ``set_exception_handler``): a
-message that decodes but that viser's GUI handler chokes on is one line, not a traceback.
+message that decodes but that viser's GUI handler chokes on is one line, not a traceback; and
+viser's two-line warning about a message of the wrong types (the failure that follows is the line) is off.
 
 If viser stops calling ``websockets.asyncio.server.serve`` this way, :func:`guarded_viser` stops
 the server and raises (tests/view/test_studio_guard.py checks it against the installed viser):
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -131,4 +133,6 @@ def guarded_viser(gate: Gate, **kwargs: Any) -> Any:
             field="viser",
         )
     server.get_event_loop().call_soon_threadsafe(server.get_event_loop().set_exception_handler, _loop_exception)
+    # viser warns (two lines on stderr) before it fails on a message of the wrong types: the failure is the one line
+    warnings.filterwarnings("ignore", message=r"\[viser\] .* does not match annotation", category=UserWarning)
     return server

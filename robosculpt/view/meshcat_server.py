@@ -38,14 +38,15 @@ class MeshcatServer:
 
     Attributes:
         pid: the server's process id (its own session, so it can be checked and killed as a group).
-        zmq_url, web_url: where it listens (loopback only); web_url is meshcat's viewer.
-        page_url: the viewer full-window with the legend of :meth:`set_legend`.
+        zmq_url, web_url: where it listens (loopback only); web_url is meshcat's viewer, with the token.
+        page_url: the viewer full-window with the legend of :meth:`set_legend`, with the token.
+        token: the session's secret, without which the web server answers 403 (``?token=`` in the URLs).
     """
 
     def __init__(self, timeout: float = 20.0) -> None:
         self.timeout = finite_number(timeout, "timeout", positive=True)
         self.proc: subprocess.Popen[bytes] | None = None
-        self.zmq_url = self.web_url = self.page_url = ""
+        self.zmq_url = self.web_url = self.page_url = self.token = ""
         self._visualizer: Any = None
         self._legend: str | None = None
 
@@ -73,8 +74,10 @@ class MeshcatServer:
             raise ViewerError(f"cannot start the meshcat server: {exc}", field="server") from None
         try:
             self.zmq_url = self._read_line("zmq_url=")
-            self.web_url = self._read_line("web_url=")
-            self.page_url = self.web_url.replace("/static/", "/robosculpt/")
+            web_url = self._read_line("web_url=")
+            self.token = self._read_line("token=")
+            self.web_url = f"{web_url}?token={self.token}"
+            self.page_url = f"{web_url.replace('/static/', '/robosculpt/')}?token={self.token}"
         except BaseException:
             errlog.seek(0)
             tail = errlog.read().decode(errors="replace").strip().splitlines()[-1:]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from typing import Any, NamedTuple
 
 
 def gone(pid: int) -> bool:
@@ -28,12 +29,30 @@ def listeners(port: int) -> list[str]:
     return out
 
 
-def start_studio(*args: str) -> tuple[subprocess.Popen[str], int, int]:
-    """``robosculpt studio ARGS`` in a new process: (process, port, the studio's pid) from the line it prints first."""
+class StartedStudio(NamedTuple):
+    """A ``robosculpt studio`` process and what its first line says: port, pid and the session's token."""
+
+    proc: subprocess.Popen[str]
+    port: int
+    pid: int
+    token: str
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/?token={self.token}"
+
+
+def start_studio(*args: str, stderr: Any = subprocess.PIPE, cwd: Any = None) -> StartedStudio:
+    """``robosculpt studio ARGS`` in a new process, and what the line it prints first says.
+
+    Args:
+        stderr: Where its stderr goes (a pipe, or an open file a test reads while it serves).
+        cwd: Its current folder.
+    """
     proc = subprocess.Popen(
-        [sys.executable, "-m", "robosculpt", "studio", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-m", "robosculpt", "studio", *args], stdout=subprocess.PIPE, stderr=stderr, text=True, cwd=cwd
     )
     line = proc.stdout.readline() if proc.stdout else ""
-    match = re.search(r"serving http://127\.0\.0\.1:(\d+)/ \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
+    match = re.search(r"serving http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{48}) \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
     assert match, line + (proc.stderr.read() if proc.stderr and proc.poll() is not None else "")
-    return proc, int(match.group(1)), int(match.group(2))
+    return StartedStudio(proc, int(match.group(1)), int(match.group(3)), match.group(2))
