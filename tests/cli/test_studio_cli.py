@@ -19,20 +19,32 @@ from robosculpt.cli import main
 
 
 def _start(tmp_path, *extra: str) -> tuple[subprocess.Popen[str], int, int]:
-    return start_studio("task2", "--save-as", str(tmp_path / "s"), *extra)
+    proc, port, pid, _ = start_studio("task2", "--save-as", str(tmp_path / "s"), *extra)
+    return proc, port, pid
 
 
 @pytest.mark.subprocess
 def test_seconds_stops_it_and_it_binds_loopback_only(tmp_path):
-    proc, port, pid = _start(tmp_path, "--port", "0", "--seconds", "4")
+    studio = start_studio("task2", "--save-as", str(tmp_path / "s"), "--port", "0", "--seconds", "4")
+    proc, port, pid = studio.proc, studio.port, studio.pid
     assert pid == proc.pid
     assert listeners(port) == ["0100007F"]  # 127.0.0.1, and nothing on 0.0.0.0 or ::
-    with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as reply:
+    with urllib.request.urlopen(studio.url, timeout=10) as reply:
         assert b"<title>Viser</title>" in reply.read()
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert out.strip().endswith("studio stopped") and err == ""
     assert gone(pid) and not listeners(port)
+
+
+@pytest.mark.subprocess
+def test_each_start_prints_a_new_token(tmp_path):
+    tokens = set()
+    for _ in range(2):
+        studio = start_studio("task2", "--save-as", str(tmp_path / "s"), "--port", "0", "--seconds", "1")
+        studio.proc.communicate(timeout=60)
+        tokens.add(studio.token)
+    assert len(tokens) == 2
 
 
 @pytest.mark.subprocess
@@ -67,7 +79,7 @@ def test_it_dies_with_its_parent(tmp_path):
     )
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     line = parent.stdout.readline()
-    match = re.search(r":(\d+)/ \(studio pid (\d+)", line)
+    match = re.search(r":(\d+)/\?token=[0-9a-f]{48} \(studio pid (\d+)", line)
     assert match, line
     port, pid = int(match.group(1)), int(match.group(2))
     assert not gone(pid)

@@ -49,6 +49,24 @@ def status(
     return int(head.split(b" ", 2)[1])
 
 
+def _msgpack(value: Any) -> bytes:
+    import msgspec
+
+    return bytes(msgspec.msgpack.encode(value))
+
+
+#: Frames no page of viser's sends and that viser's server cannot decode (each ends its connection).
+MALFORMED = [
+    "a text frame",
+    b"\xff\xfe not msgpack",
+    _msgpack([1, 2, 3]),
+    _msgpack({"no": "type"}),
+    _msgpack({"type": "NoSuchMessage"}),
+    _msgpack({"type": "GuiUpdateMessage"}),
+    _msgpack({"type": "ViewerCameraMessage", "wxyz": "x"}),
+]
+
+
 def decode_frame(frame: bytes) -> list[dict[str, Any]]:
     """The messages of one frame from viser's server: [8 B size][8 B compressed size][zstd msgpack]..."""
     import msgspec

@@ -59,15 +59,18 @@ def _browser_pids(profile: str) -> list[int]:
 
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory):
-    """(driver, url, stem, proc): the studio on the committed DH table and Task 1, and a browser on it."""
+    """(driver, url, stem, proc, started, stderr file): the studio on the committed DH table and Task 1, and a browser
+    on the URL it printed (with its token)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
 
     folder = tmp_path_factory.mktemp("studio")
     stem = folder / "design"
-    proc, port, _ = start_studio("task1", "--port", "0", "--seconds", "600", "--save-as", str(stem))
-    url = f"http://127.0.0.1:{port}/"
+    log = folder / "stderr.txt"
+    with open(log, "w") as err:
+        started = start_studio("task1", "--port", "0", "--seconds", "600", "--save-as", str(stem), stderr=err)
+    proc, url = started.proc, started.url
     profile = tempfile.mkdtemp(prefix="robosculpt-selenium-")
     options = Options()
     options.binary_location = find_chromium()
@@ -80,7 +83,7 @@ def studio(tmp_path_factory):
     try:
         driver.get(url)
         assert _wait(lambda: "Connected" in driver.execute_script("return document.body.innerText"), 60)
-        yield driver, url, stem, proc
+        yield driver, url, stem, proc, started, log
     finally:
         driver.quit()
         proc.terminate()
@@ -187,7 +190,7 @@ def _joint_origin_and_limits(path: Path, joint: str):
 
 # ------------------------------------------------------------------------ the tests, in order
 def test_page_draws_the_arm_and_loads_offline(studio):
-    driver, url, _, _ = studio
+    driver, url, *_ = studio
     view = _settled(driver)
     assert _arm_pixels(view) > 1000, _arm_pixels(view)
     assert (view.min(axis=2) < 235).sum() > 20000  # arm, cone, head, gizmo: much more than background
@@ -200,15 +203,15 @@ def test_page_draws_the_arm_and_loads_offline(studio):
         if message["method"] in ("Network.requestWillBeSent", "Network.webSocketCreated"):
             urls.add(message["params"].get("request", {}).get("url") or message["params"].get("url"))
     assert urls, "the performance log saw no request"
-    host = url.split("//")[1].rstrip("/")
+    host = url.split("//")[1].split("/")[0]
     network = [u for u in urls if u.split(":", 1)[0] in ("http", "https", "ws", "wss")]  # not data:, blob:, chrome:
-    assert f"http://{host}/" in network, network
+    assert url in network, network
     foreign = [u for u in network if u.split("/")[2] != host]
     assert not foreign, foreign
 
 
 def test_d3_slider_redraws_the_arm_and_save_urdf_writes_it(studio):
-    driver, _, stem, _ = studio
+    driver, _, stem, *_ = studio
     before = _settled(driver)
     again = _settled(driver)
     assert (np.abs(again - before).max(axis=2) > 40).sum() < 50  # a still page gives the same shot
@@ -229,7 +232,7 @@ def test_d3_slider_redraws_the_arm_and_save_urdf_writes_it(studio):
 )
 def test_invalid_limit_is_refused_with_the_cli_message(studio, tmp_path, capfd, joint, label, text, cli):
     """upper < lower (joint 3) and a negative stroke (joint 7): refused, the CLI's line shown, the model kept."""
-    driver, _, stem, _ = studio
+    driver, _, stem, *_ = studio
     from robosculpt._resources import default_table_path
 
     assert main(["dh", "edit", str(default_table_path()), "--joint", joint, "--upper", cli, "-o", str(tmp_path / "x.toml")]) == 2
@@ -254,7 +257,7 @@ def test_invalid_limit_is_refused_with_the_cli_message(studio, tmp_path, capfd, 
 
 
 def test_run_task1_at_100hz_shows_the_plots_and_finishes(studio):
-    driver, _, _, _ = studio
+    driver, *_ = studio
     _click(driver, "Run")
     assert _wait(lambda: "status: finished" in _body(driver), 60), _body(driver)[-1500:]
     charts = _wait(
@@ -274,3 +277,72 @@ def test_run_task1_at_100hz_shows_the_plots_and_finishes(studio):
     assert any({"sigma_min", "mu1"} <= s for s in labels)
     assert any({"arm_head (m)", "margin (m)"} <= s for s in labels)
     assert all(n > 100 for _, n in charts)
+
+
+def _log_lines(log: Path, before: int, expected: int) -> list[str]:
+    assert _wait(lambda: len(log.read_text().splitlines()) >= before + expected, 20)
+    time.sleep(0.5)  # and no more than that
+    return log.read_text().splitlines()[before:]
+
+
+def test_malformed_messages_from_another_client_leave_the_page_working(studio):
+    """Frames viser cannot decode, each on its own raw connection: one line each on stderr, and the page works on."""
+    import asyncio
+
+    from oracles.wire import MALFORMED, ViserPage
+
+    driver, _, stem, _, started, log = studio
+    before = len(log.read_text().splitlines())
+
+    async def send_all() -> None:
+        for frame in MALFORMED:
+            async with ViserPage(started.port, started.token) as page:
+                await page.ws.send(frame)
+                await page.read(seconds=1.0)
+
+    asyncio.run(send_all())
+    lines = _log_lines(log, before, len(MALFORMED))
+    assert len(lines) == len(MALFORMED), lines
+    assert all(line.startswith("robosculpt: studio: dropped a websocket connection after a malformed message") for line in lines)
+    assert "Connected" in _body(driver)
+    urdf = Path(f"{stem}.urdf")
+    urdf.unlink()
+    _click(driver, "Save URDF")  # the page still drives the studio
+    assert _wait(urdf.is_file, 20)
+
+
+def test_a_page_of_another_origin_cannot_open_the_studio_websocket(studio, tmp_path):
+    """A page on 127.0.0.1 at another port (same site: the browser sends the studio's cookie along) opens a
+    websocket to the studio: refused for its Origin. The studio's own page opening the same websocket gets in."""
+    import http.server
+    import threading
+
+    import viser
+
+    driver, url, _, _, started, log = studio
+    script = (
+        f"const ws = new WebSocket('ws://127.0.0.1:{started.port}/', ['viser-v{viser.__version__}']);"
+        "ws.onopen = () => { document.title = 'open'; }; ws.onerror = () => { document.title = 'refused'; };"
+    )
+    (tmp_path / "index.html").write_text(f"<html><head><title>trying</title></head><body><script>{script}</script></body></html>")
+    handler = lambda *a, **k: http.server.SimpleHTTPRequestHandler(*a, directory=str(tmp_path), **k)  # noqa: E731
+    evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=evil.serve_forever, daemon=True)
+    thread.start()
+    before = len(log.read_text().splitlines())
+    try:
+        driver.get(f"http://127.0.0.1:{evil.server_address[1]}/")
+        assert _wait(lambda: driver.title != "trying", 20)
+        assert driver.title == "refused"
+    finally:
+        evil.shutdown()
+        evil.server_close()
+    lines = _log_lines(log, before, 1)
+    assert lines == [
+        f"robosculpt: studio: refused a websocket: Origin 'http://127.0.0.1:{evil.server_address[1]}' is not this "
+        f"server's (http://127.0.0.1:{started.port}) (403)"
+    ], lines
+    driver.get(url)  # the studio's own page, and the same script run in it
+    assert _wait(lambda: "Connected" in _body(driver), 60)
+    driver.execute_script(script)
+    assert _wait(lambda: driver.title == "open", 20), driver.title

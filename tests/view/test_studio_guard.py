@@ -16,11 +16,10 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-import msgspec
 import pytest
 import viser
 from oracles.processes import start_studio
-from oracles.wire import ViserPage, status
+from oracles.wire import MALFORMED, ViserPage, status
 
 pytestmark = pytest.mark.subprocess
 SUBPROTOCOL = f"viser-v{viser.__version__}"
@@ -123,30 +122,14 @@ def test_the_token_page_sets_a_strict_cookie_and_the_bare_page_is_refused(served
     assert refused.value.code == 403
 
 
-#: What a page could send that viser's server cannot take: each on its own connection, one line each.
-GARBAGE = [
-    "a text frame",
-    b"\xff\xfe not msgpack",
-    msgspec.msgpack.encode([1, 2, 3]),
-    msgspec.msgpack.encode({"no": "type"}),
-    msgspec.msgpack.encode({"type": "NoSuchMessage"}),
-    msgspec.msgpack.encode({"type": "GuiUpdateMessage"}),
-    msgspec.msgpack.encode({"type": "ViewerCameraMessage", "wxyz": "x"}),
-]
-
-
 async def _send_garbage(port: int, token: str) -> None:
-    for frame in GARBAGE:
+    for frame in MALFORMED:
         async with ViserPage(port, token) as page:
             await page.ws.send(frame)
             await page.read(seconds=1.0)
     async with ViserPage(port, token) as page:  # messages that decode but that the GUI cannot apply
-        await page.ws.send(
-            msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"value": "fast"}})
-        )
-        await page.ws.send(
-            msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"nope": 1}})
-        )
+        await page.send({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"value": "fast"}})
+        await page.send({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"nope": 1}})
         await page.update("task", "no such task")
         await page.read(seconds=2.0)
 
@@ -155,10 +138,10 @@ def test_malformed_messages_are_one_line_each_and_it_serves_on(served):
     studio, saves, _, log = served
     before = len(_lines(log))
     asyncio.run(_send_garbage(studio.port, studio.token))
-    lines = _new_lines(log, before, len(GARBAGE) + 3)
-    assert len(lines) == len(GARBAGE) + 3, lines
+    lines = _new_lines(log, before, len(MALFORMED) + 3)
+    assert len(lines) == len(MALFORMED) + 3, lines
     assert all(line.startswith("robosculpt: studio: ") for line in lines), lines
-    assert sum("dropped a websocket connection after a malformed message" in line for line in lines) == len(GARBAGE)
+    assert sum("dropped a websocket connection after a malformed message" in line for line in lines) == len(MALFORMED)
     assert any("ignored a change of the task" in line and "KeyError" in line for line in lines), lines
     # and it serves on: a page connects, gets the whole GUI and saves
     assert asyncio.run(_save_urdf(studio, "after_garbage"))[0] == "saved"
