@@ -62,6 +62,8 @@ class SaveFolder:
             return Path(os.path.normpath(typed))  # typed in the page: where it says
         out = Path(os.path.normpath(self.folder / typed))
         inside = self.folder.resolve()
+        if out.resolve() == inside:
+            raise InvalidInput("needs a file name", field=field, value=text, expected=f"a name in {self.folder}")
         if not out.resolve().is_relative_to(inside):
             raise InvalidInput(
                 "leads out of the studio's folder",

@@ -129,3 +129,114 @@ def test_bad_run_settings_are_reported(robot):
 def test_sample_at_picks_the_nearest_sample():
     t = np.array([0.0, 0.1, 0.2, 0.3])
     assert [sample_at(t, x) for x in (-1.0, 0.04, 0.06, 0.29, 5.0)] == [0, 0, 1, 3, 3]
+
+
+# ------------------------------------------------------------------------ where the page's saves go (issue 21)
+def test_a_typed_name_is_a_file_of_the_studio_folder(tmp_path, monkeypatch):
+    from robosculpt.view.studio_io import SaveFolder
+
+    saves, elsewhere = tmp_path / "saves", tmp_path / "elsewhere"
+    (saves / "sub").mkdir(parents=True)
+    elsewhere.mkdir()
+    (saves / "out").symlink_to(elsewhere, target_is_directory=True)
+    files, stem = SaveFolder.of_stem(saves / "design")
+    monkeypatch.chdir(elsewhere)  # the process's current folder does not matter
+    assert (files.folder, stem) == (saves, "design")
+    assert files.path("a_run.npz", "run file") == saves / "a_run.npz"
+    assert files.path("  sub/b.toml ", "save as") == saves / "sub" / "b.toml"
+    assert files.path("sub/../c.urdf", "save as") == saves / "c.urdf"  # inside after all
+    for out in ("../x.npz", "out/x.npz", "sub/../../x.npz", ".."):
+        with pytest.raises(InvalidInput, match="leads out of the studio's folder") as caught:
+            files.path(out, "run file")
+        assert caught.value.field == "run file" and str(saves) in str(caught.value)
+    for empty in ("", "   ", "sub/", ".", "sub/.."):
+        with pytest.raises(InvalidInput, match="needs a file name"):
+            files.path(empty, "save as")
+    assert files.path(str(elsewhere / "typed.npz"), "run file") == elsewhere / "typed.npz"  # typed in full: as typed
+    monkeypatch.setenv("HOME", str(elsewhere))
+    assert files.path("~/home.npz", "run file") == elsewhere / "home.npz"
+
+
+def test_save_run_writes_in_the_studio_folder(robot, tmp_path, monkeypatch):
+    from robosculpt.view.studio import Studio
+    from robosculpt.view.studio_server import StudioServer
+
+    saves = tmp_path / "saves"
+    saves.mkdir()
+    monkeypatch.chdir(tmp_path)
+    spec = TaskSpec.load("task1")
+    with StudioServer(port=0) as server:
+        studio = Studio(server.server, robot, {"task1": spec}, None, str(saves / "stem"))
+        try:
+            assert studio.panel.save_as.value == "stem_run.npz"  # the box holds the name; the folder is the studio's
+            studio.last_run = execute(robot, RunRequest(spec, 20.0, collisions=False), threading.Event())
+            studio.save_run(str(studio.panel.save_as.value))
+            assert str(load_npz(saves / "stem_run.npz")["result_kind"]) == "run"
+            studio.save_run("../escaped.npz")
+            assert not (tmp_path / "escaped.npz").exists()
+        finally:
+            studio.close()
+
+
+def test_the_gate_is_installed_in_the_installed_viser():
+    """The one reach into viser (robosculpt/view/_viser_guard.py): this fails if viser stops building its server through
+    websockets.asyncio.server.serve, or stops passing its requests through process_request."""
+    import viser
+    import websockets.asyncio.server
+    from oracles.wire import status
+
+    from robosculpt.view.studio_server import StudioServer
+
+    serve = websockets.asyncio.server.serve
+    with StudioServer(port=0) as server:
+        ws = {"websocket": True, "subprotocol": f"viser-v{viser.__version__}"}
+        own = f"http://127.0.0.1:{server.port}"
+        assert status(server.port, f"/?token={server.token}", origin=own, **ws) == 101
+        assert status(server.port, f"/?token={server.token}", origin="http://evil.example", **ws) == 403
+        assert status(server.port, "/") == 403
+        assert status(server.port, f"/?token={server.token}") == 200
+    assert websockets.asyncio.server.serve is serve  # put back
+
+
+def test_without_the_gate_there_is_no_studio(monkeypatch):
+    import viser
+
+    from robosculpt.errors import ViewerError
+    from robosculpt.view._viser_guard import guarded_viser
+    from robosculpt.view.loopback import Gate, new_token
+
+    stopped = []
+
+    class ServesItsOwnWay:  # a viser that would no longer call websockets.asyncio.server.serve
+        def __init__(self, **kwargs):
+            pass
+
+        def stop(self):
+            stopped.append(True)
+
+    monkeypatch.setattr(viser, "ViserServer", ServesItsOwnWay)
+    with pytest.raises(ViewerError, match="cannot be installed"):
+        guarded_viser(Gate(new_token(), "studio"), host="127.0.0.1", port=0)
+    assert stopped == [True]
+
+
+@pytest.mark.parametrize(
+    ("host", "ok"),
+    [
+        ("127.0.0.1:8080", True),
+        ("LOCALHOST:8080", True),
+        ("[::1]", True),
+        ("localhost", True),
+        ("127.0.0.1:8081", False),
+        ("evil.example:8080", False),
+        ("localhost.evil.example:8080", False),
+        ("[::1]:80", False),
+        ("", False),
+        (None, False),
+    ],
+)
+def test_the_gate_knows_this_machine_by_three_names(host, ok):
+    from robosculpt.view.loopback import host_allowed, origin_allowed
+
+    assert host_allowed(host, 8080) is ok
+    assert origin_allowed(None if host is None else f"http://{host}", 8080) is (ok and host is not None and ":8080" in host)

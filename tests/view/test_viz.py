@@ -17,6 +17,7 @@ import urllib.request
 import numpy as np
 import pytest
 from oracles.processes import gone, listeners
+from oracles.wire import status
 
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput, ViewerError
@@ -289,6 +290,43 @@ def test_server_listens_on_loopback_only_and_stops(robot, task1_run, monkeypatch
 
 
 @pytest.mark.subprocess
+def test_server_answers_only_its_own_origin_with_the_token():
+    """DNS rebinding (a foreign Host), a page of another origin, no token or a wrong one: 403 for the legend page,
+    the viewer's files and the websocket; the printed URLs with the token get in, and set the token's cookie."""
+    with MeshcatServer() as server:
+        port = int(re.search(r":(\d+)/", server.web_url).group(1))
+        token, own = server.token, f"http://127.0.0.1:{port}"
+        assert re.fullmatch(r"[0-9a-f]{48}", token) and server.web_url.endswith(f"/static/?token={token}")
+        cookie = f"robosculpt-meshcat-{port}={token}"
+        ok = f"?token={token}"
+        cases = {
+            "page with the token": ({"target": f"/robosculpt/{ok}"}, 200),
+            "viewer with the token": ({"target": f"/static/{ok}"}, 200),
+            "script with the cookie": ({"target": "/static/main.min.js", "cookie": cookie}, 200),
+            "page as localhost": ({"target": f"/robosculpt/{ok}", "host": f"localhost:{port}"}, 200),
+            "websocket with the cookie": ({"target": "/", "cookie": cookie, "origin": own, "websocket": True}, 101),
+            "page without token": ({"target": "/robosculpt/"}, 403),
+            "viewer without token": ({"target": "/static/"}, 403),
+            "script without token": ({"target": "/static/main.min.js"}, 403),
+            "page, wrong token": ({"target": "/robosculpt/?token=" + "0" * 48}, 403),
+            "page, foreign Host": ({"target": f"/robosculpt/{ok}", "host": f"evil.example:{port}"}, 403),
+            "viewer, foreign Host": ({"target": f"/static/{ok}", "host": f"evil.example:{port}"}, 403),
+            "websocket, foreign Origin": ({"target": "/", "cookie": cookie, "origin": "http://evil.example", "websocket": True}, 403),
+            "websocket, no Origin": ({"target": "/", "cookie": cookie, "websocket": True}, 403),
+            "websocket, no token": ({"target": "/", "origin": own, "websocket": True}, 403),
+            "websocket, foreign Host": (
+                {"target": f"/{ok}", "host": f"evil.example:{port}", "origin": f"http://evil.example:{port}", "websocket": True},
+                403,
+            ),
+        }
+        got = {name: status(port, **kwargs) for name, (kwargs, _) in cases.items()}
+        assert got == {name: expected for name, (_, expected) in cases.items()}
+        with urllib.request.urlopen(server.page_url, timeout=10) as reply:
+            set_cookie = reply.headers["Set-Cookie"]
+        assert set_cookie.split(";")[0] == cookie and "HttpOnly" in set_cookie and "SameSite=Strict" in set_cookie
+
+
+@pytest.mark.subprocess
 def test_server_dies_with_its_parent(tmp_path):
     code = (
         "import sys, time; from robosculpt.view import MeshcatServer; s = MeshcatServer().start(); "
@@ -367,7 +405,7 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
     )
     try:
         line = proc.stdout.readline()
-        match = re.search(r"serving (http://127\.0\.0\.1:\d+/robosculpt/) \(meshcat server pid (\d+)", line)
+        match = re.search(r"serving (http://127\.0\.0\.1:\d+/robosculpt/\?token=[0-9a-f]{48}) \(meshcat server pid (\d+)", line)
         assert match, line + proc.stderr.read() if proc.poll() is not None else line
         url, server_pid = match.group(1), int(match.group(2))
         with urllib.request.urlopen(url, timeout=10) as reply:
