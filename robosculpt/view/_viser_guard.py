@@ -54,9 +54,10 @@ class _OneLine(logging.Filter):
         if record.exc_info and record.exc_info[1] is not None:
             exc = record.exc_info[1]
             detail = " ".join(f"{type(exc).__name__}: {exc}".split())
-            message = f"{message}: {detail}" if message != "connection handler failed" else (
-                f"dropped a websocket connection after a malformed message ({detail})"
-            )
+            if message == "connection handler failed":  # websockets' words when viser's consumer raised
+                message = f"dropped a websocket connection after a malformed message ({detail})"
+            else:
+                message = f"{message}: {detail}"
         record.msg, record.args = " ".join(message.split()), None
         record.exc_info = record.exc_text = record.stack_info = None
         return True

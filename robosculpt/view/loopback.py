@@ -90,9 +90,7 @@ class Gate:
     def _matches(self, value: str | None) -> bool:
         return value is not None and hmac.compare_digest(value.encode(), self.token.encode())
 
-    def check(
-        self, port: int, host: str | None, origin: str | None, target: str, cookie: str | None, websocket: bool
-    ) -> Verdict:
+    def check(self, port: int, host: str | None, origin: str | None, target: str, cookie: str | None, websocket: bool) -> Verdict:
         """Judge one request.
 
         Args:

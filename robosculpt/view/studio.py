@@ -109,7 +109,11 @@ class Studio:
             for k, name in enumerate(robot.joint_names):
                 lo, hi = self._slider_limits(k)
                 handle = gui.add_slider(f"q{k + 1} {name}", lo, hi, (hi - lo) / 500.0, float(np.clip(self.q[k], lo, hi)))
-                handle.on_update(guarded(lambda event, k=k: self._joint_moved(k, float(event.target.value)), f"joint {k + 1}"))
+
+                def moved(event: Any, k: int = k) -> None:
+                    self._joint_moved(k, float(event.target.value))
+
+                handle.on_update(guarded(moved, f"joint {k + 1}"))
                 self.joint_sliders.append(handle)
 
     def _slider_limits(self, k: int) -> tuple[float, float]:

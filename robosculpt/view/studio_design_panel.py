@@ -64,7 +64,9 @@ class DesignPanel:
             with gui.add_folder("undo / save", expand_by_default=True):
                 self.undo_button = gui.add_button("Undo", disabled=True)
                 self.redo_button = gui.add_button("Redo", disabled=True)
-                self.save_as = gui.add_text("save as", initial_value=save_as, hint="file stem in the studio's folder: STEM.toml, STEM.urdf")
+                self.save_as = gui.add_text(
+                    "save as", initial_value=save_as, hint="file stem in the studio's folder: STEM.toml, STEM.urdf"
+                )
                 save_table = gui.add_button("Save DH table")
                 save_urdf = gui.add_button("Save URDF")
             for i, joint in enumerate(table.joints, start=1):

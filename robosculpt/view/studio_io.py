@@ -74,7 +74,7 @@ class SaveFolder:
         return out
 
 
-def guarded(callback: Callable[[Any], None], what: str) -> Callable[[Any], None]:
+def guarded(callback: Callable[[Any], object], what: str) -> Callable[[Any], None]:
     """``callback(event)`` that logs one line instead of raising (``what``: the widget, for the line)."""
 
     @functools.wraps(callback)

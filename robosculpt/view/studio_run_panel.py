@@ -53,7 +53,9 @@ class RunPanel:
             self.status = gui.add_markdown("status: ready")
             self.time = gui.add_slider("time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
             self.play = gui.add_button("Play", disabled=True)
-            self.save_as = gui.add_text("run file", initial_value="studio_run.npz", hint="where Save run writes, in the studio's folder")
+            self.save_as = gui.add_text(
+                "run file", initial_value="studio_run.npz", hint="where Save run writes, in the studio's folder"
+            )
             self.save = gui.add_button("Save run", disabled=True)
             with gui.add_folder("Plots", expand_by_default=True):
                 self.plots = RunPlots(gui)

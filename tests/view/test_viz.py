@@ -311,7 +311,10 @@ def test_server_answers_only_its_own_origin_with_the_token():
             "page, wrong token": ({"target": "/robosculpt/?token=" + "0" * 48}, 403),
             "page, foreign Host": ({"target": f"/robosculpt/{ok}", "host": f"evil.example:{port}"}, 403),
             "viewer, foreign Host": ({"target": f"/static/{ok}", "host": f"evil.example:{port}"}, 403),
-            "websocket, foreign Origin": ({"target": "/", "cookie": cookie, "origin": "http://evil.example", "websocket": True}, 403),
+            "websocket, foreign Origin": (
+                {"target": "/", "cookie": cookie, "origin": "http://evil.example", "websocket": True},
+                403,
+            ),
             "websocket, no Origin": ({"target": "/", "cookie": cookie, "websocket": True}, 403),
             "websocket, no token": ({"target": "/", "origin": own, "websocket": True}, 403),
             "websocket, foreign Host": (
