@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import RobosculptError
+from ..errors import InvalidInput, RobosculptError
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from .studio_design import Design, DesignState, error_line
@@ -136,6 +136,9 @@ class Studio:
     def _joint_moved(self, k: int, value: float) -> None:
         if self._posing:
             return
+        lo, hi = self._slider_limits(k)
+        if not lo <= value <= hi:  # the slider never sends this (NaN included): a message the studio does not apply
+            raise InvalidInput("outside the joint's slider", field=f"q{k + 1}", value=value, expected=f"[{lo:g}, {hi:g}]")
         with self._lock:
             self.player.stop()
             self.q = self.q.copy()
@@ -164,8 +167,8 @@ class Studio:
 
     def _task_chosen(self, name: str) -> None:
         with self._lock:
+            self.spec = self.tasks[name]  # an unknown name (the dropdown never sends one) raises before anything changes
             self.task_name = name
-            self.spec = self.tasks[name]
             self.scene.set_task(self.spec)
             self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
             self.scene.set_achieved(None)

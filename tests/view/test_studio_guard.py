@@ -131,6 +131,7 @@ async def _send_garbage(port: int, token: str) -> None:
         await page.send({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"value": "fast"}})
         await page.send({"type": "GuiUpdateMessage", "uuid": page.uuid("rate (Hz)"), "updates": {"nope": 1}})
         await page.update("task", "no such task")
+        await page.update("q1 joint1", float("nan"))
         await page.read(seconds=2.0)
 
 
@@ -138,11 +139,12 @@ def test_malformed_messages_are_one_line_each_and_it_serves_on(served):
     studio, saves, _, log = served
     before = len(_lines(log))
     asyncio.run(_send_garbage(studio.port, studio.token))
-    lines = _new_lines(log, before, len(MALFORMED) + 3)
-    assert len(lines) == len(MALFORMED) + 3, lines
+    lines = _new_lines(log, before, len(MALFORMED) + 4)
+    assert len(lines) == len(MALFORMED) + 4, lines
     assert all(line.startswith("robosculpt: studio: ") for line in lines), lines
     assert sum("dropped a websocket connection after a malformed message" in line for line in lines) == len(MALFORMED)
     assert any("ignored a change of the task" in line and "KeyError" in line for line in lines), lines
+    assert any("ignored a change of joint 1" in line and "outside the joint's slider" in line for line in lines), lines
     # and it serves on: a page connects, gets the whole GUI and saves
     assert asyncio.run(_save_urdf(studio, "after_garbage"))[0] == "saved"
     assert (saves / "after_garbage.urdf").is_file()
