@@ -414,6 +414,12 @@ def test_view_open_serves_live_and_leaves_no_process(tmp_path):
         with urllib.request.urlopen(url, timeout=10) as reply:
             live = reply.read().decode()
         assert 'iframe src="/static/"' in live and "<b>task2</b>" in live and "closest pair link6_0 - head" in live
+        port, query = int(re.search(r":(\d+)/", url).group(1)), url[url.index("?") :]
+        cookie = f"robosculpt-meshcat-{port}={query.removeprefix('?token=')}"
+        assert status(port, "/robosculpt/") == 403  # no token
+        assert status(port, f"/robosculpt/{query}", host=f"evil.example:{port}") == 403  # DNS rebinding
+        assert status(port, "/", origin="http://evil.example", cookie=cookie, websocket=True) == 403  # another page's socket
+        assert status(port, "/", origin=f"http://127.0.0.1:{port}", cookie=cookie, websocket=True) == 101
         for wait_ms in (1500, 4000, 10000):  # the live scene arrives over the websocket: slower on a loaded machine
             shot = screenshot(url, tmp_path / "live.png", wait_ms=wait_ms)
             c = _colours(shot.path)
