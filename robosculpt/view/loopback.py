@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from http.cookies import CookieError, SimpleCookie
 from urllib.parse import parse_qs, urlsplit
 
+from ..errors import InvalidInput
+
 __all__ = ["Gate", "Verdict", "new_token", "LOOPBACK_NAMES", "host_allowed", "origin_allowed"]
 
 #: The host names that mean this machine (a browser writes IPv6 in brackets).
@@ -75,8 +77,8 @@ class Gate:
     """
 
     def __init__(self, token: str, name: str) -> None:
-        if not token or not token.isalnum():
-            raise ValueError("a gate needs an alphanumeric token")
+        if not isinstance(token, str) or not token.isalnum() or len(token) < 32:
+            raise InvalidInput("not a session token", field="token", expected="32 or more letters and digits (new_token())")
         self.token, self.name = token, name
 
     def cookie_name(self, port: int) -> str:
