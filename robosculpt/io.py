@@ -23,6 +23,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from . import _signals
 from ._validate import MAX_RESULT_BYTES, regular_file
 from .errors import InvalidInput
 
@@ -121,6 +122,7 @@ def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO
         else:
             with os.fdopen(fd, mode, encoding=None if mode == "wb" else "utf-8") as fh:
                 yield fh
+        _signals.check()  # a stop signal whose KeyboardInterrupt a library swallowed: no result committed
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -21,8 +21,11 @@ workers share this process's memory (``shares_memory``) get the result arrays th
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import socket
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
@@ -45,6 +48,9 @@ __all__ = [
     "worker_name",
     "CONNECT_TIMEOUT",
 ]
+
+#: The signals a terminal sends to its whole process group, blocked in the LocalCluster's workers.
+TERMINAL_SIGNALS = (signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
 
 #: Seconds to wait for an external scheduler before calling it unreachable.
 CONNECT_TIMEOUT = 5.0
@@ -237,6 +243,28 @@ def check_scheduler_address(address: str, field: str = "--scheduler") -> str:
     return text
 
 
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    """The stop signals blocked in this thread for the block: the threads and processes it starts inherit the mask.
+
+    A terminal sends Ctrl-C (and SIGHUP, SIGQUIT) to its whole process group: LocalCluster workers started
+    inside this block never see them, so they print no traceback; this process handles the signal and closes
+    the cluster, which ends its workers by SIGTERM (a worker also ends when this process dies). A signal that
+    arrives meanwhile waits, and is delivered when the block ends.
+    """
+    from multiprocessing import resource_tracker
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    resource_tracker.ensure_running()  # started later, from a thread of the block, it would unblock SIGINT in it
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 class DaskExecutor:
     """Dask ``distributed``: a LocalCluster (``address=None``) or the cluster at ``address``.
 
@@ -257,14 +285,15 @@ class DaskExecutor:
         self._cluster: Any = None
         if address is None:
             n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "--workers")
-            self._cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
+            with _signals_blocked():  # the workers (and the threads that start them) inherit the mask
+                self._cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
             self._client = Client(self._cluster)
             self.description = f"Dask LocalCluster, {n} worker processes on 127.0.0.1"
         else:

@@ -9,14 +9,16 @@ prints the reason and exits with status 3. Only this subpackage prints or exits.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from .. import _signals
 from ..errors import RobosculptError
 from . import analysis, ik, model, optimize, studio, task, view
-from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, check_outputs, sigterm_as_interrupt
+from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, Stops, check_outputs, sigterm_as_interrupt
 
 __all__ = ["main", "run", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
 
@@ -64,49 +66,83 @@ def cmd_formats(args: Any) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; return its exit status (0 done, 2 bad input, 3 run stopped early, 4 safety margin violated,
-    130 interrupted)."""
+    70 internal error, 130 interrupted: SIGINT, SIGTERM, SIGHUP or SIGQUIT).
+
+    Whatever happens, at most one line goes to stderr for the outcome: an error or ``robosculpt: interrupted``.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    if _signals.received_since(0) is not None:  # noted since the process started (run()): stop before any work
+        _say("robosculpt: interrupted\n")
+        return EXIT_INTERRUPTED
     if not getattr(args, "func", None):  # no command: the help on stdout, the mistake in one line on stderr
         parser.print_help()
         return _error("no command (see robosculpt --help)")
+    with sigterm_as_interrupt() as stops:
+        status, line = _outcome(args, stops)
+    if stops.signum is not None:  # even a KeyboardInterrupt that a library swallowed (trimesh's except BaseException)
+        status, line = EXIT_INTERRUPTED, "robosculpt: interrupted\n"
+    _say(line)
+    return status
+
+
+def _outcome(args: Any, stops: Stops) -> tuple[int, str]:
+    """(status, the stderr line or "") of the command; its stop signals are only noted once it has returned."""
     try:
-        check_outputs(args)
-        with sigterm_as_interrupt():
+        try:
+            check_outputs(args)
             status: int = args.func(args)
-        return status
+            return status, ""
+        finally:
+            stops.hold()
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED, "robosculpt: interrupted\n"
     except RobosculptError as exc:
-        return _error(str(exc))
+        return EXIT_USAGE, _error_line(str(exc))
     except OSError as exc:  # a file the user named cannot be read or written
         where = f"{exc.filename}: " if exc.filename else ""
-        return _error(f"{where}{exc.strerror or exc}")
-    except KeyboardInterrupt:
-        sys.stderr.write("robosculpt: interrupted\n")
-        return EXIT_INTERRUPTED
+        return EXIT_USAGE, _error_line(f"{where}{exc.strerror or exc}")
     except Exception as exc:  # a bug: still one line, never a traceback (set ROBOSCULPT_DEBUG=1 to see it)
         if os.environ.get("ROBOSCULPT_DEBUG"):
             raise
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        sys.stderr.write(f"robosculpt: internal error (please report it): {type(exc).__name__}: {first}\n")
-        return EXIT_INTERNAL
+        return EXIT_INTERNAL, f"robosculpt: internal error (please report it): {type(exc).__name__}: {first}\n"
 
 
 def run() -> NoReturn:
     """The console script and ``python -m robosculpt``: :func:`main`, then exit with its status.
 
-    The objects alive at exit are frozen first (:func:`gc.freeze`), so that the interpreter's last
-    collections do not walk them all (numba's alone cost 0.2-0.3 s here); files, servers and
-    pools have been closed by then, and exit handlers still run.
+    From start to exit the stop signals are noted, never raised outside the command (no traceback
+    from the imports, the exit or a second Ctrl-C); one that arrives after the command returned
+    still makes the status 130, with its one line. The objects alive at exit are frozen first
+    (:func:`gc.freeze`), so that the interpreter's last collections do not walk them all (numba's
+    alone cost 0.2-0.3 s here); files, servers and pools have been closed by then, and exit handlers still run.
     """
     import gc
 
+    _signals.note_from_now()  # again: the console script enters here, python -m robosculpt in robosculpt.__main__
     status = main()
     gc.freeze()
+    if status != EXIT_INTERRUPTED and _signals.received_since(0) is not None:  # after the command returned
+        _say("robosculpt: interrupted\n")
+        status = EXIT_INTERRUPTED
     raise SystemExit(status)
 
 
+def _say(line: str) -> None:
+    """Write the outcome's line on stderr; a closed terminal (SIGHUP) cannot turn it into a traceback."""
+    if line:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stderr.write(line)
+            sys.stderr.flush()
+
+
+def _error_line(message: str) -> str:
+    return "robosculpt: error: " + " ".join(message.split()) + "\n"
+
+
 def _error(message: str) -> int:
-    sys.stderr.write("robosculpt: error: " + " ".join(message.split()) + "\n")
+    _say(_error_line(message))
     return EXIT_USAGE
 
 

@@ -6,9 +6,12 @@ import argparse
 import re
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NoReturn
+
+from .. import _signals
 
 if TYPE_CHECKING:
     from ..ik.integrators import SpecRun
@@ -209,15 +212,55 @@ def stopped(message: str) -> None:
     sys.stderr.write(f"robosculpt: run stopped: {message}\n")
 
 
+class Stops:
+    """What :func:`sigterm_as_interrupt` gives its block: the stop signal that arrived (if any), and :meth:`hold`."""
+
+    def __init__(self, mark: int) -> None:
+        self.mark = mark
+        self.raising = True
+
+    @property
+    def signum(self) -> int | None:
+        """The first stop signal that arrived in the block (even one whose KeyboardInterrupt a library swallowed), or None."""
+        return _signals.received_since(self.mark)
+
+    def hold(self) -> None:
+        """From now on the block's stop signals are only noted, not raised (its last words are written whole)."""
+        self.raising = False
+
+
+_depth = [0]
+
+
 @contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt, so that ``finally`` blocks stop servers."""
+def sigterm_as_interrupt() -> Iterator[Stops]:
+    """SIGINT, SIGTERM, SIGHUP and SIGQUIT raise KeyboardInterrupt, so that ``finally`` blocks remove temporaries
+    and stop servers; each is also noted (:mod:`robosculpt._signals`), so that a KeyboardInterrupt a library
+    swallows still ends the command with status 130 and no result file.
+
+    A signal the process was started ignoring (``nohup``, a background job of a non-interactive shell) stays
+    ignored. Nested (a server that stops on Ctrl-C by design), the inner block consumes the signals it received.
+    Outside the main thread, nothing is installed.
+    """
+    stops = Stops(_signals.count())
 
     def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        _signals.note(signum)
+        if stops.raising:
+            raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in _signals.STOP_SIGNALS:
+            current = signal.getsignal(sig)
+            if current != signal.SIG_IGN:
+                previous[sig] = signal.signal(sig, handler)
+    _depth[0] += 1
     try:
-        yield
+        yield stops
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        _depth[0] -= 1
+        for sig, old in previous.items():
+            signal.signal(sig, signal.SIG_DFL if old is None else old)
+        if _depth[0]:
+            _signals.forget_since(stops.mark)

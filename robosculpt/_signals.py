@@ -1,0 +1,60 @@
+"""The record of the signals that stop a command: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal closed), SIGQUIT (Ctrl-\\).
+
+The CLI's handler (:func:`robosculpt.cli.sigterm_as_interrupt`) notes each such signal here before it
+raises :class:`KeyboardInterrupt`, so that a library that swallows the KeyboardInterrupt (trimesh
+wraps many imports and calls in ``except BaseException``) can neither let a result be committed
+(:func:`robosculpt.io.atomic_writer` calls :func:`check` before its rename) nor let the command exit 0.
+Nothing here installs a handler: without the CLI, nothing is ever noted and :func:`check` never raises.
+"""
+
+from __future__ import annotations
+
+import signal
+from typing import Any
+
+__all__ = ["STOP_SIGNALS", "note", "note_from_now", "received_since", "check", "forget_since", "count"]
+
+#: The signals that stop a command as Ctrl-C does (its ``finally`` blocks clean up; exit status 130).
+STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+
+_received: list[int] = []
+
+
+def note(signum: int) -> None:
+    """Record that the stop signal ``signum`` arrived (called from a signal handler)."""
+    _received.append(signum)
+
+
+def count() -> int:
+    """How many stop signals were noted so far (a mark for :func:`forget_since`)."""
+    return len(_received)
+
+
+def received_since(mark: int = 0) -> int | None:
+    """The first stop signal noted after ``mark`` (see :func:`count`), or None."""
+    return _received[mark] if len(_received) > mark else None
+
+
+def _note_only(signum: int, frame: Any) -> None:
+    note(signum)
+
+
+def note_from_now() -> None:
+    """Only note the stop signals from now on (the process's start and its exit: nothing there may print a traceback).
+
+    A signal the process was started ignoring stays ignored. Call it from the main thread.
+    """
+    for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) != signal.SIG_IGN:
+            signal.signal(sig, _note_only)
+
+
+def forget_since(mark: int) -> None:
+    """Forget the signals noted after ``mark``: a block that ends on a signal by design (a server) consumed them."""
+    del _received[mark:]
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if a stop signal was noted (even one whose KeyboardInterrupt a library swallowed)."""
+    if _received:
+        raise KeyboardInterrupt
