@@ -14,6 +14,9 @@ the number of workers or on which finishes first.
   processes bound to 127.0.0.1 (``address=None``), or an existing cluster at
   ``tcp://HOST:PORT`` (``dask scheduler`` / ``dask worker``, or dask-jobqueue on SLURM/PBS).
 
+Each yields only while no stop signal was noted (:mod:`robosculpt._signals`): a Ctrl-C whose
+KeyboardInterrupt a library swallowed still stops the map at the next item.
+
 ``fn`` must be a module-level function and ``items`` picklable: the workers import the
 package and build what they need (a robot from its URDF text) themselves. Executors whose
 workers share this process's memory (``shares_memory``) get the result arrays themselves.
@@ -29,11 +32,10 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
-import numpy as np
-
+from .. import _signals
 from .._validate import positive_int
 from ..errors import InvalidInput
-from ..npz_file import MappedArrays, MappedHandle
+from .shared_arrays import MemoryArrays, SharedArrays, SharedHandle, remove_stale_scratch
 
 __all__ = [
     "Executor",
@@ -44,6 +46,7 @@ __all__ = [
     "SharedArrays",
     "SharedHandle",
     "MemoryArrays",
+    "remove_stale_scratch",
     "open_executor",
     "worker_name",
     "CONNECT_TIMEOUT",
@@ -86,6 +89,7 @@ class SerialExecutor:
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         for i, item in enumerate(items):
+            _signals.check()
             yield i, fn(item)
 
     def close(self) -> None:
@@ -117,6 +121,7 @@ class ThreadExecutor:
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                _signals.check()
                 for future in done:
                     yield pending.pop(future), future.result()
         finally:
@@ -147,77 +152,15 @@ class ProcessExecutor:
 
             initializer, initargs = self._init
             self._pool = mp.get_context("spawn").Pool(self.workers, initializer=initializer, initargs=initargs)
-        yield from self._pool.imap_unordered(_indexed, [(fn, i, item) for i, item in enumerate(items)])
+        for done in self._pool.imap_unordered(_indexed, [(fn, i, item) for i, item in enumerate(items)]):
+            _signals.check()
+            yield done
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.terminate()
             self._pool.join()
             self._pool = None
-
-
-class MemoryArrays:
-    """Arrays in this process's memory, for workers that share it (:class:`ThreadExecutor`, :class:`SerialExecutor`).
-
-    Args:
-        specs: name -> (shape, dtype) of each array.
-    """
-
-    def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
-        self.arrays = {name: np.empty(shape, dtype) for name, (shape, dtype) in specs.items()}
-
-    def open(self, name: str) -> np.ndarray:
-        """The array ``name`` itself."""
-        return self.arrays[name]
-
-
-#: What a worker gets to write into :class:`SharedArrays` (the file's path and each array's place).
-SharedHandle = MappedHandle
-
-
-def _free_bytes(folder: str) -> int:
-    st = os.statvfs(folder)
-    return st.f_bavail * st.f_frsize
-
-
-class SharedArrays:
-    """Arrays in one scratch file that workers on this host write into (no result pickled back, no concatenation).
-
-    The file lives in a fresh folder under ``/dev/shm`` when it exists (else the temporary folder);
-    each array starts on a 64-byte boundary. Workers map it through ``handle``
-    (a :class:`~robosculpt.npz_file.MappedHandle`); :meth:`release` removes the folder once they
-    are done: the parent's mappings stay valid until its arrays are dropped.
-
-    Args:
-        specs: name -> (shape, dtype) of each array.
-    """
-
-    def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
-        import tempfile
-
-        layout, end = {}, 0
-        for name, (shape, dtype) in specs.items():
-            layout[name] = (end, tuple(shape), np.dtype(dtype).str)
-            end += -(-int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize // 64) * 64
-        shm = "/dev/shm"
-        base = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) and _free_bytes(shm) > 2 * end + (1 << 20) else None
-        self.folder = tempfile.mkdtemp(prefix="robosculpt-", dir=base)
-        try:
-            path = os.path.join(self.folder, "arrays")
-            with open(path, "wb") as fh:
-                fh.truncate(max(end, 1))
-            mapped = MappedArrays(path, layout)
-        except BaseException:
-            self.release()
-            raise
-        self.arrays = mapped.arrays
-        self.handle = mapped.handle
-
-    def release(self) -> None:
-        """Remove the file (the arrays stay readable here)."""
-        import shutil
-
-        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _loopback_or_here(host: str) -> bool:
@@ -257,12 +200,59 @@ def _signals_blocked() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    resource_tracker.ensure_running()  # started later, from a thread of the block, it would unblock SIGINT in it
     old = signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)
+    # multiprocessing's resource tracker (it ignores SIGINT, not SIGHUP) started now, with the mask: started
+    # later from a thread of the block, it would unblock SIGINT in that thread (as it does here: hence the second block)
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)
     try:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str = "--scheduler") -> None:
+    """Ask the scheduler at ``address`` who it is, within ``timeout`` seconds in all (connection, handshake, answer).
+
+    distributed's own client waits for ever on a port that accepts and never answers; this asks first.
+    Ctrl-C stops the wait (it raises KeyboardInterrupt here).
+
+    Raises:
+        InvalidInput: nothing answers, nothing answers in time, or what answers is not a Dask scheduler.
+    """
+    import asyncio
+
+    expected = "a running `dask scheduler` (with `dask worker`s) at that address"
+    try:
+        reply = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+    except (TimeoutError, asyncio.TimeoutError) as exc:
+        raise InvalidInput(
+            f"the scheduler did not answer within {timeout:g} s", field=field, value=address, expected=expected
+        ) from exc
+    except OSError as exc:
+        raise InvalidInput(
+            f"no Dask scheduler answers ({type(exc).__name__})", field=field, value=address, expected=expected
+        ) from exc
+    except Exception as exc:  # garbage on the wire: a message that does not unpack, or an error it sends back
+        raise InvalidInput(
+            f"what answers is not a Dask scheduler ({type(exc).__name__})", field=field, value=address, expected=expected
+        ) from exc
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise InvalidInput(
+            f"what answers is not a Dask scheduler (it says {kind!r})", field=field, value=address, expected=expected
+        )
 
 
 class DaskExecutor:
@@ -298,6 +288,7 @@ class DaskExecutor:
             self.description = f"Dask LocalCluster, {n} worker processes on 127.0.0.1"
         else:
             address = check_scheduler_address(address)
+            probe_scheduler(address, timeout)
             try:
                 self._client = Client(address, timeout=timeout)
             except (OSError, TimeoutError) as exc:
@@ -328,6 +319,7 @@ class DaskExecutor:
         index = {f.key: i for i, f in enumerate(futures)}
         try:
             for future in as_completed(futures):
+                _signals.check()
                 yield index[future.key], future.result()
         finally:
             self._client.cancel([f for f in futures if not f.done()])

@@ -18,7 +18,16 @@ from typing import Any, NoReturn
 from .. import _signals
 from ..errors import RobosculptError
 from . import analysis, ik, model, optimize, studio, task, view
-from ._common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED, EXIT_USAGE, Parser, Stops, check_outputs, sigterm_as_interrupt
+from ._common import (
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_RUN_FAILED,
+    EXIT_USAGE,
+    Parser,
+    Stops,
+    check_outputs,
+    sigterm_as_interrupt,
+)
 
 __all__ = ["main", "run", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
 

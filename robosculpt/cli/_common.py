@@ -255,11 +255,19 @@ def sigterm_as_interrupt() -> Iterator[Stops]:
             current = signal.getsignal(sig)
             if current != signal.SIG_IGN:
                 previous[sig] = signal.signal(sig, handler)
+    hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:  # "Exception ignored in ...": the signal is noted, its traceback not printed
+        if not issubclass(info.exc_type, KeyboardInterrupt):
+            hook(info)
+
+    sys.unraisablehook = unraisable
     _depth[0] += 1
     try:
         yield stops
     finally:
         _depth[0] -= 1
+        sys.unraisablehook = hook
         for sig, old in previous.items():
             signal.signal(sig, signal.SIG_DFL if old is None else old)
         if _depth[0]:
