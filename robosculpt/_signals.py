@@ -9,10 +9,12 @@ Nothing here installs a handler: without the CLI, nothing is ever noted and :fun
 
 from __future__ import annotations
 
+import contextlib
 import signal
+from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["STOP_SIGNALS", "note", "note_from_now", "received_since", "check", "forget_since", "count"]
+__all__ = ["STOP_SIGNALS", "note", "note_from_now", "received_since", "check", "forget_since", "count", "deferred", "deferring"]
 
 #: The signals that stop a command as Ctrl-C does (its ``finally`` blocks clean up; exit status 130).
 STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
@@ -58,3 +60,25 @@ def check() -> None:
     """Raise KeyboardInterrupt if a stop signal was noted (even one whose KeyboardInterrupt a library swallowed)."""
     if _received:
         raise KeyboardInterrupt
+
+
+_deferring = [0]
+
+
+def deferring() -> bool:
+    """True inside :func:`deferred`: the CLI's handler then notes a stop signal without raising."""
+    return _deferring[0] > 0
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """A block that a stop signal must not cut in two (the renames that put a set of files in place).
+
+    A stop signal that arrives inside is noted and raised as KeyboardInterrupt once the block is done.
+    """
+    _deferring[0] += 1
+    try:
+        yield
+    finally:
+        _deferring[0] -= 1
+    check()

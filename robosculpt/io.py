@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import os
+import shutil
 import tempfile
 import zipfile
 import zlib
@@ -31,6 +32,7 @@ __all__ = [
     "atomic_writer",
     "atomic_write_text",
     "atomic_write_bytes",
+    "staged_folder",
     "save_npz",
     "load_npz",
     "output_folder",
@@ -81,7 +83,7 @@ def check_output_dir(path: str | os.PathLike[str], field: str = "output") -> Pat
 
 
 def _remove_stale_temporaries(folder: Path, name: str) -> None:
-    """Remove ``.NAME.PID.*.tmp`` files of writers that no longer run (a killed write's leftovers)."""
+    """Remove ``.NAME.PID.*.tmp`` files and folders of writers that no longer run (a killed write's leftovers)."""
     for tmp in folder.glob(f".{glob.escape(name)}.*.tmp"):
         parts = tmp.name[len(name) + 2 :].split(".")
         if not parts or not parts[0].isdigit():
@@ -89,6 +91,8 @@ def _remove_stale_temporaries(folder: Path, name: str) -> None:
         try:
             os.kill(int(parts[0]), 0)
         except ProcessLookupError:
+            if tmp.is_dir() and not tmp.is_symlink():  # a staged folder (staged_folder)
+                shutil.rmtree(tmp, ignore_errors=True)
             with contextlib.suppress(OSError):
                 tmp.unlink()
         except OSError:
@@ -128,6 +132,51 @@ def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def staged_folder(path: str | os.PathLike[str], last: str = "index.html") -> Iterator[Path]:
+    """A temporary folder beside ``path`` to write a set of files into; they appear in ``path`` together at the end.
+
+    A new ``path`` is the temporary folder renamed (atomic). Into an existing folder the files move by renames,
+    its old ``last`` file removed first and the new one moved last (so a folder with ``last`` is complete), stop
+    signals deferred meanwhile (:func:`robosculpt._signals.deferred`); its other files stay. On any error or
+    interrupt the temporary folder is removed and ``path`` is left as it was; one left by a killed process
+    (its name carries the pid) is removed by the next staging beside it.
+
+    Raises:
+        InvalidInput: ``path`` is a file.
+    """
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise InvalidInput("the output folder is a file", field="output", value=str(target), expected="a folder path")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(target.parent, target.name)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=target.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())
+        yield tmp
+        _signals.check()
+        with _signals.deferred():
+            try:
+                os.rename(tmp, target)  # a new (or empty) folder: one rename
+            except OSError:
+                _move_into(tmp, target, last)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _move_into(source: Path, target: Path, last: str) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        (target / last).unlink()
+    for root, _, files in os.walk(source):
+        here = target / Path(root).relative_to(source)
+        here.mkdir(exist_ok=True)
+        for name in files:
+            if Path(root) != source or name != last:
+                os.replace(os.path.join(root, name), here / name)
+    if (source / last).exists():
+        os.replace(source / last, target / last)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:

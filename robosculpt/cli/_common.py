@@ -246,7 +246,7 @@ def sigterm_as_interrupt() -> Iterator[Stops]:
 
     def handler(signum: int, frame: Any) -> None:
         _signals.note(signum)
-        if stops.raising:
+        if stops.raising and not _signals.deferring():
             raise KeyboardInterrupt
 
     previous: dict[int, Any] = {}

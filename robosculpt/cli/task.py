@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
-from typing import Any
+from typing import IO, Any
 
 from ._common import EXIT_OK, add_urdf, load_robot, load_task_spec, print_table
 
 
 def cmd_task(args: argparse.Namespace) -> int:
     """Sample the task, print its clearances and q7_d range, write TASK.npz."""
-    from ..io import save_npz
+    from ..io import atomic_writer, save_npz
     from ..model.provenance import RobotRecord
     from ..view.text import task_summary_rows
 
@@ -24,9 +25,10 @@ def cmd_task(args: argparse.Namespace) -> int:
     record = RobotRecord.of(robot)
     if record is not None:
         arrays.update(record.arrays())
-    if args.csv is not None:
-        write_pose_csv(args.csv, task)
-    save_npz(args.output, arrays)
+    with contextlib.ExitStack() as stack:  # both files or neither: the CSV is renamed into place after the npz
+        if args.csv is not None:
+            write_pose_csv(stack.enter_context(atomic_writer(args.csv, "w")), task)
+        save_npz(args.output, arrays)
     s = task.summary()
     print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz ({elapsed * 1e3:.1f} ms)")
     print_table(task_summary_rows(task))
@@ -36,18 +38,16 @@ def cmd_task(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def write_pose_csv(path: str, task: Any) -> None:
+def write_pose_csv(fh: IO[str], task: Any) -> None:
     """The timed tool-pose stream for a controller: t (s), position (m), tool axis z_d (unit), q7_d (m), layer."""
     import numpy as np
 
     from .. import schema
-    from ..io import atomic_writer
 
     layer = task.extras.get(schema.LAYER, np.zeros(task.n, dtype=np.int64))
     table = np.column_stack([task.t, task.p, task.R[:, :, 2], task.q7, layer])
-    with atomic_writer(path, "w") as fh:
-        fh.write("t_s,x_m,y_m,z_m,axis_x,axis_y,axis_z,q7_m,layer\n")
-        np.savetxt(fh, table, delimiter=",", fmt=["%.6f"] + ["%.9g"] * 7 + ["%d"])
+    fh.write("t_s,x_m,y_m,z_m,axis_x,axis_y,axis_z,q7_m,layer\n")
+    np.savetxt(fh, table, delimiter=",", fmt=["%.6f"] + ["%.9g"] * 7 + ["%d"])
 
 
 def add_commands(sub: Any) -> None:

@@ -10,8 +10,8 @@
                           5.1-5.2, 5.3-5.6, the singular values and the collision distances
     scene.png             a headless-Chromium screenshot of the scene (only with ``screenshot=True``)
 
-Every file is written atomically; ``index.html`` is written last, so a folder
-with an ``index.html`` is complete.
+The folder is written whole or not at all: into a temporary folder beside it, renamed at
+the end; ``index.html`` is moved last, so a folder with an ``index.html`` is complete.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import json
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +33,7 @@ from ..errors import InvalidInput
 from ..ik.constrained import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
-from ..io import atomic_write_text, save_npz
+from ..io import atomic_write_text, save_npz, staged_folder
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from . import plots
@@ -116,7 +116,30 @@ def _index_html(
     return "\n".join(parts)
 
 
-def write_report(
+def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str], **options: Any) -> Report:
+    """Run ``spec`` and write the report folder, whole or not at all: every file is written into a temporary
+    folder beside ``folder``, which becomes ``folder`` at the end (:func:`robosculpt.io.staged_folder`); an
+    error or an interrupt leaves ``folder`` as it was.
+
+    Args:
+        robot, spec: the robot and the task, as :func:`_write_report`.
+        folder: output folder (created; existing report files are replaced, other files kept).
+        **options: the keywords of :func:`_write_report` (collisions, scene_options, screenshot, run,
+            progress, stage, formulation, constrained).
+
+    Returns:
+        The :class:`Report`, its paths in ``folder``.
+    """
+    final = Path(folder)
+    if final.exists() and not final.is_dir():
+        raise InvalidInput("the report folder is a file", field="output", value=str(final))
+    with staged_folder(final) as staging:
+        report = _write_report(robot, spec, staging, **options)
+    moved = tuple(final / p.relative_to(staging) for p in report.files)
+    return replace(report, folder=final, index=final / report.index.relative_to(staging), files=moved)
+
+
+def _write_report(
     robot: Robot,
     spec: AnyTaskSpec,
     folder: str | os.PathLike[str],
