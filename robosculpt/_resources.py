@@ -63,7 +63,9 @@ def preset_names() -> list[str]:
 
 def preset_path(name_or_file: str | os.PathLike[str]) -> Path:
     """Resolve FILE_OR_PRESET: an existing file, else a preset name."""
-    p = Path(name_or_file)
+    from ._validate import path_like
+
+    p = Path(path_like(name_or_file, "FILE_OR_PRESET"))
     if p.is_file():
         return p
     candidate = presets_dir() / f"{name_or_file}.toml"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import stat
 from pathlib import Path
 from typing import Any
@@ -100,7 +101,7 @@ def regular_file(path: Any, field: str, max_bytes: int, what: str = "file") -> P
     Only regular files are read: a FIFO, a device or a directory is refused before it is opened
     (opening a FIFO would block).
     """
-    p = Path(path)
+    p = Path(path_like(path, field))
     try:
         st = p.stat()
     except FileNotFoundError:
@@ -135,3 +136,34 @@ def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
     if not lower <= int(value) <= upper:
         raise InvalidInput("out of range", field=field, value=int(value), expected=f"in [{lower}, {upper}]")
     return int(value)
+
+
+def shown_value(value: Any) -> Any:
+    """``value`` itself when short (None, a number, a short string), else ``<TypeName>``."""
+    if value is None or isinstance(value, (bool, int, float, np.number)) or (isinstance(value, str) and len(value) <= 60):
+        return value
+    return f"<{type(value).__name__}>"
+
+
+def instance_of(value: Any, kind: type | tuple[type, ...], field: str, expected: str) -> Any:
+    """``value`` if it is a ``kind``, else raise :class:`InvalidInput` naming ``field``, the value's type and ``expected``."""
+    if not isinstance(value, kind):
+        raise InvalidInput(f"must be {expected}, not {type(value).__name__}", field=field, value=shown_value(value))
+    return value
+
+
+def path_like(value: Any, field: str) -> str | os.PathLike[str]:
+    """``value`` if it is a file path (``str`` or ``os.PathLike``), else raise naming ``field``."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise InvalidInput(
+            f"must be a file path (str or os.PathLike), not {type(value).__name__}", field=field, value=shown_value(value)
+        )
+    return value
+
+
+def array_of_shape(value: Any, field: str, shape: tuple[int | None, ...], what: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (None: any length on that axis), numbers only, else raise ``what`` expected."""
+    arr = numeric_array(value, field, f"must be {what}")
+    if arr.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, arr.shape, strict=True)):
+        raise InvalidInput("has the wrong shape", field=field, value=arr.shape, expected=what)
+    return arr

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from .. import schema
-from .._validate import positive_int
+from .._validate import instance_of, positive_int
 from ..errors import InvalidInput
 from ..model.collision import GROUPS, CollisionScene, adjacent
 from ..model.robot import Robot
@@ -114,6 +114,10 @@ def collision_report(
     scene: CollisionScene | None = None,
 ) -> CollisionReport:
     """Distances of every pair group along an IK result (every ``stride``-th sample, and the last)."""
+    from ..ik.result import IKResult
+
+    instance_of(robot, Robot, "robot", "a Robot")
+    instance_of(result, IKResult, "result", "an IKResult (robosculpt.ik.solve)")
     if scene is None:
         task = result.task
         scene = CollisionScene(robot, PatientModel.for_cone(task.cone, patient or task.spec.patient))

@@ -268,7 +268,7 @@ def sigterm_as_interrupt() -> Iterator[Stops]:
     finally:
         _depth[0] -= 1
         sys.unraisablehook = hook
-        for sig, old in previous.items():
-            signal.signal(sig, signal.SIG_DFL if old is None else old)
+        for signum, old in previous.items():
+            signal.signal(signum, signal.SIG_DFL if old is None else old)
         if _depth[0]:
             _signals.forget_since(stops.mark)

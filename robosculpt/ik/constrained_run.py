@@ -30,7 +30,7 @@ from .failure import Failure, failure_error
 from .initial import initial_configuration
 from .qp_step import ConstrainedStep, Desired
 from .result import IKResult, build_result
-from .settings import Gains, Status
+from .settings import Gains, Status, check_robot_and_task
 
 __all__ = ["solve_constrained", "constrained_initial"]
 
@@ -116,6 +116,7 @@ def solve_constrained(
     progress: Callable[[int, int], None] | None = None,
 ) -> IKResult:
     """Track ``task`` with the constrained formulation; see the module docstring."""
+    check_robot_and_task(robot, task)
     settings = settings or ConstrainedSettings()
     gains = gains or Gains()
     q = constrained_initial(robot, task, settings, gains) if q0 is None else robot.check_q(q0, within_limits=True, field="q0")

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ConvergenceError
 from ..model.robot import Robot
 from ..task.sampling import Task
-from .settings import require_augmented
+from .settings import check_robot_and_task, require_augmented
 
 __all__ = ["InitialConfiguration", "initial_configuration"]
 
@@ -81,6 +81,7 @@ def initial_configuration(
         ConvergenceError: if no start converges (names the residual).
         JointLimitViolation: if the solution cannot be wrapped into the limits.
     """
+    check_robot_and_task(robot, task)
     require_augmented(robot)
     guess = robot.q_mid if guess is None else robot.check_q(guess, field="initial_guess")
     p_d, R_d, q7_d = task.p[0], task.R[0], float(task.q7[0])

@@ -36,7 +36,7 @@ from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .online import warmup
 from .result import IKResult, build_result
-from .settings import Gains, KernelParams, Status, check_integrator, gains_from_task
+from .settings import Gains, KernelParams, Status, check_integrator, check_robot_and_task, gains_from_task
 
 __all__ = ["solve", "solve_thesis", "solve_accurate", "run_spec", "SpecRun", "ON_FAILURE"]
 
@@ -118,6 +118,7 @@ def solve_thesis(
         **options: ``sigma_threshold``, ``fallback`` ("dls"), ``damping``,
             ``position_error_bound``, ``orientation_error_bound`` (:meth:`KernelParams.for_robot`).
     """
+    check_robot_and_task(robot, task)
     import pinocchio as pin
 
     gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
@@ -185,6 +186,7 @@ def solve_accurate(
     Errors, rates and sigma are reported at the samples t_k. Arguments as
     :func:`solve_thesis`.
     """
+    check_robot_and_task(robot, task)
     import pinocchio as pin
 
     gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
@@ -273,6 +275,7 @@ def solve(
     **kwargs: Any,
 ) -> IKResult:
     """Track a task with the thesis (Euler) or the accurate (RK4) integrator; see the module docstring."""
+    check_robot_and_task(robot, task, spec=True)
     check_integrator(integrator)
     if not isinstance(task, Task):  # a specification: sample it
         task = task.sample()
@@ -309,6 +312,7 @@ def run_spec(
     :func:`~robosculpt.ik.solve_constrained` with ``constrained`` (default: from ``[ik]``).
     A run that stops early is returned (``result.failure``), not raised.
     """
+    check_robot_and_task(robot, spec, spec=True)
     formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
     spec = spec.for_robot(robot)
     gains = gains if gains is not None else gains_from_task(spec)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._validate import finite_number, finite_vector
+from .._validate import finite_number, finite_vector, instance_of
 from ..errors import InvalidInput
 from . import _layout as L
 
@@ -238,3 +238,17 @@ def gains_from_task(spec: AnyTaskSpec) -> Gains:
     """Gains of a task file's ``[ik]`` table (default 1)."""
     ik = spec.ik
     return Gains.of(ik.get("gain_position", 1.0), ik.get("gain_orientation", 1.0), ik.get("gain_prismatic", 1.0))
+
+
+def check_robot_and_task(robot: Any, task: Any, *, spec: bool = False) -> None:
+    """Raise :class:`InvalidInput` unless ``robot`` is a :class:`~robosculpt.model.Robot` and ``task`` a sampled
+    :class:`~robosculpt.task.Task` (``spec``: or a task specification, something with ``sample()`` and ``ik``)."""
+    from ..model.robot import Robot
+    from ..task.sampling import Task
+
+    instance_of(robot, Robot, "robot", "a Robot (robosculpt.Robot.from_urdf)")
+    if spec and not isinstance(task, Task):
+        if not (callable(getattr(task, "sample", None)) and isinstance(getattr(task, "ik", None), dict)):
+            raise InvalidInput(f"must be a Task or a TaskSpec, not {type(task).__name__}", field="task")
+        return
+    instance_of(task, Task, "task", "a sampled Task (TaskSpec.sample())")

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._validate import array_of_shape
+
 if TYPE_CHECKING:
     from .robot import Robot
 
@@ -107,10 +109,14 @@ class KinematicChain:
         """Tool position (n, 3) m, rotation (n, 3, 3) and 6xN Jacobian (n, 6, nq) of each row of q (n, nq).
 
         Args:
-            q: Configurations (n, nq), rad or m (no other check: a hot path).
+            q: Configurations (n, nq), rad or m (its shape and numbers checked; no other check: a hot path).
+
+        Raises:
+            InvalidInput: ``q`` is not a numeric (n, nq) array (the kernel would read past its end).
         """
         from ._kernels import chain_kinematics
 
+        q = array_of_shape(q, "q", (None, self.nq), f"a numeric (n, {self.nq}) array of configurations")
         n = q.shape[0]
         position, rotation, jacobian = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6, self.nq))
         chain_kinematics(

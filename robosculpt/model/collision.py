@@ -22,6 +22,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+from .._validate import instance_of
 from ..errors import InvalidInput
 from .robot import Robot
 
@@ -83,7 +84,7 @@ class CollisionScene:
     def __init__(self, robot: Robot, patient: Environment | None = None) -> None:
         import pinocchio as pin
 
-        self.robot = robot
+        self.robot = instance_of(robot, Robot, "robot", "a Robot")
         self.patient = patient
         self.margin = patient.margin if patient else DEFAULT_MARGIN
         gm = robot.geometry("collision")

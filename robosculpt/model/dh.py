@@ -59,7 +59,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, read_text
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, instance_of, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
 from .rotations import rot_x, rot_z, rpy_to_matrix
@@ -281,6 +281,9 @@ class DHTable:
     name: str = "robosculpt"
 
     def __post_init__(self) -> None:
+        instance_of(self.joints, (tuple, list), "joints", "a sequence of DHJoint")
+        for i, j in enumerate(self.joints):
+            instance_of(j, DHJoint, f"joints[{i}]", "a DHJoint")
         if self.convention not in CONVENTIONS:
             raise InvalidInput(
                 "unknown DH convention", field="convention", value=self.convention, expected="'standard' or 'modified'"

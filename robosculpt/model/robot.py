@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._resources import default_urdf_path
-from .._validate import MAX_URDF_BYTES, read_text
+from .._validate import MAX_URDF_BYTES, instance_of, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
 from .urdf_check import check_urdf, quiet_native_stderr
@@ -77,7 +77,7 @@ class Robot:
         import pinocchio as pin
 
         self._pin = pin
-        self.model = model
+        self.model = instance_of(model, pin.Model, "model", "a pinocchio Model (or use Robot.from_urdf)")
         self.data = model.createData()
         self.source = source
         self.urdf_text = urdf_text

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import numeric_array
+from .._validate import finite_number, finite_vector, numeric_array
 from ..errors import InvalidInput
 
 __all__ = [
@@ -35,18 +35,21 @@ __all__ = [
 
 def rot_x(angle: float) -> np.ndarray:
     """Rotation about x by ``angle`` rad, R_{x,angle} (B.1)."""
+    angle = finite_number(angle, "angle")
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(angle: float) -> np.ndarray:
     """Rotation about y by ``angle`` rad, R_{y,angle} (B.1)."""
+    angle = finite_number(angle, "angle")
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rot_z(angle: float) -> np.ndarray:
     """Rotation about z by ``angle`` rad, R_{z,angle} (B.1)."""
+    angle = finite_number(angle, "angle")
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -79,7 +82,7 @@ def rot_z_batch(angle: np.ndarray) -> np.ndarray:
 
 def rpy_to_matrix(rpy: ArrayLike) -> np.ndarray:
     """URDF roll-pitch-yaw (fixed axes x, y, z) to a rotation: Rz(y) Ry(p) Rx(r)."""
-    r, p, y = (float(v) for v in np.asarray(rpy, dtype=float))
+    r, p, y = (float(v) for v in finite_vector(rpy, "rpy", 3))
     return rot_z(y) @ rot_y(p) @ rot_x(r)
 
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import MAX_URDF_BYTES, finite_number, finite_vector, read_text
+from .._validate import MAX_URDF_BYTES, array_of_shape, finite_number, finite_vector, instance_of, path_like, read_text
 from ..errors import InvalidInput, ModelError
 from ..io import atomic_write_text
 from .rotations import matrix_to_rpy, rpy_to_matrix
@@ -74,7 +74,7 @@ def _load(path: str | os.PathLike[str]) -> tuple[Any, str]:
     """(yourdfpy model, text) of the URDF file ``path``, checked (see :func:`load_urdf`)."""
     import yourdfpy
 
-    path = Path(path)
+    path = Path(path_like(path, "urdf"))
     text = read_text(path, "urdf", MAX_URDF_BYTES, "URDF file")
     check_urdf(text, str(path))
     try:
@@ -86,6 +86,7 @@ def _load(path: str | os.PathLike[str]) -> tuple[Any, str]:
 
 def urdf_to_string(urdf: Any) -> str:
     """The URDF XML text of a yourdfpy model."""
+    _check_urdf_object(urdf)
     with quiet_yourdfpy():  # it resolves mesh file names on writing too, and logs those it cannot find
         text = urdf.write_xml_string()
     return text.decode("utf-8") if isinstance(text, bytes) else text
@@ -93,11 +94,22 @@ def urdf_to_string(urdf: Any) -> str:
 
 def save_urdf(urdf: Any, path: str | os.PathLike[str]) -> Path:
     """Write a yourdfpy model to ``path`` atomically."""
+    _check_urdf_object(urdf)
+    path_like(path, "path")
     atomic_write_text(path, urdf_to_string(urdf))
     return Path(path)
 
 
+def _check_urdf_object(urdf: Any) -> Any:
+    """``urdf`` if it is a yourdfpy model, else :class:`InvalidInput` naming its type."""
+    import yourdfpy
+
+    return instance_of(urdf, yourdfpy.URDF, "urdf", "a yourdfpy URDF (robosculpt.model.load_urdf)")
+
+
 def _joint(urdf: Any, name: str) -> Any:
+    _check_urdf_object(urdf)
+    instance_of(name, str, "joint", "a joint name")
     if name not in urdf.joint_map:
         raise InvalidInput("no such joint in the URDF", field="joint", value=name, expected="one of " + ", ".join(urdf.joint_map))
     return urdf.joint_map[name]
@@ -117,7 +129,8 @@ def is_generated(urdf: Any, text: str | None = None) -> bool:
     ``base_link`` and ``tool``, the joint ``base_fixed`` and geometry named
     ``base_segment`` or ``link<N>_segment|housing|tool``.
     """
-    if text is not None and GENERATED_MARK in text:
+    _check_urdf_object(urdf)
+    if text is not None and GENERATED_MARK in instance_of(text, str, "text", "the URDF's XML text"):
         return True
     if not {"world", "base_link", "tool"} <= set(urdf.link_map) or "base_fixed" not in urdf.joint_map:
         return False
@@ -224,6 +237,7 @@ def set_joint_limits(urdf: Any, name: str, lower: float | None = None, upper: fl
 
 def set_base_placement(urdf: Any, xyz: Any = None, rpy: Any = None, joint: str = "base_fixed") -> Any:
     """Move the robot's base: the origin of the fixed ``world`` → ``base_link`` joint."""
+    _check_urdf_object(urdf)
     if joint not in urdf.joint_map:
         raise InvalidInput(
             "the URDF has no base joint",
@@ -303,4 +317,5 @@ def edit_urdf(
 
 def origin_xyz_rpy(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(xyz, rpy) of a 4x4 transform, URDF convention."""
+    T = array_of_shape(T, "T", (4, 4), "a 4x4 transform")
     return np.array(T[:3, 3]), matrix_to_rpy(T[:3, :3])

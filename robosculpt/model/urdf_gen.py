@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validate import instance_of, path_like
 from ..io import atomic_write_text
 from .dh import DHTable, dh_transform
 from .rotations import matrix_to_rpy, rot_x
@@ -157,6 +158,7 @@ def _fixed(robot: ET.Element, name: str, parent: str, child: str, T: np.ndarray)
 
 def dh_to_urdf(table: DHTable) -> str:
     """The URDF (as a string) of a DH table; layout in the module docstring."""
+    instance_of(table, DHTable, "table", "a DHTable")
     std = table.convention == "standard"
     robot = ET.Element("robot", name=table.name)
     ET.SubElement(robot, "link", name="world")
@@ -229,5 +231,6 @@ def dh_to_urdf(table: DHTable) -> str:
 
 def write_urdf(table: DHTable, path: str | os.PathLike) -> Path:
     """Write :func:`dh_to_urdf` of ``table`` to ``path`` atomically."""
+    path_like(path, "path")
     atomic_write_text(path, dh_to_urdf(table))
     return Path(path)

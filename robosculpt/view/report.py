@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import schema
+from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
 from ..errors import InvalidInput
 from ..ik.constrained import ConstrainedSettings
@@ -130,7 +131,8 @@ def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str]
     Returns:
         The :class:`Report`, its paths in ``folder``.
     """
-    final = Path(folder)
+    instance_of(robot, Robot, "robot", "a Robot")
+    final = Path(path_like(folder, "folder"))
     if final.exists() and not final.is_dir():
         raise InvalidInput("the report folder is a file", field="output", value=str(final))
     with staged_folder(final) as staging:

@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import schema
+from .._validate import instance_of, numeric_array, shown_value
+from ..errors import InvalidInput
 
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
@@ -36,11 +38,18 @@ Rows = list[tuple[str, str]]
 
 def format_vector(a: Any, fmt: str = "{: .4g}") -> str:
     """``[ 1, 0.5, ...]`` with 4 significant digits: the summary tables' vectors."""
+    a = numeric_array(a, "a", "must be numbers (a scalar, a vector or an array)")
     return "[" + ", ".join(fmt.format(x) for x in np.ravel(a)) + "]"
 
 
 def table(rows: Sequence[tuple[str, str]]) -> str:
     """Rows as an indented two-column text table."""
+    instance_of(rows, (list, tuple), "rows", "a list of (label, value) pairs")
+    for i, row in enumerate(rows):
+        if not (isinstance(row, tuple) and len(row) == 2 and all(isinstance(x, str) for x in row)):
+            raise InvalidInput("must be a (label, value) pair of strings", field=f"rows[{i}]", value=shown_value(row))
+    if not rows:
+        return ""
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
