@@ -46,9 +46,24 @@ def note_from_now() -> None:
 
     A signal the process was started ignoring stays ignored. Call it from the main thread.
     """
+    if not _at_exit:
+        import atexit
+
+        atexit.register(_ignore_from_now)  # the first registered runs last: after every other exit handler
+        _at_exit.append(True)
     for sig in STOP_SIGNALS:
         if signal.getsignal(sig) != signal.SIG_IGN:
             signal.signal(sig, _note_only)
+
+
+_at_exit: list[bool] = []
+
+
+def _ignore_from_now() -> None:
+    """The interpreter's last steps: it would restore the default handlers (a signal then kills the process)."""
+    for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) is _note_only:
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def forget_since(mark: int) -> None:
