@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._resources import default_urdf_path
-from .._validate import MAX_URDF_BYTES, instance_of, read_text
+from .._validate import MAX_URDF_BYTES, instance_of, path_like, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
 from .urdf_check import check_urdf, quiet_native_stderr
@@ -126,7 +126,7 @@ class Robot:
         """Load a URDF file with Pinocchio (its folder resolves relative mesh paths)."""
         import pinocchio as pin
 
-        path = Path(path)
+        path = Path(path_like(path, "urdf"))
         text = read_text(path, "urdf", MAX_URDF_BYTES, "URDF file")
         check_urdf(text, str(path))  # before Pinocchio: urdfdom prints to fd 2, and crashes on a cycle
         try:

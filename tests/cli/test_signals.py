@@ -205,3 +205,92 @@ def test_ctrl_c_on_optimize_is_one_line_and_stops_every_worker(tmp_path, moment)
     status, _, err = finish(proc)
     assert (status, err) == (130, INTERRUPTED)
     assert group_gone(proc.pid)
+
+
+# ---------------------------------------------------------------- leftovers: /dev/shm, report, task --csv
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_a_killed_maps_scratch_folder_is_removed_by_the_next_map(tmp_path):
+    """SIGKILL a pinocchio-engine filtered map (its rows in /dev/shm); the next such map removes the folder."""
+    import glob
+    import tempfile
+
+    from robosculpt.analysis.shared_arrays import remove_stale_scratch
+
+    base = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else tempfile.gettempdir()
+    before = set(glob.glob(os.path.join(base, "robosculpt-*")))
+    argv = ["manipulability", "--engine", "pinocchio", "--thesis-filter", "--workers", "2", "--quiet"]
+    proc = start(*argv, "--samples", "4000000", "-o", str(tmp_path / "big.npz"))
+    assert wait_until(lambda: bool(set(glob.glob(os.path.join(base, f"robosculpt-{proc.pid}-*"))) - before), proc)
+    os.kill(proc.pid, signal.SIGKILL)  # the map only: its pool and multiprocessing's resource tracker see it die
+    proc.communicate()
+    if not group_gone(proc.pid, 30):
+        os.killpg(proc.pid, signal.SIGKILL)
+    left = glob.glob(os.path.join(base, f"robosculpt-{proc.pid}-*"))
+    assert left and all(os.path.getsize(os.path.join(d, "arrays")) > 10**8 for d in left)  # ~480 MB of rows
+    live = tempfile.mkdtemp(prefix=f"robosculpt-{os.getpid()}-", dir=tmp_path)  # a live owner: kept
+    dead = tempfile.mkdtemp(prefix=f"robosculpt-{_dead_pid()}-", dir=tmp_path)
+    assert remove_stale_scratch(str(tmp_path)) == [dead] and os.path.isdir(live)
+    status, _, err = finish(start(*argv, "--samples", "200000", "-o", str(tmp_path / "small.npz")))  # two chunks: shared
+    assert status == 0, err
+    assert not any(os.path.exists(d) for d in left)
+
+
+SHORT = """name = "short"
+[cone]
+origin = [-0.15, 0.0, 0.15]
+rotation = [["y", 1.2217304763960306], ["z", 1.5707963267948966]]
+section_radius = 0.020
+opening_radius = 0.030
+section_depth = 0.020
+clearance_margin = 0.005
+height = 0.060
+[path]
+kind = "side_to_side"
+turns = 2
+duration = 6.0
+rate = 50.0
+[orientation]
+approach = "geometric"
+inclination = "tanh"
+nominal_inclination = 0.5235987755982988
+self_rotation = "minus_approach"
+"""
+
+
+def test_an_interrupted_report_leaves_no_folder(tmp_path):
+    """Before: a report folder without index.html. Now: the staged folder is removed, no report folder appears."""
+    task = tmp_path / "short.toml"
+    task.write_text(SHORT)
+    proc = start("report", str(task), "-o", str(tmp_path / "rep"), "--quiet")
+    staged = lambda: [p for p in tmp_path.glob(".rep.*.tmp") if (p / "run.npz").exists()]  # noqa: E731
+    assert wait_until(lambda: bool(staged()), proc)  # the IK is done, figures and scene under way
+    os.killpg(proc.pid, signal.SIGINT)
+    status, _, err = finish(proc)
+    assert (status, err) == (130, INTERRUPTED)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]
+
+
+def test_task_csv_is_written_with_its_npz_or_not_at_all(tmp_path):
+    """An 8 MB file system: the 5 MB CSV fits, the npz does not. Before: the CSV stayed. Now: neither file."""
+    import shutil
+    import subprocess
+
+    folder = tmp_path / "small"
+    folder.mkdir()
+    mount = shutil.which("mount")
+    if mount is None or subprocess.run([mount, "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(folder)]).returncode:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        status, _, err = finish(start("task", "task1", "-o", str(folder / "t.npz"), "--csv", str(folder / "t.csv")))
+        assert status == 2 and err.count("\n") == 1, err
+        assert list(folder.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(folder)], check=False)
