@@ -125,8 +125,8 @@ def swallowing(args):
 
 task.cmd_task = swallowing
 sys.argv = ["robosculpt", "task", "task1", "-o", sys.argv[2]]
-from robosculpt.__main__ import entry
-entry()
+from robosculpt.cli import run
+run()
 """
 
 
@@ -152,8 +152,8 @@ def finished(args):
 
 task.cmd_task = finished
 sys.argv = ["robosculpt", "task", "task1", "-o", sys.argv[2]]
-from robosculpt.__main__ import entry
-entry()
+from robosculpt.cli import run
+run()
 """
 
 
