@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.oracles.signals import finish, group_gone, start, wait_until
-from tests.oracles.study import write_study
+from oracles.signals import finish, group_gone, start, wait_until
+from oracles.study import write_study
 
 INTERRUPTED = "robosculpt: interrupted\n"
 pytestmark = pytest.mark.subprocess
