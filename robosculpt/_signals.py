@@ -14,7 +14,18 @@ import signal
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["STOP_SIGNALS", "note", "note_from_now", "received_since", "check", "forget_since", "count", "deferred", "deferring"]
+__all__ = [
+    "STOP_SIGNALS",
+    "note",
+    "note_from_now",
+    "received_since",
+    "check",
+    "forget_since",
+    "count",
+    "deferred",
+    "deferring",
+    "noting",
+]
 
 #: The signals that stop a command as Ctrl-C does (its ``finally`` blocks clean up; exit status 130).
 STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
@@ -57,6 +68,11 @@ def note_from_now() -> None:
 
 
 _at_exit: list[bool] = []
+
+
+def noting() -> bool:
+    """True once :func:`note_from_now` ran: this process is the command line, noting from its start."""
+    return bool(_at_exit)
 
 
 def _ignore_from_now() -> None:

@@ -79,6 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Whatever happens, at most one line goes to stderr for the outcome: an error or ``robosculpt: interrupted``.
     """
+    if not _signals.noting():  # called in-process (not by run()): an earlier command's signals are not this one's
+        _signals.forget_since(0)
     parser = build_parser()
     args = parser.parse_args(argv)
     if _signals.received_since(0) is not None:  # noted since the process started (run()): stop before any work

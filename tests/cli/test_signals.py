@@ -10,7 +10,6 @@ import threading
 from pathlib import Path
 
 import pytest
-
 from oracles.signals import finish, group_gone, start, wait_until
 from oracles.study import write_study
 
