@@ -80,6 +80,19 @@ def _ignore_from_now() -> None:
     for sig in STOP_SIGNALS:
         if signal.getsignal(sig) is _note_only:
             signal.signal(sig, signal.SIG_IGN)
+    _forget_unhandled_interrupt()
+
+
+def _forget_unhandled_interrupt() -> None:
+    """CPython 3.11 remembers a KeyboardInterrupt raised in code that C ran through ``PyRun_String`` (an extension's
+    binding code) even once it was caught, and then ends the process by SIGINT (status -2, not the command's 130):
+    the command has handled it, so the flag is cleared (a later CPython keeps it elsewhere: nothing to do)."""
+    import ctypes
+
+    try:
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (ValueError, AttributeError):
+        pass
 
 
 def forget_since(mark: int) -> None:

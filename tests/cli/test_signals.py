@@ -80,7 +80,7 @@ def test_ctrl_c_stops_the_wait_for_a_scheduler(tmp_path, silent):
 
 
 # ---------------------------------------------------------------- task mastoid: trimesh's except BaseException
-@pytest.mark.parametrize("moments", [(0.5,), (2.0,), (4.0,), (6.0,), (3.0, 3.05)], ids=str)
+@pytest.mark.parametrize("moments", [(0.5,), (1.8,), (2.0,), (2.2,), (4.0,), (6.0,), (3.0, 3.05)], ids=str)
 def test_task_mastoid_interrupted_at_any_moment_is_one_line_and_no_file(tmp_path, moments):
     """Ctrl-C during the imports, the mesh load and the sampling; a quick second Ctrl-C too: always 130, one line."""
     import time
