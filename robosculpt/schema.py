@@ -274,12 +274,30 @@ SHAPES: dict[str, dict[str, tuple[str | int, ...]]] = {
     "placement": {LABELS: ("l",)},
     "trajectory": {T: ("n",), Q: ("n", "j"), P: ("n", 3), R: ("n", 3, 3)},
 }
+#: The shapes of a run's own arrays whose names a task array also takes (the task's is then ``task_NAME``):
+#: the constrained formulation's path-speed scaling ``alpha`` is one per kept sample, the task's self-rotation
+#: ``task_alpha`` one per task sample. The other arrays of the constrained formulation, one per kept sample.
+RUN_OWN_SHAPES: dict[str, tuple[str | int, ...]] = {SPEED_SCALE: ("n",), PATH_TIME: ("n",), ERR_AXIS: ("n",), ACTIVE: ("n",)}
 #: Arrays of text, not numbers.
 TEXT_ARRAYS = (LABELS, CRITICAL_NAMES)
 #: Arrays of booleans; every other listed array holds integers or floats.
 BOOL_ARRAYS = (DLS_ACTIVE,)
 #: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.
 MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
+
+
+def _shapes(kind: ResultSchema, data: Mapping[str, Any]) -> dict[str, tuple[str | int, ...]]:
+    """:data:`SHAPES` of ``kind``, with a run's clashing task arrays (``task_alpha``) given the task's shape."""
+    shapes = dict(SHAPES[kind.kind])
+    if kind.kind != RUN.kind:
+        return shapes
+    for name in list(shapes):
+        if name != T and TASK_PREFIX + name in data:
+            shapes[TASK_PREFIX + name] = shapes.pop(name)
+    for name, shape in RUN_OWN_SHAPES.items():
+        if name not in shapes:
+            shapes[name] = shape
+    return shapes
 
 
 def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
@@ -299,7 +317,7 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
         )
     kind.check(data, source)
     dims: dict[str, int] = {}
-    for name, shape in SHAPES[kind.kind].items():
+    for name, shape in _shapes(kind, data).items():
         if name not in data:
             continue
         arr = np.asarray(data[name])
