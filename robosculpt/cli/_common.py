@@ -42,11 +42,11 @@ class Parser(argparse.ArgumentParser):
 def add_urdf(p: argparse.ArgumentParser, *, reads_result: bool = False) -> None:
     """The robot options of every command that takes a robot: ``--urdf | --robot``, ``--tool-frame``.
 
-    A command that reads a result file (``reads_result``) uses the robot the file records;
-    ``--urdf``/``--robot`` must then name the same robot, unless ``--override-robot``.
+    A command that reads a result file (``reads_result``) judges it with the robot named here (default:
+    the committed RoBoSculpt) and refuses a file that records another one, unless ``--override-robot``.
     """
     which = p.add_mutually_exclusive_group()
-    default = "the robot the file records" if reads_result else "the committed urdf/robosculpt.urdf"
+    default = "the committed urdf/robosculpt.urdf"
     which.add_argument("--urdf", metavar="PATH", help=f"robot URDF (default: {default})")
     which.add_argument("--robot", metavar="NAME", help="a model of example-robot-data instead: ur5, panda, ur10, ...")
     p.add_argument(
@@ -56,7 +56,8 @@ def add_urdf(p: argparse.ArgumentParser, *, reads_result: bool = False) -> None:
         p.add_argument(
             "--override-robot",
             action="store_true",
-            help="use --urdf/--robot although the file records another robot (the output says so)",
+            help="judge the file with --urdf/--robot (default RoBoSculpt) although it records another robot or "
+            "patient (the output says so)",
         )
 
 
@@ -78,35 +79,43 @@ def load_robot(args: argparse.Namespace) -> Robot:
 
 
 def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Robot:
-    """The robot a result file records; ``--urdf``/``--robot`` must match it unless ``--override-robot``.
+    """The robot to judge a result file with: the one the user names (``--urdf``/``--robot``, default the
+    committed RoBoSculpt), never the one the file records.
+
+    The file's record is compared with it (URDF text by sha256, then the tool frame): a hash proves that
+    the record is intact, not that it is the robot the user means, so a record that differs is refused
+    unless ``--override-robot`` (then the named robot is used, and the output says so).
 
     Raises:
-        InvalidInput: the given robot (or tool frame) differs from the recorded one, naming both hashes.
+        InvalidInput: the recorded robot (or tool frame) differs from the named one, naming the field and both.
     """
+    from .. import schema
     from ..errors import InvalidInput
     from ..model.provenance import RobotRecord
 
     record = RobotRecord.from_arrays(data, source)
-    given = any(getattr(args, k, None) is not None for k in ("urdf", "robot", "tool_frame"))
-    if record is None:
-        if not given:
-            sys.stderr.write(f"robosculpt: note: {source} records no robot (written before 0.2); using the default robot\n")
-        return load_robot(args)
-    if not given:
-        return record.robot()
     robot = load_robot(args)
+    if record is None:
+        sys.stderr.write(f"robosculpt: note: {source} records no robot; judged with {robot.source}\n")
+        return robot
     if (robot.sha256, robot.tool_frame) == (record.sha256, record.tool_frame):
         return robot
+    if robot.sha256 != record.sha256:
+        field, value, expected = schema.ROBOT_SHA256, record.sha256[:12], robot.sha256[:12]
+    else:
+        field, value, expected = schema.ROBOT_TOOL_FRAME, record.tool_frame, robot.tool_frame
     if not getattr(args, "override_robot", False):
         raise InvalidInput(
-            f"the robot given differs from the one that made {source} (add --override-robot to use it anyway)",
-            field="--urdf" if getattr(args, "urdf", None) is not None else "--robot",
-            value=f"sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}",
-            expected=f"sha256 {record.sha256[:12]}, tool frame {record.tool_frame}",
+            f"the file was computed with another robot than the one it is judged with ({robot.source}, "
+            "from --urdf/--robot, default the committed RoBoSculpt): name its robot, or add --override-robot "
+            "to judge it with this one",
+            field=f"{source}: {field}",
+            value=value,
+            expected=expected,
         )
     print(
-        f"robot overridden: {robot.source} (sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}) instead of the "
-        f"recorded {record.source} (sha256 {record.sha256[:12]}, tool frame {record.tool_frame})"
+        f"robot overridden: judged with {robot.source} (sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame}), "
+        f"not the recorded {record.source} (sha256 {record.sha256[:12]}, tool frame {record.tool_frame})"
     )
     return robot
 

@@ -175,26 +175,20 @@ def add_scheduler(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_collisions(args: argparse.Namespace) -> int:
-    """Distances along a saved run; exit 3 when a margin is violated."""
+    """Distances along a saved run or trajectory, judged with the named robot and patient; exit 4 when a margin
+    is violated."""
     from .. import schema
     from ..analysis.collisions import distances_along
+    from ..analysis.verdict import judge
     from ..io import load_npz
     from ..model.collision import CollisionScene
-    from ..task.cavity import Cone
-    from ..task.patient import PatientModel
-    from ..view.text import collision_text
+    from ..view.text import collision_text, verdict_lines
+    from .judged import patient_for_result
 
     data = load_npz(args.file, (schema.T, schema.Q))
     schema.validate(data, args.file)
     robot = robot_for_result(args, data, args.file)
-    patient: dict[str, Any] = {"margin": args.margin} if args.margin is not None else {}
-    if args.table:
-        patient["table"] = True
-    recorded = PatientModel.from_arrays(data, args.file)
-    model = recorded if recorded is not None and not patient else None
-    if model is None and any(k in data for k in schema.CONE):
-        model = PatientModel.for_cone(Cone.from_arrays(data, args.file), patient)
-    scene = CollisionScene(robot, model)
+    patient = patient_for_result(args, data, args.file)
     if data[schema.Q].shape[1] != robot.nq:
         raise InvalidInput(
             "the run's q does not fit the robot",
@@ -202,9 +196,34 @@ def cmd_collisions(args: argparse.Namespace) -> int:
             value=data[schema.Q].shape[1],
             expected=f"{robot.nq} joints",
         )
+    scene = CollisionScene(robot, patient.model)
     report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
+    if patient.overridden:
+        print(f"patient overridden: judged with {patient.origin}, not the recorded patient")
+    print(f"patient: {patient.origin}" if patient.model is not None else f"patient: NOT CHECKED ({patient.origin})")
     print(collision_text(report))
-    return EXIT_OK if report.ok else EXIT_SAFETY
+    stopped = str(data[schema.FAILURE_MESSAGE]) if schema.FAILURE_MESSAGE in data else None
+    verdict = judge(report, _task_arrays(data), reached=_reached(data), stopped=stopped, no_patient=patient.origin)
+    for line in verdict_lines(verdict):
+        print(line)
+    return EXIT_SAFETY if verdict.status == "unsafe" else EXIT_OK
+
+
+def _task_arrays(data: Any) -> dict[str, Any] | None:
+    """The task's times and clearances in a run file (None for a bare trajectory)."""
+    from .. import schema
+
+    if schema.TASK_T not in data:
+        return None
+    keys = (schema.EDGE_CLEARANCE, schema.SHAFT_CLEARANCE, schema.CRITICAL_CLEARANCE, schema.LAYER)
+    return {schema.T: data[schema.TASK_T], **{k: data[k] for k in keys if k in data}}
+
+
+def _reached(data: Any) -> float:
+    """The last path time (s) a run reached: its last time, or the constrained run's last path time."""
+    from .. import schema
+
+    return float(data[schema.PATH_TIME][-1]) if schema.PATH_TIME in data else float(data[schema.T][-1])
 
 
 def add_commands(sub: Any) -> None:
@@ -259,8 +278,13 @@ def add_commands(sub: Any) -> None:
     p.set_defaults(func=cmd_placement, output_kind="file")
 
     p = sub.add_parser("collisions", help="arm-head, arm-table and self distances along a saved IK run")
-    p.add_argument("file", help="RUN.npz written by robosculpt ik")
+    p.add_argument("file", help="RUN.npz written by robosculpt ik, or a trajectory (result_kind = trajectory)")
     add_urdf(p, reads_result=True)
+    p.add_argument(
+        "--task",
+        metavar="FILE_OR_PRESET",
+        help="place this task's patient (default: the default [patient] at the file's cavity; a bare trajectory has none)",
+    )
     p.add_argument("--stride", type=int, default=1, help="check every k-th sample (default 1)")
     p.add_argument("--margin", type=float, help="safety margin (m), default: as recorded, else 0.005")
     p.add_argument(

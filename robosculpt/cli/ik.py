@@ -43,6 +43,20 @@ def gains_of(args: argparse.Namespace, spec: AnyTaskSpec) -> Gains:
     return gains_from_task(spec)
 
 
+#: |e| (m, rad) of a start beyond which the CLI says it is off the task's first pose.
+START_TOLERANCE = 1e-6
+
+
+def free_sphere(robot: Any, result: Any, settings: Any) -> Any:
+    """The distance of frame 6 outside s_cl along a run whose clearance row is an inequality (else None)."""
+    if settings is None or settings.clearance != "inequality":
+        return None
+    from ..ik.constrained import sphere_clearance
+
+    cone = result.task.cone
+    return sphere_clearance(robot, result.q, cone.origin, cone.sphere_radius)
+
+
 def cmd_ik(args: argparse.Namespace) -> int:
     """Initial configuration, integration, summary; RUN.npz (also when the run stops early: exit 3)."""
     from .. import schema
@@ -58,6 +72,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     if args.integrator is not None and not args.integrator.strip():
         raise InvalidInput("must not be empty", field="--integrator", value=args.integrator, expected="thesis or accurate")
     bounded_int(args.starts, "--starts", MAX_STARTS)
+    formulation = formulation_settings(args, spec)
     run = run_spec_with_progress(
         args,
         robot,
@@ -67,7 +82,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
         guess=args.q0,
         starts=args.starts,
         fallback="dls" if args.dls else None,
-        **formulation_settings(args, spec),
+        **formulation,
     )
     init, result = run.initial, run.result
     arrays = result.arrays()
@@ -80,7 +95,13 @@ def cmd_ik(args: argparse.Namespace) -> int:
         arrays.update(report.arrays())
     save_npz(args.output, arrays)
     print(f"initial configuration: {vector(init.q)} (|e| = {init.residual:.1e}, {init.iterations} iterations)")
-    print_table(ik_summary_rows(result))
+    if init.residual > START_TOLERANCE:
+        sys.stderr.write(
+            f"robosculpt: note: the start is |e| = {init.residual:.2g} (m, rad) off the task's first pose: a task is "
+            "placed in the robot's base frame ([cone] or [cavity] origin and rotation; README, 'another robot')\n"
+        )
+    settings = formulation.get("constrained")
+    print_table(ik_summary_rows(result, settings, free_sphere(robot, result, settings)))
     if report is not None:
         print(collision_text(report))
     print(f"wrote {args.output}")

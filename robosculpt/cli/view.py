@@ -182,10 +182,8 @@ def cmd_report(args: argparse.Namespace) -> int:
             sys.stderr.write(f"robosculpt: {line}\n")
     if report.result.failure is not None:
         stopped(failure_text(report.result.failure))
-        return EXIT_RUN_FAILED
-    if report.collisions is not None and not report.collisions.ok:
-        return EXIT_SAFETY
-    return EXIT_OK
+    status = report.verdict.status if report.verdict is not None else "safe"
+    return {"unsafe": EXIT_SAFETY, "stopped": EXIT_RUN_FAILED}.get(status, EXIT_OK)
 
 
 def _add_scene_options(p: argparse.ArgumentParser) -> None:

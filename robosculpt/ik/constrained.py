@@ -31,7 +31,7 @@ from ..errors import InvalidInput
 from ..model.robot import Robot
 from .rows import check_rows
 
-__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "parse_locks", "check_formulation"]
+__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "parse_locks", "check_formulation", "sphere_clearance"]
 
 FORMULATIONS = ("augmented", "constrained")
 CLEARANCES = ("equality", "inequality", "off")
@@ -98,6 +98,18 @@ class ConstrainedSettings:
         lock = overrides.get("lock") if overrides.get("lock") is not None else ik.get("lock", [])
         return cls(**values, locked=parse_locks(lock))
 
+    def summary(self) -> dict[str, Any]:
+        """The settings as JSON (a report's ``formulation``)."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "locked"}
+        out["locked"] = dict(self.locked)
+        return out
+
+    def freed(self) -> list[str]:
+        """The degrees of freedom the settings free, which are then not errors: ``orientation about the tool
+        axis`` (rows axis), ``orientation`` (rows position), ``prismatic set-point`` (clearance not equality)."""
+        out = {"axis": ["orientation about the tool axis"], "position": ["orientation"]}.get(self.rows, [])
+        return out + (["prismatic set-point"] if self.clearance != "equality" else [])
+
     def with_locks(self, locked: dict[str, float | None]) -> ConstrainedSettings:
         return replace(self, locked=dict(locked))
 
@@ -131,6 +143,15 @@ def parse_locks(items: Any) -> dict[str, float | None]:
         if out[name] is not None:
             finite_number(out[name], f"lock {name}")
     return out
+
+
+def sphere_clearance(robot: Robot, q: np.ndarray, centre: np.ndarray, radius: float, frame: str = "frame6") -> np.ndarray | None:
+    """Signed distance (m) of ``frame`` outside the clearance sphere s_cl (4.21) at each row of q (N,):
+    |o_6 - o_s| - r_s, what ``clearance = "inequality"`` keeps >= 0; None when the robot has no such frame."""
+    if not robot.model.existFrame(frame):
+        return None
+    o6 = np.array([robot.frame_pose(qk, frame)[:3, 3] for qk in np.asarray(q)])
+    return np.asarray(np.linalg.norm(o6 - np.asarray(centre), axis=1) - radius)
 
 
 def check_formulation(formulation: str) -> str:

@@ -27,12 +27,12 @@ from ..task.patient import PatientModel
 from ..task.sampling import Task
 from .constrained import ConstrainedSettings
 from .failure import Failure, failure_error
-from .initial import initial_configuration
+from .initial import InitialConfiguration, initial_configuration
 from .qp_step import ConstrainedStep, Desired
 from .result import IKResult, build_result
 from .settings import Gains, Status
 
-__all__ = ["solve_constrained", "constrained_initial"]
+__all__ = ["solve_constrained", "constrained_initial", "constrained_start", "start_error", "tracks_setpoint"]
 
 #: How far (m) beyond the safety margin the initial configuration is pushed, where the freedom allows.
 INITIAL_CLEARANCE = 5e-4
@@ -75,19 +75,59 @@ def constrained_initial(
     QP itself (alpha = 0, feedback only) from q_mid. Then the same step, at the task's rate with the
     feed-forward off, holds the pose while the dampers push the arm out of the margin.
     """
+    return _start(robot, task, settings, gains, guess, iterations)[0]
+
+
+def tracks_setpoint(robot: Robot, settings: ConstrainedSettings) -> bool:
+    """Whether the run tracks the prismatic set-point q7_d of (4.20): the clearance row is an equality on a
+    last joint that is prismatic and free (else q7_d and its stroke play no part)."""
+    last = robot.joint_names[-1] if robot.nq else ""
+    return settings.clearance == "equality" and bool(robot.nq and robot.is_prismatic[-1]) and last not in settings.locked
+
+
+def start_error(robot: Robot, task: Task, settings: ConstrainedSettings, q: np.ndarray) -> float:
+    """|e| of a start against the task's first sample, over the rows the run tracks: the position (m), the
+    orientation (rad; for ``rows = axis`` the tool axis's angle, none for ``position``) and, where the
+    set-point is tracked, q7_d - q7 (m)."""
+    T = robot.fk(q)
+    e = [float(np.linalg.norm(task.p[0] - T[:3, 3]))]
+    if settings.rows == "full":
+        cos = 0.5 * (float(np.trace(task.R[0] @ T[:3, :3].T)) - 1.0)
+        e.append(float(np.arccos(np.clip(cos, -1.0, 1.0))))
+    elif settings.rows == "axis":
+        e.append(float(np.arccos(np.clip(float(task.R[0][:, 2] @ T[:3, 2]), -1.0, 1.0))))
+    if tracks_setpoint(robot, settings):
+        e.append(float(task.q7[0] - q[-1]))
+    return float(np.linalg.norm(e))
+
+
+def constrained_start(
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None
+) -> InitialConfiguration:
+    """:func:`constrained_initial` with its real error (:func:`start_error`) and the steps it took."""
+    q, steps = _start(robot, task, settings, gains, guess, 4000)
+    return InitialConfiguration(q, start_error(robot, task, settings, q), steps, float("nan"), 1)
+
+
+def _start(
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any, iterations: int
+) -> tuple[np.ndarray, int]:
+    """(q, steps) of :func:`constrained_initial`: steps counts the DLS iterations, the reach and the push."""
+    steps = 0
     q = robot.check_q(guess, field="initial_guess") if guess is not None else robot.q_mid
     for name, value in settings.locked.items():
         if value is not None:
             q[robot.joint_names.index(name)] = value
     if robot.is_robosculpt and not settings.locked:
-        q = initial_configuration(robot, task, guess).q
+        init = initial_configuration(robot, task, guess)
+        q, steps = init.q, init.iterations
     d = _desired(task, 0.0)
     if not robot.is_robosculpt or settings.locked:
         reach = ConstrainedStep(robot, None, None, Gains.uniform(0.5), replace(settings, collisions=False), q)
         for _ in range(300):
             reach.q_ref = q  # the posture term only damps here: it must not pull back from the pose
             out = reach.step(q, 1.0, 0.0, d, feed_forward=False)
-            q = q + out.qdot
+            q, steps = q + out.qdot, steps + 1
             if np.linalg.norm(out.rows.err_pos) + np.linalg.norm(out.rows.err_ori) < 1e-12:
                 break
     step = ConstrainedStep(robot, task.cone, _patient(task, settings), gains, settings, q)
@@ -101,8 +141,8 @@ def constrained_initial(
         clear = step.collisions is None or min(step.collisions.group_minimum(k * dt).values()) >= (target or 0.0)
         if (clear and (step.sphere is None or step.sphere.distance >= 0)) or not out.ok:
             break
-        q = q + out.qdot * dt
-    return q
+        q, steps = q + out.qdot * dt, steps + 1
+    return q, steps
 
 
 def solve_constrained(

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ from ..task.spec_protocol import AnyTaskSpec
 from . import _kernels as K
 from . import _layout as L
 from .constrained import ConstrainedSettings, check_formulation
-from .constrained_run import constrained_initial, solve_constrained
+from .constrained_run import constrained_start, solve_constrained, tracks_setpoint
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .online import warmup
@@ -288,6 +288,12 @@ class SpecRun:
     result: IKResult
 
 
+def free_stroke(spec: AnyTaskSpec) -> AnyTaskSpec:
+    """``spec`` with no bound on q7_d (a run that does not track the set-point)."""
+    keep = {"plan": spec.layer_plan} if hasattr(spec, "layer_plan") else {}  # a mesh task keeps its planned path
+    return replace(spec, stroke=(-np.inf, np.inf), **keep)  # type: ignore[type-var]
+
+
 def run_spec(
     robot: Robot,
     spec: AnyTaskSpec,
@@ -319,10 +325,12 @@ def run_spec(
                 "the constrained formulation steps q += qdot dt itself", field="integrator", value=integrator, expected="none"
             )
         settings = constrained or ConstrainedSettings.from_table(spec.ik)
+        if not tracks_setpoint(robot, settings):  # no q7_d row: its stroke check is not this robot's concern
+            spec = free_stroke(spec)
         task = spec.sample()
-        q0 = constrained_initial(robot, task, settings, gains, guess)
-        result = solve_constrained(robot, task, q0, gains, settings, on_failure="return", progress=progress)
-        return SpecRun(InitialConfiguration(q0, 0.0, 0, float(result.sigma[0, -1]), 1), result)
+        start = constrained_start(robot, task, settings, gains, guess)
+        result = solve_constrained(robot, task, start.q, gains, settings, on_failure="return", progress=progress)
+        return SpecRun(replace(start, sigma_min=float(result.sigma[0, -1])), result)
     integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
     task = spec.sample()
     init = initial_configuration(robot, task, guess, starts=starts)

@@ -128,6 +128,17 @@ class PatientModel:
             finite_vector(data[schema.PATIENT_TABLE_SIZE], f"{source}: {schema.PATIENT_TABLE_SIZE}", 3) if table else None,
         )
 
+    def first_difference(self, other: PatientModel, atol: float = 1e-9) -> tuple[str, Any, Any] | None:
+        """The first array of :meth:`arrays` that differs from ``other``'s beyond ``atol`` (m), as
+        (name, this value, other's value); None when they are the same patient."""
+        mine, theirs = self.arrays(), other.arrays()
+        for name in dict.fromkeys([*mine, *theirs]):
+            a, b = mine.get(name), theirs.get(name)
+            if a is None or b is None or np.shape(a) != np.shape(b) or not np.allclose(a, b, rtol=0.0, atol=atol):
+                shown = [None if v is None else np.round(np.asarray(v, dtype=float), 6).tolist() for v in (a, b)]
+                return name, shown[0], shown[1]
+        return None
+
     def summary(self) -> dict[str, Any]:
         """The patient model as JSON (``summary.json``)."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.arrays().items()}

@@ -29,8 +29,9 @@ import numpy as np
 
 from .. import schema
 from ..analysis.collisions import CollisionReport, collision_report
+from ..analysis.verdict import Verdict, judge
 from ..errors import InvalidInput
-from ..ik.constrained import ConstrainedSettings
+from ..ik.constrained import ConstrainedSettings, check_formulation, sphere_clearance
 from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz
@@ -39,7 +40,7 @@ from ..task.spec_protocol import AnyTaskSpec
 from . import plots
 from .run_view import RunView, SceneOptions
 from .static_page import export_html
-from .text import collision_rows, format_vector, ik_summary_rows
+from .text import collision_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
 
 __all__ = ["write_report", "Report"]
 
@@ -65,6 +66,7 @@ class Report:
     result: IKResult
     collisions: CollisionReport | None
     seconds: float
+    verdict: Verdict | None = None
 
 
 _STYLE = """
@@ -157,20 +159,31 @@ def write_report(
     say: Stage = stage or (lambda name: None)
 
     say("IK")
+    formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
+    if formulation == "constrained" and constrained is None:
+        constrained = ConstrainedSettings.from_table(spec.ik)  # as run_spec reads them
     if run is None:
         run = run_spec(robot, spec, progress=progress, formulation=formulation, constrained=constrained)
     result = run.result
     arrays = result.arrays()
     arrays[schema.Q0] = run.initial.q
-    rows = list(ik_summary_rows(result))
+    settings = constrained if formulation == "constrained" else None
+    cone = result.task.cone
+    sphere = None
+    if settings is not None and settings.clearance == "inequality":
+        sphere = sphere_clearance(robot, result.q, cone.origin, cone.sphere_radius)
+    rows = list(ik_summary_rows(result, settings, sphere))
     rows.insert(1, ("initial configuration", f"{format_vector(run.initial.q)} (|e| = {run.initial.residual:.1e})"))
     rows.insert(2, ("robot", f"{robot.source} (sha256 {robot.sha256[:12]}, tool frame {robot.tool_frame})"))
+    rows += mesh_task_rows(result.task)
     report = None
     if collisions:
         say("collisions")
         report = collision_report(robot, result)
         arrays.update(report.arrays())
         rows += collision_rows(report)
+    verdict = judge(report, _task_arrays(result), reached=_reached(result), stopped=_stopped(result))
+    rows = verdict_rows(verdict) + rows
     save_npz(folder / "run.npz", arrays)
 
     say("figures")
@@ -193,8 +206,14 @@ def write_report(
         shot = take(folder / "scene.html", folder / "scene.png").path
 
     say("index")
-    summary = {k: _jsonable(v) for k, v in result.summary().items()}
+    summary: dict[str, Any] = {"verdict": verdict.summary()}
+    summary |= {k: _jsonable(v) for k, v in result.summary().items()}
     summary["initial_configuration"] = run.initial.q.tolist()
+    summary["initial_error"] = run.initial.residual
+    summary["formulation"] = {"name": formulation, **(settings.summary() if settings is not None else {})}
+    if settings is not None:
+        _freed(summary, settings, result, sphere)
+    summary |= _mesh_summary(result)
     if result.robot is not None:
         summary["robot"] = result.robot.summary()
     if report is not None:
@@ -212,4 +231,55 @@ def write_report(
     title = f"robosculpt report: {spec.name}"
     atomic_write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
-    return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start)
+    return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start, verdict)
+
+
+def _task_arrays(result: IKResult) -> dict[str, Any]:
+    """The task's times and clearances, for :func:`robosculpt.analysis.verdict.judge`."""
+    task = result.task
+    return {schema.T: task.t, schema.EDGE_CLEARANCE: task.edge_clearance, **task.extras}
+
+
+def _reached(result: IKResult) -> float:
+    """The last path time (s) the run reached (the constrained run's path time, else its last time)."""
+    return float(result.extras["path_time"][-1]) if "path_time" in result.extras else float(result.t[-1])
+
+
+def _stopped(result: IKResult) -> str | None:
+    from .text import failure_text
+
+    return None if result.failure is None else failure_text(result.failure)
+
+
+def _freed(summary: dict[str, Any], settings: ConstrainedSettings, result: IKResult, sphere: np.ndarray | None) -> None:
+    """A constrained run's freed degrees of freedom are not errors: their error keys are replaced by the
+    tool-axis error (rows axis) and the distance outside the clearance sphere (clearance inequality)."""
+    summary["free"] = settings.freed()
+    if settings.rows != "full":
+        summary.pop("max_err_ori_rad", None)
+        summary.pop("t_max_err_ori_s", None)
+    if settings.rows == "axis" and "err_axis" in result.extras:
+        summary["max_err_axis_rad"] = float(result.extras["err_axis"].max())
+    if settings.clearance != "equality":
+        summary.pop("max_err_prismatic_m", None)
+    if sphere is not None:
+        summary["min_sphere_clearance_m"] = float(sphere.min())
+
+
+def _mesh_summary(result: IKResult) -> dict[str, Any]:
+    """A mesh task's clearances and coverage (the figures ``robosculpt task`` prints), {} for a cone task."""
+    task = result.task
+    e = task.extras
+    if schema.LAYER not in e:
+        return {}
+    crit = np.asarray(e[schema.CRITICAL_CLEARANCE])
+    out: dict[str, Any] = {
+        "layers": int(e[schema.LAYER].max()),
+        "min_shaft_clearance_m": float(e[schema.SHAFT_CLEARANCE].min()),
+        "min_critical_clearance_m": float(crit.min()) if np.isfinite(crit).any() else None,
+        "min_rim_clearance_m": float(task.edge_clearance.min()),
+    }
+    coverage = getattr(task.spec, "coverage", None)
+    if coverage is not None:
+        out["coverage"] = float(coverage(task.p))
+    return {"mesh_task": out}

@@ -16,6 +16,8 @@ from .. import schema
 
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
+    from ..analysis.verdict import Verdict
+    from ..ik.constrained import ConstrainedSettings
     from ..ik.failure import Failure
     from ..ik.result import IKResult
     from ..task.sampling import Task
@@ -29,6 +31,8 @@ __all__ = [
     "collision_text",
     "violation_lines",
     "task_summary_rows",
+    "verdict_lines",
+    "verdict_rows",
 ]
 
 Rows = list[tuple[str, str]]
@@ -50,9 +54,35 @@ def failure_text(failure: Failure) -> str:
     return f"{failure.message} at t = {failure.time:.6g} s (sample {failure.index})"
 
 
-def ik_summary_rows(result: IKResult) -> Rows:
-    """(label, value) rows of an IK result's summary table (CLI and report)."""
+def ik_summary_rows(result: IKResult, settings: ConstrainedSettings | None = None, sphere: np.ndarray | None = None) -> Rows:
+    """(label, value) rows of an IK result's summary table (CLI and report).
+
+    A constrained run's freed degrees of freedom (``settings``) are not reported as errors: with
+    ``rows = axis`` the tool axis's error replaces the orientation error (the burr's spin is free), with
+    ``rows = position`` the orientation is free; with a clearance other than ``equality`` the distance of
+    frame 6 outside the clearance sphere (``sphere``, m per sample) replaces the prismatic error.
+    """
     s = result.summary()
+    x = result.extras
+    rows_kind = settings.rows if settings is not None else "full"
+    clearance = settings.clearance if settings is not None else "equality"
+    if rows_kind == "axis" and "err_axis" in x:
+        k = int(np.argmax(x["err_axis"]))
+        ori = ("max tool-axis error", f"{x['err_axis'][k]:.3e} rad at t = {result.t[k]:.4g} s (rows axis: the spin is free)")
+    elif rows_kind == "position":
+        ori = ("orientation", "free (rows position: not tracked)")
+    else:
+        ori = ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s")
+    if clearance == "equality":
+        prismatic = ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m")
+    elif sphere is not None and clearance == "inequality":
+        k = int(np.argmin(sphere))
+        prismatic = (
+            "min distance outside s_cl",
+            f"{sphere[k]:.3e} m at t = {result.t[k]:.4g} s (frame 6 beyond the clearance sphere; the set-point is free)",
+        )
+    else:
+        prismatic = ("prismatic set-point", f"free (clearance {clearance})")
     rows = [
         ("task / integrator", f"{s['task']} / {s['integrator']} at {s['rate_hz']:g} Hz, {s['samples']} samples"),
         (
@@ -60,8 +90,8 @@ def ik_summary_rows(result: IKResult) -> Rows:
             f"{format_vector(result.gains.position)}, {format_vector(result.gains.orientation)}, {result.gains.prismatic:g}",
         ),
         ("max position error", f"{s['max_err_pos_m']:.3e} m at t = {s['t_max_err_pos_s']:.4g} s"),
-        ("max orientation error", f"{s['max_err_ori_rad']:.3e} rad at t = {s['t_max_err_ori_s']:.4g} s"),
-        ("max prismatic error", f"{s['max_err_prismatic_m']:.3e} m"),
+        ori,
+        prismatic,
         ("joint min", format_vector(s["q_min"])),
         ("joint max", format_vector(s["q_max"])),
         ("max |qdot|", format_vector(s["max_abs_qdot"])),
@@ -69,10 +99,12 @@ def ik_summary_rows(result: IKResult) -> Rows:
         ("min sigma(J_aug), min mu1", f"{s['min_sigma']:.4g}, {s['min_mu1']:.4g}"),
         ("time per step", f"{s['step_time_us']:.2f} us (loop {s['total_time_s']:.3f} s)"),
     ]
-    if result.extras:
-        x = result.extras
+    if settings is not None:
+        rows.insert(1, ("formulation", formulation_text(settings)))
+    if x:
         rows.append(("path speed alpha (min), path end", f"{x['alpha'].min():.4g}, {x['path_time'][-1]:.6g} s"))
-        rows.append(("max tool-axis error", f"{x['err_axis'].max():.3e} rad"))
+        if rows_kind != "axis":
+            rows.append(("max tool-axis error", f"{x['err_axis'].max():.3e} rad"))
         rows.append(("max task-row residual", f"{x['task_residual'].max():.3e} (m/s, rad/s; least squares)"))
         dists = [(g, float(x[f"min_distance_{g}"].min())) for g in ("arm_head", "arm_table", "self")]
         text = ", ".join(f"{g} {d * 1e3:.2f} mm" for g, d in dists if np.isfinite(d))
@@ -82,6 +114,16 @@ def ik_summary_rows(result: IKResult) -> Rows:
     if result.failure is not None:
         rows.append(("RUN STOPPED", failure_text(result.failure)))
     return rows
+
+
+def formulation_text(settings: ConstrainedSettings) -> str:
+    """``constrained: rows axis, clearance inequality, collisions on[, locked ...]`` of a run's settings."""
+    locks = ", ".join(k if v is None else f"{k}={v:g}" for k, v in settings.locked.items())
+    return (
+        f"constrained: rows {settings.rows}, clearance {settings.clearance}, collisions {'on' if settings.collisions else 'off'}"
+        + (f", locked {locks}" if locks else "")
+        + (f"; free: {', '.join(settings.freed())}" if settings.freed() else "")
+    )
 
 
 def collision_rows(report: CollisionReport, unit: str = "mm") -> Rows:
@@ -105,6 +147,27 @@ def collision_text(report: CollisionReport) -> str:
 def violation_lines(report: CollisionReport, unit: str = "mm") -> list[str]:
     """One line per pair group below the margin (the report's warnings on stderr)."""
     return [f"collision margin violated ({s.group}): {s.describe(unit)}" for s in report.summaries() if not s.ok]
+
+
+def verdict_lines(verdict: Verdict) -> list[str]:
+    """``verdict: <status>: <reason>`` and one ``not checked`` line per check that did not run."""
+    return [f"verdict: {verdict.line()}"] + [f"  not checked: {c.name} ({c.reason})" for c in verdict.not_run]
+
+
+def verdict_rows(verdict: Verdict) -> Rows:
+    """The verdict as the first rows of a report: the verdict, every check that ran, those that did not."""
+    rows = [("VERDICT", verdict.line())]
+    for c in verdict.checks:
+        if c.ran:
+            state = "ok" if c.ok else f"VIOLATED, first at t = {c.first_violation:.6g} s"
+            rows.append(
+                (f"check {c.name}", f"min {(c.value or 0.0) * 1e3:.3f} mm at t = {c.time:.6g} s ({c.detail}), limit "
+                 f"{(c.limit or 0.0) * 1e3:g} mm; {state}")
+            )  # fmt: skip
+    not_run = "; ".join(f"{c.name} ({c.reason})" for c in verdict.not_run)
+    if not_run:
+        rows.append(("checks not run", not_run))
+    return rows
 
 
 def task_summary_rows(task: Task) -> Rows:
