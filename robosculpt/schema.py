@@ -282,8 +282,9 @@ RUN_OWN_SHAPES: dict[str, tuple[str | int, ...]] = {SPEED_SCALE: ("n",), PATH_TI
 TEXT_ARRAYS = (LABELS, CRITICAL_NAMES)
 #: Arrays of booleans; every other listed array holds integers or floats.
 BOOL_ARRAYS = (DLS_ACTIVE,)
-#: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs.
-MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
+#: Arrays that may hold inf (never NaN): a condition number where sigma_min = 0, a group with no pairs, the
+#: critical clearance of a task with no critical structure within the distance field's reach.
+MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX, CRITICAL_CLEARANCE)
 
 
 def _shapes(kind: ResultSchema, data: Mapping[str, Any]) -> dict[str, tuple[str | int, ...]]:

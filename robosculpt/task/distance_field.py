@@ -24,8 +24,12 @@ from .cavity_mesh import MeshCavity
 
 __all__ = ["Grid", "CavityFields", "cavity_fields", "occupancy"]
 
-#: Distance (m) reported for points far from any critical structure (none inside the grid).
+#: Distance (m) of the fields of a set with no voxel in the grid (the bone: never, in practice).
 FAR = 1.0
+#: How far (m) beyond the cavity's grid a critical structure's field reaches: the structure's part within
+#: it is voxelised on the same lattice grown by whole voxels, so its distances are true up to this reach.
+#: A structure with no part within it is "beyond reach": its clearance is +inf, never a made-up distance.
+CRITICAL_REACH = 5e-3
 
 
 @dataclass(frozen=True)
@@ -74,12 +78,13 @@ def _group(keys: np.ndarray, values: np.ndarray) -> tuple[list[int], list[np.nda
     return [int(keys[i]) for i in firsts], groups
 
 
-def signed_distance(mask: np.ndarray, pitch: float) -> np.ndarray:
-    """Signed distance (m) to the set ``mask`` of voxels: + outside, - inside, half a voxel at its border."""
+def signed_distance(mask: np.ndarray, pitch: float, empty: float = FAR) -> np.ndarray:
+    """Signed distance (m) to the set ``mask`` of voxels: + outside, - inside, half a voxel at its border;
+    ``empty`` everywhere when the set has no voxel."""
     from scipy.ndimage import distance_transform_edt
 
     if not mask.any():
-        return np.full(mask.shape, FAR)
+        return np.full(mask.shape, empty)
     if mask.all():
         return np.full(mask.shape, -FAR)
     outside = distance_transform_edt(~mask)
@@ -89,12 +94,13 @@ def signed_distance(mask: np.ndarray, pitch: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class CavityFields:
-    """The distance fields of one cavity: bone (3-D), opening (2-D, + inside), critical structures (3-D)."""
+    """The distance fields of one cavity: bone (3-D), opening (2-D, + inside), critical structures (3-D, each
+    on the cavity's lattice grown to hold the structure within :data:`CRITICAL_REACH`: (field, margin, grid))."""
 
     grid: Grid
     bone: np.ndarray
     opening: np.ndarray
-    critical: tuple[tuple[np.ndarray, float], ...]
+    critical: tuple[tuple[np.ndarray, float, Grid], ...]
     inside: np.ndarray
     ceiling: float = 0.0
 
@@ -115,14 +121,14 @@ class CavityFields:
         return out
 
     def critical_clearance(self, local: np.ndarray) -> np.ndarray:
-        """min over the critical structures of (signed distance - margin), m, at local points (N, 3); FAR when none."""
+        """min over the critical structures of (signed distance - margin), m, at local points (N, 3); +inf where
+        there is none, or none within :data:`CRITICAL_REACH` of the cavity's grid."""
         local = np.asarray(local, dtype=float)
-        out = np.full(len(local), FAR)
-        top = self.grid.origin[2] + self.pitch * (self.grid.shape[2] - 1)
-        above = np.maximum(local[:, 2] - top, 0.0)  # beyond the grid's top: a lower bound
-        idx = self.grid.index(local)
-        for values, margin in self.critical:
-            out = np.minimum(out, self._sample(values, idx) + above - margin)
+        out = np.full(len(local), np.inf)
+        for values, margin, grid in self.critical:
+            top = grid.origin[2] + grid.pitch * (grid.shape[2] - 1)
+            above = np.maximum(local[:, 2] - top, 0.0)  # beyond the grid's top
+            out = np.minimum(out, self._sample(values, grid.index(local)) + above - margin)
         return out
 
     @property
@@ -148,8 +154,22 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
     bone_field = signed_distance(bone, pitch)
     top = int(np.flatnonzero(grid.axis(2) <= 0.0)[-1])
     opening_field = -signed_distance(inside[:, :, top], pitch)  # + inside the opening: distance to the rim
-    critical = tuple(
-        (signed_distance(occupancy(trimesh.Trimesh(cavity.to_local(c.vertices), c.faces, process=False), grid), pitch), c.margin)
-        for c in cavity.critical
-    )
-    return CavityFields(grid, bone_field, opening_field, critical, inside, ceiling)
+    critical = []
+    for c in cavity.critical:
+        local = cavity.to_local(c.vertices)
+        cgrid = _grown(grid, local.min(axis=0), local.max(axis=0))
+        mask = occupancy(trimesh.Trimesh(local, c.faces, process=False), cgrid)
+        critical.append((signed_distance(mask, pitch, empty=np.inf), c.margin, cgrid))
+    return CavityFields(grid, bone_field, opening_field, tuple(critical), inside, ceiling)
+
+
+def _grown(grid: Grid, lo: np.ndarray, hi: np.ndarray) -> Grid:
+    """``grid`` grown by whole voxels (the same voxel centres, more of them) to cover the box [lo, hi] (m) as far as
+    :data:`CRITICAL_REACH` beyond it."""
+    top = grid.origin + grid.pitch * (np.array(grid.shape) - 1)
+    lo = np.clip(lo, grid.origin - CRITICAL_REACH, top)
+    hi = np.clip(hi, grid.origin, top + CRITICAL_REACH)
+    before = np.maximum(np.ceil((grid.origin - lo) / grid.pitch - 1e-9), 0).astype(int)
+    after = np.maximum(np.ceil((hi - top) / grid.pitch - 1e-9), 0).astype(int)
+    shape = np.array(grid.shape) + before + after
+    return Grid(grid.origin - before * grid.pitch, grid.pitch, (int(shape[0]), int(shape[1]), int(shape[2])))

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import schema
+from ..task.distance_field import CRITICAL_REACH
 
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
@@ -181,6 +182,13 @@ def task_summary_rows(task: Task) -> Rows:
     ] + mesh_task_rows(task)
 
 
+def critical_text(clearance: np.ndarray) -> str:
+    """The smallest critical clearance, or that no critical structure is within the distance field's reach."""
+    if not np.isfinite(clearance).any():
+        return f"none: no critical structure within {CRITICAL_REACH * 1e3:g} mm of the cavity's grid"
+    return f"{float(clearance.min()):.6g} m (burr and shaft surfaces, beyond the margin)"
+
+
 def mesh_task_rows(task: Task) -> Rows:
     """The rows of a mesh task (issue 14): layers, shaft and critical clearances, coverage; [] for a cone task."""
     e = task.extras
@@ -189,10 +197,7 @@ def mesh_task_rows(task: Task) -> Rows:
     rows = [
         ("layers", f"{int(e[schema.LAYER].max())}, path {float(np.linalg.norm(np.diff(task.p, axis=0), axis=1).sum()):.4g} m"),
         ("min shaft clearance", f"{float(e[schema.SHAFT_CLEARANCE].min()):.6g} m (the shaft's surface to the bone)"),
-        (
-            "min critical clearance",
-            f"{float(e[schema.CRITICAL_CLEARANCE].min()):.6g} m (burr and shaft surfaces, beyond the margin)",
-        ),
+        ("min critical clearance", critical_text(np.asarray(e[schema.CRITICAL_CLEARANCE]))),
     ]
     coverage = getattr(task.spec, "coverage", None)
     if coverage is not None:
