@@ -337,7 +337,7 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
             raise InvalidInput("array is not numeric", field=f"{source}: {name}", value=str(arr.dtype), expected="numbers")
     if dims.get("n") == 0:
         raise InvalidInput("the file holds no samples", field=f"{source}: {T}", value=0, expected="at least 1 sample")
-    if "m" in dims and "n" in dims and dims["m"] < dims["n"]:
+    if "m" in dims and "n" in dims and dims["m"] < dims["n"] and PATH_TIME not in data:  # a constrained run may slow
         raise InvalidInput("the run is longer than its task", field=f"{source}: {T}", value=dims["n"], expected=f"<= {dims['m']}")
     for name, value in data.items():
         arr = np.asarray(value)

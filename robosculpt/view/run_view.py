@@ -127,18 +127,19 @@ class RunView:
             ("max |e_p|", f"{ep:.3g} m"),
             ("max |e_o|", f"{eo:.3g} rad"),
         )
+        at = along(task.t, result.extras.get(schema.PATH_TIME), n)
         return cls(
             task.spec.name,
             result.t,
             result.q,
-            task.p[:n],
-            task.R[:n],
+            task.p[at],
+            task.R[at],
             task.cone,
             dict(patient if patient is not None else task.spec.patient),
             None if result.failure is None else failure_text(result.failure),
             info,
             meshes=tuple(meshes_from_arrays(task.extras)),
-            layers=task.extras[schema.LAYER][:n] if schema.LAYER in task.extras else None,
+            layers=task.extras[schema.LAYER][at] if schema.LAYER in task.extras else None,
         )
 
     @classmethod
@@ -175,20 +176,31 @@ class RunView:
             failure = failure_text(stopped)
         name = str(data[schema.TASK_NAME]) if schema.TASK_NAME in data else Path(source).stem
         recorded = PatientModel.from_arrays(data, source)
+        task_t = data[schema.TASK_T] if schema.TASK_T in data else data[schema.T]
+        at = along(np.asarray(task_t), data.get(schema.PATH_TIME), n)
         return cls(
             name,
             data[schema.T],
             data[schema.Q],
-            data[schema.P][:n] if schema.P in data else None,
-            data[schema.R][:n] if schema.R in data else None,
+            data[schema.P][at] if schema.P in data else None,
+            data[schema.R][at] if schema.R in data else None,
             cone,
             patient,
             failure,
             tuple(info),
             recorded,
             tuple(meshes_from_arrays(data)),
-            data[schema.LAYER][:n] if schema.LAYER in data else None,
+            data[schema.LAYER][at] if schema.LAYER in data else None,
         )
+
+
+def along(task_t: np.ndarray, path_time: Any, n: int) -> np.ndarray:
+    """The task sample each of a run's ``n`` samples tracked: the k-th (a thesis run), or the nearest to the
+    constrained run's path time (which slows and so takes more steps than the task has samples)."""
+    if path_time is None:
+        return np.arange(n)
+    m = len(task_t)
+    return np.clip(np.rint(np.interp(np.asarray(path_time, dtype=float), task_t, np.arange(m))), 0, m - 1).astype(np.int64)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Any robot, any redesign: provenance in every result, the recorded robot used downstream, N joints outside the solver."""
+"""Any robot, any redesign: provenance in every result, a result judged with the robot named, N joints outside the solver."""
 
 import hashlib
 import json
@@ -69,32 +69,33 @@ def test_summary_json_records_robot_and_patient(tmp_path):
     assert summary["robot"]["urdf"] == default_urdf_path().read_text()
 
 
-def test_collisions_use_the_recorded_variant(variant_run, capsys):
+def test_collisions_judge_with_the_named_robot(variant_run, capsys):
     folder, variant, run, data = variant_run
     capsys.readouterr()
-    status = main(["collisions", str(run), "--stride", "8"])
-    out = capsys.readouterr().out
-    # the recorded robot (the variant): the same distances as ik --check-collisions computed with it
-    head = float(out.split("arm_head")[1].split()[1])
-    assert head == pytest.approx(float(np.min(data[schema.min_distance("arm_head")])), abs=5e-7)
-    assert status == (0 if head >= 0.005 else 4)
-    # the default arm gives other numbers: naming it is refused, with both hashes
-    assert main(["collisions", str(run), "--urdf", str(default_urdf_path())]) == 2
+    # the file records the variant; judged with the default RoBoSculpt (nothing named), it is refused with both hashes
+    assert main(["collisions", str(run), "--stride", "8"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     sha_variant = hashlib.sha256(variant.read_bytes()).hexdigest()[:12]
     sha_default = hashlib.sha256(default_urdf_path().read_bytes()).hexdigest()[:12]
     assert len(err) == 1 and sha_variant in err[0] and sha_default in err[0] and "--override-robot" in err[0]
-    main(["collisions", str(run), "--stride", "8", "--urdf", str(default_urdf_path()), "--override-robot"])
+    assert f"{run}: {schema.ROBOT_SHA256}" in err[0]
+    # named: the same distances as ik --check-collisions computed with it
+    status = main(["collisions", str(run), "--stride", "8", "--urdf", str(variant)])
+    out = capsys.readouterr().out
+    head = float(out.split("arm_head")[1].split()[1])
+    assert head == pytest.approx(float(np.min(data[schema.min_distance("arm_head")])), abs=5e-7)
+    assert status == (0 if head >= 0.005 else 4)
+    main(["collisions", str(run), "--stride", "8", "--override-robot"])
     out = capsys.readouterr().out
     assert out.startswith("robot overridden:")
     assert float(out.split("arm_head")[1].split()[1]) != pytest.approx(head, abs=1e-4)
 
 
 @pytest.mark.subprocess
-def test_view_draws_the_recorded_variant(variant_run):
+def test_view_draws_the_named_variant(variant_run):
     folder, variant, run, data = variant_run
     page = folder / "v.html"
-    assert main(["view", str(run), "--html", str(page), "--no-collisions", "--path-points", "50"]) == 0
+    assert main(["view", str(run), "--urdf", str(variant), "--html", str(page), "--no-collisions", "--path-points", "50"]) == 0
     nodes = read_static_html(page)
     achieved = nodes["robosculpt/paths/achieved"]["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
     achieved = np.asarray(achieved, dtype=float).reshape(-1, 3)
@@ -135,10 +136,12 @@ def test_example_robot_data_collisions_and_view(tmp_path, capsys, name):
     q = np.clip(robot.q_mid + 0.3 * np.sin(t)[:, None], robot.limits.lower, robot.limits.upper)
     traj = tmp_path / "traj.npz"
     save_npz(traj, {schema.T: t, schema.Q: q, **RobotRecord.of(robot).arrays()})
-    assert main(["collisions", str(traj)]) in (0, 4)
+    assert main(["collisions", str(traj)]) == 2  # judged with the default RoBoSculpt: another robot, refused
+    capsys.readouterr()
+    assert main(["collisions", str(traj), "--robot", name]) in (0, 4)
     out = capsys.readouterr().out
-    assert "self" in out and "arm_head" not in out  # a bare trajectory has no patient
-    assert main(["view", str(traj), "--html", str(tmp_path / "v.html")]) == 0
+    assert "self" in out and "arm_head" not in out and "patient: NOT CHECKED" in out  # a bare trajectory has no patient
+    assert main(["view", str(traj), "--robot", name, "--html", str(tmp_path / "v.html")]) == 0
     nodes = read_static_html(tmp_path / "v.html")
     assert any(path.startswith("robosculpt/arm/visuals/") for path in nodes)
     assert "robosculpt/cavity/cone" not in nodes

@@ -8,10 +8,9 @@ CollisionScene), at the written joint values.
 import hashlib
 import re
 
-import coal
 import numpy as np
-import pinocchio as pin
 import pytest
+from oracles.distances import arm_head_oracle
 
 from robosculpt import schema
 from robosculpt._resources import default_urdf_path
@@ -27,28 +26,6 @@ MARGIN = 0.005
 def load(path):
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
-
-
-def arm_head_oracle(urdf_text, q, centre, rotation, semi_axes):
-    """min over samples of the smallest distance from the arm's collision objects to the head ellipsoid (m); the
-    body carrying the tool (link 7, which mills inside the head) is not the arm."""
-    model = pin.buildModelFromXML(urdf_text)
-    geom = pin.buildGeomFromUrdfString(model, urdf_text, pin.GeometryType.COLLISION)
-    data, gdata = model.createData(), pin.GeometryData(geom)
-    tool_joint = model.frames[model.getFrameId("tool")].parentJoint
-    head = coal.Ellipsoid(*np.asarray(semi_axes, dtype=float))
-    head_pose = coal.Transform3s(np.asarray(rotation, dtype=float), np.asarray(centre, dtype=float))
-    best = np.inf
-    for qk in q:
-        pin.updateGeometryPlacements(model, data, geom, gdata, qk)
-        for k, obj in enumerate(geom.geometryObjects):
-            if obj.parentJoint == tool_joint:
-                continue
-            M = gdata.oMg[k]
-            req, res = coal.DistanceRequest(), coal.DistanceResult()
-            d = coal.distance(obj.geometry, coal.Transform3s(M.rotation, M.translation), head, head_pose, req, res)
-            best = min(best, d)
-    return best
 
 
 def thinner(urdf_text, factor=0.2):
