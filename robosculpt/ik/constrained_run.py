@@ -91,11 +91,13 @@ def start_error(robot: Robot, task: Task, settings: ConstrainedSettings, q: np.n
     set-point is tracked, q7_d - q7 (m)."""
     T = robot.fk(q)
     e = [float(np.linalg.norm(task.p[0] - T[:3, 3]))]
-    if settings.rows == "full":
-        cos = 0.5 * (float(np.trace(task.R[0] @ T[:3, :3].T)) - 1.0)
-        e.append(float(np.arccos(np.clip(cos, -1.0, 1.0))))
+    if settings.rows == "full":  # the rotation angle of R_d R^T, by atan2 (exact near 0, unlike acos)
+        D = task.R[0] @ T[:3, :3].T
+        sin = 0.5 * float(np.linalg.norm([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]]))
+        e.append(float(np.arctan2(sin, 0.5 * (float(np.trace(D)) - 1.0))))
     elif settings.rows == "axis":
-        e.append(float(np.arccos(np.clip(float(task.R[0][:, 2] @ T[:3, 2]), -1.0, 1.0))))
+        a, b = task.R[0][:, 2], T[:3, 2]
+        e.append(float(np.arctan2(np.linalg.norm(np.cross(a, b)), float(a @ b))))
     if tracks_setpoint(robot, settings):
         e.append(float(task.q7[0] - q[-1]))
     return float(np.linalg.norm(e))
