@@ -126,3 +126,40 @@ def test_a_stopped_report_says_stopped_and_why(tmp_path):
     assert summary["verdict"]["reason"].startswith("stuck")
     assert summary["formulation"]["locked"] == {"joint1": None, "joint2": None, "joint3": None, "joint4": None}
     verdict_against_oracle(summary, run)
+
+
+def test_a_mesh_report_carries_the_clearances_and_coverage_task_prints(tmp_path, capsys):
+    """The shipped mastoid in 4 mm layers: the report's clearances are those of `robosculpt task`, and its verdict
+    covers them; the critical clearance agrees with trimesh's exact distance to the nerve at its worst sample."""
+    import trimesh
+
+    folder = preset_path("mastoid").parent
+    text = preset_path("mastoid").read_text().replace("layer_depth = 0.001", "layer_depth = 0.004")
+    task = tmp_path / "m4.toml"
+    task.write_text(text.replace('file = "mastoid/', f'file = "{folder.as_posix()}/mastoid/'))
+    assert main(["task", str(task), "-o", str(tmp_path / "t.npz")]) == 0
+    printed = dict(line.strip().split("  ", 1) for line in capsys.readouterr().out.splitlines() if "  " in line.strip())
+    status, summary, run, index = report(tmp_path, task)
+    mesh = summary["mesh_task"]
+    assert f"{mesh['min_shaft_clearance_m']:.6g} m" in printed["min shaft clearance"]
+    assert f"{mesh['min_critical_clearance_m']:.6g} m" in printed["min critical clearance"]
+    assert f"{mesh['coverage']:.1%}" in printed["volume within the burr's reach"]
+    assert f"{mesh['min_rim_clearance_m']:.6g} m" in printed["min edge clearance d_cl"]
+    checks = {c["name"]: c for c in summary["verdict"]["checks"]}
+    assert {"critical structures", "shaft clearance", "rim clearance", "arm-head", "self"} <= set(checks)
+    assert checks["critical structures"]["value_m"] == pytest.approx(mesh["min_critical_clearance_m"], abs=1e-15)
+    assert checks["shaft clearance"]["value_m"] == pytest.approx(mesh["min_shaft_clearance_m"], abs=1e-15)
+    assert summary["verdict"]["status"] == ("safe" if verdict_against_oracle(summary, run) >= 0.005 else "unsafe")
+    # the oracle: trimesh's exact distance from the worst sample's burr and shaft to the nerve, less radii and margin
+    spec = TaskSpec.load(task)
+    nerve = spec.cavity.critical[0]
+    k = int(np.argmin(run[schema.CRITICAL_CLEARANCE]))
+    lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 61)
+    shaft = run[schema.P][k] - lam[:, None] * run[schema.R][k][:, 2]
+    mesh_n = nerve.trimesh()
+    exact = min(
+        -trimesh.proximity.signed_distance(mesh_n, run[schema.P][k : k + 1])[0] - spec.tool.burr_radius,
+        float((-trimesh.proximity.signed_distance(mesh_n, shaft)).min()) - spec.tool.shaft_radius,
+    )
+    assert checks["critical structures"]["value_m"] == pytest.approx(exact - nerve.margin, abs=3.5e-4)
+    assert "min critical clearance" in index and "volume within the burr" in index
