@@ -1,8 +1,10 @@
 """What robot a result was computed with: the URDF text, its sha256, the tool frame, the version.
 
 Every result file (task, run, map, placement) and a report's ``summary.json`` carry a
-:class:`RobotRecord`; commands that read a result rebuild the recorded robot from it
-(:meth:`RobotRecord.robot`), so that no later command judges a run with another robot.
+:class:`RobotRecord`. Its sha256 proves the record intact, not that it is the robot the user means:
+commands that judge a result (``collisions``, ``view``) load the robot the user names and compare it with
+the record, refusing a file that records another one (:func:`robosculpt.cli._common.robot_for_result`);
+they never build the robot from the record, nor read a file it names.
 """
 
 from __future__ import annotations
@@ -110,5 +112,5 @@ class RobotRecord:
         )
 
     def robot(self) -> Robot:
-        """Rebuild the recorded robot (its mesh folders as recorded)."""
+        """Rebuild the recorded robot (its mesh folders as recorded). The CLI never does: a record may name any file."""
         return Robot.from_urdf_string(self.urdf, self.tool_frame, source=self.source, package_dirs=self.package_dirs)
