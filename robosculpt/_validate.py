@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import stat
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -11,12 +12,20 @@ import numpy as np
 
 from .errors import InvalidInput
 
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
 
 def finite_number(value: Any, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
     """Return ``value`` as a float, or raise naming ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InvalidInput("must be a number", field=field, value=value)
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float range (TOML and JSON integers are unbounded in Python)
+        raise InvalidInput("out of range", field=field, value=_short(value), expected="a finite number") from None
     if not math.isfinite(v):
         raise InvalidInput("must be finite", field=field, value=value)
     if positive and v <= 0:
@@ -24,6 +33,20 @@ def finite_number(value: Any, field: str, *, positive: bool = False, nonneg: boo
     if nonneg and v < 0:
         raise InvalidInput("must not be negative", field=field, value=value, expected=">= 0")
     return v
+
+
+def _short(value: Any) -> Any:
+    """``value`` for a message: an int of more than 20 digits as its digit count (``str`` of 10**5000 is refused)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    return value
+
+
+def boolean(value: Any, field: str) -> bool:
+    """``value`` if it is ``true`` or ``false``: ``"no"``, 0 or 1 are refused (a TOML string is not a switch)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidInput("must be true or false", field=field, value=value, expected="a boolean")
+    return bool(value)
 
 
 def _is_number(x: Any) -> bool:
@@ -73,7 +96,7 @@ def finite_vector(value: Any, field: str, length: int | None = None) -> np.ndarr
 def positive_int(value: Any, field: str) -> int:
     """Return ``value`` as a positive int, or raise naming ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise InvalidInput("must be a positive integer", field=field, value=value)
+        raise InvalidInput("must be a positive integer", field=field, value=_short(value))
     return int(value)
 
 
@@ -135,3 +158,39 @@ def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
     if not lower <= int(value) <= upper:
         raise InvalidInput("out of range", field=field, value=int(value), expected=f"in [{lower}, {upper}]")
     return int(value)
+
+
+#: Deepest nesting of arrays and tables read from a TOML file (the shipped files nest 3 deep).
+MAX_TOML_DEPTH = 32
+#: TOML integers are 64-bit (TOML 1.0, "Integer"); Python's parser reads any size, so the range is checked here.
+_INT64 = (-(1 << 63), (1 << 63) - 1)
+
+
+def parse_toml(text: str, field: str) -> dict[str, Any]:
+    """Parse TOML ``text`` (the file named ``field``), refusing deep nesting and integers outside 64 bits.
+
+    Raises:
+        InvalidInput: not TOML, nested deeper than :data:`MAX_TOML_DEPTH` (the parser recurses:
+            5000 nested arrays exhaust Python's stack), or an integer outside the 64-bit range
+            that TOML 1.0 defines (``10**400`` is no float either).
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidInput(f"not valid TOML: {exc}", field=field) from exc
+    except RecursionError:
+        raise InvalidInput(
+            "nested too deeply", field=field, expected=f"at most {MAX_TOML_DEPTH} levels of arrays and tables"
+        ) from None
+    todo: list[tuple[str, Any, int]] = [(k, v, 1) for k, v in doc.items()]
+    while todo:  # a stack, not recursion
+        key, v, depth = todo.pop()
+        if depth > MAX_TOML_DEPTH:
+            raise InvalidInput("nested too deeply", field=f"{field}: {key}", expected=f"at most {MAX_TOML_DEPTH} levels")
+        if isinstance(v, dict):
+            todo.extend((f"{key}.{k}", x, depth + 1) for k, x in v.items())
+        elif isinstance(v, list):
+            todo.extend((f"{key}[{i}]", x, depth + 1) for i, x in enumerate(v))
+        elif isinstance(v, int) and not isinstance(v, bool) and not _INT64[0] <= v <= _INT64[1]:
+            raise InvalidInput("integer out of range", field=f"{field}: {key}", value=_short(v), expected="a 64-bit integer")
+    return doc

@@ -29,24 +29,18 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .._resources import default_table_path, preset_path
-from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, read_text
+from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
 from ..task.spec import IK_KEYS, TaskSpec
 from ..task.spec_protocol import AnyTaskSpec
 from .study_metrics import Metric, metric
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Study", "Parameter", "StudyTask", "Objective", "Constraint", "SearchSettings", "RobotSource", "METHODS", "MAX_BUDGET"]
 
@@ -192,10 +186,7 @@ class Study:
     @classmethod
     def from_text(cls, text: str, folder: str | os.PathLike[str] = ".", source: str = "<study>") -> Study:
         """Check a study file's text (``folder`` resolves its relative paths)."""
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInput(f"not valid TOML: {exc}", field=source) from exc
+        doc = parse_toml(text, source)
         check_keys(doc, _TOP_KEYS, "")
         folder = Path(folder)
         robot = _robot(_table(doc, "robot"), folder)
@@ -319,10 +310,7 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
         raise InvalidInput("missing field", field=f"{where}.file", expected="a preset name or a task file")
     path = preset_path(_path(row["file"], f"{where}.file", folder))
     text = read_text(path, f"{where}.file", MAX_TOML_BYTES, "task file")
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidInput(f"not valid TOML: {exc}", field=f"{where}.file", value=str(path)) from exc
+    doc = parse_toml(text, f"{where}.file {path}")
     rate = None if row.get("rate") is None else finite_number(row["rate"], f"{where}.rate", positive=True)
     stride = bounded_int(row.get("stride", 1), f"{where}.stride", 1_000_000)
     label = row.get("name", path.stem)

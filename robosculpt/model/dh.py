@@ -52,22 +52,16 @@ from __future__ import annotations
 
 import os
 import re
-import sys
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, read_text
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, parse_toml, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
 from .rotations import rot_x, rot_z, rpy_to_matrix
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES", "CONTINUOUS_LIMIT"]
 
@@ -318,10 +312,7 @@ class DHTable:
     def load(cls, path: str | os.PathLike) -> DHTable:
         """Load and validate a DH table TOML file (a regular UTF-8 file of at most 1 MiB)."""
         text = read_text(path, "table", MAX_TOML_BYTES, "DH table")
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
+        data = parse_toml(text, str(path))
         return cls.from_dict(data)
 
     def to_dict(self) -> dict:

@@ -20,10 +20,13 @@ from .._validate import finite_number, finite_vector
 from ..errors import InvalidInput
 from ..model.rotations import check_rotation
 
-__all__ = ["Cone", "MAX_CONE_LENGTH"]
+__all__ = ["Cone", "MAX_CONE_LENGTH", "MIN_CONE_LENGTH"]
 
 #: Largest cone dimension (m): an ear cavity is millimetres; beyond this the clearance sphere's terms overflow.
 MAX_CONE_LENGTH = 10.0
+#: Smallest radius, depth and height (m): below a micrometre the path's and the orientation law's terms (r_s^2,
+#: sx^2 + sy^2) underflow and the sampled task is NaN.
+MIN_CONE_LENGTH = 1e-6
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,10 @@ class Cone:
             if getattr(self, key) > MAX_CONE_LENGTH:
                 raise InvalidInput(
                     "too large", field=f"cone.{key}", value=getattr(self, key), expected=f"at most {MAX_CONE_LENGTH:g} m"
+                )
+            if key != "clearance_margin" and getattr(self, key) < MIN_CONE_LENGTH:
+                raise InvalidInput(
+                    "too small", field=f"cone.{key}", value=getattr(self, key), expected=f"at least {MIN_CONE_LENGTH:g} m"
                 )
         if self.section_radius >= self.opening_radius:
             raise InvalidInput(

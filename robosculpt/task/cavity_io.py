@@ -8,6 +8,7 @@ surface is closed where the label touches the image's border.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,8 @@ UNITS = {"m": 1.0, "mm": 1e-3}
 MAX_VOLUME_SIZE = 0.3
 #: Largest mesh or label map read (bytes).
 MAX_VOLUME_BYTES = 512 << 20
+#: Coincident vertices are merged to this many decimals of a millimetre (trimesh's tol.merge = 1e-8).
+MERGE_DIGITS_MM = 8
 
 
 def _suffix(path: Path) -> str:
@@ -46,7 +49,7 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
     Raises:
         InvalidInput: an unknown suffix or unit, a mesh that is not closed, an absent label.
     """
-    if units not in UNITS:
+    if not isinstance(units, str) or units not in UNITS:
         raise InvalidInput("unknown unit", field=field.rsplit(".", 1)[0] + ".units", value=units, expected="'mm' or 'm'")
     p = regular_file(path, field, MAX_VOLUME_BYTES)
     suffix = _suffix(p)
@@ -59,9 +62,9 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
     if suffix in MESH_SUFFIXES:
         if label is not None:
             raise InvalidInput("a mesh has no labels", field=field.rsplit(".", 1)[0] + ".label", value=label)
-        mesh = load_mesh_file(p, field)
+        mesh = load_mesh_file(p, field, units)
     elif suffix in LABEL_SUFFIXES:
-        mesh = load_label_map(p, field, 1 if label is None else label)
+        mesh = load_label_map(p, field, 1 if label is None else label, units)
     else:
         raise InvalidInput(
             "unknown file type", field=field, value=p.name, expected="one of " + ", ".join(MESH_SUFFIXES + LABEL_SUFFIXES)
@@ -76,20 +79,37 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
     return mesh
 
 
-def load_mesh_file(path: Path, field: str) -> Any:
-    """A closed triangle mesh from STL, OBJ or PLY, outward normals (positive volume)."""
+def load_mesh_file(path: Path, field: str, units: str = "mm") -> Any:
+    """A closed triangle mesh from STL, OBJ or PLY (in the file's units), outward normals (positive volume)."""
     import trimesh
 
     try:
-        loaded = trimesh.load(str(path), force="mesh", process=True)
+        loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds on a damaged file
         raise InvalidInput(f"cannot read the mesh: {type(exc).__name__}: {exc}", field=field, value=str(path)) from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise InvalidInput("the file holds no triangles", field=field, value=str(path), expected="a closed triangle mesh")
-    return _closed(loaded, field, str(path))
+    return _closed(_merged(loaded, units), field, str(path))
 
 
-def load_label_map(path: Path, field: str, label: int) -> Any:
+def merge_digits(units: str) -> int:
+    """Decimal digits (of the file's unit) to which coincident vertices are merged: 1e-8 mm whatever the unit.
+
+    trimesh merges within 1e-8 of the file's unit (``tol.merge``); in a file in metres that is 1e-5 mm,
+    which fuses distinct vertices of a fine mesh (the shipped mastoid rescaled to metres was left with two
+    open edges). The tolerance is kept at 1e-8 mm = 1e-11 m: 8 digits in mm (trimesh's own), 11 in m.
+    """
+    return MERGE_DIGITS_MM + round(math.log10(UNITS[units] / UNITS["mm"]))
+
+
+def _merged(mesh: Any, units: str) -> Any:
+    """trimesh's processing (drop non-finite vertices, merge coincident ones) at :func:`merge_digits`."""
+    mesh.remove_infinite_values()
+    mesh.merge_vertices(digits_vertex=merge_digits(units))
+    return mesh
+
+
+def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any:
     """Marching cubes of the voxels equal to ``label``, in the image's world coordinates (its affine)."""
     import nibabel as nib
     import trimesh
@@ -123,8 +143,8 @@ def load_label_map(path: Path, field: str, label: int) -> Any:
     verts -= 1.0  # undo the padding: voxel indices of the image
     affine = np.asarray(image.affine, dtype=float)
     world = verts @ affine[:3, :3].T + affine[:3, 3]
-    mesh = trimesh.Trimesh(world, faces, process=True)
-    return _closed(mesh, field, str(path))
+    mesh = trimesh.Trimesh(world, faces, process=False)
+    return _closed(_merged(mesh, units), field, str(path))
 
 
 def _closed(mesh: Any, field: str, source: str) -> Any:

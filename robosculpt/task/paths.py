@@ -13,6 +13,7 @@ least twice continuously differentiable on the open interval (0, T).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,7 +24,10 @@ from numpy.typing import ArrayLike
 from .._validate import finite_number, positive_int
 from ..errors import InvalidInput
 
-__all__ = ["Path", "SideToSide", "UpAndDown", "Spiral", "Raster", "smoothstep"]
+__all__ = ["Path", "SideToSide", "UpAndDown", "Spiral", "Raster", "smoothstep", "MAX_WAYPOINTS"]
+
+#: Most waypoints a raster path lays (its spline holds them; the shipped rasters lay a few hundred).
+MAX_WAYPOINTS = 1_000_000
 
 
 def smoothstep(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -249,6 +253,15 @@ class Raster(Path):
         if self.step * 4 >= self.radius:
             raise InvalidInput(
                 "point spacing too coarse for the section", field="path.step", value=self.step, expected=f"< {self.radius / 4}"
+            )
+        # waypoints: at most 2r/step + 2 per chord plus 2 pi r/step along the rim arcs; bounded before they are laid
+        estimate = self.layers * (2 * self.radius / self.step + 3) + 2 * math.pi * self.radius / self.step
+        if estimate > MAX_WAYPOINTS:
+            raise InvalidInput(
+                "too many waypoints (layers x section width / step)",
+                field="path.layers",
+                value=self.layers,
+                expected=f"at most {MAX_WAYPOINTS} waypoints: fewer layers or a larger path.step",
             )
         from scipy.interpolate import CubicSpline
 

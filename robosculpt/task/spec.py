@@ -33,12 +33,11 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import sys
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from .._resources import preset_path
-from .._validate import MAX_TOML_BYTES, check_keys, finite_number, read_text
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
 from ..model.rotations import rotation_from_spec
 from .cavity import Cone
@@ -53,10 +52,6 @@ from .spec_protocol import AnyTaskSpec
 if TYPE_CHECKING:
     from ..model.robot import Robot
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "IK_KEYS", "MAX_SAMPLES"]
 
@@ -289,10 +284,7 @@ class TaskSpec:
         """Load a task TOML file or a preset name (``task1``, ``task2``, ``mastoid``)."""
         path = preset_path(file_or_preset)
         text = read_text(path, "task", MAX_TOML_BYTES, "task file")
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
+        doc = parse_toml(text, str(path))
         return cls.from_dict(doc, name=path.stem, base=path.resolve().parent)
 
     def with_cone(self, **changes: Any) -> TaskSpec:
