@@ -27,6 +27,9 @@ UNITS = {"m": 1.0, "mm": 1e-3}
 MAX_VOLUME_SIZE = 0.3
 #: Largest mesh or label map read (bytes).
 MAX_VOLUME_BYTES = 512 << 20
+#: Most voxels of a label map (512^3): read, masked and padded to float32 for marching cubes, about
+#: (bytes a label + 5) a voxel, 0.9 GiB for 16-bit labels. Checked from the header, before the voxels are read.
+MAX_LABEL_VOXELS = 1 << 27
 #: Coincident vertices are merged to this many decimals of a millimetre (trimesh's tol.merge = 1e-8).
 MERGE_DIGITS_MM = 8
 
@@ -116,12 +119,28 @@ def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any
     from skimage.measure import marching_cubes
 
     try:
-        image: Any = nib.load(str(path))
+        image: Any = nib.load(str(path))  # the header only: the voxels are read below, once their size is known
+        shape, dtype = tuple(int(n) for n in image.shape), np.dtype(image.get_data_dtype())
+    except Exception as exc:
+        raise InvalidInput(f"cannot read the label map: {type(exc).__name__}: {exc}", field=field, value=str(path)) from exc
+    if len(shape) != 3:
+        raise InvalidInput("a label map must be a 3-D image", field=field, value=shape, expected="(i, j, k)")
+    if dtype.kind not in "iubf" or dtype.fields is not None:
+        raise InvalidInput(
+            "a label map holds one number a voxel", field=field, value=str(dtype), expected="an integer image (not RGB)"
+        )
+    voxels = math.prod(shape)
+    if voxels > MAX_LABEL_VOXELS:
+        raise InvalidInput(
+            f"the label map is too large ({voxels} voxels, about {voxels * (dtype.itemsize + 5) / 2**30:.1f} GiB to mesh)",
+            field=field,
+            value=shape,
+            expected=f"at most {MAX_LABEL_VOXELS} voxels (about {MAX_LABEL_VOXELS * 7 / 2**30:.1f} GiB for 16-bit labels)",
+        )
+    try:
         data = np.asanyarray(image.dataobj)
     except Exception as exc:
         raise InvalidInput(f"cannot read the label map: {type(exc).__name__}: {exc}", field=field, value=str(path)) from exc
-    if data.ndim != 3:
-        raise InvalidInput("a label map must be a 3-D image", field=field, value=data.shape, expected="(i, j, k)")
     if not isinstance(label, int) or isinstance(label, bool):
         raise InvalidInput("must be an integer", field=field.rsplit(".", 1)[0] + ".label", value=label)
     if label == 0:

@@ -15,14 +15,23 @@ distance to the rim from a 2-D field of the opening.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidInput
 from .cavity_mesh import MeshCavity
 
-__all__ = ["Grid", "CavityFields", "cavity_fields", "occupancy"]
+__all__ = ["Grid", "CavityFields", "cavity_fields", "field_grid", "occupancy", "MAX_FIELD_VOXELS"]
+
+#: Most voxels of a cavity's distance fields: 2**24, about 1.3 GiB at the peak of their computation with one critical
+#: structure (measured: 73 bytes a voxel for the shipped mastoid, 1.08 million voxels at 0.2 mm). A cavity of about
+#: 50 x 50 x 40 mm fits at the 0.2 mm pitch of mesh tasks.
+MAX_FIELD_VOXELS = 1 << 24
+#: Peak bytes a voxel while the fields are computed, and more for each critical structure (for the message's GiB).
+BYTES_PER_VOXEL, BYTES_PER_CRITICAL_VOXEL = 64, 16
 
 #: Distance (m) reported for points far from any critical structure (none inside the grid).
 FAR = 1.0
@@ -130,17 +139,37 @@ class CavityFields:
         return self.grid.pitch
 
 
-def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityFields:
-    """Fields over the cavity's local bounding box grown by ``margin`` (m) sideways and below, to just above the opening."""
-    import trimesh
+def field_grid(cavity: MeshCavity, *, pitch: float, margin: float) -> tuple[Grid, float]:
+    """The fields' grid and the skull's highest point on it (m), refused before any field is allocated if too large.
 
+    Raises:
+        InvalidInput: the grid would hold more than :data:`MAX_FIELD_VOXELS` voxels.
+    """
     lo = cavity.local_vertices.min(axis=0) - margin
     hi = cavity.local_vertices.max(axis=0) + margin
     corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
     ceiling = max(float(cavity.skull_height(corners[:, 0], corners[:, 1]).max()), 0.0)  # the skull's highest point on the grid
     hi[2] = ceiling + 2.0 * pitch
     shape = tuple(int(n) for n in np.ceil((hi - lo) / pitch).astype(int) + 1)
-    grid = Grid(lo, pitch, (shape[0], shape[1], shape[2]))
+    voxels = math.prod(shape)
+    per_voxel = BYTES_PER_VOXEL + BYTES_PER_CRITICAL_VOXEL * len(cavity.critical)
+    if voxels > MAX_FIELD_VOXELS:
+        extent = "x".join(f"{(h - lo_) * 1e3:.0f}" for lo_, h in zip(lo, hi, strict=True))
+        raise InvalidInput(
+            f"the cavity is too large for its distance fields ({extent} mm at {pitch * 1e3:g} mm: {voxels} voxels, "
+            f"about {voxels * per_voxel / 2**30:.1f} GiB)",
+            field="cavity.file",
+            value=cavity.source,
+            expected=f"at most {MAX_FIELD_VOXELS} voxels (about {MAX_FIELD_VOXELS * per_voxel / 2**30:.1f} GiB)",
+        )
+    return Grid(lo, pitch, (shape[0], shape[1], shape[2])), ceiling
+
+
+def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityFields:
+    """Fields over the cavity's local bounding box grown by ``margin`` (m) sideways and below, to just above the opening."""
+    import trimesh
+
+    grid, ceiling = field_grid(cavity, pitch=pitch, margin=margin)
     inside = occupancy(cavity.local_mesh, grid)
     X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
     skull = cavity.skull_height(X, Y)

@@ -24,7 +24,13 @@ from ..errors import InvalidInput
 from .cavity_mesh import MeshCavity, polygons
 from .tool import Tool
 
-__all__ = ["Toolpath", "plan_layers", "burr_region", "PATTERNS", "ERODE_STEPS"]
+__all__ = ["Toolpath", "plan_layers", "burr_region", "check_plan_size", "PATTERNS", "ERODE_STEPS", "MAX_LAYERS", "MAX_PATH_LENGTH"]
+
+#: Most layers planned (the shipped mastoid has 10; planning takes about half a second a layer).
+MAX_LAYERS = 200
+#: Longest toolpath planned (m), estimated up front as layers x the cavity's footprint / the distance between passes
+#: (the shipped mastoid: 1.4 m estimated, 0.56 m planned).
+MAX_PATH_LENGTH = 50.0
 
 PATTERNS = ("contour", "raster")
 #: Heights dz in [-r, r] at which the erosion by the burr's ball is sampled (odd: dz = 0 among them).
@@ -79,6 +85,34 @@ def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: flo
     return MultiPolygon() if region is None else region
 
 
+def check_plan_size(cavity: MeshCavity, tool: Tool) -> None:
+    """Refuse, before any planning, a toolpath of more than :data:`MAX_LAYERS` layers or about :data:`MAX_PATH_LENGTH` m.
+
+    Raises:
+        InvalidInput: naming ``tool.layer_depth`` (too many layers) or ``tool.step_over`` (too long a path).
+    """
+    layers = cavity.depth / tool.layer_depth
+    if layers > MAX_LAYERS:
+        raise InvalidInput(
+            f"too many layers ({layers:.3g} for a cavity {cavity.depth * 1e3:.3g} mm deep)",
+            field="tool.layer_depth",
+            value=tool.layer_depth,
+            expected=f"at most {MAX_LAYERS} layers: a layer depth of at least {cavity.depth / MAX_LAYERS:.3g} m",
+        )
+    extent = cavity.local_vertices.max(axis=0) - cavity.local_vertices.min(axis=0)
+    step = tool.step_over * 2.0 * tool.burr_radius
+    length = max(layers, 1.0) * float(extent[0] * extent[1]) / step
+    if length > MAX_PATH_LENGTH:
+        least = tool.step_over * length / MAX_PATH_LENGTH
+        hint = f"a step-over of at least {least:.3g}" if least <= 1.0 else "fewer layers or a smaller cavity"
+        raise InvalidInput(
+            f"the toolpath would be too long (about {length:.3g} m)",
+            field="tool.step_over",
+            value=tool.step_over,
+            expected=f"a path of at most {MAX_PATH_LENGTH:g} m: {hint}",
+        )
+
+
 def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) -> Toolpath:
     """Slice, fill and join the layers (module docstring).
 
@@ -89,6 +123,7 @@ def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) 
     """
     if pattern not in PATTERNS:
         raise InvalidInput("unknown pattern", field="path.pattern", value=pattern, expected=" | ".join(PATTERNS))
+    check_plan_size(cavity, tool)
     r = tool.burr_radius
     sections: dict[float, Any] = {}
     heights: list[float] = []

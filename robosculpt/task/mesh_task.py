@@ -32,8 +32,8 @@ from ..model.rotations import minimal_rotations, rot_x
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import Cone
 from .cavity_mesh import MeshCavity, rim_clearance
-from .distance_field import CavityFields, cavity_fields
-from .layers import Toolpath, plan_layers
+from .distance_field import CavityFields, cavity_fields, field_grid
+from .layers import Toolpath, check_plan_size, plan_layers
 from .orientation import Angles
 from .paths import smoothstep
 from .sampling import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
@@ -49,6 +49,10 @@ RATE_STEP = 1e-4
 #: Distance fields' voxel (m) and how far they reach beyond the cavity (m).
 FIELD_PITCH = 2e-4
 FIELD_MARGIN = 3e-3
+#: Highest sampling rate (Hz) of a mesh task (the shipped one samples at 200 Hz); the samples are bounded too.
+MAX_RATE = 1e5
+#: Most samples of a mesh task (as of a section task, :data:`robosculpt.task.spec.MAX_SAMPLES`).
+MAX_SAMPLES = 2_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +81,14 @@ class MeshTaskSpec:
     patient: dict[str, Any] = field(default_factory=dict)
     check: bool = True
     plan: LayerPlan | None = None
+
+    def __post_init__(self) -> None:
+        """The work and the memory bounded before anything is planned or allocated (docs/FORMATS.md, "Bounds")."""
+        if self.rate > MAX_RATE:
+            raise InvalidInput("too high", field="path.rate", value=self.rate, expected=f"at most {MAX_RATE:g} Hz")
+        if self.plan is None:
+            field_grid(self.cavity, pitch=FIELD_PITCH, margin=FIELD_MARGIN)
+            check_plan_size(self.cavity, self.tool)
 
     # ------------------------------------------------------------------ planning
     @functools.cached_property
@@ -126,7 +138,15 @@ class MeshTaskSpec:
 
     @property
     def samples(self) -> int:
-        return int(round(self.duration * self.rate)) + 1
+        n = int(round(self.duration * self.rate)) + 1
+        if n > MAX_SAMPLES:
+            raise InvalidInput(
+                f"too many samples ({n} over the toolpath's {self.duration:.4g} s)",
+                field="path.rate",
+                value=self.rate,
+                expected=f"at most {MAX_SAMPLES} samples: a rate of at most {(MAX_SAMPLES - 1) / self.duration:.4g} Hz",
+            )
+        return n
 
     @functools.cached_property
     def cone(self) -> Cone:
