@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import schema
-from .._validate import check_keys, finite_number, finite_vector
+from .._validate import boolean, check_keys, finite_number, finite_vector
 from ..errors import InvalidInput
 from ..model.collision import DEFAULT_MARGIN, Obstacle
 from ..model.rotations import check_rotation
@@ -46,8 +46,22 @@ __all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN", "BASE_PLANE_Z"]
 
 #: World height (m) of the robot's base plane: the table top is never above it.
 BASE_PLANE_Z = 0.0
+#: Largest semi-axis, table side, table gap and margin (m): a head is decimetres, a table a metre or two
+#: (beyond, the ellipsoid's terms overflow: semi_axes = 1e308).
+MAX_PATIENT_LENGTH = 10.0
 #: Keys of a task file's ``[patient]`` table.
 PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
+
+
+def _lengths(value: Any, field: str) -> np.ndarray:
+    """Three lengths (m) in (0, :data:`MAX_PATIENT_LENGTH`]: a head's semi-axes or a table's size."""
+    arr = finite_vector(value, field, 3)
+    if np.any(arr <= 0) or np.any(arr > MAX_PATIENT_LENGTH):
+        raise InvalidInput(
+            "each length must be positive and at most a few metres", field=field, value=arr.tolist(),
+            expected=f"three lengths in (0, {MAX_PATIENT_LENGTH:g}] m",
+        )  # fmt: skip
+    return arr
 
 
 @dataclass(frozen=True)
@@ -61,14 +75,30 @@ class PatientModel:
     table_centre: np.ndarray | None = None
     table_size: np.ndarray | None = None
 
+    @staticmethod
+    def check_table(patient: dict[str, Any] | None) -> dict[str, Any]:
+        """A task's ``[patient]`` table checked, defaults filled in (the cavity's depth is checked by :meth:`for_cone`).
+
+        Called when the task file is read, so that ``table = "no"`` or ``table_size = [0, 0, 0]`` is refused by
+        every command, not only by those that place the patient.
+        """
+        patient = dict(patient or {})
+        check_keys(patient, PATIENT_KEYS, "patient")
+        out: dict[str, Any] = {"semi_axes": _lengths(patient.get("semi_axes", [0.08, 0.10, 0.12]), "patient.semi_axes")}
+        out["margin"] = finite_number(patient.get("margin", DEFAULT_MARGIN), "patient.margin", nonneg=True)
+        out["table"] = boolean(patient.get("table", False), "patient.table")
+        out["table_size"] = _lengths(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size")
+        out["table_gap"] = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
+        for key in ("margin", "table_gap"):
+            if out[key] > MAX_PATIENT_LENGTH:
+                raise InvalidInput("too large", field=f"patient.{key}", value=out[key], expected=f"at most {MAX_PATIENT_LENGTH:g} m")
+        return out
+
     @classmethod
     def for_cone(cls, cone: Cone, patient: dict[str, Any] | None = None) -> PatientModel:
         """Place the head at ``cone`` from a task's ``[patient]`` table (defaults in the module docstring)."""
-        patient = dict(patient or {})
-        check_keys(patient, PATIENT_KEYS, "patient")
-        axes = finite_vector(patient.get("semi_axes", [0.08, 0.10, 0.12]), "patient.semi_axes", 3)
-        if np.any(axes <= 0):
-            raise InvalidInput("semi-axes must be positive", field="patient.semi_axes", value=axes.tolist())
+        checked = cls.check_table(patient)
+        axes, margin = checked["semi_axes"], checked["margin"]
         if axes[2] <= cone.section_depth:
             raise InvalidInput(
                 "the head must be deeper than the cavity section",
@@ -76,12 +106,10 @@ class PatientModel:
                 value=axes.tolist(),
                 expected=f"c > section_depth = {cone.section_depth}",
             )
-        margin = finite_number(patient.get("margin", DEFAULT_MARGIN), "patient.margin", nonneg=True)
         centre = cone.opening_centre - axes[2] * cone.z_axis
         table_c = table_s = None
-        if patient.get("table", False):
-            table_s = finite_vector(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size", 3)
-            gap = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
+        if checked["table"]:
+            table_s, gap = checked["table_size"], checked["table_gap"]
             # lowest point of the ellipsoid along world z; the table top never rises above the base plane
             M = cone.rotation @ np.diag(axes)
             low = centre[2] - float(np.linalg.norm(M[2]))

@@ -44,6 +44,7 @@ from .cavity import Cone
 from .cavity_mesh import MeshCavity
 from .mesh_file import CAVITY_KINDS, layered_spec_from_dict, mesh_cavity_from_tables
 from .orientation import OrientationLaw
+from .patient import PatientModel
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
 from .sampling import DesiredState, Task, evaluate, sample
@@ -251,6 +252,7 @@ class TaskSpec:
         ik = _table(doc, "ik", required=False)
         check_keys(ik, IK_KEYS, "ik")
         patient = _table(doc, "patient", required=False)
+        PatientModel.check_table(patient)
         mesh = None
         if "cavity" in doc:
             cavity = _table(doc, "cavity", required=True)
