@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import math
 import os
 import tempfile
 import zipfile
@@ -153,9 +154,8 @@ def load_npz(path: str | os.PathLike[str], required: tuple[str, ...] = ()) -> di
     """Read a .npz file (a regular file, at most 8 GiB) into a dict, checking that ``required`` arrays are present."""
     path = regular_file(path, "file", MAX_RESULT_BYTES, "result file")
     try:
+        _check_members(path)
         with np.load(path, allow_pickle=False) as z:
-            if not hasattr(z, "files"):
-                raise ValueError("a single array (.npy), not an archive of named arrays")
             data = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -164,3 +164,34 @@ def load_npz(path: str | os.PathLike[str], required: tuple[str, ...] = ()) -> di
     if missing:
         raise InvalidInput("the file lacks required arrays", field=str(path), value=missing, expected=", ".join(required))
     return data
+
+
+def _check_members(path: Path) -> None:
+    """Refuse, before any array is read, a file that is not a zip archive (a ``.npy``) and a member whose header
+    declares more data than the member holds (a 60-byte ``.npy`` declaring 7e11 elements would be allocated first),
+    or members that expand to more than :data:`MAX_RESULT_BYTES`.
+
+    Raises:
+        ValueError: naming the member (made an :class:`InvalidInput` by :func:`load_npz`).
+    """
+    with open(path, "rb") as fh:
+        magic = fh.read(6)
+    if magic == b"\x93NUMPY":
+        raise ValueError("a single array (.npy), not an archive of named arrays (.npz)")
+    with zipfile.ZipFile(path) as z:
+        members = [i for i in z.infolist() if i.filename.endswith(".npy")]
+        if sum(i.file_size for i in members) > MAX_RESULT_BYTES:
+            raise ValueError(f"its arrays expand to more than {MAX_RESULT_BYTES} bytes")
+        for info in members:
+            with z.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+                else:
+                    continue  # left to numpy (version 3.0 headers: UTF-8 field names)
+                need = math.prod(shape) * dtype.itemsize
+                have = info.file_size - fh.tell()
+            if need > have:
+                raise ValueError(f"array {info.filename[:-4]!r} declares {need} bytes of data, the file holds {have}")
