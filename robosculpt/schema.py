@@ -282,6 +282,36 @@ BOOL_ARRAYS = (DLS_ACTIVE,)
 MAY_BE_INFINITE = (CONDITION, MIN_DISTANCE_PREFIX)
 
 
+#: Largest joint value a result file may hold (rad or m): beyond, a revolute angle has lost its digits and a
+#: prismatic stroke is no robot's (``q = 1e308`` made the view's positions overflow to NaN).
+MAX_JOINT_VALUE = 1e6
+#: The record of a stopped run: its time and message go together; the kind and the sample index are optional.
+FAILURE_ARRAYS = {FAILURE_TIME: "f", FAILURE_MESSAGE: "U", FAILURE_KIND: "U", FAILURE_INDEX: "i"}
+
+
+def _check_failure(data: Mapping[str, Any], source: str) -> None:
+    """A stopped run's record: ``failure_time`` with ``failure_message``, scalars of the right type."""
+    import numpy as np
+
+    present = [k for k in FAILURE_ARRAYS if k in data]
+    if not present:
+        return
+    for need in (FAILURE_TIME, FAILURE_MESSAGE):
+        if need not in data:
+            raise InvalidInput(
+                "the record of a stopped run is incomplete", field=f"{source}: {need}", value=None,
+                expected=f"{FAILURE_TIME} and {FAILURE_MESSAGE} together (found {', '.join(present)})",
+            )  # fmt: skip
+    for name in present:
+        arr = np.asarray(data[name])
+        kinds = {"f": "iuf", "i": "iu", "U": "U"}[FAILURE_ARRAYS[name]]
+        if arr.shape != () or arr.dtype.kind not in kinds:
+            raise InvalidInput(
+                "has the wrong type", field=f"{source}: {name}", value=f"{arr.dtype} of shape {arr.shape}",
+                expected={"iuf": "a number", "iu": "an integer", "U": "a text"}[kinds],
+            )  # fmt: skip
+
+
 def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
     """Check a result file's arrays on reading: its kind, the shapes of :data:`SHAPES`, numeric and finite values.
 
@@ -333,6 +363,15 @@ def validate(data: Mapping[str, Any], source: str = "file") -> ResultSchema:
                 value=f"at index {tuple(int(i) for i in where)}",
                 expected="finite values",
             )
+    _check_failure(data, source)
+    if Q in data and np.asarray(data[Q]).size and float(np.abs(np.asarray(data[Q], dtype=float)).max()) > MAX_JOINT_VALUE:
+        where = np.unravel_index(int(np.abs(np.asarray(data[Q], dtype=float)).argmax()), np.shape(data[Q]))
+        raise InvalidInput(
+            "joint value out of range",
+            field=f"{source}: {Q}",
+            value=f"{float(np.asarray(data[Q])[where]):.3g} at index {tuple(int(i) for i in where)}",
+            expected=f"|q| <= {MAX_JOINT_VALUE:g} (rad or m)",
+        )
     if T in data and np.asarray(data[T]).size > 1 and not np.all(np.diff(np.asarray(data[T], dtype=float)) > 0):
         k = int(np.flatnonzero(np.diff(np.asarray(data[T], dtype=float)) <= 0)[0])
         raise InvalidInput("times must increase", field=f"{source}: {T}", value=f"t[{k + 1}] after t[{k}]")
