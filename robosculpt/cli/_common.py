@@ -200,8 +200,9 @@ def check_outputs(args: argparse.Namespace) -> None:
         elif kind == "file":
             check_output_file(args.output, "--output")
     for option in ("html", "screenshot", "csv"):
-        if getattr(args, option, None):
-            check_output_file(getattr(args, option), f"--{option}")
+        value = getattr(args, option, None)
+        if isinstance(value, str) and value:  # report's --screenshot is a switch (its PNG goes into the folder)
+            check_output_file(value, f"--{option}")
 
 
 def stopped(message: str) -> None:

@@ -61,6 +61,7 @@ from numpy.typing import ArrayLike
 from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, parse_toml, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
+from .robot import MAX_JOINTS
 from .rotations import rot_x, rot_z, rpy_to_matrix
 
 __all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES", "CONTINUOUS_LIMIT"]
@@ -300,6 +301,8 @@ class DHTable:
             raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
         if not isinstance(rows, list):
             raise InvalidInput("must be an array of tables [[joint]]", field="joint", value=rows)
+        if len(rows) > MAX_JOINTS:
+            raise InvalidInput("the table has too many joints", field="joint", value=len(rows), expected=f"1 to {MAX_JOINTS} joints")
         return cls(
             joints=tuple(_row(i, row) for i, row in enumerate(rows)),
             convention=convention,

@@ -78,6 +78,13 @@ class Robot:
 
         self._pin = pin
         self.model = model
+        if not 1 <= model.nq <= MAX_JOINTS:  # before createData: its buffers grow with the joint count squared
+            raise ModelError(
+                "the URDF has no moving joint" if model.nq < 1 else "the robot has too many joints",
+                field="urdf",
+                value=model.nq if model.nq else source,
+                expected=f"1 to {MAX_JOINTS} joints",
+            )
         self.data = model.createData()
         self.source = source
         self.urdf_text = urdf_text
@@ -105,13 +112,6 @@ class Robot:
                 field="urdf",
                 value=", ".join(odd) or source,
                 expected="revolute or prismatic joints (a DH table's continuous joint is written with limits)",
-            )
-        if not 1 <= model.nq <= MAX_JOINTS:
-            raise ModelError(
-                "the URDF has no moving joint" if model.nq < 1 else "the robot has too many joints",
-                field="urdf",
-                value=model.nq if model.nq else source,
-                expected=f"1 to {MAX_JOINTS} joints",
             )
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         lower = np.array(model.lowerPositionLimit, dtype=float)
