@@ -278,6 +278,14 @@ class DaskExecutor:
                     value=address,
                     expected="a running `dask scheduler` (with `dask worker`s) at that address",
                 ) from exc
+            except Exception as exc:  # noqa: BLE001 - the peer's bytes are input: garbage fails in Dask's decoding
+                # (a frame length read from text: "Unable to allocate 7.26 EiB" from numpy, msgpack's errors...)
+                raise InvalidInput(
+                    f"the server does not speak Dask's protocol ({type(exc).__name__}: {str(exc)[:80]})",
+                    field="--scheduler",
+                    value=address,
+                    expected="a running `dask scheduler` at that address",
+                ) from None
             try:
                 self._client.wait_for_workers(1, timeout=timeout)
             except (OSError, TimeoutError) as exc:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._validate import MAX_TOML_BYTES, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
 from ..model.provenance import package_version
@@ -80,26 +81,22 @@ class StudyFolder:
         if resume:
             if not self.table.path.is_file() or not copy.is_file():
                 raise InvalidInput("nothing to resume", field="--resume", value=str(self.folder), expected="a study folder")
-            if copy.read_text(encoding="utf-8") != study.text:
+            if read_text(copy, "--resume", MAX_TOML_BYTES, "study copy") != study.text:
                 raise InvalidInput(
                     "the folder holds another study (its study.toml differs)",
                     field="--resume",
                     value=str(self.folder),
                     expected=f"the study of {copy}",
                 )
-            recorded = self.folder / "inputs.json"
-            if recorded.is_file():
-                import json
-
-                before = json.loads(recorded.read_text(encoding="utf-8"))
-                changed = [k for k, v in study.inputs().items() if before.get(k) != v]
-                if changed:
-                    raise InvalidInput(
-                        f"the study's {changed[0]} changed since its evaluations were made",
-                        field="--resume",
-                        value=str(self.folder),
-                        expected="the same robot and task files (or a new folder)",
-                    )
+            before = _recorded_inputs(self.folder / "inputs.json")
+            changed = [k for k, v in study.inputs().items() if before.get(k) != v]
+            if changed:
+                raise InvalidInput(
+                    f"the study's {changed[0]} changed since its evaluations were made",
+                    field="--resume",
+                    value=str(self.folder),
+                    expected="the same robot and task files (or a new folder)",
+                )
             self.done = self.table.read()
         elif self.table.path.exists():
             raise InvalidInput(
@@ -116,6 +113,28 @@ class StudyFolder:
             atomic_write_text(self.folder / "study.toml", self.study.text)
             atomic_write_text(self.folder / "inputs.json", json.dumps(self.study.inputs(), indent=1) + "\n")
             self.table.create()
+
+
+def _recorded_inputs(path: Path) -> dict[str, Any]:
+    """The sha256 of the robot and task files a study folder's evaluations were made with (``inputs.json``).
+
+    Raises:
+        InvalidInput: the file is missing (then nothing tells whether a task file changed: resuming would mix
+            two versions of a task), not UTF-8, not JSON, or not an object of texts.
+    """
+    if not path.is_file():
+        raise InvalidInput(
+            "the folder has no inputs.json: it cannot be told whether the robot or a task file changed",
+            field="--resume", value=str(path), expected="the inputs.json the study wrote (or a new folder)",
+        )  # fmt: skip
+    text = read_text(path, "--resume", MAX_TOML_BYTES, "inputs.json")
+    try:
+        recorded = json.loads(text)
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError; deep nesting recurses
+        raise InvalidInput(f"inputs.json is not valid JSON: {str(exc)[:80]}", field="--resume", value=str(path)) from None
+    if not isinstance(recorded, dict) or not all(isinstance(v, str) for v in recorded.values()):
+        raise InvalidInput("inputs.json is not this study's record", field="--resume", value=str(path), expected="names -> sha256")
+    return recorded
 
 
 def _check_replayed(folder: StudyFolder, index: int, values: tuple[float, ...]) -> None:

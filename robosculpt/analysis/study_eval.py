@@ -60,12 +60,13 @@ class Evaluation:
         return self.status == "ok"
 
 
-def _judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
+def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
+    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective)."""
     missed = [(c, metrics[c.metric.name]) for c in study.constraints]
     missed = [(c, v) for c, v in missed if c.violation(v) > 0 or math.isnan(v)]
     if not missed:
-        if math.isnan(metrics[study.objective.metric.name]):
-            return "infeasible", f"{study.objective.metric.name} is not a number", math.inf
+        if not math.isfinite(metrics[study.objective.metric.name]):  # NaN, or inf (no table): nothing was measured
+            return "infeasible", f"{study.objective.metric.name} is not a finite number", math.inf
         return "ok", "", 0.0
     violation = sum(c.violation(v) if not math.isnan(v) else math.inf for c, v in missed)
     return "infeasible", "; ".join(c.describe(v) for c, v in missed), violation
@@ -107,7 +108,7 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     if reason:
         return Evaluation(index, tuple(values), {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name())
     metrics = worst(per_task)
-    status, why, violation = _judge(study, metrics)
+    status, why, violation = judge(study, metrics)
     return Evaluation(index, tuple(values), metrics, status, why, violation, seconds, worker_name())
 
 

@@ -47,6 +47,8 @@ __all__ = ["Study", "Parameter", "StudyTask", "Objective", "Constraint", "Search
 METHODS = ("cmaes", "random", "grid")
 #: Most evaluations a study may ask for.
 MAX_BUDGET = 1_000_000
+#: Largest |bound| of a design variable (m or rad): a robot is metres, an angle a few radians.
+MAX_PARAMETER_VALUE = 1e3
 _DH_FIELDS = ("d", "a", "alpha", "theta", "lower", "upper")
 _AXES = {"xyz": "xyz", "rpy": "rpy"}
 _PARAMETER_FORMS = (
@@ -294,6 +296,11 @@ def _parameter(i: int, row: dict[str, Any], robot: RobotSource) -> Parameter:
         raise InvalidInput("must be a parameter name", field=f"{where}.name", value=name, expected=_PARAMETER_FORMS)
     lo = finite_number(row["lower"], f"{where}.lower")
     hi = finite_number(row["upper"], f"{where}.upper")
+    for key, v in (("lower", lo), ("upper", hi)):
+        if abs(v) > MAX_PARAMETER_VALUE:  # upper - lower must be finite: candidates are lower + u (upper - lower)
+            raise InvalidInput(
+                "bound out of range", field=f"{where}.{key}", value=v, expected=f"|{key}| <= {MAX_PARAMETER_VALUE:g} (m or rad)"
+            )
     if not lo < hi:
         raise InvalidInput("bounds reversed or equal", field=f"{where} ({name})", value=(lo, hi), expected="lower < upper")
     try:

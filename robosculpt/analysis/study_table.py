@@ -18,14 +18,17 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
+from .._validate import read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
-from .study_eval import STATUSES, Evaluation
+from .study_eval import STATUSES, Evaluation, judge
 from .study_file import Study
 from .study_metrics import METRICS
 
 __all__ = ["EvaluationTable", "columns"]
 
+#: Largest evaluations table read on --resume (bytes): a row is a few hundred bytes.
+MAX_TABLE_BYTES = 256 << 20
 _TAIL = ("status", "feasible", "reason", "violation", "seconds", "worker")
 
 
@@ -80,7 +83,7 @@ class EvaluationTable:
         Raises:
             InvalidInput: the header is not this study's, or a row is malformed.
         """
-        text = self.path.read_text(encoding="utf-8")
+        text = read_text(self.path, "--resume", MAX_TABLE_BYTES, "evaluations table")
         if text and not text.endswith("\n"):
             keep = text[: text.rfind("\n") + 1]
             with open(self.path, "r+", encoding="utf-8") as fh:
@@ -117,6 +120,15 @@ class EvaluationTable:
         status = named["status"]
         if status not in STATUSES or (status != "failed" and len(metrics) != len(METRICS)):
             raise InvalidInput("malformed row", field=where, value=status, expected=" | ".join(STATUSES) + " with every metric")
-        if any(math.isnan(v) for v in values) or index < 0:
-            raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and numeric parameters")
+        if not all(math.isfinite(v) for v in values) or index < 0:
+            raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and finite parameters")
+        if not (math.isfinite(seconds) and seconds >= 0) or math.isnan(violation):
+            raise InvalidInput("malformed row", field=where, value=(violation, seconds), expected="a violation and seconds >= 0")
+        if status != "failed" and judge(self.study, metrics)[::2] != (status, violation):
+            raise InvalidInput(
+                "the row's status does not follow from its metrics (was the table edited?)",
+                field=where,
+                value=status,
+                expected=f"{judge(self.study, metrics)[0]} (violation {judge(self.study, metrics)[2]!r}) for these metrics",
+            )
         return Evaluation(index, values, metrics, status, named["reason"], violation, seconds, named["worker"])
