@@ -174,6 +174,8 @@ class Case:
     then: tuple[str, ...] | None = None  # run after a 0 (must give 0 too), e.g. model on the URDF written
     max_seconds: float = TIMEOUT
     stderr_required: bool = False
+    timeout: float = TIMEOUT  # SIGALRM after this many seconds (report --screenshot runs a whole report and Chromium)
+    limit_memory: bool = True  # False where the command starts Chromium (its V8 reserves terabytes of address space)
 
 
 def case(case_id: str, argv: list[str], *inputs: tuple[str, Any], marks: Any = (), **kw: Any) -> Any:
@@ -1410,6 +1412,296 @@ def _view_cases() -> list[Any]:
     ]
 
 
+
+# ---------------------------------------------------------------------------- issue 21, section 4: every input a clean answer
+MASTOID_DIR = preset_path("mastoid").parent / "mastoid"
+MASTOID_TEXT = preset_path("mastoid").read_text()
+#: A 401-digit integer: beyond float range (TOML and JSON integers are unbounded in Python's parsers).
+HUGE_INT = "1" + "0" * 400
+
+
+def _scaled_stl(data: bytes, factor: float) -> bytes:
+    """A binary STL with every vertex multiplied by ``factor`` (float32, as the format stores them)."""
+    n = int.from_bytes(data[80:84], "little")
+    tri = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=n, offset=84).copy()
+    tri["v"] = (tri["v"].astype(np.float64) * factor).astype(np.float32)
+    return data[:84] + tri.tobytes()
+
+
+def _nifti(shape: tuple[int, ...], dtype: Any, payload: bytes) -> bytes:
+    """A gzipped NIfTI-1 file: a header declaring ``shape`` and ``dtype``, then ``payload`` (possibly far short of it)."""
+    import gzip
+
+    import nibabel as nib
+
+    header = nib.Nifti1Header()
+    header.set_data_dtype(dtype)
+    header.set_data_shape(shape)
+    header["vox_offset"] = 352
+    return gzip.compress(header.binaryblock + b"\0" * 4 + payload)
+
+
+def _huge_member(base: Base) -> bytes:
+    """The base run with its ``q.npy`` replaced by a 64-byte member whose header declares 7e11 float64 elements."""
+    import zipfile
+
+    head = "{'descr': '<f8', 'fortran_order': False, 'shape': (700000000000,), }"
+    head += " " * (117 - len(head)) + "\n"
+    member = b"\x93NUMPY\x01\x00" + len(head).to_bytes(2, "little") + head.encode() + b"\0" * 64
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(base.run_bytes)) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            dst.writestr(info.filename, member if info.filename == "q.npy" else src.read(info))
+    return out.getvalue()
+
+
+def _npy_of_q(base: Base) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, base.arrays["q"])
+    return buf.getvalue()
+
+
+def _mastoid(text: str = MASTOID_TEXT, cavity: bytes | None = None, nerve: bytes | None = None, **files: Any) -> list[Any]:
+    """The mastoid task (``text``) and its meshes (``cavity``/``nerve`` replacing the shipped STLs) as case inputs."""
+    out: list[Any] = [("mastoid.toml", text)]
+    out.append(("mastoid/cavity.stl", cavity if cavity is not None else (MASTOID_DIR / "cavity.stl").read_bytes()))
+    out.append(("mastoid/nerve.stl", nerve if nerve is not None else (MASTOID_DIR / "nerve.stl").read_bytes()))
+    out.extend(files.items())
+    return out
+
+
+_STUDY = """name = "tiny"
+[robot]
+dh = "table.toml"
+[[parameter]]
+name = "joint3.d"
+lower = LOWER
+upper = UPPER
+[[task]]
+file = "short.toml"
+[objective]
+maximize = "min_mu1"
+[search]
+method = "random"
+budget = 2
+seed = 0
+"""
+
+
+def _study_text(lower: str = "0.05", upper: str = "0.12") -> str:
+    return _STUDY.replace("LOWER", lower).replace("UPPER", upper)
+
+
+def _study_folder(rows: list[dict[str, str]] | None = None, inputs: str | None = "", table: bytes | None = None) -> list[Any]:
+    """A study (study.toml, its robot and task) and its folder ``st`` as ``optimize`` leaves it after two evaluations.
+
+    ``rows`` edit the table's cells (by column) of rows 0 and 1; ``inputs`` replaces inputs.json (None: deleted);
+    ``table`` replaces evaluations.csv's bytes.
+    """
+    import tempfile
+
+    from robosculpt.analysis.study_eval import judge
+    from robosculpt.analysis.study_file import Study
+    from robosculpt.analysis.study_metrics import METRICS
+    from robosculpt.analysis.study_table import columns
+
+    text = _study_text()
+    with tempfile.TemporaryDirectory() as scratch:  # the study as the case's folder holds it: its inputs.json
+        for name, content in (("study.toml", text), ("table.toml", TABLE_TEXT), ("short.toml", SHORT_TEXT)):
+            (Path(scratch) / name).write_text(content)
+        study = Study.load(Path(scratch) / "study.toml")
+    cols = columns(study)
+    lines = [",".join(cols)]
+    for index, d3 in ((0, 0.0946), (1, 0.1123)):
+        metrics = {m: 0.001 * (k + 1) for k, m in enumerate(METRICS)}
+        status, reason, violation = judge(study, metrics)
+        cells = {"index": str(index), "joint3.d": repr(d3), **{m: repr(metrics[m]) for m in METRICS}}
+        cells.update(status=status, feasible=str(status == "ok").lower(), reason=reason, violation=repr(violation))
+        cells.update(seconds="1.000000", worker="w")
+        cells.update((rows or [{}, {}])[index])
+        lines.append(",".join(cells[c] for c in cols))
+    recorded = json.dumps(study.inputs(), indent=1) + "\n"
+    out: list[Any] = [("study.toml", text), ("table.toml", TABLE_TEXT), ("short.toml", SHORT_TEXT), ("st/study.toml", text)]
+    out.append(("st/evaluations.csv", table if table is not None else ("\n".join(lines) + "\n")))
+    if inputs is not None:
+        out.append(("st/inputs.json", inputs or recorded))
+    return out
+
+
+_GARBAGE: dict[str, int] = {}
+
+
+def _garbage_scheduler() -> str:
+    """``tcp://127.0.0.1:PORT`` of a server (a thread of the test process) that answers every connection with text."""
+    if "port" not in _GARBAGE:
+        import socket
+        import threading
+
+        server = socket.socket()
+        server.bind(("127.0.0.1", 0))
+        server.listen(16)
+        _GARBAGE["port"] = server.getsockname()[1]
+
+        def serve() -> None:
+            while True:
+                conn, _ = server.accept()
+                with contextlib.suppress(OSError):
+                    conn.sendall(b"Unable to allocate this, HTTP/1.1 200 OK\r\n" * 50)
+                    conn.close()
+
+        threading.Thread(target=serve, daemon=True, name="garbage-scheduler").start()
+    return f"tcp://127.0.0.1:{_GARBAGE['port']}"
+
+
+def _input_cases() -> list[Any]:
+    short = ("short.toml", SHORT_TEXT)
+    task = ["task", "task.toml", "-o", "out.npz"]
+    task_o = {"outputs": ("out.npz",), "npz": ("out.npz",)}
+    mesh = ["task", "mastoid.toml", "-o", "out.npz"]
+    mesh_o = {"outputs": ("out.npz",), "npz": ("out.npz",), "timeout": 120.0, "max_seconds": 120.0}
+    view = ["view", "run.npz", "--html", "out.html"]
+    resume = ["optimize", "study.toml", "-o", "st", "--resume", "--workers", "1", "--quiet"]
+    resume_o = {"outputs": ("st",)}
+    cases = []
+
+    def t(label: str, text: str, needle: str | None, expect: frozenset[int] = E2) -> None:
+        cases.append(case(f"input:task:{label}", task, ("task.toml", text), expect=expect, needle=needle, **task_o))
+
+    # exit 70 before: integers beyond float range, deep nesting, a huge raster
+    t("turns=10**400", SHORT_TEXT.replace("turns = 2\n", f"turns = {HUGE_INT}\n"), "path.turns")
+    t("height=10**400", SHORT_TEXT.replace("height = 0.060", f"height = {HUGE_INT}"), "cone.height")
+    t("rate=-10**400", SHORT_TEXT.replace("rate = 800.0", f"rate = -{HUGE_INT}"), "path.rate")
+    t("semi_axes=[10**400]*3", SHORT_TEXT + f"\n[patient]\nsemi_axes = [{HUGE_INT}, 1, 1]\n", "semi_axes")
+    raster = SHORT_TEXT.replace('kind = "side_to_side"', 'kind = "raster"\nlayers = LAYERS').replace("turns = 2\n", "")
+    t("raster-layers=10**400", raster.replace("LAYERS", HUGE_INT), "path.layers")
+    t("raster-layers=1e9", raster.replace("LAYERS", "1000000000"), BOUND)
+    t("5000-deep-array", SHORT_TEXT.replace("height = 0.060", "height = " + "[" * 5000 + "]" * 5000), "nested")
+    t("40-deep-array", SHORT_TEXT.replace("height = 0.060", "height = " + "[" * 40 + "]" * 40), "nested")
+    t("units=['mm']", MASTOID_TEXT.replace('units = "mm"', 'units = ["mm"]'), "units")
+    t("units=1", MASTOID_TEXT.replace('units = "mm"', "units = 1"), "units")
+    # [patient]: booleans are booleans, lengths are lengths (refused by every command, task included)
+    for label, table, needle in [
+        ('table="no"', 'table = "no"', "patient.table"),
+        ("table=1", "table = 1", "patient.table"),
+        ("table_size=0,0,0", "table = true\ntable_size = [0, 0, 0]", "table_size"),
+        ("table_size-negative", "table = true\ntable_size = [-0.6, 0.5, 0.05]", "table_size"),
+        ("table_size=1e308", "table = true\ntable_size = [1e308, 0.5, 0.05]", "table_size"),
+        ("semi_axes=1e308", "semi_axes = [1e308, 1e308, 1e308]", "semi_axes"),
+        ("semi_axes=scalar-1e308", "semi_axes = 1e308", "semi_axes"),
+        ("table_gap=1e308", "table = true\ntable_gap = 1e308", "table_gap"),
+        ("margin=1e308", "margin = 1e308", "patient.margin"),
+    ]:
+        t(f"patient:{label}", SHORT_TEXT + f"\n[patient]\n{table}\n", needle)
+    t("patient:table=true-valid", SHORT_TEXT + "\n[patient]\ntable = true\n", None, OK)
+    cases.append(
+        case(
+            "input:ik--check-collisions:patient-table='no'",
+            ["ik", "task.toml", "-o", "run.npz", "--quiet", "--check-collisions"],
+            ("task.toml", SHORT_TEXT + '\n[patient]\ntable = "no"\n'),
+            expect=E2,
+            needle="patient.table",
+            outputs=("run.npz",),
+        )
+    )
+    # a section so small that the path's terms underflow (NaN arrays, exit 0 before)
+    for v in ("1e-300", "1e-7"):
+        t(f"section_radius={v}", SHORT_TEXT.replace("section_radius = 0.020", f"section_radius = {v}"), "section_radius")
+    # DH tables: integers beyond float range, 3000 joints, deep nesting
+    dh = ["dh2urdf", "table.toml", "-o", "x.urdf"]
+    big = _table_with_joints(3000)
+    for label, text, needle in [
+        ("d=10**400", TABLE_TEXT.replace("d = 0.07", f"d = {HUGE_INT}", 1), "d"),
+        ("3000-joints", _dumps(big), "too many joints"),
+        ("5000-deep-array", TABLE_TEXT + "\nextra = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
+    ]:
+        cases.append(case(f"input:dh2urdf:{label}", dh, ("table.toml", text), expect=E2, needle=needle, outputs=("x.urdf",)))
+    # result files: a .npy where an .npz is read, a member declaring 7e11 elements, a stopped run's half record, q = 1e308
+    fm = _set_array("failure_message", np.array("stuck"))
+    for command, argv in (("collisions", ["collisions", "run.npz"]), ("view", view), ("plot", ["plot", "run.npz", "-o", "figs"])):
+        o = {"outputs": ("out.html",)} if command == "view" else ({"outputs": ("figs",)} if command == "plot" else {})
+        marks = pytest.mark.subprocess if command == "view" else ()
+        for label, spec, needle in [
+            ("npy-not-npz", FromRun(_npy_of_q), "npy"),
+            ("member-declares-7e11-elements", FromRun(_huge_member), "declares"),
+            ("failure_message-without-failure_time", FromRun(fm), "failure_time"),
+            ("q=1e308", FromRun(_with("q", lambda a: np.full_like(a, 1e308))), "q"),
+            ("failure_time-text", FromRun(lambda b: {**_set_array("failure_message", np.array("x"))(b), "failure_time": np.array("x")}),
+             "failure_time"),
+        ]:  # fmt: skip
+            cases.append(case(f"input:{command}:{label}", argv, ("run.npz", spec), expect=E2, needle=needle, marks=marks, **o))
+    # meshes: rescaled to metres (must work), memory and work bounded before anything is allocated or planned
+    cavity_m = _scaled_stl((MASTOID_DIR / "cavity.stl").read_bytes(), 1e-3)
+    nerve_m = _scaled_stl((MASTOID_DIR / "nerve.stl").read_bytes(), 1e-3)
+    metres = MASTOID_TEXT.replace('units = "mm"', 'units = "m"')
+    cases.append(case("input:task:mastoid-in-metres", mesh, *_mastoid(metres, cavity_m, nerve_m), expect=OK, **mesh_o))
+    cavity_big = _scaled_stl((MASTOID_DIR / "cavity.stl").read_bytes(), 14.0)  # 0.29 m across: inside the 0.3 m limit
+    nerve_big = _scaled_stl((MASTOID_DIR / "nerve.stl").read_bytes(), 14.0)
+    for label, spec, needle in [
+        ("rate=1e9", _mastoid(MASTOID_TEXT.replace("rate = 200.0", "rate = 1e9")), BOUND),
+        ("rate=5e4-too-many-samples", _mastoid(MASTOID_TEXT.replace("rate = 200.0", "rate = 5e4")), BOUND),
+        ("cavity-0.29m", _mastoid(cavity=cavity_big, nerve=nerve_big), BOUND),
+        ("step_over=1e-6", _mastoid(MASTOID_TEXT.replace("step_over = 0.5", "step_over = 1e-6")), BOUND),
+        ("layer_depth=1e-9", _mastoid(MASTOID_TEXT.replace("layer_depth = 0.001", "layer_depth = 1e-9")), BOUND),
+    ]:
+        cases.append(case(f"input:task:mastoid:{label}", mesh, *spec, expect=E2, needle=needle, **mesh_o))
+    label_map = MASTOID_TEXT.replace('kind = "mesh"', 'kind = "label"').replace("mastoid/cavity.stl", "map.nii.gz")
+    rgb = np.zeros(8, dtype=[("R", "u1"), ("G", "u1"), ("B", "u1")]).tobytes() * 64
+    for label, shape, dtype, payload, needle in [
+        ("rgb", (8, 8, 8), np.dtype([("R", "u1"), ("G", "u1"), ("B", "u1")]), rgb, "RGB"),
+        ("declares-3.97e9-voxels", (1600, 1600, 1550), np.uint8, b"\0" * 4096, BOUND),
+    ]:
+        spec = _mastoid(label_map, **{"map.nii.gz": _nifti(shape, dtype, payload)})
+        cases.append(case(f"input:task:label-map:{label}", mesh, *spec, expect=E2, needle=needle, **mesh_o))
+    # studies: bounds of +-1e308, integers beyond float range, a scheduler answering garbage
+    dry = ["optimize", "study.toml", "--dry-run"]
+    study_inputs = (("table.toml", TABLE_TEXT), short)
+    for label, lo, hi, needle in [
+        ("bounds=+-1e308", "-1e308", "1e308", "lower"),
+        ("upper=1e308", "0.05", "1e308", "upper"),
+        ("lower=-10**400", f"-{HUGE_INT}", "0.12", "lower"),
+    ]:
+        cases.append(case(f"input:optimize:{label}", dry, ("study.toml", _study_text(lo, hi)), *study_inputs, expect=E2, needle=needle))
+    for command, argv in [
+        ("optimize", ["optimize", "study.toml", "-o", "new", "--quiet", "--scheduler", "{garbage}"]),
+        ("manipulability", ["manipulability", "--samples", "2000", "--quiet", "-o", "m.npz", "--scheduler", "{garbage}"]),
+    ]:
+        o = {"outputs": ("new",)} if command == "optimize" else {"outputs": ("m.npz",)}
+        cases.append(
+            case(f"input:{command}:scheduler-answers-garbage", argv, ("study.toml", _study_text()), *study_inputs,
+                 expect=E2, needle="scheduler", **o)
+        )  # fmt: skip
+    # optimize --resume: the folder's files are input too
+    for label, kw, needle in [
+        ("evaluations-not-utf8", {"table": b"index,joint3.d\n\xff\xfe garbage\n"}, "UTF-8"),
+        ("inputs.json-garbled", {"inputs": '{"robot": "abc", '}, "inputs.json"),
+        ("inputs.json-5000-deep", {"inputs": "[" * 5000 + "]" * 5000}, "inputs.json"),
+        ("inputs.json-a-list", {"inputs": "[1, 2]"}, "inputs.json"),
+        ("inputs.json-deleted", {"inputs": None}, "inputs.json"),
+        ("inputs.json-other-task", {"inputs": json.dumps({"robot": "0" * 64, "task short": "1" * 64})}, "changed"),
+        ("objective-nan", {"rows": [{"min_mu1": "nan"}, {}]}, "status"),
+        ("objective-inf", {"rows": [{}, {"min_mu1": "inf"}]}, "status"),
+        ("parameter-inf", {"rows": [{"joint3.d": "inf"}, {}]}, "finite"),
+        ("violation-nan", {"rows": [{"violation": "nan"}, {}]}, "violation"),
+        ("ok-row-breaking-its-constraint", {"rows": [{"status": "infeasible"}, {}]}, "status"),
+    ]:
+        cases.append(case(f"input:optimize--resume:{label}", resume, *_study_folder(**kw), expect=E2, needle=needle, **resume_o))
+    # report --screenshot: a switch (its PNG goes into the report's folder), it must work
+    cases.append(
+        case(
+            "input:report:--screenshot",
+            ["report", "short.toml", "-o", "rep", "--screenshot", "--quiet"],
+            short,
+            expect=OK,
+            outputs=("rep",),
+            npz=("rep/run.npz",),
+            timeout=180.0,
+            max_seconds=180.0,
+            limit_memory=False,
+            marks=(pytest.mark.subprocess, pytest.mark.browser),
+        )
+    )
+    return cases
+
 TASK_CASES = _task_cases()
 DH_CASES = _dh_cases()
 URDF_CASES = _urdf_cases()
@@ -1417,7 +1709,8 @@ RESULT_CASES = _result_cases()
 OUTPUT_CASES = _output_cases()
 OPTION_CASES = _option_cases()
 VIEW_CASES = _view_cases()
-ALL_CASES = TASK_CASES + DH_CASES + URDF_CASES + RESULT_CASES + OUTPUT_CASES + OPTION_CASES + VIEW_CASES
+INPUT_CASES = _input_cases()
+ALL_CASES = TASK_CASES + DH_CASES + URDF_CASES + RESULT_CASES + OUTPUT_CASES + OPTION_CASES + VIEW_CASES + INPUT_CASES
 _ids = [p.id for p in ALL_CASES]
 if len(set(_ids)) != len(_ids):
     raise RuntimeError(f"duplicate fuzz case ids: {sorted({i for i in _ids if _ids.count(i) > 1})}")
@@ -1508,7 +1801,7 @@ def _where(exc: BaseException) -> str:
     return text or "no frame"
 
 
-def _child(argv: list[str], folder: Path, files: dict[str, Path], env: dict[str, str]) -> None:
+def _child(argv: list[str], folder: Path, files: dict[str, Path], env: dict[str, str], case_: Case) -> None:
     """In the forked copy: run main(argv) in ``folder`` with fds 1 and 2 on files, a timer and a memory limit."""
     os.setpgid(0, 0)  # its own process group: a meshcat server it starts goes with it
     os.chdir(folder)
@@ -1525,10 +1818,11 @@ def _child(argv: list[str], folder: Path, files: dict[str, Path], env: dict[str,
     root.setLevel(logging.WARNING)
     crash = open(files["crash"], "w")  # noqa: SIM115 - open until os._exit
     faulthandler.enable(file=crash)  # a segfault writes the Python stack here
-    faulthandler.dump_traceback_later(STACKS_TIMEOUT, exit=True, file=crash)  # stuck in C code past the timer
+    faulthandler.dump_traceback_later(STACKS_TIMEOUT + case_.timeout - TIMEOUT, exit=True, file=crash)  # stuck in C code
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     limit = _vm_bytes() + MEMORY_HEADROOM
-    resource.setrlimit(resource.RLIMIT_AS, (limit if hard == resource.RLIM_INFINITY else min(limit, hard), hard))
+    if case_.limit_memory:
+        resource.setrlimit(resource.RLIMIT_AS, (limit if hard == resource.RLIM_INFINITY else min(limit, hard), hard))
     signal.signal(signal.SIGALRM, _on_alarm)
     result: dict[str, Any] = {"status": None, "exception": "", "where": "", "trace": "", "hung": False}
     with warnings.catch_warnings(record=True) as caught:
@@ -1537,7 +1831,7 @@ def _child(argv: list[str], folder: Path, files: dict[str, Path], env: dict[str,
             warnings.simplefilter("ignore", quiet)
         t0 = time.perf_counter()
         try:
-            signal.setitimer(signal.ITIMER_REAL, TIMEOUT)
+            signal.setitimer(signal.ITIMER_REAL, case_.timeout)
             try:
                 result["status"] = main(list(argv))
             finally:
@@ -1564,7 +1858,7 @@ def _child(argv: list[str], folder: Path, files: dict[str, Path], env: dict[str,
     files["result"].write_text(json.dumps(result))
 
 
-def _invoke(argv: list[str], folder: Path, scratch: Path, tag: str, env: dict[str, str] | None = None) -> Outcome:
+def _invoke(argv: list[str], folder: Path, scratch: Path, tag: str, case_: Case, env: dict[str, str] | None = None) -> Outcome:
     """main(argv) in a forked copy of this process (a native crash ends only the copy); its outcome."""
     files = {k: scratch / f"{tag}.{k}" for k in ("out", "err", "crash", "result")}
     sys.stdout.flush()
@@ -1573,12 +1867,12 @@ def _invoke(argv: list[str], folder: Path, scratch: Path, tag: str, env: dict[st
     if pid == 0:  # pragma: no cover - the copy never returns into pytest
         code = 0
         try:
-            _child(argv, folder, files, env or {})
+            _child(argv, folder, files, env or {}, case_)
         except BaseException:  # noqa: B036
             code = 1
         finally:
             os._exit(code)
-    deadline = time.monotonic() + KILL_TIMEOUT
+    deadline = time.monotonic() + KILL_TIMEOUT + case_.timeout - TIMEOUT
     pause, killed = 0.0005, False
     while True:
         done, wait_status = os.waitpid(pid, os.WNOHANG)
@@ -1618,6 +1912,7 @@ def _prepare(case_: Case, folder: Path, base: Base | None, ro_dirs: list[Path]) 
     folder.mkdir(parents=True, exist_ok=True)
     for name, spec in case_.inputs:
         path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)  # inputs in subfolders: a study folder, a mesh beside its task
         if isinstance(spec, FromRun):
             assert base is not None
             spec = spec.make(base)
@@ -1648,6 +1943,8 @@ def _prepare(case_: Case, folder: Path, base: Base | None, ro_dirs: list[Path]) 
             ro_dirs.append(ro_dir)
             ro = "ro"
         argv = [a.replace("{ro}", ro) for a in argv]
+    if "{garbage}" in argv:
+        argv = [_garbage_scheduler() if a == "{garbage}" else a for a in argv]
     return argv
 
 
@@ -1752,12 +2049,12 @@ def _run(case_: Case, tmp_path: Path, request: Any) -> None:
     scratch.mkdir()
     argv = _prepare(case_, folder, base, ro_dirs)
     before = {rel: _snapshot(folder / rel) for rel in (*case_.outputs, *case_.npz)}
-    o = _invoke(argv, folder, scratch, "main")
+    o = _invoke(argv, folder, scratch, "main", case_)
     problems = _check(case_, o, folder, before, "main")
     report = [f"case {case_id}: robosculpt {' '.join(map(repr, argv))} -> exit {o.status} in {o.seconds:.2f} s"]
     followup = None
     if case_.then is not None and o.status == 0 and not problems:
-        followup = _invoke(list(case_.then), folder, scratch, "then")
+        followup = _invoke(list(case_.then), folder, scratch, "then", case_)
         more = _check(case_, followup, folder, {}, "then")
         if followup.status not in (0, None):
             more.append(f"THEN {' '.join(case_.then)} gave exit {followup.status} on the file the command wrote")
@@ -1772,7 +2069,7 @@ def _run(case_: Case, tmp_path: Path, request: Any) -> None:
             report.append(f"{label}traceback (last lines):\n" + "\n".join(x.trace.strip().splitlines()[-12:]))
     if o.status is not None and o.status not in ALLOWED and "internal error" in o.err:
         debug = tmp_path / "debug"
-        d = _invoke(_prepare(case_, debug, base, ro_dirs), debug, scratch, "debug", {"ROBOSCULPT_DEBUG": "1"})
+        d = _invoke(_prepare(case_, debug, base, ro_dirs), debug, scratch, "debug", case_, {"ROBOSCULPT_DEBUG": "1"})
         if d.exception:
             report.append(f"rerun with ROBOSCULPT_DEBUG=1: {d.exception[:400]} at {d.where}")
             report.append("\n".join(d.trace.strip().splitlines()[-12:]))
@@ -1807,6 +2104,12 @@ def test_output_location(case_: Case, tmp_path: Path, request: Any) -> None:
 
 @pytest.mark.parametrize("case_", OPTION_CASES)
 def test_option(case_: Case, tmp_path: Path, request: Any) -> None:
+    _run(case_, tmp_path, request)
+
+
+@pytest.mark.parametrize("case_", INPUT_CASES)
+def test_input(case_: Case, tmp_path: Path, request: Any) -> None:
+    """Issue 21, section 4: the inputs that ended in an internal error, were accepted as nonsense, or had no bound."""
     _run(case_, tmp_path, request)
 
 
