@@ -1689,10 +1689,10 @@ def _input_cases() -> list[Any]:
     cases.append(
         case(
             "input:report:--screenshot",
-            ["report", "short.toml", "-o", "rep", "--screenshot", "--quiet"],
-            short,
+            ["report", "small_head.toml", "-o", "rep", "--screenshot", "--quiet"],
+            ("small_head.toml", SHORT_TEXT + "\n[patient]\nsemi_axes = [0.04, 0.04, 0.04]\n"),  # clear of the arm: exit 0
             expect=OK,
-            outputs=("rep",),
+            outputs=("rep", "rep/scene.png", "rep/index.html"),
             npz=("rep/run.npz",),
             timeout=180.0,
             max_seconds=180.0,

@@ -318,3 +318,63 @@ def test_an_access_tilted_from_the_cap_still_finds_the_opening(tmp_path):
     assert task.extras[schema.SHAFT_CLEARANCE].min() >= 0.0
     assert wall_distance(spec, task.p[::4]).min() >= spec.tool.burr_radius - 1e-4
     assert spec.coverage(task.p) >= 0.95
+
+
+def _stl_scaled(src, dst, factor):
+    """Binary STL ``src`` with every vertex times ``factor``, stored as the format does (float32), written to ``dst``."""
+    data = src.read_bytes()
+    n = int.from_bytes(data[80:84], "little")
+    tri = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=n, offset=84).copy()
+    tri["v"] = (tri["v"].astype(np.float64) * factor).astype(np.float32)
+    dst.write_bytes(data[:84] + tri.tobytes())
+
+
+def test_mastoid_in_metres_plans_the_same_task_as_in_millimetres(mastoid, tmp_path):
+    """The shipped STLs scaled by 1e-3 with units = "m" (refused as "not closed" when trimesh merged within 1e-8 m).
+
+    Oracle: the millimetre task. The metre files' float32 vertices differ from the millimetre ones x 1e-3 by about
+    5e-10 m, so the toolpath's length, hence its duration, may differ by a sample (15 um of feed at 200 Hz); the
+    arrays are compared at the same fraction of the duration, within 1e-5 m (measured: at most 5 um).
+    """
+    from robosculpt._resources import preset_path
+
+    spec_mm, task_mm = mastoid
+    folder = preset_path("mastoid").parent
+    (tmp_path / "mastoid").mkdir()
+    for name in ("cavity.stl", "nerve.stl"):
+        _stl_scaled(folder / "mastoid" / name, tmp_path / "mastoid" / name, 1e-3)
+    text = preset_path("mastoid").read_text()
+    assert 'units = "mm"' in text
+    (tmp_path / "m.toml").write_text(text.replace('units = "mm"', 'units = "m"'))
+    spec_m = TaskSpec.load(tmp_path / "m.toml")
+    assert len(spec_m.cavity.vertices) == len(spec_mm.cavity.vertices)  # every vertex merged as in mm, none fused
+    np.testing.assert_allclose(spec_m.cavity.vertices, spec_mm.cavity.vertices, rtol=0, atol=1e-9)
+    task_m = spec_m.sample()
+    assert abs(len(task_m.t) - len(task_mm.t)) <= 1
+    s_mm, s_m = task_mm.t / task_mm.t[-1], task_m.t / task_m.t[-1]
+    for name in ("p", "q7"):
+        a, b = getattr(task_mm, name).reshape(len(s_mm), -1), getattr(task_m, name).reshape(len(s_m), -1)
+        at_mm = np.stack([np.interp(s_mm, s_m, b[:, j]) for j in range(b.shape[1])], axis=1)
+        np.testing.assert_allclose(at_mm, a, rtol=0, atol=1e-5, err_msg=name)
+    for name in (schema.CRITICAL_CLEARANCE, schema.SHAFT_CLEARANCE):
+        a, b = task_mm.extras[name], task_m.extras[name]
+        assert abs(a.min() - b.min()) < 1e-5, name
+
+
+def test_merge_tolerance_is_1e8_mm_in_either_unit(tmp_path):
+    """Two closed boxes 2e-9 m apart (2e-6 mm) stay two closed boxes in metres, as they would in millimetres.
+
+    At trimesh's 1e-8 of the file's unit (1e-5 mm in a file in metres) their near corners fused into
+    non-manifold edges ("not closed"); at 1e-8 mm they stay apart. PLY stores the vertices in float64.
+    """
+    from robosculpt.task.cavity_io import load_mesh_file, merge_digits
+
+    assert merge_digits("mm") == 8 and merge_digits("m") == 11
+    box = trimesh.creation.box(extents=(0.01, 0.01, 0.01))
+    box.vertices += 0.005  # corners at 0 and 0.01 m
+    other = trimesh.Trimesh(box.vertices + [0.01 + 2e-9, 0.0, 0.0], box.faces)
+    both = trimesh.util.concatenate([box, other])
+    both.export(tmp_path / "two.ply", encoding="binary")
+    mesh = load_mesh_file(tmp_path / "two.ply", "cavity.file", "m")
+    assert len(mesh.vertices) == 16 and mesh.is_watertight
+    assert mesh.volume == pytest.approx(2e-6, rel=1e-9)
