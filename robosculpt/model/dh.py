@@ -302,7 +302,9 @@ class DHTable:
         if not isinstance(rows, list):
             raise InvalidInput("must be an array of tables [[joint]]", field="joint", value=rows)
         if len(rows) > MAX_JOINTS:
-            raise InvalidInput("the table has too many joints", field="joint", value=len(rows), expected=f"1 to {MAX_JOINTS} joints")
+            raise InvalidInput(
+                "the table has too many joints", field="joint", value=len(rows), expected=f"1 to {MAX_JOINTS} joints"
+            )
         return cls(
             joints=tuple(_row(i, row) for i, row in enumerate(rows)),
             convention=convention,

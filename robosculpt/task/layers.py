@@ -24,7 +24,16 @@ from ..errors import InvalidInput
 from .cavity_mesh import MeshCavity, polygons
 from .tool import Tool
 
-__all__ = ["Toolpath", "plan_layers", "burr_region", "check_plan_size", "PATTERNS", "ERODE_STEPS", "MAX_LAYERS", "MAX_PATH_LENGTH"]
+__all__ = [
+    "Toolpath",
+    "plan_layers",
+    "burr_region",
+    "check_plan_size",
+    "PATTERNS",
+    "ERODE_STEPS",
+    "MAX_LAYERS",
+    "MAX_PATH_LENGTH",
+]
 
 #: Most layers planned (the shipped mastoid has 10; planning takes about half a second a layer).
 MAX_LAYERS = 200

@@ -91,7 +91,9 @@ class PatientModel:
         out["table_gap"] = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
         for key in ("margin", "table_gap"):
             if out[key] > MAX_PATIENT_LENGTH:
-                raise InvalidInput("too large", field=f"patient.{key}", value=out[key], expected=f"at most {MAX_PATIENT_LENGTH:g} m")
+                raise InvalidInput(
+                    "too large", field=f"patient.{key}", value=out[key], expected=f"at most {MAX_PATIENT_LENGTH:g} m"
+                )
         return out
 
     @classmethod

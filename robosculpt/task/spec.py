@@ -44,9 +44,9 @@ from .cavity import Cone
 from .cavity_mesh import MeshCavity
 from .mesh_file import CAVITY_KINDS, layered_spec_from_dict, mesh_cavity_from_tables
 from .orientation import OrientationLaw
-from .patient import PatientModel
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
+from .patient import PatientModel
 from .sampling import DesiredState, Task, evaluate, sample
 from .spec_protocol import AnyTaskSpec
 

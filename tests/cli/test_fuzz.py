@@ -1412,7 +1412,6 @@ def _view_cases() -> list[Any]:
     ]
 
 
-
 # ---------------------------------------------------------------------------- issue 21, section 4: every input a clean answer
 MASTOID_DIR = preset_path("mastoid").parent / "mastoid"
 MASTOID_TEXT = preset_path("mastoid").read_text()
@@ -1625,8 +1624,7 @@ def _input_cases() -> list[Any]:
             ("member-declares-7e11-elements", FromRun(_huge_member), "declares"),
             ("failure_message-without-failure_time", FromRun(fm), "failure_time"),
             ("q=1e308", FromRun(_with("q", lambda a: np.full_like(a, 1e308))), "q"),
-            ("failure_time-text", FromRun(lambda b: {**_set_array("failure_message", np.array("x"))(b), "failure_time": np.array("x")}),
-             "failure_time"),
+            ("failure_time-text", FromRun(lambda b: {**fm(b), "failure_time": np.array("x")}), "failure_time"),
         ]:  # fmt: skip
             cases.append(case(f"input:{command}:{label}", argv, ("run.npz", spec), expect=E2, needle=needle, marks=marks, **o))
     # meshes: rescaled to metres (must work), memory and work bounded before anything is allocated or planned
@@ -1660,7 +1658,8 @@ def _input_cases() -> list[Any]:
         ("upper=1e308", "0.05", "1e308", "upper"),
         ("lower=-10**400", f"-{HUGE_INT}", "0.12", "lower"),
     ]:
-        cases.append(case(f"input:optimize:{label}", dry, ("study.toml", _study_text(lo, hi)), *study_inputs, expect=E2, needle=needle))
+        study = ("study.toml", _study_text(lo, hi))
+        cases.append(case(f"input:optimize:{label}", dry, study, *study_inputs, expect=E2, needle=needle))
     for command, argv in [
         ("optimize", ["optimize", "study.toml", "-o", "new", "--quiet", "--scheduler", "{garbage}"]),
         ("manipulability", ["manipulability", "--samples", "2000", "--quiet", "-o", "m.npz", "--scheduler", "{garbage}"]),
@@ -1701,6 +1700,7 @@ def _input_cases() -> list[Any]:
         )
     )
     return cases
+
 
 TASK_CASES = _task_cases()
 DH_CASES = _dh_cases()
