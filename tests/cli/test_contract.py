@@ -168,3 +168,90 @@ def test_result_files_need_samples_and_numeric_q() -> None:
 def test_no_command_is_one_error_line(capfd: pytest.CaptureFixture[str]) -> None:
     assert main([]) == 2
     assert "no command" in _one_error_line(capfd)
+
+
+# ---------------------------------------------------------------- issue 21, section 4: the boundary validators
+def test_toml_integers_are_64_bit_and_nesting_is_bounded() -> None:
+    from robosculpt._validate import MAX_TOML_DEPTH, parse_toml
+
+    assert parse_toml(f"a = {2**63 - 1}\nb = {-(2**63)}", "f.toml") == {"a": 2**63 - 1, "b": -(2**63)}  # TOML 1.0's range
+    with pytest.raises(InvalidInput, match=r"f.toml: t.k\[1\]: integer out of range"):
+        parse_toml(f"[t]\nk = [1, {2**63}]", "f.toml")
+    ok = "[" * MAX_TOML_DEPTH + "]" * MAX_TOML_DEPTH  # a key's value is level 1, each array inside it one more
+    assert parse_toml(f"a = {ok}", "f.toml")
+    with pytest.raises(InvalidInput, match=r"f.toml: a(\[0\]){32}: nested too deeply"):
+        parse_toml(f"a = [{ok}]", "f.toml")
+    with pytest.raises(InvalidInput, match="nested too deeply"):
+        parse_toml("a = " + "[" * 5000 + "]" * 5000, "f.toml")  # the parser's own recursion
+
+
+def test_numbers_beyond_float_range_and_text_switches_are_refused() -> None:
+    from robosculpt._validate import boolean, finite_number
+
+    with pytest.raises(InvalidInput, match=r"x: out of range \(got 'an integer of about 401 digits'"):
+        finite_number(10**400, "x")
+    assert finite_number(2**1000, "x") == float(2**1000)  # large but a float
+    assert boolean(np.bool_(True), "t") is True and boolean(False, "t") is False
+    for bad in ("no", "false", 0, 1, None):
+        with pytest.raises(InvalidInput, match="t: must be true or false"):
+            boolean(bad, "t")
+
+
+def test_load_npz_refuses_an_npy_and_a_member_declaring_more_than_it_holds(tmp_path: Path) -> None:
+    import io
+    import zipfile
+
+    from robosculpt.io import load_npz, save_npz
+
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    with pytest.raises(InvalidInput, match=r"a single array \(.npy\)"):
+        load_npz(tmp_path / "a.npy")
+    save_npz(tmp_path / "ok.npz", {"q": np.arange(6.0).reshape(2, 3)})
+    np.testing.assert_array_equal(load_npz(tmp_path / "ok.npz")["q"], np.arange(6.0).reshape(2, 3))
+    buf = io.BytesIO()
+    np.save(buf, np.zeros(4))
+    short = buf.getvalue()[:-8]  # the header declares 4 float64 (32 bytes), the member holds 24
+    with zipfile.ZipFile(tmp_path / "short.npz", "w") as z:
+        z.writestr("q.npy", short)
+    with pytest.raises(InvalidInput, match="array 'q' declares 32 bytes of data, the file holds 24"):
+        load_npz(tmp_path / "short.npz")
+
+
+def test_a_stopped_runs_record_goes_together() -> None:
+    run = _run_like(3)
+    schema.validate({**run, schema.FAILURE_TIME: np.array(1.0), schema.FAILURE_MESSAGE: np.array("stuck")})
+    with pytest.raises(InvalidInput, match="failure_time: the record of a stopped run is incomplete"):
+        schema.validate({**run, schema.FAILURE_MESSAGE: np.array("stuck")})
+    with pytest.raises(InvalidInput, match="failure_time: has the wrong type"):
+        schema.validate({**run, schema.FAILURE_TIME: np.array("soon"), schema.FAILURE_MESSAGE: np.array("stuck")})
+    with pytest.raises(InvalidInput, match=r"q: joint value out of range \(got '-2e\+06 at index \(1, 3\)'"):
+        q = np.zeros((3, 7))
+        q[1, 3] = -2e6
+        schema.validate(_run_like(3, q))
+
+
+def test_a_raster_is_bounded_before_its_waypoints_are_laid() -> None:
+    from robosculpt.task.paths import MAX_WAYPOINTS, Raster
+
+    path = Raster(0.02, 5, 1.0, 0.001)  # the shipped raster's size: a few hundred waypoints
+    assert path.length > 5 * 0.02
+    layers = int(MAX_WAYPOINTS / (2 * 0.02 / 0.001 + 3)) + 1
+    with pytest.raises(InvalidInput, match=f"path.layers: too many waypoints .*at most {MAX_WAYPOINTS}"):
+        Raster(0.02, layers, 1.0, 0.001)
+
+
+def test_a_non_finite_objective_is_infeasible() -> None:
+    from robosculpt.analysis.study_eval import judge
+    from robosculpt.analysis.study_file import Study
+    from robosculpt.analysis.study_metrics import METRICS
+
+    text = (
+        f'name = "t"\n[robot]\ndh = "{default_table_path()}"\n[[parameter]]\nname = "joint3.d"\nlower = 0.05\nupper = 0.12\n'
+        '[[task]]\nfile = "task1"\n[objective]\nmaximize = "min_table_distance"\n[search]\nmethod = "random"\nbudget = 2\n'
+    )
+    study = Study.from_text(text)
+    metrics = dict.fromkeys(METRICS, 0.5)
+    assert judge(study, metrics) == ("ok", "", 0.0)
+    for bad in (math.inf, math.nan):  # inf: no table was measured; NaN: nothing was
+        status, reason, violation = judge(study, {**metrics, "min_table_distance": bad})
+        assert (status, violation) == ("infeasible", math.inf) and "not a finite number" in reason
