@@ -111,6 +111,9 @@ def check_keys(table: dict, allowed: set[str], where: str) -> None:
         )
 
 
+#: Most joints a robot may have (a serial arm has a handful; 50 bounds every array by the joint count): DH tables
+#: and URDFs are checked against it when read, before Pinocchio allocates its data.
+MAX_JOINTS = 50
 #: Largest input files read: TOML tables (task files, DH tables), URDFs, result files (bytes).
 MAX_TOML_BYTES = 1 << 20
 MAX_URDF_BYTES = 64 << 20

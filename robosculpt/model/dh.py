@@ -58,10 +58,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import MAX_TOML_BYTES, check_keys, finite_number, finite_vector, parse_toml, read_text
+from .._validate import MAX_JOINTS, MAX_TOML_BYTES, check_keys, finite_number, finite_vector, parse_toml, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
-from .robot import MAX_JOINTS
 from .rotations import rot_x, rot_z, rpy_to_matrix
 
 __all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES", "CONTINUOUS_LIMIT"]

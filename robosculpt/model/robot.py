@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._resources import default_urdf_path
-from .._validate import MAX_URDF_BYTES, read_text
+from .._validate import MAX_JOINTS, MAX_URDF_BYTES, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
 from .urdf_check import check_urdf, quiet_native_stderr
@@ -31,8 +31,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Robot", "JointLimits", "Q_MID", "MAX_JOINTS", "MAX_JOINT_VALUE"]
 
-#: Most joints a robot may have (a serial arm has a handful; 50 bounds every array by the joint count).
-MAX_JOINTS = 50
 
 #: Largest |q_i| (rad or m) accepted: beyond it the kinematics' products overflow (a continuous joint stops at 1000 rad).
 MAX_JOINT_VALUE = 1e6
