@@ -29,13 +29,12 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .._resources import default_table_path, preset_path
-from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, read_text
+from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
@@ -43,16 +42,13 @@ from ..task.spec import IK_KEYS, TaskSpec
 from ..task.spec_protocol import AnyTaskSpec
 from .study_metrics import Metric, metric
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 __all__ = ["Study", "Parameter", "StudyTask", "Objective", "Constraint", "SearchSettings", "RobotSource", "METHODS", "MAX_BUDGET"]
 
 METHODS = ("cmaes", "random", "grid")
 #: Most evaluations a study may ask for.
 MAX_BUDGET = 1_000_000
+#: Largest |bound| of a design variable (m or rad): a robot is metres, an angle a few radians.
+MAX_PARAMETER_VALUE = 1e3
 _DH_FIELDS = ("d", "a", "alpha", "theta", "lower", "upper")
 _AXES = {"xyz": "xyz", "rpy": "rpy"}
 _PARAMETER_FORMS = (
@@ -192,10 +188,7 @@ class Study:
     @classmethod
     def from_text(cls, text: str, folder: str | os.PathLike[str] = ".", source: str = "<study>") -> Study:
         """Check a study file's text (``folder`` resolves its relative paths)."""
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInput(f"not valid TOML: {exc}", field=source) from exc
+        doc = parse_toml(text, source)
         check_keys(doc, _TOP_KEYS, "")
         folder = Path(folder)
         robot = _robot(_table(doc, "robot"), folder)
@@ -303,6 +296,11 @@ def _parameter(i: int, row: dict[str, Any], robot: RobotSource) -> Parameter:
         raise InvalidInput("must be a parameter name", field=f"{where}.name", value=name, expected=_PARAMETER_FORMS)
     lo = finite_number(row["lower"], f"{where}.lower")
     hi = finite_number(row["upper"], f"{where}.upper")
+    for key, v in (("lower", lo), ("upper", hi)):
+        if abs(v) > MAX_PARAMETER_VALUE:  # upper - lower must be finite: candidates are lower + u (upper - lower)
+            raise InvalidInput(
+                "bound out of range", field=f"{where}.{key}", value=v, expected=f"|{key}| <= {MAX_PARAMETER_VALUE:g} (m or rad)"
+            )
     if not lo < hi:
         raise InvalidInput("bounds reversed or equal", field=f"{where} ({name})", value=(lo, hi), expected="lower < upper")
     try:
@@ -319,10 +317,7 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
         raise InvalidInput("missing field", field=f"{where}.file", expected="a preset name or a task file")
     path = preset_path(_path(row["file"], f"{where}.file", folder))
     text = read_text(path, f"{where}.file", MAX_TOML_BYTES, "task file")
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidInput(f"not valid TOML: {exc}", field=f"{where}.file", value=str(path)) from exc
+    doc = parse_toml(text, f"{where}.file {path}")
     rate = None if row.get("rate") is None else finite_number(row["rate"], f"{where}.rate", positive=True)
     stride = bounded_int(row.get("stride", 1), f"{where}.stride", 1_000_000)
     label = row.get("name", path.stem)

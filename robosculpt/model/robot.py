@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._resources import default_urdf_path
-from .._validate import MAX_URDF_BYTES, instance_of, path_like, read_text
+from .._validate import MAX_JOINTS, MAX_URDF_BYTES, instance_of, path_like, read_text
 from ..errors import InvalidInput, JointLimitViolation, ModelError
 from .measures import augment
 from .urdf_check import check_urdf, quiet_native_stderr
@@ -31,8 +31,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Robot", "JointLimits", "Q_MID", "MAX_JOINTS", "MAX_JOINT_VALUE"]
 
-#: Most joints a robot may have (a serial arm has a handful; 50 bounds every array by the joint count).
-MAX_JOINTS = 50
 
 #: Largest |q_i| (rad or m) accepted: beyond it the kinematics' products overflow (a continuous joint stops at 1000 rad).
 MAX_JOINT_VALUE = 1e6
@@ -78,6 +76,13 @@ class Robot:
 
         self._pin = pin
         self.model = instance_of(model, pin.Model, "model", "a pinocchio Model (or use Robot.from_urdf)")
+        if not 1 <= model.nq <= MAX_JOINTS:  # before createData: its buffers grow with the joint count squared
+            raise ModelError(
+                "the URDF has no moving joint" if model.nq < 1 else "the robot has too many joints",
+                field="urdf",
+                value=model.nq if model.nq else source,
+                expected=f"1 to {MAX_JOINTS} joints",
+            )
         self.data = model.createData()
         self.source = source
         self.urdf_text = urdf_text
@@ -105,13 +110,6 @@ class Robot:
                 field="urdf",
                 value=", ".join(odd) or source,
                 expected="revolute or prismatic joints (a DH table's continuous joint is written with limits)",
-            )
-        if not 1 <= model.nq <= MAX_JOINTS:
-            raise ModelError(
-                "the URDF has no moving joint" if model.nq < 1 else "the robot has too many joints",
-                field="urdf",
-                value=model.nq if model.nq else source,
-                expected=f"1 to {MAX_JOINTS} joints",
             )
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         lower = np.array(model.lowerPositionLimit, dtype=float)

@@ -33,12 +33,11 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import sys
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from .._resources import preset_path
-from .._validate import MAX_TOML_BYTES, check_keys, finite_number, read_text
+from .._validate import MAX_TOML_BYTES, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
 from ..model.rotations import rotation_from_spec
 from .cavity import Cone
@@ -47,16 +46,13 @@ from .mesh_file import CAVITY_KINDS, layered_spec_from_dict, mesh_cavity_from_ta
 from .orientation import OrientationLaw
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
+from .patient import PatientModel
 from .sampling import DesiredState, Task, evaluate, sample
 from .spec_protocol import AnyTaskSpec
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "IK_KEYS", "MAX_SAMPLES"]
 
@@ -256,6 +252,7 @@ class TaskSpec:
         ik = _table(doc, "ik", required=False)
         check_keys(ik, IK_KEYS, "ik")
         patient = _table(doc, "patient", required=False)
+        PatientModel.check_table(patient)
         mesh = None
         if "cavity" in doc:
             cavity = _table(doc, "cavity", required=True)
@@ -289,10 +286,7 @@ class TaskSpec:
         """Load a task TOML file or a preset name (``task1``, ``task2``, ``mastoid``)."""
         path = preset_path(file_or_preset)
         text = read_text(path, "task", MAX_TOML_BYTES, "task file")
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInput(f"not valid TOML: {exc}", field=str(path)) from exc
+        doc = parse_toml(text, str(path))
         return cls.from_dict(doc, name=path.stem, base=path.resolve().parent)
 
     def with_cone(self, **changes: Any) -> TaskSpec:
