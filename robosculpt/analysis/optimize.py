@@ -125,8 +125,10 @@ def _recorded_inputs(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise InvalidInput(
             "the folder has no inputs.json: it cannot be told whether the robot or a task file changed",
-            field="--resume", value=str(path), expected="the inputs.json the study wrote (or a new folder)",
-        )  # fmt: skip
+            field="--resume",
+            value=str(path),
+            expected="the inputs.json the study wrote (or a new folder)",
+        )
     text = read_text(path, "--resume", MAX_TOML_BYTES, "inputs.json")
     try:
         recorded = json.loads(text)

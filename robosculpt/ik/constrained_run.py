@@ -226,9 +226,19 @@ def solve_constrained(
     t = np.arange(kept) * dt
     jacobian = "augmented" if robot.is_robosculpt else "geometric"
     result = build_result(
-        task, "constrained", gains, (Q, QD, E, Jall, np.zeros(cap, dtype=bool)), kept, failure,
-        step_times[:kept], total, RobotRecord.of(robot), t=t, jacobian=jacobian, extras=extras,
-    )  # fmt: skip
+        task,
+        "constrained",
+        gains,
+        (Q, QD, E, Jall, np.zeros(cap, dtype=bool)),
+        kept,
+        failure,
+        step_times[:kept],
+        total,
+        RobotRecord.of(robot),
+        t=t,
+        jacobian=jacobian,
+        extras=extras,
+    )
     if failure is not None and on_failure == "raise":
         raise failure_error(failure, result=result)
     return result

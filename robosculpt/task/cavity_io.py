@@ -59,9 +59,11 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
     if kind is not None and suffix in (MESH_SUFFIXES if kind == "label" else LABEL_SUFFIXES):
         wanted = LABEL_SUFFIXES if kind == "label" else MESH_SUFFIXES
         raise InvalidInput(
-            f'a {kind} cavity is read from {" / ".join(wanted)}', field=field, value=p.name,
+            f"a {kind} cavity is read from {' / '.join(wanted)}",
+            field=field,
+            value=p.name,
             expected=f'kind = "{"mesh" if kind == "label" else "label"}" for this file, or a {" / ".join(wanted)} file',
-        )  # fmt: skip
+        )
     if suffix in MESH_SUFFIXES:
         if label is not None:
             raise InvalidInput("a mesh has no labels", field=field.rsplit(".", 1)[0] + ".label", value=label)
@@ -76,9 +78,11 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
     size = float(np.max(mesh.extents))
     if size > MAX_VOLUME_SIZE:
         raise InvalidInput(
-            f"the volume is {size:.4g} m across", field=field.rsplit(".", 1)[0] + ".units", value=units,
+            f"the volume is {size:.4g} m across",
+            field=field.rsplit(".", 1)[0] + ".units",
+            value=units,
             expected=f"a volume at most {MAX_VOLUME_SIZE:g} m across (are the file's units {'mm' if units == 'm' else 'm'}?)",
-        )  # fmt: skip
+        )
     return mesh
 
 
@@ -145,9 +149,11 @@ def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any
         raise InvalidInput("must be an integer", field=field.rsplit(".", 1)[0] + ".label", value=label)
     if label == 0:
         raise InvalidInput(
-            "label 0 is a label map's background", field=field.rsplit(".", 1)[0] + ".label", value=label,
+            "label 0 is a label map's background",
+            field=field.rsplit(".", 1)[0] + ".label",
+            value=label,
             expected="the label of the segmented volume (usually 1)",
-        )  # fmt: skip
+        )
     mask = data == label
     if not mask.any():
         present = [int(v) for v in np.unique(data)[:10]]

@@ -106,9 +106,13 @@ class MeshTaskSpec:
     def timed(self) -> TimedPath:
         tp = self.layer_plan.toolpath
         return time_path(
-            tp.points, tp.layer, feed_rate=self.tool.feed_rate, accel_limit=self.tool.accel_limit,
-            corner_radius=self.corner_radius, rate=self.rate,
-        )  # fmt: skip
+            tp.points,
+            tp.layer,
+            feed_rate=self.tool.feed_rate,
+            accel_limit=self.tool.accel_limit,
+            corner_radius=self.corner_radius,
+            rate=self.rate,
+        )
 
     @functools.cached_property
     def axes(self) -> AxisProfile:
@@ -279,11 +283,22 @@ class MeshTaskSpec:
         extras.update(self.cavity.arrays())
         return Task(
             spec=self,  # type: ignore[arg-type]
-            t=t, p=s.p, R=s.R, v=s.v, w=forward_difference_omega(s.R, 1.0 / self.rate), q7=s.q7,
-            q7dot=forward_difference(s.q7, 1.0 / self.rate), w_exact=s.w, q7dot_exact=s.q7dot,
-            edge_clearance=edge, crossing_depth=crossing, theta=s.angles.theta, phi=s.angles.phi,
-            alpha=s.angles.alpha, extras=extras,
-        )  # fmt: skip
+            t=t,
+            p=s.p,
+            R=s.R,
+            v=s.v,
+            w=forward_difference_omega(s.R, 1.0 / self.rate),
+            q7=s.q7,
+            q7dot=forward_difference(s.q7, 1.0 / self.rate),
+            w_exact=s.w,
+            q7dot_exact=s.q7dot,
+            edge_clearance=edge,
+            crossing_depth=crossing,
+            theta=s.angles.theta,
+            phi=s.angles.phi,
+            alpha=s.angles.alpha,
+            extras=extras,
+        )
 
 
 def _angles(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -298,9 +313,15 @@ def _vee(S: np.ndarray) -> np.ndarray:
 
 
 def _check(
-    spec: MeshTaskSpec, t: np.ndarray, edge: np.ndarray, crossing: np.ndarray, shaft: np.ndarray, crit: np.ndarray,
-    disc: np.ndarray, q7: np.ndarray,
-) -> None:  # fmt: skip
+    spec: MeshTaskSpec,
+    t: np.ndarray,
+    edge: np.ndarray,
+    crossing: np.ndarray,
+    shaft: np.ndarray,
+    crit: np.ndarray,
+    disc: np.ndarray,
+    q7: np.ndarray,
+) -> None:
     """Raise :class:`InfeasibleTask` at the first violated condition, naming its times, worst value and layer."""
     lo, hi = spec.stroke
     checks = [

@@ -58,9 +58,11 @@ def _lengths(value: Any, field: str) -> np.ndarray:
     arr = finite_vector(value, field, 3)
     if np.any(arr <= 0) or np.any(arr > MAX_PATIENT_LENGTH):
         raise InvalidInput(
-            "each length must be positive and at most a few metres", field=field, value=arr.tolist(),
+            "each length must be positive and at most a few metres",
+            field=field,
+            value=arr.tolist(),
             expected=f"three lengths in (0, {MAX_PATIENT_LENGTH:g}] m",
-        )  # fmt: skip
+        )
     return arr
 
 

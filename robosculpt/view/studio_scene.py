@@ -180,9 +180,12 @@ class StudioScene:
             vertices, faces = cone.mesh()
         scene.add_mesh_simple("/placement/cone", local(vertices), faces, color=rgb(COLOURS["cone"]), opacity=0.6, side="double")
         scene.add_icosphere(
-            "/placement/sphere", radius=float(cone.sphere_radius), color=rgb(COLOURS["clearance_sphere"]), opacity=0.15,
+            "/placement/sphere",
+            radius=float(cone.sphere_radius),
+            color=rgb(COLOURS["clearance_sphere"]),
+            opacity=0.15,
             visible=not meshes,
-        )  # fmt: skip
+        )
         head = PatientModel.for_cone(cone, spec.patient)
         scene.add_icosphere(
             "/placement/head",

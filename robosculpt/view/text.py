@@ -171,9 +171,12 @@ def verdict_rows(verdict: Verdict) -> Rows:
         if c.ran:
             state = "ok" if c.ok else f"VIOLATED, first at t = {c.first_violation:.6g} s"
             rows.append(
-                (f"check {c.name}", f"min {(c.value or 0.0) * 1e3:.3f} mm at t = {c.time:.6g} s ({c.detail}), limit "
-                 f"{(c.limit or 0.0) * 1e3:g} mm; {state}")
-            )  # fmt: skip
+                (
+                    f"check {c.name}",
+                    f"min {(c.value or 0.0) * 1e3:.3f} mm at t = {c.time:.6g} s ({c.detail}), limit "
+                    f"{(c.limit or 0.0) * 1e3:g} mm; {state}",
+                )
+            )
     not_run = "; ".join(f"{c.name} ({c.reason})" for c in verdict.not_run)
     if not_run:
         rows.append(("checks not run", not_run))
