@@ -117,6 +117,8 @@ UNRECORDED_KEYS = {
     "total_time_s",
     "robot_source",
     "robot_package_dirs",
+    "source",
+    "package_dirs",
     "robosculpt_version",
     "software_versions",
 }
@@ -213,14 +215,22 @@ def _rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return a if a.ndim == 0 else a[rows]
 
 
+def _recorded(value: Any) -> Any:
+    """A JSON output without its :data:`UNRECORDED_KEYS`, at any depth (``robot.source`` is a path)."""
+    if isinstance(value, dict):
+        return {k: _recorded(v) for k, v in value.items() if k not in UNRECORDED_KEYS}
+    if isinstance(value, list):
+        return [_recorded(v) for v in value]
+    return value
+
+
 def record_file(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
     """The record of one output file: ({array: meta}, {array: sampled rows, array@rows: their indices}).
 
-    A ``.json`` output is recorded as its entries (wall-clock and version entries dropped).
+    A ``.json`` output is recorded as its entries (wall-clock, path and version entries dropped at any depth).
     """
     if path.suffix == ".json":
-        data = json.loads(path.read_text())
-        return {k: v for k, v in data.items() if k not in UNRECORDED_KEYS}, {}
+        return _recorded(json.loads(path.read_text())), {}
     meta: dict[str, Any] = {}
     samples: dict[str, np.ndarray] = {}
     with np.load(path, allow_pickle=False) as z:
