@@ -222,16 +222,12 @@ def test_a_filtered_map_needs_memory_for_the_rows_kept_not_the_samples_drawn():
 @pytest.mark.subprocess
 def test_a_full_disk_is_one_error_line_and_no_file(tmp_path):
     """An 8 MB file system for a 24 MB map: refused before any sampling (a mapped page without disk would kill it)."""
-    import shutil
     import subprocess
     import sys
 
-    folder = tmp_path / "small"
-    folder.mkdir()
-    mount = shutil.which("mount")
-    if mount is None or subprocess.run([mount, "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(folder)]).returncode:
-        pytest.skip("cannot mount a small tmpfs here")
-    try:
+    from oracles.processes import small_tmpfs
+
+    with small_tmpfs(tmp_path / "small") as folder:
         argv = [sys.executable, "-m", "robosculpt", "manipulability", "--samples", "100000", "-o", str(folder / "m.npz")]
         proc = subprocess.run([*argv, "--quiet"], capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr
@@ -241,5 +237,3 @@ def test_a_full_disk_is_one_error_line_and_no_file(tmp_path):
             and "(expected 24 MB free in its folder)" in proc.stderr
         )
         assert list(folder.iterdir()) == []
-    finally:
-        subprocess.run(["umount", str(folder)])

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from oracles.signals import finish, group_gone, start, wait_until
-from oracles.study import write_study
+from oracles.study import SHORT_TASK, write_study
 
 INTERRUPTED = "robosculpt: interrupted\n"
 pytestmark = pytest.mark.subprocess
@@ -242,32 +242,10 @@ def test_a_killed_maps_scratch_folder_is_removed_by_the_next_map(tmp_path):
     assert not any(os.path.exists(d) for d in left)
 
 
-SHORT = """name = "short"
-[cone]
-origin = [-0.15, 0.0, 0.15]
-rotation = [["y", 1.2217304763960306], ["z", 1.5707963267948966]]
-section_radius = 0.020
-opening_radius = 0.030
-section_depth = 0.020
-clearance_margin = 0.005
-height = 0.060
-[path]
-kind = "side_to_side"
-turns = 2
-duration = 6.0
-rate = 50.0
-[orientation]
-approach = "geometric"
-inclination = "tanh"
-nominal_inclination = 0.5235987755982988
-self_rotation = "minus_approach"
-"""
-
-
 def test_an_interrupted_report_leaves_no_folder(tmp_path):
     """Before: a report folder without index.html. Now: the staged folder is removed, no report folder appears."""
     task = tmp_path / "short.toml"
-    task.write_text(SHORT)
+    task.write_text(SHORT_TASK)
     proc = start("report", str(task), "-o", str(tmp_path / "rep"), "--quiet")
     staged = lambda: [p for p in tmp_path.glob(".rep.*.tmp") if (p / "run.npz").exists()]  # noqa: E731
     assert wait_until(lambda: bool(staged()), proc)  # the IK is done, figures and scene under way
@@ -279,17 +257,9 @@ def test_an_interrupted_report_leaves_no_folder(tmp_path):
 
 def test_task_csv_is_written_with_its_npz_or_not_at_all(tmp_path):
     """An 8 MB file system: the 5 MB CSV fits, the npz does not. Before: the CSV stayed. Now: neither file."""
-    import shutil
-    import subprocess
+    from oracles.processes import small_tmpfs
 
-    folder = tmp_path / "small"
-    folder.mkdir()
-    mount = shutil.which("mount")
-    if mount is None or subprocess.run([mount, "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(folder)]).returncode:
-        pytest.skip("cannot mount a small tmpfs here")
-    try:
+    with small_tmpfs(tmp_path / "small") as folder:
         status, _, err = finish(start("task", "task1", "-o", str(folder / "t.npz"), "--csv", str(folder / "t.csv")))
         assert status == 2 and err.count("\n") == 1, err
         assert list(folder.iterdir()) == []
-    finally:
-        subprocess.run(["umount", str(folder)], check=False)

@@ -5,6 +5,9 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, NamedTuple
 
 
@@ -56,3 +59,21 @@ def start_studio(*args: str, stderr: Any = subprocess.PIPE, cwd: Any = None) -> 
     match = re.search(r"serving http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{48}) \(studio pid (\d+), 127\.0\.0\.1 only\)", line)
     assert match, line + (proc.stderr.read() if proc.stderr and proc.poll() is not None else "")
     return StartedStudio(proc, int(match.group(1)), int(match.group(3)), match.group(2))
+
+
+@contextmanager
+def small_tmpfs(folder: Path, size: str = "8m") -> Iterator[Path]:
+    """``folder`` as a tmpfs of ``size`` (a full disk on demand), unmounted afterwards; the test skips where
+    this machine cannot mount one."""
+    import shutil
+
+    import pytest
+
+    folder.mkdir(parents=True, exist_ok=True)
+    mount = shutil.which("mount")
+    if mount is None or subprocess.run([mount, "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)]).returncode:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=False)
