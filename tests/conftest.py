@@ -52,3 +52,13 @@ def random_q(rng, n=1000):
     q = rng.uniform(-np.pi, np.pi, (n, 7))
     q[:, 6] = rng.uniform(0.0, 0.08, n)
     return q
+
+
+def pytest_collection_modifyitems(config, items):
+    """The suite runs on every core (pytest-xdist, ``--dist loadgroup``): tests are dealt out one by one,
+    but those of a module that shares a module-scoped fixture (a run, a plan, a server) stay on one
+    worker, so that the fixture is made once. Without xdist the group mark is inert."""
+    for item in items:
+        defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
+        if any(d.scope == "module" for chain in defs.values() for d in chain):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

@@ -21,6 +21,7 @@ def _section(title: str) -> str:
     return text[start : end if end > 0 else None]
 
 
+@pytest.mark.slow
 @pytest.mark.subprocess
 def test_python_api_snippet_runs(tmp_path):
     if not README.is_file():

@@ -330,6 +330,10 @@ class DaskExecutor:
                 _signals.check()
                 yield index[future.key], future.result()
         finally:
+            if _signals.count():  # stopped: what Dask logs of the futures it is told to drop is not news
+                import logging
+
+                logging.getLogger("distributed").setLevel(logging.CRITICAL)
             self._client.cancel([f for f in futures if not f.done()])
 
     def close(self) -> None:

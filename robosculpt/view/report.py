@@ -139,8 +139,12 @@ def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str]
         raise InvalidInput("the report folder is a file", field="output", value=str(final))
     with staged_folder(final) as staging:
         report = _write_report(robot, spec, staging, **options)
-    moved = tuple(final / p.relative_to(staging) for p in report.files)
-    return replace(report, folder=final, index=final / report.index.relative_to(staging), files=moved)
+    base = os.path.abspath(staging)  # the report's paths may be absolute (the screenshot's) or relative to the cwd
+
+    def moved(path: Path) -> Path:
+        return final / os.path.relpath(os.path.abspath(path), base)
+
+    return replace(report, folder=final, index=moved(report.index), files=tuple(moved(p) for p in report.files))
 
 
 def _write_report(

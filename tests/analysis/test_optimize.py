@@ -145,6 +145,7 @@ def test_an_unreachable_design_is_infeasible_with_its_reason(tmp_path: Path) -> 
 
 
 # ---------------------------------------------------------------- executors: the same table
+@pytest.mark.slow
 @pytest.mark.subprocess
 def test_same_table_here_on_a_local_cluster_and_on_an_external_scheduler(tmp_path: Path) -> None:
     study = Study.load(write_study(tmp_path))

@@ -19,6 +19,7 @@ def mastoid_report(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_report_mastoid_tracks_and_keeps_the_arm_off_the_head(mastoid_report):
     summary = json.loads((mastoid_report / "summary.json").read_text())
     assert summary["task"] == "mastoid" and summary["failure"] is None

@@ -74,6 +74,7 @@ def _alive(pid: int) -> bool:
     return True
 
 
+@pytest.mark.slow
 @pytest.mark.subprocess
 def test_resume_after_a_kill_finishes_the_budget_without_repeats(tmp_path: Path) -> None:
     import psutil

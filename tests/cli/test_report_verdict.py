@@ -128,6 +128,7 @@ def test_a_stopped_report_says_stopped_and_why(tmp_path):
     verdict_against_oracle(summary, run)
 
 
+@pytest.mark.slow
 def test_a_mesh_report_carries_the_clearances_and_coverage_task_prints(tmp_path, capsys):
     """The shipped mastoid in 4 mm layers: the report's clearances are those of `robosculpt task`, and its verdict
     covers them; the critical clearance agrees with trimesh's exact distance to the nerve at its worst sample."""

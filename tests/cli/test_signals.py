@@ -182,6 +182,7 @@ def _evaluations(folder: Path) -> int:
     return path.read_text().count("\n") - 1 if path.exists() else -1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("moment", ["cluster start", "evaluations", "resumed"])
 def test_ctrl_c_on_optimize_is_one_line_and_stops_every_worker(tmp_path, moment):
     """Ctrl-C reaches the whole process group, the LocalCluster's workers too. Before: ~50 lines of worker

@@ -173,10 +173,10 @@ def test_result_diagnostics_consistent(robot, task1_spec):
     assert np.abs(res.qddot[10:-10] - fit).max() < 5e-3 * np.abs(fit).max()
 
 
-def test_gain_validation():
+def test_gain_validation(robot, task1):
     from robosculpt.errors import InvalidInput
 
     with pytest.raises(InvalidInput, match="gain_position"):
         ik.Gains.of(-1.0)
     with pytest.raises(InvalidInput, match="integrator"):
-        ik.solve(None, None, integrator="rk45")
+        ik.solve(robot, task1, integrator="rk45")

@@ -98,6 +98,7 @@ def test_mastoid_q7_puts_frame6_on_the_layer_sphere_and_the_timing_obeys_the_lim
     assert np.abs(task.w - task.w_exact)[:-1].max() < 0.02
 
 
+@pytest.mark.slow
 def test_mastoid_plot_and_csv(mastoid, tmp_path):
     from robosculpt.cli import main
 

@@ -311,6 +311,7 @@ def test_malformed_messages_from_another_client_leave_the_page_working(studio):
     assert _wait(urdf.is_file, 20)
 
 
+@pytest.mark.slow
 def test_a_page_of_another_origin_cannot_open_the_studio_websocket(studio, tmp_path):
     """A page on 127.0.0.1 at another port (same site: the browser sends the studio's cookie along) opens a
     websocket to the studio: refused for its Origin. The studio's own page opening the same websocket gets in."""

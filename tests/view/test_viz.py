@@ -361,26 +361,25 @@ def _colours(png):
     }
 
 
-@pytest.fixture(scope="module")
-def window_page(robot, task1_run, tmp_path_factory):
-    """Task 1 from t = 6.5 s to 9.5 s: link 5 enters the 5 mm margin at t = 7.67 s, 1.2 s into the animation."""
-    path = tmp_path_factory.mktemp("window") / "window.html"
-    export_html(robot, RunView.from_result(task1_run).between(6.5, 9.5), path)
-    return path
-
-
 @pytest.mark.browser
 @pytest.mark.subprocess
 @needs_chromium
-def test_browser_shows_arm_cone_and_replays_the_collision(window_page, tmp_path):
-    early = screenshot(window_page, tmp_path / "early.png", wait_ms=200)
-    late = screenshot(window_page, tmp_path / "late.png", wait_ms=2500)  # t = 9.0 s, before the 3 s clip ends
+def test_browser_shows_arm_cone_and_replays_the_collision(robot, task1_run, tmp_path):
+    """Link 5 enters the 5 mm margin at t = 7.67 s: a clip before it draws no red link, a clip after it does.
+
+    Each clip lies wholly on one side of 7.67 s, so what the shot shows does not depend on how far
+    Chromium's clock ran the animation before the shot (page loading counts on some builds)."""
+    before, after = tmp_path / "before.html", tmp_path / "after.html"
+    export_html(robot, RunView.from_result(task1_run).between(6.5, 7.2), before)
+    export_html(robot, RunView.from_result(task1_run).between(8.0, 9.5), after)
+    early = screenshot(before, tmp_path / "early.png", wait_ms=200)
+    late = screenshot(after, tmp_path / "late.png", wait_ms=1000)
     for pid in early.pids + late.pids:
         assert gone(pid) and not session_processes(pid)
     c0, c1 = _colours(early.path), _colours(late.path)
     assert c0["orange"] > 600 and c0["blue"] > 3000, c0
-    assert c0["red"] < 200, c0  # only the legend's swatch: nothing is within the margin at t = 6.5 s
-    assert c1["red"] > 800, c1  # link 5's housing turned red as the animation reached t > 7.67 s
+    assert c0["red"] < 200, c0  # only the legend's swatch: nothing is within the margin before t = 7.67 s
+    assert c1["red"] > 800, c1  # link 5's housing is red: within the margin from t = 7.67 s on
 
 
 @pytest.mark.browser
