@@ -88,8 +88,10 @@ else:  # pragma: no cover
 # ---------------------------------------------------------------------------- settings
 #: Seeds of the drawn mutations, one per input family (so that a new family moves no other).
 SEED_TASK, SEED_DH, SEED_URDF, SEED_RESULT = 20240601, 20240602, 20240603, 20240604
-#: Seconds a case may take (SIGALRM).
-TIMEOUT = 20.0
+#: Seconds a case may take (SIGALRM) before it counts as a hang: far beyond any case's cost (the slowest take
+#: 8 s on an idle machine) so that a loaded machine (a plot took 21 s at a load of 9 on 2 cores) is no hang,
+#: and far below a real one (an unbounded layer count ran past 300 s).
+TIMEOUT = 60.0
 #: Seconds after which a copy stuck in native code (deaf to SIGALRM) writes its stacks and ends (faulthandler),
 #: and after which the test kills it (its process group) if even that did not happen.
 STACKS_TIMEOUT, KILL_TIMEOUT = TIMEOUT + 5.0, TIMEOUT + 15.0
