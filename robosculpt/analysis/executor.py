@@ -232,8 +232,17 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str =
         InvalidInput: nothing answers, nothing answers in time, or what answers is not a Dask scheduler.
     """
     import asyncio
+    import socket
 
     expected = "a running `dask scheduler` (with `dask worker`s) at that address"
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    if address.startswith("tcp://") and port.isdigit():  # refused at once: distributed's connect would retry until the timeout
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+        except OSError as exc:
+            raise InvalidInput(
+                f"no Dask scheduler answers ({type(exc).__name__})", field=field, value=address, expected=expected
+            ) from exc
     try:
         reply = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
     except (TimeoutError, asyncio.TimeoutError) as exc:
@@ -282,6 +291,8 @@ class DaskExecutor:
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address=None,
+                    # no dashboard; its HTTP routes on a free port of 127.0.0.1, not 8787 (another cluster: a warning)
+                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
                     silence_logs=logging.ERROR,
                 )
             self._client = Client(self._cluster)

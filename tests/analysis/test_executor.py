@@ -194,3 +194,27 @@ def test_an_engine_the_robot_cannot_use() -> None:
         M.sample_workspace(10, robot=robot, engine="kernel")
     with pytest.raises(InvalidInput, match="engine: unknown engine"):
         M.sample_workspace(10, engine="fast")
+
+
+def test_a_local_cluster_takes_no_fixed_port():
+    """Two clusters at once (two commands, two test workers) print nothing: the scheduler's HTTP routes take a
+    free port of 127.0.0.1, not distributed's default 8787 (taken: 'Port 8787 is already in use' on stderr)."""
+    import socket
+    import warnings
+
+    from robosculpt.analysis.executor import DaskExecutor
+
+    with socket.socket() as taken:
+        try:
+            taken.bind(("127.0.0.1", 8787))
+        except OSError:
+            pass  # already taken by someone else: the same situation
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            executor = DaskExecutor(workers=1)
+            try:
+                port = executor._client.scheduler_info()["services"]["dashboard"]
+            finally:
+                executor.close()
+    assert port != 8787
+    assert not [w for w in caught if "already in use" in str(w.message)]
