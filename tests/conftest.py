@@ -57,8 +57,14 @@ def random_q(rng, n=1000):
 def pytest_collection_modifyitems(config, items):
     """The suite runs on every core (pytest-xdist, ``--dist loadgroup``): tests are dealt out one by one,
     but those of a module that shares a module-scoped fixture (a run, a plan, a server) stay on one
-    worker, so that the fixture is made once. Without xdist the group mark is inert."""
+    worker, so that the fixture is made once. Those groups are dealt out first, the single tests after
+    them fill the workers up evenly (a long group dealt last would leave the other worker idle). Without
+    xdist the group mark is inert and the order is the modules' own."""
+    grouped = set()
     for item in items:
         defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
         if any(d.scope == "module" for chain in defs.values() for d in chain):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+            grouped.add(item.nodeid)
+    if config.pluginmanager.hasplugin("xdist") and getattr(config.option, "numprocesses", None):
+        items.sort(key=lambda item: item.nodeid not in grouped)  # stable: each module's order is kept
