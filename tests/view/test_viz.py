@@ -361,6 +361,7 @@ def _colours(png):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 @pytest.mark.subprocess
 @needs_chromium
@@ -372,8 +373,9 @@ def test_browser_shows_arm_cone_and_replays_the_collision(robot, task1_run, tmp_
     before, after = tmp_path / "before.html", tmp_path / "after.html"
     export_html(robot, RunView.from_result(task1_run).between(6.5, 7.2), before)
     export_html(robot, RunView.from_result(task1_run).between(8.0, 9.5), after)
-    early = screenshot(before, tmp_path / "early.png", wait_ms=200)
-    late = screenshot(after, tmp_path / "late.png", wait_ms=1000)
+    # software WebGL renders each animated frame on the CPU: 20-25 s a shot on an idle machine, more beside other tests
+    early = screenshot(before, tmp_path / "early.png", wait_ms=200, timeout=150)
+    late = screenshot(after, tmp_path / "late.png", wait_ms=1000, timeout=150)
     for pid in early.pids + late.pids:
         assert gone(pid) and not session_processes(pid)
     c0, c1 = _colours(early.path), _colours(late.path)
