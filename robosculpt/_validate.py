@@ -165,9 +165,10 @@ def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
 
 
 def shown_value(value: Any) -> Any:
-    """``value`` itself when short (None, a number, a short string), else ``<TypeName>``."""
+    """``value`` itself when short (None, a number, a short string), else ``<TypeName>``; a huge integer as
+    :func:`_short` shows it (its digits cannot even be printed past 4300)."""
     if value is None or isinstance(value, (bool, int, float, np.number)) or (isinstance(value, str) and len(value) <= 60):
-        return value
+        return _short(value)
     return f"<{type(value).__name__}>"
 
 

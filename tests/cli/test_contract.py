@@ -255,3 +255,11 @@ def test_a_non_finite_objective_is_infeasible() -> None:
     for bad in (math.inf, math.nan):  # inf: no table was measured; NaN: nothing was
         status, reason, violation = judge(study, {**metrics, "min_table_distance": bad})
         assert (status, violation) == ("infeasible", math.inf) and "not a finite number" in reason
+
+
+def test_a_huge_integer_of_the_wrong_type_is_named_by_its_digit_count() -> None:
+    """An argument check's message shows a 5001-digit int by its size (Python cannot print it past 4300 digits)."""
+    from robosculpt._validate import instance_of
+
+    with pytest.raises(InvalidInput, match="an integer of about 5001 digits"):
+        instance_of(10**5000, str, "name", "a text")
