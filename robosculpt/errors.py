@@ -67,7 +67,7 @@ class RobosculptError(Exception):
         return "".join(parts)
 
 
-class InvalidInput(RobosculptError):
+class InvalidInput(RobosculptError, ValueError):
     """A file, argument or field does not have the form or range required."""
 
 

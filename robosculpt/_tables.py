@@ -1,0 +1,184 @@
+"""Typed tables: a TOML or JSON table is parsed into a frozen :class:`Table`, then built (issue 22).
+
+Each input table (the task file's sections, ``[ik]``, ``[patient]``, the DH table, the study file) is declared
+once as a :class:`Table` subclass in the subpackage that gives its keys their meaning. :func:`parse` checks
+types, ranges and unknown keys with msgspec and maps its error onto the package's one-line message (field,
+value, expected); rules that join several fields stay as code in the builder. :func:`key_rows` renders a
+table's keys for ``docs/FORMATS.md``, so that the documentation is generated from the declaration.
+
+msgspec was chosen over pydantic and attrs+cattrs by measurement (``scripts/bench_tables.py``): it imports
+and validates a task file in a few milliseconds (pydantic: about five times longer), and its errors carry
+the path of the offending key.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterator, Mapping
+from typing import Any, TypeVar
+
+import msgspec
+
+from ._validate import shown_value
+from .errors import InvalidInput
+
+__all__ = ["Table", "parse", "key_rows", "key_table", "Meta"]
+
+Meta = msgspec.Meta
+T = TypeVar("T")
+
+
+class Table(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """Base of every typed input table: immutable, and an unknown key is refused by name."""
+
+
+_AT = re.compile(r" - at `\$(?P<path>[^`]*)`$")
+_STEP = re.compile(r"\.([^.\[]+)|\[(\d+)\]")
+_WORDS = {
+    "float": "a number",
+    "int": "an integer",
+    "bool": "true or false",
+    "str": "a string",
+    "array": "a list",
+    "object": "a table",
+    "null": "nothing",
+}
+
+
+def parse(kind: type[T], raw: Any, *, where: str) -> T:
+    """``raw`` (a mapping read from TOML or JSON) as a ``kind``, or :class:`InvalidInput` naming the key.
+
+    Args:
+        kind: A :class:`Table` subclass (or any type msgspec converts to).
+        raw: The table as read: nested dicts, lists, numbers and strings.
+        where: The table's name in the file (``"ik"``, ``"cavity"``), prefixed to every field named.
+
+    Raises:
+        InvalidInput: a key is unknown or missing, a value has the wrong type or range, or a number is
+            not finite (``nan`` and ``inf`` are TOML numbers; no table accepts them).
+    """
+    try:
+        table = msgspec.convert(raw, kind, strict=True)
+    except msgspec.ValidationError as exc:
+        raise _invalid(str(exc), raw, where) from None
+    for field, value in _floats(table, where):
+        if not math.isfinite(value):
+            raise InvalidInput("must be finite", field=field, value=value)
+    return table
+
+
+def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
+    at = _AT.search(text)
+    steps = [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _STEP.finditer(at["path"])] if at else []
+    message = text[: at.start()] if at else text
+    field = _join(where, steps)
+    unknown = re.fullmatch(r"Object contains unknown field `(.+)`", message)
+    if unknown:
+        return InvalidInput("unknown key", field=_join(where, [*steps, unknown[1]]))
+    missing = re.fullmatch(r"Object missing required field `(.+)`", message)
+    if missing:
+        return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
+    value = shown_value(_lookup(raw, steps))
+    typed = re.fullmatch(r"Expected `(\w+)`, got `(\w+)`", message)
+    if typed:
+        return InvalidInput(f"must be {_WORDS.get(typed[1], typed[1])}", field=field, value=value)
+    ranged = re.fullmatch(r"Expected `(\w+)` (.+)", message)
+    if ranged:
+        return InvalidInput("out of range", field=field, value=value, expected=ranged[2])
+    choice = re.fullmatch(r"Invalid enum value .+", message)
+    if choice:
+        return InvalidInput("not one of the accepted values", field=field, value=value)
+    return InvalidInput(message[:1].lower() + message[1:], field=field, value=value)
+
+
+def _join(where: str, steps: list[str | int]) -> str:
+    text = where
+    for step in steps:
+        text = f"{text}[{step}]" if isinstance(step, int) else (f"{text}.{step}" if text else step)
+    return text
+
+
+def _lookup(raw: Any, steps: list[str | int]) -> Any:
+    for step in steps:
+        try:
+            raw = raw[step]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return raw
+
+
+def _floats(value: Any, field: str) -> Iterator[tuple[str, float]]:
+    """Every float in a parsed table, with its field name (a stack: nesting depth is the user's)."""
+    todo: list[tuple[str, Any]] = [(field, value)]
+    while todo:
+        name, item = todo.pop()
+        if isinstance(item, float):
+            yield name, item
+        elif isinstance(item, msgspec.Struct):
+            todo.extend((_join(name, [key]), getattr(item, key)) for key in item.__struct_fields__)
+        elif isinstance(item, (list, tuple)):
+            todo.extend((_join(name, [i]), x) for i, x in enumerate(item))
+        elif isinstance(item, Mapping):
+            todo.extend((_join(name, [str(k)]), x) for k, x in item.items())
+
+
+def key_rows(kind: type[msgspec.Struct]) -> list[tuple[str, str, str, str]]:
+    """The keys of a table for the documentation: (key, type, default, meaning) in declaration order.
+
+    The meaning is the field's ``Meta(description=...)``; the type is msgspec's, with its bounds.
+    """
+    info = msgspec.inspect.type_info(kind)
+    assert isinstance(info, msgspec.inspect.StructType)
+    rows = []
+    for f in info.fields:
+        node, description = f.type, ""
+        if isinstance(node, msgspec.inspect.Metadata):
+            description = str((node.extra_json_schema or {}).get("description", ""))
+            node = node.type
+        default = "required" if f.required else _default(f)
+        rows.append((f.encode_name, _type_name(node), default, description))
+    return rows
+
+
+def _default(f: msgspec.inspect.Field) -> str:
+    if f.default is not msgspec.NODEFAULT:
+        return repr(f.default).replace("'", '"') if not isinstance(f.default, bool) else str(f.default).lower()
+    return repr(f.default_factory()) if f.default_factory is not msgspec.NODEFAULT else ""
+
+
+def _type_name(node: msgspec.inspect.Type) -> str:
+    names = {
+        msgspec.inspect.FloatType: "number",
+        msgspec.inspect.IntType: "integer",
+        msgspec.inspect.BoolType: "boolean",
+        msgspec.inspect.StrType: "string",
+    }
+    base = names.get(type(node))
+    if base is not None:
+        bounds = [f"{op} {getattr(node, key)}" for key, op in _BOUNDS if getattr(node, key, None) is not None]
+        return f"{base} ({', '.join(bounds)})" if bounds else base
+    if isinstance(node, msgspec.inspect.LiteralType):
+        return " or ".join(f'"{v}"' if isinstance(v, str) else str(v) for v in node.values)
+    if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.TupleType, msgspec.inspect.VarTupleType)):
+        item = getattr(node, "item_type", None)
+        return f"list of {_type_name(item)}" if item is not None else "list"
+    if isinstance(node, msgspec.inspect.UnionType):
+        return " or ".join(_type_name(t) for t in node.types if not isinstance(t, msgspec.inspect.NoneType))
+    if isinstance(node, msgspec.inspect.StructType):
+        return "table"
+    if isinstance(node, msgspec.inspect.DictType):
+        return "table"
+    if isinstance(node, msgspec.inspect.Metadata):
+        return _type_name(node.type)
+    return type(node).__name__.removesuffix("Type").lower()
+
+
+_BOUNDS = (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+
+
+def key_table(kind: type[msgspec.Struct]) -> str:
+    """:func:`key_rows` as a Markdown table (the text between a ``<!-- keys: NAME -->`` marker pair of FORMATS)."""
+    lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
+    lines += [f"| `{key}` | {kind_} | {default} | {meaning} |" for key, kind_, default, meaning in key_rows(kind)]
+    return "\n".join(lines)

@@ -1,0 +1,54 @@
+"""Regenerate the key tables of docs/FORMATS.md from the typed tables that declare them (issue 22).
+
+Each table of keys in FORMATS.md sits between ``<!-- keys: NAME -->`` and ``<!-- /keys -->``; NAME is a key
+of :data:`TABLES`, which names the declaring class. ``python scripts/gen_formats.py`` rewrites the file;
+``--check`` exits 1 when it is stale (tests/test_formats_doc.py runs the check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
+
+#: marker name -> "module:Class" of the typed table it documents
+TABLES: dict[str, str] = {}
+
+_BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
+
+
+def render(text: str) -> str:
+    """``text`` with every marked block replaced by the table its marker names."""
+    from robosculpt._tables import key_table
+
+    def table(match: re.Match[str]) -> str:
+        module, _, name = TABLES[match["name"]].partition(":")
+        return match.group(1) + key_table(getattr(importlib.import_module(module), name)) + match.group(4)
+
+    unknown = sorted({m["name"] for m in _BLOCK.finditer(text)} - set(TABLES))
+    if unknown:
+        raise SystemExit(f"gen_formats: unknown marker(s) {unknown}; known: {sorted(TABLES)}")
+    return _BLOCK.sub(table, text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 if FORMATS.md is stale, writing nothing")
+    args = parser.parse_args(argv)
+    text = DOC.read_text()
+    new = render(text)
+    if args.check:
+        if new != text:
+            print("docs/FORMATS.md is stale: run python scripts/gen_formats.py", file=sys.stderr)
+            return 1
+        return 0
+    DOC.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
