@@ -4,6 +4,10 @@ Chromium runs with a fresh profile in a temporary folder, in its own session,
 and the whole session is killed when the screenshot is taken or the time is up,
 so no browser process outlives :func:`screenshot`. WebGL renders on the CPU
 (SwiftShader), so this works on a machine without a GPU or display.
+
+The page is driven over the DevTools pipe (:mod:`.devtools`) and runs in real time: Chromium's
+``--screenshot --virtual-time-budget`` was used before, and its virtual clock stalled on animated WebGL
+pages (seen once in ten shots idle, three times in a row on a loaded CI machine).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 from .._validate import finite_number, positive_int
 from ..errors import InvalidInput, ViewerError
 from ..io import atomic_writer
+from .devtools import DevToolsError, DevToolsTimeout, capture
 
 __all__ = ["find_chromium", "screenshot", "Screenshot", "CHROMIUM_FLAGS", "session_processes"]
 
@@ -105,8 +110,9 @@ def screenshot(
     width: int = 1000,
     height: int = 750,
     wait_ms: int = 2500,
-    timeout: float = 30.0,
-    attempts: int = 3,
+    frames: int = 3,
+    timeout: float = 60.0,
+    attempts: int = 2,
     chromium: str | None = None,
 ) -> Screenshot:
     """Load ``url`` (a URL, or a path to an HTML file) in headless Chromium and save a PNG.
@@ -115,11 +121,10 @@ def screenshot(
         url: http(s) URL or local HTML file.
         output: PNG file to write.
         width, height: window size (px).
-        wait_ms: virtual time the page runs before the shot (ms), for WebGL and scripts.
+        wait_ms: real time the page runs after its load event before the shot (ms), for WebGL and scripts.
+        frames: animation frames the page must have drawn by then (WebGL draws in them).
         timeout: wall-clock limit (s) of one attempt; the browser is killed past it.
-        attempts: tries before giving up. Headless Chromium's virtual clock now and then
-            never reaches the budget (seen here about once in ten runs of an animated
-            page); a fresh browser then succeeds.
+        attempts: tries before giving up (a fresh browser each).
         chromium: executable; default :func:`find_chromium`.
 
     Raises:
@@ -130,6 +135,7 @@ def screenshot(
         raise ViewerError("no Chromium found on PATH", field="chromium", expected="apt-get install -y chromium")
     width, height = positive_int(width, "width"), positive_int(height, "height")
     wait_ms = positive_int(wait_ms, "wait_ms")
+    frames = positive_int(frames, "frames")
     timeout = finite_number(timeout, "timeout", positive=True)
     attempts = positive_int(attempts, "attempts")
     target = str(url)
@@ -145,7 +151,7 @@ def screenshot(
     pids: list[int] = []
     for attempt in range(1, attempts + 1):
         try:
-            _one_shot(exe, target, output, width, height, wait_ms, timeout, pids)
+            _one_shot(exe, target, output, (width, height), (wait_ms, frames), timeout, pids)
             break
         except _Hung as hung:
             if attempt == attempts:
@@ -162,30 +168,33 @@ class _Hung(Exception):
 
 
 def _one_shot(
-    exe: str, target: str, output: Path, width: int, height: int, wait_ms: int, timeout: float, pids: list[int]
+    exe: str, target: str, output: Path, size: tuple[int, int], settle: tuple[int, int], timeout: float, pids: list[int]
 ) -> None:
+    (width, height), (wait_ms, frames) = size, settle
     with tempfile.TemporaryDirectory(prefix="robosculpt-chromium-") as profile:
-        shot = Path(profile) / "shot.png"
-        cmd = [
-            exe,
-            *CHROMIUM_FLAGS,
-            f"--user-data-dir={profile}/user-data",
-            f"--window-size={width},{height}",
-            f"--virtual-time-budget={wait_ms}",
-            f"--screenshot={shot}",
-            target,
-        ]
+        command = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}/user-data", f"--window-size={width},{height}"]
         log = Path(profile) / "log.txt"
+        started: list[subprocess.Popen[bytes]] = []
         with open(log, "wb") as err:
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=err, stderr=err, start_new_session=True)
-            pids.append(proc.pid)
             try:
-                proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                raise _Hung(_last_message(log)) from None
+                png = capture(
+                    command,
+                    target,
+                    width=width,
+                    height=height,
+                    wait_ms=wait_ms,
+                    frames=frames,
+                    timeout=timeout,
+                    log=err,
+                    started=started,
+                )
+            except DevToolsTimeout as late:
+                raise _Hung(f"{late}; {_last_message(log)}") from None
+            except DevToolsError as exc:
+                raise ViewerError(f"Chromium failed: {exc}; {_last_message(log)}", field="chromium") from None
             finally:
-                _kill_session(proc)
-        if proc.returncode != 0 or not shot.is_file():
-            raise ViewerError(f"Chromium failed (exit {proc.returncode}): {_last_message(log)}", field="chromium")
-        with atomic_writer(output, "wb") as fh, open(shot, "rb") as src:
-            shutil.copyfileobj(src, fh)
+                for proc in started:
+                    pids.append(proc.pid)
+                    _kill_session(proc)
+        with atomic_writer(output, "wb") as fh:
+            fh.write(png)

@@ -368,14 +368,14 @@ def _colours(png):
 def test_browser_shows_arm_cone_and_replays_the_collision(robot, task1_run, tmp_path):
     """Link 5 enters the 5 mm margin at t = 7.67 s: a clip before it draws no red link, a clip after it does.
 
-    Each clip lies wholly on one side of 7.67 s, so what the shot shows does not depend on how far
-    Chromium's clock ran the animation before the shot (page loading counts on some builds)."""
+    Each clip lies wholly on one side of 7.67 s, so what the shot shows does not depend on how far the
+    animation ran before the shot (the page runs in real time: further on a loaded machine)."""
     before, after = tmp_path / "before.html", tmp_path / "after.html"
     export_html(robot, RunView.from_result(task1_run).between(6.5, 7.2), before)
     export_html(robot, RunView.from_result(task1_run).between(8.0, 9.5), after)
-    # software WebGL renders each animated frame on the CPU: 20-25 s a shot on an idle machine, more beside other tests
-    early = screenshot(before, tmp_path / "early.png", wait_ms=200, timeout=150)
-    late = screenshot(after, tmp_path / "late.png", wait_ms=1000, timeout=150)
+    # real time after the load event, at least three WebGL frames drawn on the CPU (SwiftShader): 5-8 s a shot here
+    early = screenshot(before, tmp_path / "early.png", wait_ms=200)
+    late = screenshot(after, tmp_path / "late.png", wait_ms=1000)
     for pid in early.pids + late.pids:
         assert gone(pid) and not session_processes(pid)
     c0, c1 = _colours(early.path), _colours(late.path)
@@ -548,19 +548,41 @@ def test_progress_bar_on_a_terminal_and_quiet_flag(tmp_path):
     assert _stderr_on_a_terminal(["ik", "task2", "-o", out, "--quiet"], tmp_path) == ""
 
 
+#: A stand-in for a browser that hangs once: the first call sleeps, later calls answer the DevTools pipe
+#: (fd 3 in, fd 4 out, NUL-ended JSON) as Chromium does, with a fixed PNG as the page's picture.
+_FAKE_BROWSER = """#!{python}
+import base64, json, os, sys, time
+flag, png = {flag!r}, {png!r}
+if not os.path.exists(flag):
+    open(flag, "w").close()
+    time.sleep(60)
+replies = {{"Target.getTargets": {{"targetInfos": [{{"type": "page", "targetId": "T"}}]}},
+           "Target.attachToTarget": {{"sessionId": "S"}},
+           "Page.captureScreenshot": {{"data": base64.b64encode(open(png, "rb").read()).decode()}}}}
+buffer = b""
+while True:
+    chunk = os.read(3, 65536)
+    if not chunk:
+        break
+    buffer += chunk
+    while b"\\0" in buffer:
+        raw, buffer = buffer.split(b"\\0", 1)
+        message = json.loads(raw)
+        os.write(4, json.dumps({{"id": message["id"], "result": replies.get(message["method"], {{}})}}).encode() + b"\\0")
+        if message["method"] == "Page.navigate":
+            os.write(4, json.dumps({{"method": "Page.loadEventFired", "params": {{}}}}).encode() + b"\\0")
+"""
+
+
 @pytest.mark.subprocess
 def test_screenshot_retries_a_hung_browser_and_kills_it(tmp_path):
-    """A stand-in for Chromium's rare virtual-time hang: the first call sleeps, the second writes the PNG."""
+    """A browser that hangs is killed at the timeout and a fresh one is started; the picture is what it sent."""
     from PIL import Image
 
     png = tmp_path / "ok.png"
     Image.new("RGB", (4, 4), (255, 0, 0)).save(png)
     fake = tmp_path / "fake-chromium"
-    fake.write_text(
-        "#!/bin/sh\n"
-        f'if [ ! -e "{tmp_path}/tried" ]; then touch "{tmp_path}/tried"; exec sleep 60; fi\n'
-        'for a in "$@"; do case "$a" in --screenshot=*) cp ' + str(png) + ' "${a#--screenshot=}";; esac; done\n'
-    )
+    fake.write_text(_FAKE_BROWSER.format(python=sys.executable, flag=str(tmp_path / "tried"), png=str(png)))
     fake.chmod(0o755)
     page = tmp_path / "p.html"
     page.write_text("<html><body>x</body></html>")
