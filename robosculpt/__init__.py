@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from .model import Robot
     from .task import TaskSpec
 
-__version__ = "0.2.0"
+from ._version import __version__
 
 _FACADE = {"Robot": "model", "TaskSpec": "task", "solve": "ik", "OnlineIK": "ik"}
 

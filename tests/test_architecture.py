@@ -3,21 +3,24 @@
 Every ``import`` and ``from ... import`` anywhere in a module counts, inside functions too;
 relative imports are resolved; ``from pkg import name`` is an edge to ``pkg.name`` when that
 is a module, else to ``pkg`` (its ``__init__``). Implicit imports of parent packages are not
-edges. Imports under ``if TYPE_CHECKING:`` never run: they are left out of the runtime rules
-(circles, layering) and kept for the static ones (private names, meshcat / matplotlib).
+edges. Imports under ``if TYPE_CHECKING:`` never run, but a circle of types is still a circle of
+concepts: they count for every rule (circles, layering, private names, meshcat / matplotlib), except
+that what they reach is not loaded by ``import robosculpt``.
 
 Rules:
 
-* no import circle;
+* no import circle, type-only imports counted;
+* no arrow up: nothing inside the package imports the facade (``robosculpt/__init__.py``) or the
+  launcher (the version lives in ``robosculpt/_version.py``, below everything);
 * no module over 400 lines;
 * no import of a private name (``_x``, dunders excepted) or of a private module (a component
   ``_x``) from another subpackage; ``robosculpt._validate`` and ``robosculpt._resources`` are
   shared helpers, allowed everywhere; within one subpackage private names are fine;
 * layering: model imports none of task/ik/analysis/view/cli; task only model; ik only model
   and task; analysis model, task, ik; view model, task, ik, analysis; cli all (every
-  subpackage may import the root's modules); root modules import no subpackage, except
-  ``robosculpt/__init__.py``'s lazy facade (importlib, TYPE_CHECKING) and
-  ``robosculpt/__main__.py``, the ``python -m robosculpt`` launcher of the CLI;
+  subpackage may import the root's modules); root modules import no subpackage, except the two
+  at the top: ``robosculpt/__init__.py``'s lazy facade and ``robosculpt/__main__.py``, the
+  ``python -m robosculpt`` launcher of the CLI;
 * model, task and ik never import meshcat or matplotlib, at any level, nor reach a module that does;
 * importing robosculpt, robosculpt.model, robosculpt.task and robosculpt.ik loads neither.
 """
@@ -36,7 +39,13 @@ import robosculpt
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
 SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "cli")
-SHARED_PRIVATE = {f"{ROOT_NAME}._validate", f"{ROOT_NAME}._resources", f"{ROOT_NAME}._lazy", f"{ROOT_NAME}._signals", f"{ROOT_NAME}._tables"}
+SHARED_PRIVATE = {
+    f"{ROOT_NAME}._validate",
+    f"{ROOT_NAME}._resources",
+    f"{ROOT_NAME}._lazy",
+    f"{ROOT_NAME}._signals",
+    f"{ROOT_NAME}._tables",
+}
 MAX_LINES = 400
 ALLOWED = {
     "model": set(),
@@ -46,8 +55,8 @@ ALLOWED = {
     "view": {"model", "task", "ik", "analysis"},
     "cli": set(SUBPACKAGES),
 }
-#: Root modules allowed to import subpackages: the CLI's launcher.
-LAUNCHERS = {f"{ROOT_NAME}.__main__"}
+#: Root modules at the top, allowed to import subpackages (and imported by none): the facade and the CLI's launcher.
+LAUNCHERS = {ROOT_NAME, f"{ROOT_NAME}.__main__"}
 GUI_LIBRARIES = ("meshcat", "matplotlib")
 
 
@@ -159,11 +168,13 @@ def test_graph_reader_sees_the_package():
 
 
 # ---------------------------------------------------------------- circles
-def runtime_graph():
+def import_graph(imports):
+    """module -> the package's modules it imports, type-only imports included."""
     graph = {m: set() for m in MODULES}
-    for i in IMPORTS:
-        if i.internal and not i.type_checking and i.target != i.importer:
-            graph[i.importer].add(i.target)
+    for i in imports:
+        if i.internal and i.target != i.importer:
+            graph.setdefault(i.importer, set()).add(i.target)
+            graph.setdefault(i.target, set())
     return graph
 
 
@@ -230,8 +241,28 @@ def test_cycle_finder_finds_a_planted_cycle():
 
 
 def test_no_import_circle():
-    cycles = find_cycles(runtime_graph())
-    assert not cycles, "import circles:\n" + "\n".join("  " + " -> ".join(c) for c in cycles)
+    cycles = find_cycles(import_graph(IMPORTS))
+    assert not cycles, "import circles (type-only imports count):\n" + "\n".join("  " + " -> ".join(c) for c in cycles)
+
+
+def test_a_type_only_import_closes_a_circle():
+    """The circle rule counts ``if TYPE_CHECKING:`` imports: a planted type-only arrow back is a circle."""
+    there = planted("task.beta", "model.alpha", ["Alpha"])
+    back = planted("model.alpha", "task.beta", ["Beta"], type_checking=True)
+    assert find_cycles(import_graph([there, back])) == [[back.importer, there.importer, back.importer]]
+    assert find_cycles(import_graph([there])) == []
+
+
+def arrows_up(imports):
+    return [f"  {where(i)}: {i.importer} imports {i.target}" for i in imports if i.internal and i.target in LAUNCHERS]
+
+
+def test_no_arrow_up():
+    assert arrows_up([planted("model.provenance", "__main__")]) and arrows_up(
+        [Import(f"{ROOT_NAME}.cli", ROOT_NAME, ("__version__",), 1, False, True)]
+    )
+    bad = arrows_up(IMPORTS)
+    assert not bad, "imports of the facade or the launcher from inside the package:\n" + "\n".join(bad)
 
 
 # ---------------------------------------------------------------- size
@@ -267,7 +298,7 @@ def test_no_private_imports_across_subpackages():
 def layering_violations(imports):
     bad = []
     for i in imports:
-        if not i.internal or i.type_checking:
+        if not i.internal:
             continue
         src, dst = owner(i.importer), owner(i.target)
         if dst == "root" or dst == src:
@@ -291,7 +322,7 @@ def test_rules_catch_planted_offenders():
     assert len(layering_violations([planted("task.spec", "ik.settings", ["Gains"])])) == 1  # task -> ik
     assert len(layering_violations([planted("model.robot", "task.cavity")])) == 1  # model -> task
     assert len(layering_violations([planted("schema", "model.robot")])) == 1  # root -> subpackage
-    assert layering_violations([planted("task.spec", "ik.settings", ["Gains"], type_checking=True)]) == []
+    assert len(layering_violations([planted("task.spec", "ik.settings", ["Gains"], type_checking=True)])) == 1  # types too
     assert layering_violations([planted("cli.ik", "view.text"), planted("view.plots", "analysis.grid")]) == []
     assert layering_violations([planted("__main__", "cli")]) == []  # the launcher
     assert len(private_violations([planted("cli.ik", "ik._kernels")])) == 1  # a private module of ik

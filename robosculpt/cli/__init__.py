@@ -45,7 +45,7 @@ COMMAND_GROUPS: tuple[Callable[[Any], None], ...] = (
 
 def build_parser() -> Parser:
     """The argument parser of every command."""
-    from .. import __version__
+    from .._version import __version__
 
     parser = Parser(
         prog="robosculpt",

@@ -32,7 +32,7 @@ NUMERICAL_STACK = ("numpy", "scipy", "pin", "coal", "numba", "daqp")
 
 def package_version() -> str:
     """robosculpt's version, as recorded in result files."""
-    from .. import __version__
+    from .._version import __version__
 
     return __version__
 
