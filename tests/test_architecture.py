@@ -45,6 +45,7 @@ SHARED_PRIVATE = {
     f"{ROOT_NAME}._lazy",
     f"{ROOT_NAME}._signals",
     f"{ROOT_NAME}._tables",
+    f"{ROOT_NAME}._version",
 }
 MAX_LINES = 400
 ALLOWED = {
