@@ -30,7 +30,10 @@ T = TypeVar("T")
 
 
 class Table(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """Base of every typed input table: immutable, and an unknown key is refused by name."""
+    """Base of every typed input table: immutable, and an unknown key is refused by name.
+
+    Subclass it as ``class Cavity(Table, frozen=True):`` (msgspec inherits the setting; mypy wants it said).
+    """
 
 
 _AT = re.compile(r" - at `\$(?P<path>[^`]*)`$")
@@ -46,7 +49,7 @@ _WORDS = {
 }
 
 
-def parse(kind: type[T], raw: Any, *, where: str) -> T:
+def parse(kind: type[T], raw: object, *, where: str) -> T:
     """``raw`` (a mapping read from TOML or JSON) as a ``kind``, or :class:`InvalidInput` naming the key.
 
     Args:
@@ -68,7 +71,7 @@ def parse(kind: type[T], raw: Any, *, where: str) -> T:
     return table
 
 
-def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
+def _invalid(text: str, raw: object, where: str) -> InvalidInput:
     at = _AT.search(text)
     steps = [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _STEP.finditer(at["path"])] if at else []
     message = text[: at.start()] if at else text
@@ -99,16 +102,18 @@ def _join(where: str, steps: list[str | int]) -> str:
     return text
 
 
-def _lookup(raw: Any, steps: list[str | int]) -> Any:
+def _lookup(raw: object, steps: list[str | int]) -> object:
     for step in steps:
-        try:
+        if isinstance(raw, Mapping) and step in raw:
             raw = raw[step]
-        except (KeyError, IndexError, TypeError):
+        elif isinstance(raw, (list, tuple)) and isinstance(step, int) and step < len(raw):
+            raw = raw[step]
+        else:
             return None
     return raw
 
 
-def _floats(value: Any, field: str) -> Iterator[tuple[str, float]]:
+def _floats(value: object, field: str) -> Iterator[tuple[str, float]]:
     """Every float in a parsed table, with its field name (a stack: nesting depth is the user's)."""
     todo: list[tuple[str, Any]] = [(field, value)]
     while todo:
@@ -142,6 +147,12 @@ def key_rows(kind: type[msgspec.Struct]) -> list[tuple[str, str, str, str]]:
 
 
 def _default(f: msgspec.inspect.Field) -> str:
+    if isinstance(f.default, msgspec.Struct):
+        return "its own defaults"
+    if f.default is None:
+        return "left out"
+    if isinstance(f.default, tuple):
+        return repr(list(f.default))
     if f.default is not msgspec.NODEFAULT:
         return repr(f.default).replace("'", '"') if not isinstance(f.default, bool) else str(f.default).lower()
     return repr(f.default_factory()) if f.default_factory is not msgspec.NODEFAULT else ""
@@ -160,7 +171,10 @@ def _type_name(node: msgspec.inspect.Type) -> str:
         return f"{base} ({', '.join(bounds)})" if bounds else base
     if isinstance(node, msgspec.inspect.LiteralType):
         return " or ".join(f'"{v}"' if isinstance(v, str) else str(v) for v in node.values)
-    if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.TupleType, msgspec.inspect.VarTupleType)):
+    if isinstance(node, msgspec.inspect.TupleType):
+        items = {_type_name(t) for t in node.item_types}
+        return f"{len(node.item_types)} {items.pop()}s" if len(items) == 1 else "list"
+    if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.VarTupleType)):
         item = getattr(node, "item_type", None)
         return f"list of {_type_name(item)}" if item is not None else "list"
     if isinstance(node, msgspec.inspect.UnionType):

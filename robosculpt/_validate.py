@@ -19,7 +19,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def finite_number(value: Any, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def finite_number(value: object, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
     """Return ``value`` as a float, or raise naming ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InvalidInput("must be a number", field=field, value=value)
@@ -36,25 +36,25 @@ def finite_number(value: Any, field: str, *, positive: bool = False, nonneg: boo
     return v
 
 
-def _short(value: Any) -> Any:
+def _short(value: object) -> Any:
     """``value`` for a message: an int of more than 20 digits as its digit count (``str`` of 10**5000 is refused)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
         return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
     return value
 
 
-def boolean(value: Any, field: str) -> bool:
+def boolean(value: object, field: str) -> bool:
     """``value`` if it is ``true`` or ``false``: ``"no"``, 0 or 1 are refused (a TOML string is not a switch)."""
     if not isinstance(value, (bool, np.bool_)):
         raise InvalidInput("must be true or false", field=field, value=value, expected="a boolean")
     return bool(value)
 
 
-def _is_number(x: Any) -> bool:
+def _is_number(x: object) -> bool:
     return not isinstance(x, (bool, np.bool_)) and isinstance(x, (int, float, np.integer, np.floating))
 
 
-def _all_numbers(value: Any) -> bool:
+def _all_numbers(value: object) -> bool:
     """True when every element of ``value`` (an array, or lists and tuples nested) is an int or a float, no bool or text."""
     todo = [value]
     while todo:  # a stack, not recursion: nesting depth is the user's
@@ -69,7 +69,7 @@ def _all_numbers(value: Any) -> bool:
     return True
 
 
-def numeric_array(value: Any, field: str, what: str = "must be a list of numbers") -> np.ndarray:
+def numeric_array(value: object, field: str, what: str = "must be a list of numbers") -> np.ndarray:
     """``value`` as a float array if every element is a number (``true`` or ``"1"`` are not), else raise ``what``."""
     if not _all_numbers(value):
         raise InvalidInput(what, field=field, value=value)
@@ -79,14 +79,14 @@ def numeric_array(value: Any, field: str, what: str = "must be a list of numbers
         raise InvalidInput(what, field=field, value=value) from exc
 
 
-def finite_vector(value: Any, field: str, length: int | None = None) -> np.ndarray:
+def finite_vector(value: object, field: str, length: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite 1-D float array of the given length (numbers only: no booleans, no strings)."""
     arr = numeric_array(value, field)
     if arr.ndim != 1 or (length is not None and arr.shape[0] != length):
         raise InvalidInput(
             "has the wrong shape",
             field=field,
-            value=np.shape(value),
+            value=arr.shape,
             expected=f"a list of {length} numbers" if length else "a flat list",
         )
     if not np.all(np.isfinite(arr)):
@@ -94,7 +94,7 @@ def finite_vector(value: Any, field: str, length: int | None = None) -> np.ndarr
     return arr
 
 
-def positive_int(value: Any, field: str) -> int:
+def positive_int(value: object, field: str) -> int:
     """Return ``value`` as a positive int, or raise naming ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
         raise InvalidInput("must be a positive integer", field=field, value=_short(value))
@@ -121,7 +121,7 @@ MAX_URDF_BYTES = 64 << 20
 MAX_RESULT_BYTES = 8 << 30
 
 
-def regular_file(path: Any, field: str, max_bytes: int, what: str = "file") -> Path:
+def regular_file(path: object, field: str, max_bytes: int, what: str = "file") -> Path:
     """``path`` as a Path if it is a regular file of at most ``max_bytes``, else raise naming ``field``.
 
     Only regular files are read: a FIFO, a device or a directory is refused before it is opened
@@ -144,7 +144,7 @@ def regular_file(path: Any, field: str, max_bytes: int, what: str = "file") -> P
     return p
 
 
-def read_text(path: Any, field: str, max_bytes: int, what: str = "file") -> str:
+def read_text(path: object, field: str, max_bytes: int, what: str = "file") -> str:
     """The UTF-8 text of a regular file of at most ``max_bytes`` (see :func:`regular_file`)."""
     p = regular_file(path, field, max_bytes, what)
     try:
@@ -155,7 +155,7 @@ def read_text(path: Any, field: str, max_bytes: int, what: str = "file") -> str:
         raise InvalidInput(f"cannot read the {what}: {exc.strerror}", field=field, value=str(p)) from None
 
 
-def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
+def bounded_int(value: object, field: str, upper: int, lower: int = 1) -> int:
     """``value`` as an int in [lower, upper], else raise with the bound in the message."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InvalidInput("must be an integer", field=field, value=value, expected=f"in [{lower}, {upper}]")
@@ -164,7 +164,7 @@ def bounded_int(value: Any, field: str, upper: int, lower: int = 1) -> int:
     return int(value)
 
 
-def shown_value(value: Any) -> Any:
+def shown_value(value: object) -> Any:
     """``value`` itself when short (None, a number, a short string), else ``<TypeName>``; a huge integer as
     :func:`_short` shows it (its digits cannot even be printed past 4300)."""
     if value is None or isinstance(value, (bool, int, float, np.number)) or (isinstance(value, str) and len(value) <= 60):
@@ -172,14 +172,14 @@ def shown_value(value: Any) -> Any:
     return f"<{type(value).__name__}>"
 
 
-def instance_of(value: Any, kind: type | tuple[type, ...], field: str, expected: str) -> Any:
+def instance_of(value: object, kind: type | tuple[type, ...], field: str, expected: str) -> Any:
     """``value`` if it is a ``kind``, else raise :class:`InvalidInput` naming ``field``, the value's type and ``expected``."""
     if not isinstance(value, kind):
         raise InvalidInput(f"must be {expected}, not {type(value).__name__}", field=field, value=shown_value(value))
     return value
 
 
-def path_like(value: Any, field: str) -> str | os.PathLike[str]:
+def path_like(value: object, field: str) -> str | os.PathLike[str]:
     """``value`` if it is a file path (``str`` or ``os.PathLike``), else raise naming ``field``."""
     if not isinstance(value, (str, os.PathLike)):
         raise InvalidInput(
@@ -188,7 +188,7 @@ def path_like(value: Any, field: str) -> str | os.PathLike[str]:
     return value
 
 
-def array_of_shape(value: Any, field: str, shape: tuple[int | None, ...], what: str) -> np.ndarray:
+def array_of_shape(value: object, field: str, shape: tuple[int | None, ...], what: str) -> np.ndarray:
     """``value`` as a float array of ``shape`` (None: any length on that axis), numbers only, else raise ``what`` expected."""
     arr = numeric_array(value, field, f"must be {what}")
     if arr.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, arr.shape, strict=True)):

@@ -16,9 +16,13 @@ from pathlib import Path
 DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
 
 #: marker name -> "module:Class" of the typed table it documents
-TABLES: dict[str, str] = {}
+TABLES: dict[str, str] = {
+    "dh": "robosculpt.model.dh_file:DHFile",
+    "dh.placement": "robosculpt.model.dh_file:PlacementTable",
+    "dh.joint": "robosculpt.model.dh_file:JointRow",
+}
 
-_BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
+_BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- ).*\n)*?)(<!-- /keys -->)")
 
 
 def render(text: str) -> str:
@@ -27,7 +31,7 @@ def render(text: str) -> str:
 
     def table(match: re.Match[str]) -> str:
         module, _, name = TABLES[match["name"]].partition(":")
-        return match.group(1) + key_table(getattr(importlib.import_module(module), name)) + match.group(4)
+        return match.group(1) + key_table(getattr(importlib.import_module(module), name)) + "\n" + match.group(4)
 
     unknown = sorted({m["name"] for m in _BLOCK.finditer(text)} - set(TABLES))
     if unknown:

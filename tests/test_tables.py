@@ -11,12 +11,12 @@ from robosculpt._tables import Meta, Table, key_rows, key_table, parse
 from robosculpt.errors import InvalidInput
 
 
-class Inner(Table):
+class Inner(Table, frozen=True):
     radius: Annotated[float, Meta(gt=0, description="radius (m)")]
     points: list[float] = []
 
 
-class Outer(Table):
+class Outer(Table, frozen=True):
     kind: Literal["cone", "mesh"] = "cone"
     count: Annotated[int, Meta(ge=1, le=10)] = 3
     inner: Inner | None = None
@@ -61,7 +61,7 @@ def test_key_rows_document_type_bounds_default_and_meaning():
     assert rows == {
         "kind": ('"cone" or "mesh"', '"cone"'),
         "count": ("integer (>= 1, <= 10)", "3"),
-        "inner": ("table", "None"),
+        "inner": ("table", "left out"),
         "on": ("boolean", "false"),
     }
     assert key_table(Inner).splitlines()[2] == "| `radius` | number (> 0) | required | radius (m) |"

@@ -58,9 +58,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import MAX_JOINTS, MAX_TOML_BYTES, check_keys, finite_number, finite_vector, instance_of, parse_toml, read_text
+from .._validate import MAX_TOML_BYTES, finite_number, instance_of, parse_toml, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
+from .dh_file import MAX_LENGTH, JointRow, read_dh_file
 from .rotations import rot_x, rot_z, rpy_to_matrix
 
 __all__ = ["DHJoint", "DHTable", "Placement", "dh_transform", "CONVENTIONS", "JOINT_TYPES", "CONTINUOUS_LIMIT"]
@@ -71,8 +72,6 @@ JOINT_TYPES = ("revolute", "prismatic")
 CONTINUOUS_LIMIT = 1000.0
 #: Names :func:`~robosculpt.model.dh_to_urdf` gives to links and fixed joints (and Pinocchio's root).
 _RESERVED = re.compile(r"(world|universe|base_link|base_fixed|tool|tool_fixed|link\d+|frame\d+|frame\d+_fixed)")
-#: Largest |d| and |a| (m) of a row: a robot is metres, not kilometres (and longer links overflow the geometry).
-MAX_LENGTH = 100.0
 _MAX_LENGTH_TEXT = f"at most {MAX_LENGTH:g} m in magnitude"
 _RESERVED_TEXT = "not world, universe, base_link, base_fixed, tool, tool_fixed, link<N>, frame<N> or frame<N>_fixed"
 
@@ -156,10 +155,6 @@ def dh_transform(theta: float, d: float, a: float, alpha: float, convention: str
     return T_rz @ T_rx if convention == "standard" else T_rx @ T_rz
 
 
-_JOINT_KEYS = {"name", "type", "theta", "d", "a", "alpha", "lower", "upper", "flip", "continuous"}
-_TOP_KEYS = {"convention", "base", "tool", "joint", "name"}
-
-
 def _row_dict(j: DHJoint) -> dict:
     """The TOML ``[[joint]]`` row of ``j``: ``flip`` and ``continuous`` only when true, no limits when continuous."""
     row: dict = {"name": j.name, "type": j.type, "theta": j.theta, "d": j.d, "a": j.a, "alpha": j.alpha}
@@ -170,17 +165,6 @@ def _row_dict(j: DHJoint) -> dict:
     if j.flip:
         row["flip"] = True
     return row
-
-
-def _placement(table: Any, where: str) -> Placement:
-    if table is None:
-        return Placement()
-    if not isinstance(table, dict):
-        raise InvalidInput("must be a table with xyz and rpy", field=where, value=table)
-    check_keys(table, {"xyz", "rpy"}, where)
-    xyz = finite_vector(table.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", 3)
-    rpy = finite_vector(table.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", 3)
-    return Placement((float(xyz[0]), float(xyz[1]), float(xyz[2])), (float(rpy[0]), float(rpy[1]), float(rpy[2])))
 
 
 def _check_joint(i: int, j: DHJoint, seen: set[str]) -> None:
@@ -224,36 +208,20 @@ def _check_joint(i: int, j: DHJoint, seen: set[str]) -> None:
         )
 
 
-def _row(i: int, row: Any) -> DHJoint:
-    """Row ``i`` of the TOML ``[[joint]]`` array as a :class:`DHJoint` (values checked, not names)."""
-    if not isinstance(row, dict):
-        raise InvalidInput("must be a table", field=f"joint[{i}]", value=row)
-    check_keys(row, _JOINT_KEYS, f"joint[{i}]")
-    name = row.get("name", f"joint{i + 1}")
+def _joint(i: int, row: JointRow) -> DHJoint:
+    """Row ``i`` of the file as a :class:`DHJoint`: a continuous joint's limits are -/+ CONTINUOUS_LIMIT, and only its."""
+    name = row.name if row.name is not None else f"joint{i + 1}"
     where = f"joint[{i}] ({name!r})"
-    flags: dict[str, bool] = {}
-    for key in ("flip", "continuous"):
-        flag = row.get(key, False)
-        if not isinstance(flag, bool):
-            raise InvalidInput("must be true or false", field=f"{where}.{key}", value=flag)
-        flags[key] = flag
-    limits: tuple[str, ...] = ("lower", "upper")
-    if flags["continuous"]:
-        for key in limits:
-            if key in row:
-                raise InvalidInput(
-                    "a continuous joint has no limits", field=f"{where}.{key}", value=row[key], expected="no lower or upper"
-                )
-        limits = ()
-    for key in ("type", "d", "a", "alpha", *limits):
-        if key not in row:
+    limits = {"lower": row.lower, "upper": row.upper}
+    for key, limit in limits.items():
+        if row.continuous and limit is not None:
+            raise InvalidInput(
+                "a continuous joint has no limits", field=f"{where}.{key}", value=limit, expected="no lower or upper"
+            )
+        if not row.continuous and limit is None:
             raise InvalidInput("missing field", field=f"{where}.{key}")
-    values = {k: finite_number(row[k], f"{where}.{k}") for k in ("d", "a", "alpha", *limits)}
-    theta = finite_number(row.get("theta", 0.0), f"{where}.theta")
-    lower, upper = (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT) if flags["continuous"] else (values["lower"], values["upper"])
-    return DHJoint(
-        name, row["type"], theta, values["d"], values["a"], values["alpha"], lower, upper, flags["flip"], flags["continuous"]
-    )
+    lower, upper = (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT) if row.continuous else (row.lower, row.upper)
+    return DHJoint(name, row.type, row.theta, row.d, row.a, row.alpha, float(lower), float(upper), row.flip, row.continuous)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -293,26 +261,14 @@ class DHTable:
     # ---------------------------------------------------------------- I/O
     @classmethod
     def from_dict(cls, data: dict) -> DHTable:
-        """Build from the parsed TOML document, validating every field."""
-        if not isinstance(data, dict):
-            raise InvalidInput("a DH table must be a TOML document", value=type(data).__name__)
-        check_keys(data, _TOP_KEYS, "")
-        convention = data.get("convention", "standard")
-        rows = data.get("joint")
-        if rows is None or (isinstance(rows, list) and not rows):
-            raise InvalidInput("the table has no joints", field="joint", expected="at least one [[joint]]")
-        if not isinstance(rows, list):
-            raise InvalidInput("must be an array of tables [[joint]]", field="joint", value=rows)
-        if len(rows) > MAX_JOINTS:
-            raise InvalidInput(
-                "the table has too many joints", field="joint", value=len(rows), expected=f"1 to {MAX_JOINTS} joints"
-            )
+        """Build from the parsed TOML document: its keys typed (:func:`~.dh_file.read_dh_file`), then the rows."""
+        doc = read_dh_file(data)
         return cls(
-            joints=tuple(_row(i, row) for i, row in enumerate(rows)),
-            convention=convention,
-            base=_placement(data.get("base"), "base"),
-            tool=_placement(data.get("tool"), "tool"),
-            name=data.get("name", "robosculpt"),
+            joints=tuple(_joint(i, row) for i, row in enumerate(doc.joint)),
+            convention=doc.convention,
+            base=Placement(tuple(map(float, doc.base.xyz)), tuple(map(float, doc.base.rpy))),  # type: ignore[arg-type]
+            tool=Placement(tuple(map(float, doc.tool.xyz)), tuple(map(float, doc.tool.rpy))),  # type: ignore[arg-type]
+            name=doc.name,
         )
 
     @classmethod
