@@ -35,7 +35,8 @@ def main() -> None:
     largest = max(sizes, key=lambda p: sizes[p])
     validate = pkg / "_validate.py"
     print(f"modules: {len(files)}")
-    print(f"largest module: {largest.relative_to(pkg.parent)} ({sizes[largest]} lines); over 390: {sum(n > 390 for n in sizes.values())}")
+    near = sum(n > 390 for n in sizes.values())
+    print(f"largest module: {largest.relative_to(pkg.parent)} ({sizes[largest]} lines); over 390: {near}")
     print(f"fmt: skip: {sum(p.read_text().count('fmt: skip') for p in files)}")
     print(f"Any in signatures: {sum(any_in_signatures(t) for t in trees.values())}")
     print(f"raise InvalidInput: {sum(raises_invalid(t) for t in trees.values())}; _validate.py: {sizes.get(validate, 0)} lines")

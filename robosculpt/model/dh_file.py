@@ -39,7 +39,8 @@ class JointRow(Table, frozen=True):
     name: Annotated[
         str | None,
         Meta(
-            description="the URDF joint name, unique; not world, universe, base_link, base_fixed, tool, tool_fixed, linkN, frameN or frameN_fixed (the generated URDF's); jointN when left out"
+            description="the URDF joint name, unique; not world, universe, base_link, base_fixed, tool, tool_fixed, "
+            "linkN, frameN or frameN_fixed (the generated URDF's); jointN when left out"
         ),
     ] = None
     theta: Annotated[float, Meta(description="theta_i's offset (rad), added to q of a revolute joint")] = 0.0
@@ -64,7 +65,8 @@ class DHFile(Table, frozen=True):
     convention: Annotated[
         Literal["standard", "modified"],
         Meta(
-            description="standard: T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) (3.1); modified (Craig): T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)"
+            description="standard: T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) (3.1); "
+            "modified (Craig): T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)"
         ),
     ] = "standard"
     base: Annotated[PlacementTable, Meta(description="world -> frame 0 (a [base] table)")] = PlacementTable()
