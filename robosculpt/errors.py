@@ -9,8 +9,6 @@ The CLI prints ``str(error)`` as one line and exits non-zero.
 
 from __future__ import annotations
 
-from typing import Any
-
 
 class RobosculptError(Exception):
     """Base class of every error raised by robosculpt.
@@ -33,12 +31,12 @@ class RobosculptError(Exception):
         message: str,
         *,
         field: str | None = None,
-        value: Any = None,
+        value: object = None,
         expected: str | None = None,
         time: float | None = None,
         index: int | None = None,
-        result: Any = None,
-        state: Any = None,
+        result: object = None,
+        state: object = None,
     ) -> None:
         self.message = message
         self.field = field

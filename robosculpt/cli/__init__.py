@@ -9,11 +9,12 @@ prints the reason and exits with status 3. Only this subpackage prints or exits.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any, NoReturn
+from typing import NoReturn
 
 from .. import _signals
 from ..errors import RobosculptError
@@ -25,6 +26,7 @@ from ._common import (
     EXIT_USAGE,
     Parser,
     Stops,
+    SubParsers,
     check_outputs,
     sigterm_as_interrupt,
 )
@@ -32,7 +34,7 @@ from ._common import (
 __all__ = ["main", "run", "build_parser", "COMMAND_GROUPS", "EXIT_USAGE", "EXIT_RUN_FAILED"]
 
 #: The command groups, in the order ``robosculpt --help`` lists them.
-COMMAND_GROUPS: tuple[Callable[[Any], None], ...] = (
+COMMAND_GROUPS: tuple[Callable[[SubParsers[Parser]], None], ...] = (
     model.add_commands,  # model, dh2urdf, dh edit, urdf edit
     task.add_commands,  # task
     ik.add_commands,  # ik
@@ -64,7 +66,7 @@ def build_parser() -> Parser:
     return parser
 
 
-def cmd_formats(args: Any) -> int:
+def cmd_formats(args: argparse.Namespace) -> int:
     """Print the file-format reference (docs/FORMATS.md)."""
     from .._resources import formats_path
     from .._validate import read_text
@@ -97,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
-def _outcome(args: Any, stops: Stops) -> tuple[int, str]:
+def _outcome(args: argparse.Namespace, stops: Stops) -> tuple[int, str]:
     """(status, the stderr line or "") of the command; its stop signals are only noted once it has returned."""
     try:
         try:

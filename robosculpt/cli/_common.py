@@ -13,7 +13,12 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _signals
 
+#: What ``build_parser`` hands each command group: the subcommands' registry.
+SubParsers = argparse._SubParsersAction  # the standard library's own name (typeshed types it so)
+
 if TYPE_CHECKING:
+    from types import FrameType
+
     from ..ik.integrators import SpecRun
     from ..model.robot import Robot
     from ..task.spec_protocol import AnyTaskSpec
@@ -254,7 +259,7 @@ def sigterm_as_interrupt() -> Iterator[Stops]:
     """
     stops = Stops(_signals.count())
 
-    def handler(signum: int, frame: Any) -> None:
+    def handler(signum: int, frame: FrameType | None) -> None:
         _signals.note(signum)
         if stops.raising and not _signals.deferring():
             raise KeyboardInterrupt
@@ -267,7 +272,9 @@ def sigterm_as_interrupt() -> Iterator[Stops]:
                 previous[sig] = signal.signal(sig, handler)
     hook = sys.unraisablehook
 
-    def unraisable(info: Any) -> None:  # "Exception ignored in ...": the signal is noted, its traceback not printed
+    def unraisable(
+        info: sys.UnraisableHookArgs,
+    ) -> None:  # "Exception ignored in ...": the signal is noted, its traceback not printed
         if not issubclass(info.exc_type, KeyboardInterrupt):
             hook(info)
 

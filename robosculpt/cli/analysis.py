@@ -8,7 +8,18 @@ from typing import Any
 
 from .._validate import bounded_int, finite_number
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
+from ._common import (
+    EXIT_OK,
+    EXIT_SAFETY,
+    Parser,
+    SubParsers,
+    add_quiet,
+    add_urdf,
+    load_robot,
+    print_table,
+    progress_bar,
+    robot_for_result,
+)
 
 #: Most configurations ``manipulability --samples`` may draw (1e6 take about 2 s and 256 MB here).
 MAX_SAMPLES = 20_000_000
@@ -226,7 +237,7 @@ def _reached(data: Any) -> float:
     return float(data[schema.PATH_TIME][-1]) if schema.PATH_TIME in data else float(data[schema.T][-1])
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``manipulability``, ``placement`` and ``collisions``."""
     p = sub.add_parser("manipulability", help="sample the workspace: mu1, mu2, mu3 maps, filters and grids")
     add_urdf(p)

@@ -12,6 +12,8 @@ from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_SAFETY,
+    Parser,
+    SubParsers,
     add_formulation,
     add_quiet,
     add_urdf,
@@ -115,7 +117,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``ik``."""
     p = sub.add_parser("ik", help="closed-loop IK of a task (initial configuration, integration, summary)")
     p.add_argument("task", metavar="FILE_OR_PRESET")

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from typing import Any
 
-from ._common import EXIT_OK, Parser, add_urdf, load_robot, vector
+from ._common import EXIT_OK, Parser, SubParsers, add_urdf, load_robot, vector
 
 
 def cmd_model(args: argparse.Namespace) -> int:
@@ -85,7 +84,7 @@ def cmd_urdf_edit(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``model``, ``dh2urdf``, ``dh edit`` and ``urdf edit``."""
     p = sub.add_parser("model", help="print the robot model (joints, limits, tool pose at q_mid)")
     add_urdf(p)

@@ -8,7 +8,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, print_table, progress_bar
+from ._common import EXIT_OK, EXIT_RUN_FAILED, Parser, SubParsers, add_quiet, print_table, progress_bar
 
 if TYPE_CHECKING:
     from ..analysis.optimize import StudyResult
@@ -138,7 +138,7 @@ def _dry_run(args: argparse.Namespace, study: Study) -> int:
     return EXIT_OK
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``optimize``."""
     p = sub.add_parser("optimize", help="a design study: search DH parameters, base and placement over tasks, on Dask")
     p.add_argument("study", help="STUDY.toml (robosculpt formats: 'Design studies')")

@@ -7,9 +7,9 @@ import contextlib
 import logging
 import sys
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
+from ._common import EXIT_OK, Parser, SubParsers, load_robot, sigterm_as_interrupt
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
@@ -100,7 +100,7 @@ def cmd_studio(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``studio``."""
     p = sub.add_parser(
         "studio",

@@ -7,7 +7,7 @@ import contextlib
 import time
 from typing import IO, Any
 
-from ._common import EXIT_OK, add_urdf, load_robot, load_task_spec, print_table
+from ._common import EXIT_OK, Parser, SubParsers, add_urdf, load_robot, load_task_spec, print_table
 
 
 def cmd_task(args: argparse.Namespace) -> int:
@@ -50,7 +50,7 @@ def write_pose_csv(fh: IO[str], task: Any) -> None:
     np.savetxt(fh, table, delimiter=",", fmt=["%.6f"] + ["%.9g"] * 7 + ["%d"])
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``task``."""
     p = sub.add_parser("task", help="sample a task (file or preset task1, task2, mastoid) into arrays")
     p.add_argument("task", metavar="FILE_OR_PRESET")

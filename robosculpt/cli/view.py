@@ -6,7 +6,7 @@ import argparse
 import sys
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from .. import schema
 from ..errors import InvalidInput
@@ -14,6 +14,8 @@ from ._common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     EXIT_SAFETY,
+    Parser,
+    SubParsers,
     add_formulation,
     add_quiet,
     add_urdf,
@@ -197,7 +199,7 @@ def _add_scene_options(p: argparse.ArgumentParser) -> None:
     add_quiet(p)
 
 
-def add_commands(sub: Any) -> None:
+def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``plot``, ``view`` and ``report``."""
     p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK, manipulability or placement file")
     p.add_argument("file", help="RUN.npz, TASK.npz, MAP.npz or PLACEMENT.npz")

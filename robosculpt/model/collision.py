@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import instance_of
 from ..errors import InvalidInput
@@ -152,7 +153,7 @@ class CollisionScene:
         a, b = self.pairs[k]
         return self.names[a], self.names[b]
 
-    def distances(self, q: Any) -> np.ndarray:
+    def distances(self, q: ArrayLike) -> np.ndarray:
         """Signed distance (m) of every pair at q (negative: penetration), shape (pairs,)."""
         return self.distances_unchecked(self.robot.check_q(q))
 

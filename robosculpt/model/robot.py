@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._resources import default_urdf_path
 from .._validate import MAX_JOINTS, MAX_URDF_BYTES, instance_of, path_like, read_text
@@ -224,7 +225,7 @@ class Robot:
             raise ModelError(f"Pinocchio cannot build the {kind} geometry: {first}", field="urdf", value=self.source) from exc
 
     # ---------------------------------------------------------- validation
-    def check_q(self, q: Any, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
+    def check_q(self, q: ArrayLike, *, within_limits: bool = False, field: str = "q", tol: float = 1e-9) -> np.ndarray:
         """Return q as a float array of length nq, or raise a clear error.
 
         Args:
@@ -261,13 +262,13 @@ class Robot:
         return arr
 
     # ---------------------------------------------------------- kinematics
-    def fk(self, q: Any) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> np.ndarray:
         """T_7^0 (3.4): 4x4 world pose of the tool frame at q."""
         q = self.check_q(q)
         self._pin.forwardKinematics(self.model, self.data, q)
         return self._pin.updateFramePlacement(self.model, self.data, self.tool_id).homogeneous
 
-    def frame_pose(self, q: Any, name: str) -> np.ndarray:
+    def frame_pose(self, q: ArrayLike, name: str) -> np.ndarray:
         """4x4 world pose of any frame of the model (``link3``, ``frame6``, ``tool``...)."""
         if not isinstance(name, str) or not self.model.existFrame(name):
             raise InvalidInput("no such frame", field="frame", value=name, expected="one of " + ", ".join(self.frame_names))
@@ -277,7 +278,7 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
 
-    def frame_poses(self, q: Any, names: Iterable[str]) -> dict[str, np.ndarray]:
+    def frame_poses(self, q: ArrayLike, names: Iterable[str]) -> dict[str, np.ndarray]:
         """World poses of several frames at one q (one FK pass)."""
         names = list(names)
         for n in names:  # an unknown name would index past Pinocchio's frame array
@@ -292,13 +293,13 @@ class Robot:
     def frame_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.model.frames)
 
-    def jacobian(self, q: Any) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """Geometric Jacobian (D.6) of the tool: 6xN, linear rows first, world axes."""
         q = self.check_q(q)
         J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
         return J if self.nq > 1 else np.reshape(J, (6, 1))  # Pinocchio returns a 1-joint Jacobian as (6,)
 
-    def jacobian_augmented(self, q: Any) -> np.ndarray:
+    def jacobian_augmented(self, q: ArrayLike) -> np.ndarray:
         """J_aug (5.32): the geometric Jacobian plus the row [0 ... 0 1] of the last joint."""
         return augment(self.jacobian(q))
 
@@ -307,7 +308,7 @@ class Robot:
         J = self._pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, self._world)
         return self.data.oMf[self.tool_id].homogeneous, J if self.nq > 1 else np.reshape(J, (6, 1))
 
-    def wrap(self, q: Any) -> np.ndarray:
+    def wrap(self, q: ArrayLike) -> np.ndarray:
         """Wrap revolute angles by multiples of 2 pi into their limits where possible."""
         q = np.array(q, dtype=float)
         rev = ~self.is_prismatic

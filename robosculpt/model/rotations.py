@@ -6,8 +6,6 @@ angles and return stacks of shape ``(N, 3, 3)``.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -170,7 +168,7 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
 
 
-def check_rotation(matrix: Any, field: str, tol: float = 1e-9) -> np.ndarray:
+def check_rotation(matrix: object, field: str, tol: float = 1e-9) -> np.ndarray:
     """Return ``matrix`` as a (3, 3) array or raise if it is not a rotation."""
     R = numeric_array(matrix, field, "not a numeric 3x3 matrix")
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
@@ -189,7 +187,7 @@ def check_rotation(matrix: Any, field: str, tol: float = 1e-9) -> np.ndarray:
 _AXES = {"x": rot_x, "y": rot_y, "z": rot_z}
 
 
-def rotation_from_spec(spec: Any, field: str) -> np.ndarray:
+def rotation_from_spec(spec: object, field: str) -> np.ndarray:
     """A rotation from a list of ``[axis, angle]`` pairs or a 3x3 matrix.
 
     ``[["y", a], ["z", b]]`` means Ry(a) Rz(b): the factors are multiplied
