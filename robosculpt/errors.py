@@ -9,6 +9,8 @@ The CLI prints ``str(error)`` as one line and exits non-zero.
 
 from __future__ import annotations
 
+import copy
+
 
 class RobosculptError(Exception):
     """Base class of every error raised by robosculpt.
@@ -47,6 +49,14 @@ class RobosculptError(Exception):
         self.result = result
         self.state = state
         super().__init__(self._render())
+
+    def named(self, field: str) -> RobosculptError:
+        """The same error with its field named ``field``: the CLI names a flag (``--lock``) where a library layer
+        named its argument (``lock``); the context (value, expected, time, result) is kept."""
+        new = copy.copy(self)
+        new.field = field
+        new.args = (new._render(),)
+        return new
 
     def _render(self) -> str:
         parts: list[str] = []

@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _signals
+from ..errors import RobosculptError
 
 #: What ``build_parser`` hands each command group: the subcommands' registry.
 SubParsers = argparse._SubParsersAction  # the standard library's own name (typeshed types it so)
@@ -22,6 +23,22 @@ if TYPE_CHECKING:
     from ..ik.integrators import SpecRun
     from ..model.robot import Robot
     from ..task.spec_protocol import AnyTaskSpec
+
+
+@contextmanager
+def flags_named(**flags: str) -> Iterator[None]:
+    """Inside, an error a library layer raises naming one of ``flags``' keys (its argument, ``lock``) names the
+    command's flag instead (``--lock``): libraries name fields, the CLI names flags.
+
+    Example: ``with flags_named(lock="--lock"): settings = locked_joints(robot, args.lock)``.
+    """
+    try:
+        yield
+    except RobosculptError as exc:
+        if exc.field in flags:
+            raise exc.named(flags[exc.field]) from None
+        raise
+
 
 #: Exit codes (the README's table): done, bad input, a run that stopped early, a safety margin violated.
 EXIT_OK = 0
