@@ -6,9 +6,10 @@ types, ranges and unknown keys with msgspec and maps its error onto the package'
 value, expected); rules that join several fields stay as code in the builder. :func:`key_rows` renders a
 table's keys for ``docs/FORMATS.md``, so that the documentation is generated from the declaration.
 
-msgspec was chosen over pydantic and attrs+cattrs by measurement (``scripts/bench_tables.py``): it imports
-and validates a task file in a few milliseconds (pydantic: about five times longer), and its errors carry
-the path of the offending key.
+msgspec was chosen over pydantic and attrs+cattrs by measurement (``scripts/bench_tables.py``, the default DH
+table): it validates it in 26 us (pydantic 124 us, cattrs 339 us), its error names the key path and the type
+expected in one line (pydantic's spans several; cattrs by default turns the string "0.07" into a number), and
+viser already depends on it.
 """
 
 from __future__ import annotations
