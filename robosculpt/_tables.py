@@ -7,7 +7,8 @@ value, expected); rules that join several fields stay as code in the builder. :f
 table's keys for ``docs/FORMATS.md``, so that the documentation is generated from the declaration.
 
 msgspec was chosen over pydantic and attrs+cattrs by measurement (``scripts/bench_tables.py``, the default DH
-table): it validates it in 26 us (pydantic 124 us, cattrs 339 us), its error names the key path and the type
+table): it validates it about 5 times faster than pydantic and 12 times faster than cattrs (9 us here),
+it imports faster than either, its error names the key path and the type
 expected in one line (pydantic's spans several; cattrs by default turns the string "0.07" into a number), and
 viser already depends on it.
 """
