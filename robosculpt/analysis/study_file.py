@@ -334,7 +334,7 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
 
 def _check_ik(spec: AnyTaskSpec) -> None:
     """The task's IK settings, as :func:`robosculpt.ik.run_spec` will read them."""
-    from ..ik.constrained import ConstrainedSettings, check_formulation
+    from ..ik.qp import ConstrainedSettings, check_formulation
     from ..ik.settings import check_integrator, gains_from_task
 
     formulation = check_formulation(spec.ik.get("formulation", "augmented"))

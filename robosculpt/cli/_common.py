@@ -140,7 +140,7 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
     formulation = getattr(args, "formulation", None)
     rows, clearance, lock = (getattr(args, k, None) for k in ("rows", "clearance", "lock"))
     if (formulation or spec.ik.get("formulation")) == "constrained":
-        from ..ik.constrained import ConstrainedSettings
+        from ..ik.qp import ConstrainedSettings
 
         return {
             "formulation": formulation,

@@ -51,7 +51,7 @@ def free_sphere(robot: Any, result: Any, settings: Any) -> Any:
     """The distance of frame 6 outside s_cl along a run whose clearance row is an inequality (else None)."""
     if settings is None or settings.clearance != "inequality":
         return None
-    from ..ik.constrained import sphere_clearance
+    from ..ik.qp import sphere_clearance
 
     cone = result.task.cone
     return sphere_clearance(robot, result.q, cone.origin, cone.sphere_radius)

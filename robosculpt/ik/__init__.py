@@ -4,19 +4,28 @@
   integrator (forward Euler (5.39)) or the accurate one (RK4 on (5.38));
 * :class:`OnlineIK`: one desired sample in, the next q out, with the same kernel;
 * :class:`KernelParams`, :class:`Status` and :mod:`robosculpt.ik.failure`: the named
-  protocol between the Python loops and the numba step.
+  protocol between the Python loops and the numba step;
+* :mod:`robosculpt.ik.qp`: the constrained formulation (a QP a step: limits, clearance, collisions).
 
 Imports neither :mod:`robosculpt.view` nor :mod:`robosculpt.cli`.
 """
 
-from .constrained import CLEARANCES, FORMULATIONS, ConstrainedSettings, parse_locks
-from .constrained_run import constrained_initial, solve_constrained
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .integrators import ON_FAILURE, SpecRun, run_spec, solve, solve_accurate, solve_thesis
 from .online import OnlineIK, StepResult, StepState
+from .qp import (
+    CLEARANCES,
+    FORMULATIONS,
+    ROWS,
+    ConstrainedSettings,
+    check_formulation,
+    constrained_initial,
+    parse_locks,
+    solve_constrained,
+    sphere_clearance,
+)
 from .result import IKResult
-from .rows import ROWS
 from .settings import (
     DLS_DAMPING,
     FALLBACKS,
@@ -37,6 +46,8 @@ __all__ = [
     "solve_constrained",
     "constrained_initial",
     "parse_locks",
+    "check_formulation",
+    "sphere_clearance",
     "FORMULATIONS",
     "CLEARANCES",
     "ROWS",

@@ -30,11 +30,10 @@ from ..task.sampling import Task
 from ..task.spec_protocol import AnyTaskSpec
 from . import _kernels as K
 from . import _layout as L
-from .constrained import ConstrainedSettings, check_formulation
-from .constrained_run import constrained_start, solve_constrained, tracks_setpoint
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .online import warmup
+from .qp import ConstrainedSettings, check_formulation, constrained_start, solve_constrained, tracks_setpoint
 from .result import IKResult, build_result
 from .settings import Gains, KernelParams, Status, check_integrator, check_robot_and_task, gains_from_task
 

@@ -32,7 +32,7 @@ from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
 from ..analysis.verdict import Verdict, judge
 from ..errors import InvalidInput
-from ..ik.constrained import ConstrainedSettings, check_formulation, sphere_clearance
+from ..ik import ConstrainedSettings, check_formulation, sphere_clearance
 from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz, staged_folder

@@ -26,7 +26,7 @@ import numpy as np
 from .. import schema
 from ..analysis.collisions import CollisionReport, collision_report
 from ..errors import RobosculptError
-from ..ik.constrained import ConstrainedSettings
+from ..ik import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
 from ..io import check_output_file, save_npz
 from ..model.robot import Robot

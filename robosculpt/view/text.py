@@ -20,7 +20,7 @@ from ..task.distance_field import CRITICAL_REACH
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
     from ..analysis.verdict import Verdict
-    from ..ik.constrained import ConstrainedSettings
+    from ..ik import ConstrainedSettings
     from ..ik.failure import Failure
     from ..ik.result import IKResult
     from ..task.sampling import Task

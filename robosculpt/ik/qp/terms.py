@@ -19,12 +19,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ..model.rotations import orientation_error_matrix_L
+from ...model.rotations import orientation_error_matrix_L
 
-__all__ = ["ROWS", "TaskRows", "task_rows", "check_rows"]
-
-ROWS = ("full", "axis", "position")
+__all__ = ["TaskRows", "task_rows"]
 
 
 class TaskRows(NamedTuple):
@@ -41,13 +38,6 @@ class TaskRows(NamedTuple):
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for 3-vectors (numpy's cross costs some 40 us of dispatch; this, 1 us)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def check_rows(rows: str) -> str:
-    """Return ``rows`` if it is one of :data:`ROWS`, else raise."""
-    if rows not in ROWS:
-        raise InvalidInput("unknown task rows", field="rows", value=rows, expected=" | ".join(ROWS))
-    return rows
 
 
 def task_rows(

@@ -28,16 +28,24 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from ..model.collision import CollisionScene
-from ..model.robot import Robot
-from ..model.rotations import skew
-from ..task.cavity import Cone
+from ...model.collision import CollisionScene
+from ...model.robot import Robot
+from ...model.rotations import skew
+from ...task.cavity import Cone
 
-__all__ = ["StepContext", "Limit", "Constraint", "JointLimits", "ClearanceSphere", "CollisionAvoidance", "ACTIVE_BITS"]
+__all__ = [
+    "StepContext",
+    "Limit",
+    "Constraint",
+    "JointLimits",
+    "ClearanceSphere",
+    "CollisionAvoidance",
+    "ACTIVE_BITS",
+    "sphere_clearance",
+]
 
 #: The dampers hold distances this far (m) beyond the margin: the first-order step's error stays inside it.
 DAMPER_BUFFER = 2e-5
@@ -209,10 +217,19 @@ class CollisionAvoidance(Constraint):
         return {g: float(lb[m].min()) if m.size else np.inf for g, m in self.scene.groups.items()}
 
 
-def robot_reach(robot: Robot, q: Any) -> float:
+def robot_reach(robot: Robot, q: np.ndarray) -> float:
     """A bound on the distance (m) from any joint axis to any point of the arm: twice the spread of its joints."""
     import pinocchio as pin
 
     pin.forwardKinematics(robot.model, robot.data, np.asarray(q, dtype=float))
     pts = np.array([m.translation for m in robot.data.oMi])
     return 2.0 * float(np.linalg.norm(pts - pts[0], axis=1).max()) + 0.1
+
+
+def sphere_clearance(robot: Robot, q: np.ndarray, centre: np.ndarray, radius: float, frame: str = "frame6") -> np.ndarray | None:
+    """Signed distance (m) of ``frame`` outside the clearance sphere s_cl (4.21) at each row of q (N,):
+    |o_6 - o_s| - r_s, what ``clearance = "inequality"`` keeps >= 0; None when the robot has no such frame."""
+    if not robot.model.existFrame(frame):
+        return None
+    o6 = np.array([robot.frame_pose(qk, frame)[:3, 3] for qk in np.asarray(q)])
+    return np.asarray(np.linalg.norm(o6 - np.asarray(centre), axis=1) - radius)

@@ -1,11 +1,11 @@
 """The constrained formulation over a task: the initial configuration, the loop, the result.
 
-The loop of :mod:`robosculpt.ik.constrained`: each step the QP of
-:class:`~robosculpt.ik.qp_step.ConstrainedStep` at the desired sample of the path time tau (the
+The loop of :mod:`robosculpt.ik.qp.settings`: each step the QP of
+:class:`~robosculpt.ik.qp.step.ConstrainedStep` at the desired sample of the path time tau (the
 sampled task where tau is a sample, :meth:`TaskSpec.evaluate` between samples when the path was
 slowed), then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
 ``err_axis``, ``task_residual`` (the rows' least-squares residual: a robot with fewer joints than
-rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.constraints.ACTIVE_BITS`) and
+rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.qp.constraints.ACTIVE_BITS`) and
 ``min_distance_arm_head|arm_table|self`` (lower bounds of the group minima, exact below the
 influence distance) to the arrays of ``robosculpt ik``.
 """
@@ -19,18 +19,18 @@ from typing import Any
 
 import numpy as np
 
-from .. import schema
-from ..model.collision import GROUPS
-from ..model.provenance import RobotRecord
-from ..model.robot import Robot
-from ..task.patient import PatientModel
-from ..task.sampling import Task
-from .constrained import ConstrainedSettings
-from .failure import Failure, failure_error
-from .initial import InitialConfiguration, initial_configuration
-from .qp_step import ConstrainedStep, Desired
-from .result import IKResult, build_result
-from .settings import Gains, Status, check_robot_and_task
+from ... import schema
+from ...model.collision import GROUPS
+from ...model.provenance import RobotRecord
+from ...model.robot import Robot
+from ...task.patient import PatientModel
+from ...task.sampling import Task
+from ..failure import Failure, failure_error
+from ..initial import InitialConfiguration, initial_configuration
+from ..result import IKResult, build_result
+from ..settings import Gains, Status, check_robot_and_task
+from .settings import ConstrainedSettings
+from .step import ConstrainedStep, Desired
 
 __all__ = ["solve_constrained", "constrained_initial", "constrained_start", "start_error", "tracks_setpoint"]
 

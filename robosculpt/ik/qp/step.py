@@ -1,4 +1,4 @@
-"""One constrained step (:mod:`robosculpt.ik.constrained`): assemble the QP, solve it, report what bound it."""
+"""One constrained step (:mod:`robosculpt.ik.qp.settings`): assemble the QP, solve it, report what bound it."""
 
 from __future__ import annotations
 
@@ -6,15 +6,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model.collision import CollisionScene
-from ..model.robot import Robot
-from ..task.cavity import Cone
-from ..task.patient import PatientModel
-from .constrained import ConstrainedSettings
+from ...model.collision import CollisionScene
+from ...model.robot import Robot
+from ...task.cavity import Cone
+from ...task.patient import PatientModel
+from ..settings import Gains
 from .constraints import ACTIVE_BITS, ClearanceSphere, CollisionAvoidance, Constraint, JointLimits, StepContext, robot_reach
-from .qp import solve_qp
-from .rows import TaskRows, task_rows
-from .settings import Gains
+from .settings import ConstrainedSettings
+from .solver import solve_qp
+from .terms import TaskRows, task_rows
 
 __all__ = ["ConstrainedStep", "StepOutcome", "Desired", "ON_PATH"]
 
@@ -56,7 +56,7 @@ class StepOutcome(NamedTuple):
 
 
 class ConstrainedStep:
-    """The QP step for one robot, cavity and patient (the module docstring of :mod:`robosculpt.ik.constrained`)."""
+    """The QP step for one robot, cavity and patient (the module docstring of :mod:`robosculpt.ik.qp.settings`)."""
 
     def __init__(
         self,

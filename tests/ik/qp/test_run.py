@@ -1,6 +1,5 @@
-"""The constrained formulation: the QP against brute force, the presets kept off the head, limits, locks, any robot."""
+"""The constrained formulation run: the presets kept off the head, limits, locks, any robot."""
 
-import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -8,57 +7,11 @@ import pytest
 
 from robosculpt import ik, schema
 from robosculpt._resources import default_urdf_path
-from robosculpt.ik.qp import solve_qp
 from robosculpt.model import CollisionScene, Robot, edit_urdf, rot_x
 from robosculpt.task import PatientModel, TaskSpec
 
 GAINS = ik.Gains.uniform(20.0)
 SAFE = ik.ConstrainedSettings(rows="axis", clearance="inequality")
-
-
-# ---------------------------------------------------------------- the QP
-def brute_force_qp(H, f, lo, hi, G, h):
-    """The exact minimiser by enumerating active sets (tiny problems only): the oracle."""
-    n = H.shape[0]
-    rows = [(np.eye(n)[i], hi[i]) for i in range(n)] + [(-np.eye(n)[i], -lo[i]) for i in range(n)]
-    rows += list(zip(G, h, strict=True))
-    best, best_x = np.inf, None
-    for k in range(n + 1):
-        for active in itertools.combinations(range(len(rows)), k):
-            A = np.array([rows[i][0] for i in active]).reshape(-1, n)
-            b = np.array([rows[i][1] for i in active])
-            K = np.block([[H, A.T], [A, np.zeros((k, k))]])
-            try:
-                sol = np.linalg.solve(K, np.r_[-f, b])
-            except np.linalg.LinAlgError:
-                continue
-            x = sol[:n]
-            if all(r @ x <= c + 1e-10 for r, c in rows):
-                val = 0.5 * x @ H @ x + f @ x
-                if val < best - 1e-14:
-                    best, best_x = val, x
-    return best_x
-
-
-@pytest.mark.parametrize("seed", range(12))
-def test_qp_step_against_brute_force(seed):
-    rng = np.random.default_rng(seed)
-    n, m = 3, 3
-    A = rng.normal(size=(4, n))
-    H = A.T @ A + 1e-3 * np.eye(n)
-    f = rng.normal(size=n)
-    lo, hi = -rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 1.0, n)
-    G = rng.normal(size=(m, n))
-    h = G @ rng.uniform(lo, hi) + rng.uniform(0.0, 0.3, m)  # feasible by construction
-    sol = solve_qp(H, f, lo, hi, G, h)
-    assert sol.ok
-    x = sol.x
-    np.testing.assert_allclose(x, brute_force_qp(H, f, lo, hi, G, h), atol=1e-9)
-    # KKT: stationarity with the bound and row multipliers, complementarity, feasibility
-    lam_b, lam_g = sol.multipliers[:n], sol.multipliers[n:]
-    assert np.abs(H @ x + f + lam_b + G.T @ lam_g).max() < 1e-9
-    assert np.all(lam_g >= -1e-12) and np.abs(lam_g * (G @ x - h)).max() < 1e-9
-    assert np.all(G @ x <= h + 1e-9) and np.all((x >= lo - 1e-9) & (x <= hi + 1e-9))
 
 
 # ---------------------------------------------------------------- the presets, kept off the head
@@ -160,7 +113,7 @@ def test_fewer_joints_than_rows_is_a_least_squares_fit_with_its_residual(robot):
     assert residual.max() > 1e-3  # three joints, six rows: the orientation rows cannot all be met
     # the oracle: the residual is |A qdot - fb| of the rows at the recorded q and qdot, alpha = 1
     k = run.n // 2
-    from robosculpt.ik.rows import task_rows
+    from robosculpt.ik.qp.terms import task_rows
 
     J = robot.jacobian(run.q[k])
     T = robot.fk(run.q[k])

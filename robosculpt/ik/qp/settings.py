@@ -1,7 +1,7 @@
 """The constrained formulation: each step a small dense QP in the joint rates (beside the thesis's (5.39)).
 
 Variables x = (qdot, alpha), alpha in [0, 1] the path-speed scaling (as Drake's differential IK).
-Objective, with the task rows A qdot = alpha ff + fb of :mod:`robosculpt.ik.rows` (the closed-loop
+Objective, with the task rows A qdot = alpha ff + fb of :mod:`robosculpt.ik.qp.terms` (the closed-loop
 law (5.35)-(5.38) of the chosen rows)::
 
     |A qdot - alpha ff - fb|^2                          track the path (weight 1)
@@ -9,7 +9,7 @@ law (5.35)-(5.38) of the chosen rows)::
     + w_post |qdot - k_post (q_ref - q)|^2              posture: resolves the redundancy
     + w_alpha (alpha - 1)^2                             full speed unless a constraint forbids it
 
-subject to the limits and constraints of :mod:`robosculpt.ik.constraints` (joint velocity and
+subject to the limits and constraints of :mod:`robosculpt.ik.qp.constraints` (joint velocity and
 position limits, locked joints, the clearance sphere as an inequality, collision dampers). The
 weights make slowing down cheaper than leaving the path (w_alpha = 1e-6 against the task rows'
 weight 1, whose feed-forward is some 1e-2 m/s), and the posture term weaker still (w_post = 1e-10),
@@ -26,14 +26,15 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import finite_number
-from ..errors import InvalidInput
-from ..model.robot import Robot
-from .rows import check_rows
+from ..._validate import finite_number
+from ...errors import InvalidInput
+from ...model.robot import Robot
 
-__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "parse_locks", "check_formulation", "sphere_clearance"]
+__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "ROWS", "parse_locks", "check_formulation", "check_rows"]
 
 FORMULATIONS = ("augmented", "constrained")
+#: The task rows of :mod:`robosculpt.ik.qp.terms`: the pose, the pose but the spin about the tool axis, the position.
+ROWS = ("full", "axis", "position")
 CLEARANCES = ("equality", "inequality", "off")
 
 
@@ -42,7 +43,7 @@ class ConstrainedSettings:
     """The constrained step's settings (units: m, rad, s).
 
     Attributes:
-        rows: ``full`` | ``axis`` | ``position`` (:mod:`robosculpt.ik.rows`).
+        rows: ``full`` | ``axis`` | ``position`` (:mod:`robosculpt.ik.qp.terms`).
         clearance: ``equality`` (the thesis's q7 set-point row), ``inequality`` (frame 6 outside s_cl) or ``off``.
         collisions: add the collision dampers (arm-head, arm-table, self).
         influence: distance (m) below which a pair gets a damper.
@@ -145,17 +146,15 @@ def parse_locks(items: Any) -> dict[str, float | None]:
     return out
 
 
-def sphere_clearance(robot: Robot, q: np.ndarray, centre: np.ndarray, radius: float, frame: str = "frame6") -> np.ndarray | None:
-    """Signed distance (m) of ``frame`` outside the clearance sphere s_cl (4.21) at each row of q (N,):
-    |o_6 - o_s| - r_s, what ``clearance = "inequality"`` keeps >= 0; None when the robot has no such frame."""
-    if not robot.model.existFrame(frame):
-        return None
-    o6 = np.array([robot.frame_pose(qk, frame)[:3, 3] for qk in np.asarray(q)])
-    return np.asarray(np.linalg.norm(o6 - np.asarray(centre), axis=1) - radius)
-
-
 def check_formulation(formulation: str) -> str:
     """Return ``formulation`` if it is one of :data:`FORMULATIONS`, else raise."""
     if formulation not in FORMULATIONS:
         raise InvalidInput("unknown formulation", field="formulation", value=formulation, expected=" | ".join(FORMULATIONS))
     return formulation
+
+
+def check_rows(rows: str) -> str:
+    """Return ``rows`` if it is one of :data:`ROWS`, else raise."""
+    if rows not in ROWS:
+        raise InvalidInput("unknown task rows", field="rows", value=rows, expected=" | ".join(ROWS))
+    return rows

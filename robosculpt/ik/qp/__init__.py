@@ -1,0 +1,32 @@
+"""The constrained formulation: each step a small dense QP in the joint rates (beside the thesis's (5.39)).
+
+In the order the data flows:
+
+* :mod:`~robosculpt.ik.qp.settings`: :class:`ConstrainedSettings`, the weights, limits and choices of the step;
+* :mod:`~robosculpt.ik.qp.terms`: the objective's task rows A qdot = alpha ff + fb (``full``, ``axis``, ``position``);
+* :mod:`~robosculpt.ik.qp.constraints`: joint limits, the clearance sphere, the collision dampers;
+* :mod:`~robosculpt.ik.qp.solver`: the dense QP, solved with daqp;
+* :mod:`~robosculpt.ik.qp.step`: one step, assembled, solved, and what bound it;
+* :mod:`~robosculpt.ik.qp.run`: the initial configuration, the loop over the path time, the result.
+"""
+
+from .constraints import ACTIVE_BITS, sphere_clearance
+from .run import constrained_initial, constrained_start, solve_constrained, start_error, tracks_setpoint
+from .settings import CLEARANCES, FORMULATIONS, ROWS, ConstrainedSettings, check_formulation, check_rows, parse_locks
+
+__all__ = [
+    "ConstrainedSettings",
+    "CLEARANCES",
+    "FORMULATIONS",
+    "ROWS",
+    "ACTIVE_BITS",
+    "check_formulation",
+    "check_rows",
+    "parse_locks",
+    "sphere_clearance",
+    "solve_constrained",
+    "constrained_initial",
+    "constrained_start",
+    "start_error",
+    "tracks_setpoint",
+]
