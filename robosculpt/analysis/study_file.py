@@ -36,9 +36,10 @@ from typing import Any
 from .._resources import default_table_path, preset_path
 from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
+from ..ik.table import IK_KEYS
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
-from ..task.spec import IK_KEYS, TaskSpec
+from ..task.spec import TaskSpec
 from ..task.spec_protocol import AnyTaskSpec
 from .study_metrics import Metric, metric
 

@@ -152,10 +152,12 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
 
 
 def load_task_spec(source: str, rate: float | None = None) -> AnyTaskSpec:
-    """A task file or preset, optionally resampled at ``rate`` (Hz)."""
+    """A task file or preset, optionally resampled at ``rate`` (Hz); its ``[ik]`` table checked before any work."""
+    from ..ik.table import read_ik
     from ..task.spec import TaskSpec
 
     spec = TaskSpec.load(source)
+    read_ik(spec.ik)
     return spec if rate is None else spec.with_rate(rate)
 
 

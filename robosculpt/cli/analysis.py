@@ -103,11 +103,13 @@ def cmd_placement(args: argparse.Namespace) -> int:
         thesis_placement_pair,
     )
     from ..ik.result import IKResult
+    from ..ik.table import read_ik
     from ..model.rotations import rot_x
     from ..task.spec import TaskSpec
 
     robot = load_robot(args)
     spec = TaskSpec.load(args.task)
+    read_ik(spec.ik)  # the [ik] table checked before any work
     check: CollisionCheck | None = None
     if args.check_collisions:
 

@@ -36,6 +36,7 @@ from .online import warmup
 from .qp import ConstrainedSettings, check_formulation, constrained_start, solve_constrained, tracks_setpoint
 from .result import IKResult, build_result
 from .settings import Gains, KernelParams, Status, check_integrator, check_robot_and_task, gains_from_task
+from .table import read_ik
 
 __all__ = ["solve", "solve_thesis", "solve_accurate", "run_spec", "SpecRun", "ON_FAILURE"]
 
@@ -318,23 +319,24 @@ def run_spec(
     A run that stops early is returned (``result.failure``), not raised.
     """
     check_robot_and_task(robot, spec, spec=True)
-    formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
+    table = read_ik(spec.ik)
+    formulation = check_formulation(formulation or table.formulation)
     spec = spec.for_robot(robot)
     gains = gains if gains is not None else gains_from_task(spec)
-    guess = guess if guess is not None else spec.ik.get("initial_guess")
+    guess = guess if guess is not None else table.initial_guess
     if formulation == "constrained":
         if integrator not in (None, "thesis"):
             raise InvalidInput(
                 "the constrained formulation steps q += qdot dt itself", field="integrator", value=integrator, expected="none"
             )
-        settings = constrained or ConstrainedSettings.from_table(spec.ik)
+        settings = constrained or ConstrainedSettings.from_table(table)
         if not tracks_setpoint(robot, settings):  # no q7_d row: its stroke check is not this robot's concern
             spec = free_stroke(spec)
         task = spec.sample()
         start = constrained_start(robot, task, settings, gains, guess)
         result = solve_constrained(robot, task, start.q, gains, settings, on_failure="return", progress=progress)
         return SpecRun(replace(start, sigma_min=float(result.sigma[0, -1])), result)
-    integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    integrator = check_integrator(integrator or table.integrator)
     task = spec.sample()
     init = initial_configuration(robot, task, guess, starts=starts)
     result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)

@@ -19,6 +19,7 @@ import numpy as np
 from .._validate import finite_number, finite_vector, instance_of
 from ..errors import InvalidInput
 from . import _layout as L
+from .table import INTEGRATORS, read_ik
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
@@ -51,8 +52,6 @@ ORIENTATION_ERROR_BOUND = 1e-2  # rad
 DLS_DAMPING = 1e-2
 #: A joint may pass its limit by this much (rad or m) before the run stops.
 LIMIT_TOLERANCE = 1e-9
-#: ``thesis``: forward Euler (5.39); ``accurate``: RK4 on (5.38) with the exact rates.
-INTEGRATORS = ("thesis", "accurate")
 #: What to do at a near-singular J_aug: stop (None) or damped least squares.
 FALLBACKS = (None, "dls")
 
@@ -235,9 +234,9 @@ def check_integrator(integrator: str) -> str:
 
 
 def gains_from_task(spec: AnyTaskSpec) -> Gains:
-    """Gains of a task file's ``[ik]`` table (default 1)."""
-    ik = spec.ik
-    return Gains.of(ik.get("gain_position", 1.0), ik.get("gain_orientation", 1.0), ik.get("gain_prismatic", 1.0))
+    """Gains of a task file's ``[ik]`` table (default 1), which is parsed (:func:`~robosculpt.ik.table.read_ik`)."""
+    ik = read_ik(spec.ik)
+    return Gains.of(ik.gain_position, ik.gain_orientation, ik.gain_prismatic)
 
 
 def check_robot_and_task(robot: Any, task: Any, *, spec: bool = False) -> None:

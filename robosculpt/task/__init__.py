@@ -14,7 +14,7 @@ from .orientation import Angles, OrientationLaw
 from .paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
 from .patient import BASE_PLANE_Z, PATIENT_KEYS, PatientModel
 from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
-from .spec import DEFAULT_STROKE, IK_KEYS, PATH_KINDS, TaskSpec, load_task, with_rate
+from .spec import DEFAULT_STROKE, PATH_KINDS, TaskSpec, load_task, with_rate
 from .spec_protocol import AnyTaskSpec
 from .tool import Tool
 
@@ -47,7 +47,6 @@ __all__ = [
     "preset_names",
     "preset_path",
     "DEFAULT_STROKE",
-    "IK_KEYS",
     "PATH_KINDS",
     "PatientModel",
     "PATIENT_KEYS",

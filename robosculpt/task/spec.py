@@ -54,7 +54,7 @@ if TYPE_CHECKING:
     from ..model.robot import Robot
 
 
-__all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "IK_KEYS", "MAX_SAMPLES"]
+__all__ = ["TaskSpec", "load_task", "with_rate", "DEFAULT_STROKE", "PATH_KINDS", "MAX_SAMPLES"]
 
 #: Most samples a task may have (duration * rate + 1): about 40 min at 800 Hz, some 2 GB of arrays.
 MAX_SAMPLES = 2_000_000
@@ -71,25 +71,6 @@ _PATH_PARAMETERS = {
     "raster": {"layers", "step"},
 }
 _ORI_KEYS = {"approach", "inclination", "nominal_inclination", "self_rotation"}
-#: Keys of the ``[ik]`` table (validated by :mod:`robosculpt.ik`).
-IK_KEYS = {
-    "gain_position",
-    "gain_orientation",
-    "gain_prismatic",
-    "integrator",
-    "initial_guess",
-    # the constrained formulation (robosculpt.ik.constrained)
-    "formulation",
-    "rows",
-    "clearance",
-    "collisions",
-    "influence",
-    "damper_gain",
-    "recovery_speed",
-    "limit_margin",
-    "max_speed",
-    "lock",
-}
 _TOP_KEYS = {"name", "cone", "cavity", "critical", "tool", "path", "orientation", "ik", "patient"}
 
 
@@ -250,7 +231,6 @@ class TaskSpec:
         """
         check_keys(doc, _TOP_KEYS, "")
         ik = _table(doc, "ik", required=False)
-        check_keys(ik, IK_KEYS, "ik")
         patient = _table(doc, "patient", required=False)
         PatientModel.check_table(patient)
         mesh = None

@@ -221,7 +221,6 @@ def test_forward_difference_omega_constant_rotation_rate():
         (lambda d: d["cone"].update(rotation=[[1, 0, 0], [0, 1, 0], [0, 0, 2]]), "cone.rotation: not a rotation"),
         (lambda d: d["cone"].update(origin=[0, 0]), "cone.origin"),
         (lambda d: d.pop("cone"), r"\[cone\]: missing table"),
-        (lambda d: d["ik"].update(gain=3), "ik.gain: unknown key"),
     ],
 )
 def test_bad_task_files(mutate, match):

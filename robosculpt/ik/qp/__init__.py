@@ -12,7 +12,7 @@ In the order the data flows:
 
 from .constraints import ACTIVE_BITS, sphere_clearance
 from .run import constrained_initial, constrained_start, solve_constrained, start_error, tracks_setpoint
-from .settings import CLEARANCES, FORMULATIONS, ROWS, ConstrainedSettings, check_formulation, check_rows, parse_locks
+from .settings import CLEARANCES, FORMULATIONS, ROWS, ConstrainedSettings, check_formulation, parse_locks
 
 __all__ = [
     "ConstrainedSettings",
@@ -21,7 +21,6 @@ __all__ = [
     "ROWS",
     "ACTIVE_BITS",
     "check_formulation",
-    "check_rows",
     "parse_locks",
     "sphere_clearance",
     "solve_constrained",

@@ -21,7 +21,8 @@ and as "infeasible" when the QP has no solution (with the active constraints and
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -29,13 +30,11 @@ import numpy as np
 from ..._validate import finite_number
 from ...errors import InvalidInput
 from ...model.robot import Robot
+from ..table import CLEARANCES, DEFAULT_IK, FORMULATIONS, ROWS, IKTable, read_ik
 
-__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "ROWS", "parse_locks", "check_formulation", "check_rows"]
+__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "ROWS", "parse_locks", "check_formulation"]
 
-FORMULATIONS = ("augmented", "constrained")
-#: The task rows of :mod:`robosculpt.ik.qp.terms`: the pose, the pose but the spin about the tool axis, the position.
-ROWS = ("full", "axis", "position")
-CLEARANCES = ("equality", "inequality", "off")
+_D = DEFAULT_IK  # the defaults are the [ik] table's (robosculpt.ik.table)
 
 
 @dataclass(frozen=True)
@@ -51,57 +50,56 @@ class ConstrainedSettings:
             a step may close.
         recovery_speed: largest separation speed (m/s) asked of a pair inside the margin.
         limit_margin: joint-limit margin (rad or m) and limit_gain its damper gain.
-        max_speed: joint speed bound (rad/s, m/s for prismatic joints) besides the URDF's.
+        max_speed, max_prismatic_speed: joint speed bounds (rad/s; m/s for prismatic joints) besides the URDF's.
         posture_weight, posture_gain: w_post and k_post (1/s) of the posture term.
         speed_weight: w_alpha.
         prismatic_weight: w_q of the equality clearance row.
         stuck_after: s with alpha < 1 % before the run stops as stuck.
         locked: joint name -> value (None: held at q0), removed from the motion (thesis 7.2).
+
+    Each but ``locked`` is a key of the task file's ``[ik]`` table (:class:`~robosculpt.ik.table.IKTable`, which
+    declares its default and range; ``locked`` is its ``lock``).
     """
 
-    rows: str = "full"
-    clearance: str = "equality"
-    collisions: bool = True
-    influence: float = 0.03
-    damper_gain: float = 0.02
-    recovery_speed: float = 0.02
-    limit_margin: float = 0.01
-    limit_gain: float = 0.5
-    max_speed: float = 2.0
-    max_prismatic_speed: float = 0.2
-    posture_weight: float = 1e-10
-    posture_gain: float = 1.0
-    speed_weight: float = 1e-6
-    prismatic_weight: float = 1.0
-    stuck_after: float = 0.5
+    rows: str = _D.rows
+    clearance: str = _D.clearance
+    collisions: bool = _D.collisions
+    influence: float = _D.influence
+    damper_gain: float = _D.damper_gain
+    recovery_speed: float = _D.recovery_speed
+    limit_margin: float = _D.limit_margin
+    limit_gain: float = _D.limit_gain
+    max_speed: float = _D.max_speed
+    max_prismatic_speed: float = _D.max_prismatic_speed
+    posture_weight: float = _D.posture_weight
+    posture_gain: float = _D.posture_gain
+    speed_weight: float = _D.speed_weight
+    prismatic_weight: float = _D.prismatic_weight
+    stuck_after: float = _D.stuck_after
     locked: dict[str, float | None] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_rows(self.rows)
-        if self.clearance not in CLEARANCES:
-            raise InvalidInput("unknown clearance row", field="clearance", value=self.clearance, expected=" | ".join(CLEARANCES))
-        for name in ("influence", "recovery_speed", "max_speed", "max_prismatic_speed", "posture_weight", "speed_weight"):
-            finite_number(getattr(self, name), name, positive=True)
-        for name in ("limit_margin", "posture_gain", "prismatic_weight", "stuck_after"):
-            finite_number(getattr(self, name), name, nonneg=True)
-        for name in ("damper_gain", "limit_gain"):
-            g = finite_number(getattr(self, name), name, positive=True)
-            if g > 1.0:
-                raise InvalidInput("a damper gain is a share of the distance per step", field=name, value=g, expected="in (0, 1]")
+        read_ik({k: _plain(getattr(self, k)) for k in self.keys()}, where="")
 
     @classmethod
-    def from_table(cls, ik: dict[str, Any], **overrides: Any) -> ConstrainedSettings:
-        """From a task file's ``[ik]`` keys (``rows``, ``clearance``, ``collisions``, ``lock``, ...) and
-        overrides (None: unset; ``lock`` as a list of ``NAME`` or ``NAME=VALUE``)."""
-        keys = {f for f in cls.__dataclass_fields__ if f != "locked"}
-        values: dict[str, Any] = {k: ik[k] for k in keys if k in ik}
+    def keys(cls) -> tuple[str, ...]:
+        """The settings that are ``[ik]`` keys (all but ``locked``, which is ``lock``)."""
+        return tuple(f.name for f in fields(cls) if f.name != "locked")
+
+    @classmethod
+    def from_table(cls, ik: Mapping[str, Any] | IKTable, **overrides: Any) -> ConstrainedSettings:
+        """From a task file's ``[ik]`` table (raw, then parsed by :func:`~robosculpt.ik.table.read_ik`, or parsed)
+        and overrides (None: unset; ``lock`` as a list of ``NAME`` or ``NAME=VALUE``)."""
+        table = read_ik(ik)
+        keys = cls.keys()
+        values: dict[str, Any] = {k: getattr(table, k) for k in keys}
         values.update({k: v for k, v in overrides.items() if v is not None and k in keys})
-        lock = overrides.get("lock") if overrides.get("lock") is not None else ik.get("lock", [])
+        lock = overrides.get("lock") if overrides.get("lock") is not None else table.lock
         return cls(**values, locked=parse_locks(lock))
 
     def summary(self) -> dict[str, Any]:
         """The settings as JSON (a report's ``formulation``)."""
-        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "locked"}
+        out: dict[str, Any] = {k: getattr(self, k) for k in self.keys()}
         out["locked"] = dict(self.locked)
         return out
 
@@ -123,7 +121,7 @@ class ConstrainedSettings:
         mask = np.zeros(robot.nq, dtype=bool)
         for name in self.locked:
             if name not in robot.joint_names:
-                raise InvalidInput("no such joint to lock", field="--lock", value=name, expected=", ".join(robot.joint_names))
+                raise InvalidInput("no such joint to lock", field="lock", value=name, expected=", ".join(robot.joint_names))
             mask[robot.joint_names.index(name)] = True
         return mask
 
@@ -153,8 +151,6 @@ def check_formulation(formulation: str) -> str:
     return formulation
 
 
-def check_rows(rows: str) -> str:
-    """Return ``rows`` if it is one of :data:`ROWS`, else raise."""
-    if rows not in ROWS:
-        raise InvalidInput("unknown task rows", field="rows", value=rows, expected=" | ".join(ROWS))
-    return rows
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python number it holds (the table's types are Python's)."""
+    return value.item() if isinstance(value, np.generic) else value
