@@ -16,7 +16,9 @@ from pathlib import Path
 DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
 
 #: marker name -> "module:Class" of the typed table it documents
-TABLES: dict[str, str] = {}
+TABLES: dict[str, str] = {
+    "ik": "robosculpt.ik.table:IKTable",
+}
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
 
