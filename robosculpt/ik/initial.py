@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ConvergenceError
 from ..model.robot import Robot
@@ -61,7 +61,7 @@ class InitialConfiguration:
 def initial_configuration(
     robot: Robot,
     task: Task,
-    guess: Any = None,
+    guess: ArrayLike | None = None,
     *,
     tol: float = 1e-12,
     max_iter: int = 200,

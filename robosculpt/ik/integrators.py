@@ -22,11 +22,12 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..task.sampling import Task
+from ..task.sampling import DesiredState, Task
 from ..task.spec_protocol import AnyTaskSpec
 from . import _kernels as K
 from . import _layout as L
@@ -50,7 +51,7 @@ Progress = Callable[[int, int], None]
 MAX_DESIRED = 1e9
 
 
-def _desired(task_like: Any, field: str, rows_per_sample: int = 1) -> np.ndarray:
+def _desired(task_like: Task | DesiredState, field: str, rows_per_sample: int = 1) -> np.ndarray:
     """Packed desired rows, refusing NaN, inf and absurd magnitudes (the boundary of the kernels).
 
     ``rows_per_sample`` is 2 for the accurate integrator's half-step grid, so that the message
@@ -74,7 +75,7 @@ def _desired(task_like: Any, field: str, rows_per_sample: int = 1) -> np.ndarray
 
 
 def _setup(
-    robot: Robot, task: Task, q0: Any, gains: Gains | None, on_failure: str, options: dict[str, Any]
+    robot: Robot, task: Task, q0: ArrayLike | None, gains: Gains | None, on_failure: str, options: dict[str, Any]
 ) -> tuple[Gains, KernelParams, np.ndarray]:
     """Validated (gains, kernel parameters, q0) of a run; compiles the kernels outside the loop."""
     if on_failure not in ON_FAILURE:
@@ -96,7 +97,7 @@ def _finish(result: IKResult, on_failure: str) -> IKResult:
 def solve_thesis(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     on_failure: str = "raise",
@@ -172,7 +173,7 @@ def solve_thesis(
 def solve_accurate(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     on_failure: str = "raise",
@@ -268,7 +269,7 @@ def solve_accurate(
 def solve(
     robot: Robot,
     task: Task | AnyTaskSpec,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     integrator: str = "thesis",
@@ -303,7 +304,7 @@ def run_spec(
     *,
     integrator: str | None = None,
     gains: Gains | None = None,
-    guess: Any = None,
+    guess: ArrayLike | None = None,
     starts: int = 1,
     fallback: str | None = None,
     progress: Progress | None = None,

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import finite_number
 from ..errors import InvalidInput
@@ -89,7 +90,7 @@ class OnlineIK:
     def __init__(
         self,
         robot: Robot,
-        q0: Any,
+        q0: ArrayLike,
         dt: float,
         gains: Gains | None = None,
         *,
@@ -139,17 +140,17 @@ class OnlineIK:
         """Steps taken since the start or the last :meth:`reset`."""
         return self._steps
 
-    def reset(self, q: Any) -> None:
+    def reset(self, q: ArrayLike) -> None:
         """Start again from configuration q (the step count restarts at 0)."""
         self._Q[0] = self.robot.check_q(q, within_limits=True, field="q")
         self._steps = 0
 
     def step(
         self,
-        p_d: Any,
-        R_d: Any,
-        v_d: Any,
-        w_d: Any,
+        p_d: ArrayLike,
+        R_d: ArrayLike,
+        v_d: ArrayLike,
+        w_d: ArrayLike,
         q7_d: float | None = None,
         q7dot_d: float | None = None,
         cone: Cone | None = None,

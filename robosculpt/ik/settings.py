@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import finite_number, finite_vector, instance_of
 from ..errors import InvalidInput
@@ -98,7 +99,7 @@ _KINDS = {
 }
 
 
-def _diagonal(value: Any, name: str) -> np.ndarray:
+def _diagonal(value: object, name: str) -> np.ndarray:
     """A gain diagonal from one number (K I) or three numbers; bools, strings and other lengths are refused."""
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
         arr = np.repeat(finite_number(value, name), 3)
@@ -122,7 +123,7 @@ class Gains:
     prismatic: float = 1.0
 
     @classmethod
-    def of(cls, kp: Any = 1.0, ko: Any = 1.0, kq: Any = 1.0) -> Gains:
+    def of(cls, kp: ArrayLike = 1.0, ko: ArrayLike = 1.0, kq: float = 1.0) -> Gains:
         """Gains from scalars or 3-vectors (diagonals); all must be finite and >= 0."""
         return cls(
             _diagonal(kp, "gain_position"),
@@ -239,7 +240,7 @@ def gains_from_task(spec: AnyTaskSpec) -> Gains:
     return Gains.of(ik.gain_position, ik.gain_orientation, ik.gain_prismatic)
 
 
-def check_robot_and_task(robot: Any, task: Any, *, spec: bool = False) -> None:
+def check_robot_and_task(robot: object, task: object, *, spec: bool = False) -> None:
     """Raise :class:`InvalidInput` unless ``robot`` is a :class:`~robosculpt.model.Robot` and ``task`` a sampled
     :class:`~robosculpt.task.Task` (``spec``: or a task specification, something with ``sample()`` and ``ik``)."""
     from ..model.robot import Robot

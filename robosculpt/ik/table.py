@@ -12,7 +12,7 @@ is generated from this class (``scripts/gen_formats.py``).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Annotated, Any, Literal, get_args, get_origin, get_type_hints
+from typing import Annotated, Literal, get_args, get_origin, get_type_hints
 
 from .._tables import Meta, Table, parse
 from ..errors import InvalidInput
@@ -38,7 +38,7 @@ _Gain = Annotated[float, Meta(ge=0)]
 _Diagonal = _Gain | Annotated[list[_Gain], Meta(min_length=3, max_length=3)]
 
 
-class IKTable(Table):
+class IKTable(Table, frozen=True):
     """The ``[ik]`` table (units: m, rad, s); the constrained formulation's keys only matter with it."""
 
     gain_position: Annotated[_Diagonal, Meta(description="K_p of (5.36): a number (K_p I) or 3 numbers (1/s)")] = 1.0
@@ -107,7 +107,7 @@ IK_KEYS = frozenset(IKTable.__struct_fields__)
 DEFAULT_IK = IKTable()
 
 
-def read_ik(raw: Mapping[str, Any] | IKTable, *, where: str = "ik") -> IKTable:
+def read_ik(raw: Mapping[str, object] | IKTable, *, where: str = "ik") -> IKTable:
     """``raw`` (a task file's ``[ik]`` table) parsed, or :class:`~robosculpt.errors.InvalidInput` naming the key.
 
     Args:

@@ -15,9 +15,9 @@ from __future__ import annotations
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import schema
 from ...model.collision import GROUPS
@@ -56,7 +56,7 @@ def _desired(task: Task, tau: float) -> Desired:
 
     R = task.R[i] @ pin.exp3(f * pin.log3(task.R[i].T @ task.R[i + 1]))
 
-    def lerp(a: np.ndarray) -> Any:
+    def lerp(a: np.ndarray) -> np.ndarray:
         return (1.0 - f) * a[i] + f * a[i + 1]
 
     return Desired(lerp(task.p), R, lerp(task.v), lerp(task.w), float(lerp(task.q7)), float(lerp(task.q7dot)))
@@ -67,7 +67,7 @@ def _patient(task: Task, settings: ConstrainedSettings) -> PatientModel | None:
 
 
 def constrained_initial(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None, iterations: int = 4000
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None = None, iterations: int = 4000
 ) -> np.ndarray:
     """A start on the task's first pose, inside the limits and clear of the patient where the freedom allows.
 
@@ -104,7 +104,7 @@ def start_error(robot: Robot, task: Task, settings: ConstrainedSettings, q: np.n
 
 
 def constrained_start(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None = None
 ) -> InitialConfiguration:
     """:func:`constrained_initial` with its real error (:func:`start_error`) and the steps it took."""
     q, steps = _start(robot, task, settings, gains, guess, 4000)
@@ -112,7 +112,7 @@ def constrained_start(
 
 
 def _start(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any, iterations: int
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None, iterations: int
 ) -> tuple[np.ndarray, int]:
     """(q, steps) of :func:`constrained_initial`: steps counts the DLS iterations, the reach and the push."""
     steps = 0
@@ -150,7 +150,7 @@ def _start(
 def solve_constrained(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     settings: ConstrainedSettings | None = None,
     *,

@@ -126,7 +126,7 @@ class ConstrainedSettings:
         return mask
 
 
-def parse_locks(items: Any) -> dict[str, float | None]:
+def parse_locks(items: object) -> dict[str, float | None]:
     """``["joint1", "joint2=0.6"]`` -> {joint1: None (held at q0), joint2: 0.6} (rad or m)."""
     if isinstance(items, str) or not isinstance(items, (list, tuple)):
         raise InvalidInput("must be a list of joint names (NAME or NAME=VALUE)", field="lock", value=items)
@@ -151,6 +151,6 @@ def check_formulation(formulation: str) -> str:
     return formulation
 
 
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> object:
     """A numpy scalar as the Python number it holds (the table's types are Python's)."""
     return value.item() if isinstance(value, np.generic) else value
