@@ -329,7 +329,8 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     try:
         _check_ik(task.spec())
     except InvalidInput as exc:
-        raise InvalidInput(exc.message, field=f"{where}.{exc.field}", value=exc.value, expected=exc.expected) from exc
+        key = (exc.field or "").removeprefix("ik.")  # a [task] row takes the [ik] keys themselves
+        raise InvalidInput(exc.message, field=f"{where}.{key}", value=exc.value, expected=exc.expected) from exc
     return task
 
 
