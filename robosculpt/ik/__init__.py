@@ -40,8 +40,12 @@ from .settings import (
     check_integrator,
     gains_from_task,
 )
+from .table import IK_KEYS, IKTable, read_ik
 
 __all__ = [
+    "IKTable",
+    "IK_KEYS",
+    "read_ik",
     "ConstrainedSettings",
     "solve_constrained",
     "constrained_initial",
