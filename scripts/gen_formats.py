@@ -20,6 +20,7 @@ TABLES: dict[str, str] = {
     "dh": "robosculpt.model.dh_file:DHFile",
     "dh.placement": "robosculpt.model.dh_file:PlacementTable",
     "dh.joint": "robosculpt.model.dh_file:JointRow",
+    "ik": "robosculpt.ik.table:IKTable",
 }
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- ).*\n)*?)(<!-- /keys -->)")

@@ -36,9 +36,10 @@ from typing import Any
 from .._resources import default_table_path, preset_path
 from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys, finite_number, parse_toml, read_text
 from ..errors import InvalidInput
+from ..ik.table import IK_KEYS
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
-from ..task.spec import IK_KEYS, TaskSpec
+from ..task.spec import TaskSpec
 from ..task.spec_protocol import AnyTaskSpec
 from .study_metrics import Metric, metric
 
@@ -328,13 +329,14 @@ def _task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     try:
         _check_ik(task.spec())
     except InvalidInput as exc:
-        raise InvalidInput(exc.message, field=f"{where}.{exc.field}", value=exc.value, expected=exc.expected) from exc
+        key = (exc.field or "").removeprefix("ik.")  # a [task] row takes the [ik] keys themselves
+        raise InvalidInput(exc.message, field=f"{where}.{key}", value=exc.value, expected=exc.expected) from exc
     return task
 
 
 def _check_ik(spec: AnyTaskSpec) -> None:
     """The task's IK settings, as :func:`robosculpt.ik.run_spec` will read them."""
-    from ..ik.constrained import ConstrainedSettings, check_formulation
+    from ..ik.qp import ConstrainedSettings, check_formulation
     from ..ik.settings import check_integrator, gains_from_task
 
     formulation = check_formulation(spec.ik.get("formulation", "augmented"))

@@ -162,7 +162,7 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
     formulation = getattr(args, "formulation", None)
     rows, clearance, lock = (getattr(args, k, None) for k in ("rows", "clearance", "lock"))
     if (formulation or spec.ik.get("formulation")) == "constrained":
-        from ..ik.constrained import ConstrainedSettings
+        from ..ik.qp import ConstrainedSettings
 
         return {
             "formulation": formulation,
@@ -174,10 +174,12 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
 
 
 def load_task_spec(source: str, rate: float | None = None) -> AnyTaskSpec:
-    """A task file or preset, optionally resampled at ``rate`` (Hz)."""
+    """A task file or preset, optionally resampled at ``rate`` (Hz); its ``[ik]`` table checked before any work."""
+    from ..ik.table import read_ik
     from ..task.spec import TaskSpec
 
     spec = TaskSpec.load(source)
+    read_ik(spec.ik)
     return spec if rate is None else spec.with_rate(rate)
 
 

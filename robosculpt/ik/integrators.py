@@ -22,21 +22,22 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..task.sampling import Task
+from ..task.sampling import DesiredState, Task
 from ..task.spec_protocol import AnyTaskSpec
 from . import _kernels as K
 from . import _layout as L
-from .constrained import ConstrainedSettings, check_formulation
-from .constrained_run import constrained_start, solve_constrained, tracks_setpoint
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .online import warmup
+from .qp import ConstrainedSettings, check_formulation, constrained_start, solve_constrained, tracks_setpoint
 from .result import IKResult, build_result
 from .settings import Gains, KernelParams, Status, check_integrator, check_robot_and_task, gains_from_task
+from .table import read_ik
 
 __all__ = ["solve", "solve_thesis", "solve_accurate", "run_spec", "SpecRun", "ON_FAILURE"]
 
@@ -50,7 +51,7 @@ Progress = Callable[[int, int], None]
 MAX_DESIRED = 1e9
 
 
-def _desired(task_like: Any, field: str, rows_per_sample: int = 1) -> np.ndarray:
+def _desired(task_like: Task | DesiredState, field: str, rows_per_sample: int = 1) -> np.ndarray:
     """Packed desired rows, refusing NaN, inf and absurd magnitudes (the boundary of the kernels).
 
     ``rows_per_sample`` is 2 for the accurate integrator's half-step grid, so that the message
@@ -74,7 +75,7 @@ def _desired(task_like: Any, field: str, rows_per_sample: int = 1) -> np.ndarray
 
 
 def _setup(
-    robot: Robot, task: Task, q0: Any, gains: Gains | None, on_failure: str, options: dict[str, Any]
+    robot: Robot, task: Task, q0: ArrayLike | None, gains: Gains | None, on_failure: str, options: dict[str, Any]
 ) -> tuple[Gains, KernelParams, np.ndarray]:
     """Validated (gains, kernel parameters, q0) of a run; compiles the kernels outside the loop."""
     if on_failure not in ON_FAILURE:
@@ -96,7 +97,7 @@ def _finish(result: IKResult, on_failure: str) -> IKResult:
 def solve_thesis(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     on_failure: str = "raise",
@@ -172,7 +173,7 @@ def solve_thesis(
 def solve_accurate(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     on_failure: str = "raise",
@@ -268,7 +269,7 @@ def solve_accurate(
 def solve(
     robot: Robot,
     task: Task | AnyTaskSpec,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     *,
     integrator: str = "thesis",
@@ -303,7 +304,7 @@ def run_spec(
     *,
     integrator: str | None = None,
     gains: Gains | None = None,
-    guess: Any = None,
+    guess: ArrayLike | None = None,
     starts: int = 1,
     fallback: str | None = None,
     progress: Progress | None = None,
@@ -319,23 +320,24 @@ def run_spec(
     A run that stops early is returned (``result.failure``), not raised.
     """
     check_robot_and_task(robot, spec, spec=True)
-    formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
+    table = read_ik(spec.ik)
+    formulation = check_formulation(formulation or table.formulation)
     spec = spec.for_robot(robot)
     gains = gains if gains is not None else gains_from_task(spec)
-    guess = guess if guess is not None else spec.ik.get("initial_guess")
+    guess = guess if guess is not None else table.initial_guess
     if formulation == "constrained":
         if integrator not in (None, "thesis"):
             raise InvalidInput(
                 "the constrained formulation steps q += qdot dt itself", field="integrator", value=integrator, expected="none"
             )
-        settings = constrained or ConstrainedSettings.from_table(spec.ik)
+        settings = constrained or ConstrainedSettings.from_table(table)
         if not tracks_setpoint(robot, settings):  # no q7_d row: its stroke check is not this robot's concern
             spec = free_stroke(spec)
         task = spec.sample()
         start = constrained_start(robot, task, settings, gains, guess)
         result = solve_constrained(robot, task, start.q, gains, settings, on_failure="return", progress=progress)
         return SpecRun(replace(start, sigma_min=float(result.sigma[0, -1])), result)
-    integrator = check_integrator(integrator or spec.ik.get("integrator", "thesis"))
+    integrator = check_integrator(integrator or table.integrator)
     task = spec.sample()
     init = initial_configuration(robot, task, guess, starts=starts)
     result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import finite_number, finite_vector, instance_of
 from ..errors import InvalidInput
 from . import _layout as L
+from .table import INTEGRATORS, read_ik
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
@@ -51,8 +53,6 @@ ORIENTATION_ERROR_BOUND = 1e-2  # rad
 DLS_DAMPING = 1e-2
 #: A joint may pass its limit by this much (rad or m) before the run stops.
 LIMIT_TOLERANCE = 1e-9
-#: ``thesis``: forward Euler (5.39); ``accurate``: RK4 on (5.38) with the exact rates.
-INTEGRATORS = ("thesis", "accurate")
 #: What to do at a near-singular J_aug: stop (None) or damped least squares.
 FALLBACKS = (None, "dls")
 
@@ -99,7 +99,7 @@ _KINDS = {
 }
 
 
-def _diagonal(value: Any, name: str) -> np.ndarray:
+def _diagonal(value: object, name: str) -> np.ndarray:
     """A gain diagonal from one number (K I) or three numbers; bools, strings and other lengths are refused."""
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
         arr = np.repeat(finite_number(value, name), 3)
@@ -123,7 +123,7 @@ class Gains:
     prismatic: float = 1.0
 
     @classmethod
-    def of(cls, kp: Any = 1.0, ko: Any = 1.0, kq: Any = 1.0) -> Gains:
+    def of(cls, kp: ArrayLike = 1.0, ko: ArrayLike = 1.0, kq: float = 1.0) -> Gains:
         """Gains from scalars or 3-vectors (diagonals); all must be finite and >= 0."""
         return cls(
             _diagonal(kp, "gain_position"),
@@ -235,12 +235,12 @@ def check_integrator(integrator: str) -> str:
 
 
 def gains_from_task(spec: AnyTaskSpec) -> Gains:
-    """Gains of a task file's ``[ik]`` table (default 1)."""
-    ik = spec.ik
-    return Gains.of(ik.get("gain_position", 1.0), ik.get("gain_orientation", 1.0), ik.get("gain_prismatic", 1.0))
+    """Gains of a task file's ``[ik]`` table (default 1), which is parsed (:func:`~robosculpt.ik.table.read_ik`)."""
+    ik = read_ik(spec.ik)
+    return Gains.of(ik.gain_position, ik.gain_orientation, ik.gain_prismatic)
 
 
-def check_robot_and_task(robot: Any, task: Any, *, spec: bool = False) -> None:
+def check_robot_and_task(robot: object, task: object, *, spec: bool = False) -> None:
     """Raise :class:`InvalidInput` unless ``robot`` is a :class:`~robosculpt.model.Robot` and ``task`` a sampled
     :class:`~robosculpt.task.Task` (``spec``: or a task specification, something with ``sample()`` and ``ik``)."""
     from ..model.robot import Robot

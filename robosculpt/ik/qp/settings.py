@@ -1,7 +1,7 @@
 """The constrained formulation: each step a small dense QP in the joint rates (beside the thesis's (5.39)).
 
 Variables x = (qdot, alpha), alpha in [0, 1] the path-speed scaling (as Drake's differential IK).
-Objective, with the task rows A qdot = alpha ff + fb of :mod:`robosculpt.ik.rows` (the closed-loop
+Objective, with the task rows A qdot = alpha ff + fb of :mod:`robosculpt.ik.qp.terms` (the closed-loop
 law (5.35)-(5.38) of the chosen rows)::
 
     |A qdot - alpha ff - fb|^2                          track the path (weight 1)
@@ -9,7 +9,7 @@ law (5.35)-(5.38) of the chosen rows)::
     + w_post |qdot - k_post (q_ref - q)|^2              posture: resolves the redundancy
     + w_alpha (alpha - 1)^2                             full speed unless a constraint forbids it
 
-subject to the limits and constraints of :mod:`robosculpt.ik.constraints` (joint velocity and
+subject to the limits and constraints of :mod:`robosculpt.ik.qp.constraints` (joint velocity and
 position limits, locked joints, the clearance sphere as an inequality, collision dampers). The
 weights make slowing down cheaper than leaving the path (w_alpha = 1e-6 against the task rows'
 weight 1, whose feed-forward is some 1e-2 m/s), and the posture term weaker still (w_post = 1e-10),
@@ -21,20 +21,20 @@ and as "infeasible" when the QP has no solution (with the active constraints and
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
-from .._validate import finite_number
-from ..errors import InvalidInput
-from ..model.robot import Robot
-from .rows import check_rows
+from ..._validate import finite_number
+from ...errors import InvalidInput
+from ...model.robot import Robot
+from ..table import CLEARANCES, DEFAULT_IK, FORMULATIONS, ROWS, IKTable, read_ik
 
-__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "parse_locks", "check_formulation", "sphere_clearance"]
+__all__ = ["ConstrainedSettings", "CLEARANCES", "FORMULATIONS", "ROWS", "parse_locks", "check_formulation"]
 
-FORMULATIONS = ("augmented", "constrained")
-CLEARANCES = ("equality", "inequality", "off")
+_D = DEFAULT_IK  # the defaults are the [ik] table's (robosculpt.ik.table)
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class ConstrainedSettings:
     """The constrained step's settings (units: m, rad, s).
 
     Attributes:
-        rows: ``full`` | ``axis`` | ``position`` (:mod:`robosculpt.ik.rows`).
+        rows: ``full`` | ``axis`` | ``position`` (:mod:`robosculpt.ik.qp.terms`).
         clearance: ``equality`` (the thesis's q7 set-point row), ``inequality`` (frame 6 outside s_cl) or ``off``.
         collisions: add the collision dampers (arm-head, arm-table, self).
         influence: distance (m) below which a pair gets a damper.
@@ -50,57 +50,56 @@ class ConstrainedSettings:
             a step may close.
         recovery_speed: largest separation speed (m/s) asked of a pair inside the margin.
         limit_margin: joint-limit margin (rad or m) and limit_gain its damper gain.
-        max_speed: joint speed bound (rad/s, m/s for prismatic joints) besides the URDF's.
+        max_speed, max_prismatic_speed: joint speed bounds (rad/s; m/s for prismatic joints) besides the URDF's.
         posture_weight, posture_gain: w_post and k_post (1/s) of the posture term.
         speed_weight: w_alpha.
         prismatic_weight: w_q of the equality clearance row.
         stuck_after: s with alpha < 1 % before the run stops as stuck.
         locked: joint name -> value (None: held at q0), removed from the motion (thesis 7.2).
+
+    Each but ``locked`` is a key of the task file's ``[ik]`` table (:class:`~robosculpt.ik.table.IKTable`, which
+    declares its default and range; ``locked`` is its ``lock``).
     """
 
-    rows: str = "full"
-    clearance: str = "equality"
-    collisions: bool = True
-    influence: float = 0.03
-    damper_gain: float = 0.02
-    recovery_speed: float = 0.02
-    limit_margin: float = 0.01
-    limit_gain: float = 0.5
-    max_speed: float = 2.0
-    max_prismatic_speed: float = 0.2
-    posture_weight: float = 1e-10
-    posture_gain: float = 1.0
-    speed_weight: float = 1e-6
-    prismatic_weight: float = 1.0
-    stuck_after: float = 0.5
+    rows: str = _D.rows
+    clearance: str = _D.clearance
+    collisions: bool = _D.collisions
+    influence: float = _D.influence
+    damper_gain: float = _D.damper_gain
+    recovery_speed: float = _D.recovery_speed
+    limit_margin: float = _D.limit_margin
+    limit_gain: float = _D.limit_gain
+    max_speed: float = _D.max_speed
+    max_prismatic_speed: float = _D.max_prismatic_speed
+    posture_weight: float = _D.posture_weight
+    posture_gain: float = _D.posture_gain
+    speed_weight: float = _D.speed_weight
+    prismatic_weight: float = _D.prismatic_weight
+    stuck_after: float = _D.stuck_after
     locked: dict[str, float | None] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_rows(self.rows)
-        if self.clearance not in CLEARANCES:
-            raise InvalidInput("unknown clearance row", field="clearance", value=self.clearance, expected=" | ".join(CLEARANCES))
-        for name in ("influence", "recovery_speed", "max_speed", "max_prismatic_speed", "posture_weight", "speed_weight"):
-            finite_number(getattr(self, name), name, positive=True)
-        for name in ("limit_margin", "posture_gain", "prismatic_weight", "stuck_after"):
-            finite_number(getattr(self, name), name, nonneg=True)
-        for name in ("damper_gain", "limit_gain"):
-            g = finite_number(getattr(self, name), name, positive=True)
-            if g > 1.0:
-                raise InvalidInput("a damper gain is a share of the distance per step", field=name, value=g, expected="in (0, 1]")
+        read_ik({k: _plain(getattr(self, k)) for k in self.keys()}, where="")
 
     @classmethod
-    def from_table(cls, ik: dict[str, Any], **overrides: Any) -> ConstrainedSettings:
-        """From a task file's ``[ik]`` keys (``rows``, ``clearance``, ``collisions``, ``lock``, ...) and
-        overrides (None: unset; ``lock`` as a list of ``NAME`` or ``NAME=VALUE``)."""
-        keys = {f for f in cls.__dataclass_fields__ if f != "locked"}
-        values: dict[str, Any] = {k: ik[k] for k in keys if k in ik}
+    def keys(cls) -> tuple[str, ...]:
+        """The settings that are ``[ik]`` keys (all but ``locked``, which is ``lock``)."""
+        return tuple(f.name for f in fields(cls) if f.name != "locked")
+
+    @classmethod
+    def from_table(cls, ik: Mapping[str, Any] | IKTable, **overrides: Any) -> ConstrainedSettings:
+        """From a task file's ``[ik]`` table (raw, then parsed by :func:`~robosculpt.ik.table.read_ik`, or parsed)
+        and overrides (None: unset; ``lock`` as a list of ``NAME`` or ``NAME=VALUE``)."""
+        table = read_ik(ik)
+        keys = cls.keys()
+        values: dict[str, Any] = {k: getattr(table, k) for k in keys}
         values.update({k: v for k, v in overrides.items() if v is not None and k in keys})
-        lock = overrides.get("lock") if overrides.get("lock") is not None else ik.get("lock", [])
+        lock = overrides.get("lock") if overrides.get("lock") is not None else table.lock
         return cls(**values, locked=parse_locks(lock))
 
     def summary(self) -> dict[str, Any]:
         """The settings as JSON (a report's ``formulation``)."""
-        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "locked"}
+        out: dict[str, Any] = {k: getattr(self, k) for k in self.keys()}
         out["locked"] = dict(self.locked)
         return out
 
@@ -122,12 +121,12 @@ class ConstrainedSettings:
         mask = np.zeros(robot.nq, dtype=bool)
         for name in self.locked:
             if name not in robot.joint_names:
-                raise InvalidInput("no such joint to lock", field="--lock", value=name, expected=", ".join(robot.joint_names))
+                raise InvalidInput("no such joint to lock", field="lock", value=name, expected=", ".join(robot.joint_names))
             mask[robot.joint_names.index(name)] = True
         return mask
 
 
-def parse_locks(items: Any) -> dict[str, float | None]:
+def parse_locks(items: object) -> dict[str, float | None]:
     """``["joint1", "joint2=0.6"]`` -> {joint1: None (held at q0), joint2: 0.6} (rad or m)."""
     if isinstance(items, str) or not isinstance(items, (list, tuple)):
         raise InvalidInput("must be a list of joint names (NAME or NAME=VALUE)", field="lock", value=items)
@@ -145,17 +144,13 @@ def parse_locks(items: Any) -> dict[str, float | None]:
     return out
 
 
-def sphere_clearance(robot: Robot, q: np.ndarray, centre: np.ndarray, radius: float, frame: str = "frame6") -> np.ndarray | None:
-    """Signed distance (m) of ``frame`` outside the clearance sphere s_cl (4.21) at each row of q (N,):
-    |o_6 - o_s| - r_s, what ``clearance = "inequality"`` keeps >= 0; None when the robot has no such frame."""
-    if not robot.model.existFrame(frame):
-        return None
-    o6 = np.array([robot.frame_pose(qk, frame)[:3, 3] for qk in np.asarray(q)])
-    return np.asarray(np.linalg.norm(o6 - np.asarray(centre), axis=1) - radius)
-
-
 def check_formulation(formulation: str) -> str:
     """Return ``formulation`` if it is one of :data:`FORMULATIONS`, else raise."""
     if formulation not in FORMULATIONS:
         raise InvalidInput("unknown formulation", field="formulation", value=formulation, expected=" | ".join(FORMULATIONS))
     return formulation
+
+
+def _plain(value: object) -> object:
+    """A numpy scalar as the Python number it holds (the table's types are Python's)."""
+    return value.item() if isinstance(value, np.generic) else value

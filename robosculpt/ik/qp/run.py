@@ -1,11 +1,11 @@
 """The constrained formulation over a task: the initial configuration, the loop, the result.
 
-The loop of :mod:`robosculpt.ik.constrained`: each step the QP of
-:class:`~robosculpt.ik.qp_step.ConstrainedStep` at the desired sample of the path time tau (the
+The loop of :mod:`robosculpt.ik.qp.settings`: each step the QP of
+:class:`~robosculpt.ik.qp.step.ConstrainedStep` at the desired sample of the path time tau (the
 sampled task where tau is a sample, :meth:`TaskSpec.evaluate` between samples when the path was
 slowed), then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
 ``err_axis``, ``task_residual`` (the rows' least-squares residual: a robot with fewer joints than
-rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.constraints.ACTIVE_BITS`) and
+rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.qp.constraints.ACTIVE_BITS`) and
 ``min_distance_arm_head|arm_table|self`` (lower bounds of the group minima, exact below the
 influence distance) to the arrays of ``robosculpt ik``.
 """
@@ -15,22 +15,22 @@ from __future__ import annotations
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .. import schema
-from ..model.collision import GROUPS
-from ..model.provenance import RobotRecord
-from ..model.robot import Robot
-from ..task.patient import PatientModel
-from ..task.sampling import Task
-from .constrained import ConstrainedSettings
-from .failure import Failure, failure_error
-from .initial import InitialConfiguration, initial_configuration
-from .qp_step import ConstrainedStep, Desired
-from .result import IKResult, build_result
-from .settings import Gains, Status, check_robot_and_task
+from ... import schema
+from ...model.collision import GROUPS
+from ...model.provenance import RobotRecord
+from ...model.robot import Robot
+from ...task.patient import PatientModel
+from ...task.sampling import Task
+from ..failure import Failure, failure_error
+from ..initial import InitialConfiguration, initial_configuration
+from ..result import IKResult, build_result
+from ..settings import Gains, Status, check_robot_and_task
+from .settings import ConstrainedSettings
+from .step import ConstrainedStep, Desired
 
 __all__ = ["solve_constrained", "constrained_initial", "constrained_start", "start_error", "tracks_setpoint"]
 
@@ -56,7 +56,7 @@ def _desired(task: Task, tau: float) -> Desired:
 
     R = task.R[i] @ pin.exp3(f * pin.log3(task.R[i].T @ task.R[i + 1]))
 
-    def lerp(a: np.ndarray) -> Any:
+    def lerp(a: np.ndarray) -> np.ndarray:
         return (1.0 - f) * a[i] + f * a[i + 1]
 
     return Desired(lerp(task.p), R, lerp(task.v), lerp(task.w), float(lerp(task.q7)), float(lerp(task.q7dot)))
@@ -67,7 +67,7 @@ def _patient(task: Task, settings: ConstrainedSettings) -> PatientModel | None:
 
 
 def constrained_initial(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None, iterations: int = 4000
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None = None, iterations: int = 4000
 ) -> np.ndarray:
     """A start on the task's first pose, inside the limits and clear of the patient where the freedom allows.
 
@@ -104,7 +104,7 @@ def start_error(robot: Robot, task: Task, settings: ConstrainedSettings, q: np.n
 
 
 def constrained_start(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any = None
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None = None
 ) -> InitialConfiguration:
     """:func:`constrained_initial` with its real error (:func:`start_error`) and the steps it took."""
     q, steps = _start(robot, task, settings, gains, guess, 4000)
@@ -112,7 +112,7 @@ def constrained_start(
 
 
 def _start(
-    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: Any, iterations: int
+    robot: Robot, task: Task, settings: ConstrainedSettings, gains: Gains, guess: ArrayLike | None, iterations: int
 ) -> tuple[np.ndarray, int]:
     """(q, steps) of :func:`constrained_initial`: steps counts the DLS iterations, the reach and the push."""
     steps = 0
@@ -150,7 +150,7 @@ def _start(
 def solve_constrained(
     robot: Robot,
     task: Task,
-    q0: Any = None,
+    q0: ArrayLike | None = None,
     gains: Gains | None = None,
     settings: ConstrainedSettings | None = None,
     *,
