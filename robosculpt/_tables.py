@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 import re
+import types
+import typing
 from collections.abc import Iterator, Mapping
 from typing import Any, TypeVar
 
@@ -66,14 +68,14 @@ def parse(kind: type[T], raw: object, *, where: str) -> T:
     try:
         table = msgspec.convert(raw, kind, strict=True)
     except msgspec.ValidationError as exc:
-        raise _invalid(str(exc), raw, where) from None
+        raise _invalid(str(exc), raw, where, kind) from None
     for field, value in _floats(table, where):
         if not math.isfinite(value):
             raise InvalidInput("must be finite", field=field, value=value)
     return table
 
 
-def _invalid(text: str, raw: object, where: str) -> InvalidInput:
+def _invalid(text: str, raw: object, where: str, kind: object) -> InvalidInput:
     at = _AT.search(text)
     steps = [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _STEP.finditer(at["path"])] if at else []
     message = text[: at.start()] if at else text
@@ -85,16 +87,48 @@ def _invalid(text: str, raw: object, where: str) -> InvalidInput:
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
     value = shown_value(_lookup(raw, steps))
-    typed = re.fullmatch(r"Expected `(\w+)`, got `(\w+)`", message)
+    typed = re.fullmatch(r"Expected `([\w |]+)`, got `(\w+)`", message)
     if typed:
-        return InvalidInput(f"must be {_WORDS.get(typed[1], typed[1])}", field=field, value=value)
+        words = " or ".join(_WORDS.get(w, w) for w in typed[1].split(" | "))
+        return InvalidInput(f"must be {words}", field=field, value=value)
     ranged = re.fullmatch(r"Expected `(\w+)` (.+)", message)
     if ranged:
         return InvalidInput("out of range", field=field, value=value, expected=ranged[2])
     choice = re.fullmatch(r"Invalid enum value .+", message)
     if choice:
-        return InvalidInput("not one of the accepted values", field=field, value=value)
+        choices = _choices_at(kind, steps)
+        expected = " | ".join(map(str, choices)) if choices else None
+        return InvalidInput("not one of the accepted values", field=field, value=value, expected=expected)
     return InvalidInput(message[:1].lower() + message[1:], field=field, value=value)
+
+
+def _choices_at(kind: object, steps: list[str | int]) -> tuple[object, ...]:
+    """The values of the Literal type at ``steps`` inside ``kind`` (a Struct), else ()."""
+    node = kind
+    for step in steps:
+        node = _bare(node)
+        if isinstance(step, int):
+            args = typing.get_args(node)
+            node = args[0] if args else None
+        elif isinstance(node, type) and issubclass(node, msgspec.Struct):
+            node = typing.get_type_hints(node).get(step)
+        else:
+            return ()
+    node = _bare(node)
+    return typing.get_args(node) if typing.get_origin(node) is typing.Literal else ()
+
+
+def _bare(node: object) -> object:
+    """``node`` without ``Annotated`` and without ``| None``."""
+    while True:
+        if typing.get_origin(node) is typing.Annotated:
+            node = typing.get_args(node)[0]
+            continue
+        args = [a for a in typing.get_args(node) if a is not type(None)]
+        if typing.get_origin(node) in (typing.Union, types.UnionType) and len(args) == 1:
+            node = args[0]
+            continue
+        return node
 
 
 def _join(where: str, steps: list[str | int]) -> str:

@@ -14,6 +14,8 @@ from robosculpt.errors import InvalidInput
 class Inner(Table, frozen=True):
     radius: Annotated[float, Meta(gt=0, description="radius (m)")]
     points: list[float] = []
+    shape: Annotated[Literal["ball", "disc"], Meta(description="its shape")] | None = None
+    guess: list[float] | None = None
 
 
 class Outer(Table, frozen=True):
@@ -29,7 +31,12 @@ class Outer(Table, frozen=True):
         ({"count": "3"}, "sec.count: must be an integer (got '3')"),
         ({"count": True}, "sec.count: must be an integer (got True)"),
         ({"count": 11}, "sec.count: out of range (got 11, expected <= 10)"),
-        ({"kind": "ball"}, "sec.kind: not one of the accepted values (got 'ball')"),
+        ({"kind": "ball"}, "sec.kind: not one of the accepted values (got 'ball', expected cone | mesh)"),
+        (
+            {"inner": {"radius": 1.0, "shape": "cube"}},
+            "sec.inner.shape: not one of the accepted values (got 'cube', expected ball | disc)",
+        ),
+        ({"inner": {"radius": 1.0, "guess": "x"}}, "sec.inner.guess: must be a list or nothing (got 'x')"),
         ({"colour": 1}, "sec.colour: unknown key"),
         ({"inner": {}}, "sec.inner.radius: missing key"),
         ({"inner": {"radius": -1.0}}, "sec.inner.radius: out of range (got -1.0, expected > 0.0)"),
@@ -56,7 +63,7 @@ def test_parse_builds_frozen_tables_with_defaults():
 
 
 def test_key_rows_document_type_bounds_default_and_meaning():
-    assert key_rows(Inner) == [("radius", "number (> 0)", "required", "radius (m)"), ("points", "list of number", "[]", "")]
+    assert key_rows(Inner)[:2] == [("radius", "number (> 0)", "required", "radius (m)"), ("points", "list of number", "[]", "")]
     rows = dict((k, (t, d)) for k, t, d, _ in key_rows(Outer))
     assert rows == {
         "kind": ('"cone" or "mesh"', '"cone"'),
