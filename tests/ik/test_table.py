@@ -126,8 +126,8 @@ def test_an_unknown_key_is_refused_by_name():
         ("collisions", "yes", "must be true or false", None),
         ("influence", "0.03", "must be a number", None),
         ("lock", "joint1", "must be a list", None),
-        ("gain_position", "high", "expected `float | array`, got `str`", None),  # a union: msgspec's words
-        ("initial_guess", "q_mid", "expected `array | null`, got `str`", None),
+        ("gain_position", "high", "must be a number or a list", None),  # a union: msgspec's words
+        ("initial_guess", "q_mid", "must be a list or nothing", None),
     ],
 )
 def test_a_value_of_the_wrong_type_is_refused(key, value, message, expected):
