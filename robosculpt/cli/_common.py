@@ -14,6 +14,9 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from .. import _signals
 from ..errors import RobosculptError
 
+#: The constrained formulation's options: the library names the argument, the CLI the flag.
+CONSTRAINED_FLAGS = {"rows": "--rows", "clearance": "--clearance", "lock": "--lock"}
+
 #: What ``build_parser`` hands each command group: the subcommands' registry.
 SubParsers = argparse._SubParsersAction  # the standard library's own name (typeshed types it so)
 
@@ -164,10 +167,9 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
     if (formulation or spec.ik.get("formulation")) == "constrained":
         from ..ik.qp import ConstrainedSettings
 
-        return {
-            "formulation": formulation,
-            "constrained": ConstrainedSettings.from_table(spec.ik, rows=rows, clearance=clearance, lock=lock),
-        }
+        with flags_named(**CONSTRAINED_FLAGS):
+            constrained = ConstrainedSettings.from_table(spec.ik, rows=rows, clearance=clearance, lock=lock)
+        return {"formulation": formulation, "constrained": constrained}
     if rows is not None or clearance is not None or lock is not None:
         raise InvalidInput("--rows, --clearance and --lock need --formulation constrained", field="--formulation")
     return {"formulation": formulation}
@@ -205,7 +207,8 @@ def run_spec_with_progress(args: argparse.Namespace, robot: Robot, spec: AnyTask
 
     bar, progress = progress_bar(args, spec.samples, f"IK {spec.name}")
     try:
-        return run_spec(robot, spec, progress=progress, **settings)
+        with flags_named(**CONSTRAINED_FLAGS):  # a locked joint the robot lacks is found when the run starts
+            return run_spec(robot, spec, progress=progress, **settings)
     finally:
         if bar is not None:
             bar.close()
