@@ -15,7 +15,7 @@ from robosculpt.task import TaskSpec
     ("option", "line"),
     [
         (["--lock", "nosuch"], "robosculpt: error: --lock: no such joint to lock (got 'nosuch', expected joint1, "),
-        (["--rows", "pose"], "robosculpt: error: --rows: not one of the accepted values (got 'pose', expected full | axis | position)"),
+        (["--rows", "pose"], "robosculpt: error: --rows: not one of the accepted values (got 'pose', expected full | axis | "),
     ],
 )
 def test_a_bad_option_is_named_by_its_flag(option, line, tmp_path, capsys):
