@@ -61,14 +61,14 @@ def parse(kind: type[T], raw: Any, *, where: str) -> T:
     try:
         table = msgspec.convert(raw, kind, strict=True)
     except msgspec.ValidationError as exc:
-        raise _invalid(str(exc), raw, where) from None
+        raise _invalid(str(exc), raw, where, kind) from None
     for field, value in _floats(table, where):
         if not math.isfinite(value):
             raise InvalidInput("must be finite", field=field, value=value)
     return table
 
 
-def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
+def _invalid(text: str, raw: Any, where: str, kind: Any = None) -> InvalidInput:
     at = _AT.search(text)
     steps = [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _STEP.finditer(at["path"])] if at else []
     message = text[: at.start()] if at else text
@@ -80,7 +80,7 @@ def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
     value = shown_value(_lookup(raw, steps))
-    typed = re.fullmatch(r"Expected `(\w+)`, got `(\w+)`", message)
+    typed = re.fullmatch(r"Expected `(\w+)(?: \| null)?`, got `(\w+)`", message)  # `float | null`: an optional key
     if typed:
         return InvalidInput(f"must be {_WORDS.get(typed[1], typed[1])}", field=field, value=value)
     ranged = re.fullmatch(r"Expected `(\w+)` (.+)", message)
@@ -88,8 +88,36 @@ def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
         return InvalidInput("out of range", field=field, value=value, expected=ranged[2])
     choice = re.fullmatch(r"Invalid enum value .+", message)
     if choice:
-        return InvalidInput("not one of the accepted values", field=field, value=value)
+        return InvalidInput("not one of the accepted values", field=field, value=value, expected=_choices(kind, steps))
+    tag = re.fullmatch(r"Invalid value .+", message)
+    if tag and _choices(kind, steps):  # a tagged union's tag
+        return InvalidInput("not one of the accepted kinds", field=field, value=value, expected=_choices(kind, steps))
     return InvalidInput(message[:1].lower() + message[1:], field=field, value=value)
+
+
+def _choices(kind: Any, steps: list[str | int]) -> str | None:
+    """The accepted values at ``steps`` of ``kind``: a ``Literal``'s values or a tagged union's tags ("a, b or c")."""
+    if kind is None:
+        return None
+    nodes: list[msgspec.inspect.Type] = [msgspec.inspect.type_info(kind)]
+    for step in steps:
+        found: list[msgspec.inspect.Type] = []
+        for node in nodes:
+            node = node.type if isinstance(node, msgspec.inspect.Metadata) else node
+            if isinstance(node, msgspec.inspect.UnionType):
+                nodes.extend(t for t in node.types if t not in nodes)
+            elif isinstance(node, msgspec.inspect.StructType) and isinstance(step, str):
+                if node.tag_field == step:
+                    found.append(msgspec.inspect.LiteralType((node.tag,)))
+                found.extend(f.type for f in node.fields if f.encode_name == step)
+            elif isinstance(step, int) and isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.VarTupleType)):
+                found.append(node.item_type)
+        nodes = found
+    values = [v for n in nodes for v in getattr(n.type if isinstance(n, msgspec.inspect.Metadata) else n, "values", ())]
+    if not values:
+        return None
+    shown = [f'"{v}"' if isinstance(v, str) else str(v) for v in values]
+    return shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
 
 
 def _join(where: str, steps: list[str | int]) -> str:

@@ -6,8 +6,9 @@
 * :func:`compare_placements`, :func:`search_placements`: a task at several cavity poses;
 * :class:`CollisionScene`, :func:`collision_report`: arm-head, arm-table and self distances
   (coal through Pinocchio);
-* :func:`run_study`, :class:`StudyFolder`: design and placement studies over several tasks
-  (issue 15) on an executor of :mod:`~robosculpt.analysis.executor` (in-process, processes, Dask).
+* :func:`run_study`, :class:`StudyFolder`, :class:`Study`: design and placement studies over several tasks
+  (issue 15) on an executor of :mod:`~robosculpt.analysis.executor` (in-process, processes, Dask); the
+  subpackage :mod:`~robosculpt.analysis.study`.
 
 Each name is imported on first use (:mod:`robosculpt._lazy`).
 """
@@ -29,7 +30,6 @@ if TYPE_CHECKING:
     )
     from .executor import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, ThreadExecutor, open_executor
     from .grid import Grid, grid_measure
-    from .optimize import StudyFolder, StudyResult, run_study
     from .placement import (
         TEST2_OFFSET,
         CollisionCheck,
@@ -40,14 +40,12 @@ if TYPE_CHECKING:
         search_placements,
         thesis_placement_pair,
     )
+    from .sampling import PRESETS, THESIS_FILTER, Filter, SamplingBox
+    from .study import Study, StudyFolder, StudyResult, run_study
     from .workspace import (
         BLOCK,
         ENGINES,
-        PRESETS,
-        THESIS_FILTER,
-        Filter,
         ManipulabilityMap,
-        SamplingBox,
         pick_engine,
         sample_workspace,
         save_map,
@@ -77,11 +75,11 @@ _EXPORTS = {
     "BLOCK": ".workspace",
     "ENGINES": ".workspace",
     "pick_engine": ".workspace",
-    "PRESETS": ".workspace",
-    "THESIS_FILTER": ".workspace",
-    "Filter": ".workspace",
+    "PRESETS": ".sampling",
+    "THESIS_FILTER": ".sampling",
+    "Filter": ".sampling",
     "ManipulabilityMap": ".workspace",
-    "SamplingBox": ".workspace",
+    "SamplingBox": ".sampling",
     "sample_workspace": ".workspace",
     "save_map": ".workspace",
     "Executor": ".executor",
@@ -90,9 +88,10 @@ _EXPORTS = {
     "ThreadExecutor": ".executor",
     "DaskExecutor": ".executor",
     "open_executor": ".executor",
-    "StudyFolder": ".optimize",
-    "StudyResult": ".optimize",
-    "run_study": ".optimize",
+    "Study": ".study.study",
+    "StudyFolder": ".study.folder",
+    "StudyResult": ".study.run",
+    "run_study": ".study.run",
 }
 
 __all__ = list(_EXPORTS)

@@ -27,7 +27,7 @@ from ..model.measures import measures_batch
 from ..model.robot import Robot
 
 if TYPE_CHECKING:
-    from .workspace import SamplingBox
+    from .sampling import Filter, SamplingBox
 
 __all__ = ["BLOCK", "ENGINES", "block_samples", "sample_chunk", "urdf_source", "worker_robot"]
 
@@ -39,6 +39,9 @@ ENGINES = ("kernel", "pinocchio")
 
 #: (URDF text, tool frame, package folders): what a Pinocchio worker builds its robot from.
 UrdfSource = tuple[str, str, tuple[str, ...]]
+#: One work item: (source, box, seed, first block, end block, samples in the map, jacobian, space, filter, where
+#: to write: the map's arrays or a handle to them, or None to send the kept rows back).
+ChunkItem = tuple["KinematicChain | UrdfSource", "SamplingBox", int, int, int, int, str, str, "Filter", Any]
 
 
 def block_samples(box: SamplingBox, seed: int, block: int) -> np.ndarray:
@@ -89,7 +92,7 @@ class _Pinocchio:
         return T[:, :3, 3], T[:, :3, :3], J
 
 
-def sample_chunk(args: tuple[Any, ...]) -> dict[str, np.ndarray] | int:
+def sample_chunk(args: ChunkItem) -> dict[str, np.ndarray] | int:
     """Sample blocks [b0, b1), compute, filter and measure them (runs in a worker or a thread).
 
     ``args`` = (source, box, seed, b0, b1, total, jacobian, space, filter, shared): ``source`` a

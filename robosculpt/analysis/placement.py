@@ -1,16 +1,20 @@
 """Task placement (section 6.1.1, figure 6.6, thesis 7.2): run one task at several cavity poses.
 
 Each placement moves the task's cone, samples it, finds the initial configuration and
-runs the IK; an infeasible placement is kept with its reason, never raised.
+runs the IK; an infeasible placement is kept with its reason, never raised. :func:`map_placements`
+runs the same on an :class:`~robosculpt.analysis.executor.Executor` (``robosculpt placement
+--scheduler``, a Dask cluster): each item carries the robot's URDF text and the task spec, and the
+worker rebuilds the robot in memory.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import schema
 from .._validate import finite_vector
@@ -23,6 +27,9 @@ from ..model.robot import Robot
 from ..model.rotations import check_rotation
 from ..task.spec_protocol import AnyTaskSpec
 
+if TYPE_CHECKING:
+    from .executor import Executor
+
 __all__ = [
     "PlacementRun",
     "run_placement",
@@ -32,6 +39,8 @@ __all__ = [
     "placement_arrays",
     "TEST2_OFFSET",
     "CollisionCheck",
+    "map_placements",
+    "rank_placements",
 ]
 
 #: ``check(result)``: None for a safe run, else why it is rejected.
@@ -70,8 +79,8 @@ class PlacementRun:
 def run_placement(
     robot: Robot,
     spec: AnyTaskSpec,
-    origin: Any,
-    rotation: Any,
+    origin: ArrayLike,
+    rotation: ArrayLike,
     label: str = "",
     *,
     collision_check: CollisionCheck | None = None,
@@ -107,23 +116,74 @@ def thesis_placement_pair(spec: AnyTaskSpec) -> list[tuple[str, np.ndarray, np.n
 
 
 def compare_placements(
-    robot: Robot, spec: AnyTaskSpec, placements: Iterable[tuple[str, Any, Any]], **kw: Any
+    robot: Robot,
+    spec: AnyTaskSpec,
+    placements: Iterable[tuple[str, ArrayLike, ArrayLike]],
+    *,
+    collision_check: CollisionCheck | None = None,
 ) -> list[PlacementRun]:
     """Run the same task at each (label, origin, rotation) placement."""
-    return [run_placement(robot, spec, o, R, label, **kw) for label, o, R in placements]
+    return [run_placement(robot, spec, o, R, label, collision_check=collision_check) for label, o, R in placements]
 
 
-def search_placements(robot: Robot, spec: AnyTaskSpec, origins: Any, rotations: Any, **kw: Any) -> list[PlacementRun]:
+def search_placements(
+    robot: Robot,
+    spec: AnyTaskSpec,
+    origins: Iterable[ArrayLike],
+    rotations: Iterable[ArrayLike],
+    *,
+    collision_check: CollisionCheck | None = None,
+) -> list[PlacementRun]:
     """Every combination of cone origins and rotations, feasible ones ranked by (min mu1, mean mu1), best first.
 
     Infeasible placements come last, each with its reason.
     """
+    rotations = list(rotations)
     runs = []
     for i, o in enumerate(origins):
         for j, R in enumerate(rotations):
-            runs.append(run_placement(robot, spec, o, R, f"origin {i}, rotation {j}", **kw))
+            runs.append(run_placement(robot, spec, o, R, f"origin {i}, rotation {j}", collision_check=collision_check))
+    return rank_placements(runs)
+
+
+def rank_placements(runs: list[PlacementRun]) -> list[PlacementRun]:
+    """Feasible runs by (min mu1, mean mu1), best first, then the infeasible ones in their order."""
     ok = sorted([r for r in runs if r.feasible], key=lambda r: (r.min_mu1, r.mean_mu1), reverse=True)
     return ok + [r for r in runs if not r.feasible]
+
+
+#: A placement work item: (URDF source, spec, label, origin (3,), rotation (3, 3), check collisions).
+PlacementItem = tuple[tuple[str, str, tuple[str, ...]], AnyTaskSpec, str, np.ndarray, np.ndarray, bool]
+
+
+def _one(item: PlacementItem) -> PlacementRun:
+    from .map_chunk import worker_robot
+
+    init, spec, label, origin, rotation, check = item
+    robot = worker_robot(*init)
+    collision_check = None
+    if check:
+        from .collisions import collision_violation
+
+        def collision_check(result: IKResult) -> str | None:
+            return collision_violation(robot, result)
+
+    return run_placement(robot, spec, origin, rotation, label, collision_check=collision_check)
+
+
+def map_placements(
+    robot: Robot,
+    spec: AnyTaskSpec,
+    placements: Iterable[tuple[str, ArrayLike, ArrayLike]],
+    executor: Executor,
+    *,
+    check_collisions: bool = False,
+) -> list[PlacementRun]:
+    """Run ``spec`` at each (label, origin, rotation) on ``executor``; the runs in the placements' order."""
+    init = (robot.urdf_text or "", robot.tool_frame, robot.package_dirs)
+    items = [(init, spec, label, np.asarray(o, float), np.asarray(R, float), check_collisions) for label, o, R in placements]
+    runs: dict[int, PlacementRun] = dict(executor.map_unordered(_one, items))
+    return [runs[i] for i in range(len(items))]
 
 
 def placement_arrays(runs: list[PlacementRun]) -> dict[str, np.ndarray]:

@@ -20,18 +20,18 @@ from pathlib import Path
 import numpy as np
 
 from .. import schema
-from .._validate import bounded_int, finite_number, finite_vector, positive_int
+from .._validate import bounded_int, positive_int
 from ..errors import InvalidInput
 from ..model.chain import KinematicChain
 from ..model.measures import check_jacobian, task_rows
 from ..model.provenance import RobotRecord
-from ..model.robot import Q_MID, Robot
-from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
+from ..model.robot import Robot
 from ..npz_file import NpzWriter, save_npz_stored
 from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
 from .map_chunk import BLOCK, ENGINES, sample_chunk, urdf_source
 from .map_store import collect_chunks, map_specs
+from .sampling import PRESETS, THESIS_FILTER, Filter, SamplingBox
 
 __all__ = [
     "SamplingBox",
@@ -45,90 +45,6 @@ __all__ = [
     "ENGINES",
     "pick_engine",
 ]
-
-
-@dataclass(frozen=True)
-class SamplingBox:
-    """Uniform sampling range q_mid +- dq (rad, m)."""
-
-    q_mid: np.ndarray
-    dq: np.ndarray
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "q_mid", finite_vector(self.q_mid, "q_mid"))
-        dq = finite_vector(self.dq, "dq", len(self.q_mid))
-        if np.any(dq < 0):
-            raise InvalidInput("ranges must not be negative", field="dq", value=dq.tolist(), expected=">= 0")
-        object.__setattr__(self, "dq", dq)
-
-
-PI = np.pi
-PRESETS = {
-    "narrow": SamplingBox(Q_MID, np.array([PI / 5, PI / 4, PI / 10, PI / 10, PI / 4, PI / 10, 0.040])),  # (6.3)
-    "wide": SamplingBox(
-        Q_MID, np.array([3 * PI / 10, 4 * PI / 10, 3 * PI / 10, 3 * PI / 10, 4 * PI / 10, 3 * PI / 10, 0.040])
-    ),  # (6.4)
-}
-
-
-@dataclass(frozen=True)
-class Filter:
-    """Keep samples whose tool position is in a box and/or whose orientation is near a reference.
-
-    Attributes:
-        box_min, box_max: position bounds (m), strict as in (6.6); None for no box.
-        reference: R_ref (3x3); None for no orientation filter.
-        max_angle: largest angle (rad) of R_ref^T R, as in (6.5) with 0.5 rad.
-    """
-
-    box_min: np.ndarray | None = None
-    box_max: np.ndarray | None = None
-    reference: np.ndarray | None = None
-    max_angle: float | None = None
-
-    def __post_init__(self) -> None:
-        if (self.box_min is None) != (self.box_max is None):
-            raise InvalidInput("a box needs both corners", field="box")
-        if self.box_min is not None:
-            lo = finite_vector(self.box_min, "box_min", 3)
-            hi = finite_vector(self.box_max, "box_max", 3)
-            if np.any(lo >= hi):
-                k = int(np.flatnonzero(lo >= hi)[0])
-                raise InvalidInput(
-                    "box minimum must be below its maximum",
-                    field=f"box[{'xyz'[k]}]",
-                    value=(float(lo[k]), float(hi[k])),
-                    expected="min < max",
-                )
-            object.__setattr__(self, "box_min", lo)
-            object.__setattr__(self, "box_max", hi)
-        if (self.reference is None) != (self.max_angle is None):
-            raise InvalidInput("an orientation filter needs both a reference and a maximum angle", field="reference")
-        if self.reference is not None:
-            object.__setattr__(self, "reference", check_rotation(self.reference, "reference"))
-            a = finite_number(self.max_angle, "max_angle", positive=True)
-            object.__setattr__(self, "max_angle", a)
-
-    @property
-    def active(self) -> bool:
-        return self.box_min is not None or self.reference is not None
-
-    def mask(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        """Boolean mask of the samples kept, position (N,3) m, rotation (N,3,3)."""
-        keep = np.ones(position.shape[0], dtype=bool)
-        if self.box_min is not None:
-            keep &= np.all((position > self.box_min) & (position < self.box_max), axis=1)
-        if self.reference is not None:
-            tr = np.einsum("ij,nij->n", self.reference, rotation)
-            angle = np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
-            keep &= angle < self.max_angle
-        return keep
-
-
-#: (6.5)-(6.6): R_ref = Ry(1.745) Rz(pi/2) Rx(pi), 0.5 rad; box -0.125<x<0.075, -0.03<y<0.03, 0.075<z<0.275.
-THESIS_FILTER = Filter(
-    np.array([-0.125, -0.03, 0.075]), np.array([0.075, 0.03, 0.275]), rot_y(1.745) @ rot_z(PI / 2) @ rot_x(PI), 0.5
-)
 
 
 @dataclass(frozen=True)

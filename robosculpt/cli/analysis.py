@@ -157,7 +157,7 @@ def cmd_placement(args: argparse.Namespace) -> int:
 def _placements(args: argparse.Namespace, robot: Any, spec: Any, placements: Any, check: Any, rank: bool = True) -> Any:
     """The placements run on the Dask cluster of ``--scheduler`` (ranked as ``search_placements`` when ``rank``)."""
     from ..analysis.executor import open_executor
-    from ..analysis.study_placement import map_placements, rank_placements
+    from ..analysis.placement import map_placements, rank_placements
 
     executor = open_executor(args.scheduler)
     try:

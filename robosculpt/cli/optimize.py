@@ -11,9 +11,9 @@ from ..errors import InvalidInput
 from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, print_table, progress_bar
 
 if TYPE_CHECKING:
-    from ..analysis.optimize import StudyResult
-    from ..analysis.study_eval import Evaluation
-    from ..analysis.study_file import Study
+    from ..analysis.study.run import StudyResult
+    from ..analysis.study.evaluate import Evaluation
+    from ..analysis.study.study import Study
 
 
 def _value(ev: Evaluation | None, study: Study) -> str:
@@ -25,8 +25,8 @@ def _value(ev: Evaluation | None, study: Study) -> str:
 def cmd_optimize(args: argparse.Namespace) -> int:
     """Run (or resume) a study; write DIR/evaluations.csv, summary.json, best/ and figures/."""
     from ..analysis.executor import open_executor
-    from ..analysis.optimize import StudyFolder, run_study
-    from ..analysis.study_file import Study
+    from ..analysis.study.run import StudyFolder, run_study
+    from ..analysis.study.study import Study
 
     study = Study.load(args.study)
     if args.dry_run:
@@ -37,7 +37,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     executor = open_executor(args.scheduler, args.workers)
     try:
         total = len(folder.done)
-        from ..analysis.study_search import candidate_count
+        from ..analysis.study.search import candidate_count
 
         bar, _ = progress_bar(args, candidate_count(study), f"study {study.name}")
         if bar is not None:
@@ -92,8 +92,8 @@ def _finish(args: argparse.Namespace, result: StudyResult) -> int:
 
 def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder: Any) -> list[tuple[str, str]]:
     """best/dh.toml, robot.urdf and (unless --no-report) a report of each task, rerun from the files."""
-    from ..analysis.optimize import write_best_design
-    from ..analysis.study_design import build_design
+    from ..analysis.study.run import write_best_design
+    from ..analysis.study.design import build_design
     from ..model.robot import Robot
     from ..view.report import write_report
 
@@ -115,8 +115,8 @@ def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder
 
 def _dry_run(args: argparse.Namespace, study: Study) -> int:
     """Count the candidates, time candidate 0 here, estimate the study's time."""
-    from ..analysis.optimize import time_one_evaluation
-    from ..analysis.study_search import candidate_count
+    from ..analysis.study.run import time_one_evaluation
+    from ..analysis.study.search import candidate_count
 
     if args.resume:
         raise InvalidInput("a dry run writes nothing to resume", field="--resume", expected="no --resume with --dry-run")

@@ -2,7 +2,7 @@
 and the feasible/infeasible map of the two most influential parameters.
 
 A parameter's influence is the absolute Spearman rank correlation between its values and the
-search's loss (:func:`robosculpt.analysis.study_eval.loss`: the objective for feasible
+search's loss (:func:`robosculpt.analysis.study.evaluate.loss`: the objective for feasible
 candidates, then the constraint violation, then the failures), so it counts for both the
 objective and feasibility.
 """
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.optimize import StudyResult
-from ..analysis.study_eval import loss
+from ..analysis.study.run import StudyResult
+from ..analysis.study.evaluate import loss
 from .figure_base import pyplot, save
 
 __all__ = ["plot_study", "influence", "STUDY_FIGURES"]

@@ -1501,10 +1501,10 @@ def _study_folder(rows: list[dict[str, str]] | None = None, inputs: str | None =
     """
     import tempfile
 
-    from robosculpt.analysis.study_eval import judge
-    from robosculpt.analysis.study_file import Study
-    from robosculpt.analysis.study_metrics import METRICS
-    from robosculpt.analysis.study_table import columns
+    from robosculpt.analysis.study.evaluate import judge
+    from robosculpt.analysis.study.study import Study
+    from robosculpt.analysis.study.metrics import METRICS
+    from robosculpt.analysis.study.table import columns
 
     text = _study_text()
     with tempfile.TemporaryDirectory() as scratch:  # the study as the case's folder holds it: its inputs.json

@@ -1,7 +1,7 @@
 """``DIR/evaluations.csv``: one row per evaluation, appended as evaluations finish, read back to resume.
 
 Columns: ``index``, the parameters (by name), every metric of
-:data:`~robosculpt.analysis.study_metrics.METRICS`, ``status``, ``feasible``, ``reason``,
+:data:`~robosculpt.analysis.study.metrics.METRICS`, ``status``, ``feasible``, ``reason``,
 ``violation``, ``seconds``, ``worker``. Numbers are written with ``repr`` (they read back to the
 same float); a failed evaluation's metrics are empty cells. Each row is one write followed by
 a flush and an fsync, so a killed study leaves complete rows and at most one partial last
@@ -18,16 +18,16 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from .._validate import read_text
-from ..errors import InvalidInput
-from ..io import atomic_write_text
-from .study_eval import STATUSES, Evaluation, judge
-from .study_file import Study
-from .study_metrics import METRICS
+from ..._validate import read_text
+from ...errors import InvalidInput
+from ...io import atomic_write_text
+from .evaluate import STATUSES, Evaluation, judge
+from .study import Study
+from .metrics import METRICS
 
 __all__ = ["EvaluationTable", "columns"]
 
-#: Largest evaluations table read on --resume (bytes): a row is a few hundred bytes.
+#: Largest evaluations table read when a study resumes (bytes): a row is a few hundred bytes.
 MAX_TABLE_BYTES = 256 << 20
 _TAIL = ("status", "feasible", "reason", "violation", "seconds", "worker")
 
@@ -83,7 +83,7 @@ class EvaluationTable:
         Raises:
             InvalidInput: the header is not this study's, or a row is malformed.
         """
-        text = read_text(self.path, "--resume", MAX_TABLE_BYTES, "evaluations table")
+        text = read_text(self.path, "resume", MAX_TABLE_BYTES, "evaluations table")
         if text and not text.endswith("\n"):
             keep = text[: text.rfind("\n") + 1]
             with open(self.path, "r+", encoding="utf-8") as fh:

@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidInput
+from ...errors import InvalidInput
 
 if TYPE_CHECKING:
-    from ..ik.result import IKResult
-    from .collisions import CollisionReport
+    from ...ik.result import IKResult
+    from ..collisions import CollisionReport
 
 __all__ = ["Metric", "METRICS", "metric", "run_metrics", "worst"]
 

@@ -3,7 +3,7 @@
 :func:`evaluate` runs in a worker: it builds the candidate's URDF in memory, runs every task
 (:func:`robosculpt.ik.run_spec`, the task's ``[ik]`` settings), measures the distances along
 each run (:func:`robosculpt.analysis.collision_report`, every ``stride``-th sample) and
-combines the metrics over the tasks (the worst, :func:`~robosculpt.analysis.study_metrics.worst`).
+combines the metrics over the tasks (the worst, :func:`~robosculpt.analysis.study.metrics.worst`).
 A task that fails (an unreachable cone, an infeasible task, a run that stops) makes the
 candidate infeasible with the reason; it never raises for a candidate.
 
@@ -17,12 +17,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
-from ..errors import RobosculptError
-from .executor import worker_name
-from .study_file import Study
-from .study_metrics import run_metrics, worst
+from ...errors import RobosculptError
+from ..executor import worker_name
+from .study import Study
+from .metrics import run_metrics, worst
+
+if TYPE_CHECKING:
+    from ...model.robot import Robot
+    from ...task.spec_protocol import AnyTaskSpec
 
 __all__ = ["Evaluation", "evaluate", "loss", "PENALTY", "STATUSES"]
 
@@ -38,7 +42,7 @@ class Evaluation:
     Attributes:
         index: The candidate's index (its seed and its row).
         values: The parameters' values, in the study's order (m, rad).
-        metrics: Every metric (:data:`~robosculpt.analysis.study_metrics.METRICS`), worst over the tasks;
+        metrics: Every metric (:data:`~robosculpt.analysis.study.metrics.METRICS`), worst over the tasks;
             empty when a task failed.
         status: ``ok`` (feasible), ``infeasible`` (a constraint missed) or ``failed`` (a task failed).
         reason: Why it is not feasible ("" when it is).
@@ -72,9 +76,9 @@ def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
     return "infeasible", "; ".join(c.describe(v) for c, v in missed), violation
 
 
-def _run_task(robot: Any, spec: Any, stride: int) -> tuple[dict[str, float] | None, str]:
-    from ..ik.integrators import run_spec
-    from .collisions import collision_report
+def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, float] | None, str]:
+    from ...ik.integrators import run_spec
+    from ..collisions import collision_report
 
     run = run_spec(robot, spec)
     result = run.result
@@ -86,7 +90,7 @@ def _run_task(robot: Any, spec: Any, stride: int) -> tuple[dict[str, float] | No
 
 def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     """Evaluate candidate ``index`` at ``values`` of ``study`` (a worker's work item); never raises for a candidate."""
-    from .study_design import build_design
+    from .design import build_design
 
     study, index, values = item
     t0 = time.perf_counter()

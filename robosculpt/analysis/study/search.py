@@ -10,7 +10,7 @@ candidates do not depend on how many workers there are or which finishes first:
 * ``grid``: one batch, n points per parameter with n^d <= budget (n = 1: the middle);
 * ``cmaes``: one batch per generation of CMA-ES (:class:`cmaes.CMA` with the bounds [0, 1],
   mean 0.5, ``sigma``, ``seed``, ``population``; the last one cut to the budget). The losses
-  follow :func:`robosculpt.analysis.study_eval.loss` (feasible by the objective, then by the
+  follow :func:`robosculpt.analysis.study.evaluate.loss` (feasible by the objective, then by the
   constraint violation, then the failed ones); CMA-ES only uses their ranks.
 """
 
@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .study_file import Study
+from .study import Study
 
 __all__ = ["Candidate", "Search", "make_search", "candidate_count", "grid_points"]
 

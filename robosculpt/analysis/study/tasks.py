@@ -1,0 +1,82 @@
+"""The study's tasks (``[[task]]``): each task file's document, its rate, its ``[ik]`` overrides, its collision stride."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..._resources import preset_path
+from ..._tables import parse
+from ..._validate import MAX_TOML_BYTES, parse_toml, read_text
+from ...errors import InvalidInput
+from ...task.spec import IK_KEYS, TaskSpec
+from ...task.spec_protocol import AnyTaskSpec
+from .file import TaskKeys, study_path
+
+__all__ = ["StudyTask", "study_task"]
+
+
+@dataclass(frozen=True)
+class StudyTask:
+    """One task of the study: its file's document, rate (Hz), ``[ik]`` overrides, collision stride."""
+
+    label: str
+    doc: dict[str, Any]
+    name: str
+    rate: float | None
+    ik: dict[str, Any]
+    stride: int
+    base: Path | None = None  # the task file's folder: a mesh cavity's files are relative to it
+
+    def spec(self) -> AnyTaskSpec:
+        """The task as the study runs it (before the cavity parameters move it)."""
+        spec = TaskSpec.from_dict(self.doc, self.name, base=self.base)
+        if self.rate is not None:
+            spec = spec.with_rate(self.rate)
+        return spec.with_ik({**spec.ik, **self.ik})
+
+
+def study_task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
+    """Row ``i`` of ``[[task]]``: its keys parsed (the ``[ik]`` ones kept aside), its task file read, its IK checked.
+
+    Raises:
+        InvalidInput: an unknown or malformed key, a task file that does not load, or ``[ik]`` settings the
+            task's run would refuse (named ``task[i].KEY``).
+    """
+    where = f"task[{i}]"
+    ik = {k: v for k, v in row.items() if k in IK_KEYS}
+    keys = parse(TaskKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
+    path = preset_path(study_path(keys.file, f"{where}.file", folder))
+    text = read_text(path, f"{where}.file", MAX_TOML_BYTES, "task file")
+    doc = parse_toml(text, f"{where}.file {path}")
+    label = keys.name if keys.name is not None else path.stem
+    if not re.fullmatch(r"[\w.-]{1,64}", label):
+        raise InvalidInput("must be a short name", field=f"{where}.name", value=label, expected="letters, digits, _ . -")
+    task = StudyTask(label, doc, path.stem, keys.rate, ik, keys.stride, path.resolve().parent)
+    try:
+        _check_ik(task.spec())
+    except InvalidInput as exc:
+        raise InvalidInput(exc.message, field=f"{where}.{exc.field}", value=exc.value, expected=exc.expected) from exc
+    return task
+
+
+def _check_ik(spec: AnyTaskSpec) -> None:
+    """The task's IK settings, as :func:`robosculpt.ik.run_spec` will read them."""
+    from ...ik.constrained import ConstrainedSettings, check_formulation
+    from ...ik.settings import check_integrator, gains_from_task
+
+    formulation = check_formulation(spec.ik.get("formulation", "augmented"))
+    gains_from_task(spec)
+    if formulation == "constrained":
+        ConstrainedSettings.from_table(spec.ik)
+        if spec.ik.get("integrator", "thesis") != "thesis":
+            raise InvalidInput(
+                "the constrained formulation steps q += qdot dt itself",
+                field="integrator",
+                value=spec.ik.get("integrator"),
+                expected="none",
+            )
+    else:
+        check_integrator(spec.ik.get("integrator", "thesis"))
