@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from robosculpt.analysis.executor import DaskExecutor
-from robosculpt.analysis.study.run import StudyFolder, run_study
 from robosculpt.analysis.placement import compare_placements, thesis_placement_pair
+from robosculpt.analysis.study.run import StudyFolder, run_study
 from robosculpt.analysis.study.study import Study
 from robosculpt.model import Robot
 from robosculpt.task import TaskSpec

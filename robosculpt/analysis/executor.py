@@ -172,7 +172,7 @@ def _loopback_or_here(host: str) -> bool:
         return False
 
 
-def check_scheduler_address(address: str, field: str = "--scheduler") -> str:
+def check_scheduler_address(address: str, field: str = "scheduler") -> str:
     """``tcp://HOST:PORT`` (or ``HOST:PORT``) checked for its form, not yet for an answer."""
     if not isinstance(address, str) or not address.strip():
         raise InvalidInput("must be a scheduler address", field=field, value=address, expected="tcp://HOST:PORT")
@@ -222,7 +222,7 @@ async def _identity(address: str, timeout: float) -> Any:
         comm.abort()
 
 
-def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str = "--scheduler") -> None:
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str = "scheduler") -> None:
     """Ask the scheduler at ``address`` who it is, within ``timeout`` seconds in all (connection, handshake, answer).
 
     distributed's own client waits for ever on a port that accepts and never answers; this asks first.
@@ -283,7 +283,7 @@ class DaskExecutor:
 
         self._cluster: Any = None
         if address is None:
-            n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "--workers")
+            n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
             with _signals_blocked():  # the workers (and the threads that start them) inherit the mask
                 self._cluster = LocalCluster(
                     n_workers=n,
@@ -305,7 +305,7 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 raise InvalidInput(
                     f"no Dask scheduler answers ({type(exc).__name__})",
-                    field="--scheduler",
+                    field="scheduler",
                     value=address,
                     expected="a running `dask scheduler` (with `dask worker`s) at that address",
                 ) from exc
@@ -313,7 +313,7 @@ class DaskExecutor:
                 # (a frame length read from text: "Unable to allocate 7.26 EiB" from numpy, msgpack's errors...)
                 raise InvalidInput(
                     f"the server does not speak Dask's protocol ({type(exc).__name__}: {str(exc)[:80]})",
-                    field="--scheduler",
+                    field="scheduler",
                     value=address,
                     expected="a running `dask scheduler` at that address",
                 ) from None
@@ -322,7 +322,7 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 self._client.close()
                 raise InvalidInput(
-                    "the Dask scheduler has no worker", field="--scheduler", value=address, expected="at least one dask worker"
+                    "the Dask scheduler has no worker", field="scheduler", value=address, expected="at least one dask worker"
                 ) from exc
             self.description = f"Dask scheduler {address}"
         infos = self._client.scheduler_info()["workers"]
@@ -354,19 +354,20 @@ class DaskExecutor:
 
 
 def open_executor(scheduler: str | None = None, workers: int | None = None, *, local: str = "dask") -> Executor:
-    """The executor of ``--scheduler`` and ``--workers``: Dask at ``scheduler``; else ``local``:
+    """The executor of the CLI's ``--scheduler`` and ``--workers``: Dask at ``scheduler``; else ``local``:
     ``"dask"``, a LocalCluster of ``workers`` processes; ``"process"``, a spawn pool (one worker:
     this process). Close it when done.
 
     Raises:
-        InvalidInput: ``--workers`` with ``--scheduler``, or an unreachable scheduler.
+        InvalidInput: ``workers`` with ``scheduler``, or an unreachable scheduler (naming the argument; the CLI
+            names its flag).
     """
     if scheduler is not None:
         if workers is not None:
-            raise InvalidInput("--workers sizes a local cluster", field="--workers", expected="no --workers with --scheduler")
+            raise InvalidInput("`workers` sizes a local cluster", field="workers", expected="no `workers` with `scheduler`")
         return DaskExecutor(scheduler)
     if workers is not None:
-        positive_int(workers, "--workers")
+        positive_int(workers, "workers")
     if local == "process":
         return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
     if local != "dask":

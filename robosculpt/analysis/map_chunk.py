@@ -104,7 +104,7 @@ def sample_chunk(args: ChunkItem) -> dict[str, np.ndarray] | int:
     first = b0 * BLOCK
     size = min((b1 - b0) * BLOCK, total - first)
     kernel = isinstance(source, KinematicChain)
-    compute = source.kinematics if kernel else _Pinocchio(source)
+    compute = source.kinematics if isinstance(source, KinematicChain) else _Pinocchio(source)
     method = "jacobi" if kernel else "lapack"
     names = (schema.Q, schema.POSITION, schema.ROTATION, schema.MU1, schema.MU2, schema.MU3, schema.SIGMA, schema.INDEX)
     if shared is None:

@@ -243,6 +243,41 @@ _depth = [0]
 
 
 @contextmanager
+def flags(**names: str) -> Iterator[None]:
+    """A library error naming an argument (``field="resume"``) re-raised naming its option (``--resume``).
+
+    The library names its arguments, the CLI its options: ``names`` maps an argument to its option; the
+    error's field is replaced, and every backquoted argument (```resume```) of its message and expected.
+    """
+    from ..errors import RobosculptError
+
+    try:
+        yield
+    except RobosculptError as exc:
+
+        def said(text: str | None) -> str | None:
+            if text is None:
+                return None
+            for name, option in names.items():
+                text = text.replace(f"`{name}`", option)
+            return text
+
+        field = names.get(exc.field, exc.field) if exc.field is not None else None
+        if field == exc.field and said(exc.message) == exc.message and said(exc.expected) == exc.expected:
+            raise
+        raise type(exc)(
+            said(exc.message) or "",
+            field=field,
+            value=exc.value,
+            expected=said(exc.expected),
+            time=exc.time,
+            index=exc.index,
+            result=exc.result,
+            state=exc.state,
+        ) from exc
+
+
+@contextmanager
 def sigterm_as_interrupt() -> Iterator[Stops]:
     """SIGINT, SIGTERM, SIGHUP and SIGQUIT raise KeyboardInterrupt, so that ``finally`` blocks remove temporaries
     and stop servers; each is also noted (:mod:`robosculpt._signals`), so that a KeyboardInterrupt a library

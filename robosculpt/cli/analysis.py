@@ -8,7 +8,7 @@ from typing import Any
 
 from .._validate import bounded_int, finite_number
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, load_robot, print_table, progress_bar, robot_for_result
+from ._common import EXIT_OK, EXIT_SAFETY, add_quiet, add_urdf, flags, load_robot, print_table, progress_bar, robot_for_result
 
 #: Most configurations ``manipulability --samples`` may draw (1e6 take about 2 s and 256 MB here).
 MAX_SAMPLES = 20_000_000
@@ -46,7 +46,8 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     if args.scheduler is not None:
         from ..analysis.executor import open_executor
 
-        executor = open_executor(args.scheduler, args.workers)
+        with flags(scheduler="--scheduler", workers="--workers"):
+            executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
     with npz_writer(args.output) as out:  # an unfiltered map is sampled into the file itself
         try:
@@ -159,7 +160,8 @@ def _placements(args: argparse.Namespace, robot: Any, spec: Any, placements: Any
     from ..analysis.executor import open_executor
     from ..analysis.placement import map_placements, rank_placements
 
-    executor = open_executor(args.scheduler)
+    with flags(scheduler="--scheduler"):
+        executor = open_executor(args.scheduler)
     try:
         runs = map_placements(robot, spec, placements, executor, check_collisions=check is not None)
     finally:

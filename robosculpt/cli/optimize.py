@@ -8,12 +8,16 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, print_table, progress_bar
+from ._common import EXIT_OK, EXIT_RUN_FAILED, add_quiet, flags, print_table, progress_bar
 
 if TYPE_CHECKING:
-    from ..analysis.study.run import StudyResult
     from ..analysis.study.evaluate import Evaluation
+    from ..analysis.study.run import StudyResult
     from ..analysis.study.study import Study
+
+
+#: The library's arguments and this command's options.
+_FLAGS = {"folder": "--output", "resume": "--resume", "scheduler": "--scheduler", "workers": "--workers"}
 
 
 def _value(ev: Evaluation | None, study: Study) -> str:
@@ -33,8 +37,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         return _dry_run(args, study)
     if args.output is None:
         raise InvalidInput("the study needs an output folder", field="--output", expected="-o DIR (or --dry-run)")
-    folder = StudyFolder(args.output, study, resume=args.resume)  # checked before the cluster starts
-    executor = open_executor(args.scheduler, args.workers)
+    with flags(**_FLAGS):
+        folder = StudyFolder(args.output, study, resume=args.resume)  # checked before the cluster starts
+        executor = open_executor(args.scheduler, args.workers)
     try:
         total = len(folder.done)
         from ..analysis.study.search import candidate_count
@@ -92,8 +97,8 @@ def _finish(args: argparse.Namespace, result: StudyResult) -> int:
 
 def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder: Any) -> list[tuple[str, str]]:
     """best/dh.toml, robot.urdf and (unless --no-report) a report of each task, rerun from the files."""
-    from ..analysis.study.run import write_best_design
     from ..analysis.study.design import build_design
+    from ..analysis.study.run import write_best_design
     from ..model.robot import Robot
     from ..view.report import write_report
 
@@ -125,7 +130,8 @@ def _dry_run(args: argparse.Namespace, study: Study) -> int:
     if args.scheduler is not None:
         from ..analysis.executor import open_executor
 
-        executor = open_executor(args.scheduler, args.workers)
+        with flags(**_FLAGS):
+            executor = open_executor(args.scheduler, args.workers)
         workers = executor.workers
         executor.close()
     ev = time_one_evaluation(study)

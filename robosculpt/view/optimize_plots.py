@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.study.run import StudyResult
 from ..analysis.study.evaluate import loss
+from ..analysis.study.run import StudyResult
 from .figure_base import pyplot, save
 
 __all__ = ["plot_study", "influence", "STUDY_FIGURES"]

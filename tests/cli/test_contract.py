@@ -242,8 +242,8 @@ def test_a_raster_is_bounded_before_its_waypoints_are_laid() -> None:
 
 def test_a_non_finite_objective_is_infeasible() -> None:
     from robosculpt.analysis.study.evaluate import judge
-    from robosculpt.analysis.study.study import Study
     from robosculpt.analysis.study.metrics import METRICS
+    from robosculpt.analysis.study.study import Study
 
     text = (
         f'name = "t"\n[robot]\ndh = "{default_table_path()}"\n[[parameter]]\nname = "joint3.d"\nlower = 0.05\nupper = 0.12\n'

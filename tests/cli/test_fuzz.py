@@ -1502,8 +1502,8 @@ def _study_folder(rows: list[dict[str, str]] | None = None, inputs: str | None =
     import tempfile
 
     from robosculpt.analysis.study.evaluate import judge
-    from robosculpt.analysis.study.study import Study
     from robosculpt.analysis.study.metrics import METRICS
+    from robosculpt.analysis.study.study import Study
     from robosculpt.analysis.study.table import columns
 
     text = _study_text()

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING
 
 from ...errors import RobosculptError
 from ..executor import worker_name
-from .study import Study
 from .metrics import run_metrics, worst
+from .study import Study
 
 if TYPE_CHECKING:
     from ...model.robot import Robot

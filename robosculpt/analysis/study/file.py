@@ -58,7 +58,7 @@ MAX_PARAMETER_VALUE = 1e3
 _Bound = Annotated[float, Meta(ge=-MAX_PARAMETER_VALUE, le=MAX_PARAMETER_VALUE)]
 
 
-class RobotKeys(Table):
+class RobotKeys(Table, frozen=True):
     """``[robot]``: a DH table (every parameter can vary) or a URDF (limits and base only)."""
 
     dh: Annotated[str | None, Meta(description="a DH table (TOML), relative to the study file; default: the committed table")] = (
@@ -68,7 +68,7 @@ class RobotKeys(Table):
     tool_frame: Annotated[str | None, Meta(description="the tool's frame (default: the robot's)")] = None
 
 
-class ParameterKeys(Table):
+class ParameterKeys(Table, frozen=True):
     """``[[parameter]]``: one design variable (one or more)."""
 
     name: Annotated[str, Meta(description="what varies: a kind of robosculpt.analysis.study.parameters (below)")]
@@ -76,7 +76,7 @@ class ParameterKeys(Table):
     upper: Annotated[_Bound, Meta(description="its largest value (m or rad)")]
 
 
-class TaskKeys(Table):
+class TaskKeys(Table, frozen=True):
     """``[[task]]`` (one or more), besides the ``[ik]`` keys a row may also give."""
 
     file: Annotated[str, Meta(description="a preset or a task file (a mesh cavity too), relative to the study file")]
@@ -85,14 +85,14 @@ class TaskKeys(Table):
     stride: Annotated[int, Meta(ge=1, le=1_000_000, description="collision distances at every stride-th sample")] = 1
 
 
-class ObjectiveKeys(Table):
+class ObjectiveKeys(Table, frozen=True):
     """``[objective]``: one goal."""
 
     maximize: Annotated[str | None, Meta(description="the metric to maximise")] = None
     minimize: Annotated[str | None, Meta(description="or the metric to minimise")] = None
 
 
-class ConstraintKeys(Table):
+class ConstraintKeys(Table, frozen=True):
     """``[[constraint]]`` (zero or more): a metric and one bound."""
 
     metric: Annotated[str, Meta(description="a metric (below)")]
@@ -100,7 +100,7 @@ class ConstraintKeys(Table):
     at_most: Annotated[float | None, Meta(description="or metric <= at_most")] = None
 
 
-class SearchSettings(Table):
+class SearchSettings(Table, frozen=True):
     """``[search]``: how candidates are drawn (:mod:`~robosculpt.analysis.study.search`)."""
 
     method: Annotated[
@@ -115,7 +115,7 @@ class SearchSettings(Table):
     sigma: Annotated[float, Meta(gt=0, description="CMA-ES's first step, in units of each range; at most 1")] = 0.3
 
 
-class StudyFile(Table):
+class StudyFile(Table, frozen=True):
     """The study file's top level."""
 
     name: Annotated[str | None, Meta(description="the study's name: letters, digits, _ . - (default: the file's stem)")] = None

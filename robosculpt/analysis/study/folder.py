@@ -93,9 +93,7 @@ def _recorded_inputs(path: Path) -> dict[str, str]:
     except (ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError; deep nesting recurses
         raise InvalidInput(f"inputs.json is not valid JSON: {str(exc)[:80]}", field="resume", value=str(path)) from None
     if not isinstance(recorded, dict) or not all(isinstance(v, str) for v in recorded.values()):
-        raise InvalidInput(
-            "inputs.json is not this study's record", field="resume", value=str(path), expected="names -> sha256"
-        )
+        raise InvalidInput("inputs.json is not this study's record", field="resume", value=str(path), expected="names -> sha256")
     out: dict[str, str] = recorded
     return out
 

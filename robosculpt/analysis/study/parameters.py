@@ -52,7 +52,7 @@ _XYZ = Annotated[int, Meta(ge=0, le=2, description="the axis: 0, 1, 2 for x, y, 
 _AXES = {"xyz": "xyz", "rpy": "rpy"}
 
 
-class Parameter(Table, tag_field="kind"):
+class Parameter(Table, tag_field="kind", frozen=True):
     """A design variable in [lower, upper] (m or rad); a subclass per kind says what it changes."""
 
     name: Annotated[str, Meta(description="what varies, e.g. joint3.d")]
@@ -96,7 +96,7 @@ def _joint(name: str, robot: RobotSource) -> str:
     return name
 
 
-class DHField(Parameter, tag="dh_field"):
+class DHField(Parameter, tag="dh_field", frozen=True):
     """A DH field of one joint (d, a in m; alpha, theta in rad): the value itself."""
 
     joint: str
@@ -119,7 +119,7 @@ class DHField(Parameter, tag="dh_field"):
         draft.joints.setdefault(self.joint, {})[self.field] = value
 
 
-class JointLimit(Parameter, tag="limit"):
+class JointLimit(Parameter, tag="limit", frozen=True):
     """A joint's lower or upper limit (rad or m), of a DH table or a URDF."""
 
     joint: str
@@ -147,7 +147,7 @@ def _pose(parts: list[str], which: str) -> dict[str, Any] | None:
     return None
 
 
-class BasePose(Parameter, tag="base"):
+class BasePose(Parameter, tag="base", frozen=True):
     """A component of the base's placement: ``xyz`` (m) or ``rpy`` (rad), world -> frame 0."""
 
     part: Literal["xyz", "rpy"]
@@ -162,7 +162,7 @@ class BasePose(Parameter, tag="base"):
         draft.move_base(self.part, self.axis, value)
 
 
-class ToolPose(Parameter, tag="tool"):
+class ToolPose(Parameter, tag="tool", frozen=True):
     """A component of the tool frame's placement (frame N -> tool): ``xyz`` (m) or ``rpy`` (rad); a DH robot only."""
 
     part: Literal["xyz", "rpy"]
@@ -180,7 +180,7 @@ class ToolPose(Parameter, tag="tool"):
         draft.move_tool(self.part, self.axis, value)
 
 
-class ClearanceMargin(Parameter, tag="clearance"):
+class ClearanceMargin(Parameter, tag="clearance", frozen=True):
     """c_cl of (4.21) (m): the clearance margin of every task's cone."""
 
     forms: ClassVar[str] = "cavity.clearance_margin"
@@ -193,7 +193,7 @@ class ClearanceMargin(Parameter, tag="clearance"):
         draft.cone["clearance_margin"] = value
 
 
-class CavityOffset(Parameter, tag="offset"):
+class CavityOffset(Parameter, tag="offset", frozen=True):
     """An offset (m) of every task's cone origin o_s from where its task file puts it, along a world axis."""
 
     axis: _XYZ
@@ -208,7 +208,7 @@ class CavityOffset(Parameter, tag="offset"):
         draft.origin[self.axis] = value
 
 
-class CavityTilt(Parameter, tag="tilt"):
+class CavityTilt(Parameter, tag="tilt", frozen=True):
     """A turn (rad) of every task's cone about its own x_s (axis 0) or y_s (axis 1): R_s Rx(a) Ry(b)."""
 
     axis: Annotated[int, Meta(ge=0, le=1, description="0: about x_s, 1: about y_s")]

@@ -33,8 +33,8 @@ from ..executor import Executor
 from .design import build_design
 from .evaluate import Evaluation, evaluate, loss
 from .folder import StudyFolder, check_replayed
-from .study import Study
 from .search import candidate_count, make_search
+from .study import Study
 
 __all__ = ["StudyResult", "run_study", "best_of", "time_one_evaluation", "write_best_design"]
 

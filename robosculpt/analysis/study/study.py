@@ -81,7 +81,10 @@ class Study:
         for i, row in enumerate(keys.parameter):
             if not row.lower < row.upper:
                 raise InvalidInput(
-                    "bounds reversed or equal", field=f"parameter[{i}] ({row.name})", value=(row.lower, row.upper), expected="lower < upper"
+                    "bounds reversed or equal",
+                    field=f"parameter[{i}] ({row.name})",
+                    value=(row.lower, row.upper),
+                    expected="lower < upper",
                 )
             parameters.append(parameter(row.name, row.lower, row.upper, robot, field=f"parameter[{i}].name"))
         names = [p.name for p in parameters]
@@ -110,5 +113,8 @@ def _check_search(search: SearchSettings, dimension: int) -> None:
         )
     if search.sigma > 1.0:
         raise InvalidInput(
-            "the initial step is in units of each parameter's range", field="search.sigma", value=search.sigma, expected="in (0, 1]"
+            "the initial step is in units of each parameter's range",
+            field="search.sigma",
+            value=search.sigma,
+            expected="in (0, 1]",
         )

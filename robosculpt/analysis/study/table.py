@@ -22,8 +22,8 @@ from ..._validate import read_text
 from ...errors import InvalidInput
 from ...io import atomic_write_text
 from .evaluate import STATUSES, Evaluation, judge
-from .study import Study
 from .metrics import METRICS
+from .study import Study
 
 __all__ = ["EvaluationTable", "columns"]
 

@@ -13,10 +13,10 @@ from oracles.study import ExternalCluster, table, write_study
 from robosculpt._resources import default_table_path
 from robosculpt.analysis.collisions import collision_report
 from robosculpt.analysis.executor import DaskExecutor, SerialExecutor
-from robosculpt.analysis.study.run import StudyFolder, best_of, run_study
 from robosculpt.analysis.study.evaluate import PENALTY, Evaluation, evaluate, loss
-from robosculpt.analysis.study.study import Study
+from robosculpt.analysis.study.run import StudyFolder, best_of, run_study
 from robosculpt.analysis.study.search import candidate_count, grid_points, make_search
+from robosculpt.analysis.study.study import Study
 from robosculpt.errors import InvalidInput
 from robosculpt.ik.integrators import run_spec
 from robosculpt.model import DHTable, Robot
