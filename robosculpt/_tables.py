@@ -172,7 +172,10 @@ def key_rows(kind: type[msgspec.Struct]) -> list[tuple[str, str, str, str]]:
 def _default(f: msgspec.inspect.Field) -> str:
     if f.default is not msgspec.NODEFAULT:
         return repr(f.default).replace("'", '"') if not isinstance(f.default, bool) else str(f.default).lower()
-    return repr(f.default_factory()) if f.default_factory is not msgspec.NODEFAULT else ""
+    if f.default_factory is msgspec.NODEFAULT:
+        return ""
+    value = f.default_factory()
+    return "its keys' defaults" if isinstance(value, msgspec.Struct) else repr(value)
 
 
 def _type_name(node: msgspec.inspect.Type) -> str:

@@ -16,7 +16,15 @@ from pathlib import Path
 DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
 
 #: marker name -> "module:Class" of the typed table it documents
-TABLES: dict[str, str] = {}
+TABLES: dict[str, str] = {
+    "study": "robosculpt.analysis.study.file:StudyFile",
+    "study.robot": "robosculpt.analysis.study.file:RobotKeys",
+    "study.parameter": "robosculpt.analysis.study.file:ParameterKeys",
+    "study.task": "robosculpt.analysis.study.file:TaskKeys",
+    "study.objective": "robosculpt.analysis.study.file:ObjectiveKeys",
+    "study.constraint": "robosculpt.analysis.study.file:ConstraintKeys",
+    "study.search": "robosculpt.analysis.study.file:SearchSettings",
+}
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
 

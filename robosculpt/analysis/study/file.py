@@ -64,7 +64,7 @@ class RobotKeys(Table, frozen=True):
     dh: Annotated[str | None, Meta(description="a DH table (TOML), relative to the study file; default: the committed table")] = (
         None
     )
-    urdf: Annotated[str | None, Meta(description="a URDF instead (then only JOINT.lower|upper and base.* vary)")] = None
+    urdf: Annotated[str | None, Meta(description="a URDF instead (then only the joint limits and base.* vary)")] = None
     tool_frame: Annotated[str | None, Meta(description="the tool's frame (default: the robot's)")] = None
 
 
