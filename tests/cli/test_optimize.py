@@ -132,3 +132,19 @@ def test_resume_refuses_a_changed_task_file(tmp_path: Path, capfd: pytest.Captur
     task.write_text(task.read_text().replace("turns = 2", "turns = 4"))
     assert main(["optimize", str(path), "-o", str(out), "--workers", "1", "--quiet", "--no-report", "--resume"]) == 2
     assert "task short changed since its evaluations were made" in _one_error_line(capfd)
+
+
+def test_the_library_names_arguments_and_the_cli_names_its_flags(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    """StudyFolder and open_executor name ``resume``, ``folder``, ``workers``; optimize's one line names the options."""
+    path = write_study(tmp_path)
+    assert main(["optimize", str(path), "-o", str(tmp_path / "none"), "--resume", "--quiet"]) == 2
+    assert "robosculpt: error: --resume: nothing to resume" in _one_error_line(capfd)
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "evaluations.csv").write_text("index\n")
+    assert main(["optimize", str(path), "-o", str(tmp_path / "taken"), "--quiet"]) == 2
+    line = _one_error_line(capfd)
+    assert "--output: the folder already holds a study" in line and "expected --resume or a new folder" in line
+    argv = ["optimize", str(path), "-o", str(tmp_path / "new"), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"]
+    assert main(argv) == 2
+    assert "--workers: --workers sizes a local cluster (expected no --workers with --scheduler)" in _one_error_line(capfd)
+    assert not (tmp_path / "new").exists() and not (tmp_path / "none").exists()

@@ -121,3 +121,27 @@ class ExternalCluster:
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, 9)
                 p.wait(10)
+
+
+def rerun_design(folder: Path, d3: float, c_cl: float) -> dict[str, float]:
+    """The test study's design re-run without the study's code: dh table edit, task file, run_spec, distances at every sample."""
+    import numpy as np
+
+    from robosculpt._resources import default_table_path
+    from robosculpt.analysis.collisions import collision_report
+    from robosculpt.ik.integrators import run_spec
+    from robosculpt.model import DHTable, Robot
+    from robosculpt.task import TaskSpec
+
+    robot = Robot.from_dh(DHTable.load(default_table_path()).with_joint("joint3", d=d3))
+    spec = TaskSpec.load(folder / "short.toml").with_cone(clearance_margin=c_cl)
+    spec = type(spec)(**{**spec.__dict__, "ik": {"integrator": "accurate"}})
+    result = run_spec(robot, spec).result
+    assert result.failure is None
+    report = collision_report(robot, result, stride=1)
+    return {
+        "min_mu1": float(result.manipulability.min()),
+        "min_head_distance": float(report.min_distance["arm_head"].min()),
+        "max_err_pos": float(result.err_pos_norm.max()),
+        "max_qdot": float(np.abs(result.qdot).max()),
+    }
