@@ -30,7 +30,7 @@ import signal
 import socket
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from .. import _signals
 from .._validate import positive_int
@@ -58,6 +58,10 @@ TERMINAL_SIGNALS = (signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
 #: Seconds to wait for an external scheduler before calling it unreachable.
 CONNECT_TIMEOUT = 5.0
 
+#: An item of a map and its result.
+T = TypeVar("T")
+R = TypeVar("R")
+
 
 def worker_name() -> str:
     """``host:pid`` of the process running this call (the evaluations table's ``worker`` column)."""
@@ -74,7 +78,7 @@ class Executor(Protocol):
     #: True when every worker runs in this process (they may then write into its arrays).
     shares_memory: bool
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]: ...
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]: ...
 
     def close(self) -> None: ...
 
@@ -87,7 +91,7 @@ class SerialExecutor:
     shares_host = True
     shares_memory = True
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         for i, item in enumerate(items):
             _signals.check()
             yield i, fn(item)
@@ -96,7 +100,7 @@ class SerialExecutor:
         return None
 
 
-def _indexed(args: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+def _indexed(args: tuple[Callable[[T], R], int, T]) -> tuple[int, R]:
     fn, i, item = args
     return i, fn(item)
 
@@ -112,7 +116,7 @@ class ThreadExecutor:
         self.description = f"{self.workers} threads"
         self._pool: Any = None
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
         if self._pool is None:
@@ -146,7 +150,7 @@ class ProcessExecutor:
         self._init = (initializer, initargs)
         self._pool: Any = None
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         if self._pool is None:
             import multiprocessing as mp
 
@@ -331,7 +335,7 @@ class DaskExecutor:
         self.shares_memory = False
         self.description += f" ({self.workers} threads)"
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         from distributed import as_completed
 
         futures = self._client.map(fn, list(items), pure=False)

@@ -50,6 +50,8 @@ __all__ = [
 
 _XYZ = Annotated[int, Meta(ge=0, le=2, description="the axis: 0, 1, 2 for x, y, z (or r, p, y)")]
 _AXES = {"xyz": "xyz", "rpy": "rpy"}
+#: A kind's fields read from a name: a joint, a DH field or a bound, a part, an axis.
+Fields = dict[str, str | int]
 
 
 class Parameter(Table, tag_field="kind", frozen=True):
@@ -63,7 +65,7 @@ class Parameter(Table, tag_field="kind", frozen=True):
     forms: ClassVar[str] = ""
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         """This kind's fields for a name split at its dots, or None when the name is not of this kind.
 
         Raises:
@@ -104,7 +106,7 @@ class DHField(Parameter, tag="dh_field", frozen=True):
     forms: ClassVar[str] = "JOINT.d|a|alpha|theta"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         if len(parts) != 2 or parts[1] not in ("d", "a", "alpha", "theta"):
             return None
         joint = _joint(parts[0], robot)
@@ -127,7 +129,7 @@ class JointLimit(Parameter, tag="limit", frozen=True):
     forms: ClassVar[str] = "JOINT.lower|upper"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         if len(parts) != 2 or parts[1] not in ("lower", "upper"):
             return None
         return {"joint": _joint(parts[0], robot), "bound": parts[1]}
@@ -141,7 +143,7 @@ class JointLimit(Parameter, tag="limit", frozen=True):
         set_joint_limits(draft.urdf(), self.joint, **{self.bound: value})
 
 
-def _pose(parts: list[str], which: str) -> dict[str, Any] | None:
+def _pose(parts: list[str], which: str) -> Fields | None:
     if len(parts) == 3 and parts[0] == which and parts[1] in _AXES and parts[2] in _AXES[parts[1]]:
         return {"part": parts[1], "axis": _AXES[parts[1]].index(parts[2])}
     return None
@@ -155,7 +157,7 @@ class BasePose(Parameter, tag="base", frozen=True):
     forms: ClassVar[str] = "base.xyz.x|y|z, base.rpy.r|p|y"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         return _pose(parts, "base")
 
     def apply(self, draft: Draft, value: float) -> None:
@@ -170,7 +172,7 @@ class ToolPose(Parameter, tag="tool", frozen=True):
     forms: ClassVar[str] = "tool.xyz.x|y|z, tool.rpy.r|p|y"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         fields = _pose(parts, "tool")
         if fields is not None and robot.table is None:
             raise InvalidInput("a URDF robot's tool cannot vary", expected="a [robot] dh")
@@ -186,7 +188,7 @@ class ClearanceMargin(Parameter, tag="clearance", frozen=True):
     forms: ClassVar[str] = "cavity.clearance_margin"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         return {} if parts == ["cavity", "clearance_margin"] else None
 
     def apply(self, draft: Draft, value: float) -> None:
@@ -200,7 +202,7 @@ class CavityOffset(Parameter, tag="offset", frozen=True):
     forms: ClassVar[str] = "cavity.origin.x|y|z"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         ok = len(parts) == 3 and parts[:2] == ["cavity", "origin"] and parts[2] in "xyz" and len(parts[2]) == 1
         return {"axis": "xyz".index(parts[2])} if ok else None
 
@@ -215,7 +217,7 @@ class CavityTilt(Parameter, tag="tilt", frozen=True):
     forms: ClassVar[str] = "cavity.tilt.x|y"
 
     @classmethod
-    def match(cls, parts: list[str], robot: RobotSource) -> dict[str, Any] | None:
+    def match(cls, parts: list[str], robot: RobotSource) -> Fields | None:
         ok = len(parts) == 3 and parts[:2] == ["cavity", "tilt"] and parts[2] in "xy" and len(parts[2]) == 1
         return {"axis": "xy".index(parts[2])} if ok else None
 
