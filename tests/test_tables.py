@@ -29,7 +29,7 @@ class Outer(Table):
         ({"count": "3"}, "sec.count: must be an integer (got '3')"),
         ({"count": True}, "sec.count: must be an integer (got True)"),
         ({"count": 11}, "sec.count: out of range (got 11, expected <= 10)"),
-        ({"kind": "ball"}, "sec.kind: not one of the accepted values (got 'ball')"),
+        ({"kind": "ball"}, 'sec.kind: not one of the accepted values (got \'ball\', expected "cone" or "mesh")'),
         ({"colour": 1}, "sec.colour: unknown key"),
         ({"inner": {}}, "sec.inner.radius: missing key"),
         ({"inner": {"radius": -1.0}}, "sec.inner.radius: out of range (got -1.0, expected > 0.0)"),
@@ -65,3 +65,23 @@ def test_key_rows_document_type_bounds_default_and_meaning():
         "on": ("boolean", "false"),
     }
     assert key_table(Inner).splitlines()[2] == "| `radius` | number (> 0) | required | radius (m) |"
+
+
+def test_a_tagged_unions_unknown_kind_names_the_kinds_and_an_optional_keys_type_is_read() -> None:
+    """A tagged union's tag (``kind``) out of its classes lists their tags; ``float | None`` is "a number"."""
+
+    class Shape(Table, tag_field="kind", frozen=True):
+        size: float | None = None
+
+    class Ball(Shape, tag="ball", frozen=True):
+        pass
+
+    class Box(Shape, tag="box", frozen=True):
+        pass
+
+    with pytest.raises(InvalidInput) as err:
+        parse(Ball | Box, {"kind": "cone"}, where="shape")
+    assert str(err.value) == 'shape.kind: not one of the accepted kinds (got \'cone\', expected "ball" or "box")'
+    with pytest.raises(InvalidInput) as err:
+        parse(Ball | Box, {"kind": "box", "size": "big"}, where="shape")
+    assert str(err.value) == "shape.size: must be a number (got 'big')"
