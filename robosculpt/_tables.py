@@ -75,7 +75,7 @@ def _invalid(text: str, raw: Any, where: str, kind: Any = None) -> InvalidInput:
     field = _join(where, steps)
     unknown = re.fullmatch(r"Object contains unknown field `(.+)`", message)
     if unknown:
-        return InvalidInput("unknown key", field=_join(where, [*steps, unknown[1]]))
+        return InvalidInput("unknown key", field=_join(where, [*steps, unknown[1]]), expected=_keys(kind, steps))
     missing = re.fullmatch(r"Object missing required field `(.+)`", message)
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
@@ -95,29 +95,50 @@ def _invalid(text: str, raw: Any, where: str, kind: Any = None) -> InvalidInput:
     return InvalidInput(message[:1].lower() + message[1:], field=field, value=value)
 
 
-def _choices(kind: Any, steps: list[str | int]) -> str | None:
-    """The accepted values at ``steps`` of ``kind``: a ``Literal``'s values or a tagged union's tags ("a, b or c")."""
+def _nodes(kind: Any, steps: list[str | int]) -> list[msgspec.inspect.Type]:
+    """The types at ``steps`` (keys and list indices) of ``kind``, unions and metadata unwrapped."""
     if kind is None:
-        return None
-    nodes: list[msgspec.inspect.Type] = [msgspec.inspect.type_info(kind)]
+        return []
+
+    def flat(nodes: list[msgspec.inspect.Type]) -> list[msgspec.inspect.Type]:
+        out: list[msgspec.inspect.Type] = []
+        while nodes:
+            node = nodes.pop(0)
+            node = node.type if isinstance(node, msgspec.inspect.Metadata) else node
+            if isinstance(node, msgspec.inspect.UnionType):
+                nodes.extend(node.types)
+            else:
+                out.append(node)
+        return out
+
+    nodes = flat([msgspec.inspect.type_info(kind)])
     for step in steps:
         found: list[msgspec.inspect.Type] = []
         for node in nodes:
-            node = node.type if isinstance(node, msgspec.inspect.Metadata) else node
-            if isinstance(node, msgspec.inspect.UnionType):
-                nodes.extend(t for t in node.types if t not in nodes)
-            elif isinstance(node, msgspec.inspect.StructType) and isinstance(step, str):
+            if isinstance(node, msgspec.inspect.StructType) and isinstance(step, str):
                 if node.tag_field == step:
                     found.append(msgspec.inspect.LiteralType((node.tag,)))
                 found.extend(f.type for f in node.fields if f.encode_name == step)
             elif isinstance(step, int) and isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.VarTupleType)):
                 found.append(node.item_type)
-        nodes = found
-    values = [v for n in nodes for v in getattr(n.type if isinstance(n, msgspec.inspect.Metadata) else n, "values", ())]
-    if not values:
-        return None
-    shown = [f'"{v}"' if isinstance(v, str) else str(v) for v in values]
-    return shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
+        nodes = flat(found)
+    return nodes
+
+
+def _listed(items: list[str]) -> str | None:
+    return None if not items else items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+def _choices(kind: Any, steps: list[str | int]) -> str | None:
+    """The accepted values at ``steps`` of ``kind``: a ``Literal``'s values or a tagged union's tags ("a, b or c")."""
+    values = [v for n in _nodes(kind, steps) if isinstance(n, msgspec.inspect.LiteralType) for v in n.values]
+    return _listed([f'"{v}"' if isinstance(v, str) else str(v) for v in values])
+
+
+def _keys(kind: Any, steps: list[str | int]) -> str | None:
+    """The keys of the table at ``steps`` of ``kind`` ("one of a, b, c")."""
+    names = [f.encode_name for n in _nodes(kind, steps) if isinstance(n, msgspec.inspect.StructType) for f in n.fields]
+    return "one of " + ", ".join(dict.fromkeys(names)) if names else None
 
 
 def _join(where: str, steps: list[str | int]) -> str:

@@ -30,7 +30,7 @@ class Outer(Table):
         ({"count": True}, "sec.count: must be an integer (got True)"),
         ({"count": 11}, "sec.count: out of range (got 11, expected <= 10)"),
         ({"kind": "ball"}, 'sec.kind: not one of the accepted values (got \'ball\', expected "cone" or "mesh")'),
-        ({"colour": 1}, "sec.colour: unknown key"),
+        ({"colour": 1}, "sec.colour: unknown key (expected one of kind, count, inner, on)"),
         ({"inner": {}}, "sec.inner.radius: missing key"),
         ({"inner": {"radius": -1.0}}, "sec.inner.radius: out of range (got -1.0, expected > 0.0)"),
         ({"inner": {"radius": math.nan}}, "sec.inner.radius: out of range (got nan, expected > 0.0)"),

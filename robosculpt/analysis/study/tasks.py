@@ -47,7 +47,14 @@ def study_task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     """
     where = f"task[{i}]"
     ik = {k: v for k, v in row.items() if k in IK_KEYS}
-    keys = parse(TaskKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
+    try:
+        keys = parse(TaskKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
+    except InvalidInput as exc:
+        if exc.message != "unknown key":
+            raise
+        raise InvalidInput(
+            exc.message, field=exc.field, expected=f"{exc.expected} or an [ik] key ({', '.join(sorted(IK_KEYS))})"
+        ) from None
     path = preset_path(study_path(keys.file, f"{where}.file", folder))
     text = read_text(path, f"{where}.file", MAX_TOML_BYTES, "task file")
     doc = parse_toml(text, f"{where}.file {path}")

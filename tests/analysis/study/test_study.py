@@ -51,3 +51,25 @@ def test_urdf_robot_varies_only_limits_and_base(tmp_path: Path) -> None:
     study = Study.load(path)
     ev = evaluate((study, 0, (2.5, 0.01)))
     assert ev.status in ("ok", "infeasible") and ev.metrics, ev.reason
+
+
+def test_an_unknown_key_lists_the_keys_of_its_table(tmp_path: Path) -> None:
+    """The typed tables refuse a key by name and say which keys the table has (a task row: its own and [ik]'s)."""
+    from robosculpt.task.spec import IK_KEYS
+
+    path = write_study(tmp_path)
+    text = path.read_text()
+    cases = [
+        (text.replace("seed = 3", "seed = 3\nspeed = 2"), "search.speed", "one of method, budget, seed, population, sigma"),
+        (
+            text.replace('file = "short.toml"', 'fil = "short.toml"'),
+            "task[0].fil",
+            "one of file, name, rate, stride or an [ik] key",
+        ),
+    ]
+    for changed, field, expected in cases:
+        path.write_text(changed)
+        with pytest.raises(InvalidInput) as err:
+            Study.load(path)
+        assert err.value.field == field and err.value.expected is not None and err.value.expected.startswith(expected), err.value
+    assert all(key in (err.value.expected or "") for key in IK_KEYS)
