@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import math
 import re
-import types
-import typing
 from collections.abc import Iterator, Mapping
 from typing import Any, TypeVar
 
@@ -75,60 +73,79 @@ def parse(kind: type[T], raw: object, *, where: str) -> T:
     return table
 
 
-def _invalid(text: str, raw: object, where: str, kind: object) -> InvalidInput:
+def _invalid(text: str, raw: object, where: str, kind: object = None) -> InvalidInput:
     at = _AT.search(text)
     steps = [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _STEP.finditer(at["path"])] if at else []
     message = text[: at.start()] if at else text
     field = _join(where, steps)
     unknown = re.fullmatch(r"Object contains unknown field `(.+)`", message)
     if unknown:
-        return InvalidInput("unknown key", field=_join(where, [*steps, unknown[1]]))
+        return InvalidInput("unknown key", field=_join(where, [*steps, unknown[1]]), expected=_keys(kind, steps))
     missing = re.fullmatch(r"Object missing required field `(.+)`", message)
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
     value = shown_value(_lookup(raw, steps))
     typed = re.fullmatch(r"Expected `([\w |]+)`, got `(\w+)`", message)
     if typed:
-        words = " or ".join(_WORDS.get(w, w) for w in typed[1].split(" | "))
-        return InvalidInput(f"must be {words}", field=field, value=value)
+        kinds = [w for w in typed[1].split(" | ") if w != "null"] or ["null"]  # an optional key: what it takes when given
+        words = " or ".join(_WORDS.get(w, w) for w in kinds)
+        return InvalidInput(f"must be {words}", field=field, value=value, expected=_choices(kind, steps))
     ranged = re.fullmatch(r"Expected `(\w+)` (.+)", message)
     if ranged:
         return InvalidInput("out of range", field=field, value=value, expected=ranged[2])
     choice = re.fullmatch(r"Invalid enum value .+", message)
     if choice:
-        choices = _choices_at(kind, steps)
-        expected = " | ".join(map(str, choices)) if choices else None
-        return InvalidInput("not one of the accepted values", field=field, value=value, expected=expected)
+        return InvalidInput("not one of the accepted values", field=field, value=value, expected=_choices(kind, steps))
+    tag = re.fullmatch(r"Invalid value .+", message)
+    if tag and _choices(kind, steps):  # a tagged union's tag
+        return InvalidInput("not one of the accepted kinds", field=field, value=value, expected=_choices(kind, steps))
     return InvalidInput(message[:1].lower() + message[1:], field=field, value=value)
 
 
-def _choices_at(kind: object, steps: list[str | int]) -> tuple[object, ...]:
-    """The values of the Literal type at ``steps`` inside ``kind`` (a Struct), else ()."""
-    node = kind
+def _nodes(kind: Any, steps: list[str | int]) -> list[msgspec.inspect.Type]:
+    """The types at ``steps`` (keys and list indices) of ``kind``, unions and metadata unwrapped."""
+    if kind is None:
+        return []
+
+    def flat(nodes: list[msgspec.inspect.Type]) -> list[msgspec.inspect.Type]:
+        out: list[msgspec.inspect.Type] = []
+        while nodes:
+            node = nodes.pop(0)
+            node = node.type if isinstance(node, msgspec.inspect.Metadata) else node
+            if isinstance(node, msgspec.inspect.UnionType):
+                nodes.extend(node.types)
+            else:
+                out.append(node)
+        return out
+
+    nodes = flat([msgspec.inspect.type_info(kind)])
     for step in steps:
-        node = _bare(node)
-        if isinstance(step, int):
-            args = typing.get_args(node)
-            node = args[0] if args else None
-        elif isinstance(node, type) and issubclass(node, msgspec.Struct):
-            node = typing.get_type_hints(node).get(step)
-        else:
-            return ()
-    node = _bare(node)
-    return typing.get_args(node) if typing.get_origin(node) is typing.Literal else ()
+        found: list[msgspec.inspect.Type] = []
+        for node in nodes:
+            if isinstance(node, msgspec.inspect.StructType) and isinstance(step, str):
+                if node.tag_field == step:
+                    found.append(msgspec.inspect.LiteralType((node.tag,)))
+                found.extend(f.type for f in node.fields if f.encode_name == step)
+            elif isinstance(step, int) and isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.VarTupleType)):
+                found.append(node.item_type)
+        nodes = flat(found)
+    return nodes
 
 
-def _bare(node: object) -> object:
-    """``node`` without ``Annotated`` and without ``| None``."""
-    while True:
-        if typing.get_origin(node) is typing.Annotated:
-            node = typing.get_args(node)[0]
-            continue
-        args = [a for a in typing.get_args(node) if a is not type(None)]
-        if typing.get_origin(node) in (typing.Union, types.UnionType) and len(args) == 1:
-            node = args[0]
-            continue
-        return node
+def _listed(items: list[str]) -> str | None:
+    return None if not items else items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+def _choices(kind: Any, steps: list[str | int]) -> str | None:
+    """The accepted values at ``steps`` of ``kind``: a ``Literal``'s values or a tagged union's tags ("a, b or c")."""
+    values = [v for n in _nodes(kind, steps) if isinstance(n, msgspec.inspect.LiteralType) for v in n.values]
+    return _listed([f'"{v}"' if isinstance(v, str) else str(v) for v in values])
+
+
+def _keys(kind: Any, steps: list[str | int]) -> str | None:
+    """The keys of the table at ``steps`` of ``kind`` ("one of a, b, c")."""
+    names = [f.encode_name for n in _nodes(kind, steps) if isinstance(n, msgspec.inspect.StructType) for f in n.fields]
+    return "one of " + ", ".join(dict.fromkeys(names)) if names else None
 
 
 def _join(where: str, steps: list[str | int]) -> str:
@@ -191,7 +208,10 @@ def _default(f: msgspec.inspect.Field) -> str:
         return repr(list(f.default))
     if f.default is not msgspec.NODEFAULT:
         return repr(f.default).replace("'", '"') if not isinstance(f.default, bool) else str(f.default).lower()
-    return repr(f.default_factory()) if f.default_factory is not msgspec.NODEFAULT else ""
+    if f.default_factory is msgspec.NODEFAULT:
+        return ""
+    value = f.default_factory()
+    return "its keys' defaults" if isinstance(value, msgspec.Struct) else repr(value)
 
 
 def _type_name(node: msgspec.inspect.Type) -> str:

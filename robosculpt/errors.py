@@ -50,11 +50,14 @@ class RobosculptError(Exception):
         self.state = state
         super().__init__(self._render())
 
-    def named(self, field: str) -> RobosculptError:
-        """The same error with its field named ``field``: the CLI names a flag (``--lock``) where a library layer
-        named its argument (``lock``); the context (value, expected, time, result) is kept."""
+    def named(self, field: str | None, *, message: str | None = None, expected: str | None = None) -> RobosculptError:
+        """The same error (same class, value, time, result) with its field named ``field`` (and, when given, its
+        message and expected reworded): the CLI names a flag (``--lock``) where a library layer named its
+        argument (``lock``)."""
         new = copy.copy(self)
         new.field = field
+        new.message = self.message if message is None else message
+        new.expected = self.expected if expected is None else expected
         new.args = (new._render(),)
         return new
 

@@ -21,6 +21,13 @@ TABLES: dict[str, str] = {
     "dh.placement": "robosculpt.model.dh_file:PlacementTable",
     "dh.joint": "robosculpt.model.dh_file:JointRow",
     "ik": "robosculpt.ik.table:IKTable",
+    "study": "robosculpt.analysis.study.file:StudyFile",
+    "study.robot": "robosculpt.analysis.study.file:RobotKeys",
+    "study.parameter": "robosculpt.analysis.study.file:ParameterKeys",
+    "study.task": "robosculpt.analysis.study.file:TaskKeys",
+    "study.objective": "robosculpt.analysis.study.file:ObjectiveKeys",
+    "study.constraint": "robosculpt.analysis.study.file:ConstraintKeys",
+    "study.search": "robosculpt.analysis.study.file:SearchSettings",
 }
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- ).*\n)*?)(<!-- /keys -->)")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from robosculpt.cli._common import flags_named
+from robosculpt.cli._common import flags
 from robosculpt.errors import ConstraintError, InvalidInput, RobosculptError
 
 
@@ -22,10 +22,10 @@ def test_named_keeps_kind_and_context():
     assert flag.result == [1, 2] and exc.field == "lock"  # the original is left as it was
 
 
-def test_flags_named_renames_only_the_named_arguments():
+def test_flags_renames_only_the_named_arguments():
     with pytest.raises(InvalidInput, match=r"^--scheduler: unreachable \(got 'tcp://x:1'\)$"):
-        with flags_named(scheduler="--scheduler"):
+        with flags(scheduler="--scheduler"):
             raise InvalidInput("unreachable", field="scheduler", value="tcp://x:1")
     with pytest.raises(InvalidInput, match=r"^ik.scheduler: unknown key$"):  # a file's key is not the flag
-        with flags_named(scheduler="--scheduler"):
+        with flags(scheduler="--scheduler"):
             raise InvalidInput("unknown key", field="ik.scheduler")

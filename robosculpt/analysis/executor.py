@@ -30,7 +30,7 @@ import signal
 import socket
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from .. import _signals
 from .._validate import positive_int
@@ -58,6 +58,10 @@ TERMINAL_SIGNALS = (signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
 #: Seconds to wait for an external scheduler before calling it unreachable.
 CONNECT_TIMEOUT = 5.0
 
+#: An item of a map and its result.
+T = TypeVar("T")
+R = TypeVar("R")
+
 
 def worker_name() -> str:
     """``host:pid`` of the process running this call (the evaluations table's ``worker`` column)."""
@@ -74,7 +78,7 @@ class Executor(Protocol):
     #: True when every worker runs in this process (they may then write into its arrays).
     shares_memory: bool
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]: ...
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]: ...
 
     def close(self) -> None: ...
 
@@ -87,7 +91,7 @@ class SerialExecutor:
     shares_host = True
     shares_memory = True
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         for i, item in enumerate(items):
             _signals.check()
             yield i, fn(item)
@@ -96,7 +100,7 @@ class SerialExecutor:
         return None
 
 
-def _indexed(args: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+def _indexed(args: tuple[Callable[[T], R], int, T]) -> tuple[int, R]:
     fn, i, item = args
     return i, fn(item)
 
@@ -112,7 +116,7 @@ class ThreadExecutor:
         self.description = f"{self.workers} threads"
         self._pool: Any = None
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
         if self._pool is None:
@@ -146,7 +150,7 @@ class ProcessExecutor:
         self._init = (initializer, initargs)
         self._pool: Any = None
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         if self._pool is None:
             import multiprocessing as mp
 
@@ -172,7 +176,7 @@ def _loopback_or_here(host: str) -> bool:
         return False
 
 
-def check_scheduler_address(address: str, field: str = "--scheduler") -> str:
+def check_scheduler_address(address: str, field: str = "scheduler") -> str:
     """``tcp://HOST:PORT`` (or ``HOST:PORT``) checked for its form, not yet for an answer."""
     if not isinstance(address, str) or not address.strip():
         raise InvalidInput("must be a scheduler address", field=field, value=address, expected="tcp://HOST:PORT")
@@ -222,7 +226,7 @@ async def _identity(address: str, timeout: float) -> Any:
         comm.abort()
 
 
-def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str = "--scheduler") -> None:
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT, field: str = "scheduler") -> None:
     """Ask the scheduler at ``address`` who it is, within ``timeout`` seconds in all (connection, handshake, answer).
 
     distributed's own client waits for ever on a port that accepts and never answers; this asks first.
@@ -283,7 +287,7 @@ class DaskExecutor:
 
         self._cluster: Any = None
         if address is None:
-            n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "--workers")
+            n = (os.cpu_count() or 1) if workers is None else positive_int(workers, "workers")
             with _signals_blocked():  # the workers (and the threads that start them) inherit the mask
                 self._cluster = LocalCluster(
                     n_workers=n,
@@ -305,7 +309,7 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 raise InvalidInput(
                     f"no Dask scheduler answers ({type(exc).__name__})",
-                    field="--scheduler",
+                    field="scheduler",
                     value=address,
                     expected="a running `dask scheduler` (with `dask worker`s) at that address",
                 ) from exc
@@ -313,7 +317,7 @@ class DaskExecutor:
                 # (a frame length read from text: "Unable to allocate 7.26 EiB" from numpy, msgpack's errors...)
                 raise InvalidInput(
                     f"the server does not speak Dask's protocol ({type(exc).__name__}: {str(exc)[:80]})",
-                    field="--scheduler",
+                    field="scheduler",
                     value=address,
                     expected="a running `dask scheduler` at that address",
                 ) from None
@@ -322,7 +326,7 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 self._client.close()
                 raise InvalidInput(
-                    "the Dask scheduler has no worker", field="--scheduler", value=address, expected="at least one dask worker"
+                    "the Dask scheduler has no worker", field="scheduler", value=address, expected="at least one dask worker"
                 ) from exc
             self.description = f"Dask scheduler {address}"
         infos = self._client.scheduler_info()["workers"]
@@ -331,7 +335,7 @@ class DaskExecutor:
         self.shares_memory = False
         self.description += f" ({self.workers} threads)"
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
         from distributed import as_completed
 
         futures = self._client.map(fn, list(items), pure=False)
@@ -354,19 +358,20 @@ class DaskExecutor:
 
 
 def open_executor(scheduler: str | None = None, workers: int | None = None, *, local: str = "dask") -> Executor:
-    """The executor of ``--scheduler`` and ``--workers``: Dask at ``scheduler``; else ``local``:
+    """The executor of the CLI's ``--scheduler`` and ``--workers``: Dask at ``scheduler``; else ``local``:
     ``"dask"``, a LocalCluster of ``workers`` processes; ``"process"``, a spawn pool (one worker:
     this process). Close it when done.
 
     Raises:
-        InvalidInput: ``--workers`` with ``--scheduler``, or an unreachable scheduler.
+        InvalidInput: ``workers`` with ``scheduler``, or an unreachable scheduler (naming the argument; the CLI
+            names its flag).
     """
     if scheduler is not None:
         if workers is not None:
-            raise InvalidInput("--workers sizes a local cluster", field="--workers", expected="no --workers with --scheduler")
+            raise InvalidInput("`workers` sizes a local cluster", field="workers", expected="no `workers` with `scheduler`")
         return DaskExecutor(scheduler)
     if workers is not None:
-        positive_int(workers, "--workers")
+        positive_int(workers, "workers")
     if local == "process":
         return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
     if local != "dask":

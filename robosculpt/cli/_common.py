@@ -28,21 +28,6 @@ if TYPE_CHECKING:
     from ..task.spec_protocol import AnyTaskSpec
 
 
-@contextmanager
-def flags_named(**flags: str) -> Iterator[None]:
-    """Inside, an error a library layer raises naming one of ``flags``' keys (its argument, ``lock``) names the
-    command's flag instead (``--lock``): libraries name fields, the CLI names flags.
-
-    Example: ``with flags_named(lock="--lock"): settings = locked_joints(robot, args.lock)``.
-    """
-    try:
-        yield
-    except RobosculptError as exc:
-        if exc.field in flags:
-            raise exc.named(flags[exc.field]) from None
-        raise
-
-
 #: Exit codes (the README's table): done, bad input, a run that stopped early, a safety margin violated.
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -167,7 +152,7 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
     if (formulation or spec.ik.get("formulation")) == "constrained":
         from ..ik.qp import ConstrainedSettings
 
-        with flags_named(**CONSTRAINED_FLAGS):
+        with flags(**CONSTRAINED_FLAGS):
             constrained = ConstrainedSettings.from_table(spec.ik, rows=rows, clearance=clearance, lock=lock)
         return {"formulation": formulation, "constrained": constrained}
     if rows is not None or clearance is not None or lock is not None:
@@ -207,7 +192,7 @@ def run_spec_with_progress(args: argparse.Namespace, robot: Robot, spec: AnyTask
 
     bar, progress = progress_bar(args, spec.samples, f"IK {spec.name}")
     try:
-        with flags_named(**CONSTRAINED_FLAGS):  # a locked joint the robot lacks is found when the run starts
+        with flags(**CONSTRAINED_FLAGS):  # a locked joint the robot lacks is found when the run starts
             return run_spec(robot, spec, progress=progress, **settings)
     finally:
         if bar is not None:
@@ -267,6 +252,31 @@ class Stops:
 
 
 _depth = [0]
+
+
+@contextmanager
+def flags(**names: str) -> Iterator[None]:
+    """A library error naming an argument (``field="resume"``) re-raised naming its option (``--resume``).
+
+    The library names its arguments, the CLI its options: ``names`` maps an argument to its option; the
+    error's field is replaced, and every backquoted argument (```resume```) of its message and expected.
+    """
+
+    try:
+        yield
+    except RobosculptError as exc:
+
+        def said(text: str | None) -> str | None:
+            if text is None:
+                return None
+            for name, option in names.items():
+                text = text.replace(f"`{name}`", option)
+            return text
+
+        field = names.get(exc.field, exc.field) if exc.field is not None else None
+        if field == exc.field and said(exc.message) == exc.message and said(exc.expected) == exc.expected:
+            raise
+        raise exc.named(field, message=said(exc.message), expected=said(exc.expected)) from None
 
 
 @contextmanager

@@ -15,6 +15,7 @@ from ._common import (
     SubParsers,
     add_quiet,
     add_urdf,
+    flags,
     load_robot,
     print_table,
     progress_bar,
@@ -57,7 +58,8 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     if args.scheduler is not None:
         from ..analysis.executor import open_executor
 
-        executor = open_executor(args.scheduler, args.workers)
+        with flags(scheduler="--scheduler", workers="--workers"):
+            executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
     with npz_writer(args.output) as out:  # an unfiltered map is sampled into the file itself
         try:
@@ -170,9 +172,10 @@ def cmd_placement(args: argparse.Namespace) -> int:
 def _placements(args: argparse.Namespace, robot: Any, spec: Any, placements: Any, check: Any, rank: bool = True) -> Any:
     """The placements run on the Dask cluster of ``--scheduler`` (ranked as ``search_placements`` when ``rank``)."""
     from ..analysis.executor import open_executor
-    from ..analysis.study_placement import map_placements, rank_placements
+    from ..analysis.placement import map_placements, rank_placements
 
-    executor = open_executor(args.scheduler)
+    with flags(scheduler="--scheduler"):
+        executor = open_executor(args.scheduler)
     try:
         runs = map_placements(robot, spec, placements, executor, check_collisions=check is not None)
     finally:

@@ -12,10 +12,9 @@ is generated from this class (``scripts/gen_formats.py``).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Annotated, Literal, get_args, get_origin, get_type_hints
+from typing import Annotated, Literal, get_args
 
 from .._tables import Meta, Table, parse
-from ..errors import InvalidInput
 
 __all__ = ["IKTable", "IK_KEYS", "DEFAULT_IK", "read_ik", "FORMULATIONS", "INTEGRATORS", "ROWS", "CLEARANCES"]
 
@@ -120,28 +119,4 @@ def read_ik(raw: Mapping[str, object] | IKTable, *, where: str = "ik") -> IKTabl
     """
     if isinstance(raw, IKTable):
         return raw
-    try:
-        return parse(IKTable, dict(raw), where=where)
-    except InvalidInput as exc:
-        choices = _choices(exc.field, where)
-        if choices is None or exc.expected is not None:
-            raise
-        raise InvalidInput(exc.message, field=exc.field, value=exc.value, expected=" | ".join(choices)) from None
-
-
-def _literals() -> dict[str, tuple[str, ...]]:
-    """Each key whose value is one of some words, with its words (the errors' ``expected``)."""
-    out = {}
-    for name, hint in get_type_hints(IKTable).items():
-        if get_origin(hint) is Literal:
-            out[name] = tuple(str(v) for v in get_args(hint))
-    return out
-
-
-_CHOICES = _literals()
-
-
-def _choices(field: str | None, where: str) -> tuple[str, ...] | None:
-    """The words a key accepts, else None."""
-    key = (field or "").removeprefix(f"{where}.") if where else field or ""
-    return _CHOICES.get(key)
+    return parse(IKTable, dict(raw), where=where)

@@ -118,16 +118,16 @@ def test_an_unknown_key_is_refused_by_name():
 @pytest.mark.parametrize(
     "key, value, message, expected",
     [
-        ("integrator", 5, "must be a string", "thesis | accurate"),
-        ("integrator", "rk45", "not one of the accepted values", "thesis | accurate"),
-        ("formulation", "qp", "not one of the accepted values", "augmented | constrained"),
-        ("rows", "pose", "not one of the accepted values", "full | axis | position"),
-        ("clearance", True, "must be a string", "equality | inequality | off"),
+        ("integrator", 5, "must be a string", '"accurate" or "thesis"'),
+        ("integrator", "rk45", "not one of the accepted values", '"accurate" or "thesis"'),
+        ("formulation", "qp", "not one of the accepted values", '"augmented" or "constrained"'),
+        ("rows", "pose", "not one of the accepted values", '"axis", "full" or "position"'),
+        ("clearance", True, "must be a string", '"equality", "inequality" or "off"'),
         ("collisions", "yes", "must be true or false", None),
         ("influence", "0.03", "must be a number", None),
         ("lock", "joint1", "must be a list", None),
         ("gain_position", "high", "must be a number or a list", None),  # a union: msgspec's words
-        ("initial_guess", "q_mid", "must be a list or nothing", None),
+        ("initial_guess", "q_mid", "must be a list", None),
     ],
 )
 def test_a_value_of_the_wrong_type_is_refused(key, value, message, expected):
