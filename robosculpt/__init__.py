@@ -4,8 +4,8 @@ The package follows the pipeline of the thesis, one subpackage per stage of the 
 :mod:`robosculpt.model` (DH table -> URDF -> Pinocchio), :mod:`robosculpt.task`
 (cavity, path, orientation, clearances), :mod:`robosculpt.ik` (the closed-loop IK of
 chapter 5), :mod:`robosculpt.analysis` (maps, placement, collisions),
-:mod:`robosculpt.view` (text, figures, the meshcat scene, the report) and
-:mod:`robosculpt.cli`.
+:mod:`robosculpt.view` (text, figures, the 3-D scene: results only), and the
+front-ends :mod:`robosculpt.report`, :mod:`robosculpt.studio` and :mod:`robosculpt.cli`.
 
 The facade names below (``Robot``, ``TaskSpec``, ``solve``, ``OnlineIK``) are imported
 on first use, so ``import robosculpt`` stays fast.

@@ -1,6 +1,6 @@
 """Names of a package imported on first use (PEP 562), so that importing one of its modules does not
-import them all: ``robosculpt ik`` reads :mod:`robosculpt.view.text` without matplotlib, meshcat, the
-report or the analyses behind :mod:`robosculpt.view`'s other names."""
+import them all: ``robosculpt ik`` reads :mod:`robosculpt.view.text` without matplotlib, meshcat
+or the scene behind :mod:`robosculpt.view`'s other names."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ def lazy_exports(package: str, exports: Mapping[str, str]) -> tuple[Callable[[st
 
     Args:
         package: The package's ``__name__``.
-        exports: name -> the module (relative, ``.report``) that defines it; a name equal to its
+        exports: name -> the module (relative, ``.plots``) that defines it; a name equal to its
             module's last component is the module itself (``"plots": ".plots"``).
 
     Returns:

@@ -20,10 +20,10 @@ import time
 from robosculpt._resources import default_table_path
 from robosculpt.model import DHTable
 from robosculpt.task import TaskSpec
-from robosculpt.view.studio import Studio
-from robosculpt.view.studio_design import DesignState
-from robosculpt.view.studio_run import RunRequest, execute
-from robosculpt.view.studio_server import StudioServer
+from robosculpt.studio import Studio
+from robosculpt.studio.design import DesignState
+from robosculpt.studio.run import RunRequest, execute
+from robosculpt.studio.server import StudioServer
 
 
 def _browser(url: str):

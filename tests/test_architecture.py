@@ -14,7 +14,8 @@ Rules:
   ``_x``) from another subpackage; ``robosculpt._validate`` and ``robosculpt._resources`` are
   shared helpers, allowed everywhere; within one subpackage private names are fine;
 * layering: model imports none of task/ik/analysis/view/cli; task only model; ik only model
-  and task; analysis model, task, ik; view model, task, ik, analysis; cli all (every
+  and task; analysis model, task, ik; view model, task, ik, analysis; the front-ends report and
+  studio model, task, ik, analysis, view; cli all (every
   subpackage may import the root's modules); root modules import no subpackage, except
   ``robosculpt/__init__.py``'s lazy facade (importlib, TYPE_CHECKING) and
   ``robosculpt/__main__.py``, the ``python -m robosculpt`` launcher of the CLI;
@@ -35,8 +36,14 @@ import robosculpt
 
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
-SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "cli")
-SHARED_PRIVATE = {f"{ROOT_NAME}._validate", f"{ROOT_NAME}._resources", f"{ROOT_NAME}._lazy", f"{ROOT_NAME}._signals", f"{ROOT_NAME}._tables"}
+SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "report", "studio", "cli")
+SHARED_PRIVATE = {
+    f"{ROOT_NAME}._validate",
+    f"{ROOT_NAME}._resources",
+    f"{ROOT_NAME}._lazy",
+    f"{ROOT_NAME}._signals",
+    f"{ROOT_NAME}._tables",
+}
 MAX_LINES = 400
 ALLOWED = {
     "model": set(),
@@ -44,6 +51,8 @@ ALLOWED = {
     "ik": {"model", "task"},
     "analysis": {"model", "task", "ik"},
     "view": {"model", "task", "ik", "analysis"},
+    "report": {"model", "task", "ik", "analysis", "view"},  # the front-ends beside cli
+    "studio": {"model", "task", "ik", "analysis", "view"},
     "cli": set(SUBPACKAGES),
 }
 #: Root modules allowed to import subpackages: the CLI's launcher.
@@ -354,7 +363,7 @@ def test_importing_the_core_loads_no_gui_library(tmp_path):
     assert not loaded, f"importing the core loaded: {loaded}"
 
 
-@pytest.mark.parametrize("package", ["view", "analysis"])
+@pytest.mark.parametrize("package", ["view", "analysis", "studio"])
 def test_lazy_names_resolve_to_their_modules(package):
     """Every name a lazy package offers (robosculpt._lazy) is the object its module defines, and an unknown one is refused."""
     import importlib

@@ -95,7 +95,7 @@ def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder
     from ..analysis.optimize import write_best_design
     from ..analysis.study_design import build_design
     from ..model.robot import Robot
-    from ..view.report import write_report
+    from ..report import write_report
 
     write_best_design(study, best, folder)
     if args.no_report:

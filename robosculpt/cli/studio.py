@@ -14,7 +14,7 @@ from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
 if TYPE_CHECKING:
     from ..model.robot import Robot
     from ..task.spec_protocol import AnyTaskSpec
-    from ..view.studio_design import DesignState
+    from ..studio.design import DesignState
 
 
 def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | None]:
@@ -22,7 +22,7 @@ def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | No
     ``--urdf`` / ``--robot`` (shown, not edited)."""
     from .._resources import default_table_path
     from ..model.dh import DHTable
-    from ..view.studio_design import DesignState
+    from ..studio.design import DesignState
 
     if args.urdf is not None or args.robot is not None:
         return load_robot(args), None
@@ -66,8 +66,8 @@ def cmd_studio(args: argparse.Namespace) -> int:
     """Serve the studio on 127.0.0.1 until Ctrl-C, SIGTERM, ``--seconds`` or the parent's death."""
     from .._validate import MAX_TOML_BYTES, finite_number, regular_file
     from ..io import check_output_file
-    from ..view.studio import Studio
-    from ..view.studio_server import LOG, StudioServer, die_with_parent
+    from ..studio.app import Studio
+    from ..studio.server import LOG, StudioServer, die_with_parent
 
     if args.seconds is not None:
         finite_number(args.seconds, "--seconds", positive=True)
@@ -77,7 +77,7 @@ def cmd_studio(args: argparse.Namespace) -> int:
     check_output_file(f"{args.save_as}.toml", "--save-as")
     robot, design = _robot_and_design(args)
     tasks = _tasks(args.source)
-    from ..view.studio_run import RunRequest
+    from ..studio.run import RunRequest
 
     RunRequest(tasks[args.source], args.rate, args.formulation).settings()  # refuse a bad formulation before serving
     tasks[args.source].with_rate(args.rate)

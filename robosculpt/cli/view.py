@@ -146,7 +146,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
     from ..task.spec import TaskSpec
-    from ..view.report import Stage, write_report
+    from ..report import Stage, write_report
     from ..view.text import failure_text, violation_lines
 
     if args.source.endswith(".npz"):

@@ -1,13 +1,17 @@
-"""Seeing results (consumes results only): text tables, the thesis's figures, the meshcat scene, the report.
+"""Seeing results (consumes results only): text tables, the thesis's figures, the 3-D scene, the static page.
 
 * :mod:`~robosculpt.view.text`: every table and message the CLI prints;
 * :mod:`~robosculpt.view.plots`: the thesis's figures, chosen by the result file's schema;
 * :class:`RunView`, :class:`Scene`, :class:`MeshcatServer`, :func:`export_html`: the 3-D scene,
   live on 127.0.0.1 or as one offline page; :func:`screenshot`: headless Chromium;
-* :func:`write_report`: task -> IK -> collisions -> figures -> scene -> ``index.html``.
+* :mod:`~robosculpt.view.scene_items`: the scene described once (cavity, patient, paths, frames), drawn by
+  :class:`Scene` (meshcat) and by the studio's viser scene.
+
+``view`` runs neither the IK nor an analysis: the report (:mod:`robosculpt.report`) and the studio
+(:mod:`robosculpt.studio`) are the front-ends that run the pipeline and hand its results here.
 
 Each name is imported on first use (:mod:`robosculpt._lazy`): ``robosculpt ik`` prints its tables
-through :mod:`~robosculpt.view.text` without importing the scene, the figures or the report.
+through :mod:`~robosculpt.view.text` without importing the scene or the figures.
 """
 
 from typing import TYPE_CHECKING
@@ -19,7 +23,6 @@ if TYPE_CHECKING:
     from .browser import CHROMIUM_FLAGS, Screenshot, find_chromium, screenshot, session_processes
     from .meshcat_server import MeshcatServer
     from .nodes import COLOURS, PATHS
-    from .report import Report, write_report
     from .run_view import RunView, SceneOptions, decimate
     from .safety import SafetyTrack
     from .scene import Scene
@@ -46,8 +49,6 @@ _EXPORTS = {
     "MeshcatServer": ".meshcat_server",
     "COLOURS": ".nodes",
     "PATHS": ".nodes",
-    "Report": ".report",
-    "write_report": ".report",
     "RunView": ".run_view",
     "SceneOptions": ".run_view",
     "decimate": ".run_view",

@@ -1,7 +1,7 @@
 """Every table and message the CLI and the report print, in one place.
 
 Rows are ``(label, value)`` pairs; :func:`table` lays them out for a terminal,
-:mod:`robosculpt.view.report` as HTML. Numbers keep the digits the thesis's
+:mod:`robosculpt.report` as HTML. Numbers keep the digits the thesis's
 figures are compared at (``.4g`` vectors, ``.3e`` errors).
 """
 

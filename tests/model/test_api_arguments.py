@@ -9,6 +9,7 @@ import pytest
 import robosculpt.analysis as analysis
 import robosculpt.ik as ik
 import robosculpt.model as model
+import robosculpt.report as report
 import robosculpt.task as task
 import robosculpt.view as view
 from robosculpt.errors import InvalidInput
@@ -75,8 +76,8 @@ CASES = [
     ("collision_report(None, None)", lambda r, t: analysis.collision_report(None, None), "robot"),
     ("collision_report(robot, 3.5)", lambda r, t: analysis.collision_report(r, 3.5), "result"),
     ("collision_violation(robot, None)", lambda r, t: analysis.collision_violation(r, None), "result"),
-    ("write_report(None, spec, 'x')", lambda r, t: view.write_report(None, t.spec, "x"), "robot"),
-    ("write_report(robot, spec, None)", lambda r, t: view.write_report(r, t.spec, None), "folder"),
+    ("write_report(None, spec, 'x')", lambda r, t: report.write_report(None, t.spec, "x"), "robot"),
+    ("write_report(robot, spec, None)", lambda r, t: report.write_report(r, t.spec, None), "folder"),
     ("format_vector(None)", lambda r, t: view.format_vector(None), "a"),
     ("table(None)", lambda r, t: view.table(None), "rows"),
     ("table([('a', 1)])", lambda r, t: view.table([("a", 1)]), "rows[0]"),

@@ -7,8 +7,8 @@ import pytest
 
 from robosculpt.model.rotations import rot_x
 from robosculpt.task import TaskSpec
-from robosculpt.view.studio_scene import StudioScene
-from robosculpt.view.studio_server import StudioServer
+from robosculpt.studio.scene import StudioScene
+from robosculpt.studio.server import StudioServer
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """The studio's run panel: task, formulation and rate; Run / Cancel with a progress bar; the time
-scrubber and Play; Save run; and the side plots of :mod:`robosculpt.view.studio_plots`.
+scrubber and Play; Save run; and the side plots of :mod:`robosculpt.studio.plots`.
 
-The widgets only; what a press does is the studio's (:class:`robosculpt.view.studio.Studio`).
+The widgets only; what a press does is the studio's (:class:`robosculpt.studio.Studio`).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .studio_plots import RunPlots
-from .studio_run import FORMULATIONS, StudioRun
+from .plots import RunPlots
+from .run import FORMULATIONS, StudioRun
 
 __all__ = ["RunPanel", "Player", "sample_at"]
 

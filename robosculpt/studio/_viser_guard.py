@@ -8,7 +8,7 @@ replaces that public ``websockets`` function for the span of the constructor by 
 * ``process_request``: the :class:`~robosculpt.view.loopback.Gate` first (403 for a foreign Host
   or Origin and for a missing or wrong token, page and websocket alike), then viser's own
   handler; the page answered to a URL with the right token sets the token's cookie;
-* ``logger``: the studio's log (``robosculpt.view.studio``), whose filter turns each
+* ``logger``: the studio's log (``robosculpt.studio``), whose filter turns each
   record into one line without a traceback ("connection handler failed" is what a malformed
   websocket message makes of viser's consumer; the connection is dropped, the server serves on).
 
@@ -31,8 +31,8 @@ from contextlib import contextmanager
 from typing import Any
 
 from ..errors import ViewerError
-from .loopback import Gate
-from .studio_io import LOG
+from ..view.loopback import Gate
+from .io import LOG
 
 __all__ = ["guarded_viser"]
 

@@ -16,7 +16,6 @@ the end; ``index.html`` is moved last, so a folder with an ``index.html`` is com
 
 from __future__ import annotations
 
-import html
 import json
 import os
 import time
@@ -38,10 +37,11 @@ from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz, staged_folder
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
-from . import plots
-from .run_view import RunView, SceneOptions
-from .static_page import export_html
-from .text import collision_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
+from ..view import plots
+from .page import index_html
+from ..view.run_view import RunView, SceneOptions
+from ..view.static_page import export_html
+from ..view.text import collision_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
 
 __all__ = ["write_report", "Report"]
 
@@ -68,55 +68,6 @@ class Report:
     collisions: CollisionReport | None
     seconds: float
     verdict: Verdict | None = None
-
-
-_STYLE = """
-body { font: 14px/1.5 system-ui, sans-serif; margin: 1.5em auto; max-width: 1100px; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
-td { border-bottom: 1px solid #ddd; padding: 3px 10px; vertical-align: top; }
-td:first-child { color: #555; white-space: nowrap; }
-.bad { color: #b00; font-weight: 600; }
-figure { margin: 1em 0 2em; } figure img { max-width: 100%; border: 1px solid #eee; }
-iframe { width: 100%; height: 620px; border: 1px solid #ccc; }
-"""
-
-
-def _index_html(
-    title: str, rows: list[tuple[str, str]], figures: list[Path], folder: Path, extra_files: list[Path], screenshot: Path | None
-) -> str:
-    def cell(value: str) -> str:
-        cls = ' class="bad"' if ("VIOLATED" in value or "stopped" in value.lower()) else ""
-        return f"<td{cls}>{html.escape(value)}</td>"
-
-    table = "\n".join(f"<tr><td>{html.escape(k)}</td>{cell(v)}</tr>" for k, v in rows)
-    parts = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
-        f"<h1>{html.escape(title)}</h1>",
-        "<h2>Summary</h2>",
-        f"<table>{table}</table>",
-        '<h2>Scene</h2><p><a href="scene.html">Open the scene</a> (meshcat, offline; drag to orbit, '
-        "the Animations panel under Open Controls replays the run).</p>",
-    ]
-    if screenshot is not None:
-        parts.append(f'<figure><img src="{screenshot.name}" alt="scene screenshot"></figure>')
-    parts.append('<iframe src="scene.html" title="scene"></iframe>')
-    parts.append("<h2>Figures</h2>")
-    for png in figures:
-        rel = png.relative_to(folder).as_posix()
-        pdf = png.with_suffix(".pdf").relative_to(folder).as_posix()
-        parts.append(
-            f'<figure><img src="{rel}" alt="{html.escape(png.stem)}"><figcaption>'
-            f"{html.escape(plots.CAPTIONS.get(png.stem, png.stem))} "
-            f'(<a href="{pdf}">PDF</a>)</figcaption></figure>'
-        )
-    parts.append("<h2>Files</h2><ul>")
-    for f in extra_files:
-        rel = f.relative_to(folder).as_posix()
-        parts.append(f'<li><a href="{rel}">{html.escape(rel)}</a></li>')
-    parts.append("</ul></body></html>")
-    return "\n".join(parts)
 
 
 def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str], **options: Any) -> Report:
@@ -230,7 +181,7 @@ def _write_report(
     shot = None
     if screenshot:
         say("screenshot")
-        from .browser import screenshot as take  # only when asked: it needs Chromium
+        from ..view.browser import screenshot as take  # only when asked: it needs Chromium
 
         shot = take(folder / "scene.html", folder / "scene.png").path
 
@@ -258,7 +209,7 @@ def _write_report(
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
     files = [folder / "run.npz", folder / "summary.json", folder / "scene.html"]
     title = f"robosculpt report: {spec.name}"
-    atomic_write_text(folder / "index.html", _index_html(title, rows, figures, folder, files, shot))
+    atomic_write_text(folder / "index.html", index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
     return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start, verdict)
 
@@ -275,7 +226,7 @@ def _reached(result: IKResult) -> float:
 
 
 def _stopped(result: IKResult) -> str | None:
-    from .text import failure_text
+    from ..view.text import failure_text
 
     return None if result.failure is None else failure_text(result.failure)
 

@@ -8,8 +8,8 @@ is a thread of it; runs are threads of it too), so stopping the process stops ev
   port it bound and carries the session's secret (``?token=...``);
 * every request passes a :class:`~robosculpt.view.loopback.Gate` (loopback ``Host``, the
   server's own ``Origin`` on the websocket, the token or its cookie), installed by
-  :mod:`robosculpt.view._viser_guard`; refusals and malformed messages are one line each
-  on the logger ``robosculpt.view.studio``;
+  :mod:`robosculpt.studio._viser_guard`; refusals and malformed messages are one line each
+  on the logger ``robosculpt.studio``;
 * :func:`die_with_parent` asks Linux to send this process SIGTERM when its parent dies
   (``PR_SET_PDEATHSIG``), as the meshcat server of ``view --open`` does;
 * :meth:`StudioServer.wait` returns after ``seconds`` (or never); Ctrl-C and SIGTERM
@@ -31,8 +31,8 @@ from typing import Any
 from .._validate import finite_number
 from ..errors import InvalidInput, ViewerError
 from ._viser_guard import guarded_viser
-from .loopback import Gate, new_token
-from .studio_io import LOG
+from ..view.loopback import Gate, new_token
+from .io import LOG
 
 __all__ = ["StudioServer", "die_with_parent", "HOST", "DEFAULT_PORT", "LOG"]
 

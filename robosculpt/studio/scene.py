@@ -27,7 +27,7 @@ import numpy as np
 from ..model.robot import Robot
 from ..task.patient import PatientModel
 from ..task.spec_protocol import AnyTaskSpec
-from .nodes import COLOURS
+from ..view.nodes import COLOURS
 
 __all__ = ["StudioScene", "rgb", "wxyz"]
 

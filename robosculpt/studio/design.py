@@ -6,7 +6,7 @@ Every change goes through the code of ``robosculpt dh edit`` and ``dh2urdf``:
 either refuses leaves the state as it was and raises the same
 :class:`~robosculpt.errors.RobosculptError` the CLI would report
 (:func:`error_line` gives its one line). No viser here: the panel of
-:mod:`robosculpt.view.studio_panels` drives this state.
+:mod:`robosculpt.studio.design_panel` drives this state.
 """
 
 from __future__ import annotations

@@ -2,13 +2,13 @@
 
 :class:`Studio` ties together, on one ``viser.ViserServer``:
 
-* the scene (:mod:`robosculpt.view.studio_scene`): the arm, the cavity and the head on a
+* the scene (:mod:`robosculpt.studio.scene`): the arm, the cavity and the head on a
   placement gizmo, the paths;
-* the design panel (:mod:`robosculpt.view.studio_design_panel`) of a DH table: every accepted
+* the design panel (:mod:`robosculpt.studio.design_panel`) of a DH table: every accepted
   change rebuilds the robot (``dh edit``'s code) and redraws the arm at once;
 * a pose panel, one slider per joint, that poses the arm directly;
-* the run panel (:mod:`robosculpt.view.studio_run_panel`): a background run
-  (:mod:`robosculpt.view.studio_run`), its progress and cancel, the scrubber, Play, the plots
+* the run panel (:mod:`robosculpt.studio.run_panel`): a background run
+  (:mod:`robosculpt.studio.run`), its progress and cancel, the scrubber, Play, the plots
   and Save run.
 
 :attr:`Studio.last_redraw` is the wall time (s) of the last design change, from the slider's
@@ -26,12 +26,12 @@ import numpy as np
 from ..errors import InvalidInput, RobosculptError
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
-from .studio_design import Design, DesignState, error_line
-from .studio_design_panel import DesignPanel
-from .studio_io import SaveFolder, guarded
-from .studio_run import RunRequest, RunWorker, StudioRun
-from .studio_run_panel import Player, RunPanel, sample_at
-from .studio_scene import StudioScene
+from .design import Design, DesignState, error_line
+from .design_panel import DesignPanel
+from .io import SaveFolder, guarded
+from .run import RunRequest, RunWorker, StudioRun
+from .run_panel import Player, RunPanel, sample_at
+from .scene import StudioScene
 
 __all__ = ["Studio"]
 
@@ -40,12 +40,12 @@ class Studio:
     """The studio's state and callbacks on one viser server.
 
     Args:
-        server: A ``viser.ViserServer`` (see :class:`~robosculpt.view.studio_server.StudioServer`).
+        server: A ``viser.ViserServer`` (see :class:`~robosculpt.studio.server.StudioServer`).
         robot: The robot (for a DH table: ``design.robot``).
         tasks: The tasks offered, by name; the first is selected.
         design: The DH table being edited, or None (a URDF: no design panel).
         save_as: File stem of Save DH table / Save URDF; the run is saved as ``STEM_run.npz``. Its folder is
-            the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.view.studio_io.SaveFolder`).
+            the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.studio.io.SaveFolder`).
         rate: The run panel's rate (Hz) at start; formulation: its formulation.
     """
 

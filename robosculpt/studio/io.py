@@ -29,7 +29,7 @@ from ..errors import InvalidInput
 __all__ = ["SaveFolder", "guarded", "LOG"]
 
 #: The studio's log (the CLI prints it on stderr, one line a record).
-LOG = logging.getLogger("robosculpt.view.studio")
+LOG = logging.getLogger("robosculpt.studio")
 
 
 class SaveFolder:

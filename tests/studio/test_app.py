@@ -16,9 +16,9 @@ from robosculpt.ik import run_spec
 from robosculpt.io import load_npz
 from robosculpt.model import DHTable
 from robosculpt.task import TaskSpec
-from robosculpt.view.studio_design import DesignState, error_line
-from robosculpt.view.studio_run import Cancelled, RunRequest, RunWorker, execute
-from robosculpt.view.studio_run_panel import sample_at
+from robosculpt.studio.design import DesignState, error_line
+from robosculpt.studio.run import Cancelled, RunRequest, RunWorker, execute
+from robosculpt.studio.run_panel import sample_at
 
 
 @pytest.fixture()
@@ -133,7 +133,7 @@ def test_sample_at_picks_the_nearest_sample():
 
 # ------------------------------------------------------------------------ where the page's saves go (issue 21)
 def test_a_typed_name_is_a_file_of_the_studio_folder(tmp_path, monkeypatch):
-    from robosculpt.view.studio_io import SaveFolder
+    from robosculpt.studio.io import SaveFolder
 
     saves, elsewhere = tmp_path / "saves", tmp_path / "elsewhere"
     (saves / "sub").mkdir(parents=True)
@@ -158,8 +158,8 @@ def test_a_typed_name_is_a_file_of_the_studio_folder(tmp_path, monkeypatch):
 
 
 def test_save_run_writes_in_the_studio_folder(robot, tmp_path, monkeypatch):
-    from robosculpt.view.studio import Studio
-    from robosculpt.view.studio_server import StudioServer
+    from robosculpt.studio import Studio
+    from robosculpt.studio.server import StudioServer
 
     saves = tmp_path / "saves"
     saves.mkdir()
@@ -179,13 +179,13 @@ def test_save_run_writes_in_the_studio_folder(robot, tmp_path, monkeypatch):
 
 
 def test_the_gate_is_installed_in_the_installed_viser():
-    """The one reach into viser (robosculpt/view/_viser_guard.py): this fails if viser stops building its server through
+    """The one reach into viser (robosculpt/studio/_viser_guard.py): this fails if viser stops building its server through
     websockets.asyncio.server.serve, or stops passing its requests through process_request."""
     import viser
     import websockets.asyncio.server
     from oracles.wire import status
 
-    from robosculpt.view.studio_server import StudioServer
+    from robosculpt.studio.server import StudioServer
 
     serve = websockets.asyncio.server.serve
     with StudioServer(port=0) as server:
@@ -202,7 +202,7 @@ def test_without_the_gate_there_is_no_studio(monkeypatch):
     import viser
 
     from robosculpt.errors import ViewerError
-    from robosculpt.view._viser_guard import guarded_viser
+    from robosculpt.studio._viser_guard import guarded_viser
     from robosculpt.view.loopback import Gate, new_token
 
     stopped = []

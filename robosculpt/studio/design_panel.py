@@ -15,8 +15,8 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import RobosculptError
-from .studio_design import BASE_FIELDS, DH_FIELDS, Design, DesignState, error_line
-from .studio_io import SaveFolder, guarded
+from .design import BASE_FIELDS, DH_FIELDS, Design, DesignState, error_line
+from .io import SaveFolder, guarded
 
 __all__ = ["DesignPanel", "slider_range"]
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.collisions import GROUPS
-from .studio_run import StudioRun
+from .run import StudioRun
 
 __all__ = ["RunPlots", "PlotData", "plot_data", "PLOT_POINTS"]
 
