@@ -19,11 +19,11 @@ import time
 
 from robosculpt._resources import default_table_path
 from robosculpt.model import DHTable
-from robosculpt.task import TaskSpec
 from robosculpt.studio import Studio
 from robosculpt.studio.design import DesignState
 from robosculpt.studio.run import RunRequest, execute
 from robosculpt.studio.server import StudioServer
+from robosculpt.task import TaskSpec
 
 
 def _browser(url: str):

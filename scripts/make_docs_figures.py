@@ -15,8 +15,8 @@ from pathlib import Path
 
 from robosculpt.ik import run_spec
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
 from robosculpt.report import write_report
+from robosculpt.task import TaskSpec
 from robosculpt.view import RunView, export_html, screenshot
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"

@@ -13,8 +13,8 @@ from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
-    from ..task.spec_protocol import AnyTaskSpec
     from ..studio.design import DesignState
+    from ..task.spec_protocol import AnyTaskSpec
 
 
 def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | None]:

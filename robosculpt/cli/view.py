@@ -145,8 +145,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
-    from ..task.spec import TaskSpec
     from ..report import Stage, write_report
+    from ..task.spec import TaskSpec
     from ..view.text import failure_text, violation_lines
 
     if args.source.endswith(".npz"):

@@ -38,10 +38,10 @@ from ..io import atomic_write_text, save_npz, staged_folder
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from ..view import plots
-from .page import index_html
 from ..view.run_view import RunView, SceneOptions
 from ..view.static_page import export_html
 from ..view.text import collision_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
+from .page import index_html
 
 __all__ = ["write_report", "Report"]
 

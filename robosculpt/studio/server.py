@@ -30,8 +30,8 @@ from typing import Any
 
 from .._validate import finite_number
 from ..errors import InvalidInput, ViewerError
-from ._viser_guard import guarded_viser
 from ..view.loopback import Gate, new_token
+from ._viser_guard import guarded_viser
 from .io import LOG
 
 __all__ = ["StudioServer", "die_with_parent", "HOST", "DEFAULT_PORT", "LOG"]

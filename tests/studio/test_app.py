@@ -15,10 +15,10 @@ from robosculpt.errors import InvalidInput
 from robosculpt.ik import run_spec
 from robosculpt.io import load_npz
 from robosculpt.model import DHTable
-from robosculpt.task import TaskSpec
 from robosculpt.studio.design import DesignState, error_line
 from robosculpt.studio.run import Cancelled, RunRequest, RunWorker, execute
 from robosculpt.studio.run_panel import sample_at
+from robosculpt.task import TaskSpec
 
 
 @pytest.fixture()

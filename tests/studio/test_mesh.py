@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from robosculpt.model.rotations import rot_x
-from robosculpt.task import TaskSpec
 from robosculpt.studio.scene import StudioScene
 from robosculpt.studio.server import StudioServer
+from robosculpt.task import TaskSpec
 
 
 @pytest.fixture(scope="module")
