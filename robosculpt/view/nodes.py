@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ROOT", "ARM", "PATHS", "COLOURS", "Y_UP", "translation", "pose", "segment_transform", "draw_meshes"]
+__all__ = ["ROOT", "ARM", "PATHS", "COLOURS", "Y_UP", "translation", "pose", "segment_transform"]
 
 ROOT = "robosculpt"
 ARM = f"{ROOT}/arm"
@@ -75,14 +75,3 @@ def segment_transform(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     T[:3, 0], T[:3, 1], T[:3, 2] = x, y * max(length, 1e-6), z
     T[:3, 3] = 0.5 * (a + b)
     return T
-
-
-def draw_meshes(vis: Any, meshes: Any) -> None:
-    """A mesh cavity (translucent, the cone's orange) and its critical structures (magenta) under ``cavity/mesh``."""
-    import meshcat.geometry as g
-
-    for i, (name, vertices, faces) in enumerate(meshes):
-        colour, opacity = (COLOURS["cone"], 0.45) if i == 0 else (COLOURS["critical"], 0.9)
-        material = g.MeshLambertMaterial(color=colour, opacity=opacity, transparent=opacity < 1, depthWrite=False)
-        geometry = g.TriangularMeshGeometry(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64))
-        vis[f"{PATHS['cavity_mesh']}/{i}_{name.replace(' ', '_')}"].set_object(geometry, material)

@@ -44,10 +44,11 @@ import numpy as np
 from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
-from ..task.cavity import Cone
-from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, draw_meshes, pose, segment_transform, translation
+from .meshcat_draw import draw_items
+from .nodes import ARM, COLOURS, PATHS, ROOT, segment_transform, translation
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
+from .scene_items import Item, achieved_item, cavity_items, desired_items, patient_items, section_frame_item, tool_axes_item
 
 __all__ = ["Scene", "MAX_FRAMES"]
 
@@ -157,11 +158,28 @@ class Scene:
         pts = np.vstack([self._start_points] + ([cone.origin[None]] if cone is not None else []))
         return float(np.linalg.norm(pts - self.centre, axis=1).max()) + (cone.opening_radius if cone is not None else 0.05)
 
+    def items(self) -> list[Item]:
+        """The scene's description (:mod:`robosculpt.view.scene_items`): the cavity, the patient, the paths
+        through the kept samples, the tool axes and the section frame, in world coordinates (m)."""
+        run, cone, opt = self.run, self.run.cone, self.options
+        patient = self.safety.patient if self.safety is not None else run.patient_model()
+        items = cavity_items(cone, run.meshes, opt.show_sphere) + patient_items(patient, opt.show_head)
+        keep = self.path_samples
+        if run.p_desired is not None:
+            items += desired_items(run.p_desired[keep], None if run.layers is None else run.layers[keep])
+        items.append(achieved_item(np.array([self._tool_position(run.q[k]) for k in keep])))
+        if run.p_desired is not None and run.R_desired is not None:
+            length = opt.tool_axis_length or (cone.height if cone is not None else 0.06)
+            items.append(tool_axes_item(run.p_desired[self.axis_samples], run.R_desired[self.axis_samples][:, :, 2], length))
+        if cone is not None:
+            items.append(section_frame_item(cone, opt.triad_scale))
+        return items
+
     # ------------------------------------------------------------------ drawing
     def _draw(self) -> None:
         import meshcat.geometry as g
 
-        vis, run, cone, opt = self.vis, self.run, self.run.cone, self.options
+        vis, opt = self.vis, self.options
         shift = translation(-self.centre)
         vis.set_transform(shift)
         vis["/Axes"].set_transform(shift @ np.diag([0.1, 0.1, 0.1, 1.0]))  # world axes at the base, 5 cm long
@@ -169,55 +187,15 @@ class Scene:
         vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
         vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
 
-        if run.meshes:
-            draw_meshes(vis, run.meshes)
-        elif cone is not None:
-            self._draw_cavity(g, cone)
-        self._draw_patient(g)
-        if run.p_desired is not None and run.layers is not None:  # a mesh task: one line a layer, two shades
-            for k in np.unique(run.layers[self.path_samples]):
-                pick = self.path_samples[run.layers[self.path_samples] == k]
-                self._line(f"{PATHS['desired']}/layer_{int(k):03d}", run.p_desired[pick], COLOURS["layers"][int(k) % 2])
-        elif run.p_desired is not None:
-            self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
-        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
-        self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
-        if run.p_desired is not None and run.R_desired is not None:
-            length = opt.tool_axis_length or (cone.height if cone is not None else 0.06)
-            tips = run.p_desired[self.axis_samples]
-            tails = tips - length * run.R_desired[self.axis_samples][:, :, 2]
-            self._line(PATHS["tool_axes"], np.stack([tails, tips], axis=1).reshape(-1, 3), COLOURS["tool_axes"], segments=True)
-        for key in ("tool", "frame6") + (("o_s",) if cone is not None else ()):
+        draw_items(vis, self.items())
+        for key in ("tool", "frame6"):  # the moving triads: posed by display()
             vis[PATHS[key]].set_object(g.triad(opt.triad_scale))
-        if cone is not None:
-            vis[PATHS["o_s"]].set_transform(pose(cone.rotation, cone.origin))
         if self.safety is not None:
             self._draw_violations(g)
         vis[ARM].set_property("visible", bool(opt.show_arm))
         vis[f"{ROOT}/cavity"].set_property("visible", bool(opt.show_cavity))
         self._camera()
         self.display(0)
-
-    def _draw_cavity(self, g: Any, cone: Cone) -> None:
-        """The cone (4.1.1), its section and opening, and the clearance sphere (4.21)."""
-        vis, opt = self.vis, self.options
-
-        def translucent(colour: int, opacity: float) -> Any:
-            return g.MeshLambertMaterial(color=colour, opacity=opacity, transparent=True, depthWrite=False)
-
-        bottom = cone.radius_at_depth(cone.height)
-        vis[PATHS["cone"]].set_object(
-            g.Cylinder(cone.height, radiusTop=cone.opening_radius, radiusBottom=float(bottom)), translucent(COLOURS["cone"], 0.45)
-        )
-        vis[PATHS["cone"]].set_transform(pose(cone.rotation, cone.opening_centre - 0.5 * cone.height * cone.z_axis) @ Y_UP)
-        vis[PATHS["section"]].set_object(
-            g.Cylinder(0.0005, radius=cone.section_radius), g.MeshLambertMaterial(color=COLOURS["section"], opacity=0.8)
-        )
-        vis[PATHS["section"]].set_transform(pose(cone.rotation, cone.origin) @ Y_UP)
-        self._line(PATHS["opening"], cone.circle("opening"), COLOURS["opening"], loop=True)
-        vis[PATHS["clearance_sphere"]].set_object(g.Sphere(cone.sphere_radius), translucent(COLOURS["clearance_sphere"], 0.12))
-        vis[PATHS["clearance_sphere"]].set_transform(translation(cone.origin))
-        vis[PATHS["clearance_sphere"]].set_property("visible", bool(opt.show_sphere))
 
     def _draw_violations(self, g: Any) -> None:
         """The witness segment and a red copy of every link (shown while it is within the margin)."""
@@ -236,29 +214,6 @@ class Scene:
             node.set_object(shape, red)
             node.set_transform(np.diag([1.15, 1.15, 1.15, 1.0]))
             node.set_property("visible", False)
-
-    def _draw_patient(self, g: Any) -> None:
-        patient = self.safety.patient if self.safety is not None else self.run.patient_model()
-        if patient is None:
-            return
-        head = self.vis[PATHS["head"]]
-        head.set_object(
-            g.Ellipsoid(patient.semi_axes),
-            g.MeshLambertMaterial(color=COLOURS["head"], opacity=0.22, transparent=True, depthWrite=False),
-        )
-        head.set_transform(pose(patient.rotation, patient.centre))
-        head.set_property("visible", bool(self.options.show_head))
-        if patient.table_centre is not None:
-            table = self.vis[PATHS["table"]]
-            table.set_object(g.Box(patient.table_size), g.MeshLambertMaterial(color=COLOURS["table"], opacity=0.5))
-            table.set_transform(translation(patient.table_centre))
-
-    def _line(self, path: str, points: np.ndarray, colour: int, loop: bool = False, segments: bool = False) -> None:
-        import meshcat.geometry as g
-
-        kind = g.LineSegments if segments else (g.LineLoop if loop else g.Line)
-        geometry = g.PointsGeometry(np.ascontiguousarray(points, dtype=np.float32).T)
-        self.vis[path].set_object(kind(geometry, g.LineBasicMaterial(color=colour, linewidth=2)))
 
     def _camera(self) -> None:
         fov = np.deg2rad(75.0)
