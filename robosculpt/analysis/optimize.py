@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .._validate import MAX_TOML_BYTES, read_text
 from ..errors import InvalidInput
 from ..io import atomic_write_text
@@ -57,6 +59,10 @@ class StudyResult:
     @property
     def feasible(self) -> int:
         return sum(e.feasible for e in self.evaluations)
+
+    def losses(self) -> np.ndarray:
+        """The search's loss of each evaluation (:func:`~robosculpt.analysis.study_eval.loss`), (n,)."""
+        return np.array([loss(self.study, e) for e in self.evaluations], dtype=float)
 
 
 def best_of(study: Study, evaluations: Any) -> Evaluation | None:

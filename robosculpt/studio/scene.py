@@ -1,19 +1,25 @@
 """The studio's 3-D scene in viser: the arm, the cavity and the patient on a placement gizmo, the paths.
 
-Scene tree (viser names):
+The cavity, the patient and the paths are the scene description of :mod:`robosculpt.view.scene_items`
+(the one the meshcat page draws, same shapes, colours and opacities), drawn by
+:mod:`robosculpt.studio.viser_draw`; the arm and the gizmo are the studio's own.
 
-==========================  =================================================================
-``/arm/<geometry>``         the URDF's visual geometry (primitives, or meshes read with trimesh),
-                            posed by Pinocchio's FK + geometry placements at q
-``/placement``              transform gizmo at the section frame (o_s, R_s): dragging it moves
-                            everything below it together (the task's placement)
-``/placement/cone``         the cavity (4.1.1): :meth:`Cone.mesh`, in the section frame
-``/placement/sphere``       the clearance sphere s_cl (4.21) around o_s
-``/placement/head``         the head ellipsoid of :class:`~robosculpt.task.PatientModel`
-``/placement/desired``      the desired tool-tip path p_d (section frame)
-``/achieved``               the achieved tool-tip path of the last run (world frame)
-``/tool``                   a triad at the tool frame
-==========================  =================================================================
+Scene tree (viser names; a task's items are ``/placement/KEY`` or ``/placement/KEY_PART``):
+
+================================  ===========================================================
+``/arm/<geometry>``               the URDF's visual geometry (primitives, or meshes read with trimesh),
+                                  posed by Pinocchio's FK + geometry placements at q
+``/placement``                    transform gizmo at the section frame (o_s, R_s): dragging it moves
+                                  everything below it together (the task's placement)
+``/placement/cone``, ``section``,  a cone cavity (4.1.1): the frustum, the section disc, the opening
+``opening``, ``clearance_sphere``  circle, the clearance sphere s_cl (4.21), in the section frame
+``/placement/cavity_0_NAME``,     a mesh cavity and its critical structures (instead of the cone)
+``critical_I_NAME``
+``/placement/head``, ``table``    the patient (:class:`~robosculpt.task.PatientModel`) placed at the cavity
+``/placement/desired[_layer_K]``  the desired tool-tip path p_d, one line a layer for a mesh task
+``/achieved``                     the achieved tool-tip path of the last run (world frame)
+``/tool``                         a triad at the tool frame
+================================  ===========================================================
 
 viser's world is z-up, as the robot's, so no axis change is needed.
 """
@@ -24,46 +30,47 @@ from typing import Any
 
 import numpy as np
 
+from .. import schema
 from ..model.robot import Robot
 from ..task.patient import PatientModel
 from ..task.spec_protocol import AnyTaskSpec
-from ..view.nodes import COLOURS
+from ..view.nodes import pose
+from ..view.run_view import decimate
+from ..view.scene_items import Item, achieved_item, cavity_items, desired_items, patient_items
+from .viser_draw import draw_items, node_name, wxyz
 
-__all__ = ["StudioScene", "rgb", "wxyz"]
+__all__ = ["StudioScene", "task_items", "cavity_meshes", "PATH_POINTS", "PLACEMENT"]
 
 #: Most vertices of a path line.
 PATH_POINTS = 1500
+#: The placement gizmo's node: the task's items hang below it, in the section frame.
+PLACEMENT = "/placement"
 
 
-def rgb(colour: int) -> tuple[int, int, int]:
-    """0xRRGGBB as an (r, g, b) tuple of 0-255."""
-    return ((colour >> 16) & 255, (colour >> 8) & 255, colour & 255)
-
-
-def wxyz(R: np.ndarray) -> np.ndarray:
-    """The unit quaternion (w, x, y, z) of a rotation matrix."""
-    import viser.transforms as tf
-
-    return np.asarray(tf.SO3.from_matrix(np.asarray(R, dtype=float)).wxyz)
-
-
-def _matrix(q: Any) -> np.ndarray:
+def _matrix(q: np.ndarray) -> np.ndarray:
     import viser.transforms as tf
 
     return np.asarray(tf.SO3(np.asarray(q, dtype=float)).as_matrix())
 
 
-def cavity_meshes(spec: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def cavity_meshes(spec: AnyTaskSpec) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """(name, vertices, faces) of a task's mesh cavity and its critical structures (world, m); [] for a cone."""
     cavity = getattr(spec, "cavity", None) or getattr(spec, "mesh", None)
-    return [] if cavity is None else cavity.meshes()
+    return [] if cavity is None else list(cavity.meshes())
 
 
-def _polyline(points: np.ndarray) -> np.ndarray:
-    """(N, 3) points as (N - 1, 2, 3) line segments, at most PATH_POINTS vertices."""
-    stride = max(1, -(-points.shape[0] // PATH_POINTS))
-    kept = np.vstack([points[::stride], points[-1:]])
-    return np.stack([kept[:-1], kept[1:]], axis=1)
+def task_items(spec: AnyTaskSpec) -> list[Item]:
+    """What the studio draws of a task (world, m): its cavity, the patient placed at it, and the desired path
+    of a preview sampled at most at 50 Hz (at most :data:`PATH_POINTS` vertices)."""
+    cone = spec.cone
+    preview = spec.with_rate(min(spec.rate, 50.0)).sample(check=False)
+    keep = decimate(preview.p.shape[0], PATH_POINTS)
+    layers = preview.extras[schema.LAYER][keep] if schema.LAYER in preview.extras else None
+    return (
+        cavity_items(cone, cavity_meshes(spec))
+        + patient_items(PatientModel.for_cone(cone, spec.patient))
+        + desired_items(preview.p[keep], layers)
+    )
 
 
 class StudioScene:
@@ -86,7 +93,7 @@ class StudioScene:
         self.spec = spec
         self.gizmo: Any = None
         self._achieved: Any = None
-        self._critical: list[Any] = []
+        self.task_nodes: dict[str, Any] = {}
         server.scene.set_up_direction("+z")
         self.set_robot(robot)
         if spec is not None:
@@ -158,45 +165,17 @@ class StudioScene:
 
     # ------------------------------------------------------------------ the task
     def set_task(self, spec: AnyTaskSpec) -> None:
-        """Draw the cavity, the clearance sphere, the head and the desired path on the placement gizmo."""
+        """Draw the task's items (:func:`task_items`: cavity, clearance sphere, patient, desired path) on the
+        placement gizmo at its section frame, replacing the last task's."""
         self.spec = spec
         cone = spec.cone
         scene = self.server.scene
-        self.gizmo = scene.add_transform_controls(
-            "/placement", scale=0.08, position=cone.origin, wxyz=wxyz(cone.rotation), depth_test=False
-        )
-        local = lambda p: (np.asarray(p) - cone.origin) @ cone.rotation  # noqa: E731  world -> section frame
-        for handle in self._critical:
+        for handle in self.task_nodes.values():
             handle.remove()
-        self._critical = []
-        meshes = cavity_meshes(spec)
-        if meshes:  # a mesh cavity: its mesh in the cone's place, the critical structures beside it
-            (_, vertices, faces), critical = meshes[0], meshes[1:]
-            for i, (_, v, f) in enumerate(critical):
-                self._critical.append(
-                    scene.add_mesh_simple(f"/placement/critical_{i}", local(v), f, color=rgb(COLOURS["critical"]), opacity=0.9)
-                )
-        else:
-            vertices, faces = cone.mesh()
-        scene.add_mesh_simple("/placement/cone", local(vertices), faces, color=rgb(COLOURS["cone"]), opacity=0.6, side="double")
-        scene.add_icosphere(
-            "/placement/sphere",
-            radius=float(cone.sphere_radius),
-            color=rgb(COLOURS["clearance_sphere"]),
-            opacity=0.15,
-            visible=not meshes,
+        self.gizmo = scene.add_transform_controls(
+            PLACEMENT, scale=0.08, position=cone.origin, wxyz=wxyz(cone.rotation), depth_test=False
         )
-        head = PatientModel.for_cone(cone, spec.patient)
-        scene.add_icosphere(
-            "/placement/head",
-            radius=1.0,
-            scale=tuple(float(s) for s in head.semi_axes),
-            position=local(head.centre),
-            color=rgb(COLOURS["head"]),
-            opacity=0.3,
-        )
-        preview = spec.with_rate(min(spec.rate, 50.0)).sample(check=False)
-        scene.add_line_segments("/placement/desired", _polyline(local(preview.p)), rgb(COLOURS["desired"]), thickness=0.0008)
+        self.task_nodes = draw_items(scene, task_items(spec), PLACEMENT, pose(cone.rotation, cone.origin))
 
     def placement(self) -> tuple[np.ndarray, np.ndarray]:
         """(o_s (m), R_s) where the gizmo is now."""
@@ -205,14 +184,13 @@ class StudioScene:
         return np.asarray(self.gizmo.position, dtype=float), _matrix(self.gizmo.wxyz)
 
     def set_achieved(self, points: np.ndarray | None) -> None:
-        """The achieved tool-tip path of a run (world, m), or None to remove it."""
+        """The achieved tool-tip path of a run (world, m, at most :data:`PATH_POINTS` vertices), or None to remove it."""
         if self._achieved is not None:
             self._achieved.remove()
             self._achieved = None
         if points is not None and len(points) >= 2:
-            self._achieved = self.server.scene.add_line_segments(
-                "/achieved", _polyline(points), rgb(COLOURS["achieved"]), thickness=0.0008
-            )
+            line = achieved_item(np.asarray(points)[decimate(len(points), PATH_POINTS)])
+            self._achieved = draw_items(self.server.scene, [line])[node_name(line)]
 
     def _camera(self) -> None:
         """Look at the middle of the base and the cavity from the side and above."""

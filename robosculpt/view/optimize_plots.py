@@ -2,7 +2,7 @@
 and the feasible/infeasible map of the two most influential parameters.
 
 A parameter's influence is the absolute Spearman rank correlation between its values and the
-search's loss (:func:`robosculpt.analysis.study_eval.loss`: the objective for feasible
+search's loss (:meth:`robosculpt.analysis.optimize.StudyResult.losses`: the objective for feasible
 candidates, then the constraint violation, then the failures), so it counts for both the
 objective and feasibility.
 """
@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..analysis.optimize import StudyResult
-from ..analysis.study_eval import loss
 from .figure_base import pyplot, save
+
+if TYPE_CHECKING:
+    from ..analysis.optimize import StudyResult
 
 __all__ = ["plot_study", "influence", "STUDY_FIGURES"]
 
@@ -37,9 +39,8 @@ def _ranks(x: np.ndarray) -> np.ndarray:
 
 def influence(result: StudyResult) -> np.ndarray:
     """|Spearman correlation| of each parameter with the loss (0 for a constant column), (d,)."""
-    study = result.study
     values = np.array([e.values for e in result.evaluations], dtype=float).reshape(len(result.evaluations), -1)
-    losses = np.array([loss(study, e) for e in result.evaluations])
+    losses = result.losses()
     if len(losses) < 3:
         return np.zeros(values.shape[1])
     rl = _ranks(losses) - 0.5 * (len(losses) - 1)

@@ -21,10 +21,15 @@ def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spe
         scene = StudioScene(studio_server.server, robot, mastoid_spec)
         cone = mastoid_spec.cone
         nerve = mastoid_spec.cavity.critical[0]
-        assert len(scene._critical) == 1
-        np.testing.assert_allclose(scene._critical[0].vertices, (nerve.vertices - cone.origin) @ cone.rotation, atol=1e-6)
-        scene.set_task(TaskSpec.load("task1"))  # a cone task again: the nerve goes
-        assert scene._critical == []
+        critical = [name for name in scene.task_nodes if name.startswith("/placement/critical")]
+        assert len(critical) == 1
+        np.testing.assert_allclose(
+            scene.task_nodes[critical[0]].vertices, (nerve.vertices - cone.origin) @ cone.rotation, atol=1e-6
+        )  # in the section frame: the gizmo carries it
+        assert "/placement/clearance_sphere" not in scene.task_nodes  # a mesh cavity has no clearance sphere
+        scene.set_task(TaskSpec.load("task1"))  # a cone task again: the nerve goes, the cone comes
+        assert not [name for name in scene.task_nodes if "critical" in name or "cavity" in name]
+        assert {"/placement/cone", "/placement/clearance_sphere", "/placement/head"} <= set(scene.task_nodes)
 
 
 def test_moving_a_mesh_cavity_moves_its_task_rigidly(mastoid_spec):
