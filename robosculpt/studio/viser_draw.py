@@ -79,7 +79,7 @@ def draw_items(scene: Any, items: Iterable[Item], parent: str = "", frame: np.nd
             )
         elif isinstance(item, Box):
             handles[name] = scene.add_box(name, dimensions=tuple(item.size), position=local(item.centre), **style)
-        elif isinstance(item, Polyline):
+        elif isinstance(item, Polyline) and len(item.points) >= 2:  # a single point draws no line
             segments = local(item.segments())
             handles[name] = scene.add_line_segments(
                 name, segments, rgb(look.colour), thickness=LINE_THICKNESS, visible=style["visible"]
