@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from .io import SaveFolder, guarded
 from .run import RunRequest, RunWorker, StudioRun
 from .run_panel import Player, RunPanel, sample_at
 from .scene import StudioScene
+
+if TYPE_CHECKING:
+    import viser
 
 __all__ = ["Studio"]
 
@@ -51,7 +54,7 @@ class Studio:
 
     def __init__(
         self,
-        server: Any,
+        server: viser.ViserServer,
         robot: Robot,
         tasks: dict[str, AnyTaskSpec],
         design: DesignState | None = None,
@@ -69,7 +72,7 @@ class Studio:
         self.files, stem = SaveFolder.of_stem(save_as)
         server.gui.configure_theme(control_layout="fixed", control_width="large", show_logo=False)
         self.scene = StudioScene(server, robot, self.spec)
-        self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
+        self.scene.on_placement(guarded(lambda event: self._placement_moved(), "the placement"))
         server.gui.add_markdown(f"saves go to `{self.files.folder}` (type an absolute path to save elsewhere)")
         self.design_panel = (
             DesignPanel(server, design, self._design_changed, self.notify, stem, self.files) if design is not None else None
@@ -103,14 +106,14 @@ class Studio:
 
     def _pose_panel(self) -> None:
         gui, robot = self.server.gui, self.robot
-        self.joint_sliders: list[Any] = []
+        self.joint_sliders: list[Any] = []  # viser's GUI handles: mypy misses their value setter
         self._posing = False
         with gui.add_folder("Pose (no run)", expand_by_default=False):
             for k, name in enumerate(robot.joint_names):
                 lo, hi = self._slider_limits(k)
                 handle = gui.add_slider(f"q{k + 1} {name}", lo, hi, (hi - lo) / 500.0, float(np.clip(self.q[k], lo, hi)))
 
-                def moved(event: Any, k: int = k) -> None:
+                def moved(event: viser.GuiEvent[Any], k: int = k) -> None:
                     self._joint_moved(k, float(event.target.value))
 
                 handle.on_update(guarded(moved, f"joint {k + 1}"))
@@ -170,7 +173,7 @@ class Studio:
             self.spec = self.tasks[name]  # an unknown name (the dropdown never sends one) raises before anything changes
             self.task_name = name
             self.scene.set_task(self.spec)
-            self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
+            self.scene.on_placement(guarded(lambda event: self._placement_moved(), "the placement"))
             self.scene.set_achieved(None)
 
     def start_run(self) -> bool:

@@ -51,7 +51,13 @@ class DesignPanel:
     """
 
     def __init__(
-        self, server: Any, state: DesignState, on_design: DesignHook, notify: Notify, save_as: str, files: SaveFolder
+        self,
+        server: Any,  # viser.ViserServer: its GUI handles' value setter is invisible to mypy
+        state: DesignState,
+        on_design: DesignHook,
+        notify: Notify,
+        save_as: str,
+        files: SaveFolder,
     ) -> None:
         self.server, self.state, self.on_design, self.notify, self.files = server, state, on_design, notify, files
         self.sliders: dict[tuple[str, str], Any] = {}

@@ -13,12 +13,15 @@ drawn) everywhere but at the marked sample, where it is 2: a vertical stroke acr
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..analysis.collisions import GROUPS
 from .run import StudioRun
+
+if TYPE_CHECKING:
+    import viser
 
 __all__ = ["RunPlots", "PlotData", "plot_data", "PLOT_POINTS"]
 
@@ -88,9 +91,9 @@ class RunPlots:
         gui: ``server.gui`` (or a folder context's gui).
     """
 
-    def __init__(self, gui: Any) -> None:
+    def __init__(self, gui: viser.GuiApi) -> None:
         self.gui = gui
-        self.charts: list[tuple[PlotData, Any]] = []
+        self.charts: list[tuple[PlotData, viser.GuiUplotHandle]] = []
 
     def show(self, done: StudioRun) -> None:
         """Replace the charts with those of ``done``."""

@@ -26,7 +26,8 @@ viser's world is z-up, as the robot's, so no axis change is needed.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from ..view.nodes import pose
 from ..view.run_view import decimate
 from ..view.scene_items import Item, achieved_item, cavity_items, desired_items, patient_items
 from .viser_draw import draw_items, node_name, wxyz
+
+if TYPE_CHECKING:
+    import viser
 
 __all__ = ["StudioScene", "task_items", "cavity_meshes", "PATH_POINTS", "PLACEMENT"]
 
@@ -82,18 +86,18 @@ class StudioScene:
         spec: The task (its cavity and patient), or None for the arm alone.
     """
 
-    def __init__(self, server: Any, robot: Robot, spec: AnyTaskSpec | None) -> None:
+    def __init__(self, server: viser.ViserServer, robot: Robot, spec: AnyTaskSpec | None) -> None:
         import pinocchio as pin
 
         self._pin = pin
         self.server = server
         self._meshes: dict[str, Any] = {}
-        self._handles: list[Any] = []
+        self._handles: list[viser.SceneNodeHandle] = []
         self.robot = robot
         self.spec = spec
-        self.gizmo: Any = None
-        self._achieved: Any = None
-        self.task_nodes: dict[str, Any] = {}
+        self.gizmo: viser.TransformControlsHandle | None = None
+        self._achieved: viser.SceneNodeHandle | None = None
+        self.task_nodes: dict[str, viser.SceneNodeHandle] = {}
         server.scene.set_up_direction("+z")
         self.set_robot(robot)
         if spec is not None:
@@ -114,10 +118,11 @@ class StudioScene:
                 handle.remove()
             self._handles = [self._add(obj) for obj in self.visual.geometryObjects]
 
-    def _add(self, obj: Any) -> Any:
+    def _add(self, obj: Any) -> viser.SceneNodeHandle:  # obj: a pinocchio GeometryObject (untyped)
         """One geometry object as a viser node (its pose is set by :meth:`pose`)."""
         scene, name, geom = self.server.scene, f"/arm/{obj.name}", obj.geometry
-        colour = tuple(int(round(255 * c)) for c in np.asarray(obj.meshColor)[:3])
+        r, g, b = (int(round(255 * c)) for c in np.asarray(obj.meshColor)[:3])
+        colour = (r, g, b)
         kind = type(geom).__name__
         if kind == "Cylinder":
             return scene.add_cylinder(name, radius=float(geom.radius), height=2.0 * float(geom.halfLength), color=colour)
@@ -129,8 +134,8 @@ class StudioScene:
         mesh = self._mesh(str(obj.meshPath))
         if mesh is None:
             return scene.add_frame(name, show_axes=False)
-        scale = tuple(float(s) for s in np.asarray(obj.meshScale))
-        return scene.add_mesh_trimesh(name, mesh, scale=scale)
+        sx, sy, sz = (float(s) for s in np.asarray(obj.meshScale))
+        return scene.add_mesh_trimesh(name, mesh, scale=(sx, sy, sz))
 
     def _mesh(self, path: str) -> Any:
         """A mesh file read with trimesh (cached), or None when it cannot be read."""
@@ -176,6 +181,12 @@ class StudioScene:
             PLACEMENT, scale=0.08, position=cone.origin, wxyz=wxyz(cone.rotation), depth_test=False
         )
         self.task_nodes = draw_items(scene, task_items(spec), PLACEMENT, pose(cone.rotation, cone.origin))
+
+    def on_placement(self, callback: Callable[[viser.TransformControlsEvent], None]) -> None:
+        """Call ``callback`` whenever the placement gizmo is dragged."""
+        if self.gizmo is None:
+            raise RuntimeError("no task is drawn")
+        self.gizmo.on_update(callback)
 
     def placement(self) -> tuple[np.ndarray, np.ndarray]:
         """(o_s (m), R_s) where the gizmo is now."""

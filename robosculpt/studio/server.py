@@ -67,7 +67,7 @@ class StudioServer:
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InvalidInput("not a TCP port", field="--port", value=port, expected="an integer in 0..65535")
         self.requested_port = port
-        self.server: Any = None
+        self.server: Any = None  # a viser.ViserServer once started
         #: The session's secret: in :attr:`url`, required of every request.
         self.token = new_token()
         self.gate = Gate(self.token, "studio")

@@ -10,11 +10,14 @@ An item's node is ``PARENT/KEY``, or ``PARENT/KEY_PART`` for one of several of a
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..view.scene_items import Box, Cylinder, Ellipsoid, Item, Mesh, Polyline, Sphere, Triad
+
+if TYPE_CHECKING:
+    import viser
 
 __all__ = ["draw_items", "node_name", "rgb", "wxyz", "LINE_THICKNESS"]
 
@@ -39,7 +42,9 @@ def node_name(item: Item, parent: str = "") -> str:
     return f"{parent}/{item.key}" + (f"_{item.part}" if item.part else "")
 
 
-def draw_items(scene: Any, items: Iterable[Item], parent: str = "", frame: np.ndarray | None = None) -> dict[str, Any]:
+def draw_items(
+    scene: viser.SceneApi, items: Iterable[Item], parent: str = "", frame: np.ndarray | None = None
+) -> dict[str, viser.SceneNodeHandle]:
     """Add each item to ``scene`` (a ``viser.SceneApi``) below ``parent``, whose world pose is ``frame`` (4x4; None: the world).
 
     Returns:
@@ -51,7 +56,7 @@ def draw_items(scene: Any, items: Iterable[Item], parent: str = "", frame: np.nd
     def local(p: np.ndarray) -> np.ndarray:
         return (np.asarray(p, dtype=float) - o) @ R
 
-    handles: dict[str, Any] = {}
+    handles: dict[str, viser.SceneNodeHandle] = {}
     for item in items:
         name = node_name(item, parent)
         if isinstance(item, Triad):
@@ -73,9 +78,9 @@ def draw_items(scene: Any, items: Iterable[Item], parent: str = "", frame: np.nd
             handles[name] = scene.add_icosphere(name, radius=float(item.radius), position=local(item.centre), **style)
         elif isinstance(item, Ellipsoid):
             M = item.pose
-            scale = tuple(float(s) for s in item.semi_axes)
+            a, b, c = (float(s) for s in item.semi_axes)
             handles[name] = scene.add_icosphere(
-                name, radius=1.0, scale=scale, position=local(M[:3, 3]), wxyz=wxyz(R.T @ M[:3, :3]), **style
+                name, radius=1.0, scale=(a, b, c), position=local(M[:3, 3]), wxyz=wxyz(R.T @ M[:3, :3]), **style
             )
         elif isinstance(item, Box):
             handles[name] = scene.add_box(name, dimensions=tuple(item.size), position=local(item.centre), **style)

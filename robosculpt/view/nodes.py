@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["ROOT", "ARM", "PATHS", "COLOURS", "Y_UP", "translation", "pose", "segment_transform"]
 
@@ -47,14 +48,14 @@ COLOURS: dict[str, Any] = {
 Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # three.js y -> world z
 
 
-def translation(p: Any) -> np.ndarray:
+def translation(p: npt.ArrayLike) -> np.ndarray:
     """4x4 pure translation by p (m)."""
     T = np.eye(4)
     T[:3, 3] = p
     return T
 
 
-def pose(R: Any, p: Any) -> np.ndarray:
+def pose(R: npt.ArrayLike, p: npt.ArrayLike) -> np.ndarray:
     """4x4 transform of rotation R and position p (m)."""
     T = np.eye(4)
     T[:3, :3] = R

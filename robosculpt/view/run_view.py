@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import schema
 from .._validate import finite_number, positive_int
@@ -194,7 +195,7 @@ class RunView:
         )
 
 
-def along(task_t: np.ndarray, path_time: Any, n: int) -> np.ndarray:
+def along(task_t: np.ndarray, path_time: npt.ArrayLike | None, n: int) -> np.ndarray:
     """The task sample each of a run's ``n`` samples tracked: the k-th (a thesis run), or the nearest to the
     constrained run's path time (which slows and so takes more steps than the task has samples)."""
     if path_time is None:

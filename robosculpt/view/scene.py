@@ -37,9 +37,11 @@ from __future__ import annotations
 import html as html_lib
 import time
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .._validate import finite_number
 from ..errors import InvalidInput
@@ -50,10 +52,18 @@ from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
 from .scene_items import Item, achieved_item, cavity_items, desired_items, patient_items, section_frame_item, tool_axes_item
 
-__all__ = ["Scene", "MAX_FRAMES"]
+__all__ = ["Scene", "FrameState", "MAX_FRAMES"]
 
 #: Most animation frames a scene bakes (the Task 1 page has 1201 and weighs 3.6 MB).
 MAX_FRAMES = 20_000
+
+
+@dataclass(frozen=True)
+class FrameState:
+    """One animation frame: the world 4x4 transform of each moving node and the visibility of each toggled one, by path."""
+
+    transforms: dict[str, np.ndarray]
+    visible: dict[str, bool]
 
 
 class Scene:
@@ -116,7 +126,7 @@ class Scene:
         idx = np.where(np.abs(t[prev] - times) <= np.abs(t[idx] - times), prev, idx)
         return np.r_[idx, t.shape[0] - 1] if idx[-1] != t.shape[0] - 1 else idx
 
-    def poses(self, q: Any) -> dict[str, np.ndarray]:
+    def poses(self, q: npt.ArrayLike) -> dict[str, np.ndarray]:
         """World 4x4 transforms of every moving node (link geometries, tool and frame-6 triads) at q."""
         pin = self._pin
         q = np.asarray(q, dtype=float)
@@ -132,7 +142,7 @@ class Scene:
         out[PATHS["frame6"]] = self.data.oMf[self._frame6].homogeneous.copy()
         return out
 
-    def _joint_origins(self, q: Any) -> np.ndarray:
+    def _joint_origins(self, q: npt.ArrayLike) -> np.ndarray:
         """World positions (m) of the joint frames at q, (njoints, 3); row 0 is the world origin."""
         self._pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return np.array([m.translation for m in self.data.oMi])
@@ -230,15 +240,15 @@ class Scene:
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
 
     # ------------------------------------------------------------------ state
-    def _frame_state(self, f: int) -> dict[str, dict[str, Any]]:
+    def _frame_state(self, f: int) -> FrameState:
         """Transforms and visibilities of animation frame f."""
         k = int(self.frames[f])
-        state: dict[str, dict[str, Any]] = {"transforms": self.poses(self.run.q[k]), "visible": {}}
+        state = FrameState(self.poses(self.run.q[k]), {})
         if self.safety is not None:
             a, b = self.safety.witness[f]
-            state["transforms"][PATHS["witness"]] = segment_transform(a, b)
+            state.transforms[PATHS["witness"]] = segment_transform(a, b)
             for g, name in enumerate(self.visual_names):
-                state["visible"][f"{PATHS['visuals']}/{name}/violation"] = bool(self.safety.violated[f, g])
+                state.visible[f"{PATHS['visuals']}/{name}/violation"] = bool(self.safety.violated[f, g])
         return state
 
     def display(self, f: int) -> None:
@@ -247,9 +257,9 @@ class Scene:
         if not -len(self.frames) <= f < len(self.frames):
             raise InvalidInput("no such animation frame", field="frame", value=f, expected=f"0..{len(self.frames) - 1}")
         state = self._frame_state(f % len(self.frames))
-        for path, T in state["transforms"].items():
+        for path, T in state.transforms.items():
             self.vis[path].set_transform(T)
-        for path, shown in state["visible"].items():
+        for path, shown in state.visible.items():
             self.vis[path].set_property("visible", shown)
 
     def play(self, speed: float | None = None, frames: slice | None = None) -> float:
@@ -273,8 +283,8 @@ class Scene:
         states = [self._frame_state(f) for f in range(len(self.frames))]
         frames = list(range(len(states)))
         anim = Animation(default_framerate=fps)
-        for path in states[0]["transforms"]:
-            T = np.array([s["transforms"][path] for s in states])
+        for path in states[0].transforms:
+            T = np.array([s.transforms[path] for s in states])
             scale = np.linalg.norm(T[:, :3, :3], axis=1)
             quat = Rotation.from_matrix(T[:, :3, :3] / scale[:, None, :]).as_quat()  # x, y, z, w as three.js
             tracks = {
@@ -284,8 +294,8 @@ class Scene:
             if not np.allclose(scale, scale[0]):
                 tracks["scale"] = AnimationTrack("scale", "vector3", frames, scale.tolist())
             anim.clips[self.vis[path].path] = AnimationClip(tracks, fps=fps)
-        for path in states[0]["visible"]:
-            shown = [s["visible"][path] for s in states]
+        for path in states[0].visible:
+            shown = [s.visible[path] for s in states]
             if any(shown):
                 track = AnimationTrack("visible", "boolean", frames, shown)
                 anim.clips[self.vis[path].path] = AnimationClip({"visible": track}, fps=fps)

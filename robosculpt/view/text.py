@@ -8,9 +8,10 @@ figures are compared at (``.4g`` vectors, ``.3e`` errors).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import schema
 from .._validate import instance_of, numeric_array, shown_value
@@ -41,7 +42,7 @@ __all__ = [
 Rows = list[tuple[str, str]]
 
 
-def format_vector(a: Any, fmt: str = "{: .4g}") -> str:
+def format_vector(a: npt.ArrayLike, fmt: str = "{: .4g}") -> str:
     """``[ 1, 0.5, ...]`` with 4 significant digits: the summary tables' vectors."""
     a = numeric_array(a, "a", "must be numbers (a scalar, a vector or an array)")
     return "[" + ", ".join(fmt.format(x) for x in np.ravel(a)) + "]"
