@@ -27,7 +27,10 @@ The whole scene is shifted by -c (c: centre of the arm and cavity at the first
 sample) so that meshcat's camera, which always looks at the world origin, frames
 it; the axes are shifted with it, so they stay at the robot base (the grid is hidden).
 
-The node paths and colours are in :mod:`robosculpt.view.nodes`;
+What is drawn of the cavity, the patient, the paths and the section frame is the scene description
+of :mod:`robosculpt.view.scene_items` (:meth:`Scene.items`), sent by :mod:`robosculpt.view.meshcat_draw`;
+the studio's viser scene draws the same description. The arm, its animation and the collision
+visuals are this module's own. The node paths and colours are in :mod:`robosculpt.view.nodes`;
 :mod:`robosculpt.view.static_page` writes the self-contained page and serves the
 scene live through :mod:`robosculpt.view.meshcat_server`.
 """
