@@ -214,7 +214,7 @@ def _write_report(
     return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start, verdict)
 
 
-def _task_arrays(result: IKResult) -> dict[str, Any]:
+def _task_arrays(result: IKResult) -> dict[str, np.ndarray]:
     """The task's times and clearances, for :func:`robosculpt.analysis.verdict.judge`."""
     task = result.task
     return {schema.T: task.t, schema.EDGE_CLEARANCE: task.edge_clearance, **task.extras}
