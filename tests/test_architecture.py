@@ -17,10 +17,10 @@ Rules:
   ``_x``) from another subpackage; ``robosculpt._validate`` and ``robosculpt._resources`` are
   shared helpers, allowed everywhere; within one subpackage private names are fine;
 * layering: model imports none of task/ik/analysis/view/cli; task only model; ik only model
-  and task; analysis model, task, ik; view model, task, ik, analysis; cli all (every
-  subpackage may import the root's modules); root modules import no subpackage, except the two
-  at the top: ``robosculpt/__init__.py``'s lazy facade and ``robosculpt/__main__.py``, the
-  ``python -m robosculpt`` launcher of the CLI;
+  and task; analysis model, task, ik; view model, task, ik, analysis; the front-ends report and
+  studio model, task, ik, analysis, view; cli all (every subpackage may import the root's modules);
+  root modules import no subpackage, except the two at the top: ``robosculpt/__init__.py``'s lazy
+  facade and ``robosculpt/__main__.py``, the ``python -m robosculpt`` launcher of the CLI;
 * model, task and ik never import meshcat or matplotlib, at any level, nor reach a module that does;
 * importing robosculpt, robosculpt.model, robosculpt.task and robosculpt.ik loads neither.
 """
@@ -38,7 +38,7 @@ import robosculpt
 
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
-SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "cli")
+SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "report", "studio", "cli")
 SHARED_PRIVATE = {
     f"{ROOT_NAME}._validate",
     f"{ROOT_NAME}._resources",
@@ -54,6 +54,8 @@ ALLOWED = {
     "ik": {"model", "task"},
     "analysis": {"model", "task", "ik"},
     "view": {"model", "task", "ik", "analysis"},
+    "report": {"model", "task", "ik", "analysis", "view"},  # the front-ends beside cli
+    "studio": {"model", "task", "ik", "analysis", "view"},
     "cli": set(SUBPACKAGES),
 }
 #: Root modules at the top, allowed to import subpackages (and imported by none): the facade and the CLI's launcher.
@@ -386,7 +388,7 @@ def test_importing_the_core_loads_no_gui_library(tmp_path):
     assert not loaded, f"importing the core loaded: {loaded}"
 
 
-@pytest.mark.parametrize("package", ["view", "analysis"])
+@pytest.mark.parametrize("package", ["view", "analysis", "studio"])
 def test_lazy_names_resolve_to_their_modules(package):
     """Every name a lazy package offers (robosculpt._lazy) is the object its module defines, and an unknown one is refused."""
     import importlib

@@ -100,7 +100,7 @@ def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder
     from ..analysis.study.design import build_design
     from ..analysis.study.run import write_best_design
     from ..model.robot import Robot
-    from ..view.report import write_report
+    from ..report import write_report
 
     write_best_design(study, best, folder)
     if args.no_report:

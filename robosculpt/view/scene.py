@@ -27,7 +27,10 @@ The whole scene is shifted by -c (c: centre of the arm and cavity at the first
 sample) so that meshcat's camera, which always looks at the world origin, frames
 it; the axes are shifted with it, so they stay at the robot base (the grid is hidden).
 
-The node paths and colours are in :mod:`robosculpt.view.nodes`;
+What is drawn of the cavity, the patient, the paths and the section frame is the scene description
+of :mod:`robosculpt.view.scene_items` (:meth:`Scene.items`), sent by :mod:`robosculpt.view.meshcat_draw`;
+the studio's viser scene draws the same description. The arm, its animation and the collision
+visuals are this module's own. The node paths and colours are in :mod:`robosculpt.view.nodes`;
 :mod:`robosculpt.view.static_page` writes the self-contained page and serves the
 scene live through :mod:`robosculpt.view.meshcat_server`.
 """
@@ -37,22 +40,33 @@ from __future__ import annotations
 import html as html_lib
 import time
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
-from ..task.cavity import Cone
-from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, draw_meshes, pose, segment_transform, translation
+from .meshcat_draw import draw_items
+from .nodes import ARM, COLOURS, PATHS, ROOT, segment_transform, translation
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack
+from .scene_items import Item, achieved_item, cavity_items, desired_items, patient_items, section_frame_item, tool_axes_item
 
-__all__ = ["Scene", "MAX_FRAMES"]
+__all__ = ["Scene", "FrameState", "MAX_FRAMES"]
 
 #: Most animation frames a scene bakes (the Task 1 page has 1201 and weighs 3.6 MB).
 MAX_FRAMES = 20_000
+
+
+@dataclass(frozen=True)
+class FrameState:
+    """One animation frame: the world 4x4 transform of each moving node and the visibility of each toggled one, by path."""
+
+    transforms: dict[str, np.ndarray]
+    visible: dict[str, bool]
 
 
 class Scene:
@@ -115,7 +129,7 @@ class Scene:
         idx = np.where(np.abs(t[prev] - times) <= np.abs(t[idx] - times), prev, idx)
         return np.r_[idx, t.shape[0] - 1] if idx[-1] != t.shape[0] - 1 else idx
 
-    def poses(self, q: Any) -> dict[str, np.ndarray]:
+    def poses(self, q: npt.ArrayLike) -> dict[str, np.ndarray]:
         """World 4x4 transforms of every moving node (link geometries, tool and frame-6 triads) at q."""
         pin = self._pin
         q = np.asarray(q, dtype=float)
@@ -131,7 +145,7 @@ class Scene:
         out[PATHS["frame6"]] = self.data.oMf[self._frame6].homogeneous.copy()
         return out
 
-    def _joint_origins(self, q: Any) -> np.ndarray:
+    def _joint_origins(self, q: npt.ArrayLike) -> np.ndarray:
         """World positions (m) of the joint frames at q, (njoints, 3); row 0 is the world origin."""
         self._pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return np.array([m.translation for m in self.data.oMi])
@@ -157,11 +171,28 @@ class Scene:
         pts = np.vstack([self._start_points] + ([cone.origin[None]] if cone is not None else []))
         return float(np.linalg.norm(pts - self.centre, axis=1).max()) + (cone.opening_radius if cone is not None else 0.05)
 
+    def items(self) -> list[Item]:
+        """The scene's description (:mod:`robosculpt.view.scene_items`): the cavity, the patient, the paths
+        through the kept samples, the tool axes and the section frame, in world coordinates (m)."""
+        run, cone, opt = self.run, self.run.cone, self.options
+        patient = self.safety.patient if self.safety is not None else run.patient_model()
+        items = cavity_items(cone, run.meshes, opt.show_sphere) + patient_items(patient, opt.show_head)
+        keep = self.path_samples
+        if run.p_desired is not None:
+            items += desired_items(run.p_desired[keep], None if run.layers is None else run.layers[keep])
+        items.append(achieved_item(np.array([self._tool_position(run.q[k]) for k in keep])))
+        if run.p_desired is not None and run.R_desired is not None:
+            length = opt.tool_axis_length or (cone.height if cone is not None else 0.06)
+            items.append(tool_axes_item(run.p_desired[self.axis_samples], run.R_desired[self.axis_samples][:, :, 2], length))
+        if cone is not None:
+            items.append(section_frame_item(cone, opt.triad_scale))
+        return items
+
     # ------------------------------------------------------------------ drawing
     def _draw(self) -> None:
         import meshcat.geometry as g
 
-        vis, run, cone, opt = self.vis, self.run, self.run.cone, self.options
+        vis, opt = self.vis, self.options
         shift = translation(-self.centre)
         vis.set_transform(shift)
         vis["/Axes"].set_transform(shift @ np.diag([0.1, 0.1, 0.1, 1.0]))  # world axes at the base, 5 cm long
@@ -169,55 +200,15 @@ class Scene:
         vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
         vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
 
-        if run.meshes:
-            draw_meshes(vis, run.meshes)
-        elif cone is not None:
-            self._draw_cavity(g, cone)
-        self._draw_patient(g)
-        if run.p_desired is not None and run.layers is not None:  # a mesh task: one line a layer, two shades
-            for k in np.unique(run.layers[self.path_samples]):
-                pick = self.path_samples[run.layers[self.path_samples] == k]
-                self._line(f"{PATHS['desired']}/layer_{int(k):03d}", run.p_desired[pick], COLOURS["layers"][int(k) % 2])
-        elif run.p_desired is not None:
-            self._line(PATHS["desired"], run.p_desired[self.path_samples], COLOURS["desired"])
-        achieved = np.array([self._tool_position(run.q[k]) for k in self.path_samples])
-        self._line(PATHS["achieved"], achieved, COLOURS["achieved"])
-        if run.p_desired is not None and run.R_desired is not None:
-            length = opt.tool_axis_length or (cone.height if cone is not None else 0.06)
-            tips = run.p_desired[self.axis_samples]
-            tails = tips - length * run.R_desired[self.axis_samples][:, :, 2]
-            self._line(PATHS["tool_axes"], np.stack([tails, tips], axis=1).reshape(-1, 3), COLOURS["tool_axes"], segments=True)
-        for key in ("tool", "frame6") + (("o_s",) if cone is not None else ()):
+        draw_items(vis, self.items())
+        for key in ("tool", "frame6"):  # the moving triads: posed by display()
             vis[PATHS[key]].set_object(g.triad(opt.triad_scale))
-        if cone is not None:
-            vis[PATHS["o_s"]].set_transform(pose(cone.rotation, cone.origin))
         if self.safety is not None:
             self._draw_violations(g)
         vis[ARM].set_property("visible", bool(opt.show_arm))
         vis[f"{ROOT}/cavity"].set_property("visible", bool(opt.show_cavity))
         self._camera()
         self.display(0)
-
-    def _draw_cavity(self, g: Any, cone: Cone) -> None:
-        """The cone (4.1.1), its section and opening, and the clearance sphere (4.21)."""
-        vis, opt = self.vis, self.options
-
-        def translucent(colour: int, opacity: float) -> Any:
-            return g.MeshLambertMaterial(color=colour, opacity=opacity, transparent=True, depthWrite=False)
-
-        bottom = cone.radius_at_depth(cone.height)
-        vis[PATHS["cone"]].set_object(
-            g.Cylinder(cone.height, radiusTop=cone.opening_radius, radiusBottom=float(bottom)), translucent(COLOURS["cone"], 0.45)
-        )
-        vis[PATHS["cone"]].set_transform(pose(cone.rotation, cone.opening_centre - 0.5 * cone.height * cone.z_axis) @ Y_UP)
-        vis[PATHS["section"]].set_object(
-            g.Cylinder(0.0005, radius=cone.section_radius), g.MeshLambertMaterial(color=COLOURS["section"], opacity=0.8)
-        )
-        vis[PATHS["section"]].set_transform(pose(cone.rotation, cone.origin) @ Y_UP)
-        self._line(PATHS["opening"], cone.circle("opening"), COLOURS["opening"], loop=True)
-        vis[PATHS["clearance_sphere"]].set_object(g.Sphere(cone.sphere_radius), translucent(COLOURS["clearance_sphere"], 0.12))
-        vis[PATHS["clearance_sphere"]].set_transform(translation(cone.origin))
-        vis[PATHS["clearance_sphere"]].set_property("visible", bool(opt.show_sphere))
 
     def _draw_violations(self, g: Any) -> None:
         """The witness segment and a red copy of every link (shown while it is within the margin)."""
@@ -237,29 +228,6 @@ class Scene:
             node.set_transform(np.diag([1.15, 1.15, 1.15, 1.0]))
             node.set_property("visible", False)
 
-    def _draw_patient(self, g: Any) -> None:
-        patient = self.safety.patient if self.safety is not None else self.run.patient_model()
-        if patient is None:
-            return
-        head = self.vis[PATHS["head"]]
-        head.set_object(
-            g.Ellipsoid(patient.semi_axes),
-            g.MeshLambertMaterial(color=COLOURS["head"], opacity=0.22, transparent=True, depthWrite=False),
-        )
-        head.set_transform(pose(patient.rotation, patient.centre))
-        head.set_property("visible", bool(self.options.show_head))
-        if patient.table_centre is not None:
-            table = self.vis[PATHS["table"]]
-            table.set_object(g.Box(patient.table_size), g.MeshLambertMaterial(color=COLOURS["table"], opacity=0.5))
-            table.set_transform(translation(patient.table_centre))
-
-    def _line(self, path: str, points: np.ndarray, colour: int, loop: bool = False, segments: bool = False) -> None:
-        import meshcat.geometry as g
-
-        kind = g.LineSegments if segments else (g.LineLoop if loop else g.Line)
-        geometry = g.PointsGeometry(np.ascontiguousarray(points, dtype=np.float32).T)
-        self.vis[path].set_object(kind(geometry, g.LineBasicMaterial(color=colour, linewidth=2)))
-
     def _camera(self) -> None:
         fov = np.deg2rad(75.0)
         distance = 1.4 * self._radius() / np.sin(0.5 * fov)
@@ -275,15 +243,15 @@ class Scene:
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
 
     # ------------------------------------------------------------------ state
-    def _frame_state(self, f: int) -> dict[str, dict[str, Any]]:
+    def _frame_state(self, f: int) -> FrameState:
         """Transforms and visibilities of animation frame f."""
         k = int(self.frames[f])
-        state: dict[str, dict[str, Any]] = {"transforms": self.poses(self.run.q[k]), "visible": {}}
+        state = FrameState(self.poses(self.run.q[k]), {})
         if self.safety is not None:
             a, b = self.safety.witness[f]
-            state["transforms"][PATHS["witness"]] = segment_transform(a, b)
+            state.transforms[PATHS["witness"]] = segment_transform(a, b)
             for g, name in enumerate(self.visual_names):
-                state["visible"][f"{PATHS['visuals']}/{name}/violation"] = bool(self.safety.violated[f, g])
+                state.visible[f"{PATHS['visuals']}/{name}/violation"] = bool(self.safety.violated[f, g])
         return state
 
     def display(self, f: int) -> None:
@@ -292,9 +260,9 @@ class Scene:
         if not -len(self.frames) <= f < len(self.frames):
             raise InvalidInput("no such animation frame", field="frame", value=f, expected=f"0..{len(self.frames) - 1}")
         state = self._frame_state(f % len(self.frames))
-        for path, T in state["transforms"].items():
+        for path, T in state.transforms.items():
             self.vis[path].set_transform(T)
-        for path, shown in state["visible"].items():
+        for path, shown in state.visible.items():
             self.vis[path].set_property("visible", shown)
 
     def play(self, speed: float | None = None, frames: slice | None = None) -> float:
@@ -318,8 +286,8 @@ class Scene:
         states = [self._frame_state(f) for f in range(len(self.frames))]
         frames = list(range(len(states)))
         anim = Animation(default_framerate=fps)
-        for path in states[0]["transforms"]:
-            T = np.array([s["transforms"][path] for s in states])
+        for path in states[0].transforms:
+            T = np.array([s.transforms[path] for s in states])
             scale = np.linalg.norm(T[:, :3, :3], axis=1)
             quat = Rotation.from_matrix(T[:, :3, :3] / scale[:, None, :]).as_quat()  # x, y, z, w as three.js
             tracks = {
@@ -329,8 +297,8 @@ class Scene:
             if not np.allclose(scale, scale[0]):
                 tracks["scale"] = AnimationTrack("scale", "vector3", frames, scale.tolist())
             anim.clips[self.vis[path].path] = AnimationClip(tracks, fps=fps)
-        for path in states[0]["visible"]:
-            shown = [s["visible"][path] for s in states]
+        for path in states[0].visible:
+            shown = [s.visible[path] for s in states]
             if any(shown):
                 track = AnimationTrack("visible", "boolean", frames, shown)
                 anim.clips[self.vis[path].path] = AnimationClip({"visible": track}, fps=fps)

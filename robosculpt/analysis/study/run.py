@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ...errors import InvalidInput
 from ...io import atomic_write_text
 from ...model.provenance import package_version, software_versions
@@ -56,6 +58,10 @@ class StudyResult:
     @property
     def feasible(self) -> int:
         return sum(e.feasible for e in self.evaluations)
+
+    def losses(self) -> np.ndarray:
+        """The search's loss of each evaluation (:func:`~robosculpt.analysis.study.evaluate.loss`), (n,)."""
+        return np.array([loss(self.study, e) for e in self.evaluations], dtype=float)
 
 
 def best_of(study: Study, evaluations: Iterable[Evaluation]) -> Evaluation | None:

@@ -15,8 +15,8 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import RobosculptError
-from .studio_design import BASE_FIELDS, DH_FIELDS, Design, DesignState, error_line
-from .studio_io import SaveFolder, guarded
+from .design import BASE_FIELDS, DH_FIELDS, Design, DesignState, error_line
+from .io import SaveFolder, guarded
 
 __all__ = ["DesignPanel", "slider_range"]
 
@@ -51,7 +51,13 @@ class DesignPanel:
     """
 
     def __init__(
-        self, server: Any, state: DesignState, on_design: DesignHook, notify: Notify, save_as: str, files: SaveFolder
+        self,
+        server: Any,  # viser.ViserServer: its GUI handles' value setter is invisible to mypy
+        state: DesignState,
+        on_design: DesignHook,
+        notify: Notify,
+        save_as: str,
+        files: SaveFolder,
     ) -> None:
         self.server, self.state, self.on_design, self.notify, self.files = server, state, on_design, notify, files
         self.sliders: dict[tuple[str, str], Any] = {}

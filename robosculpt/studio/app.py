@@ -2,13 +2,13 @@
 
 :class:`Studio` ties together, on one ``viser.ViserServer``:
 
-* the scene (:mod:`robosculpt.view.studio_scene`): the arm, the cavity and the head on a
+* the scene (:mod:`robosculpt.studio.scene`): the arm, the cavity and the head on a
   placement gizmo, the paths;
-* the design panel (:mod:`robosculpt.view.studio_design_panel`) of a DH table: every accepted
+* the design panel (:mod:`robosculpt.studio.design_panel`) of a DH table: every accepted
   change rebuilds the robot (``dh edit``'s code) and redraws the arm at once;
 * a pose panel, one slider per joint, that poses the arm directly;
-* the run panel (:mod:`robosculpt.view.studio_run_panel`): a background run
-  (:mod:`robosculpt.view.studio_run`), its progress and cancel, the scrubber, Play, the plots
+* the run panel (:mod:`robosculpt.studio.run_panel`): a background run
+  (:mod:`robosculpt.studio.run`), its progress and cancel, the scrubber, Play, the plots
   and Save run.
 
 :attr:`Studio.last_redraw` is the wall time (s) of the last design change, from the slider's
@@ -19,19 +19,22 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InvalidInput, RobosculptError
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
-from .studio_design import Design, DesignState, error_line
-from .studio_design_panel import DesignPanel
-from .studio_io import SaveFolder, guarded
-from .studio_run import RunRequest, RunWorker, StudioRun
-from .studio_run_panel import Player, RunPanel, sample_at
-from .studio_scene import StudioScene
+from .design import Design, DesignState, error_line
+from .design_panel import DesignPanel
+from .io import SaveFolder, guarded
+from .run import RunRequest, RunWorker, StudioRun
+from .run_panel import Player, RunPanel, sample_at
+from .scene import StudioScene
+
+if TYPE_CHECKING:
+    import viser
 
 __all__ = ["Studio"]
 
@@ -40,18 +43,18 @@ class Studio:
     """The studio's state and callbacks on one viser server.
 
     Args:
-        server: A ``viser.ViserServer`` (see :class:`~robosculpt.view.studio_server.StudioServer`).
+        server: A ``viser.ViserServer`` (see :class:`~robosculpt.studio.server.StudioServer`).
         robot: The robot (for a DH table: ``design.robot``).
         tasks: The tasks offered, by name; the first is selected.
         design: The DH table being edited, or None (a URDF: no design panel).
         save_as: File stem of Save DH table / Save URDF; the run is saved as ``STEM_run.npz``. Its folder is
-            the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.view.studio_io.SaveFolder`).
+            the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.studio.io.SaveFolder`).
         rate: The run panel's rate (Hz) at start; formulation: its formulation.
     """
 
     def __init__(
         self,
-        server: Any,
+        server: viser.ViserServer,
         robot: Robot,
         tasks: dict[str, AnyTaskSpec],
         design: DesignState | None = None,
@@ -69,7 +72,7 @@ class Studio:
         self.files, stem = SaveFolder.of_stem(save_as)
         server.gui.configure_theme(control_layout="fixed", control_width="large", show_logo=False)
         self.scene = StudioScene(server, robot, self.spec)
-        self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
+        self.scene.on_placement(guarded(lambda event: self._placement_moved(), "the placement"))
         server.gui.add_markdown(f"saves go to `{self.files.folder}` (type an absolute path to save elsewhere)")
         self.design_panel = (
             DesignPanel(server, design, self._design_changed, self.notify, stem, self.files) if design is not None else None
@@ -103,14 +106,14 @@ class Studio:
 
     def _pose_panel(self) -> None:
         gui, robot = self.server.gui, self.robot
-        self.joint_sliders: list[Any] = []
+        self.joint_sliders: list[Any] = []  # viser's GUI handles: mypy misses their value setter
         self._posing = False
         with gui.add_folder("Pose (no run)", expand_by_default=False):
             for k, name in enumerate(robot.joint_names):
                 lo, hi = self._slider_limits(k)
                 handle = gui.add_slider(f"q{k + 1} {name}", lo, hi, (hi - lo) / 500.0, float(np.clip(self.q[k], lo, hi)))
 
-                def moved(event: Any, k: int = k) -> None:
+                def moved(event: viser.GuiEvent[Any], k: int = k) -> None:
                     self._joint_moved(k, float(event.target.value))
 
                 handle.on_update(guarded(moved, f"joint {k + 1}"))
@@ -170,7 +173,7 @@ class Studio:
             self.spec = self.tasks[name]  # an unknown name (the dropdown never sends one) raises before anything changes
             self.task_name = name
             self.scene.set_task(self.spec)
-            self.scene.gizmo.on_update(guarded(lambda event: self._placement_moved(), "the placement"))
+            self.scene.on_placement(guarded(lambda event: self._placement_moved(), "the placement"))
             self.scene.set_achieved(None)
 
     def start_run(self) -> bool:
