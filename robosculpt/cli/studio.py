@@ -9,7 +9,7 @@ import sys
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
-from ._common import EXIT_OK, Parser, SubParsers, load_robot, sigterm_as_interrupt
+from ._common import EXIT_OK, Parser, SubParsers, flags, load_robot, sigterm_as_interrupt
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
@@ -62,6 +62,7 @@ def _log_on_stderr(log: logging.Logger) -> Iterator[None]:
         log.propagate = True
 
 
+@flags(port="--port", seconds="--seconds")
 def cmd_studio(args: argparse.Namespace) -> int:
     """Serve the studio on 127.0.0.1 until Ctrl-C, SIGTERM, ``--seconds`` or the parent's death."""
     from .._validate import MAX_TOML_BYTES, finite_number, regular_file

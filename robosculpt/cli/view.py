@@ -19,6 +19,7 @@ from ._common import (
     add_formulation,
     add_quiet,
     add_urdf,
+    flags,
     formulation_settings,
     load_robot,
     print_table,
@@ -53,6 +54,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: The scene options' fields and the flags that set them (the library names the field, the CLI the flag).
+SCENE_FLAGS = {"fps": "--fps", "speed": "--speed", "path_points": "--path-points", "tool_axes": "--tool-axes"}
+
+
 def scene_options(args: argparse.Namespace) -> SceneOptions:
     """The scene options of ``view`` and ``report``."""
     from ..view.run_view import SceneOptions
@@ -82,6 +87,7 @@ def _run_view(args: argparse.Namespace, robot: Robot) -> tuple[RunView, str | No
     return RunView.from_result(result), failure
 
 
+@flags(**SCENE_FLAGS)
 def cmd_view(args: argparse.Namespace) -> int:
     """The scene of a run: an offline page, a live server on 127.0.0.1, or a screenshot."""
     from ..view.static_page import export_html, serve
@@ -145,6 +151,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if failure else EXIT_OK
 
 
+@flags(**SCENE_FLAGS)
 def cmd_report(args: argparse.Namespace) -> int:
     """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
     from ..report import Stage, write_report

@@ -65,7 +65,7 @@ class StudioServer:
 
     def __init__(self, port: int = DEFAULT_PORT) -> None:
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-            raise InvalidInput("not a TCP port", field="--port", value=port, expected="an integer in 0..65535")
+            raise InvalidInput("not a TCP port", field="port", value=port, expected="an integer in 0..65535")
         self.requested_port = port
         self.server: Any = None  # a viser.ViserServer once started
         #: The session's secret: in :attr:`url`, required of every request.
@@ -77,7 +77,7 @@ class StudioServer:
             with contextlib.redirect_stdout(io.StringIO()):
                 self.server = guarded_viser(self.gate, host=HOST, port=self.requested_port, verbose=False)
         except OSError as exc:
-            raise ViewerError(f"cannot start the studio's server: {exc}", field="--port", value=self.requested_port) from None
+            raise ViewerError(f"cannot start the studio's server: {exc}", field="port", value=self.requested_port) from None
         return self
 
     @property
@@ -99,7 +99,7 @@ class StudioServer:
     def wait(self, seconds: float | None = None) -> None:
         """Serve for ``seconds`` (None: until interrupted)."""
         if seconds is not None:
-            seconds = finite_number(seconds, "--seconds", positive=True)
+            seconds = finite_number(seconds, "seconds", positive=True)
         deadline = None if seconds is None else time.monotonic() + seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.1 if deadline is None else max(0.0, min(0.1, deadline - time.monotonic())))

@@ -119,7 +119,7 @@ class Scene:
         if count > MAX_FRAMES:
             raise InvalidInput(
                 "too many animation frames (duration * fps / speed)",
-                field="--fps",
+                field="fps",
                 value=count,
                 expected=f"at most {MAX_FRAMES} (lower --fps or raise --speed)",
             )

@@ -37,3 +37,25 @@ def test_the_library_names_the_argument():
     with pytest.raises(InvalidInput) as info:
         run_spec(Robot.default(), spec, formulation="constrained", constrained=settings)
     assert info.value.field == "lock"
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (
+            ["view", "task1", "--fps", "-1", "--html", "x.html"],
+            "robosculpt: error: --fps: must be positive (got -1.0, expected > 0)",
+        ),
+        (
+            ["view", "task1", "--path-points", "0", "--html", "x.html"],
+            "robosculpt: error: --path-points: must be a positive integer",
+        ),
+        (["studio", "task1", "--port", "99999", "--seconds", "1"], "robosculpt: error: --port: not a TCP port (got 99999, "),
+    ],
+)
+def test_view_and_studio_options_are_named_by_their_flags(argv, line, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(line) and err.count("\n") == 1, err
+    assert not (tmp_path / "x.html").exists()
