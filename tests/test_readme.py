@@ -39,15 +39,44 @@ def test_python_api_snippet_runs(tmp_path):
     assert "arm_head" in proc.stdout and "http://127.0.0.1:" in proc.stdout
 
 
-def test_layout_names_every_module():
+def layout_tree(text: str) -> list[str]:
+    """The paths a ``tree``-drawn block names (``├── ik/`` then ``│   ├── qp/`` ...), files and folders, in order."""
+    block = re.search(r"```text\n(robosculpt/\n.*?)```", text, re.S).group(1).splitlines()
+    stack: list[str] = [block[0].rstrip("/")]
+    paths = []
+    for line in block[1:]:
+        m = re.match(r"((?:[│ ] {3})*)[├└]── (\S+)", line)
+        if not m:
+            continue
+        depth = len(m.group(1)) // 4 + 1
+        del stack[depth:]
+        name = m.group(2)
+        paths.append("/".join([*stack, name.rstrip("/")]) + ("/" if name.endswith("/") else ""))
+        if name.endswith("/"):
+            stack.append(name.rstrip("/"))
+    return paths
+
+
+def test_layout_reader_reads_a_tree():
+    text = "```text\nrobosculpt/\n├── a.py    x\n├── ik/     y\n│   ├── qp/\n│   │   └── run.py  z\n│   └── b.py\n└── c.py\n```"
+    assert layout_tree(text) == [
+        "robosculpt/a.py",
+        "robosculpt/ik/",
+        "robosculpt/ik/qp/",
+        "robosculpt/ik/qp/run.py",
+        "robosculpt/ik/b.py",
+        "robosculpt/c.py",
+    ]
+
+
+def test_layout_shows_the_tree_one_line_a_module():
+    """Every module of the package on its own line in its folder, and no line for a module that is gone."""
     if not README.is_file():
         pytest.skip("README.md is not beside the installed package")
-    layout = _section("Layout")
-    modules = sorted(p.relative_to(PACKAGE) for p in PACKAGE.rglob("*.py"))
-    missing = [str(m) for m in modules if not re.search(rf"\b{re.escape(m.name)}\b", layout)]
-    assert not missing, f"the README's Layout lacks {missing}"
-    for folder in {m.parent for m in modules if str(m.parent) != "."}:
-        assert f"{folder}/" in layout, folder
+    shown = [p for p in layout_tree(_section("Layout")) if p.endswith(".py")]
+    modules = sorted(f"robosculpt/{p.relative_to(PACKAGE).as_posix()}" for p in PACKAGE.rglob("*.py"))
+    assert len(shown) == len(set(shown)), "a module shown twice"
+    assert sorted(shown) == modules, f"missing: {sorted(set(modules) - set(shown))}; gone: {sorted(set(shown) - set(modules))}"
 
 
 def test_tested_versions_pin_every_dependency():
