@@ -80,6 +80,9 @@ def _invalid(text: str, raw: Any, where: str) -> InvalidInput:
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
     value = shown_value(_lookup(raw, steps))
+    sized = re.fullmatch(r"Expected `array` of length (\d+), got (\d+)", message)
+    if sized:
+        return InvalidInput(f"{sized[2]} values", field=field, value=value, expected=f"a list of {sized[1]}")
     typed = re.fullmatch(r"Expected `(\w+)`, got `(\w+)`", message)
     if typed:
         return InvalidInput(f"must be {_WORDS.get(typed[1], typed[1])}", field=field, value=value)
@@ -142,6 +145,8 @@ def key_rows(kind: type[msgspec.Struct]) -> list[tuple[str, str, str, str]]:
 
 
 def _default(f: msgspec.inspect.Field) -> str:
+    if isinstance(f.default, tuple):
+        return repr(list(f.default))
     if f.default is not msgspec.NODEFAULT:
         return repr(f.default).replace("'", '"') if not isinstance(f.default, bool) else str(f.default).lower()
     return repr(f.default_factory()) if f.default_factory is not msgspec.NODEFAULT else ""
@@ -160,6 +165,8 @@ def _type_name(node: msgspec.inspect.Type) -> str:
         return f"{base} ({', '.join(bounds)})" if bounds else base
     if isinstance(node, msgspec.inspect.LiteralType):
         return " or ".join(f'"{v}"' if isinstance(v, str) else str(v) for v in node.values)
+    if isinstance(node, msgspec.inspect.TupleType) and len({repr(t) for t in node.item_types}) == 1:
+        return f"list of {len(node.item_types)} {_type_name(node.item_types[0])}"
     if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.TupleType, msgspec.inspect.VarTupleType)):
         item = getattr(node, "item_type", None)
         return f"list of {_type_name(item)}" if item is not None else "list"

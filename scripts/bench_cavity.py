@@ -11,16 +11,16 @@ import statistics
 import sys
 import time
 
-from robosculpt.task import TaskSpec
-from robosculpt.task.distance_field import cavity_fields
-from robosculpt.task.layers import plan_layers
-from robosculpt.task.mesh_task import FIELD_MARGIN, FIELD_PITCH, LayerPlan
+from robosculpt.task import load_spec
+from robosculpt.task.mesh.distance_field import cavity_fields
+from robosculpt.task.mesh.layers import plan_layers
+from robosculpt.task.mesh.spec import FIELD_MARGIN, FIELD_PITCH, LayerPlan
 
 
 def plan_once(source: str) -> dict[str, float]:
     out: dict[str, float] = {}
     t0 = time.perf_counter()
-    spec = TaskSpec.load(source)
+    spec = load_spec(source)
     t1 = time.perf_counter()
     toolpath = plan_layers(spec.cavity, spec.tool, spec.pattern, tolerance=spec.corner_radius / 3)
     t2 = time.perf_counter()

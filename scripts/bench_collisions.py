@@ -10,13 +10,13 @@ from _bench import median_time
 from robosculpt import ik
 from robosculpt.analysis import CollisionScene, PatientModel, collision_report
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view import collision_text
 
 
 def main() -> None:
     robot = Robot.default()
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     res = ik.solve(robot, spec.sample())
     patient = PatientModel.for_cone(spec.cone, {"table": True})
     scene = CollisionScene(robot, patient)

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from robosculpt import ik
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 PINK_STEPS = 3000
 
@@ -85,7 +85,7 @@ def pink_axis_loop(robot: Robot, task, q0: np.ndarray, steps: int) -> float:
 
 def constrained(robot: Robot) -> tuple[float, float, object]:
     """Median constrained step (s) on Task 1 (rows axis, clearance inequality, collision dampers), and without dampers."""
-    task = TaskSpec.load("task1").sample()
+    task = load_spec("task1").sample()
     full = ik.ConstrainedSettings(rows="axis", clearance="inequality")
     run = ik.solve_constrained(robot, task, None, ik.Gains.uniform(20.0), full, on_failure="return")
     bare = ik.ConstrainedSettings(rows="axis", clearance="inequality", collisions=False)
@@ -95,7 +95,7 @@ def constrained(robot: Robot) -> tuple[float, float, object]:
 
 def main() -> None:
     robot = Robot.default()
-    task = TaskSpec.load("task1").sample()
+    task = load_spec("task1").sample()
     q0 = ik.initial_configuration(robot, task).q
     ik.solve(robot, task, q0)  # warm-up (JIT cache, page faults)
     runs = [ik.solve(robot, task, q0, time_steps=True) for _ in range(3)]

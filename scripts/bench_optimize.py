@@ -26,7 +26,7 @@ from robosculpt.analysis.optimize import StudyFolder, run_study
 from robosculpt.analysis.placement import compare_placements, thesis_placement_pair
 from robosculpt.analysis.study_file import Study
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "studies" / "head_clearance.toml"
@@ -56,7 +56,7 @@ def throughput(workers: int, evaluations: int) -> tuple[float, float]:
 
 def the_study() -> None:
     study = Study.load(STUDY)
-    test1 = compare_placements(Robot.default(), TaskSpec.load("task1"), thesis_placement_pair(TaskSpec.load("task1")))[0]
+    test1 = compare_placements(Robot.default(), load_spec("task1"), thesis_placement_pair(load_spec("task1")))[0]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         executor = DaskExecutor(None, 2)

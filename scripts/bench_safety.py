@@ -16,7 +16,7 @@ import numpy as np
 from robosculpt import ik
 from robosculpt.analysis import collision_report
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 MARGINS = (0.005, 0.008, 0.010, 0.012, 0.014, 0.015)
 
@@ -36,7 +36,7 @@ def main() -> None:
     robot = Robot.default()
     gains = ik.Gains.uniform(20.0)
     for name in ("task1", "task2"):
-        spec = TaskSpec.load(name).with_rate(100.0)
+        spec = load_spec(name).with_rate(100.0)
         print(f"{name} at 100 Hz, K = 20")
         for c_cl in MARGINS:
             moved = spec.with_cone(clearance_margin=c_cl)

@@ -19,7 +19,7 @@ import time
 
 from robosculpt._resources import default_table_path
 from robosculpt.model import DHTable
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view.studio import Studio
 from robosculpt.view.studio_design import DesignState
 from robosculpt.view.studio_run import RunRequest, execute
@@ -55,7 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     state = DesignState(DHTable.load(default_table_path()))
     with StudioServer(0) as server:
         studio = Studio(server.server, state.robot, {"task1": spec}, state)

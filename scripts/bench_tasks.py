@@ -7,12 +7,12 @@ from __future__ import annotations
 
 from _bench import median_time
 
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 def main() -> None:
     for name in ("task1", "task2"):
-        spec = TaskSpec.load(name)
+        spec = load_spec(name)
         t = median_time(spec.sample, 1, 7)
         print(
             f"{name}: {spec.samples} samples, median {t * 1e3:.1f} ms per sampled task "

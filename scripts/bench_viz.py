@@ -20,13 +20,13 @@ from _bench import median_time  # noqa: E402
 
 from robosculpt.ik import run_spec  # noqa: E402
 from robosculpt.model import Robot  # noqa: E402
-from robosculpt.task import TaskSpec  # noqa: E402
+from robosculpt.task import load_spec  # noqa: E402
 from robosculpt.view import MeshcatServer, RunView, Scene, export_html, find_chromium, screenshot  # noqa: E402  # noqa: E402
 
 
 def main() -> None:
     robot = Robot.default()
-    view = RunView.from_result(run_spec(robot, TaskSpec.load("task1")).result)
+    view = RunView.from_result(run_spec(robot, load_spec("task1")).result)
     with MeshcatServer() as server:
         vis = server.visualizer()
         build = median_time(lambda: Scene(vis, robot, view), 1, repeat=3)

@@ -20,7 +20,7 @@ from robosculpt import ik
 from robosculpt._resources import default_urdf_path
 from robosculpt.errors import RobosculptError
 from robosculpt.model import Robot, edit_urdf
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--values", type=float, nargs="+", default=[0.065, 0.070, 0.075, 0.080, 0.085])
     parser.add_argument("--task", default="task1")
     args = parser.parse_args()
-    task = TaskSpec.load(args.task).sample()
+    task = load_spec(args.task).sample()
     print(f"{'d3 (m)':>8} {'max e_p (m)':>12} {'max e_o (rad)':>13} {'min sigma':>10} {'max |qdot| (rad/s)':>19}")
     with tempfile.TemporaryDirectory() as tmp:
         for d3 in args.values:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from robosculpt.ik import run_spec
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view import RunView, export_html, screenshot, write_report
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
@@ -24,7 +24,7 @@ DOCS = Path(__file__).resolve().parent.parent / "docs"
 def main() -> None:
     DOCS.mkdir(exist_ok=True)
     robot = Robot.default()
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     run = run_spec(robot, spec)
     with tempfile.TemporaryDirectory() as tmp:
         report = write_report(robot, spec, Path(tmp) / "report", run=run, screenshot=True)

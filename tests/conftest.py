@@ -13,7 +13,7 @@ if str(TESTS) not in sys.path:
     sys.path.insert(0, str(TESTS))
 
 from robosculpt.model import Robot  # noqa: E402
-from robosculpt.task import TaskSpec  # noqa: E402
+from robosculpt.task import load_spec  # noqa: E402
 
 #: Folder of the tests' own data (the baseline of the CLI's output).
 DATA = TESTS / "data"
@@ -35,7 +35,7 @@ def robot():
 
 @pytest.fixture(scope="session")
 def task1_spec():
-    return TaskSpec.load("task1")
+    return load_spec("task1")
 
 
 @pytest.fixture(scope="session")
@@ -45,7 +45,7 @@ def task1(task1_spec):
 
 @pytest.fixture(scope="session")
 def task2():
-    return TaskSpec.load("task2").sample()
+    return load_spec("task2").sample()
 
 
 def random_q(rng, n=1000):

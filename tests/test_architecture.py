@@ -288,16 +288,16 @@ def planted(importer, target, names=(), type_checking=False):
 
 def test_rules_catch_planted_offenders():
     """The rules flag what they must and pass what they may."""
-    assert len(layering_violations([planted("task.spec", "ik.settings", ["Gains"])])) == 1  # task -> ik
-    assert len(layering_violations([planted("model.robot", "task.cavity")])) == 1  # model -> task
+    assert len(layering_violations([planted("task.cone.spec", "ik.settings", ["Gains"])])) == 1  # task -> ik
+    assert len(layering_violations([planted("model.robot", "task.cone.cavity")])) == 1  # model -> task
     assert len(layering_violations([planted("schema", "model.robot")])) == 1  # root -> subpackage
-    assert layering_violations([planted("task.spec", "ik.settings", ["Gains"], type_checking=True)]) == []
+    assert layering_violations([planted("task.cone.spec", "ik.settings", ["Gains"], type_checking=True)]) == []
     assert layering_violations([planted("cli.ik", "view.text"), planted("view.plots", "analysis.grid")]) == []
     assert layering_violations([planted("__main__", "cli")]) == []  # the launcher
     assert len(private_violations([planted("cli.ik", "ik._kernels")])) == 1  # a private module of ik
     assert len(private_violations([planted("analysis.placement", "ik.settings", ["_diagonal"])])) == 1
     assert private_violations([planted("ik.online", "ik._kernels")]) == []  # within ik
-    assert private_violations([planted("task.spec", "_validate", ["check_keys"])]) == []  # a shared helper
+    assert private_violations([planted("task.cone.spec", "_validate", ["check_keys"])]) == []  # a shared helper
     assert private_violations([planted("cli", "errors", ["__doc__"])]) == []  # dunders are public
 
 

@@ -21,7 +21,7 @@ from ..ik.result import IKResult
 from ..ik.settings import gains_from_task
 from ..model.robot import Robot
 from ..model.rotations import check_rotation
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 
 __all__ = [
     "PlacementRun",

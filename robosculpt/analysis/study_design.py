@@ -18,7 +18,7 @@ import numpy as np
 from ..model.dh import DHTable, Placement
 from ..model.robot import Robot
 from ..model.rotations import rot_x, rot_y
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from .study_file import Study
 
 __all__ = ["Design", "build_design"]

@@ -38,8 +38,8 @@ from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys,
 from ..errors import InvalidInput
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
-from ..task.spec import IK_KEYS, TaskSpec
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.files import IK_KEYS, spec_from_dict
+from ..task.arrays import AnyTaskSpec
 from .study_metrics import Metric, metric
 
 __all__ = ["Study", "Parameter", "StudyTask", "Objective", "Constraint", "SearchSettings", "RobotSource", "METHODS", "MAX_BUDGET"]
@@ -99,7 +99,7 @@ class StudyTask:
 
     def spec(self) -> AnyTaskSpec:
         """The task as the study runs it (before the cavity parameters move it)."""
-        spec = TaskSpec.from_dict(self.doc, self.name, base=self.base)
+        spec = spec_from_dict(self.doc, self.name, base=self.base)
         if self.rate is not None:
             spec = spec.with_rate(self.rate)
         return spec.with_ik({**spec.ik, **self.ik})

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..model.robot import Robot
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from .executor import Executor
 from .map_chunk import worker_robot
 from .placement import PlacementRun, run_placement

@@ -16,7 +16,7 @@ from .. import _signals
 if TYPE_CHECKING:
     from ..ik.integrators import SpecRun
     from ..model.robot import Robot
-    from ..task.spec_protocol import AnyTaskSpec
+    from ..task.arrays import AnyTaskSpec
 
 #: Exit codes (the README's table): done, bad input, a run that stopped early, a safety margin violated.
 EXIT_OK = 0
@@ -153,9 +153,9 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
 
 def load_task_spec(source: str, rate: float | None = None) -> AnyTaskSpec:
     """A task file or preset, optionally resampled at ``rate`` (Hz)."""
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
 
-    spec = TaskSpec.load(source)
+    spec = load_spec(source)
     return spec if rate is None else spec.with_rate(rate)
 
 

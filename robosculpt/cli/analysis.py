@@ -104,10 +104,10 @@ def cmd_placement(args: argparse.Namespace) -> int:
     )
     from ..ik.result import IKResult
     from ..model.rotations import rot_x
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
 
     robot = load_robot(args)
-    spec = TaskSpec.load(args.task)
+    spec = load_spec(args.task)
     check: CollisionCheck | None = None
     if args.check_collisions:
 

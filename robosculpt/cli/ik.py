@@ -29,7 +29,7 @@ MAX_STARTS = 1000
 
 if TYPE_CHECKING:
     from ..ik.settings import Gains
-    from ..task.spec_protocol import AnyTaskSpec
+    from ..task.arrays import AnyTaskSpec
 
 
 def gains_of(args: argparse.Namespace, spec: AnyTaskSpec) -> Gains:

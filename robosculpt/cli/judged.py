@@ -55,7 +55,7 @@ def patient_for_result(args: argparse.Namespace, data: Mapping[str, Any], source
     """
     import numpy as np
 
-    from ..task.cavity import Cone
+    from ..task.cone.cavity import Cone
     from ..task.patient import PatientModel
 
     override = bool(getattr(args, "override_robot", False))

@@ -13,7 +13,7 @@ from ._common import EXIT_OK, load_robot, sigterm_as_interrupt
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
-    from ..task.spec_protocol import AnyTaskSpec
+    from ..task.arrays import AnyTaskSpec
     from ..view.studio_design import DesignState
 
 
@@ -38,13 +38,13 @@ def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | No
 def _tasks(source: str) -> dict[str, AnyTaskSpec]:
     """The task given first, then the presets."""
     from .._resources import preset_names
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
 
-    first = TaskSpec.load(source)
+    first = load_spec(source)
     tasks = {source: first}
     for name in preset_names():
         if name not in tasks:
-            tasks[name] = TaskSpec.load(name)
+            tasks[name] = load_spec(name)
     return tasks
 
 

@@ -68,11 +68,11 @@ def scene_options(args: argparse.Namespace) -> SceneOptions:
 
 def _run_view(args: argparse.Namespace, robot: Robot) -> tuple[RunView, str | None]:
     """(RunView, failure message or None) of a task file or preset, run through the IK."""
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
     from ..view.run_view import RunView
     from ..view.text import failure_text
 
-    spec = TaskSpec.load(args.source)
+    spec = load_spec(args.source)
     result = run_spec_with_progress(args, robot, spec, **formulation_settings(args, spec)).result
     failure = None
     if result.failure is not None:
@@ -145,7 +145,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
     from ..view.report import Stage, write_report
     from ..view.text import failure_text, violation_lines
 
@@ -154,7 +154,7 @@ def cmd_report(args: argparse.Namespace) -> int:
             "a report runs a task file or preset", field="FILE_OR_PRESET", value=args.source, expected="task1, task2 or a .toml"
         )
     robot = load_robot(args)
-    spec = TaskSpec.load(args.source)
+    spec = load_spec(args.source)
     bar, progress = progress_bar(args, spec.samples, f"IK {spec.name}")
     stages: Stage | None = None
     if bar is not None:

@@ -24,7 +24,7 @@ from ..model.collision import GROUPS
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
 from ..task.patient import PatientModel
-from ..task.sampling import Task
+from ..task.arrays import Task
 from .constrained import ConstrainedSettings
 from .failure import Failure, failure_error
 from .initial import InitialConfiguration, initial_configuration

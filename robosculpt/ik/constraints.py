@@ -35,7 +35,7 @@ import numpy as np
 from ..model.collision import CollisionScene
 from ..model.robot import Robot
 from ..model.rotations import skew
-from ..task.cavity import Cone
+from ..task.cone.cavity import Cone
 
 __all__ = ["StepContext", "Limit", "Constraint", "JointLimits", "ClearanceSphere", "CollisionAvoidance", "ACTIVE_BITS"]
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..model.robot import Robot
-from ..task.sampling import Task
+from ..task.arrays import Task
 from .settings import check_robot_and_task, require_augmented
 
 __all__ = ["InitialConfiguration", "initial_configuration"]

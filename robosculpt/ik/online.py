@@ -10,14 +10,14 @@ import numpy as np
 from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
-from ..task.clearance import prismatic_setpoint, prismatic_setpoint_rate
+from ..task.cone.clearance import prismatic_setpoint, prismatic_setpoint_rate
 from . import _kernels as K
 from . import _layout as L
 from .failure import describe, failure_error, stopping_point
 from .settings import DLS_DAMPING, ORIENTATION_ERROR_BOUND, POSITION_ERROR_BOUND, SIGMA_THRESHOLD, Gains, KernelParams, Status
 
 if TYPE_CHECKING:
-    from ..task.cavity import Cone
+    from ..task.cone.cavity import Cone
 
 __all__ = ["OnlineIK", "StepResult", "StepState", "warmup"]
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..model.collision import CollisionScene
 from ..model.robot import Robot
-from ..task.cavity import Cone
+from ..task.cone.cavity import Cone
 from ..task.patient import PatientModel
 from .constrained import ConstrainedSettings
 from .constraints import ACTIVE_BITS, ClearanceSphere, CollisionAvoidance, Constraint, JointLimits, StepContext, robot_reach

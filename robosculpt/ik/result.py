@@ -10,7 +10,7 @@ import numpy as np
 from .. import schema
 from ..model.measures import measures_batch
 from ..model.provenance import RobotRecord
-from ..task.sampling import Task
+from ..task.arrays import Task
 from .failure import Failure
 from .settings import Gains
 

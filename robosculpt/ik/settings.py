@@ -22,7 +22,7 @@ from . import _layout as L
 
 if TYPE_CHECKING:
     from ..model.robot import Robot
-    from ..task.spec_protocol import AnyTaskSpec
+    from ..task.arrays import AnyTaskSpec
 
 __all__ = [
     "Gains",
@@ -244,7 +244,7 @@ def check_robot_and_task(robot: Any, task: Any, *, spec: bool = False) -> None:
     """Raise :class:`InvalidInput` unless ``robot`` is a :class:`~robosculpt.model.Robot` and ``task`` a sampled
     :class:`~robosculpt.task.Task` (``spec``: or a task specification, something with ``sample()`` and ``ik``)."""
     from ..model.robot import Robot
-    from ..task.sampling import Task
+    from ..task.arrays import Task
 
     instance_of(robot, Robot, "robot", "a Robot (robosculpt.Robot.from_urdf)")
     if spec and not isinstance(task, Task):

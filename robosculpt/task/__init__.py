@@ -1,22 +1,27 @@
 """The task (chapter 4): cavity (a cone or a segmented mesh), milling path, orientation, clearances, task files, sampling.
 
-A :class:`TaskSpec` (from a TOML file or a preset, :meth:`TaskSpec.load`) samples
-into a :class:`Task` of arrays (:meth:`TaskSpec.sample`). Uses :mod:`robosculpt.model`
-only for rotations; imports neither meshcat nor matplotlib.
+A task file (or a preset) loads into a task specification (:func:`load_spec`: the cone's
+:class:`TaskSpec` or a mesh's :class:`MeshTaskSpec`, both :class:`AnyTaskSpec`), which samples into a
+:class:`Task` of arrays (``spec.sample()``). Layout: :mod:`~robosculpt.task.files` (the task file,
+dispatching on ``[cavity] kind``), :mod:`~robosculpt.task.arrays` (the neutral arrays below every kind),
+:mod:`~robosculpt.task.cone` (the thesis's cone), :mod:`~robosculpt.task.mesh` (mesh cavities),
+:mod:`~robosculpt.task.patient` (the patient as obstacle). Uses :mod:`robosculpt.model` only for
+rotations and limits; imports neither meshcat nor matplotlib.
 """
 
 from .._resources import preset_names, preset_path
-from .cavity import Cone
-from .cavity_mesh import CriticalStructure, MeshCavity
-from .clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate
-from .mesh_task import MeshTaskSpec
-from .orientation import Angles, OrientationLaw
-from .paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
+from .arrays import Angles, AnyTaskSpec, DesiredState, Task, forward_difference, forward_difference_omega
+from .cone.cavity import Cone
+from .cone.clearance import EdgeClearance, edge_clearance, prismatic_setpoint, prismatic_setpoint_rate, sphere_setpoint
+from .cone.orientation import OrientationLaw
+from .cone.paths import Path, Raster, SideToSide, Spiral, UpAndDown, smoothstep
+from .cone.spec import DEFAULT_STROKE, TaskSpec, with_rate
+from .cone.tables import PATH_KINDS
+from .files import CAVITY_KINDS, IK_KEYS, load_spec, load_task, spec_from_dict
+from .mesh.cavity import CriticalStructure, MeshCavity
+from .mesh.spec import MeshTaskSpec
+from .mesh.tool import Tool
 from .patient import BASE_PLANE_Z, PATIENT_KEYS, PatientModel
-from .sampling import DesiredState, Task, forward_difference, forward_difference_omega
-from .spec import DEFAULT_STROKE, IK_KEYS, PATH_KINDS, TaskSpec, load_task, with_rate
-from .spec_protocol import AnyTaskSpec
-from .tool import Tool
 
 __all__ = [
     "Cone",
@@ -29,6 +34,7 @@ __all__ = [
     "edge_clearance",
     "prismatic_setpoint",
     "prismatic_setpoint_rate",
+    "sphere_setpoint",
     "Angles",
     "OrientationLaw",
     "Path",
@@ -42,6 +48,8 @@ __all__ = [
     "TaskSpec",
     "forward_difference",
     "forward_difference_omega",
+    "load_spec",
+    "spec_from_dict",
     "load_task",
     "with_rate",
     "preset_names",
@@ -49,6 +57,7 @@ __all__ = [
     "DEFAULT_STROKE",
     "IK_KEYS",
     "PATH_KINDS",
+    "CAVITY_KINDS",
     "PatientModel",
     "PATIENT_KEYS",
     "BASE_PLANE_Z",

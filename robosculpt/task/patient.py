@@ -29,41 +29,52 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 
 from .. import schema
-from .._validate import boolean, check_keys, finite_number, finite_vector
+from .._tables import Meta, Table, parse
+from .._validate import finite_number, finite_vector
 from ..errors import InvalidInput
 from ..model.collision import DEFAULT_MARGIN, Obstacle
 from ..model.rotations import check_rotation
 
 if TYPE_CHECKING:
-    from .cavity import Cone
+    from .cone.cavity import Cone
 
-__all__ = ["PatientModel", "PATIENT_KEYS", "DEFAULT_MARGIN", "BASE_PLANE_Z"]
+__all__ = ["PatientModel", "PatientTable", "PATIENT_KEYS", "DEFAULT_MARGIN", "BASE_PLANE_Z"]
 
 #: World height (m) of the robot's base plane: the table top is never above it.
 BASE_PLANE_Z = 0.0
 #: Largest semi-axis, table side, table gap and margin (m): a head is decimetres, a table a metre or two
 #: (beyond, the ellipsoid's terms overflow: semi_axes = 1e308).
 MAX_PATIENT_LENGTH = 10.0
+_Length = Annotated[float, Meta(gt=0, le=MAX_PATIENT_LENGTH)]
+_Gap = Annotated[float, Meta(ge=0, le=MAX_PATIENT_LENGTH)]
+
+
+class PatientTable(Table):
+    """A task file's ``[patient]`` (module docstring); lengths m, at most 10 m. The cavity's depth is checked
+    when the head is placed (:meth:`PatientModel.for_cone`)."""
+
+    semi_axes: Annotated[
+        tuple[_Length, _Length, _Length], Meta(description="the head ellipsoid's semi-axes along x_s, y_s, z_s (z > hbar_s)")
+    ] = (0.08, 0.10, 0.12)
+    margin: Annotated[_Gap, Meta(description="safety margin: distances below it are violations (exit 4)")] = DEFAULT_MARGIN
+    table: Annotated[
+        bool,
+        Meta(
+            description="add the operating table: a box under the head, its top at the lower of the head's lowest point "
+            "less `table_gap` and the robot's base plane z = 0"
+        ),
+    ] = False
+    table_size: Annotated[tuple[_Length, _Length, _Length], Meta(description="the table's size")] = (0.6, 0.5, 0.05)
+    table_gap: Annotated[_Gap, Meta(description="between the head's lowest point and the table top")] = 0.0
+
+
 #: Keys of a task file's ``[patient]`` table.
-PATIENT_KEYS = {"semi_axes", "margin", "table", "table_size", "table_gap"}
-
-
-def _lengths(value: Any, field: str) -> np.ndarray:
-    """Three lengths (m) in (0, :data:`MAX_PATIENT_LENGTH`]: a head's semi-axes or a table's size."""
-    arr = finite_vector(value, field, 3)
-    if np.any(arr <= 0) or np.any(arr > MAX_PATIENT_LENGTH):
-        raise InvalidInput(
-            "each length must be positive and at most a few metres",
-            field=field,
-            value=arr.tolist(),
-            expected=f"three lengths in (0, {MAX_PATIENT_LENGTH:g}] m",
-        )
-    return arr
+PATIENT_KEYS = set(PatientTable.__struct_fields__)
 
 
 @dataclass(frozen=True)
@@ -84,18 +95,10 @@ class PatientModel:
         Called when the task file is read, so that ``table = "no"`` or ``table_size = [0, 0, 0]`` is refused by
         every command, not only by those that place the patient.
         """
-        patient = dict(patient or {})
-        check_keys(patient, PATIENT_KEYS, "patient")
-        out: dict[str, Any] = {"semi_axes": _lengths(patient.get("semi_axes", [0.08, 0.10, 0.12]), "patient.semi_axes")}
-        out["margin"] = finite_number(patient.get("margin", DEFAULT_MARGIN), "patient.margin", nonneg=True)
-        out["table"] = boolean(patient.get("table", False), "patient.table")
-        out["table_size"] = _lengths(patient.get("table_size", [0.6, 0.5, 0.05]), "patient.table_size")
-        out["table_gap"] = finite_number(patient.get("table_gap", 0.0), "patient.table_gap", nonneg=True)
-        for key in ("margin", "table_gap"):
-            if out[key] > MAX_PATIENT_LENGTH:
-                raise InvalidInput(
-                    "too large", field=f"patient.{key}", value=out[key], expected=f"at most {MAX_PATIENT_LENGTH:g} m"
-                )
+        t = parse(PatientTable, dict(patient or {}), where="patient")
+        out: dict[str, Any] = {"semi_axes": np.array(t.semi_axes, dtype=float), "margin": t.margin, "table": t.table}
+        out["table_size"] = np.array(t.table_size, dtype=float)
+        out["table_gap"] = t.table_gap
         return out
 
     @classmethod

@@ -27,7 +27,7 @@ import numpy as np
 from .. import schema
 from ..errors import InvalidInput
 from ..model.collision import DEFAULT_MARGIN
-from ..task.cavity import Cone
+from ..task.cone.cavity import Cone
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -37,7 +37,7 @@ from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
 from ..io import atomic_write_text, save_npz, staged_folder
 from ..model.robot import Robot
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from . import plots
 from .run_view import RunView, SceneOptions
 from .static_page import export_html

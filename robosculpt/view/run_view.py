@@ -14,8 +14,8 @@ from .._validate import finite_number, positive_int
 from ..errors import InvalidInput
 from ..ik.failure import Failure
 from ..ik.result import IKResult
-from ..task.cavity import Cone
-from ..task.cavity_mesh import meshes_from_arrays
+from ..task.cone.cavity import Cone
+from ..task.mesh.cavity import meshes_from_arrays
 from ..task.patient import PatientModel
 from .text import failure_text
 

@@ -44,7 +44,7 @@ import numpy as np
 from .._validate import finite_number
 from ..errors import InvalidInput
 from ..model.robot import Robot
-from ..task.cavity import Cone
+from ..task.cone.cavity import Cone
 from .nodes import ARM, COLOURS, PATHS, ROOT, Y_UP, draw_meshes, pose, segment_transform, translation
 from .run_view import RunView, SceneOptions, decimate
 from .safety import SafetyTrack

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InvalidInput, RobosculptError
 from ..model.robot import Robot
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from .studio_design import Design, DesignState, error_line
 from .studio_design_panel import DesignPanel
 from .studio_io import SaveFolder, guarded

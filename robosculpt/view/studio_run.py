@@ -30,7 +30,7 @@ from ..ik.constrained import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
 from ..io import check_output_file, save_npz
 from ..model.robot import Robot
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 
 __all__ = ["RunRequest", "StudioRun", "RunWorker", "Cancelled", "FORMULATIONS"]
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..model.robot import Robot
 from ..task.patient import PatientModel
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from .nodes import COLOURS
 
 __all__ = ["StudioScene", "rgb", "wxyz"]

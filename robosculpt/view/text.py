@@ -15,7 +15,7 @@ import numpy as np
 from .. import schema
 from .._validate import instance_of, numeric_array, shown_value
 from ..errors import InvalidInput
-from ..task.distance_field import CRITICAL_REACH
+from ..task.mesh.distance_field import CRITICAL_REACH
 
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ..ik.constrained import ConstrainedSettings
     from ..ik.failure import Failure
     from ..ik.result import IKResult
-    from ..task.sampling import Task
+    from ..task.arrays import Task
 
 __all__ = [
     "format_vector",

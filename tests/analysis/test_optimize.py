@@ -20,7 +20,7 @@ from robosculpt.analysis.study_search import candidate_count, grid_points, make_
 from robosculpt.errors import InvalidInput
 from robosculpt.ik.integrators import run_spec
 from robosculpt.model import DHTable, Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 @pytest.fixture
@@ -31,7 +31,7 @@ def study(tmp_path: Path) -> Study:
 def _rerun(folder: Path, d3: float, c_cl: float) -> dict[str, float]:
     """The design re-run without the study's code: dh table edit, task file, run_spec, distances at every sample."""
     robot = Robot.from_dh(DHTable.load(default_table_path()).with_joint("joint3", d=d3))
-    spec = TaskSpec.load(folder / "short.toml").with_cone(clearance_margin=c_cl)
+    spec = load_spec(folder / "short.toml").with_cone(clearance_margin=c_cl)
     spec = type(spec)(**{**spec.__dict__, "ik": {"integrator": "accurate"}})
     result = run_spec(robot, spec).result
     assert result.failure is None

@@ -20,7 +20,7 @@ from robosculpt.errors import InvalidInput, ModelError
 from robosculpt.model import DHTable, Robot
 from robosculpt.model.rotations import check_rotation
 from robosculpt.model.urdf_check import check_urdf, quiet_native_stderr
-from robosculpt.task.cavity import Cone
+from robosculpt.task.cone.cavity import Cone
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -231,7 +231,7 @@ def test_a_stopped_runs_record_goes_together() -> None:
 
 
 def test_a_raster_is_bounded_before_its_waypoints_are_laid() -> None:
-    from robosculpt.task.paths import MAX_WAYPOINTS, Raster
+    from robosculpt.task.cone.paths import MAX_WAYPOINTS, Raster
 
     path = Raster(0.02, 5, 1.0, 0.001)  # the shipped raster's size: a few hundred waypoints
     assert path.length > 5 * 0.02

@@ -27,7 +27,7 @@ from robosculpt import ik
 from robosculpt._resources import default_urdf_path, preset_path
 from robosculpt.cli import main
 from robosculpt.errors import RobosculptError
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 TEST2_OFFSET = np.array([-0.03, 0.0, 0.05])
 ROW = re.compile(r"^(?P<label>.{22}) \((?P<origin>[^)]*)\)\s+(?P<rest>.*)$")
@@ -108,7 +108,7 @@ def test_thesis_pair(robot, pair_run, monkeypatch, capsys):
     folder, task = pair_run
     status, lines = cli(["placement", "--task", task, "-o", "place.npz"], folder, monkeypatch, capsys)
     assert status == 0
-    spec = TaskSpec.load(task)
+    spec = load_spec(task)
     o1 = spec.cone.origin
     origins = [o1, o1 + TEST2_OFFSET]
     np.testing.assert_allclose(origins[1], [-0.18, 0.0, 0.2], atol=1e-15)
@@ -201,7 +201,7 @@ def expected_search(robot, tmp_path_factory):
     """Per (origin, tilt): None (unreachable), or the rerun and its arm-head distances."""
     folder = tmp_path_factory.mktemp("search")
     task = short_task(folder, PATIENT)
-    spec = TaskSpec.load(task)
+    spec = load_spec(task)
     out = {}
     for i, o in enumerate(ORIGINS):
         for j, a in enumerate(TILTS):

@@ -14,7 +14,7 @@ from oracles.distances import arm_head_oracle
 from robosculpt import schema
 from robosculpt._resources import default_urdf_path, preset_path
 from robosculpt.cli import main
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 STRIDE = 8  # the report's collision stride
 
@@ -22,7 +22,7 @@ STRIDE = 8  # the report's collision stride
 def short_task(folder, name="task1", seconds=6.0, rate=100.0):
     """A preset shortened to ``seconds`` and sampled at ``rate`` (a file: report takes no --rate)."""
     text = preset_path(name).read_text()
-    spec = TaskSpec.load(name)
+    spec = load_spec(name)
     text = text.replace(f"duration = {spec.path.duration}", f"duration = {seconds}")
     text = "\n".join(f"rate = {rate}" if line.startswith("rate = ") else line for line in text.splitlines())
     path = folder / f"{name}_short.toml"
@@ -97,7 +97,7 @@ def test_a_constrained_report_reports_its_freed_rows_and_formulation(tmp_path, c
     model = pin.buildModelFromUrdf(str(default_urdf_path()))
     data = model.createData()
     tool, frame6 = model.getFrameId("tool"), model.getFrameId("frame6")
-    spec = TaskSpec.load(task)
+    spec = load_spec(task)
     cone = spec.cone
     axis_err, sphere = [], []
     Rd = run[schema.R]
@@ -152,7 +152,7 @@ def test_a_mesh_report_carries_the_clearances_and_coverage_task_prints(tmp_path,
     assert checks["shaft clearance"]["value_m"] == pytest.approx(mesh["min_shaft_clearance_m"], abs=1e-15)
     assert summary["verdict"]["status"] == ("safe" if verdict_against_oracle(summary, run) >= 0.005 else "unsafe")
     # the oracle: trimesh's exact distance from the worst sample's burr and shaft to the nerve, less radii and margin
-    spec = TaskSpec.load(task)
+    spec = load_spec(task)
     nerve = spec.cavity.critical[0]
     k = int(np.argmin(run[schema.CRITICAL_CLEARANCE]))
     lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 61)

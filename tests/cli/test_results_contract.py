@@ -16,7 +16,7 @@ from robosculpt import schema
 from robosculpt._resources import default_urdf_path
 from robosculpt.cli import main
 from robosculpt.io import save_npz
-from robosculpt.task.cavity import Cone
+from robosculpt.task.cone.cavity import Cone
 from robosculpt.task.patient import PatientModel
 from robosculpt.view import read_static_html
 

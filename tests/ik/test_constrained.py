@@ -10,7 +10,7 @@ from robosculpt import ik, schema
 from robosculpt._resources import default_urdf_path
 from robosculpt.ik.qp import solve_qp
 from robosculpt.model import CollisionScene, Robot, edit_urdf, rot_x
-from robosculpt.task import PatientModel, TaskSpec
+from robosculpt.task import PatientModel, load_spec
 
 GAINS = ik.Gains.uniform(20.0)
 SAFE = ik.ConstrainedSettings(rows="axis", clearance="inequality")
@@ -78,7 +78,7 @@ def _check_run(robot, run, margin=0.005):
 
 @pytest.mark.parametrize("name, rate", [("task1", 100.0), ("task2", 200.0)])
 def test_presets_keep_the_margin_with_the_spin_free(robot, name, rate):
-    spec = TaskSpec.load(name).with_rate(rate)
+    spec = load_spec(name).with_rate(rate)
     run = ik.run_spec(robot, spec, formulation="constrained", constrained=SAFE, gains=GAINS).result
     assert run.failure is None, run.failure
     head, own, sphere, inside, a = _check_run(robot, run)
@@ -92,7 +92,7 @@ def test_presets_keep_the_margin_with_the_spin_free(robot, name, rate):
 
 
 def test_joint_limits_hold_where_the_augmented_run_leaves_them(tmp_path, robot):
-    spec = replace(TaskSpec.load("task1"), path=type(TaskSpec.load("task1").path)(0.02, 2, 4.0))
+    spec = replace(load_spec("task1"), path=type(load_spec("task1").path)(0.02, 2, 4.0))
     task = spec.sample()
     q0 = ik.initial_configuration(robot, task).q
     free = ik.solve(robot, task, q0, GAINS, on_failure="return")
@@ -118,7 +118,7 @@ def _path_error(robot, run, stride):
 
 
 def test_planar_rrp_tracks_with_four_joints_locked(robot):
-    spec = TaskSpec.load("planar_rrp")
+    spec = load_spec("planar_rrp")
     run = ik.run_spec(robot, spec).result
     assert run.failure is None
     assert run.max_errors()[0] <= 1e-6
@@ -137,7 +137,7 @@ def test_planar_rrp_tracks_with_four_joints_locked(robot):
 def test_other_robots_track_a_pose_path(name, q_ref):
     robot = Robot.from_example_robot_data(name)
     T = robot.fk(np.array(q_ref))
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     cone = replace(spec.cone, origin=T[:3, 3], rotation=T[:3, :3] @ rot_x(np.pi))
     spec = replace(spec, cone=cone, path=type(spec.path)(0.02, 2, 10.0))
     settings = ik.ConstrainedSettings(rows="full", clearance="off", collisions=False)
@@ -151,7 +151,7 @@ def test_other_robots_track_a_pose_path(name, q_ref):
 
 def test_fewer_joints_than_rows_is_a_least_squares_fit_with_its_residual(robot):
     """planar_rrp's three free joints cannot follow the full pose: the residual is reported, the position kept close."""
-    spec = TaskSpec.load("planar_rrp")
+    spec = load_spec("planar_rrp")
     spec = replace(spec, path=type(spec.path)(spec.path.radius, 2, 4.0))
     full = replace(ik.ConstrainedSettings.from_table(spec.ik), rows="full")
     run = ik.run_spec(robot, spec, constrained=full).result

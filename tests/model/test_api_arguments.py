@@ -23,7 +23,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def sampled():
-    return task.TaskSpec.load("task1").with_rate(20.0).sample()
+    return task.load_spec("task1").with_rate(20.0).sample()
 
 
 def _urdf():

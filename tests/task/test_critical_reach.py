@@ -6,7 +6,7 @@ import trimesh
 
 from robosculpt import schema
 from robosculpt._resources import preset_path
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view.text import critical_text
 
 
@@ -24,7 +24,7 @@ def far_nerve_task(folder, shift_mm):
 
 @pytest.fixture(scope="module")
 def far(tmp_path_factory):
-    spec = TaskSpec.load(far_nerve_task(tmp_path_factory.mktemp("far"), [0.0, -6.5, 0.0]))
+    spec = load_spec(far_nerve_task(tmp_path_factory.mktemp("far"), [0.0, -6.5, 0.0]))
     return spec, spec.sample()
 
 

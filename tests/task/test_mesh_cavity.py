@@ -11,7 +11,7 @@ import trimesh
 
 from robosculpt import schema
 from robosculpt.errors import InvalidInput
-from robosculpt.task.spec import TaskSpec
+from robosculpt.task import load_spec, spec_from_dict
 
 RNG = np.random.default_rng(14)
 
@@ -30,7 +30,7 @@ def wall_distance(spec, points_world):
 
 @pytest.fixture(scope="module")
 def mastoid():
-    spec = TaskSpec.load("mastoid")
+    spec = load_spec("mastoid")
     return spec, spec.sample()
 
 
@@ -140,10 +140,10 @@ def layered_doc(file, **tool):
 
 def test_a_second_cavity_the_search_leans_the_axis_off_the_overhang(tmp_path):
     doc = layered_doc(slanted_cavity(tmp_path))
-    spec = TaskSpec.from_dict(doc, "slanted")
+    spec = spec_from_dict(doc, "slanted")
     task = spec.sample(check=False)
     shaft = task.extras[schema.SHAFT_CLEARANCE]
-    upright = TaskSpec.from_dict({**doc, "orientation": {"max_inclination": 0.0}}, "upright").sample(check=False)
+    upright = spec_from_dict({**doc, "orientation": {"max_inclination": 0.0}}, "upright").sample(check=False)
     assert task.phi.max() > 0.2  # it leans
     assert shaft.min() > upright.extras[schema.SHAFT_CLEARANCE].min() + 5e-4  # and gains clearance by it
     pick = np.arange(0, task.n, 10)
@@ -162,7 +162,7 @@ def test_the_cone_as_a_mesh_gives_the_thesis_task(tmp_path):
     cone = trimesh.creation.cone(radius=0.030, height=0.060, sections=720)
     cone.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1, 0, 0]))  # apex down, base (the opening) at z = 0
     cone.export(tmp_path / "cone.stl")
-    ref = TaskSpec.load("task1").with_rate(50.0)
+    ref = load_spec("task1").with_rate(50.0)
     doc = {
         "cavity": {
             "kind": "mesh", "file": str(tmp_path / "cone.stl"), "units": "m", "access": [0.0, 0.0, 1.0],
@@ -171,7 +171,7 @@ def test_the_cone_as_a_mesh_gives_the_thesis_task(tmp_path):
         },
         "path": {"kind": "side_to_side", "turns": 10, "duration": 60.0, "rate": 50.0},
     }  # fmt: skip
-    spec = TaskSpec.from_dict(doc, "cone_mesh")
+    spec = spec_from_dict(doc, "cone_mesh")
     a, b = ref.sample(), spec.sample()
     assert abs(spec.cone.section_radius - 0.020) < 1e-6 and abs(spec.cone.opening_radius - 0.030) < 1e-6
     np.testing.assert_allclose(b.p, a.p, atol=1e-6)
@@ -186,7 +186,7 @@ def test_a_mesh_that_is_not_closed_is_refused(tmp_path):
     open_mesh.update_faces(np.arange(len(open_mesh.faces)) != 0)
     open_mesh.export(tmp_path / "open.stl")
     with pytest.raises(InvalidInput, match="not closed") as err:
-        TaskSpec.from_dict(layered_doc(tmp_path / "open.stl"), "x")
+        spec_from_dict(layered_doc(tmp_path / "open.stl"), "x")
     assert err.value.field == "cavity.file"
 
 
@@ -199,12 +199,12 @@ def test_an_absent_label_is_refused(tmp_path):
     doc = layered_doc(tmp_path / "l.nii.gz")
     doc["cavity"]["kind"] = "label"
     with pytest.raises(InvalidInput, match="label 1 is absent") as err:
-        TaskSpec.from_dict(doc, "x")
+        spec_from_dict(doc, "x")
     assert err.value.field == "cavity.label" and "[0, 3]" in str(err.value)
 
 
 def test_a_label_map_becomes_a_mesh_of_its_voxels_volume(tmp_path):
-    from robosculpt.task.cavity_io import load_volume
+    from robosculpt.task.mesh.io import load_volume
 
     data = np.zeros((30, 30, 30), dtype=np.uint8)
     X, Y, Z = np.meshgrid(*[np.arange(30)] * 3, indexing="ij")
@@ -223,7 +223,7 @@ def test_an_access_direction_with_no_opening_is_refused(tmp_path):
     doc = layered_doc(slanted_cavity(tmp_path))
     doc["cavity"]["access"] = [1.0, 0.0, 0.0]
     with pytest.raises(InvalidInput, match="no opening") as err:
-        TaskSpec.from_dict(doc, "x")
+        spec_from_dict(doc, "x")
     assert err.value.field == "cavity.access"
 
 
@@ -236,7 +236,7 @@ def test_a_burr_larger_than_the_narrowest_section_is_refused_with_its_layer(tmp_
     solid.export(tmp_path / "waist.stl")
     doc = layered_doc(tmp_path / "waist.stl", burr_radius=0.0015)
     with pytest.raises(InvalidInput, match="narrow") as err:
-        _ = TaskSpec.from_dict(doc, "x").layer_plan
+        _ = spec_from_dict(doc, "x").layer_plan
     assert err.value.field == "tool.burr_radius" and err.value.index is not None
     assert "layer" in str(err.value)
 
@@ -268,7 +268,7 @@ def test_solve_takes_a_mesh_task_spec_and_the_constrained_step_its_sphere(mastoi
 
 def test_the_shipped_label_map_is_the_shipped_mesh():
     from robosculpt._resources import presets_dir
-    from robosculpt.task.cavity_io import load_volume
+    from robosculpt.task.mesh.io import load_volume
 
     folder = presets_dir() / "mastoid"
     stl = load_volume(folder / "cavity.stl", "cavity.file", units="mm")
@@ -291,9 +291,9 @@ def test_a_cone_written_in_cavity_is_the_cone():
     from robosculpt._resources import preset_path
 
     doc = tomllib.loads(preset_path("task1").read_text())
-    a = TaskSpec.from_dict(doc, "task1").with_rate(50.0).sample()
+    a = spec_from_dict(doc, "task1").with_rate(50.0).sample()
     doc["cavity"] = {"kind": "cone", **doc.pop("cone")}
-    b = TaskSpec.from_dict(doc, "task1").with_rate(50.0).sample()
+    b = spec_from_dict(doc, "task1").with_rate(50.0).sample()
     for key, value in a.arrays().items():
         np.testing.assert_array_equal(b.arrays()[key], value)
 
@@ -312,7 +312,7 @@ def test_an_access_tilted_from_the_cap_still_finds_the_opening(tmp_path):
     doc = tomllib.loads(path.read_text())
     doc["cavity"]["access"] = [0.01, 0.0, 1.0]
     doc["path"]["rate"] = 20.0
-    spec = TaskSpec.from_dict(doc, "tilted", base=path.resolve().parent)
+    spec = spec_from_dict(doc, "tilted", base=path.resolve().parent)
     task = spec.sample()  # feasible: it raises otherwise
     tilt = np.arccos(1.0 / np.hypot(0.01, 1.0))
     assert spec.cavity.top_height == pytest.approx(np.tan(tilt) * 20.7e-3, rel=0.15)  # the cap rises across the opening
@@ -347,7 +347,7 @@ def test_mastoid_in_metres_plans_the_same_task_as_in_millimetres(mastoid, tmp_pa
     text = preset_path("mastoid").read_text()
     assert 'units = "mm"' in text
     (tmp_path / "m.toml").write_text(text.replace('units = "mm"', 'units = "m"'))
-    spec_m = TaskSpec.load(tmp_path / "m.toml")
+    spec_m = load_spec(tmp_path / "m.toml")
     assert len(spec_m.cavity.vertices) == len(spec_mm.cavity.vertices)  # every vertex merged as in mm, none fused
     np.testing.assert_allclose(spec_m.cavity.vertices, spec_mm.cavity.vertices, rtol=0, atol=1e-9)
     task_m = spec_m.sample()
@@ -368,7 +368,7 @@ def test_merge_tolerance_is_1e8_mm_in_either_unit(tmp_path):
     At trimesh's 1e-8 of the file's unit (1e-5 mm in a file in metres) their near corners fused into
     non-manifold edges ("not closed"); at 1e-8 mm they stay apart. PLY stores the vertices in float64.
     """
-    from robosculpt.task.cavity_io import load_mesh_file, merge_digits
+    from robosculpt.task.mesh.io import load_mesh_file, merge_digits
 
     assert merge_digits("mm") == 8 and merge_digits("m") == 11
     box = trimesh.creation.box(extents=(0.01, 0.01, 0.01))

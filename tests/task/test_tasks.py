@@ -13,6 +13,7 @@ from robosculpt.task import (
     SideToSide,
     Spiral,
     TaskSpec,
+    spec_from_dict,
     UpAndDown,
     forward_difference_omega,
     preset_path,
@@ -141,7 +142,7 @@ def test_bad_inclination_is_rejected_with_times():
     doc = _doc()
     doc["orientation"]["inclination"] = 1.4
     with pytest.raises(InfeasibleTask, match=r"d_cl <= 0.*t = ") as info:
-        TaskSpec.from_dict(doc).sample()
+        spec_from_dict(doc).sample()
     assert info.value.time is not None and 0 <= info.value.time <= 60
 
 
@@ -150,17 +151,17 @@ def test_parallel_axis_and_negative_crossing_rejected():
     doc["orientation"]["inclination"] = np.pi / 2
     doc["orientation"]["approach"] = 0.0
     with pytest.raises(InfeasibleTask, match="parallel"):
-        TaskSpec.from_dict(doc).sample()
+        spec_from_dict(doc).sample()
     doc["orientation"]["inclination"] = np.pi
     with pytest.raises(InfeasibleTask, match="k_cl <= 0"):
-        TaskSpec.from_dict(doc).sample()
+        spec_from_dict(doc).sample()
 
 
 def test_q7_outside_stroke_rejected():
     doc = _doc()
     doc["cone"]["clearance_margin"] = 0.05
     with pytest.raises(InfeasibleTask, match="stroke"):
-        TaskSpec.from_dict(doc).sample()
+        spec_from_dict(doc).sample()
 
 
 def test_forward_difference_omega_matches_exact_to_step_order(task1_spec):
@@ -211,10 +212,10 @@ def test_forward_difference_omega_constant_rotation_rate():
     "mutate,match",
     [
         (lambda d: d["cone"].update(colour=1), "cone.colour: unknown key"),
-        (lambda d: d["cone"].update(section_radius=-0.01), "cone.section_radius: must be positive"),
+        (lambda d: d["cone"].update(section_radius=-0.01), r"cone.section_radius: out of range \(got -0.01, expected > 0"),
         (lambda d: d["cone"].update(section_radius=0.04), "cone.section_radius: section radius must be smaller"),
-        (lambda d: d["path"].update(rate=0.0), "path.rate: must be positive"),
-        (lambda d: d["path"].update(duration=-1.0), "path.duration: must be positive"),
+        (lambda d: d["path"].update(rate=0.0), r"path.rate: out of range \(got 0.0, expected > 0"),
+        (lambda d: d["path"].update(duration=-1.0), r"path.duration: out of range \(got -1.0, expected > 0"),
         (lambda d: d["path"].update(kind="zigzag"), "path.kind: unknown path kind"),
         (lambda d: d["path"].update(turns="ten"), "path.turns"),
         (lambda d: d["orientation"].update(approach="sideways"), "orientation.approach: unknown law"),
@@ -228,13 +229,13 @@ def test_bad_task_files(mutate, match):
     doc = copy.deepcopy(_doc())
     mutate(doc)
     with pytest.raises(InvalidInput, match=match):
-        TaskSpec.from_dict(doc)
+        spec_from_dict(doc)
 
 
 def test_rotation_matrix_accepted():
     doc = _doc()
     doc["cone"]["rotation"] = R_S.tolist()
-    spec = TaskSpec.from_dict(doc)
+    spec = spec_from_dict(doc)
     assert np.allclose(spec.cone.rotation, R_S)
 
 
@@ -246,7 +247,7 @@ def test_spiral_and_raster_tasks_sample():
         doc = _doc()
         doc["path"] = path
         doc["orientation"]["inclination"] = 0.2
-        task = TaskSpec.from_dict(doc).sample()
+        task = spec_from_dict(doc).sample()
         assert task.n == 2001 and np.all(np.isfinite(task.w))
 
 

@@ -15,7 +15,7 @@ from robosculpt.errors import InvalidInput
 from robosculpt.ik import run_spec
 from robosculpt.io import load_npz
 from robosculpt.model import DHTable
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view.studio_design import DesignState, error_line
 from robosculpt.view.studio_run import Cancelled, RunRequest, RunWorker, execute
 from robosculpt.view.studio_run_panel import sample_at
@@ -90,7 +90,7 @@ def test_saved_files_are_the_design(state, tmp_path):
 
 
 def test_a_run_is_run_spec_and_its_file_opens_everywhere(robot, tmp_path, capsys):
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     done = execute(robot, RunRequest(spec, 100.0), threading.Event())
     reference = run_spec(robot, spec.with_rate(100.0)).result
     assert np.array_equal(done.run.result.q, reference.q)
@@ -108,11 +108,11 @@ def test_cancel_stops_a_run(robot):
     cancel = threading.Event()
     cancel.set()
     with pytest.raises(Cancelled):
-        execute(robot, RunRequest(TaskSpec.load("task1"), 800.0), cancel)
+        execute(robot, RunRequest(load_spec("task1"), 800.0), cancel)
     said: list[tuple[str, bool]] = []
     worker = RunWorker(lambda f, s: None, lambda done: said.append(("done", False)), lambda m, c: said.append((m, c)))
-    assert worker.start(robot, RunRequest(TaskSpec.load("task1"), 800.0, "constrained"))
-    assert not worker.start(robot, RunRequest(TaskSpec.load("task1"), 100.0))  # one at a time
+    assert worker.start(robot, RunRequest(load_spec("task1"), 800.0, "constrained"))
+    assert not worker.start(robot, RunRequest(load_spec("task1"), 100.0))  # one at a time
     worker.cancel()
     worker.join(60)
     assert said == [("run cancelled", True)]
@@ -121,7 +121,7 @@ def test_cancel_stops_a_run(robot):
 def test_bad_run_settings_are_reported(robot):
     said = []
     worker = RunWorker(lambda f, s: None, lambda done: None, lambda m, c: said.append((m, c)))
-    worker.start(robot, RunRequest(TaskSpec.load("task1"), 100.0, "sideways"))
+    worker.start(robot, RunRequest(load_spec("task1"), 100.0, "sideways"))
     worker.join(30)
     assert len(said) == 1 and said[0][0].startswith("robosculpt: error:") and "sideways" in said[0][0]
 
@@ -164,7 +164,7 @@ def test_save_run_writes_in_the_studio_folder(robot, tmp_path, monkeypatch):
     saves = tmp_path / "saves"
     saves.mkdir()
     monkeypatch.chdir(tmp_path)
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     with StudioServer(port=0) as server:
         studio = Studio(server.server, robot, {"task1": spec}, None, str(saves / "stem"))
         try:

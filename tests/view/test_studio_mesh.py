@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from robosculpt.model.rotations import rot_x
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 from robosculpt.view.studio_scene import StudioScene
 from robosculpt.view.studio_server import StudioServer
 
 
 @pytest.fixture(scope="module")
 def mastoid_spec():
-    return TaskSpec.load("mastoid")
+    return load_spec("mastoid")
 
 
 def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spec, robot):
@@ -23,7 +23,7 @@ def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spe
         nerve = mastoid_spec.cavity.critical[0]
         assert len(scene._critical) == 1
         np.testing.assert_allclose(scene._critical[0].vertices, (nerve.vertices - cone.origin) @ cone.rotation, atol=1e-6)
-        scene.set_task(TaskSpec.load("task1"))  # a cone task again: the nerve goes
+        scene.set_task(load_spec("task1"))  # a cone task again: the nerve goes
         assert scene._critical == []
 
 

@@ -6,16 +6,17 @@ The ``[tool]`` table; lengths in m, speeds in m/s.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
-from .._validate import check_keys, finite_number
-from ..errors import InvalidInput
+from ..._tables import Meta, Table, parse
+from ..._validate import finite_number
+from ...errors import InvalidInput
 
-__all__ = ["Tool", "tool_from_table", "TOOL_KEYS"]
+__all__ = ["Tool", "ToolTable", "tool_from_table", "TOOL_KEYS"]
 
-TOOL_KEYS = {"burr_radius", "shaft_radius", "shaft_length", "step_over", "layer_depth", "feed_rate", "accel_limit"}
 #: Largest tool dimension (m) accepted: a burr for bone is millimetres.
 MAX_TOOL_LENGTH = 0.5
+
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,25 @@ class Tool:
             )
 
 
+class ToolTable(Table):
+    """``[tool]`` of a mesh task: the spherical burr and the shaft, a capsule from the burr's surface; the rules
+    joining two values (the shaft no wider than the burr, layers at most its diameter apart) are :class:`Tool`'s."""
+
+    burr_radius: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="r of the spherical burr (m)")] = Tool.burr_radius
+    shaft_radius: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="of the shaft, <= burr_radius (m)")] = Tool.shaft_radius
+    shaft_length: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="how far the shaft reaches from the burr's centre (m)")] = Tool.shaft_length
+    step_over: Annotated[float, Meta(gt=0, le=1, description="fraction of the burr's diameter between passes")] = Tool.step_over
+    layer_depth: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="between layers, at most the burr's diameter (m)")] = Tool.layer_depth
+    feed_rate: Annotated[float, Meta(gt=0, description="along the path (m/s)")] = Tool.feed_rate
+    accel_limit: Annotated[float, Meta(gt=0, description="the time law's tangential and normal bound (m/s^2)")] = Tool.accel_limit
+
+
+#: Keys of the ``[tool]`` table.
+TOOL_KEYS = set(ToolTable.__struct_fields__)
+
+
+
 def tool_from_table(table: dict[str, Any]) -> Tool:
     """``[tool]``: every key checked, missing keys take the defaults."""
-    check_keys(table, TOOL_KEYS, "tool")
-    return Tool(**{k: finite_number(v, f"tool.{k}") for k, v in table.items()})
+    t = parse(ToolTable, table, where="tool")
+    return Tool(**{k: getattr(t, k) for k in t.__struct_fields__})

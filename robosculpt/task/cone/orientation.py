@@ -18,23 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import finite_number
-from ..errors import InvalidInput
-from ..model.rotations import rot_x, rot_x_batch, rot_z_batch
+from ..._validate import finite_number
+from ...errors import InvalidInput
+from ...model.rotations import rot_x, rot_x_batch, rot_z_batch
+from ..arrays import Angles
 
 __all__ = ["OrientationLaw", "Angles"]
-
-
-@dataclass(frozen=True)
-class Angles:
-    """theta, phi, alpha (rad) and their time derivatives (rad/s), each shape (N,)."""
-
-    theta: np.ndarray
-    phi: np.ndarray
-    alpha: np.ndarray
-    theta_dot: np.ndarray
-    phi_dot: np.ndarray
-    alpha_dot: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import schema
-from .._validate import finite_number, finite_vector
-from ..errors import InvalidInput
-from ..model.rotations import check_rotation
+from ... import schema
+from ..._validate import finite_number, finite_vector
+from ...errors import InvalidInput
+from ...model.rotations import check_rotation
 
 __all__ = ["Cone", "MAX_CONE_LENGTH", "MIN_CONE_LENGTH"]
 

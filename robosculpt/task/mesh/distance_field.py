@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .cavity_mesh import MeshCavity
+from ...errors import InvalidInput
+from .cavity import MeshCavity
 
 __all__ = ["Grid", "CavityFields", "cavity_fields", "field_grid", "occupancy", "MAX_FIELD_VOXELS"]
 

@@ -18,12 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from .. import schema
-from .._validate import finite_number, finite_vector
-from ..errors import InvalidInput
-from ..model.rotations import minimal_rotation
-from .cavity import Cone
-from .clearance import PARALLEL_TOL, axis_crossing
+from ... import schema
+from ..._validate import finite_number, finite_vector
+from ...errors import InvalidInput
+from ...model.rotations import minimal_rotation
+from ..cone.cavity import Cone
+from ..cone.clearance import PARALLEL_TOL, axis_crossing
+from .opening import as_trimesh, cap_plane, opening_section, polygons, plane_section, opening_offset
 
 __all__ = [
     "MeshCavity",
@@ -36,14 +37,6 @@ __all__ = [
 
 #: The opening's section must hold at least this share of the cavity's largest section.
 MIN_OPENING_SHARE = 0.10
-#: Faces of the cap look out within this angle (rad) of the access direction.
-CAP_ANGLE = np.radians(25.0)
-#: The cap's area-weighted mean normal is at least this long (1 for a flat cap).
-CAP_FLATNESS = 0.95
-#: The wall meets the cap at a crease: the faces just beyond the cap turn (median) at least this far (rad).
-CAP_CREASE = np.radians(32.0)
-#: Sections sampled to find the largest one.
-_PROBE_SECTIONS = 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,8 +111,8 @@ class MeshCavity:
         world = np.asarray(mesh.vertices) @ rotation.T + origin
         faces = np.asarray(mesh.faces, dtype=np.int64)
         local = (world - origin) @ R_s
-        local_mesh = _trimesh(local, faces)
-        cap = _cap_plane(local_mesh)
+        local_mesh = as_trimesh(local, faces)
+        cap = cap_plane(local_mesh)
         if cap is None:
             raise InvalidInput(
                 "the cavity has no opening along the access direction (no flat face of it looks out within 25 degrees of it)",
@@ -128,7 +121,7 @@ class MeshCavity:
                 expected="the direction out of the cavity through its opening, in the file's frame",
             )
         plane, rim = cap
-        opening, biggest = _opening_section(local_mesh, rim)
+        opening, biggest = opening_section(local_mesh, rim)
         if opening is None or opening.area < MIN_OPENING_SHARE * biggest:
             area = 0.0 if opening is None else opening.area
             raise InvalidInput(
@@ -155,10 +148,8 @@ class MeshCavity:
 
         crit = tuple(replace(c, vertices=move(c.vertices)) for c in self.critical)
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
-        return MeshCavity(
-            move(self.vertices), self.faces, turn @ self.rotation, move(self.opening_centre), c_cl, crit, self.source,
-            self.skull,
-        )  # fmt: skip
+        vertices, centre = move(self.vertices), move(self.opening_centre)
+        return MeshCavity(vertices, self.faces, turn @ self.rotation, centre, c_cl, crit, self.source, self.skull)
 
     # --------------------------------------------------------------- frames
     @property
@@ -180,7 +171,7 @@ class MeshCavity:
     @functools.cached_property
     def local_mesh(self) -> Any:
         """The cavity as a trimesh in the access frame (m), built once for every section and field."""
-        return _trimesh(self.local_vertices, self.faces)
+        return as_trimesh(self.local_vertices, self.faces)
 
     @property
     def depth(self) -> float:
@@ -199,12 +190,12 @@ class MeshCavity:
 
     def trimesh(self) -> Any:
         """The cavity as a trimesh in the world (m)."""
-        return _trimesh(self.vertices, self.faces)
+        return as_trimesh(self.vertices, self.faces)
 
     # --------------------------------------------------------------- sections
     def section(self, height: float) -> Any:
         """The cavity's section at local height ``height`` (m, <= 0): a shapely (Multi)Polygon in local x, y."""
-        return _section(self.local_mesh, float(height))
+        return plane_section(self.local_mesh, float(height))
 
     @functools.cached_property
     def opening(self) -> Any:
@@ -214,7 +205,7 @@ class MeshCavity:
     @property
     def top_offset(self) -> float:
         """How far below the opening plane its section is cut (m): a hair, so that the flat cap is not sectioned."""
-        return _top_offset(self.depth)
+        return opening_offset(self.depth)
 
     @property
     def opening_radius(self) -> float:
@@ -266,6 +257,10 @@ class MeshCavity:
             height=max(self.depth, section_depth),
         )
 
+    def rim_clearance(self, p_world: np.ndarray, z_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(d_cl, k_cl) of (4.15) generalised (:func:`rim_clearance`)."""
+        return rim_clearance(self, p_world, z_d)
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The meshes of a task file: the cavity, the critical structures (concatenated), their margins."""
         out = {
@@ -314,86 +309,3 @@ def meshes_from_arrays(data: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
             remap[used] = np.arange(len(used))
             out.append((name, verts[used], remap[f]))
     return out
-
-
-def _top_offset(depth: float) -> float:
-    """How far below the top the opening is cut (m): a hair, so that the flat cap is not sectioned."""
-    return max(1e-8, 1e-6 * depth)
-
-
-def _trimesh(vertices: np.ndarray, faces: np.ndarray) -> Any:
-    import trimesh
-
-    return trimesh.Trimesh(vertices, faces, process=False)
-
-
-def _cap_plane(mesh: Any) -> tuple[np.ndarray, float] | None:
-    """The cap's plane (a, b, c: z = a x + b y + c) and the opening plane's height (its lowest point over the cap),
-    or None when the cavity has no cap.
-
-    The cap is the faces that look out along z (outward normal within :data:`CAP_ANGLE` of it) with
-    nothing of the cavity above them. The cap must be nearly flat (its area-weighted mean normal at
-    least :data:`CAP_FLATNESS` long) and meet the wall at a crease (:data:`CAP_CREASE`): a patch of
-    the wall seen from the side is not an opening. The plane fitted to the cap, at its lowest point
-    over the cap, is the height of the opening plane: a tilted cap puts it at its rim's lowest
-    point, so that the opening's section is whole.
-    """
-    local, faces = mesh.vertices, mesh.faces
-    normals, areas = mesh.face_normals, mesh.area_faces
-    up = np.flatnonzero(normals[:, 2] > np.cos(CAP_ANGLE))
-    if up.size == 0:
-        return None
-    span = float(np.ptp(local[:, 2]))
-    starts = mesh.triangles_center[up] + np.array([0.0, 0.0, 1e-4 * span])
-    hidden = mesh.ray.intersects_any(starts, np.tile([0.0, 0.0, 1.0], (up.size, 1)))
-    cap = up[~hidden]
-    if cap.size == 0:
-        return None
-    mean = (normals[cap] * areas[cap, None]).sum(axis=0) / areas[cap].sum()
-    if np.linalg.norm(mean) < CAP_FLATNESS:
-        return None
-    in_cap = np.zeros(len(faces), dtype=bool)
-    in_cap[cap] = True
-    pairs = mesh.face_adjacency
-    edge = in_cap[pairs[:, 0]] != in_cap[pairs[:, 1]]
-    beyond = np.where(in_cap[pairs[edge, 0]], pairs[edge, 1], pairs[edge, 0])
-    if beyond.size == 0 or np.median(normals[beyond, 2]) > np.cos(CAP_CREASE):
-        return None  # the faces around it turn away smoothly: a patch of the wall, not where the skull cuts the cavity
-    # the cap's plane, fitted by area-weighted least squares (marching cubes' slivers at the crease weigh nothing)
-    centres, w = mesh.triangles_center[cap], np.sqrt(areas[cap])
-    A = np.column_stack([centres[:, 0], centres[:, 1], np.ones(cap.size)]) * w[:, None]
-    coef, *_ = np.linalg.lstsq(A, centres[:, 2] * w, rcond=None)
-    footprint = local[np.unique(faces[cap])]
-    return coef, float((footprint[:, 0] * coef[0] + footprint[:, 1] * coef[1] + coef[2]).min())
-
-
-def _opening_section(mesh: Any, rim: float) -> tuple[Any, float]:
-    depth = rim - float(mesh.vertices[:, 2].min())
-    heights = rim - depth * (np.arange(1, _PROBE_SECTIONS) / _PROBE_SECTIONS)
-    biggest = max((_section(mesh, float(h)).area for h in heights), default=0.0)
-    opening = _section(mesh, rim - _top_offset(depth))
-    return (None if opening.is_empty else opening), biggest
-
-
-def _section(mesh: Any, height: float) -> Any:
-    """shapely geometry of the mesh's section by the plane l_z = height (empty when it misses)."""
-    import trimesh
-    from shapely.geometry import MultiPolygon
-    from shapely.ops import unary_union
-
-    lines = trimesh.intersections.mesh_plane(mesh, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, height]))
-    if len(lines) < 3:
-        return MultiPolygon()
-    path = trimesh.load_path(lines[:, :, :2])
-    polys = list(path.polygons_full)
-    if not polys:
-        return MultiPolygon()
-    return unary_union([p.buffer(0) for p in polys])
-
-
-def polygons(geometry: Any) -> list[Any]:
-    """The polygons of a shapely Polygon or MultiPolygon, in its order."""
-    if geometry.is_empty:
-        return []
-    geoms = list(geometry.geoms) if hasattr(geometry, "geoms") else [geometry]
-    return [g for g in geoms if g.geom_type == "Polygon" and not g.is_empty]

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .cavity_mesh import MeshCavity, polygons
+from ...errors import InvalidInput
+from .cavity import MeshCavity, polygons
 from .tool import Tool
 
 __all__ = [

@@ -26,21 +26,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import schema
-from ..errors import InvalidInput
-from ..model.rotations import minimal_rotations, rot_x
+from ... import schema
+from ...errors import InvalidInput
+from ...model.rotations import minimal_rotations, rot_x
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
-from .cavity import Cone
-from .cavity_mesh import MeshCavity, rim_clearance
+from ..cone.cavity import Cone
+from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .layers import Toolpath, check_plan_size, plan_layers
-from .orientation import Angles
-from .paths import smoothstep
-from .sampling import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
+from ..arrays import Angles
+from ..cone.clearance import sphere_setpoint
+from ..cone.paths import smoothstep
+from ..arrays import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
 from .timing import TimedPath, time_path
 
 if TYPE_CHECKING:
-    from ..model.robot import Robot
+    from ...model.robot import Robot
 
 __all__ = ["MeshTaskSpec", "LayerPlan", "RATE_STEP"]
 
@@ -160,7 +161,7 @@ class MeshTaskSpec:
         return self.cavity.frame_cone(float(-tp.heights[-1]), float(np.sqrt(deepest.area / np.pi)))
 
     def with_rate(self, rate: float) -> MeshTaskSpec:
-        from .._validate import finite_number
+        from ..._validate import finite_number
 
         return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self.layer_plan)
 
@@ -172,8 +173,8 @@ class MeshTaskSpec:
         """The cavity moved rigidly so that its frame cone's o_s and R_s become ``origin`` and ``rotation``, and/or
         with another c_cl (``clearance_margin``): placement studies. The plan moves with it (the toolpath and
         the distance fields are in the access frame)."""
-        from .._validate import finite_vector
-        from ..model.rotations import check_rotation
+        from ..._validate import finite_vector
+        from ...model.rotations import check_rotation
 
         extra = sorted(set(changes) - {"origin", "rotation", "clearance_margin"})
         if extra:
@@ -236,14 +237,6 @@ class MeshTaskSpec:
         R = np.einsum("ij,njk->nik", pre, minimal_rotations(u))
         return local, cav.to_world(local), R, u
 
-    @staticmethod
-    def _q7(p: np.ndarray, z: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q7_d, discriminant) of (4.20) on the sphere (centre, radius) per sample; -inf where it has no root."""
-        v = p - centre
-        b = np.einsum("ij,ij->i", z, v)
-        disc = b * b - np.einsum("ij,ij->i", v, v) + radius**2
-        return np.where(disc >= 0, b + np.sqrt(np.maximum(disc, 0.0)), -np.inf), disc
-
     def evaluate(self, t: Any) -> DesiredState:
         """The desired task at times t (s), vectorised (module docstring)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -252,8 +245,8 @@ class MeshTaskSpec:
         _, pp, Rp, up = self._pose(t + h)
         _, pm, Rm, um = self._pose(t - h)
         w = _vee(np.einsum("nij,nkj->nik", (Rp - Rm) / (2 * h), R))
-        q7, _ = self._q7(p, R[:, :, 2], *self.sphere(t))
-        q7dot = (self._q7(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - self._q7(pm, Rm[:, :, 2], *self.sphere(t - h))[0]) / (2 * h)
+        q7, _ = sphere_setpoint(p, R[:, :, 2], *self.sphere(t))
+        q7dot = (sphere_setpoint(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - sphere_setpoint(pm, Rm[:, :, 2], *self.sphere(t - h))[0]) / (2 * h)
         ang, ang_p, ang_m = _angles(u), _angles(up), _angles(um)
         rates = [(a - b) / (2 * h) for a, b in zip(ang_p, ang_m, strict=True)]
         angles = Angles(ang[0], ang[1], ang[2], rates[0], rates[1], rates[2])
@@ -267,7 +260,7 @@ class MeshTaskSpec:
         s = self.evaluate(t)
         z = s.R[:, :, 2]
         centre, radius = self.sphere(t)
-        _, disc = self._q7(s.p, z, centre, radius)
+        _, disc = sphere_setpoint(s.p, z, centre, radius)
         local_axis = z @ self.cavity.rotation
         shaft, crit = shaft_clearances(self.layer_plan.fields, self.tool, s.p_section, local_axis, self.search.shaft_points)
         edge, crossing = rim_clearance(self.cavity, s.p, z)
@@ -282,7 +275,7 @@ class MeshTaskSpec:
         }
         extras.update(self.cavity.arrays())
         return Task(
-            spec=self,  # type: ignore[arg-type]
+            spec=self,
             t=t,
             p=s.p,
             R=s.R,

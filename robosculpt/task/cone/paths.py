@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import finite_number, positive_int
-from ..errors import InvalidInput
+from ..._validate import finite_number, positive_int
+from ...errors import InvalidInput
 
 __all__ = ["Path", "SideToSide", "UpAndDown", "Spiral", "Raster", "smoothstep", "MAX_WAYPOINTS"]
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import regular_file
-from ..errors import InvalidInput
+from ..._validate import regular_file
+from ...errors import InvalidInput
 
 __all__ = ["MESH_SUFFIXES", "LABEL_SUFFIXES", "UNITS", "load_volume", "load_mesh_file", "load_label_map"]
 

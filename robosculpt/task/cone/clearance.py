@@ -14,7 +14,7 @@ import numpy as np
 
 from .cavity import Cone
 
-__all__ = ["EdgeClearance", "edge_clearance", "axis_crossing", "prismatic_setpoint", "prismatic_setpoint_rate"]
+__all__ = ["EdgeClearance", "edge_clearance", "axis_crossing", "prismatic_setpoint", "prismatic_setpoint_rate", "sphere_setpoint"]
 
 #: |z_d . z_s| below this means the tool axis is parallel to the opening plane.
 PARALLEL_TOL = 1e-9
@@ -71,15 +71,23 @@ def axis_crossing(
 
 
 def prismatic_setpoint(cone: Cone, p_world: np.ndarray, z_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(q7_d, discriminant) of (4.20): frame 6 on the sphere of radius s_cl about o_s.
+    """(q7_d, discriminant) of (4.20): frame 6 on the sphere of radius s_cl about o_s (:func:`sphere_setpoint`)."""
+    return sphere_setpoint(p_world, z_d, cone.origin, cone.sphere_radius)
 
-    Returns the + root ``b + sqrt(disc)`` where the discriminant
-    ``disc = b^2 - v.v + s_cl^2`` is >= 0, and -inf where it is negative (the
-    caller reports those samples as infeasible).
+
+def sphere_setpoint(
+    p_world: np.ndarray, z_d: np.ndarray, centre: np.ndarray, radius: float | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q7_d, discriminant) of (4.20): the + root that puts frame 6 on the sphere (``centre``, ``radius``).
+
+    With v = o_d - centre and b = z_d . v, the discriminant is ``disc = b^2 - v.v + radius^2``; the root
+    ``b + sqrt(disc)`` where it is >= 0, -inf where it is negative (the caller reports those samples as
+    infeasible). ``centre`` (3,) or (N, 3) and ``radius`` scalar or (N,): the cone's sphere, or a mesh
+    task's sphere of the current layer.
     """
-    v = np.asarray(p_world) - cone.origin
+    v = np.asarray(p_world) - centre
     b = np.einsum("ij,ij->i", z_d, v)
-    disc = b * b - np.einsum("ij,ij->i", v, v) + cone.sphere_radius**2
+    disc = b * b - np.einsum("ij,ij->i", v, v) + radius**2
     root = np.sqrt(np.maximum(disc, 0.0))
     q7 = np.where(disc >= 0, b + root, -np.inf)
     return q7, disc

@@ -1,0 +1,135 @@
+"""The task file: one loader above every cavity kind, dispatching on ``[cavity] kind`` (parse, then build).
+
+A task file is TOML with a cavity (``[cone]``, or ``[cavity]`` with a ``kind``), ``[path]``,
+optionally ``[orientation]``, ``[ik]`` (read by :mod:`robosculpt.ik`) and ``[patient]`` (the patient
+as obstacle, :mod:`robosculpt.task.patient`), and the tables a kind adds (a mesh's ``[[critical]]`` and
+``[tool]``). The top level is the typed table :class:`TaskFile`; the cavity kind then builds its task
+from its tables: :mod:`robosculpt.task.cone.tables` (the thesis's cone, chapter 4) or
+:mod:`robosculpt.task.mesh.tables` (segmented cavities). A new kind is one folder and one line of
+:data:`CAVITY_KINDS`.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Annotated, Any
+
+import msgspec
+
+from .._resources import preset_path
+from .._tables import Meta, Table, parse
+from .._validate import MAX_TOML_BYTES, check_keys, parse_toml, read_text
+from ..errors import InvalidInput
+from .arrays import AnyTaskSpec, Task
+from .cone.tables import cone_task
+from .mesh.tables import mesh_task
+from .patient import PatientModel
+
+__all__ = ["TaskFile", "CavityKind", "CAVITY_KINDS", "IK_KEYS", "spec_from_dict", "load_spec", "load_task"]
+
+#: Keys of the ``[ik]`` table (validated by :mod:`robosculpt.ik`).
+IK_KEYS = {
+    "gain_position",
+    "gain_orientation",
+    "gain_prismatic",
+    "integrator",
+    "initial_guess",
+    # the constrained formulation (robosculpt.ik.constrained)
+    "formulation",
+    "rows",
+    "clearance",
+    "collisions",
+    "influence",
+    "damper_gain",
+    "recovery_speed",
+    "limit_margin",
+    "max_speed",
+    "lock",
+}
+
+
+#: A table of the task file as read (its keys are checked by the table's owner).
+_Raw = dict[str, Any]
+
+
+class TaskFile(Table):
+    """The top level of a task file: its tables, each checked by the kind or the subpackage that owns it."""
+
+    name: Annotated[Annotated[str, Meta(min_length=1)] | None, Meta(description="task name (titles, messages); default the file's name")] = None
+    cone: Annotated[_Raw | None, Meta(description='the thesis\'s cone (section 4.1.1), as `[cavity] kind = "cone"`')] = None
+    cavity: Annotated[_Raw | None, Meta(description="the cavity, of a `kind` of :data:`CAVITY_KINDS`")] = None
+    path: Annotated[_Raw | None, Meta(description="the path: a section path of the thesis, or a mesh's layers")] = None
+    orientation: Annotated[_Raw | None, Meta(description="the orientation law, or a mesh's axis search")] = None
+    critical: Annotated[list[_Raw] | None, Meta(description="mesh cavities: the structures to keep away from")] = None
+    tool: Annotated[_Raw | None, Meta(description="mesh cavities: the burr and the shaft")] = None
+    ik: Annotated[_Raw, Meta(description="the IK settings, read by `robosculpt.ik`")] = msgspec.field(default_factory=dict)
+    patient: Annotated[_Raw, Meta(description="the patient as obstacle")] = msgspec.field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class CavityKind:
+    """A kind of ``[cavity]``: the function building its task from the file's tables, and the top-level
+    tables it owns besides the common ones (others refuse them)."""
+
+    build: Callable[..., AnyTaskSpec]
+    tables: tuple[str, ...] = ()
+
+
+#: The cavity kinds, by ``[cavity] kind``: each builds ``build(tables, name=, base=)`` from the file's tables.
+CAVITY_KINDS: dict[str, CavityKind] = {
+    "cone": CavityKind(cone_task),
+    "mesh": CavityKind(mesh_task, ("critical", "tool")),
+    "label": CavityKind(mesh_task, ("critical", "tool")),
+}
+_KIND_TABLES = {t for kind in CAVITY_KINDS.values() for t in kind.tables}
+
+
+def _required(value: _Raw | None, key: str) -> _Raw:
+    if value is None:
+        raise InvalidInput("missing table", field=f"[{key}]")
+    return value
+
+
+def spec_from_dict(doc: Mapping[str, Any], name: str = "task", base: pathlib.Path | None = None) -> AnyTaskSpec:
+    """The task of a parsed task TOML document; every key is checked, files are relative to ``base``.
+
+    Raises:
+        InvalidInput: naming the field, the value and what was expected.
+    """
+    top = parse(TaskFile, dict(doc), where="")
+    check_keys(top.ik, IK_KEYS, "ik")
+    PatientModel.check_table(top.patient)
+    if top.cavity is not None and top.cone is not None:
+        raise InvalidInput("give the cavity once", field="[cavity]", expected="[cavity] or [cone], not both")
+    cavity = top.cavity if top.cavity is not None else {"kind": "cone", **_required(top.cone, "cone")}
+    kind_name = cavity.get("kind")
+    kind = CAVITY_KINDS.get(kind_name) if isinstance(kind_name, str) else None
+    if kind is None:
+        raise InvalidInput("unknown cavity kind", field="cavity.kind", value=kind_name, expected=" | ".join(CAVITY_KINDS))
+    for key in sorted(_KIND_TABLES - set(kind.tables)):
+        if getattr(top, key) is not None:
+            owners = " or ".join(f'"{k}"' for k, v in CAVITY_KINDS.items() if key in v.tables)
+            raise InvalidInput(f"[{key}] belongs to another cavity kind", field=f"[{key}]", expected=f"[cavity] kind = {owners}")
+    tables = {f: getattr(top, f) for f in top.__struct_fields__ if getattr(top, f) is not None}
+    tables["cavity"] = cavity
+    tables["path"] = _required(top.path, "path")
+    return kind.build(tables, name=top.name or name, base=base)
+
+
+def load_spec(file_or_preset: str | os.PathLike[str]) -> AnyTaskSpec:
+    """Load a task TOML file or a preset name (``task1``, ``task2``, ``mastoid``)."""
+    path = preset_path(file_or_preset)
+    text = read_text(path, "task", MAX_TOML_BYTES, "task file")
+    doc = parse_toml(text, str(path))
+    return spec_from_dict(doc, name=path.stem, base=path.resolve().parent)
+
+
+def load_task(file_or_preset: str | os.PathLike[str], **overrides: Any) -> Task:
+    """Load and sample a task file or preset in one call."""
+    spec: Any = load_spec(file_or_preset)
+    if overrides:
+        spec = replace(spec, **overrides)
+    return spec.sample()
