@@ -38,8 +38,8 @@ from .._validate import MAX_TOML_BYTES, MAX_URDF_BYTES, bounded_int, check_keys,
 from ..errors import InvalidInput
 from ..model.dh import DHTable
 from ..model.urdf_check import check_urdf
-from ..task.files import IK_KEYS, spec_from_dict
 from ..task.arrays import AnyTaskSpec
+from ..task.files import IK_KEYS, spec_from_dict
 from .study_metrics import Metric, metric
 
 __all__ = ["Study", "Parameter", "StudyTask", "Objective", "Constraint", "SearchSettings", "RobotSource", "METHODS", "MAX_BUDGET"]

@@ -23,8 +23,8 @@ from .. import schema
 from ..model.collision import GROUPS
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..task.patient import PatientModel
 from ..task.arrays import Task
+from ..task.patient import PatientModel
 from .constrained import ConstrainedSettings
 from .failure import Failure, failure_error
 from .initial import InitialConfiguration, initial_configuration

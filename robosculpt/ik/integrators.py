@@ -26,8 +26,7 @@ import numpy as np
 from ..errors import InvalidInput
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..task.arrays import Task
-from ..task.arrays import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec, Task
 from . import _kernels as K
 from . import _layout as L
 from .constrained import ConstrainedSettings, check_formulation

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import schema
 from ..errors import InfeasibleTask
+
 if TYPE_CHECKING:
     from ..model.robot import Robot
     from .cone.cavity import Cone

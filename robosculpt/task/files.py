@@ -55,10 +55,12 @@ IK_KEYS = {
 _Raw = dict[str, Any]
 
 
-class TaskFile(Table):
+class TaskFile(Table, frozen=True):
     """The top level of a task file: its tables, each checked by the kind or the subpackage that owns it."""
 
-    name: Annotated[Annotated[str, Meta(min_length=1)] | None, Meta(description="task name (titles, messages); default the file's name")] = None
+    name: Annotated[
+        Annotated[str, Meta(min_length=1)] | None, Meta(description="task name (titles, messages); default the file's name")
+    ] = None
     cone: Annotated[_Raw | None, Meta(description='the thesis\'s cone (section 4.1.1), as `[cavity] kind = "cone"`')] = None
     cavity: Annotated[_Raw | None, Meta(description="the cavity, of a `kind` of :data:`CAVITY_KINDS`")] = None
     path: Annotated[_Raw | None, Meta(description="the path: a section path of the thesis, or a mesh's layers")] = None

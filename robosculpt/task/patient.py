@@ -54,7 +54,7 @@ _Length = Annotated[float, Meta(gt=0, le=MAX_PATIENT_LENGTH)]
 _Gap = Annotated[float, Meta(ge=0, le=MAX_PATIENT_LENGTH)]
 
 
-class PatientTable(Table):
+class PatientTable(Table, frozen=True):
     """A task file's ``[patient]`` (module docstring); lengths m, at most 10 m. The cavity's depth is checked
     when the head is placed (:meth:`PatientModel.for_cone`)."""
 

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from ..model.robot import Robot
-from ..task.patient import PatientModel
 from ..task.arrays import AnyTaskSpec
+from ..task.patient import PatientModel
 from .nodes import COLOURS
 
 __all__ = ["StudioScene", "rgb", "wxyz"]

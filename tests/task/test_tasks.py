@@ -13,10 +13,10 @@ from robosculpt.task import (
     SideToSide,
     Spiral,
     TaskSpec,
-    spec_from_dict,
     UpAndDown,
     forward_difference_omega,
     preset_path,
+    spec_from_dict,
 )
 
 if sys.version_info >= (3, 11):

@@ -32,7 +32,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
+
+import numpy as np
 
 from ..._tables import Meta, Table, parse
 from ...errors import InvalidInput
@@ -63,43 +65,47 @@ Positive = Annotated[float, Meta(gt=0)]
 Rotation = list[list[str | float]]
 
 
-class ConeTable(Table):
+class ConeTable(Table, frozen=True):
     """``[cone]`` (or ``[cavity] kind = "cone"``): the cavity of section 4.1.1; lengths m, at most 10 m."""
 
     origin: Annotated[list[float], Meta(description="o_s, the section frame's origin in the base frame, 3 numbers (m)")]
     rotation: Annotated[
         Rotation,
-        Meta(description='R_s: `[axis, angle]` pairs multiplied left to right (`[["y", 1.2217], ["z", 1.5708]]`), or a 3x3 matrix'),
+        Meta(
+            description='R_s: `[axis, angle]` pairs multiplied left to right (`[["y", 1.2217], ["z", 1.5708]]`), or a 3x3 matrix'
+        ),
     ]
     section_radius: Annotated[float, Meta(gt=0, description="r_s, radius of the milled section (m)")] = Cone.section_radius
     opening_radius: Annotated[float, Meta(gt=0, description="r_b, radius of the cavity opening, > r_s (m)")] = Cone.opening_radius
     section_depth: Annotated[float, Meta(gt=0, description="hbar_s, from the section up to the opening (m)")] = Cone.section_depth
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = Cone.clearance_margin
-    height: Annotated[float, Meta(gt=0, description="h_c, depth of the drawn cone below the opening, >= hbar_s (m)")] = Cone.height
+    height: Annotated[float, Meta(gt=0, description="h_c, depth of the drawn cone below the opening, >= hbar_s (m)")] = (
+        Cone.height
+    )
 
 
-class _SectionPathTable(Table):
+class _SectionPathTable(Table, frozen=True):
     duration: Annotated[float, Meta(gt=0, description="T (s)")]
     rate: Annotated[
         float, Meta(gt=0, description="samples per second; duration x rate whole and >= 1, at most 2,000,000 samples (Hz)")
     ]
 
 
-class SideToSideTable(_SectionPathTable):
+class SideToSideTable(_SectionPathTable, frozen=True):
     """``[path] kind = "side_to_side"``: (4.1)."""
 
     kind: Literal["side_to_side"] = "side_to_side"
     turns: Annotated[int | float, Meta(description="n_t, a positive even integer")] = 10
 
 
-class UpAndDownTable(_SectionPathTable):
+class UpAndDownTable(_SectionPathTable, frozen=True):
     """``[path] kind = "up_and_down"``: (4.1) turned by pi/2 (Task 2)."""
 
     kind: Literal["up_and_down"] = "up_and_down"
     turns: Annotated[int | float, Meta(description="n_t, a positive even integer")] = 10
 
 
-class SpiralTable(_SectionPathTable):
+class SpiralTable(_SectionPathTable, frozen=True):
     """``[path] kind = "spiral"``: figure 4.5."""
 
     kind: Literal["spiral"] = "spiral"
@@ -107,7 +113,7 @@ class SpiralTable(_SectionPathTable):
     angular_step: Annotated[float, Meta(description="spacing of the spiral's points in angle (rad)")] = 0.01
 
 
-class RasterTable(_SectionPathTable):
+class RasterTable(_SectionPathTable, frozen=True):
     """``[path] kind = "raster"``: figure 4.3."""
 
     kind: Literal["raster"] = "raster"
@@ -125,7 +131,7 @@ PATH_TABLES: dict[str, type[_SectionPathTable]] = {
 PATH_KINDS = tuple(PATH_TABLES)
 
 
-class OrientationTable(Table):
+class OrientationTable(Table, frozen=True):
     """``[orientation]``: the orientation law of section 4.1.3 (rad)."""
 
     approach: Annotated[str | float, Meta(description='theta: `"geometric"` (4.4)-(4.5) or a number')] = "geometric"
@@ -138,7 +144,7 @@ def cone_from_table(raw: dict[str, Any], where: str = "cone") -> Cone:
     """``[cone]``: the cavity of section 4.1.1."""
     c = parse(ConeTable, raw, where=where)
     return Cone(
-        origin=c.origin,
+        origin=np.asarray(c.origin, dtype=float),
         rotation=rotation_from_spec(c.rotation, f"{where}.rotation"),
         section_radius=c.section_radius,
         opening_radius=c.opening_radius,
@@ -166,8 +172,9 @@ def path_from_table(raw: dict[str, Any], section_radius: float) -> tuple[Section
     r = section_radius
     path: SectionPath
     if isinstance(p, (SideToSideTable, UpAndDownTable)):
-        turns = int(p.turns) if isinstance(p.turns, float) and p.turns.is_integer() else p.turns
-        path = (SideToSide if isinstance(p, SideToSideTable) else UpAndDown)(r, turns, p.duration)
+        # an integral number is the int it means; any other is refused by the path (an even integer, (4.1))
+        turns = int(p.turns) if float(p.turns).is_integer() else p.turns
+        path = (SideToSide if isinstance(p, SideToSideTable) else UpAndDown)(r, cast(int, turns), p.duration)
     elif isinstance(p, SpiralTable):
         path = Spiral(r, p.duration, p.radial_step, p.angular_step)
     else:

@@ -24,7 +24,7 @@ from ...errors import InvalidInput
 from ...model.rotations import minimal_rotation
 from ..cone.cavity import Cone
 from ..cone.clearance import PARALLEL_TOL, axis_crossing
-from .opening import as_trimesh, cap_plane, opening_section, polygons, plane_section, opening_offset
+from .opening import as_trimesh, cap_plane, opening_offset, opening_section, plane_section, polygons
 
 __all__ = [
     "MeshCavity",

@@ -12,7 +12,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["cap_plane", "opening_section", "plane_section", "polygons", "opening_offset", "as_trimesh", "CAP_ANGLE", "CAP_FLATNESS", "CAP_CREASE"]
+__all__ = [
+    "cap_plane",
+    "opening_section",
+    "plane_section",
+    "polygons",
+    "opening_offset",
+    "as_trimesh",
+    "CAP_ANGLE",
+    "CAP_FLATNESS",
+    "CAP_CREASE",
+]
 
 #: Faces of the cap look out within this angle (rad) of the access direction.
 CAP_ANGLE = np.radians(25.0)

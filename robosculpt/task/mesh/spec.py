@@ -29,15 +29,14 @@ import numpy as np
 from ... import schema
 from ...errors import InvalidInput
 from ...model.rotations import minimal_rotations, rot_x
-from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
+from ..arrays import Angles, DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
 from ..cone.cavity import Cone
+from ..cone.clearance import sphere_setpoint
+from ..cone.paths import smoothstep
+from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .layers import Toolpath, check_plan_size, plan_layers
-from ..arrays import Angles
-from ..cone.clearance import sphere_setpoint
-from ..cone.paths import smoothstep
-from ..arrays import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
 from .timing import TimedPath, time_path
 
 if TYPE_CHECKING:
@@ -246,7 +245,9 @@ class MeshTaskSpec:
         _, pm, Rm, um = self._pose(t - h)
         w = _vee(np.einsum("nij,nkj->nik", (Rp - Rm) / (2 * h), R))
         q7, _ = sphere_setpoint(p, R[:, :, 2], *self.sphere(t))
-        q7dot = (sphere_setpoint(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - sphere_setpoint(pm, Rm[:, :, 2], *self.sphere(t - h))[0]) / (2 * h)
+        q7dot = (
+            sphere_setpoint(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - sphere_setpoint(pm, Rm[:, :, 2], *self.sphere(t - h))[0]
+        ) / (2 * h)
         ang, ang_p, ang_m = _angles(u), _angles(up), _angles(um)
         rates = [(a - b) / (2 * h) for a, b in zip(ang_p, ang_m, strict=True)]
         angles = Angles(ang[0], ang[1], ang[2], rates[0], rates[1], rates[2])

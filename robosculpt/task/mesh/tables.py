@@ -55,14 +55,16 @@ from .tool import tool_from_table
 __all__ = ["MeshCavityTable", "CriticalTable", "LayersPathTable", "AxisSearchTable", "mesh_cavity_from_tables", "mesh_task"]
 
 
-class MeshCavityTable(Table):
+class MeshCavityTable(Table, frozen=True):
     """``[cavity]`` of kind ``mesh`` or ``label``: a segmented volume placed at the patient."""
 
-    kind: Annotated[Literal["mesh", "label"], Meta(description="`mesh` (closed STL, OBJ, PLY) or `label` (NIfTI `.nii` / `.nii.gz`)")]
+    kind: Annotated[
+        Literal["mesh", "label"], Meta(description="`mesh` (closed STL, OBJ, PLY) or `label` (NIfTI `.nii` / `.nii.gz`)")
+    ]
     file: Annotated[str, Meta(min_length=1, description="the volume to remove, relative to the task file")]
     access: Annotated[
         list[float],
-        Meta(description="out of the cavity, in the file's frame (z_s); its section just below the top holds >= 10 % of the largest"),
+        Meta(description="out of the cavity, in the file's frame (z_s); the opening holds >= 10 % of the largest section"),
     ]
     origin: Annotated[list[float], Meta(description="where the file's origin sits in the base frame (m)")]
     rotation: Annotated[Rotation, Meta(description="the file frame's orientation, as `[cone] rotation`")]
@@ -70,11 +72,12 @@ class MeshCavityTable(Table):
     units: Annotated[str, Meta(description='`"mm"` or `"m"`, of the file\'s coordinates (a label map\'s affine)')] = "mm"
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
     section_depth: Annotated[
-        Annotated[float, Meta(gt=0)] | None, Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)")
+        Annotated[float, Meta(gt=0)] | None,
+        Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
     ] = None
 
 
-class CriticalTable(Table):
+class CriticalTable(Table, frozen=True):
     """``[[critical]]``: a structure the burr and the shaft keep away from, same units and frame as the cavity."""
 
     file: Annotated[str, Meta(min_length=1, description="its mesh or label map, relative to the task file")]
@@ -83,15 +86,17 @@ class CriticalTable(Table):
     name: Annotated[str | None, Meta(description="for messages (default the file's stem)")] = None
 
 
-class LayersPathTable(Table):
+class LayersPathTable(Table, frozen=True):
     """``[path] kind = "layers"``: the cavity milled layer by layer."""
 
     kind: Literal["layers"]
-    rate: Annotated[float, Meta(gt=0, description="samples per second of the timed path; the duration follows from the path and the feed")]
+    rate: Annotated[
+        float, Meta(gt=0, description="samples per second of the timed path; the duration follows from the path and the feed")
+    ]
     pattern: Annotated[str, Meta(description="`contour` (rings) or `raster` (lines and a finishing ring)")] = "contour"
 
 
-class AxisSearchTable(Table):
+class AxisSearchTable(Table, frozen=True):
     """``[orientation]`` of a layered mesh task: the bounds of the tool axis's search."""
 
     max_inclination: Annotated[
@@ -101,9 +106,9 @@ class AxisSearchTable(Table):
         "minus_approach"
     )
     smoothing: Annotated[float, Meta(ge=0, description="the axis's smoothing along the path (s)")] = AxisSearch.smoothing
-    clearance_target: Annotated[float, Meta(gt=0, description="the shaft's clearance (m) beyond which the search does not lean the tool")] = (
-        AxisSearch.saturation
-    )
+    clearance_target: Annotated[
+        float, Meta(gt=0, description="the shaft's clearance (m) beyond which the search does not lean the tool")
+    ] = AxisSearch.saturation
 
 
 def _relative(base: Path | None, name: str) -> Path:

@@ -18,7 +18,6 @@ __all__ = ["Tool", "ToolTable", "tool_from_table", "TOOL_KEYS"]
 MAX_TOOL_LENGTH = 0.5
 
 
-
 @dataclass(frozen=True)
 class Tool:
     """Attributes:
@@ -65,22 +64,27 @@ class Tool:
             )
 
 
-class ToolTable(Table):
+class ToolTable(Table, frozen=True):
     """``[tool]`` of a mesh task: the spherical burr and the shaft, a capsule from the burr's surface; the rules
     joining two values (the shaft no wider than the burr, layers at most its diameter apart) are :class:`Tool`'s."""
 
     burr_radius: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="r of the spherical burr (m)")] = Tool.burr_radius
-    shaft_radius: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="of the shaft, <= burr_radius (m)")] = Tool.shaft_radius
-    shaft_length: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="how far the shaft reaches from the burr's centre (m)")] = Tool.shaft_length
+    shaft_radius: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="of the shaft, <= burr_radius (m)")] = (
+        Tool.shaft_radius
+    )
+    shaft_length: Annotated[
+        float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="how far the shaft reaches from the burr's centre (m)")
+    ] = Tool.shaft_length
     step_over: Annotated[float, Meta(gt=0, le=1, description="fraction of the burr's diameter between passes")] = Tool.step_over
-    layer_depth: Annotated[float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="between layers, at most the burr's diameter (m)")] = Tool.layer_depth
+    layer_depth: Annotated[
+        float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="between layers, at most the burr's diameter (m)")
+    ] = Tool.layer_depth
     feed_rate: Annotated[float, Meta(gt=0, description="along the path (m/s)")] = Tool.feed_rate
     accel_limit: Annotated[float, Meta(gt=0, description="the time law's tangential and normal bound (m/s^2)")] = Tool.accel_limit
 
 
 #: Keys of the ``[tool]`` table.
 TOOL_KEYS = set(ToolTable.__struct_fields__)
-
 
 
 def tool_from_table(table: dict[str, Any]) -> Tool:
