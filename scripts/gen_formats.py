@@ -16,7 +16,21 @@ from pathlib import Path
 DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
 
 #: marker name -> "module:Class" of the typed table it documents
-TABLES: dict[str, str] = {}
+TABLES: dict[str, str] = {
+    "task": "robosculpt.task.files:TaskFile",
+    "cone": "robosculpt.task.cone.tables:ConeTable",
+    "path.side_to_side": "robosculpt.task.cone.tables:SideToSideTable",
+    "path.up_and_down": "robosculpt.task.cone.tables:UpAndDownTable",
+    "path.spiral": "robosculpt.task.cone.tables:SpiralTable",
+    "path.raster": "robosculpt.task.cone.tables:RasterTable",
+    "orientation": "robosculpt.task.cone.tables:OrientationTable",
+    "patient": "robosculpt.task.patient:PatientTable",
+    "cavity.mesh": "robosculpt.task.mesh.tables:MeshCavityTable",
+    "critical": "robosculpt.task.mesh.tables:CriticalTable",
+    "tool.mesh": "robosculpt.task.mesh.tool:ToolTable",
+    "path.layers": "robosculpt.task.mesh.tables:LayersPathTable",
+    "orientation.layers": "robosculpt.task.mesh.tables:AxisSearchTable",
+}
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
 

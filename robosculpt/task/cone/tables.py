@@ -94,21 +94,21 @@ class _SectionPathTable(Table, frozen=True):
 class SideToSideTable(_SectionPathTable, frozen=True):
     """``[path] kind = "side_to_side"``: (4.1)."""
 
-    kind: Literal["side_to_side"] = "side_to_side"
+    kind: Annotated[Literal["side_to_side"], Meta(description="(4.1)")] = "side_to_side"
     turns: Annotated[int | float, Meta(description="n_t, a positive even integer")] = 10
 
 
 class UpAndDownTable(_SectionPathTable, frozen=True):
     """``[path] kind = "up_and_down"``: (4.1) turned by pi/2 (Task 2)."""
 
-    kind: Literal["up_and_down"] = "up_and_down"
+    kind: Annotated[Literal["up_and_down"], Meta(description="(4.1) turned by pi/2")] = "up_and_down"
     turns: Annotated[int | float, Meta(description="n_t, a positive even integer")] = 10
 
 
 class SpiralTable(_SectionPathTable, frozen=True):
     """``[path] kind = "spiral"``: figure 4.5."""
 
-    kind: Literal["spiral"] = "spiral"
+    kind: Annotated[Literal["spiral"], Meta(description="figure 4.5")] = "spiral"
     radial_step: Annotated[float, Meta(description="spacing of the spiral's points in radius (m)")] = 4e-6
     angular_step: Annotated[float, Meta(description="spacing of the spiral's points in angle (rad)")] = 0.01
 
@@ -116,7 +116,7 @@ class SpiralTable(_SectionPathTable, frozen=True):
 class RasterTable(_SectionPathTable, frozen=True):
     """``[path] kind = "raster"``: figure 4.3."""
 
-    kind: Literal["raster"] = "raster"
+    kind: Annotated[Literal["raster"], Meta(description="figure 4.3")] = "raster"
     layers: Annotated[int, Meta(description="number of lines")] = 5
     step: Annotated[float, Meta(description="point spacing along a line (m)")] = 0.001
 

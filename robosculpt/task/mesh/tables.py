@@ -89,7 +89,7 @@ class CriticalTable(Table, frozen=True):
 class LayersPathTable(Table, frozen=True):
     """``[path] kind = "layers"``: the cavity milled layer by layer."""
 
-    kind: Literal["layers"]
+    kind: Annotated[Literal["layers"], Meta(description="layer by layer from the opening plane down")]
     rate: Annotated[
         float, Meta(gt=0, description="samples per second of the timed path; the duration follows from the path and the feed")
     ]
