@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import schema
 from ..errors import InfeasibleTask
@@ -201,7 +202,7 @@ class AnyTaskSpec(Protocol):
     @property
     def samples(self) -> int: ...
 
-    def evaluate(self, t: Any) -> DesiredState:
+    def evaluate(self, t: ArrayLike) -> DesiredState:
         """The desired task at times t (s), vectorised."""
 
     def sample(self, check: bool | None = None) -> Task:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._validate import finite_number
 from ...errors import InvalidInput
@@ -133,7 +134,7 @@ class TaskSpec:
         return self
 
     # ---------------------------------------------------------- evaluation
-    def evaluate(self, t: Any) -> DesiredState:
+    def evaluate(self, t: ArrayLike) -> DesiredState:
         """The continuous-time desired task at times ``t`` (s), vectorised."""
         return evaluate(self, t)
 
@@ -147,7 +148,7 @@ def with_rate(spec: TaskSpec, rate: float) -> TaskSpec:
     return spec.with_rate(rate)
 
 
-def evaluate(spec: TaskSpec, t: Any) -> DesiredState:
+def evaluate(spec: TaskSpec, t: ArrayLike) -> DesiredState:
     """The continuous-time desired task of ``spec`` at times ``t`` (s), vectorised."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     cone = spec.cone

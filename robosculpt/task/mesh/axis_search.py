@@ -26,6 +26,7 @@ Rz(-theta), the smallest rotation taking the access axis onto the tool axis.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,7 +93,13 @@ def shaft_clearances(
     return (bone[:, 0], crit[:, 0]) if single else (bone, crit)
 
 
-def search_axes(fields: CavityFields, tool: Tool, position: Any, duration: float, settings: AxisSearch) -> AxisProfile:
+def search_axes(
+    fields: CavityFields,
+    tool: Tool,
+    position: Callable[[np.ndarray], np.ndarray],
+    duration: float,
+    settings: AxisSearch,
+) -> AxisProfile:
     """The axis profile of a timed path (module docstring); ``position(t)`` gives local burr centres (N, 3)."""
     from scipy.interpolate import CubicSpline
     from scipy.ndimage import gaussian_filter1d

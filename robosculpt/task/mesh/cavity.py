@@ -13,10 +13,12 @@ plane extended) outside the cavity.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import schema
 from ..._validate import finite_number, finite_vector
@@ -82,9 +84,9 @@ class MeshCavity:
         cls,
         mesh: Any,
         *,
-        origin: Any,
+        origin: ArrayLike,
         rotation: np.ndarray,
-        access: Any,
+        access: ArrayLike,
         clearance_margin: float = 0.005,
         critical: tuple[tuple[str, Any, float], ...] = (),
         source: str = "cavity",
@@ -142,7 +144,7 @@ class MeshCavity:
         skull = np.array([plane[0], plane[1], plane[0] * c.x + plane[1] * c.y + plane[2] - rim])
         return cls(world, faces, R_s, o_b, c_cl, crit, source, skull)
 
-    def moved(self, move: Any, turn: np.ndarray, clearance_margin: float) -> MeshCavity:
+    def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
         from dataclasses import replace
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import schema
 from ...errors import InvalidInput
@@ -38,6 +39,7 @@ from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .layers import Toolpath, check_plan_size, plan_layers
 from .timing import TimedPath, time_path
+from .tool import Tool
 
 if TYPE_CHECKING:
     from ...model.robot import Robot
@@ -70,7 +72,7 @@ class MeshTaskSpec:
     """A mesh cavity milled layer by layer (module docstring). Lengths m, times s, angles rad."""
 
     cavity: MeshCavity
-    tool: Any
+    tool: Tool
     pattern: str
     rate: float
     search: AxisSearch = field(default_factory=AxisSearch)
@@ -236,7 +238,7 @@ class MeshTaskSpec:
         R = np.einsum("ij,njk->nik", pre, minimal_rotations(u))
         return local, cav.to_world(local), R, u
 
-    def evaluate(self, t: Any) -> DesiredState:
+    def evaluate(self, t: ArrayLike) -> DesiredState:
         """The desired task at times t (s), vectorised (module docstring)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         h = RATE_STEP
