@@ -145,8 +145,6 @@ def key_rows(kind: type[msgspec.Struct]) -> list[tuple[str, str, str, str]]:
 
 
 def _default(f: msgspec.inspect.Field) -> str:
-    if f.default is None:
-        return "none"
     if isinstance(f.default, tuple):
         return repr(list(f.default))
     if f.default is not msgspec.NODEFAULT:

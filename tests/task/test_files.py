@@ -210,3 +210,23 @@ def test_a_mesh_tasks_self_rotation_follows_4_8():
     doc["orientation"]["self_rotation"] = 0.3
     e = _error(doc, base=base)
     assert e.field == "orientation.self_rotation", str(e)
+
+
+@pytest.mark.parametrize("kind", [["side_to_side"], 3, {"a": 1}])
+def test_a_path_kind_that_is_not_a_string_is_named(kind):
+    doc = _doc("task1")
+    doc["path"]["kind"] = kind
+    e = _error(doc)
+    assert (e.field, e.value) == ("path.kind", kind) and "side_to_side | up_and_down | spiral | raster" == e.expected
+    doc, base = _mastoid()
+    doc["path"]["kind"] = kind
+    doc["cavity"]["section_depth"] = 0.004  # not layers: a section path of the thesis on the mesh
+    assert _error(doc, base=base).field == "path.kind"
+
+
+@pytest.mark.parametrize("kind", [["mesh"], 3])
+def test_a_cavity_kind_that_is_not_a_string_is_named(kind):
+    doc = _doc("task1")
+    doc["cavity"] = {"kind": kind, **doc.pop("cone")}
+    e = _error(doc)
+    assert (e.field, e.value, e.expected) == ("cavity.kind", kind, "cone | mesh | label")

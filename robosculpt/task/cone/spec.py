@@ -65,7 +65,7 @@ class TaskSpec:
 
     Attributes:
         cone: The cavity.
-        path: Position path on the section (:mod:`robosculpt.task.paths`).
+        path: Position path on the section (:mod:`robosculpt.task.cone.paths`).
         orientation: The orientation law.
         rate: Sampling rate (Hz).
         stroke: Allowed q7_d range (m).

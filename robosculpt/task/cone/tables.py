@@ -157,7 +157,7 @@ def cone_from_table(raw: dict[str, Any], where: str = "cone") -> Cone:
 def path_from_table(raw: dict[str, Any], section_radius: float) -> tuple[SectionPath, float]:
     """``[path]``: the section path of section 4.1.2 and the sampling rate (Hz)."""
     kind = raw.get("kind", "side_to_side")
-    if kind not in PATH_TABLES:
+    if not isinstance(kind, str) or kind not in PATH_TABLES:
         raise InvalidInput("unknown path kind", field="path.kind", value=kind, expected=" | ".join(PATH_KINDS))
     p = parse(PATH_TABLES[kind], raw, where="path")
     steps = p.duration * p.rate

@@ -1,6 +1,6 @@
 """A segmented cavity placed at the patient (issue 14; the thesis's recommendation 7.2).
 
-The volume to remove is a closed mesh (:mod:`robosculpt.task.cavity_io`) placed in the robot's
+The volume to remove is a closed mesh (:mod:`robosculpt.task.mesh.io`) placed in the robot's
 base frame by ``origin + R p_file``. The *access frame* generalises the cone's section frame
 (4.1.1): its z axis z_s is ``access`` (out of the cavity), its x and y axes are those of R turned
 by the smallest rotation taking the file's z onto ``access``, and its origin o_b is the centroid of

@@ -1,11 +1,11 @@
 """A layered milling task of a mesh cavity, sampled like the thesis's tasks (issue 14).
 
-:class:`MeshTaskSpec` has the interface of :class:`~robosculpt.task.spec.TaskSpec` that the IK, the
+:class:`MeshTaskSpec` has the interface of :class:`~robosculpt.task.cone.spec.TaskSpec` that the IK, the
 analyses and the views use (``evaluate``, ``sample``, ``rate``, ``cone``, ``ik``, ``patient``...), so
 that ``ik``, ``collisions``, ``view`` and ``report`` take either. Per sample:
 
-* p_d: the burr's centre on the timed layered path (:mod:`~robosculpt.task.layers`, :mod:`~robosculpt.task.timing`);
-* R_d: the searched tool axis (:mod:`~robosculpt.task.axis_search`), self-rotation by (4.8);
+* p_d: the burr's centre on the timed layered path (:mod:`~robosculpt.task.mesh.layers`, :mod:`~robosculpt.task.mesh.timing`);
+* R_d: the searched tool axis (:mod:`~robosculpt.task.mesh.axis_search`), self-rotation by (4.8);
 * q7_d: frame 6 on the clearance sphere (4.20) of the current layer: centred on the layer's burr
   region's centroid, radius the farthest opening-rim point from it plus c_cl (4.21 generalised),
   blended by the quintic smoothstep over the move from one layer to the next;
@@ -53,7 +53,7 @@ FIELD_PITCH = 2e-4
 FIELD_MARGIN = 3e-3
 #: Highest sampling rate (Hz) of a mesh task (the shipped one samples at 200 Hz); the samples are bounded too.
 MAX_RATE = 1e5
-#: Most samples of a mesh task (as of a section task, :data:`robosculpt.task.spec.MAX_SAMPLES`).
+#: Most samples of a mesh task (as of a section task, :data:`robosculpt.task.cone.spec.MAX_SAMPLES`).
 MAX_SAMPLES = 2_000_000
 
 
