@@ -85,6 +85,9 @@ def _invalid(text: str, raw: object, where: str, kind: object = None) -> Invalid
     if missing:
         return InvalidInput("missing key", field=_join(where, [*steps, missing[1]]))
     value = shown_value(_lookup(raw, steps))
+    sized = re.fullmatch(r"Expected `array` of length (\d+), got (\d+)", message)
+    if sized:
+        return InvalidInput(f"{sized[2]} values", field=field, value=value, expected=f"a list of {sized[1]}")
     typed = re.fullmatch(r"Expected `([\w |]+)`, got `(\w+)`", message)
     if typed:
         kinds = [w for w in typed[1].split(" | ") if w != "null"] or ["null"]  # an optional key: what it takes when given
@@ -227,10 +230,9 @@ def _type_name(node: msgspec.inspect.Type) -> str:
         return f"{base} ({', '.join(bounds)})" if bounds else base
     if isinstance(node, msgspec.inspect.LiteralType):
         return " or ".join(f'"{v}"' if isinstance(v, str) else str(v) for v in node.values)
-    if isinstance(node, msgspec.inspect.TupleType):
-        items = {_type_name(t) for t in node.item_types}
-        return f"{len(node.item_types)} {items.pop()}s" if len(items) == 1 else "list"
-    if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.VarTupleType)):
+    if isinstance(node, msgspec.inspect.TupleType) and len({repr(t) for t in node.item_types}) == 1:
+        return f"list of {len(node.item_types)} {_type_name(node.item_types[0])}"
+    if isinstance(node, (msgspec.inspect.ListType, msgspec.inspect.TupleType, msgspec.inspect.VarTupleType)):
         item = getattr(node, "item_type", None)
         return f"list of {_type_name(item)}" if item is not None else "list"
     if isinstance(node, msgspec.inspect.UnionType):

@@ -23,7 +23,7 @@ from robosculpt.studio import Studio
 from robosculpt.studio.design import DesignState
 from robosculpt.studio.run import RunRequest, execute
 from robosculpt.studio.server import StudioServer
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 def _browser(url: str):
@@ -55,7 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
-    spec = TaskSpec.load("task1")
+    spec = load_spec("task1")
     state = DesignState(DHTable.load(default_table_path()))
     with StudioServer(0) as server:
         studio = Studio(server.server, state.robot, {"task1": spec}, state)

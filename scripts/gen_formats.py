@@ -28,6 +28,19 @@ TABLES: dict[str, str] = {
     "study.objective": "robosculpt.analysis.study.file:ObjectiveKeys",
     "study.constraint": "robosculpt.analysis.study.file:ConstraintKeys",
     "study.search": "robosculpt.analysis.study.file:SearchSettings",
+    "task": "robosculpt.task.files:TaskFile",
+    "cone": "robosculpt.task.cone.tables:ConeTable",
+    "path.side_to_side": "robosculpt.task.cone.tables:SideToSideTable",
+    "path.up_and_down": "robosculpt.task.cone.tables:UpAndDownTable",
+    "path.spiral": "robosculpt.task.cone.tables:SpiralTable",
+    "path.raster": "robosculpt.task.cone.tables:RasterTable",
+    "orientation": "robosculpt.task.cone.tables:OrientationTable",
+    "patient": "robosculpt.task.patient:PatientTable",
+    "cavity.mesh": "robosculpt.task.mesh.tables:MeshCavityTable",
+    "critical": "robosculpt.task.mesh.tables:CriticalTable",
+    "tool.mesh": "robosculpt.task.mesh.tool:ToolTable",
+    "path.layers": "robosculpt.task.mesh.tables:LayersPathTable",
+    "orientation.layers": "robosculpt.task.mesh.tables:AxisSearchTable",
 }
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- ).*\n)*?)(<!-- /keys -->)")

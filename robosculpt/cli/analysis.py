@@ -118,10 +118,10 @@ def cmd_placement(args: argparse.Namespace) -> int:
     from ..ik.result import IKResult
     from ..ik.table import read_ik
     from ..model.rotations import rot_x
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
 
     robot = load_robot(args)
-    spec = TaskSpec.load(args.task)
+    spec = load_spec(args.task)
     read_ik(spec.ik)  # the [ik] table checked before any work
     check: CollisionCheck | None = None
     if args.check_collisions:

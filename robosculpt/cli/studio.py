@@ -14,7 +14,7 @@ from ._common import EXIT_OK, Parser, SubParsers, flags, load_robot, sigterm_as_
 if TYPE_CHECKING:
     from ..model.robot import Robot
     from ..studio.design import DesignState
-    from ..task.spec_protocol import AnyTaskSpec
+    from ..task.arrays import AnyTaskSpec
 
 
 def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | None]:
@@ -38,13 +38,13 @@ def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | No
 def _tasks(source: str) -> dict[str, AnyTaskSpec]:
     """The task given first, then the presets."""
     from .._resources import preset_names
-    from ..task.spec import TaskSpec
+    from ..task.files import load_spec
 
-    first = TaskSpec.load(source)
+    first = load_spec(source)
     tasks = {source: first}
     for name in preset_names():
         if name not in tasks:
-            tasks[name] = TaskSpec.load(name)
+            tasks[name] = load_spec(name)
     return tasks
 
 

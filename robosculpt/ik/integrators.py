@@ -27,8 +27,7 @@ from numpy.typing import ArrayLike
 from ..errors import InvalidInput
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..task.sampling import DesiredState, Task
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec, DesiredState, Task
 from . import _kernels as K
 from . import _layout as L
 from .failure import Failure, describe, failure_error, stopping_point

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InvalidInput, RobosculptError
 from ..model.robot import Robot
-from ..task.spec_protocol import AnyTaskSpec
+from ..task.arrays import AnyTaskSpec
 from .design import Design, DesignState, error_line
 from .design_panel import DesignPanel
 from .io import SaveFolder, guarded

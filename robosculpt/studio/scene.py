@@ -33,8 +33,8 @@ import numpy as np
 
 from .. import schema
 from ..model.robot import Robot
+from ..task.arrays import AnyTaskSpec
 from ..task.patient import PatientModel
-from ..task.spec_protocol import AnyTaskSpec
 from ..view.nodes import pose
 from ..view.run_view import decimate
 from ..view.scene_items import Item, achieved_item, cavity_items, desired_items, patient_items

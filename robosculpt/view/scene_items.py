@@ -34,7 +34,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..task.cavity import Cone
+from ..task.cone.cavity import Cone
 from ..task.patient import PatientModel
 from .nodes import COLOURS, pose
 

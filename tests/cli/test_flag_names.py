@@ -8,7 +8,7 @@ from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.ik import ConstrainedSettings
 from robosculpt.model import Robot
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 @pytest.mark.parametrize(
@@ -27,7 +27,7 @@ def test_a_bad_option_is_named_by_its_flag(option, line, tmp_path, capsys):
 
 
 def test_the_library_names_the_argument():
-    spec = TaskSpec.load("task2")
+    spec = load_spec("task2")
     with pytest.raises(InvalidInput) as info:
         ConstrainedSettings.from_table(spec.ik, rows="pose")
     assert info.value.field == "rows"

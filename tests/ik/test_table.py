@@ -15,7 +15,7 @@ from robosculpt import ik
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.ik.table import DEFAULT_IK, IK_KEYS, IKTable, read_ik
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 #: The settings a run takes from ``[ik]`` besides ConstrainedSettings' and Gains': run_spec's keywords.
 RUN_KEYS = {"formulation", "integrator", "initial_guess"}
@@ -80,7 +80,7 @@ def _other(name, default):
 def test_every_constrained_setting_is_reachable_from_a_task_file(tmp_path, name):
     default = getattr(ik.ConstrainedSettings(), name)
     value = _other(name, default)
-    spec = TaskSpec.load(_task(tmp_path, {"formulation": "constrained", name: value, "lock": ["joint1", "joint2=0.25"]}))
+    spec = load_spec(_task(tmp_path, {"formulation": "constrained", name: value, "lock": ["joint1", "joint2=0.25"]}))
     settings = ik.ConstrainedSettings.from_table(spec.ik)
     assert getattr(settings, name) == value != default
     assert settings.locked == {"joint1": None, "joint2": 0.25}
@@ -91,7 +91,7 @@ def test_every_constrained_setting_is_reachable_from_a_task_file(tmp_path, name)
 def test_gains_guess_and_integrator_are_reachable_from_a_task_file(tmp_path):
     guess = [0.1, 0.2, 0.3, -0.4, 0.5, 0.6, 0.03]
     raw = {"gain_position": [1.0, 2.0, 3.0], "gain_orientation": 4, "gain_prismatic": 5.0, "integrator": "accurate"}
-    spec = TaskSpec.load(_task(tmp_path, {**raw, "initial_guess": guess}))
+    spec = load_spec(_task(tmp_path, {**raw, "initial_guess": guess}))
     gains = ik.gains_from_task(spec)
     np.testing.assert_array_equal(gains.vector(), [1, 2, 3, 4, 4, 4, 5])
     table = read_ik(spec.ik)
@@ -103,7 +103,7 @@ def test_the_settings_defaults_are_the_tables():
     assert ik.ConstrainedSettings.from_table({}) == settings
     for name in ik.ConstrainedSettings.keys():
         assert getattr(DEFAULT_IK, name) == getattr(settings, name)
-    assert ik.gains_from_task(TaskSpec.load("task1")).vector().tolist() == gains.vector().tolist()
+    assert ik.gains_from_task(load_spec("task1")).vector().tolist() == gains.vector().tolist()
 
 
 # ---------------------------------------------------------------- the errors: field, value, expected

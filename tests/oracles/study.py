@@ -131,10 +131,10 @@ def rerun_design(folder: Path, d3: float, c_cl: float) -> dict[str, float]:
     from robosculpt.analysis.collisions import collision_report
     from robosculpt.ik.integrators import run_spec
     from robosculpt.model import DHTable, Robot
-    from robosculpt.task import TaskSpec
+    from robosculpt.task import load_spec
 
     robot = Robot.from_dh(DHTable.load(default_table_path()).with_joint("joint3", d=d3))
-    spec = TaskSpec.load(folder / "short.toml").with_cone(clearance_margin=c_cl)
+    spec = load_spec(folder / "short.toml").with_cone(clearance_margin=c_cl)
     spec = type(spec)(**{**spec.__dict__, "ik": {"integrator": "accurate"}})
     result = run_spec(robot, spec).result
     assert result.failure is None

@@ -8,12 +8,12 @@ import pytest
 from robosculpt.model.rotations import rot_x
 from robosculpt.studio.scene import StudioScene
 from robosculpt.studio.server import StudioServer
-from robosculpt.task import TaskSpec
+from robosculpt.task import load_spec
 
 
 @pytest.fixture(scope="module")
 def mastoid_spec():
-    return TaskSpec.load("mastoid")
+    return load_spec("mastoid")
 
 
 def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spec, robot):
@@ -27,7 +27,7 @@ def test_the_studio_draws_the_mesh_cavity_and_its_critical_structure(mastoid_spe
             scene.task_nodes[critical[0]].vertices, (nerve.vertices - cone.origin) @ cone.rotation, atol=1e-6
         )  # in the section frame: the gizmo carries it
         assert "/placement/clearance_sphere" not in scene.task_nodes  # a mesh cavity has no clearance sphere
-        scene.set_task(TaskSpec.load("task1"))  # a cone task again: the nerve goes, the cone comes
+        scene.set_task(load_spec("task1"))  # a cone task again: the nerve goes, the cone comes
         assert not [name for name in scene.task_nodes if "critical" in name or "cavity" in name]
         assert {"/placement/cone", "/placement/clearance_sphere", "/placement/head"} <= set(scene.task_nodes)
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from robosculpt import schema
-from robosculpt.task import TaskSpec
+from robosculpt.task import TaskSpec, load_spec
 from robosculpt.view import COLOURS, PATHS, RunView, SceneOptions, export_html, read_static_html
 from robosculpt.view.scene_items import Cylinder, Ellipsoid, Mesh, Polyline, cavity_items, patient_items
 
@@ -59,7 +59,7 @@ def drawn(robot, tmp_path_factory):
     folder = tmp_path_factory.mktemp("one_scene")
     with StudioServer(port=8295) as server:
         for name in ("task1", "mastoid"):
-            spec = TaskSpec.load(name)
+            spec = load_spec(name)
             export_html(robot, _still_run(spec, robot), folder / f"{name}.html", SceneOptions(collisions=False, fps=1.0))
             out[name] = spec, read_static_html(folder / f"{name}.html"), dict(StudioScene(server.server, robot, spec).task_nodes)
     return out

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from ...model.dh import DHTable
 from ...model.robot import Robot
-from ...task.spec_protocol import AnyTaskSpec
+from ...task.arrays import AnyTaskSpec
 from .draft import Draft
 from .study import Study
 

@@ -17,7 +17,7 @@ import numpy as np
 from ...errors import InvalidInput
 from ...model.dh import DHTable, Placement
 from ...model.rotations import rot_x, rot_y
-from ...task.spec_protocol import AnyTaskSpec
+from ...task.arrays import AnyTaskSpec
 
 __all__ = ["Draft", "placed"]
 

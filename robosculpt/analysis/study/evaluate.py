@@ -26,7 +26,7 @@ from .study import Study
 
 if TYPE_CHECKING:
     from ...model.robot import Robot
-    from ...task.spec_protocol import AnyTaskSpec
+    from ...task.arrays import AnyTaskSpec
 
 __all__ = ["Evaluation", "evaluate", "loss", "PENALTY", "STATUSES"]
 

@@ -12,8 +12,8 @@ from ..._tables import parse
 from ..._validate import MAX_TOML_BYTES, parse_toml, read_text
 from ...errors import InvalidInput
 from ...ik.table import IK_KEYS
-from ...task.spec import TaskSpec
-from ...task.spec_protocol import AnyTaskSpec
+from ...task.arrays import AnyTaskSpec
+from ...task.files import spec_from_dict
 from .file import TaskKeys, study_path
 
 __all__ = ["StudyTask", "study_task"]
@@ -33,7 +33,7 @@ class StudyTask:
 
     def spec(self) -> AnyTaskSpec:
         """The task as the study runs it (before the cavity parameters move it)."""
-        spec = TaskSpec.from_dict(self.doc, self.name, base=self.base)
+        spec = spec_from_dict(self.doc, self.name, base=self.base)
         if self.rate is not None:
             spec = spec.with_rate(self.rate)
         return spec.with_ik({**spec.ik, **self.ik})

@@ -34,7 +34,7 @@ import numpy as np
 from ...model.collision import CollisionScene
 from ...model.robot import Robot
 from ...model.rotations import skew
-from ...task.cavity import Cone
+from ...task.cone.cavity import Cone
 
 __all__ = [
     "StepContext",

@@ -1,11 +1,11 @@
 """A layered milling task of a mesh cavity, sampled like the thesis's tasks (issue 14).
 
-:class:`MeshTaskSpec` has the interface of :class:`~robosculpt.task.spec.TaskSpec` that the IK, the
+:class:`MeshTaskSpec` has the interface of :class:`~robosculpt.task.cone.spec.TaskSpec` that the IK, the
 analyses and the views use (``evaluate``, ``sample``, ``rate``, ``cone``, ``ik``, ``patient``...), so
 that ``ik``, ``collisions``, ``view`` and ``report`` take either. Per sample:
 
-* p_d: the burr's centre on the timed layered path (:mod:`~robosculpt.task.layers`, :mod:`~robosculpt.task.timing`);
-* R_d: the searched tool axis (:mod:`~robosculpt.task.axis_search`), self-rotation by (4.8);
+* p_d: the burr's centre on the timed layered path (:mod:`~robosculpt.task.mesh.layers`, :mod:`~robosculpt.task.mesh.timing`);
+* R_d: the searched tool axis (:mod:`~robosculpt.task.mesh.axis_search`), self-rotation by (4.8);
 * q7_d: frame 6 on the clearance sphere (4.20) of the current layer: centred on the layer's burr
   region's centroid, radius the farthest opening-rim point from it plus c_cl (4.21 generalised),
   blended by the quintic smoothstep over the move from one layer to the next;
@@ -25,22 +25,24 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .. import schema
-from ..errors import InvalidInput
-from ..model.rotations import minimal_rotations, rot_x
+from ... import schema
+from ...errors import InvalidInput
+from ...model.rotations import minimal_rotations, rot_x
+from ..arrays import Angles, DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
+from ..cone.cavity import Cone
+from ..cone.clearance import sphere_setpoint
+from ..cone.paths import smoothstep
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
-from .cavity import Cone
-from .cavity_mesh import MeshCavity, rim_clearance
+from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .layers import Toolpath, check_plan_size, plan_layers
-from .orientation import Angles
-from .paths import smoothstep
-from .sampling import DesiredState, Task, forward_difference, forward_difference_omega, raise_violation
 from .timing import TimedPath, time_path
+from .tool import Tool
 
 if TYPE_CHECKING:
-    from ..model.robot import Robot
+    from ...model.robot import Robot
 
 __all__ = ["MeshTaskSpec", "LayerPlan", "RATE_STEP"]
 
@@ -51,7 +53,7 @@ FIELD_PITCH = 2e-4
 FIELD_MARGIN = 3e-3
 #: Highest sampling rate (Hz) of a mesh task (the shipped one samples at 200 Hz); the samples are bounded too.
 MAX_RATE = 1e5
-#: Most samples of a mesh task (as of a section task, :data:`robosculpt.task.spec.MAX_SAMPLES`).
+#: Most samples of a mesh task (as of a section task, :data:`robosculpt.task.cone.spec.MAX_SAMPLES`).
 MAX_SAMPLES = 2_000_000
 
 
@@ -70,7 +72,7 @@ class MeshTaskSpec:
     """A mesh cavity milled layer by layer (module docstring). Lengths m, times s, angles rad."""
 
     cavity: MeshCavity
-    tool: Any
+    tool: Tool
     pattern: str
     rate: float
     search: AxisSearch = field(default_factory=AxisSearch)
@@ -160,7 +162,7 @@ class MeshTaskSpec:
         return self.cavity.frame_cone(float(-tp.heights[-1]), float(np.sqrt(deepest.area / np.pi)))
 
     def with_rate(self, rate: float) -> MeshTaskSpec:
-        from .._validate import finite_number
+        from ..._validate import finite_number
 
         return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self.layer_plan)
 
@@ -172,8 +174,8 @@ class MeshTaskSpec:
         """The cavity moved rigidly so that its frame cone's o_s and R_s become ``origin`` and ``rotation``, and/or
         with another c_cl (``clearance_margin``): placement studies. The plan moves with it (the toolpath and
         the distance fields are in the access frame)."""
-        from .._validate import finite_vector
-        from ..model.rotations import check_rotation
+        from ..._validate import finite_vector
+        from ...model.rotations import check_rotation
 
         extra = sorted(set(changes) - {"origin", "rotation", "clearance_margin"})
         if extra:
@@ -236,15 +238,7 @@ class MeshTaskSpec:
         R = np.einsum("ij,njk->nik", pre, minimal_rotations(u))
         return local, cav.to_world(local), R, u
 
-    @staticmethod
-    def _q7(p: np.ndarray, z: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q7_d, discriminant) of (4.20) on the sphere (centre, radius) per sample; -inf where it has no root."""
-        v = p - centre
-        b = np.einsum("ij,ij->i", z, v)
-        disc = b * b - np.einsum("ij,ij->i", v, v) + radius**2
-        return np.where(disc >= 0, b + np.sqrt(np.maximum(disc, 0.0)), -np.inf), disc
-
-    def evaluate(self, t: Any) -> DesiredState:
+    def evaluate(self, t: ArrayLike) -> DesiredState:
         """The desired task at times t (s), vectorised (module docstring)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         h = RATE_STEP
@@ -252,8 +246,10 @@ class MeshTaskSpec:
         _, pp, Rp, up = self._pose(t + h)
         _, pm, Rm, um = self._pose(t - h)
         w = _vee(np.einsum("nij,nkj->nik", (Rp - Rm) / (2 * h), R))
-        q7, _ = self._q7(p, R[:, :, 2], *self.sphere(t))
-        q7dot = (self._q7(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - self._q7(pm, Rm[:, :, 2], *self.sphere(t - h))[0]) / (2 * h)
+        q7, _ = sphere_setpoint(p, R[:, :, 2], *self.sphere(t))
+        q7dot = (
+            sphere_setpoint(pp, Rp[:, :, 2], *self.sphere(t + h))[0] - sphere_setpoint(pm, Rm[:, :, 2], *self.sphere(t - h))[0]
+        ) / (2 * h)
         ang, ang_p, ang_m = _angles(u), _angles(up), _angles(um)
         rates = [(a - b) / (2 * h) for a, b in zip(ang_p, ang_m, strict=True)]
         angles = Angles(ang[0], ang[1], ang[2], rates[0], rates[1], rates[2])
@@ -267,7 +263,7 @@ class MeshTaskSpec:
         s = self.evaluate(t)
         z = s.R[:, :, 2]
         centre, radius = self.sphere(t)
-        _, disc = self._q7(s.p, z, centre, radius)
+        _, disc = sphere_setpoint(s.p, z, centre, radius)
         local_axis = z @ self.cavity.rotation
         shaft, crit = shaft_clearances(self.layer_plan.fields, self.tool, s.p_section, local_axis, self.search.shaft_points)
         edge, crossing = rim_clearance(self.cavity, s.p, z)
@@ -282,7 +278,7 @@ class MeshTaskSpec:
         }
         extras.update(self.cavity.arrays())
         return Task(
-            spec=self,  # type: ignore[arg-type]
+            spec=self,
             t=t,
             p=s.p,
             R=s.R,
