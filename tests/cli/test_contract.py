@@ -125,7 +125,10 @@ def test_a_fifo_as_dh_table_is_refused_without_opening_it(tmp_path: Path) -> Non
 def test_dh_lengths_and_names_are_bounded() -> None:
     doc = tomllib.loads(default_table_path().read_text())
     doc["joint"][2]["d"] = 1e300
-    with pytest.raises(InvalidInput, match="at most 100 m"):
+    with pytest.raises(InvalidInput, match=r"^joint\[2\] \('joint3'\)\.d: out of range \(got 1e\+300, expected <= 100.0\)$"):
+        DHTable.from_dict(doc)
+    doc["joint"][2]["d"] = -1e300
+    with pytest.raises(InvalidInput, match=r"expected >= -100.0"):
         DHTable.from_dict(doc)
     doc = tomllib.loads(default_table_path().read_text())
     doc["name"] = {"a": 1}
