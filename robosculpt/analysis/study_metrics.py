@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from .. import schema
 from ..errors import InvalidInput
 
 if TYPE_CHECKING:
@@ -39,7 +40,7 @@ def _distance(report: CollisionReport | None, group: str) -> float:
 
 
 def _alpha(r: IKResult) -> float:
-    alpha = r.extras.get("alpha")
+    alpha = r.extras.get(schema.SPEED_SCALE)
     return float(np.min(alpha)) if alpha is not None and alpha.size else 1.0
 
 

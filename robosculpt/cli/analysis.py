@@ -21,7 +21,7 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
     from ..analysis.grid import grid_measure
     from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
     from ..model.rotations import rpy_to_matrix
-    from ..npz_file import npz_writer
+    from ..mapped import npz_stage
 
     bounded_int(args.samples, "--samples", MAX_SAMPLES)
     bounded_int(args.seed, "--seed", 2**63 - 1, lower=0)
@@ -48,7 +48,7 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
 
         executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
-    with npz_writer(args.output) as out:  # an unfiltered map is sampled into the file itself
+    with npz_stage(args.output) as out:  # an unfiltered map is sampled beside the file, on disk
         try:
             result = sample_workspace(
                 args.samples,
@@ -142,14 +142,14 @@ def cmd_placement(args: argparse.Namespace) -> int:
         best_q = min(ok, key=lambda r: r.mean_qdot)
         print(f"higher manipulability: {best_mu.label}; lower joint effort: {best_q.label}")
     if args.output:
-        from ..io import save_npz
+        from .. import schema
         from ..model.provenance import RobotRecord
 
         arrays = placement_arrays(runs)
         record = RobotRecord.of(robot)
         if record is not None:
             arrays.update(record.arrays())
-        save_npz(args.output, arrays)
+        schema.save(args.output, arrays)
         print(f"wrote {args.output}")
     return EXIT_OK
 

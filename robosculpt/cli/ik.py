@@ -60,7 +60,6 @@ def free_sphere(robot: Any, result: Any, settings: Any) -> Any:
 def cmd_ik(args: argparse.Namespace) -> int:
     """Initial configuration, integration, summary; RUN.npz (also when the run stops early: exit 3)."""
     from .. import schema
-    from ..io import save_npz
     from ..view.text import collision_text, failure_text, ik_summary_rows, violation_lines
 
     robot = load_robot(args)
@@ -93,7 +92,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
 
         report = collision_report(robot, result)
         arrays.update(report.arrays())
-    save_npz(args.output, arrays)
+    schema.save(args.output, arrays)
     print(f"initial configuration: {vector(init.q)} (|e| = {init.residual:.1e}, {init.iterations} iterations)")
     if init.residual > START_TOLERANCE:
         sys.stderr.write(

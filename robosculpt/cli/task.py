@@ -12,7 +12,8 @@ from ._common import EXIT_OK, add_urdf, load_robot, load_task_spec, print_table
 
 def cmd_task(args: argparse.Namespace) -> int:
     """Sample the task, print its clearances and q7_d range, write TASK.npz."""
-    from ..io import atomic_writer, save_npz
+    from .. import schema
+    from ..io import atomic_writer
     from ..model.provenance import RobotRecord
     from ..view.text import task_summary_rows
 
@@ -28,7 +29,7 @@ def cmd_task(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:  # both files or neither: the CSV is renamed into place after the npz
         if args.csv is not None:
             write_pose_csv(stack.enter_context(atomic_writer(args.csv, "w")), task)
-        save_npz(args.output, arrays)
+        schema.save(args.output, arrays)
     s = task.summary()
     print(f"task {spec.name}: {s['samples']} samples over {s['duration_s']:g} s at {s['rate_hz']:g} Hz ({elapsed * 1e3:.1f} ms)")
     print_table(task_summary_rows(task))

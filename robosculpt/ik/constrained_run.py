@@ -168,11 +168,11 @@ def solve_constrained(
     N = robot.nq
     Q, QD, E, Jall = np.zeros((cap, N)), np.zeros((cap, N)), np.zeros((cap, 7)), np.zeros((cap, 6, N))
     extras = {
-        "alpha": np.zeros(cap),
-        "path_time": np.zeros(cap),
-        "err_axis": np.zeros(cap),
-        "task_residual": np.zeros(cap),
-        "active": np.zeros(cap, dtype=np.int64),
+        schema.SPEED_SCALE: np.zeros(cap),
+        schema.PATH_TIME: np.zeros(cap),
+        schema.ERR_AXIS: np.zeros(cap),
+        schema.TASK_RESIDUAL: np.zeros(cap),
+        schema.ACTIVE: np.zeros(cap, dtype=np.int64),
         **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
     }
     tau, slow_since, failure, kept = 0.0, None, None, cap
@@ -186,13 +186,13 @@ def solve_constrained(
         step_times[k] = clock() - t0
         Q[k], QD[k], Jall[k] = q, out.qdot, out.J
         E[k, :3], E[k, 3:6], E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
-        extras["alpha"][k], extras["path_time"][k], extras["err_axis"][k], extras["active"][k] = (
+        extras[schema.SPEED_SCALE][k], extras[schema.PATH_TIME][k], extras[schema.ERR_AXIS][k], extras[schema.ACTIVE][k] = (
             out.alpha,
             tau,
             out.rows.err_axis,
             out.active,
         )
-        extras["task_residual"][k] = out.residual
+        extras[schema.TASK_RESIDUAL][k] = out.residual
         if step.collisions is not None:
             for g, v in step.collisions.group_minimum(t_k).items():
                 extras[schema.min_distance(g)][k] = v

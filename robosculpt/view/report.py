@@ -35,7 +35,7 @@ from ..errors import InvalidInput
 from ..ik.constrained import ConstrainedSettings, check_formulation, sphere_clearance
 from ..ik.integrators import SpecRun, run_spec
 from ..ik.result import IKResult
-from ..io import atomic_write_text, save_npz, staged_folder
+from ..io import atomic_write_text, staged_folder
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 from . import plots
@@ -213,7 +213,7 @@ def _write_report(
         rows += collision_rows(report)
     verdict = judge(report, _task_arrays(result), reached=_reached(result), stopped=_stopped(result))
     rows = verdict_rows(verdict) + rows
-    save_npz(folder / "run.npz", arrays)
+    schema.save(folder / "run.npz", arrays)
 
     say("figures")
     figures = [p for p in plots.plot_run(arrays, figures_dir) if p.suffix == ".png"]
@@ -271,7 +271,7 @@ def _task_arrays(result: IKResult) -> dict[str, Any]:
 
 def _reached(result: IKResult) -> float:
     """The last path time (s) the run reached (the constrained run's path time, else its last time)."""
-    return float(result.extras["path_time"][-1]) if "path_time" in result.extras else float(result.t[-1])
+    return float(result.extras[schema.PATH_TIME][-1]) if schema.PATH_TIME in result.extras else float(result.t[-1])
 
 
 def _stopped(result: IKResult) -> str | None:
@@ -288,7 +288,7 @@ def _freed(summary: dict[str, Any], settings: ConstrainedSettings, result: IKRes
         summary.pop("max_err_ori_rad", None)
         summary.pop("t_max_err_ori_s", None)
     if settings.rows == "axis" and "err_axis" in result.extras:
-        summary["max_err_axis_rad"] = float(result.extras["err_axis"].max())
+        summary["max_err_axis_rad"] = float(result.extras[schema.ERR_AXIS].max())
     if settings.clearance != "equality":
         summary.pop("max_err_prismatic_m", None)
     if sphere is not None:

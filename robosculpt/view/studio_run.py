@@ -28,7 +28,7 @@ from ..analysis.collisions import CollisionReport, collision_report
 from ..errors import RobosculptError
 from ..ik.constrained import ConstrainedSettings
 from ..ik.integrators import SpecRun, run_spec
-from ..io import check_output_file, save_npz
+from ..io import check_output_file
 from ..model.robot import Robot
 from ..task.spec_protocol import AnyTaskSpec
 
@@ -95,7 +95,7 @@ class StudioRun:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the run as a RUN.npz, atomically."""
         out = check_output_file(path, "save as")
-        save_npz(out, self.arrays())
+        schema.save(out, self.arrays())
         return out
 
 

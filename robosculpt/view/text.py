@@ -76,9 +76,9 @@ def ik_summary_rows(result: IKResult, settings: ConstrainedSettings | None = Non
     x = result.extras
     rows_kind = settings.rows if settings is not None else "full"
     clearance = settings.clearance if settings is not None else "equality"
-    if rows_kind == "axis" and "err_axis" in x:
-        k = int(np.argmax(x["err_axis"]))
-        ori = ("max tool-axis error", f"{x['err_axis'][k]:.3e} rad at t = {result.t[k]:.4g} s (rows axis: the spin is free)")
+    if rows_kind == "axis" and schema.ERR_AXIS in x:
+        k = int(np.argmax(x[schema.ERR_AXIS]))
+        ori = ("max tool-axis error", f"{x[schema.ERR_AXIS][k]:.3e} rad at t = {result.t[k]:.4g} s (rows axis: the spin is free)")
     elif rows_kind == "position":
         ori = ("orientation", "free (rows position: not tracked)")
     else:

@@ -1,0 +1,252 @@
+"""The names of the arrays of every result file, so that no writer or reader spells a literal.
+
+A name says nothing of an array's shape, unit or type: each kind declares those once, in
+:mod:`robosculpt.schema.kinds`. Five kinds of ``.npz`` file come out of the CLI; each carries ``result_kind``:
+
+* ``task`` (``robosculpt task``): the sampled desired task of chapter 4;
+* ``run`` (``robosculpt ik``, ``report``'s ``run.npz``): the IK result of chapter 5, plus the
+  task's arrays (those that clash are prefixed ``task_``), and the collision distances when
+  they were computed;
+* ``map`` (``robosculpt manipulability``): sampled configurations and their measures (chapter 6);
+* ``placement`` (``robosculpt placement -o``): mu1 and |qdot| along the run at each placement;
+* ``trajectory``: a bare joint trajectory (``t``, ``q``, and the robot's record), of any robot, which
+  ``view`` and ``collisions`` read like a run.
+
+Files written before ``result_kind`` existed are recognised by their required arrays.
+"""
+
+from __future__ import annotations
+
+from ..errors import InvalidInput
+
+__all__ = [
+    "KIND",
+    "ROBOT_URDF",
+    "ROBOT_SHA256",
+    "ROBOT_TOOL_FRAME",
+    "ROBOT_SOURCE",
+    "ROBOT_PACKAGE_DIRS",
+    "VERSION",
+    "SOFTWARE_VERSIONS",
+    "PROVENANCE",
+    "PATIENT_CENTRE",
+    "PATIENT_ROTATION",
+    "PATIENT_SEMI_AXES",
+    "PATIENT_MARGIN",
+    "PATIENT_TABLE_CENTRE",
+    "PATIENT_TABLE_SIZE",
+    "T",
+    "P",
+    "R",
+    "V",
+    "W",
+    "Q7",
+    "Q7DOT",
+    "W_EXACT",
+    "Q7DOT_EXACT",
+    "EDGE_CLEARANCE",
+    "CROSSING_DEPTH",
+    "THETA",
+    "PHI",
+    "ALPHA",
+    "TASK_NAME",
+    "LAYER",
+    "SHAFT_CLEARANCE",
+    "CRITICAL_CLEARANCE",
+    "SPHERE_CENTRE",
+    "SPHERE_RADIUS",
+    "CAVITY_VERTICES",
+    "CAVITY_FACES",
+    "CAVITY_FRAME",
+    "CRITICAL_VERTICES",
+    "CRITICAL_FACES",
+    "CRITICAL_FACE_OWNER",
+    "CRITICAL_MARGINS",
+    "CRITICAL_NAMES",
+    "CONE_ORIGIN",
+    "CONE_ROTATION",
+    "CONE_DIMS",
+    "CONE",
+    "Q",
+    "QDOT",
+    "QDDOT",
+    "ERR_POS",
+    "ERR_ORI",
+    "ERR_PRISMATIC",
+    "SIGMA",
+    "MANIPULABILITY",
+    "CONDITION",
+    "DLS_ACTIVE",
+    "TASK_T",
+    "GAINS",
+    "INTEGRATOR",
+    "STEP_TIME",
+    "Q0",
+    "FAILURE_KIND",
+    "FAILURE_INDEX",
+    "FAILURE_TIME",
+    "FAILURE_MESSAGE",
+    "TASK_PREFIX",
+    "SPEED_SCALE",
+    "PATH_TIME",
+    "ERR_AXIS",
+    "TASK_RESIDUAL",
+    "ACTIVE",
+    "COLLISION_T",
+    "COLLISION_MARGIN",
+    "MIN_DISTANCE_PREFIX",
+    "SPACE",
+    "POSITION",
+    "ROTATION",
+    "Z_AXIS",
+    "MU1",
+    "MU2",
+    "MU3",
+    "INDEX",
+    "JACOBIAN",
+    "ENGINE",
+    "DRAWN",
+    "SECONDS",
+    "Q_MID",
+    "DQ",
+    "GRID_MEAN",
+    "GRID_MIN",
+    "GRID_COUNT",
+    "GRID_ORIGIN",
+    "GRID_RESOLUTION",
+    "LABELS",
+    "PLACEMENT_STEMS",
+    "min_distance",
+    "placement_array",
+]
+
+# ---------------------------------------------------------------- the kind marker
+KIND = "result_kind"
+
+# ---------------------------------------------------------------- provenance (every file)
+ROBOT_URDF = "robot_urdf"
+ROBOT_SHA256 = "robot_sha256"
+ROBOT_TOOL_FRAME = "robot_tool_frame"
+ROBOT_SOURCE = "robot_source"
+ROBOT_PACKAGE_DIRS = "robot_package_dirs"
+VERSION = "robosculpt_version"
+SOFTWARE_VERSIONS = "software_versions"  # "name version" of robosculpt and its numerical stack, one a row
+PROVENANCE = (ROBOT_URDF, ROBOT_SHA256, ROBOT_TOOL_FRAME, ROBOT_SOURCE, ROBOT_PACKAGE_DIRS, VERSION, SOFTWARE_VERSIONS)
+
+# ---------------------------------------------------------------- the patient a run was checked against
+PATIENT_CENTRE = "patient_centre"
+PATIENT_ROTATION = "patient_rotation"
+PATIENT_SEMI_AXES = "patient_semi_axes"
+PATIENT_MARGIN = "patient_margin"
+PATIENT_TABLE_CENTRE = "patient_table_centre"
+PATIENT_TABLE_SIZE = "patient_table_size"
+
+# ---------------------------------------------------------------- task (chapter 4)
+T = "t"
+P = "p"
+R = "R"
+V = "v"
+W = "w"
+Q7 = "q7"
+Q7DOT = "q7dot"
+W_EXACT = "w_exact"
+Q7DOT_EXACT = "q7dot_exact"
+EDGE_CLEARANCE = "edge_clearance"
+CROSSING_DEPTH = "crossing_depth"
+THETA = "theta"
+PHI = "phi"
+ALPHA = "alpha"
+TASK_NAME = "task_name"
+# mesh cavities (issue 14): the layered path, the generalised clearances, the meshes
+LAYER = "layer"
+SHAFT_CLEARANCE = "shaft_clearance"
+CRITICAL_CLEARANCE = "critical_clearance"
+SPHERE_CENTRE = "sphere_centre"
+SPHERE_RADIUS = "sphere_radius"
+CAVITY_VERTICES = "cavity_vertices"
+CAVITY_FACES = "cavity_faces"
+CAVITY_FRAME = "cavity_frame"
+CRITICAL_VERTICES = "critical_vertices"
+CRITICAL_FACES = "critical_faces"
+CRITICAL_FACE_OWNER = "critical_face_owner"
+CRITICAL_MARGINS = "critical_margins"
+CRITICAL_NAMES = "critical_names"
+CONE_ORIGIN = "cone_origin"
+CONE_ROTATION = "cone_rotation"
+CONE_DIMS = "cone_dims"
+CONE = (CONE_ORIGIN, CONE_ROTATION, CONE_DIMS)
+
+# ---------------------------------------------------------------- run (chapter 5)
+Q = "q"
+QDOT = "qdot"
+QDDOT = "qddot"
+ERR_POS = "err_pos"
+ERR_ORI = "err_ori"
+ERR_PRISMATIC = "err_prismatic"
+SIGMA = "sigma"
+MANIPULABILITY = "manipulability"
+CONDITION = "condition"
+DLS_ACTIVE = "dls_active"
+TASK_T = "task_t"
+GAINS = "gains"
+INTEGRATOR = "integrator"
+STEP_TIME = "step_time"
+Q0 = "q0"
+FAILURE_KIND = "failure_kind"
+FAILURE_INDEX = "failure_index"
+FAILURE_TIME = "failure_time"
+FAILURE_MESSAGE = "failure_message"
+#: Prefix of a task array whose name a run array already takes (``t`` -> ``task_t``).
+TASK_PREFIX = "task_"
+
+# ---------------------------------------------------------------- the constrained formulation's run
+SPEED_SCALE = "alpha"  # the path-speed scaling (the task's self-rotation is then task_alpha)
+PATH_TIME = "path_time"
+ERR_AXIS = "err_axis"
+TASK_RESIDUAL = "task_residual"
+ACTIVE = "active"
+
+# ---------------------------------------------------------------- collisions along a run
+COLLISION_T = "collision_t"
+COLLISION_MARGIN = "collision_margin"
+MIN_DISTANCE_PREFIX = "min_distance_"
+
+
+def min_distance(group: str) -> str:
+    """Array of a pair group's minimum distance along a run, e.g. ``min_distance_arm_head``."""
+    return MIN_DISTANCE_PREFIX + group
+
+
+# ---------------------------------------------------------------- map (chapter 6)
+SPACE = "space"
+POSITION = "position"
+ROTATION = "rotation"
+Z_AXIS = "z_axis"
+MU1 = "mu1"
+MU2 = "mu2"
+MU3 = "mu3"
+INDEX = "index"
+JACOBIAN = "jacobian"
+#: What computed a map: ``kernel`` (numba) or ``pinocchio``.
+ENGINE = "engine"
+DRAWN = "drawn"
+SECONDS = "seconds"
+Q_MID = "q_mid"
+DQ = "dq"
+GRID_MEAN = "grid_mean"
+GRID_MIN = "grid_min"
+GRID_COUNT = "grid_count"
+GRID_ORIGIN = "grid_origin"
+GRID_RESOLUTION = "grid_resolution"
+
+# ---------------------------------------------------------------- placement (figure 6.7)
+LABELS = "labels"
+#: The stems of the per-placement arrays (``origin_0``, ``t_0``, ...).
+PLACEMENT_STEMS = ("origin", "t", "mu1", "qdot_norm")
+
+
+def placement_array(name: str, i: int) -> str:
+    """Per-placement array ``origin_i``, ``t_i``, ``mu1_i`` or ``qdot_norm_i``."""
+    if name not in PLACEMENT_STEMS:
+        raise InvalidInput("unknown placement array", field="name", value=name, expected="origin, t, mu1 or qdot_norm")
+    return f"{name}_{i}"
