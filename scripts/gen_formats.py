@@ -1,7 +1,9 @@
-"""Regenerate the key tables of docs/FORMATS.md from the typed tables that declare them (issue 22).
+"""Regenerate the key and array tables of docs/FORMATS.md from the declarations (issue 22).
 
 Each table of keys in FORMATS.md sits between ``<!-- keys: NAME -->`` and ``<!-- /keys -->``; NAME is a key
-of :data:`TABLES`, which names the declaring class. ``python scripts/gen_formats.py`` rewrites the file;
+of :data:`TABLES`, which names the declaring class. Each table of a result kind's arrays sits between
+``<!-- arrays: KIND -->`` and ``<!-- /arrays -->``, generated from :mod:`robosculpt.schema.kinds`
+(:func:`~robosculpt.schema.kinds.doc_table`). ``python scripts/gen_formats.py`` rewrites the file;
 ``--check`` exits 1 when it is stale (tests/test_formats_doc.py runs the check).
 """
 
@@ -19,20 +21,29 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "FORMATS.md"
 TABLES: dict[str, str] = {}
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /keys -->)", re.S)
+_ARRAYS = re.compile(r"(<!-- arrays: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(<!-- /arrays -->)", re.S)
 
 
 def render(text: str) -> str:
     """``text`` with every marked block replaced by the table its marker names."""
     from robosculpt._tables import key_table
+    from robosculpt.schema.kinds import doc_table
 
     def table(match: re.Match[str]) -> str:
         module, _, name = TABLES[match["name"]].partition(":")
         return match.group(1) + key_table(getattr(importlib.import_module(module), name)) + match.group(4)
 
+    def arrays(match: re.Match[str]) -> str:
+        try:
+            body = doc_table(match["name"])
+        except KeyError as exc:
+            raise SystemExit(f"gen_formats: {exc.args[0]}") from None
+        return match.group(1) + body + "\n" + match.group(4)
+
     unknown = sorted({m["name"] for m in _BLOCK.finditer(text)} - set(TABLES))
     if unknown:
         raise SystemExit(f"gen_formats: unknown marker(s) {unknown}; known: {sorted(TABLES)}")
-    return _BLOCK.sub(table, text)
+    return _ARRAYS.sub(arrays, _BLOCK.sub(table, text))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -153,10 +153,11 @@ class Kind:
                 f"not a {self.name} file: it lacks arrays", field=source, value=missing, expected=", ".join(self.required)
             )
 
-    def table(self) -> str:
-        """The kind's arrays as a Markdown table (``docs/FORMATS.md``)."""
+    def table(self, leave_out: Iterable[str] = ()) -> str:
+        """The kind's own arrays (but ``leave_out``'s) as a Markdown table (``docs/FORMATS.md``)."""
         rows = ["| array | shape | unit | dtype | meaning |", "|---|---|---|---|---|"]
-        for a in self.arrays:  # the borrowed ones are in their own kind's table
+        skip = set(leave_out)
+        for a in (a for a in self.arrays if a.name not in skip):  # the borrowed ones are in their own kind's table
             name = f"`{a.name.replace('{}', '*')}`"
             shape = f"({a.shape})" if a.shape else "scalar"
             need = " (required)" if a.name in self.required else ""

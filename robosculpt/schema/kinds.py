@@ -1,19 +1,28 @@
-"""Each kind of result file declared once: its arrays' names, shapes, units and dtypes.
-
-Letters: ``n`` the samples of the file's own time axis (a task's samples, a run's kept steps), ``m`` a
-run's task samples, ``j`` joints, ``s`` singular values, ``k`` a map's kept samples, ``c`` the samples
-the collision report checked, ``d`` a distance's samples (a run's ``n``, or ``c`` once the report
-replaced them), ``v``/``f`` a cavity mesh's vertices and faces, ``cv``/``cf``/``cs`` the critical
-structures' vertices, faces and structures, ``l`` placements, ``gx,gy,gz`` grid cells, ``pd`` package
-folders, ``sv`` software rows.
-"""
+"""Each kind of result file declared once: its arrays' names, shapes (letters of :data:`LETTERS`), units and dtypes."""
 
 from __future__ import annotations
 
 from .declare import Array, Kind
 from . import names as N
 
-__all__ = ["TASK", "RUN", "MAP", "PLACEMENT", "TRAJECTORY", "KINDS", "PROVENANCE_ARRAYS", "kind_of"]
+__all__ = ["TASK", "RUN", "MAP", "PLACEMENT", "TRAJECTORY", "KINDS", "PROVENANCE_ARRAYS", "kind_of", "doc_table"]
+
+#: The shape letters the kinds use, and what each counts.
+LETTERS = {
+    "n": "the samples of the file's own time axis (a task's samples, a run's kept steps)",
+    "m": "a run's task samples",
+    "j": "joints",
+    "s": "singular values (6, or fewer rows of J)",
+    "k": "a map's kept samples",
+    "c": "the samples the collision report checked",
+    "d": "a distance's samples: the run's n, or c once the collision report replaced them",
+    "v, f": "a cavity mesh's vertices and faces",
+    "cv, cf, cs": "the critical structures' vertices, faces and structures",
+    "l": "placements",
+    "ti": "placement i's samples",
+    "gx, gy, gz": "grid cells",
+    "pd, sv": "package folders, software rows",
+}
 
 #: Every file: its kind and the robot it was computed with.
 PROVENANCE_ARRAYS = (
@@ -172,3 +181,17 @@ def kind_of(data: object) -> Kind | None:
     if not isinstance(data, Mapping):
         return None
     return next((kind for kind in KINDS if kind.matches(data)), None)
+
+
+def doc_table(name: str) -> str:
+    """The Markdown table of ``docs/FORMATS.md``'s ``<!-- arrays: NAME -->`` block: a kind's own arrays (the
+    provenance every kind holds left out), or ``provenance``'s."""
+    provenance = Kind("provenance", "every file", PROVENANCE_ARRAYS, ())
+    if name == "letters":
+        return "\n".join(["| letter | counts |", "|---|---|", *(f"| `{k}` | {v} |" for k, v in LETTERS.items())])
+    if name == provenance.name:
+        return provenance.table()
+    kind = next((k for k in KINDS if k.name == name), None)
+    if kind is None:
+        raise KeyError(f"no kind {name!r}; known: provenance, {', '.join(k.name for k in KINDS)}")
+    return kind.table(leave_out=(a.name for a in PROVENANCE_ARRAYS))
