@@ -60,7 +60,7 @@ def _check_shape(name: str, decl: Array, shape: tuple[int, ...], bound: dict[str
 def _check_dtype(name: str, decl: Array, dtype: np.dtype, source: str) -> None:
     _, read, words = DTYPES[decl.dtype]
     if dtype.kind not in read:
-        what = {"U": "text", "b1": "boolean"}.get(decl.dtype, "numeric")
+        what = {"U": "text", "b1": "boolean", "i8": "integer"}.get(decl.dtype, "numeric")
         raise InvalidInput(f"array is not {what}", field=f"{source}: {name}", value=str(dtype), expected=f"{words} ({decl.dtype})")
 
 
