@@ -21,9 +21,10 @@ import zipfile
 import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Literal, overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _signals
 from ._validate import MAX_RESULT_BYTES, regular_file
@@ -100,8 +101,13 @@ def _remove_stale_temporaries(folder: Path, name: str) -> None:
             continue
 
 
-@contextlib.contextmanager
-def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[Any]]:
+@overload
+def atomic_writer(
+    path: str | os.PathLike[str], mode: Literal["wb", "w+b"] = "wb"
+) -> contextlib.AbstractContextManager[IO[bytes]]: ...
+@overload
+def atomic_writer(path: str | os.PathLike[str], mode: Literal["w"]) -> contextlib.AbstractContextManager[IO[str]]: ...
+def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> contextlib.AbstractContextManager[IO[bytes] | IO[str]]:
     """Open a temporary file beside ``path``; on success rename it to ``path``, on any error remove it.
 
     Args:
@@ -114,7 +120,12 @@ def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO
     """
     if mode not in ("wb", "w", "w+b"):
         raise InvalidInput("unsupported mode", field="mode", value=mode, expected="'wb', 'w' or 'w+b'")
-    target = Path(path)
+    return _atomic_writer(Path(path), mode)
+
+
+@contextlib.contextmanager
+def _atomic_writer(target: Path, mode: str) -> Iterator[IO[bytes] | IO[str]]:
+    """:func:`atomic_writer`'s work, once its mode is known."""
     folder = output_folder(target)
     _remove_stale_temporaries(folder, target.name)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
@@ -194,10 +205,10 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return Path(path)
 
 
-def save_npz(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
+def save_npz(path: str | os.PathLike[str], arrays: Mapping[str, ArrayLike]) -> Path:
     """Write named arrays to ``path`` (.npz, uncompressed) atomically."""
     with atomic_writer(path, "wb") as fh:
-        np.savez(fh, **arrays)
+        np.savez(fh, **arrays)  # type: ignore[arg-type]  # (the stub checks each array against allow_pickle: bool)
     return Path(path)
 
 

@@ -56,7 +56,9 @@ def _reserve(path: str, size: int, field: str) -> None:
             raise
         st = os.fstatvfs(fd)  # a file system without fallocate: then check the space instead
         if exc.errno == errno.ENOSPC or st.f_bavail * st.f_frsize < size:
-            raise InvalidInput("not enough free disk space", field=field, expected=f"{size / 1e6:.0f} MB free in its folder") from None
+            raise InvalidInput(
+                "not enough free disk space", field=field, expected=f"{size / 1e6:.0f} MB free in its folder"
+            ) from None
     finally:
         os.close(fd)
 
@@ -94,10 +96,20 @@ class NpzStage:
         self.finished = False
 
     def allocate(self, specs: Specs) -> MappedArrays:
-        """Lay out arrays of the given (shape, dtype) and map them; fill them before :meth:`finish`."""
+        """Lay out arrays of the given (shape, dtype) and map them; fill them before :meth:`finish`.
+
+        Raises:
+            InvalidInput: the output's folder has not twice their size free (the arrays, then the file).
+        """
         if self._folder is not None:
             raise RuntimeError("allocated twice")
         folder = output_folder(self.path)
+        size = sum(int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize for shape, dtype in specs.values())
+        st = os.statvfs(folder)
+        if st.f_bavail * st.f_frsize < 2 * size:  # the arrays, then the file written from them
+            raise InvalidInput(
+                "not enough free disk space", field=str(self.path), expected=f"{2 * size / 1e6:.0f} MB free in its folder"
+            )
         # named as atomic_writer's temporaries: the folder of a killed map is removed by the next write beside it
         self._folder = tempfile.mkdtemp(prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
         return MappedArrays(self._folder, specs, str(self.path))

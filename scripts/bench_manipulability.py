@@ -7,8 +7,12 @@
    kernels, writing the file), medians over ``--repeats``; with the default engine (numba kernels
    on threads, sampled into the file) and, in the same run, with ``--engine pinocchio`` (Pinocchio
    and LAPACK in a spawn pool): the ratio between them.
+3. ``--writes``: the file's write alone, medians over ``--repeats``: an unfiltered map of N samples laid out
+   beside its file, filled (as the workers would) and saved; and an in-memory run (Task 1 at 100 Hz, 6001
+   samples, the arrays of the ``run`` kind) saved. Run it at an older commit too (``PYTHONPATH=OLD``): it
+   uses that commit's writer (``robosculpt.npz_file`` before issue 22), for a before/after on one machine.
 
-Usage: python scripts/bench_manipulability.py [--samples N] [--repeats 3] [--command-only] [--no-peer]
+Usage: python scripts/bench_manipulability.py [--samples N] [--repeats 3] [--command-only] [--no-peer] [--writes]
 """
 
 from __future__ import annotations
@@ -77,14 +81,72 @@ def command(samples: int, repeats: int, engine: str | None = None) -> float:
     return float(np.median(walls))
 
 
+def _map_specs(samples: int) -> dict[str, tuple[tuple[int, ...], type]]:
+    rows = {"q": (7,), "position": (3,), "rotation": (3, 3), "sigma": (7,)}
+    specs = {k: ((samples, *rows.get(k, ())), np.float64) for k in ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma")}
+    return specs | {"index": ((samples,), np.int64)}
+
+
+def _run_arrays(n: int = 6001) -> dict[str, np.ndarray]:
+    """A run's arrays as ``robosculpt ik task1`` writes them (the names and shapes of the run kind)."""
+    rng = np.random.default_rng(0)
+    shapes = {"t": (n,), "q": (n, 7), "qdot": (n, 7), "qddot": (n, 7), "err_pos": (n, 3), "err_ori": (n, 3)}
+    shapes |= {"err_prismatic": (n,), "sigma": (n, 7), "manipulability": (n,), "condition": (n,), "task_t": (n,)}
+    shapes |= {"p": (n, 3), "R": (n, 3, 3), "v": (n, 3), "w": (n, 3), "w_exact": (n, 3), "q7": (n,), "q7dot": (n,)}
+    shapes |= {"q7dot_exact": (n,), "edge_clearance": (n,), "crossing_depth": (n,), "theta": (n,), "phi": (n,), "alpha": (n,)}
+    shapes |= {"cone_origin": (3,), "cone_rotation": (3, 3), "cone_dims": (5,), "q0": (7,), "gains": (7,), "step_time": ()}
+    out = {k: rng.standard_normal(s) for k, s in shapes.items()}
+    return out | {"dls_active": np.zeros(n, dtype=bool), "integrator": np.array("thesis"), "result_kind": np.array("run")}
+
+
+def writes(samples: int, repeats: int) -> None:
+    """Median times of the map's write (laid out, filled, saved) and of an in-memory run's."""
+    try:  # this commit's writers
+        from robosculpt.io import save_npz as save_run
+        from robosculpt.mapped import npz_stage as stage
+
+        name = "mapped .npy files + np.savez"
+    except ImportError:  # before issue 22: the hand-written ZIP64 writer
+        from robosculpt.npz_file import npz_writer as stage  # type: ignore[no-redef]
+        from robosculpt.npz_file import save_npz_stored as save_run  # type: ignore[no-redef]
+
+        name = "npz_file (in place, ZIP64, CRCs)"
+    maps, runs = [], []
+    run = _run_arrays()
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats):
+            path = Path(tmp) / f"m{k}.npz"
+            t0 = time.perf_counter()
+            with stage(path) as out:
+                mapped = out.allocate(_map_specs(samples))
+                for a in mapped.arrays.values():
+                    a[...] = 1  # the workers' rows
+                arrays = dict(mapped.arrays) | {"z_axis": mapped.arrays["rotation"][:, :, 2]}
+                out.finish(arrays)
+            maps.append(time.perf_counter() - t0)
+            path.unlink()
+            t0 = time.perf_counter()
+            save_run(Path(tmp) / "run.npz", run)
+            runs.append(time.perf_counter() - t0)
+    print(f"writer: {name}")
+    runs_of = ", ".join(f"{t:.3f}" for t in maps)
+    print(f"map of {samples} samples laid out, filled and saved: median {np.median(maps):.3f} s ({runs_of})")
+    size = sum(a.nbytes for a in run.values()) / 1e6
+    print(f"in-memory run (6001 samples, {size:.1f} MB) saved: median {np.median(runs) * 1e3:.1f} ms")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1_000_000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--command-only", action="store_true")
     parser.add_argument("--no-peer", action="store_true", help="skip the --engine pinocchio runs")
+    parser.add_argument("--writes", action="store_true", help="time only the map's and a run's write")
     args = parser.parse_args()
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    if args.writes:
+        writes(args.samples, args.repeats)
+        return
     if not args.command_only:
         sampling(args.samples, args.repeats)
     ours = command(args.samples, args.repeats)

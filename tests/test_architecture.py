@@ -36,7 +36,13 @@ import robosculpt
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
 SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "cli")
-SHARED_PRIVATE = {f"{ROOT_NAME}._validate", f"{ROOT_NAME}._resources", f"{ROOT_NAME}._lazy", f"{ROOT_NAME}._signals", f"{ROOT_NAME}._tables"}
+SHARED_PRIVATE = {
+    f"{ROOT_NAME}._validate",
+    f"{ROOT_NAME}._resources",
+    f"{ROOT_NAME}._lazy",
+    f"{ROOT_NAME}._signals",
+    f"{ROOT_NAME}._tables",
+}
 MAX_LINES = 400
 ALLOWED = {
     "model": set(),

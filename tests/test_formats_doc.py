@@ -42,7 +42,9 @@ def test_every_kind_has_its_array_table() -> None:
         block = text.split(f"<!-- arrays: {kind.name} -->")[1].split("<!-- /arrays -->")[0]
         for a in kind.arrays:
             if a not in schema.kinds.PROVENANCE_ARRAYS:
-                row = f"| `{a.name.replace('{}', '*')}` | {f'({a.shape})' if a.shape else 'scalar'} | {a.unit or '-'} | {a.dtype} |"
+                row = (
+                    f"| `{a.name.replace('{}', '*')}` | {f'({a.shape})' if a.shape else 'scalar'} | {a.unit or '-'} | {a.dtype} |"
+                )
                 assert row in block, (kind.name, row)
 
 

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from .. import schema
+from ..mapped import MappedArrays, NpzStage
 from ..model.measures import measures_batch
 from ..model.robot import Robot
-from ..mapped import MappedArrays, NpzStage
 from .executor import Executor, MemoryArrays, SharedArrays
 
 __all__ = ["Specs", "map_specs", "collect_chunks"]

@@ -22,13 +22,13 @@ import numpy as np
 from .. import schema
 from .._validate import bounded_int, finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
+from ..io import save_npz
+from ..mapped import NpzStage
 from ..model.chain import KinematicChain
 from ..model.measures import check_jacobian, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
-from ..io import save_npz
-from ..mapped import NpzStage
 from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
 from .map_chunk import BLOCK, ENGINES, sample_chunk, urdf_source

@@ -20,8 +20,8 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
 
     from ..analysis.grid import grid_measure
     from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
-    from ..model.rotations import rpy_to_matrix
     from ..mapped import npz_stage
+    from ..model.rotations import rpy_to_matrix
 
     bounded_int(args.samples, "--samples", MAX_SAMPLES)
     bounded_int(args.seed, "--seed", 2**63 - 1, lower=0)

@@ -61,7 +61,9 @@ def _check_dtype(name: str, decl: Array, dtype: np.dtype, source: str) -> None:
     _, read, words = DTYPES[decl.dtype]
     if dtype.kind not in read:
         what = {"U": "text", "b1": "boolean", "i8": "integer"}.get(decl.dtype, "numeric")
-        raise InvalidInput(f"array is not {what}", field=f"{source}: {name}", value=str(dtype), expected=f"{words} ({decl.dtype})")
+        raise InvalidInput(
+            f"array is not {what}", field=f"{source}: {name}", value=str(dtype), expected=f"{words} ({decl.dtype})"
+        )
 
 
 def check_written(arrays: Mapping[str, object], kind: Kind | None = None) -> Kind:
@@ -180,6 +182,8 @@ def validate(data: Mapping[str, object], source: str = "file") -> Kind:
     if bound.get(kind.samples) == 0:
         raise InvalidInput("the file holds no samples", field=f"{source}: {N.T}", value=0, expected="at least 1 sample")
     if "m" in bound and "n" in bound and bound["m"] < bound["n"] and N.PATH_TIME not in data:  # a constrained run may slow
-        raise InvalidInput("the run is longer than its task", field=f"{source}: {N.T}", value=bound["n"], expected=f"<= {bound['m']}")
+        raise InvalidInput(
+            "the run is longer than its task", field=f"{source}: {N.T}", value=bound["n"], expected=f"<= {bound['m']}"
+        )
     _check_values(data, kind, source)
     return kind

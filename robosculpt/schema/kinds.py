@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .declare import Array, Kind
 from . import names as N
+from .declare import Array, Kind
 
 __all__ = ["TASK", "RUN", "MAP", "PLACEMENT", "TRAJECTORY", "KINDS", "PROVENANCE_ARRAYS", "kind_of", "doc_table"]
 
@@ -74,7 +74,9 @@ TASK_ARRAYS = (
 #: The patient a run was checked against, and the collision report along it.
 COLLISION_ARRAYS = (
     Array(N.COLLISION_T, "c", "s", "f8", "the times the collision report checked"),
-    Array(N.MIN_DISTANCE_PREFIX + "{}", "d", "m", "f8", "a pair group's least distance (arm_head, arm_table, self)", infinite=True),
+    Array(
+        N.MIN_DISTANCE_PREFIX + "{}", "d", "m", "f8", "a pair group's least distance (arm_head, arm_table, self)", infinite=True
+    ),
     Array(N.COLLISION_MARGIN, "", "m", "f8", "the safety margin"),
     Array(N.PATIENT_CENTRE, "3", "m", "f8", "the head ellipsoid's centre"),
     Array(N.PATIENT_ROTATION, "3,3", "1", "f8", "its orientation"),
@@ -151,7 +153,23 @@ TASK = Kind(
     "task",
     "`robosculpt task`",
     TASK_ARRAYS + PROVENANCE_ARRAYS,
-    (N.T, N.P, N.R, N.V, N.W, N.Q7, N.Q7DOT, N.EDGE_CLEARANCE, N.CROSSING_DEPTH, N.THETA, N.PHI, N.ALPHA, N.CONE_ORIGIN, N.CONE_ROTATION, N.CONE_DIMS),
+    (
+        N.T,
+        N.P,
+        N.R,
+        N.V,
+        N.W,
+        N.Q7,
+        N.Q7DOT,
+        N.EDGE_CLEARANCE,
+        N.CROSSING_DEPTH,
+        N.THETA,
+        N.PHI,
+        N.ALPHA,
+        N.CONE_ORIGIN,
+        N.CONE_ROTATION,
+        N.CONE_DIMS,
+    ),
 )
 RUN = Kind(
     "run",
@@ -161,7 +179,12 @@ RUN = Kind(
     borrowed=tuple(a.renamed({"n": "m"}) for a in TASK_ARRAYS if a.name != N.T),
     prefix=N.TASK_PREFIX,
 )
-MAP = Kind("map", "`robosculpt manipulability`", MAP_ARRAYS + PROVENANCE_ARRAYS, (N.Q, N.POSITION, N.ROTATION, N.MU1, N.MU2, N.MU3, N.SIGMA, N.JACOBIAN))
+MAP = Kind(
+    "map",
+    "`robosculpt manipulability`",
+    MAP_ARRAYS + PROVENANCE_ARRAYS,
+    (N.Q, N.POSITION, N.ROTATION, N.MU1, N.MU2, N.MU3, N.SIGMA, N.JACOBIAN),
+)
 PLACEMENT = Kind("placement", "`robosculpt placement -o`", PLACEMENT_ARRAYS + PROVENANCE_ARRAYS, (N.LABELS,))
 #: A bare joint trajectory q(t) of any robot (e.g. from another planner), to view or check for collisions.
 TRAJECTORY = Kind(

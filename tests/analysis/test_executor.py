@@ -15,8 +15,8 @@ from robosculpt.analysis.executor import ProcessExecutor, SerialExecutor, Shared
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.io import load_npz
-from robosculpt.model import Robot
 from robosculpt.mapped import npz_stage
+from robosculpt.model import Robot
 
 KEYS = ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma", "index")
 

@@ -93,7 +93,9 @@ def test_a_missing_declared_array_is_refused() -> None:
         (schema.CONE_DIMS, (5, 1), "(5,) (5)"),  # the number of dimensions
     ],
 )
-def test_a_wrong_shape_is_refused_naming_the_array_and_the_declared_letters(name: str, shape: tuple[int, ...], expected: str) -> None:
+def test_a_wrong_shape_is_refused_naming_the_array_and_the_declared_letters(
+    name: str, shape: tuple[int, ...], expected: str
+) -> None:
     run = _file(schema.RUN)
     run[name] = np.zeros(shape)
     with pytest.raises(InvalidInput) as exc:
