@@ -143,10 +143,10 @@ MAP_ARRAYS = (
 #: mu1 and |qdot| along the run at each placement (figure 6.7).
 PLACEMENT_ARRAYS = (
     Array(N.LABELS, "l", "", "U", "the placements' labels"),
-    Array("origin_{}", "3", "m", "f8", "per placement i: o_s"),
-    Array("t_{}", "ti", "s", "f8", "per feasible placement i: the run's times"),
-    Array("mu1_{}", "ti", "1", "f8", "mu1 along it"),
-    Array("qdot_norm_{}", "ti", "rad/s", "f8", "|qdot| along it"),
+    Array(N.ORIGIN_I, "3", "m", "f8", "per placement i: o_s"),
+    Array(N.T_I, "ti", "s", "f8", "per feasible placement i: the run's times"),
+    Array(N.MU1_I, "ti", "1", "f8", "mu1 along it"),
+    Array(N.QDOT_NORM_I, "ti", "rad/s", "f8", "|qdot| along it"),
 )
 
 TASK = Kind(

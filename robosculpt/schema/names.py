@@ -115,6 +115,10 @@ __all__ = [
     "GRID_ORIGIN",
     "GRID_RESOLUTION",
     "LABELS",
+    "ORIGIN_I",
+    "T_I",
+    "MU1_I",
+    "QDOT_NORM_I",
     "PLACEMENT_STEMS",
     "min_distance",
     "placement_array",
@@ -241,8 +245,12 @@ GRID_RESOLUTION = "grid_resolution"
 
 # ---------------------------------------------------------------- placement (figure 6.7)
 LABELS = "labels"
-#: The stems of the per-placement arrays (``origin_0``, ``t_0``, ...).
-PLACEMENT_STEMS = ("origin", "t", "mu1", "qdot_norm")
+#: The per-placement arrays, ``{}`` the placement's index (``origin_0``, ``t_0``, ...).
+ORIGIN_I = "origin_{}"
+T_I = "t_{}"
+MU1_I = "mu1_{}"
+QDOT_NORM_I = "qdot_norm_{}"
+PLACEMENT_STEMS = tuple(a[:-3] for a in (ORIGIN_I, T_I, MU1_I, QDOT_NORM_I))
 
 
 def placement_array(name: str, i: int) -> str:
