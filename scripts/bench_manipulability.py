@@ -9,8 +9,9 @@
    and LAPACK in a spawn pool): the ratio between them.
 3. ``--writes``: the file's write alone, medians over ``--repeats``: an unfiltered map of N samples laid out
    beside its file, filled (as the workers would) and saved; and an in-memory run (Task 1 at 100 Hz, 6001
-   samples, the arrays of the ``run`` kind) saved. Run it at an older commit too (``PYTHONPATH=OLD``): it
-   uses that commit's writer (``robosculpt.npz_file`` before issue 22), for a before/after on one machine.
+   samples, the arrays of the ``run`` kind) saved by numpy.savez. Run it at another commit too
+   (``PYTHONPATH=OTHER``): it uses that commit's map writer (``robosculpt.npz_file``, or ``robosculpt.mapped``
+   of the alternative issue 22 measured), for a comparison on one machine.
 
 Usage: python scripts/bench_manipulability.py [--samples N] [--repeats 3] [--command-only] [--no-peer] [--writes]
 """
@@ -101,16 +102,16 @@ def _run_arrays(n: int = 6001) -> dict[str, np.ndarray]:
 
 def writes(samples: int, repeats: int) -> None:
     """Median times of the map's write (laid out, filled, saved) and of an in-memory run's."""
-    try:  # this commit's writers
-        from robosculpt.io import save_npz as save_run
-        from robosculpt.mapped import npz_stage as stage
+    from robosculpt.io import save_npz as save_run  # every array in memory: numpy.savez
 
-        name = "mapped .npy files + np.savez"
-    except ImportError:  # before issue 22: the hand-written ZIP64 writer
-        from robosculpt.npz_file import npz_writer as stage  # type: ignore[no-redef]
-        from robosculpt.npz_file import save_npz_stored as save_run  # type: ignore[no-redef]
+    try:  # the map sampled in place: the hand-written writer of this commit and the ones before
+        from robosculpt.npz_file import npz_writer as stage
 
-        name = "npz_file (in place, ZIP64, CRCs)"
+        name = "npz_file (in place, ZIP64, CRCs on every core); the run: np.savez"
+    except ImportError:  # the alternative measured for issue 22 (commit 3f257c3 of branch h-results)
+        from robosculpt.mapped import npz_stage as stage  # type: ignore[import-not-found,no-redef]
+
+        name = "mapped .npy files (open_memmap) + np.savez; the run: np.savez"
     maps, runs = [], []
     run = _run_arrays()
     with tempfile.TemporaryDirectory() as tmp:
@@ -128,6 +129,23 @@ def writes(samples: int, repeats: int) -> None:
             t0 = time.perf_counter()
             save_run(Path(tmp) / "run.npz", run)
             runs.append(time.perf_counter() - t0)
+    memory = {k: np.ones(shape, dtype) for k, (shape, dtype) in _map_specs(samples).items()}  # a filtered map's
+    memory["z_axis"] = memory["rotation"][:, :, 2]
+    savez, zip64 = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats if name.startswith("npz_file") else 0):
+            t0 = time.perf_counter()
+            save_run(Path(tmp) / "a.npz", memory)
+            savez.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            with stage(Path(tmp) / "b.npz") as out:  # every member from its own memory: npz_file's other way
+                out.finish(memory)
+            zip64.append(time.perf_counter() - t0)
+    if savez:
+        print(
+            f"in-memory map of {samples} samples saved: np.savez median {np.median(savez):.3f} s;"
+            f" npz_file {np.median(zip64):.3f} s"
+        )
     print(f"writer: {name}")
     runs_of = ", ".join(f"{t:.3f}" for t in maps)
     print(f"map of {samples} samples laid out, filled and saved: median {np.median(maps):.3f} s ({runs_of})")

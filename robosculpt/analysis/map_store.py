@@ -2,9 +2,9 @@
 
 :func:`collect_chunks` gathers a sampled map without pickling it back or concatenating it:
 
-* given an :class:`~robosculpt.mapped.NpzStage` (an unfiltered map, whose size is known), the
-  arrays are ``.npy`` files beside the output, memory-mapped: threads and processes of this host
-  write their rows into them (on disk, not in memory), and saving writes the ``.npz`` from them;
+* given an :class:`~robosculpt.npz_file.NpzWriter` (an unfiltered map, whose size is known),
+  the arrays are the output file's own members, memory-mapped: threads and processes of this
+  host write their rows into the file, and saving it writes only the CRCs and the small arrays;
 * else threads write into arrays of this process (:class:`~robosculpt.analysis.executor.MemoryArrays`)
   and processes of this host into a scratch file (:class:`~robosculpt.analysis.executor.SharedArrays`),
   compacted in place when a filter dropped rows; threads of a filtered map, and workers
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from .. import schema
-from ..mapped import MappedArrays, NpzStage
 from ..model.measures import measures_batch
 from ..model.robot import Robot
+from ..npz_file import MappedArrays, NpzWriter
 from .executor import Executor, MemoryArrays, SharedArrays
 
 __all__ = ["Specs", "map_specs", "collect_chunks"]
@@ -46,7 +46,7 @@ def collect_chunks(
     specs: Specs,
     block: int,
     progress: Callable[[int, int], None] | None,
-    destination: NpzStage | None = None,
+    destination: NpzWriter | None = None,
     filtered: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run ``chunk`` over ``items`` (blocks ``item[3]:item[4]`` of ``block`` samples each, the item's

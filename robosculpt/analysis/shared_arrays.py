@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..mapped import MappedArrays, MappedHandle
+from ..npz_file import MappedArrays, MappedHandle
 
 __all__ = ["MemoryArrays", "SharedArrays", "SharedHandle", "remove_stale_scratch"]
 
@@ -66,12 +66,12 @@ def remove_stale_scratch(base: str) -> list[str]:
 
 
 class SharedArrays:
-    """Arrays in scratch files that workers on this host write into (no result pickled back, no concatenation).
+    """Arrays in one scratch file that workers on this host write into (no result pickled back, no concatenation).
 
-    The files (one ``.npy`` an array, :class:`~robosculpt.mapped.MappedArrays`) live in a fresh folder
-    ``robosculpt-PID-*`` under ``/dev/shm`` when it exists (else the temporary folder); folders of processes
-    that no longer run (killed before :meth:`release`) are removed first. Workers map them through ``handle``
-    (a :class:`~robosculpt.mapped.MappedHandle`); :meth:`release` removes the folder once they
+    The file lives in a fresh folder ``robosculpt-PID-*`` under ``/dev/shm`` when it exists (else the temporary
+    folder); folders of processes that no longer run (killed before :meth:`release`) are removed first;
+    each array starts on a 64-byte boundary. Workers map it through ``handle``
+    (a :class:`~robosculpt.npz_file.MappedHandle`); :meth:`release` removes the folder once they
     are done: the parent's mappings stay valid until its arrays are dropped.
 
     Args:
@@ -81,13 +81,19 @@ class SharedArrays:
     def __init__(self, specs: dict[str, tuple[tuple[int, ...], Any]]) -> None:
         import tempfile
 
-        end = sum(int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize + 4096 for shape, dtype in specs.values())
+        layout, end = {}, 0
+        for name, (shape, dtype) in specs.items():
+            layout[name] = (end, tuple(shape), np.dtype(dtype).str)
+            end += -(-int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize // 64) * 64
         shm = "/dev/shm"
         base = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) and _free_bytes(shm) > 2 * end + (1 << 20) else None
         remove_stale_scratch(base or tempfile.gettempdir())
         self.folder = tempfile.mkdtemp(prefix=f"robosculpt-{os.getpid()}-", dir=base)
         try:
-            mapped = MappedArrays(self.folder, specs, "scratch", reserve=False)
+            path = os.path.join(self.folder, "arrays")
+            with open(path, "wb") as fh:
+                fh.truncate(max(end, 1))
+            mapped = MappedArrays(path, layout)
         except BaseException:
             self.release()
             raise

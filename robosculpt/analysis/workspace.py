@@ -23,12 +23,12 @@ from .. import schema
 from .._validate import bounded_int, finite_number, finite_vector, positive_int
 from ..errors import InvalidInput
 from ..io import save_npz
-from ..mapped import NpzStage
 from ..model.chain import KinematicChain
 from ..model.measures import check_jacobian, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Q_MID, Robot
 from ..model.rotations import check_rotation, rot_x, rot_y, rot_z
+from ..npz_file import NpzWriter
 from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
 from .map_chunk import BLOCK, ENGINES, sample_chunk, urdf_source
@@ -241,7 +241,7 @@ def sample_workspace(
     progress: Callable[[int, int], None] | None = None,
     executor: Executor | None = None,
     engine: str | None = None,
-    into: NpzStage | None = None,
+    into: NpzWriter | None = None,
 ) -> ManipulabilityMap:
     """Sample the workspace uniformly in q_mid +- dq and keep what passes the filter.
 
@@ -264,10 +264,9 @@ def sample_workspace(
             ``"pinocchio"`` (Pinocchio's Jacobian and LAPACK's SVD, one sample at a time; the
             reference); None: the kernel where the robot's joints allow it. The two agree to
             about 1e-14 (the tests), not bit for bit.
-        into: The output file's stage (:func:`robosculpt.mapped.npz_stage`): without a filter, the map's
-            arrays are laid out beside the output and the workers of this host write into them (on disk,
-            not in memory), and :func:`save_map` into the same stage writes the file from them. With a
-            filter it is not used here.
+        into: The output file (:func:`robosculpt.npz_file.npz_writer`): without a filter, the map's
+            arrays are laid out in it and the workers of this host write into it, so that
+            :func:`save_map` into the same writer copies nothing. With a filter it is not used here.
     """
     import time
 
@@ -327,13 +326,18 @@ def sample_workspace(
     )
 
 
-def save_map(path: str | Path | NpzStage, result: ManipulabilityMap, grid: Grid | None = None) -> None:
-    """Write a map (and its grid) as a ``map`` result file, atomically, or finish the stage it was sampled into."""
+def save_map(path: str | Path | NpzWriter, result: ManipulabilityMap, grid: Grid | None = None) -> None:
+    """Write a map (and its grid) as a ``map`` result file, atomically (:func:`numpy.savez` of its arrays in
+    memory), or finish the writer it was sampled into.
+
+    A map sampled into its file keeps the file's mapped arrays: once saved they are read-only
+    (copy one to change it), since a write would no longer match the file's CRC.
+    """
     arrays = result.arrays()
     if grid is not None:
         arrays.update(grid.arrays())
     schema.check_written(arrays, schema.MAP)
-    if isinstance(path, NpzStage):
+    if isinstance(path, NpzWriter):
         path.finish(arrays)
     else:
         save_npz(path, arrays)

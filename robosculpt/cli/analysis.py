@@ -20,8 +20,8 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
 
     from ..analysis.grid import grid_measure
     from ..analysis.workspace import THESIS_FILTER, Filter, sample_workspace, save_map
-    from ..mapped import npz_stage
     from ..model.rotations import rpy_to_matrix
+    from ..npz_file import npz_writer
 
     bounded_int(args.samples, "--samples", MAX_SAMPLES)
     bounded_int(args.seed, "--seed", 2**63 - 1, lower=0)
@@ -48,7 +48,7 @@ def cmd_manipulability(args: argparse.Namespace) -> int:
 
         executor = open_executor(args.scheduler, args.workers)
     bar, progress = progress_bar(args, args.samples, "sampling")
-    with npz_stage(args.output) as out:  # an unfiltered map is sampled beside the file, on disk
+    with npz_writer(args.output) as out:  # an unfiltered map is sampled into the file itself
         try:
             result = sample_workspace(
                 args.samples,

@@ -15,8 +15,8 @@ from robosculpt.analysis.executor import ProcessExecutor, SerialExecutor, Shared
 from robosculpt.cli import main
 from robosculpt.errors import InvalidInput
 from robosculpt.io import load_npz
-from robosculpt.mapped import npz_stage
 from robosculpt.model import Robot
+from robosculpt.npz_file import npz_writer
 
 KEYS = ("q", "position", "rotation", "mu1", "mu2", "mu3", "sigma", "index")
 
@@ -149,18 +149,20 @@ def test_every_executor_gives_the_kernel_map_bit_for_bit(filt: M.Filter | None) 
 
 @pytest.mark.parametrize("make", [SerialExecutor, lambda: ThreadExecutor(2), lambda: ProcessExecutor(2), Remote])
 def test_a_map_sampled_into_its_file(tmp_path: Path, make: Callable[[], Any]) -> None:
-    """Workers of this host write into the mapped arrays beside the output; others' rows are written at the end."""
+    """Workers of this host write into the output file's members; others' rows are written at the end."""
     reference = M.sample_workspace(9000, "wide", seed=4, chunk=4096, executor=SerialExecutor())
     executor = make()
     path = tmp_path / "map.npz"
     try:
-        with npz_stage(path) as out:
+        with npz_writer(path) as out:
             result = M.sample_workspace(9000, "wide", seed=4, chunk=4096, executor=executor, into=out)
             M.save_map(out, result)
     finally:
         executor.close()
     _same(reference, result)
-    assert [p.name for p in tmp_path.iterdir()] == ["map.npz"]  # the stage's folder is gone
+    if executor.shares_host:  # the map's arrays are the file's: read-only once its CRCs are taken
+        with pytest.raises(ValueError, match="read-only"):
+            result.mu1[0] = 1.0
     data = load_npz(path)
     for k in KEYS:
         assert np.array_equal(data[k], getattr(reference, k)), k

@@ -221,7 +221,7 @@ def test_a_filtered_map_needs_memory_for_the_rows_kept_not_the_samples_drawn():
 
 @pytest.mark.subprocess
 def test_a_full_disk_is_one_error_line_and_no_file(tmp_path):
-    """An 8 MB file system for a 24 MB map (48 MB with its staged arrays): refused before any sampling."""
+    """An 8 MB file system for a 24 MB map: refused before any sampling (a mapped page without disk would kill it)."""
     import subprocess
     import sys
 
@@ -234,6 +234,6 @@ def test_a_full_disk_is_one_error_line_and_no_file(tmp_path):
         assert (
             proc.stderr.count("\n") == 1
             and "not enough free disk space" in proc.stderr
-            and "(expected 48 MB free in its folder)" in proc.stderr  # the arrays, then the file written from them
+            and "(expected 24 MB free in its folder)" in proc.stderr
         )
         assert list(folder.iterdir()) == []
