@@ -1,5 +1,11 @@
 """``.npz`` files written in place: members laid out first, filled through memory maps, closed with their CRCs.
 
+Only for a large map sampled in place (``robosculpt manipulability`` unfiltered): every array in memory is
+written by :func:`numpy.savez` (:func:`robosculpt.io.save_npz`). Issue 22 measured the alternative, the map's
+arrays in ``.npy`` files mapped by :func:`numpy.lib.format.open_memmap` and the ``.npz`` written from them by
+:func:`numpy.savez`: its write of a 1e6-sample map took 0.65 to 0.75 s longer (one more copy of 264 MB, its
+CRC-32 on one core), against 2.5 s for the whole command (``scripts/bench_manipulability.py --writes``).
+
 An ``.npz`` is a zip archive of ``.npy`` members. :class:`NpzWriter` writes one that
 :func:`numpy.load` and :mod:`zipfile` read like :func:`numpy.savez`'s (stored, not compressed;
 ZIP64 headers, so members and files may pass 4 GiB), in two ways:
@@ -28,7 +34,7 @@ import numpy as np
 
 from .io import atomic_writer
 
-__all__ = ["NpzWriter", "MappedHandle", "npz_writer", "save_npz_stored", "npy_header"]
+__all__ = ["NpzWriter", "MappedHandle", "npz_writer", "npy_header"]
 
 _LOCAL = struct.Struct("<4s2B4HL2L2H")  # local file header (APPNOTE 4.3.7)
 _CENTRAL = struct.Struct("<4s4B4HL2L5H2L")  # central directory header (4.3.12)
@@ -234,13 +240,3 @@ def npz_writer(path: str | os.PathLike[str]) -> Iterator[NpzWriter]:
         yield writer
         if not writer._finished:
             raise RuntimeError("the npz writer was not finished")
-
-
-def save_npz_stored(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> None:
-    """Write named arrays as an uncompressed ``.npz``, atomically, each member straight from its array's memory.
-
-    Read back by :func:`numpy.load` exactly as a :func:`numpy.savez` file; arrays of Python
-    objects are refused, as ``allow_pickle=False`` readers would.
-    """
-    with npz_writer(path) as writer:
-        writer.finish(arrays)

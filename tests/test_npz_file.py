@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robosculpt.npz_file import MappedHandle, npz_writer, save_npz_stored
+from robosculpt.npz_file import MappedHandle, npz_writer
 
 ARRAYS = {
     "floats": np.random.default_rng(0).standard_normal((1000, 7)),
@@ -22,6 +22,12 @@ ARRAYS = {
     "scalar": np.array(3.5),
     "μ1 ünïcode": np.arange(3.0),  # a non-ASCII name: the UTF-8 flag
 }
+
+
+def save_npz_stored(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Every member written from its own memory (none laid out): the writer's other way."""
+    with npz_writer(path) as writer:
+        writer.finish(arrays)
 
 
 def _read(path: Path) -> dict[str, np.ndarray]:

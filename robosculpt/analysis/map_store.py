@@ -22,10 +22,10 @@ import numpy as np
 from .. import schema
 from ..model.measures import measures_batch
 from ..model.robot import Robot
-from ..npz_file import MappedArrays, NpzWriter, save_npz_stored
+from ..npz_file import MappedArrays, NpzWriter
 from .executor import Executor, MemoryArrays, SharedArrays
 
-__all__ = ["Specs", "map_specs", "collect_chunks", "save_npz_stored"]
+__all__ = ["Specs", "map_specs", "collect_chunks"]
 
 #: name -> (shape, dtype) of the arrays of a map.
 Specs = dict[str, tuple[tuple[int, ...], Any]]

@@ -22,11 +22,12 @@ import numpy as np
 from .. import schema
 from .._validate import bounded_int, positive_int
 from ..errors import InvalidInput
+from ..io import save_npz
 from ..model.chain import KinematicChain
 from ..model.measures import check_jacobian, task_rows
 from ..model.provenance import RobotRecord
 from ..model.robot import Robot
-from ..npz_file import NpzWriter, save_npz_stored
+from ..npz_file import NpzWriter
 from .executor import Executor, ProcessExecutor, SerialExecutor, ThreadExecutor
 from .grid import Grid
 from .map_chunk import BLOCK, ENGINES, sample_chunk, urdf_source
@@ -242,7 +243,8 @@ def sample_workspace(
 
 
 def save_map(path: str | Path | NpzWriter, result: ManipulabilityMap, grid: Grid | None = None) -> None:
-    """Write a map (and its grid) as a ``map`` result file, atomically, or finish the writer it was sampled into.
+    """Write a map (and its grid) as a ``map`` result file, atomically (:func:`numpy.savez` of its arrays in
+    memory), or finish the writer it was sampled into.
 
     A map sampled into its file keeps the file's mapped arrays: once saved they are read-only
     (copy one to change it), since a write would no longer match the file's CRC.
@@ -250,7 +252,8 @@ def save_map(path: str | Path | NpzWriter, result: ManipulabilityMap, grid: Grid
     arrays = result.arrays()
     if grid is not None:
         arrays.update(grid.arrays())
+    schema.check_written(arrays, schema.MAP)
     if isinstance(path, NpzWriter):
         path.finish(arrays)
     else:
-        save_npz_stored(path, arrays)
+        save_npz(path, arrays)

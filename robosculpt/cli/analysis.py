@@ -157,14 +157,14 @@ def cmd_placement(args: argparse.Namespace) -> int:
         best_q = min(ok, key=lambda r: r.mean_qdot)
         print(f"higher manipulability: {best_mu.label}; lower joint effort: {best_q.label}")
     if args.output:
-        from ..io import save_npz
+        from .. import schema
         from ..model.provenance import RobotRecord
 
         arrays = placement_arrays(runs)
         record = RobotRecord.of(robot)
         if record is not None:
             arrays.update(record.arrays())
-        save_npz(args.output, arrays)
+        schema.save(args.output, arrays)
         print(f"wrote {args.output}")
     return EXIT_OK
 
