@@ -62,9 +62,9 @@ def test_declaration_writer_reader_round_trip(kind: schema.Kind, tmp_path: Path)
 
 
 def test_a_real_task_is_what_its_kind_declares(tmp_path: Path) -> None:
-    from robosculpt.task.spec import TaskSpec
+    from robosculpt.task import load_spec
 
-    arrays = TaskSpec.load("task1").with_rate(5).sample().arrays()
+    arrays = load_spec("task1").with_rate(5).sample().arrays()
     assert schema.check_written(arrays) is schema.TASK
     assert schema.validate(load_npz(schema.save(tmp_path / "t.npz", arrays))) is schema.TASK
 
