@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING
 
 from .._validate import bounded_int, finite_number
 from ..errors import InvalidInput
@@ -21,6 +22,14 @@ from ._common import (
     progress_bar,
     robot_for_result,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import ArrayLike
+
+    from ..analysis.placement import PlacementRun
+    from ..model.robot import Robot
+    from ..task.arrays import AnyTaskSpec
 
 #: Most configurations ``manipulability --samples`` may draw (1e6 take about 2 s and 256 MB here).
 MAX_SAMPLES = 20_000_000
@@ -169,7 +178,14 @@ def cmd_placement(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _placements(args: argparse.Namespace, robot: Any, spec: Any, placements: Any, check: Any, rank: bool = True) -> Any:
+def _placements(
+    args: argparse.Namespace,
+    robot: Robot,
+    spec: AnyTaskSpec,
+    placements: Iterable[tuple[str, ArrayLike, ArrayLike]],
+    check: object,
+    rank: bool = True,
+) -> list[PlacementRun]:
     """The placements run on the Dask cluster of ``--scheduler`` (ranked as ``search_placements`` when ``rank``)."""
     from ..analysis.executor import open_executor
     from ..analysis.placement import map_placements, rank_placements
@@ -225,7 +241,7 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     return EXIT_SAFETY if verdict.status == "unsafe" else EXIT_OK
 
 
-def _task_arrays(data: Any) -> dict[str, Any] | None:
+def _task_arrays(data: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | None:
     """The task's times and clearances in a run file (None for a bare trajectory)."""
     from .. import schema
 
@@ -235,7 +251,7 @@ def _task_arrays(data: Any) -> dict[str, Any] | None:
     return {schema.T: data[schema.TASK_T], **{k: data[k] for k in keys if k in data}}
 
 
-def _reached(data: Any) -> float:
+def _reached(data: Mapping[str, np.ndarray]) -> float:
     """The last path time (s) a run reached: its last time, or the constrained run's last path time."""
     from .. import schema
 

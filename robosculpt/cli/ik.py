@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from .._validate import bounded_int
 from ..errors import InvalidInput
@@ -30,7 +30,12 @@ from ._common import (
 MAX_STARTS = 1000
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from ..ik.qp import ConstrainedSettings
+    from ..ik.result import IKResult
     from ..ik.settings import Gains
+    from ..model.robot import Robot
     from ..task.arrays import AnyTaskSpec
 
 
@@ -49,7 +54,7 @@ def gains_of(args: argparse.Namespace, spec: AnyTaskSpec) -> Gains:
 START_TOLERANCE = 1e-6
 
 
-def free_sphere(robot: Any, result: Any, settings: Any) -> Any:
+def free_sphere(robot: Robot, result: IKResult, settings: ConstrainedSettings | None) -> np.ndarray | None:
     """The distance of frame 6 outside s_cl along a run whose clearance row is an inequality (else None)."""
     if settings is None or settings.clearance != "inequality":
         return None

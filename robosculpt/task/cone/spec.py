@@ -48,8 +48,15 @@ class SectionRim(Protocol):
 
 
 def check_whole_steps(duration: float, rate: float) -> None:
-    """Raise unless duration (s) * rate (Hz) is a whole number of steps (to 1e-6 relative)."""
+    """Raise unless duration (s) * rate (Hz) is at most MAX_SAMPLES - 1 steps, and a whole number (to 1e-6 relative)."""
     steps = duration * rate
+    if not math.isfinite(steps) or steps > MAX_SAMPLES - 1:
+        raise InvalidInput(
+            "too many samples (duration * rate + 1)",
+            field="path.rate",
+            value=steps,
+            expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
+        )
     if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
         raise InvalidInput(
             "duration * rate must be a whole number of steps",
@@ -90,15 +97,8 @@ class TaskSpec:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise InvalidInput("must be a non-empty string", field="name", value=self.name, expected="a task name")
-        steps = self.duration * self.rate
-        if not math.isfinite(steps) or steps > MAX_SAMPLES - 1:
-            raise InvalidInput(
-                "too many samples (duration * rate + 1)",
-                field="path.rate",
-                value=steps,
-                expected=f"at most {MAX_SAMPLES} (lower the rate or split the task)",
-            )
         check_whole_steps(self.duration, self.rate)
+        steps = self.duration * self.rate
         if round(steps) < 1:
             raise InvalidInput(
                 "too few samples: a task needs at least two (duration * rate >= 1)",

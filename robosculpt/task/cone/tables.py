@@ -43,7 +43,7 @@ from .cavity import Cone
 from .orientation import OrientationLaw
 from .paths import Path as SectionPath
 from .paths import Raster, SideToSide, Spiral, UpAndDown
-from .spec import MAX_SAMPLES, TaskSpec, check_whole_steps
+from .spec import TaskSpec, check_whole_steps
 
 __all__ = [
     "ConeTable",
@@ -160,14 +160,6 @@ def path_from_table(raw: dict[str, Any], section_radius: float) -> tuple[Section
     if not isinstance(kind, str) or kind not in PATH_TABLES:
         raise InvalidInput("unknown path kind", field="path.kind", value=kind, expected=" | ".join(PATH_KINDS))
     p = parse(PATH_TABLES[kind], raw, where="path")
-    steps = p.duration * p.rate
-    if not math.isfinite(steps) or steps > MAX_SAMPLES - 1:
-        raise InvalidInput(
-            "too many samples (duration * rate + 1)",
-            field="path.rate",
-            value=steps,
-            expected=f"at most {MAX_SAMPLES} samples (lower the rate or the duration)",
-        )
     check_whole_steps(p.duration, p.rate)
     r = section_radius
     path: SectionPath
