@@ -36,7 +36,7 @@ def _flag_fields(path: Path) -> list[str]:
         found += [
             f"{path.name}:{v.lineno}: {v.value}"
             for v in values
-            if isinstance(v, ast.Constant) and re.match(r"--[a-z]", str(v.value)) and v.value not in own
+            if isinstance(v, ast.Constant) and re.fullmatch(r"--[a-z][\w-]*", str(v.value)) and v.value not in own
         ]
     return found
 
