@@ -9,8 +9,6 @@ The CLI prints ``str(error)`` as one line and exits non-zero.
 
 from __future__ import annotations
 
-import copy
-
 
 class RobosculptError(Exception):
     """Base class of every error raised by robosculpt.
@@ -54,7 +52,8 @@ class RobosculptError(Exception):
         """The same error (same class, value, time, result) with its field named ``field`` (and, when given, its
         message and expected reworded): the CLI names a flag (``--lock``) where a library layer named its
         argument (``lock``)."""
-        new = copy.copy(self)
+        new = type(self).__new__(type(self))  # not copy.copy: tblib (through distributed) reduces exceptions its way
+        new.__dict__.update(self.__dict__)
         new.field = field
         new.message = self.message if message is None else message
         new.expected = self.expected if expected is None else expected

@@ -29,3 +29,18 @@ def test_flags_renames_only_the_named_arguments():
     with pytest.raises(InvalidInput, match=r"^ik.scheduler: unknown key$"):  # a file's key is not the flag
         with flags(scheduler="--scheduler"):
             raise InvalidInput("unknown key", field="ik.scheduler")
+
+
+def test_named_leaves_the_original_when_exceptions_reduce_otherwise():
+    """distributed installs tblib's reduction on exception classes, which shares ``__dict__`` through copy.copy:
+    renaming must still leave the original untouched (it did not, in the CI's full run)."""
+    tblib = pytest.importorskip("tblib.pickling_support")
+
+    class Reduced(ConstraintError):
+        pass
+
+    tblib.install(Reduced)
+    exc = Reduced("no step exists", field="lock", value="joint9")
+    flag = exc.named("--lock")
+    assert (exc.field, flag.field) == ("lock", "--lock") and type(flag) is Reduced
+    assert str(exc) == "lock: no step exists (got 'joint9')"
