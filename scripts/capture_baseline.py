@@ -154,8 +154,11 @@ ABSOLUTE_TOLERANCE = {
     "min_distance_self": 1e-5,
 }
 
-#: JSON entries (dotted paths, anywhere in a file) bounded like the arrays above; other numbers: 1e-9 relative.
-JSON_ABSOLUTE_TOLERANCE = {".collisions.min_distance_m": 1e-5}
+#: JSON entries (patterns of their dotted paths) bounded like the arrays above; other numbers: 1e-9 relative.
+#: A verdict's checks hold the same GJK distances (arm-head, self), and their margins, in m.
+JSON_ABSOLUTE_TOLERANCE = {r"\.collisions\.min_distance_m\.": 1e-5, r"\.verdict\.checks\[\d+\]\.value_m$": 1e-5}
+#: JSON entries not compared: where an extremum was reached (as :data:`_ARGEXTREMUM` in printed lines).
+JSON_ARGEXTREMUM = re.compile(r"\.verdict\.checks\[\d+\]\.time_s$")
 
 #: Printed numbers below this are noise at the machine's precision (e.g. a residual ``|e| = 1.3e-16``).
 PRINTED_NOISE_FLOOR = 1e-12
@@ -276,8 +279,10 @@ def compare_json(got: Any, want: Any, where: str = "") -> list[str]:
         if not isinstance(got, list) or len(got) != len(want):
             return [f"{where}: length changed"]
         return [d for i, (g, w) in enumerate(zip(got, want, strict=True)) for d in compare_json(g, w, f"{where}[{i}]")]
+    if JSON_ARGEXTREMUM.search(where):
+        return []
     if isinstance(want, float) or (isinstance(want, int) and isinstance(got, float) and not isinstance(want, bool)):
-        bound = next((tol for path, tol in JSON_ABSOLUTE_TOLERANCE.items() if path in where), None)
+        bound = next((tol for path, tol in JSON_ABSOLUTE_TOLERANCE.items() if re.search(path, where)), None)
         bound = bound if bound is not None else 1e-9 * abs(want) + 1e-12
         ok = isinstance(got, (int, float)) and not isinstance(got, bool) and abs(got - want) <= bound
         return [] if ok else [f"{where}: {got!r}, was {want!r}"]

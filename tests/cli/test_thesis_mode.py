@@ -143,6 +143,14 @@ def test_json_comparison():
     dist = {"collisions": {"min_distance_m": {"arm_head": -0.0029351}}}
     assert capture.compare_json({"collisions": {"min_distance_m": {"arm_head": -0.0029359}}}, dist, "s.json") == []  # GJK
     assert capture.compare_json({"collisions": {"min_distance_m": {"arm_head": -0.0029551}}}, dist) != []
+    check = {"verdict": {"checks": [{"value_m": -0.0029351024, "time_s": 32.95, "first_violation_s": 7.67}]}}
+    moved = {"verdict": {"checks": [{"value_m": -0.0029351022, "time_s": 47.5, "first_violation_s": 7.67}]}}
+    assert capture.compare_json(moved, check) == []  # GJK's distance; where the flat minimum was reached
+    crossed = {"verdict": {"checks": [{"value_m": -0.0029551, "time_s": 32.95, "first_violation_s": 7.7}]}}
+    assert capture.compare_json(crossed, check) == [
+        ".verdict.checks[0].value_m: -0.0029551, was -0.0029351024",
+        ".verdict.checks[0].first_violation_s: 7.7, was 7.67",
+    ]
 
 
 def test_bitwise_check_names_what_moved():
