@@ -237,9 +237,7 @@ def _type_name(node: msgspec.inspect.Type) -> str:
         return f"list of {_type_name(item)}" if item is not None else "list"
     if isinstance(node, msgspec.inspect.UnionType):
         return " or ".join(_type_name(t) for t in node.types if not isinstance(t, msgspec.inspect.NoneType))
-    if isinstance(node, msgspec.inspect.StructType):
-        return "table"
-    if isinstance(node, msgspec.inspect.DictType):
+    if isinstance(node, (msgspec.inspect.StructType, msgspec.inspect.DictType)):
         return "table"
     if isinstance(node, msgspec.inspect.Metadata):
         return _type_name(node.type)

@@ -11,7 +11,7 @@ from typing import Annotated, Literal
 
 from .._tables import Meta, Table, parse
 from .._validate import MAX_JOINTS
-from ..errors import InvalidInput
+from ..errors import InvalidInput, RobosculptError
 
 __all__ = ["DHFile", "JointRow", "PlacementTable", "read_dh_file", "MAX_LENGTH"]
 
@@ -92,7 +92,7 @@ def read_dh_file(data: object) -> DHFile:
         raise _named(exc, rows) from None
 
 
-def _named(exc: InvalidInput, rows: object) -> InvalidInput:
+def _named(exc: InvalidInput, rows: object) -> RobosculptError:
     """``exc`` with a row's name beside its index (``joint[0] ('j1').type``), as the builder's errors name rows."""
     field = exc.field or ""
     if field.startswith("joint[") and "]" in field and isinstance(rows, list):
@@ -103,4 +103,4 @@ def _named(exc: InvalidInput, rows: object) -> InvalidInput:
             field = f"joint[{index}] ({name!r}){field[field.index(']') + 1 :]}"
         elif isinstance(row, dict):
             field = f"joint[{index}] ('joint{index + 1}'){field[field.index(']') + 1 :]}"
-    return InvalidInput(exc.message, field=field or None, value=exc.value, expected=exc.expected)
+    return exc.named(field or None)
