@@ -15,7 +15,7 @@ import numpy as np
 
 from .checks import FAILURE_ARRAYS, MAX_JOINT_VALUE, ResultKindError, check_written, validate
 from .declare import DTYPES, Array, Kind
-from .kinds import KINDS, MAP, PLACEMENT, RUN, TASK, TRAJECTORY, kind_of
+from .kinds import CUT, KINDS, MAP, PLACEMENT, RUN, TASK, TRAJECTORY, kind_of
 from .names import *  # noqa: F403  (every array's name)
 from .names import __all__ as _names
 
@@ -30,6 +30,7 @@ __all__ = [
     "MAP",
     "PLACEMENT",
     "TRAJECTORY",
+    "CUT",
     "kind_of",
     "validate",
     "check_written",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from . import names as N
 from .declare import Array, Kind
 
-__all__ = ["TASK", "RUN", "MAP", "PLACEMENT", "TRAJECTORY", "KINDS", "PROVENANCE_ARRAYS", "kind_of", "doc_table"]
+__all__ = ["TASK", "RUN", "MAP", "PLACEMENT", "TRAJECTORY", "CUT", "KINDS", "PROVENANCE_ARRAYS", "kind_of", "doc_table"]
 
 #: The shape letters the kinds use, and what each counts.
 LETTERS = {
@@ -17,6 +17,8 @@ LETTERS = {
     "c": "the samples the collision report checked",
     "d": "a distance's samples: the run's n, or c once the collision report replaced them",
     "v, f": "a cavity mesh's vertices and faces",
+    "y": "a mesh task's layers",
+    "rv, rf, ev, ef": "the removed volume's and the residual material's surface vertices and faces",
     "cv, cf, cs": "the critical structures' vertices, faces and structures",
     "l": "placements",
     "ti": "placement i's samples",
@@ -26,7 +28,7 @@ LETTERS = {
 
 #: Every file: its kind and the robot it was computed with.
 PROVENANCE_ARRAYS = (
-    Array(N.KIND, "", "", "U", "the kind: task, run, map, placement or trajectory"),
+    Array(N.KIND, "", "", "U", "the kind: task, run, map, placement, trajectory or cut"),
     Array(N.ROBOT_URDF, "", "", "U", "the robot's URDF text"),
     Array(N.ROBOT_SHA256, "", "", "U", "sha256 of the URDF text"),
     Array(N.ROBOT_TOOL_FRAME, "", "", "U", "the tool frame's name"),
@@ -69,6 +71,9 @@ TASK_ARRAYS = (
     Array(N.CRITICAL_FACE_OWNER, "cf", "1", "i8", "mesh task: the structure of each triangle"),
     Array(N.CRITICAL_MARGINS, "cs", "m", "f8", "mesh task: each structure's margin"),
     Array(N.CRITICAL_NAMES, "cs", "", "U", "mesh task: each structure's name"),
+    Array(N.TOOL_DIMS, "7", "m", "f8", "mesh task: " + ", ".join(N.TOOL_DIM_NAMES) + " (step_over 1, feed m/s, accel m/s^2)"),
+    Array(N.LAYER_HEIGHTS, "y", "m", "f8", "mesh task: each layer's height in the access frame (< 0)"),
+    Array(N.CAVITY_SKULL, "3", "m", "f8", "mesh task: the skull's plane z = a x + b y + c in the access frame"),
 )
 
 #: The patient a run was checked against, and the collision report along it.
@@ -149,6 +154,45 @@ PLACEMENT_ARRAYS = (
     Array(N.QDOT_NORM_I, "ti", "rad/s", "f8", "|qdot| along it"),
 )
 
+#: What the burr and the shaft remove along a run's achieved tool poses (issue 23, ``robosculpt simulate``).
+CUT_ARRAYS = (
+    Array(N.T, "n", "s", "f8", "the run's times"),
+    Array(N.BURR_CENTRE, "n,3", "m", "f8", "the achieved burr centre, FK of q(t), base frame"),
+    Array(N.TOOL_AXIS, "n,3", "1", "f8", "the achieved tool axis z_e (towards the tip), base frame"),
+    Array(N.ENGAGEMENT, "n", "m^3/s", "f8", "the material removal rate: bone newly removed by the burr per second"),
+    Array(N.CUT_VOXEL, "", "m", "f8", "the simulation's column pitch"),
+    Array(N.CAVITY_VOLUME, "", "m^3", "f8", "the cavity's volume on the simulation's columns"),
+    Array(N.REACHABLE_VOLUME, "", "m^3", "f8", "the part of the cavity the burr's ball fits in"),
+    Array(N.UNCUT_VOLUME, "", "m^3", "f8", "the cavity left uncut"),
+    Array(N.UNCUT_FRACTION, "", "1", "f8", "uncut share of the cavity"),
+    Array(N.UNCUT_REACHABLE_FRACTION, "", "1", "f8", "uncut share of the reachable part"),
+    Array(N.LAYER_HEIGHTS, "y", "m", "f8", "the layers' heights (access frame)"),
+    Array(N.LAYER_UNCUT_FRACTION, "y", "1", "f8", "uncut share of each layer's slab of the cavity"),
+    Array(N.OVERCUT_VOLUME, "", "m^3", "f8", "bone removed outside the cavity"),
+    Array(N.MAX_OVERCUT, "", "m", "f8", "the deepest removal into the wall (exact distance to the cavity mesh)"),
+    Array(N.MAX_OVERCUT_POINT, "3", "m", "f8", "where, base frame"),
+    Array(N.MAX_OVERCUT_TIME, "", "s", "f8", "when (the sample whose burr reached it)"),
+    Array(N.CRITICAL_NAMES, "cs", "", "U", "the critical structures"),
+    Array(N.CRITICAL_MARGINS, "cs", "m", "f8", "their margins"),
+    Array(N.MIN_CRITICAL_DISTANCE, "cs", "m", "f8", "least distance from removed bone to each structure", infinite=True),
+    Array(N.MIN_CRITICAL_TIME, "cs", "s", "f8", "when", infinite=True),
+    Array(N.SHAFT_CUT_VOLUME, "", "m^3", "f8", "bone outside the cavity inside the shaft's capsule"),
+    Array(N.MAX_SHAFT_DEPTH, "", "m", "f8", "the shaft's deepest reach into that bone (0: never)"),
+    Array(N.SHAFT_FIRST_TIME, "", "s", "f8", "the first time the shaft touches it (inf: never)", infinite=True),
+    Array(N.WALL_THICKNESS, "v", "m", "f8", "residual thickness at each cavity vertex: its distance to the removed region"),
+    Array(N.REMOVED_VERTICES, "rv,3", "m", "f8", "the removed volume's surface, base frame"),
+    Array(N.REMOVED_FACES, "rf,3", "1", "i8", "its triangles"),
+    Array(N.RESIDUAL_VERTICES, "ev,3", "m", "f8", "the residual material's surface (cavity not removed), base frame"),
+    Array(N.RESIDUAL_FACES, "ef,3", "1", "i8", "its triangles"),
+    Array(N.RESIDUAL_THICKNESS, "ev", "m", "f8", "residual thickness at each of its vertices"),
+    Array(N.CUT_SOURCE, "", "", "U", "the run file simulated"),
+    Array(N.CUT_SECONDS, "", "s", "f8", "the simulation's time"),
+    Array(N.CAVITY_VERTICES, "v,3", "m", "f8", "the cavity's vertices, base frame"),
+    Array(N.CAVITY_FACES, "f,3", "1", "i8", "its triangles"),
+    Array(N.CAVITY_FRAME, "3,4", "m", "f8", "R_s and o_b side by side"),
+    Array(N.TOOL_DIMS, "7", "m", "f8", "the tool: " + ", ".join(N.TOOL_DIM_NAMES)),
+)
+
 TASK = Kind(
     "task",
     "`robosculpt task`",
@@ -193,8 +237,14 @@ TRAJECTORY = Kind(
     (RUN_ARRAYS[0], RUN_ARRAYS[1], TASK_ARRAYS[1], TASK_ARRAYS[2], *RUN_ARRAYS[2:4]) + PROVENANCE_ARRAYS,
     (N.T, N.Q),
 )
+CUT = Kind(
+    "cut",
+    "`robosculpt simulate`, `report` (`cut.npz`)",
+    CUT_ARRAYS + PROVENANCE_ARRAYS,
+    (N.T, N.BURR_CENTRE, N.ENGAGEMENT, N.UNCUT_FRACTION, N.MAX_OVERCUT, N.CUT_VOXEL),
+)
 #: In the order a file's kind is recognised (a run before a task: a run holds the task's arrays too).
-KINDS = (RUN, TASK, MAP, PLACEMENT, TRAJECTORY)
+KINDS = (RUN, TASK, MAP, PLACEMENT, TRAJECTORY, CUT)
 
 
 def kind_of(data: object) -> Kind | None:

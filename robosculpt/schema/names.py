@@ -1,7 +1,7 @@
 """The names of the arrays of every result file, so that no writer or reader spells a literal.
 
 A name says nothing of an array's shape, unit or type: each kind declares those once, in
-:mod:`robosculpt.schema.kinds`. Five kinds of ``.npz`` file come out of the CLI; each carries ``result_kind``:
+:mod:`robosculpt.schema.kinds`. Six kinds of ``.npz`` file come out of the CLI; each carries ``result_kind``:
 
 * ``task`` (``robosculpt task``): the sampled desired task of chapter 4;
 * ``run`` (``robosculpt ik``, ``report``'s ``run.npz``): the IK result of chapter 5, plus the
@@ -9,6 +9,8 @@ A name says nothing of an array's shape, unit or type: each kind declares those 
   they were computed;
 * ``map`` (``robosculpt manipulability``): sampled configurations and their measures (chapter 6);
 * ``placement`` (``robosculpt placement -o``): mu1 and |qdot| along the run at each placement;
+* ``cut`` (``robosculpt simulate``, ``report``'s ``cut.npz``): what the burr and the shaft remove along a run's
+  achieved tool poses, judged against the cavity, the bone and the critical structures (issue 23);
 * ``trajectory``: a bare joint trajectory (``t``, ``q``, and the robot's record), of any robot, which
   ``view`` and ``collisions`` read like a run.
 
@@ -58,6 +60,37 @@ __all__ = [
     "CAVITY_VERTICES",
     "CAVITY_FACES",
     "CAVITY_FRAME",
+    "TOOL_DIMS",
+    "TOOL_DIM_NAMES",
+    "LAYER_HEIGHTS",
+    "CAVITY_SKULL",
+    "CUT_VOXEL",
+    "BURR_CENTRE",
+    "TOOL_AXIS",
+    "ENGAGEMENT",
+    "CAVITY_VOLUME",
+    "REACHABLE_VOLUME",
+    "UNCUT_VOLUME",
+    "UNCUT_FRACTION",
+    "UNCUT_REACHABLE_FRACTION",
+    "LAYER_UNCUT_FRACTION",
+    "OVERCUT_VOLUME",
+    "MAX_OVERCUT",
+    "MAX_OVERCUT_POINT",
+    "MAX_OVERCUT_TIME",
+    "MIN_CRITICAL_DISTANCE",
+    "MIN_CRITICAL_TIME",
+    "SHAFT_CUT_VOLUME",
+    "MAX_SHAFT_DEPTH",
+    "SHAFT_FIRST_TIME",
+    "WALL_THICKNESS",
+    "REMOVED_VERTICES",
+    "REMOVED_FACES",
+    "RESIDUAL_VERTICES",
+    "RESIDUAL_FACES",
+    "RESIDUAL_THICKNESS",
+    "CUT_SOURCE",
+    "CUT_SECONDS",
     "CRITICAL_VERTICES",
     "CRITICAL_FACES",
     "CRITICAL_FACE_OWNER",
@@ -175,6 +208,12 @@ CRITICAL_FACES = "critical_faces"
 CRITICAL_FACE_OWNER = "critical_face_owner"
 CRITICAL_MARGINS = "critical_margins"
 CRITICAL_NAMES = "critical_names"
+# what a mesh task records of its tool and layers, for the cut simulation (issue 23)
+TOOL_DIMS = "tool_dims"
+#: The rows of ``tool_dims``, in order (m, m, m, 1, m, m/s, m/s^2).
+TOOL_DIM_NAMES = ("burr_radius", "shaft_radius", "shaft_length", "step_over", "layer_depth", "feed_rate", "accel_limit")
+LAYER_HEIGHTS = "layer_heights"
+CAVITY_SKULL = "cavity_skull"
 CONE_ORIGIN = "cone_origin"
 CONE_ROTATION = "cone_rotation"
 CONE_DIMS = "cone_dims"
@@ -258,3 +297,33 @@ def placement_array(name: str, i: int) -> str:
     if name not in PLACEMENT_STEMS:
         raise InvalidInput("unknown placement array", field="name", value=name, expected="origin, t, mu1 or qdot_norm")
     return f"{name}_{i}"
+
+
+# ---------------------------------------------------------------- cut (issue 23): what the burr removes along a run
+CUT_VOXEL = "voxel"
+BURR_CENTRE = "burr_centre"
+TOOL_AXIS = "tool_axis"
+ENGAGEMENT = "engagement"
+CAVITY_VOLUME = "cavity_volume"
+REACHABLE_VOLUME = "reachable_volume"
+UNCUT_VOLUME = "uncut_volume"
+UNCUT_FRACTION = "uncut_fraction"
+UNCUT_REACHABLE_FRACTION = "uncut_reachable_fraction"
+LAYER_UNCUT_FRACTION = "layer_uncut_fraction"
+OVERCUT_VOLUME = "overcut_volume"
+MAX_OVERCUT = "max_overcut"
+MAX_OVERCUT_POINT = "max_overcut_point"
+MAX_OVERCUT_TIME = "max_overcut_time"
+MIN_CRITICAL_DISTANCE = "min_critical_distance"
+MIN_CRITICAL_TIME = "min_critical_time"
+SHAFT_CUT_VOLUME = "shaft_cut_volume"
+MAX_SHAFT_DEPTH = "max_shaft_depth"
+SHAFT_FIRST_TIME = "shaft_first_time"
+WALL_THICKNESS = "wall_thickness"
+REMOVED_VERTICES = "removed_vertices"
+REMOVED_FACES = "removed_faces"
+RESIDUAL_VERTICES = "residual_vertices"
+RESIDUAL_FACES = "residual_faces"
+RESIDUAL_THICKNESS = "residual_thickness"
+CUT_SOURCE = "cut_source"
+CUT_SECONDS = "cut_seconds"

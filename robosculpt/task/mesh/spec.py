@@ -277,6 +277,9 @@ class MeshTaskSpec:
             schema.SPHERE_RADIUS: radius,
         }
         extras.update(self.cavity.arrays())
+        extras[schema.TOOL_DIMS] = np.array([getattr(self.tool, k) for k in schema.TOOL_DIM_NAMES], dtype=float)
+        extras[schema.LAYER_HEIGHTS] = np.asarray(self.layer_plan.toolpath.heights, dtype=float)
+        extras[schema.CAVITY_SKULL] = np.asarray(self.cavity.skull, dtype=float)
         return Task(
             spec=self,
             t=t,
