@@ -35,7 +35,7 @@ import numpy as np
 from .distance_field import CavityFields
 from .tool import Tool
 
-__all__ = ["AxisSearch", "AxisProfile", "search_axes", "candidate_axes"]
+__all__ = ["AxisSearch", "AxisProfile", "search_axes", "candidate_axes", "shaft_clearances", "axis_minimum"]
 
 
 @dataclass(frozen=True)
@@ -79,18 +79,59 @@ def candidate_axes(settings: AxisSearch) -> tuple[np.ndarray, np.ndarray]:
 def shaft_clearances(
     fields: CavityFields, tool: Tool, centres: np.ndarray, axes: np.ndarray, points: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(c_shaft, c_crit) of burr centres (N, 3) with axes (N, 3) or (N, C, 3): shapes (N,) or (N, C)."""
+    """(c_shaft, c_crit) of burr centres (N, 3) with axes (N, 3) or (N, C, 3): shapes (N,) or (N, C).
+
+    The minimum over the shaft's axis is found by :func:`axis_minimum` from ``points`` samples, refined to a
+    quarter of the fields' voxel wherever the minimum may lie between them.
+    """
     single = axes.ndim == 2
     ax = axes[:, None, :] if single else axes
-    lam = np.linspace(min(tool.burr_radius, tool.shaft_length), tool.shaft_length, points)  # from the burr's surface
-    pts = centres[:, None, None, :] - lam[None, None, :, None] * ax[:, :, None, :]
-    flat = pts.reshape(-1, 3)
-    shape = pts.shape[:3]
-    bone = fields.bone_distance(flat).reshape(shape).min(axis=2) - tool.shaft_radius
-    crit_shaft = fields.critical_clearance(flat).reshape(shape).min(axis=2) - tool.shaft_radius
+    n, c = ax.shape[:2]
+    starts = np.repeat(np.asarray(centres, dtype=float), c, axis=0)
+    dirs = ax.reshape(-1, 3)
+    lo, hi = min(tool.burr_radius, tool.shaft_length), tool.shaft_length  # from the burr's surface
+    res = fields.pitch / 4.0
+    bone = axis_minimum(fields.bone_distance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
+    crit_shaft = axis_minimum(fields.critical_clearance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
     crit_burr = fields.critical_clearance(centres) - tool.burr_radius
     crit = np.minimum(crit_shaft, crit_burr[:, None])
     return (bone[:, 0], crit[:, 0]) if single else (bone, crit)
+
+
+def axis_minimum(
+    distance: Callable[[np.ndarray], np.ndarray],
+    starts: np.ndarray,
+    dirs: np.ndarray,
+    lo: float,
+    hi: float,
+    points: int,
+    resolution: float,
+) -> np.ndarray:
+    """min over lam in [lo, hi] (m) of ``distance(starts - lam dirs)`` for each of M segments (M, 3), shape (M,).
+
+    Branch and bound on a 1-Lipschitz distance: ``points`` samples, then each interval [a, b] whose lower
+    bound (d_a + d_b - |b - a|) / 2 is below the minimum found so far is halved, until it is no longer than
+    ``resolution`` (m); the result is then within ``resolution / 2`` of the true minimum of the distance
+    (a 2.4 mm sampling of a 30 mm shaft alone missed it by up to 1 mm where the shaft passes a rim edge).
+    """
+    m = len(starts)
+    lam = np.linspace(lo, hi, max(points, 2))
+    d = distance((starts[:, None, :] - lam[None, :, None] * dirs[:, None, :]).reshape(-1, 3)).reshape(m, -1)
+    best = d.min(axis=1) if m else np.zeros(0)
+    seg = np.repeat(np.arange(m), len(lam) - 1)
+    a, b = np.tile(lam[:-1], m), np.tile(lam[1:], m)
+    da, db = d[:, :-1].ravel(), d[:, 1:].ravel()
+    while seg.size:
+        live = (0.5 * (da + db - (b - a)) < best[seg]) & (b - a > resolution)
+        seg, a, b, da, db = seg[live], a[live], b[live], da[live], db[live]
+        if not seg.size:
+            break
+        mid = 0.5 * (a + b)
+        dm = distance(starts[seg] - mid[:, None] * dirs[seg])
+        np.minimum.at(best, seg, dm)
+        seg, a, b = np.concatenate([seg, seg]), np.concatenate([a, mid]), np.concatenate([mid, b])
+        da, db = np.concatenate([da, dm]), np.concatenate([dm, db])
+    return best
 
 
 def search_axes(

@@ -39,6 +39,8 @@ FAR = 1.0
 #: it is voxelised on the same lattice grown by whole voxels, so its distances are true up to this reach.
 #: A structure with no part within it is "beyond reach": its clearance is +inf, never a made-up distance.
 CRITICAL_REACH = 5e-3
+#: Voxel centres within this share of the pitch of the skull's plane lie on it: air over the opening, bone outside it.
+ON_PLANE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -179,9 +181,14 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
     inside = occupancy(cavity.local_mesh, grid)
     X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
     skull = cavity.skull_height(X, Y)
-    bone = ~inside & (grid.axis(2)[None, None, :] <= skull[:, :, None])
+    # a voxel centre on the skull's plane (within ON_PLANE of it) over the opening is air: on a cap square to the access,
+    # ray parity puts the layer lying on the cap outside the cavity, and taking it for bone closed the opening with a lid
+    lid = ON_PLANE * pitch
+    z = grid.axis(2)[None, None, :]
+    top = int(np.flatnonzero(grid.axis(2) < -lid)[-1])  # the highest layer strictly below the opening plane
+    on_plane = (np.abs(z - skull[:, :, None]) <= lid) & ~inside[:, :, top, None]
+    bone = ~inside & ((z < skull[:, :, None] - lid) | on_plane)
     bone_field = signed_distance(bone, pitch)
-    top = int(np.flatnonzero(grid.axis(2) <= 0.0)[-1])
     opening_field = -signed_distance(inside[:, :, top], pitch)  # + inside the opening: distance to the rim
     critical = []
     for c in cavity.critical:
