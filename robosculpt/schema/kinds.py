@@ -74,6 +74,14 @@ TASK_ARRAYS = (
     Array(N.TOOL_DIMS, "7", "m", "f8", "mesh task: " + ", ".join(N.TOOL_DIM_NAMES) + " (step_over 1, feed m/s, accel m/s^2)"),
     Array(N.LAYER_HEIGHTS, "y", "m", "f8", "mesh task: each layer's height in the access frame (< 0)"),
     Array(N.CAVITY_SKULL, "3", "m", "f8", "mesh task: the skull's plane z = a x + b y + c in the access frame"),
+    Array(
+        N.LAYER_LEFT,
+        "y,4",
+        "m^2",
+        "f8",
+        "mesh task: each layer's burr region left out, by cause (" + ", ".join(N.LEFT_CAUSES) + ")",
+    ),
+    Array(N.UNREACHED_VOLUME, "", "m^3", "f8", "mesh task: the cavity's volume below the deepest layer's reach"),
 )
 
 #: The patient a run was checked against, and the collision report along it.

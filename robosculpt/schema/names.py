@@ -64,6 +64,9 @@ __all__ = [
     "TOOL_DIM_NAMES",
     "LAYER_HEIGHTS",
     "CAVITY_SKULL",
+    "LAYER_LEFT",
+    "LEFT_CAUSES",
+    "UNREACHED_VOLUME",
     "CUT_VOXEL",
     "BURR_CENTRE",
     "TOOL_AXIS",
@@ -214,6 +217,11 @@ TOOL_DIMS = "tool_dims"
 TOOL_DIM_NAMES = ("burr_radius", "shaft_radius", "shaft_length", "step_over", "layer_depth", "feed_rate", "accel_limit")
 LAYER_HEIGHTS = "layer_heights"
 CAVITY_SKULL = "cavity_skull"
+# what a mesh task left (rest machining, issue 23)
+LAYER_LEFT = "layer_left"
+#: The columns of ``layer_left``, in order: why part of a layer's burr region was left out.
+LEFT_CAUSES = ("critical", "shaft", "rim", "access")
+UNREACHED_VOLUME = "unreached_volume"
 CONE_ORIGIN = "cone_origin"
 CONE_ROTATION = "cone_rotation"
 CONE_DIMS = "cone_dims"

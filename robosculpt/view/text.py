@@ -8,7 +8,7 @@ figures are compared at (``.4g`` vectors, ``.3e`` errors).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -215,4 +215,21 @@ def mesh_task_rows(task: Task) -> Rows:
     coverage = getattr(task.spec, "coverage", None)
     if coverage is not None:
         rows.append(("volume within the burr's reach", f"{coverage(task.p):.1%}"))
-    return rows
+    return rows + left_rows(e)
+
+
+def left_rows(e: Any) -> Rows:
+    """What a mesh task left (rest machining): per layer the burr region's area left out and why, and the volume
+    below the deepest layer; one row "nothing" when it left nothing."""
+    if schema.LAYER_LEFT not in e:
+        return []
+    left = np.asarray(e[schema.LAYER_LEFT], dtype=float).reshape(-1, len(schema.LEFT_CAUSES))
+    rows: Rows = []
+    for k, row in enumerate(left, start=1):
+        parts = [f"{a * 1e6:.3g} mm^2 {c}" for a, c in zip(row, schema.LEFT_CAUSES, strict=True) if a > 1e-12]
+        if parts:
+            rows.append((f"left in layer {k}", ", ".join(parts) + " (of the burr centre's region)"))
+    below = float(np.asarray(e.get(schema.UNREACHED_VOLUME, 0.0)))
+    if below > 0:
+        rows.append(("left below the deepest layer", f"{below * 1e9:.3g} mm^3 (below the burr's deepest reach)"))
+    return rows or [("left", "nothing: every layer's burr region is milled")]

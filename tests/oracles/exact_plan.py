@@ -14,6 +14,12 @@ import numpy as np
 import trimesh
 
 
+def closest_distance(mesh, points, chunk=500):
+    """Unsigned exact distance (trimesh) of points to a mesh's faces, in chunks (its candidate search is memory-bound)."""
+    out = [trimesh.proximity.closest_point(mesh, points[i : i + chunk])[1] for i in range(0, len(points), chunk)]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
 class ExactBone:
     """Exact signed distance (m, + in the cavity or the air above it) to the bone of a mesh task's cavity."""
 
@@ -39,13 +45,15 @@ class ExactBone:
         import shapely
 
         local = np.asarray(local, dtype=float).reshape(-1, 3)
-        _, d_wall, _ = trimesh.proximity.closest_point(self.wall, local)
+        d_wall = closest_distance(self.wall, local)
         a, b, c = self.skull
         h = (local[:, 2] - (a * local[:, 0] + b * local[:, 1] + c)) / self.norm  # above the skull's plane
         pts = shapely.points(local[:, 0], local[:, 1])
         over = shapely.contains_xy(self.opening, local[:, 0], local[:, 1])
         d_out = np.where(over, shapely.distance(self.opening.boundary, pts), 0.0)
-        inside = self.solid.contains(local)
+        probe = local.copy()  # containment by rays is unreliable within a hair of the cap: decided a micron lower
+        probe[:, 2] = np.minimum(probe[:, 2], (a * local[:, 0] + b * local[:, 1] + c) - 1e-6)
+        inside = self.solid.contains(probe)
         above = h > 0
         out = np.where(inside & ~above, d_wall, 0.0)
         out = np.where(above, np.minimum(d_wall, np.hypot(h, d_out)), out)
@@ -111,7 +119,7 @@ def judge(spec, task, pick=None, tol=2e-5):
         mesh = trimesh.Trimesh(cav.to_local(c.vertices), c.faces, process=False)
 
         def dist(p, mesh=mesh):
-            return -trimesh.proximity.signed_distance(mesh, p)
+            return -np.concatenate([trimesh.proximity.signed_distance(mesh, p[i : i + 500]) for i in range(0, len(p), 500)])
 
         burr = dist(centres) - tool.burr_radius
         sh = segment_minimum(dist, centres, axes, tool.burr_radius, tool.shaft_length, tol) - tool.shaft_radius

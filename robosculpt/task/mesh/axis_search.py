@@ -35,7 +35,7 @@ import numpy as np
 from .distance_field import CavityFields
 from .tool import Tool
 
-__all__ = ["AxisSearch", "AxisProfile", "search_axes", "candidate_axes", "shaft_clearances", "axis_minimum"]
+__all__ = ["AxisSearch", "AxisProfile", "search_axes", "candidate_axes", "shaft_clearances", "shaft_terms", "axis_minimum"]
 
 
 @dataclass(frozen=True)
@@ -86,16 +86,25 @@ def shaft_clearances(
     """
     single = axes.ndim == 2
     ax = axes[:, None, :] if single else axes
-    n, c = ax.shape[:2]
-    starts = np.repeat(np.asarray(centres, dtype=float), c, axis=0)
-    dirs = ax.reshape(-1, 3)
-    lo, hi = min(tool.burr_radius, tool.shaft_length), tool.shaft_length  # from the burr's surface
-    res = fields.pitch / 4.0
-    bone = axis_minimum(fields.bone_distance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
-    crit_shaft = axis_minimum(fields.critical_clearance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
+    bone, crit_shaft = shaft_terms(fields, tool, centres, ax, points)
     crit_burr = fields.critical_clearance(centres) - tool.burr_radius
     crit = np.minimum(crit_shaft, crit_burr[:, None])
     return (bone[:, 0], crit[:, 0]) if single else (bone, crit)
+
+
+def shaft_terms(
+    fields: CavityFields, tool: Tool, centres: np.ndarray, axes: np.ndarray, points: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The shaft's own clearances (N, C), m, of burr centres (N, 3) with axes (N, C, 3): to the bone, and to each
+    critical structure's margin (:func:`axis_minimum` over the shaft's axis, less the shaft's radius)."""
+    n, c = axes.shape[:2]
+    starts = np.repeat(np.asarray(centres, dtype=float), c, axis=0)
+    dirs = axes.reshape(-1, 3)
+    lo, hi = min(tool.burr_radius, tool.shaft_length), tool.shaft_length  # from the burr's surface
+    res = fields.pitch / 4.0
+    bone = axis_minimum(fields.bone_distance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
+    crit = axis_minimum(fields.critical_clearance, starts, dirs, lo, hi, points, res).reshape(n, c) - tool.shaft_radius
+    return bone, crit
 
 
 def axis_minimum(

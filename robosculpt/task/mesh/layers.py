@@ -1,27 +1,39 @@
-"""The layered toolpath of a mesh cavity (issue 14; the thesis's irregular sections, 7.2).
+"""The layered toolpath of a mesh cavity (issue 14; the thesis's irregular sections, 7.2; rest machining, issue 23).
 
 From the opening down, the cavity is cut by planes normal to the access direction every
 ``layer_depth``. In each layer the burr's centre keeps to the *burr region*: the points at least the
-burr radius r from the wall in 3-D, i.e. the cavity eroded by a ball of radius r. With the cavity as
-a stack of sections S(h), that is the intersection over dz in [-r, r] of S(h + dz) offset inwards by
-sqrt(r^2 - dz^2) (shapely), sampled at :data:`ERODE_STEPS` heights and at the opening plane, less
-a tolerance for the smoothing; above the opening plane there is air, not bone, so those heights
-impose nothing. The
-region is filled with contour-parallel rings (``contour``) or raster lines and a finishing ring
-(``raster``) at the step-over; rings, lines and layers are joined by moves that stay in the region
-(straight when the segment lies inside it, else along its outline). Below the last whole layer, a
-bottom layer sits at the deepest height where the burr still fits (bisection).
+burr radius r (and a tolerance for the smoothing) from the wall in 3-D, i.e. the cavity eroded by a ball.
+With the cavity as a stack of sections S(h), that is the intersection over dz of S(h + dz) offset inwards
+by sqrt((r + tol)^2 - dz^2) (shapely), sampled at :data:`ERODE_STEPS` heights, at the ball's bottom and
+top and at the opening plane (above it there is air, not bone). The sampling misses a ledge or a rim edge
+between the heights, so the region's outline is then checked on the exact meshes and pulled in where the
+ball would reach the bone (:mod:`~robosculpt.task.mesh.exact`); the region keeps r + margin from each
+critical structure the same way (its sections eroded, then the exact check).
+
+What the tool cannot reach safely is left, not refused (rest machining): the places where no candidate
+axis keeps the shaft off the bone and the critical structures or passes through the opening
+(:mod:`~robosculpt.task.mesh.reach`), and the pieces of a layer no move inside the regions reaches; the
+areas left, per layer and cause, are :attr:`Toolpath.left`. Only a cavity of which nothing can be milled is
+refused, naming why. The region is filled with contour-parallel rings (``contour``) or raster lines and a
+finishing ring (``raster``) at the step-over; rings, lines, pieces and layers are joined by moves that
+stay in the regions (:mod:`~robosculpt.task.mesh.joins`). Below the last whole layer, a bottom layer
+sits at the deepest height where the burr still fits (bisection).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ... import schema
 from ...errors import InvalidInput
 from .cavity import MeshCavity, polygons
+from .exact import ExactClearance, refine_region
+from .joins import order_and_join, travel
+from .opening import plane_section
 from .tool import Tool
 
 __all__ = [
@@ -31,6 +43,8 @@ __all__ = [
     "check_plan_size",
     "PATTERNS",
     "ERODE_STEPS",
+    "LEFT_CAUSES",
+    "Reach",
     "MAX_LAYERS",
     "MAX_PATH_LENGTH",
 ]
@@ -48,8 +62,15 @@ ERODE_STEPS = 9
 BOTTOM_STEP = 0.2
 #: Bisections for the bottom layer's height.
 BISECTIONS = 5
-#: Share of the cavity's volume allowed below the last layer's reach before it is an error.
-UNREACHED_SHARE = 0.05
+#: Why part of a layer's burr region is left (the columns of :attr:`Toolpath.left`): within a critical structure's
+#: margin, no axis keeping the shaft off the bone, no axis through the opening, no move reaching the piece.
+LEFT_CAUSES = schema.LEFT_CAUSES
+#: Pieces of a region narrower than twice this (m) are slivers, dropped.
+SLIVER = 5e-6
+
+#: ``reach(region, height)``: the part of a region (shapely, local x, y at local height, m) where some candidate tool
+#: axis keeps the shaft and the rim clear, and the areas (m^2) it took by cause (``"shaft"``, ``"rim"``, ``"critical"``).
+Reach = Callable[[Any, float], tuple[Any, dict[str, float]]]
 
 
 @dataclass(frozen=True)
@@ -62,6 +83,8 @@ class Toolpath:
         heights: (L,) local height of each layer (m, < 0).
         regions: the burr region of each layer (shapely, local x, y).
         centroids: (L, 3) local centroid of each region, at its height.
+        left: (L, len(LEFT_CAUSES)) area (m^2) of each layer's burr region left out, by cause (:data:`LEFT_CAUSES`).
+        unreached: the cavity's volume (m^3) below the deepest layer's reach (where the burr does not fit).
     """
 
     points: np.ndarray
@@ -69,16 +92,33 @@ class Toolpath:
     heights: np.ndarray
     regions: tuple[Any, ...]
     centroids: np.ndarray
+    left: np.ndarray
+    unreached: float
 
 
-def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: float, sections: dict[float, Any]) -> Any:
-    """The burr centre's region at local ``height`` (module docstring); empty when the burr does not fit."""
+def burr_region(
+    cavity: MeshCavity,
+    height: float,
+    radius: float,
+    tolerance: float,
+    sections: dict[float, Any],
+    exact: ExactClearance | None = None,
+    removed: dict[str, float] | None = None,
+) -> Any:
+    """The burr centre's region at local ``height`` (module docstring); empty when the burr does not fit.
+
+    With ``exact``, the region also keeps ``radius`` + margin from each critical structure (its sections eroded the
+    same way) and its outline is pulled in wherever the exact clearance of the burr is below ``tolerance``
+    (:func:`~robosculpt.task.mesh.exact.refine_region`); ``removed`` receives the area (m^2) the critical
+    structures took (``"critical"``).
+    """
     from shapely.geometry import MultiPolygon
 
     region = None
     top = -cavity.top_offset  # above the opening plane the wall is taken as the rim's extrusion (the opening's section)
-    offsets = [float(dz) for dz in np.linspace(-radius, radius, ERODE_STEPS) if height + dz < top]
-    if height + radius >= top:  # the ball reaches the opening plane: the rim bounds it there too
+    ball = radius + tolerance  # the ball grown by the tolerance, below as well as sideways
+    offsets = [float(dz) for dz in np.append(_ball_heights(radius), (-ball, ball)) if height + dz < top]
+    if height + ball >= top:  # the ball reaches the opening plane: the rim bounds it there too
         offsets.append(top - height)
     for dz in offsets:
         h = round(height + dz, 12)
@@ -87,11 +127,32 @@ def burr_region(cavity: MeshCavity, height: float, radius: float, tolerance: flo
         s = sections[h]
         if s.is_empty:
             return MultiPolygon()
-        shrunk = s.buffer(-(np.sqrt(max(radius * radius - dz * dz, 0.0)) + tolerance), quad_segs=8)
+        shrunk = s.buffer(-np.sqrt(max(ball * ball - dz * dz, 0.0)), quad_segs=8)
         region = shrunk if region is None else region.intersection(shrunk)
         if region.is_empty:
             return MultiPolygon()
-    return MultiPolygon() if region is None else region
+    if region is None:
+        return MultiPolygon()
+    if exact is not None:
+        for i, (mesh, margin) in enumerate(exact.critical):
+            reach = radius + margin + tolerance
+            for dz in _ball_heights(reach):
+                key = (i, round(height + dz, 12))
+                if key not in sections:
+                    sections[key] = plane_section(mesh, key[1])  # type: ignore[index]
+                if not sections[key].is_empty:  # type: ignore[index]
+                    before = region.area
+                    region = region.difference(sections[key].buffer(np.sqrt(max(reach * reach - dz * dz, 0.0))))  # type: ignore[index]
+                    if removed is not None:
+                        removed["critical"] = removed.get("critical", 0.0) + before - region.area
+        region = refine_region(region, height, lambda p: exact.burr(p, radius), accept=tolerance)
+    return region
+
+
+def _ball_heights(radius: float) -> np.ndarray:
+    """:data:`ERODE_STEPS` heights dz evenly spaced over [-radius, radius] (shared by layers a multiple of the step
+    apart, so that their sections are cut once)."""
+    return np.linspace(-radius, radius, ERODE_STEPS)
 
 
 def check_plan_size(cavity: MeshCavity, tool: Tool) -> None:
@@ -122,108 +183,173 @@ def check_plan_size(cavity: MeshCavity, tool: Tool) -> None:
         )
 
 
-def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) -> Toolpath:
-    """Slice, fill and join the layers (module docstring).
+def plan_layers(
+    cavity: MeshCavity,
+    tool: Tool,
+    pattern: str,
+    tolerance: float,
+    exact: ExactClearance | None = None,
+    reach: Reach | None = None,
+) -> Toolpath:
+    """Slice, fill and join the layers (module docstring), leaving what cannot be milled safely (rest machining).
+
+    With ``exact`` the regions keep the exact clearances and the critical structures' margins; with ``reach`` each
+    region keeps only where some candidate axis clears the shaft and the rim (``reach(region, height)`` gives the
+    reachable part and the areas it took, by cause). A piece of a layer that no move inside the regions reaches
+    is left (``access``); what lies below the deepest layer is ``unreached``.
 
     Raises:
-        InvalidInput: the burr does not fit the opening's layer, or the cavity narrows below the burr's
-            diameter with more than :data:`UNREACHED_SHARE` of its volume below (naming the layer), or a
-            pocket of a layer cannot be reached from the layer above.
+        InvalidInput: nothing can be milled (the burr does not fit the first layer, or the first layer is left
+            whole), naming why.
     """
     if pattern not in PATTERNS:
         raise InvalidInput("unknown pattern", field="path.pattern", value=pattern, expected=" | ".join(PATTERNS))
     check_plan_size(cavity, tool)
     r = tool.burr_radius
-    sections: dict[float, Any] = {}
+    sections: dict[Any, Any] = {}
     heights: list[float] = []
     regions: list[Any] = []
+    left: list[dict[str, float]] = []
+    first: dict[str, float] = {}
+
+    def layer(h: float) -> tuple[Any, dict[str, float]]:
+        removed: dict[str, float] = {}
+        region = burr_region(cavity, h, r, tolerance, sections, exact, removed)
+        if reach is not None and not region.is_empty:
+            region, more = reach(region, h)
+            for key, value in more.items():
+                removed[key] = removed.get(key, 0.0) + value
+        return _clean(region), removed
+
     k = 1
     while k * tool.layer_depth < cavity.depth:
         h = -k * tool.layer_depth
-        region = burr_region(cavity, h, r, tolerance, sections)
-        if region.is_empty or region.area < 1e-12:
+        region, removed = layer(h)
+        if k == 1:
+            first = removed
+        if region.is_empty:
             break
-        if regions:
-            _check_reachable(region, regions[-1], k, h)
         heights.append(h)
         regions.append(region)
+        left.append(removed)
         k += 1
     if regions:  # the bottom: the deepest height between the last layer and the next where the burr still fits
-        bottom = _deepest(cavity, heights[-1], -k * tool.layer_depth, r, tolerance, sections)
+        bottom = _deepest(layer, heights[-1], -k * tool.layer_depth)
         if bottom is not None and heights[-1] - bottom[0] > BOTTOM_STEP * tool.layer_depth:
             heights.append(bottom[0])
             regions.append(bottom[1])
+            left.append(bottom[2])
     if not regions:
+        _nothing(r, tool, first)
+    points, labels, regions = _join(regions, heights, left, tool.step_over * 2.0 * r, pattern)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
+    centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
+    table = np.array([[d.get(c, 0.0) for c in LEFT_CAUSES] for d in left], dtype=float).reshape(len(regions), len(LEFT_CAUSES))
+    unreached = _unreached(cavity, heights[-1] - r)
+    return Toolpath(points[keep], labels[keep], np.array(heights), tuple(regions), centroids, table, unreached)
+
+
+def _join(
+    regions: list[Any], heights: list[float], left: list[dict[str, float]], step: float, pattern: str
+) -> tuple[np.ndarray, np.ndarray, list[Any]]:
+    """The layers' pieces filled and joined (:mod:`~robosculpt.task.mesh.joins`): points (K, 3), labels (K,) and the
+    regions less the pieces no move reaches (their area added to ``left``'s ``access``)."""
+    from shapely.geometry import MultiPolygon, Point
+
+    chunks: list[tuple[np.ndarray, int]] = []
+    position: np.ndarray | None = None
+    at: tuple[int, Any] = (0, None)  # the layer and the piece the burr is in
+    kept: list[Any] = []
+    for i, (h, region) in enumerate(zip(heights, regions, strict=True)):
+        todo = polygons(region)
+        done: list[Any] = []
+        while todo:
+            if position is None:
+                piece, move = max(todo, key=lambda g: g.area), None
+            else:
+                here = np.asarray(position)
+                piece, move = None, None
+                for g in sorted(todo, key=lambda g: g.distance(Point(here))):
+                    move = travel(here, at[0], at[1], g, i, heights, kept + [region])
+                    if move is not None:
+                        piece = g
+                        break
+                if piece is None:
+                    break  # the rest of this layer is reached by no move: left
+            todo.remove(piece)
+            start = None if move is None else move[-1, :2]
+            pts = order_and_join(_fill(piece, step, pattern, outward=(i % 2 == 0)), piece, start)
+            if move is not None:
+                chunks.append((move, -(i + 1) if at[0] < i else i + 1))
+            chunks.append((np.column_stack([pts, np.full(len(pts), h)]), i + 1))
+            position, at = pts[-1], (i, piece)
+            done.append(piece)
+        for g in todo:
+            left[i]["access"] = left[i].get("access", 0.0) + g.area
+        kept.append(MultiPolygon(done) if len(done) != 1 else done[0])
+    points = np.vstack([c for c, _ in chunks])
+    labels = np.concatenate([np.full(len(c), n) for c, n in chunks])
+    return points, labels, kept
+
+
+def _clean(region: Any) -> Any:
+    """The region without slivers: pieces narrower than a few microns, where no ring fits."""
+    from shapely.geometry import MultiPolygon
+
+    if region.is_empty:
+        return MultiPolygon()
+    g = region.buffer(-SLIVER).buffer(SLIVER).intersection(region)
+    pieces = [p for p in polygons(g) if p.area > 1e-12]
+    return MultiPolygon() if not pieces else (pieces[0] if len(pieces) == 1 else MultiPolygon(pieces))
+
+
+def _nothing(radius: float, tool: Tool, first: dict[str, float]) -> None:
+    """Refuse a cavity of which nothing can be milled, naming why."""
+    why = max(first, key=lambda k: first[k]) if first else "burr"
+    if why == "burr":
         raise InvalidInput(
-            f"the burr (radius {r * 1e3:.3g} mm) does not fit the cavity's first layer at depth {tool.layer_depth * 1e3:.3g} mm",
+            f"the burr (radius {radius * 1e3:.3g} mm) does not fit the cavity's first layer at depth "
+            f"{tool.layer_depth * 1e3:.3g} mm",
             field="tool.burr_radius",
-            value=r,
+            value=radius,
             expected="a burr narrower than the cavity's sections",
             index=1,
         )
-    _check_unreached(cavity, heights[-1] - r, len(regions) + 1, tool)
-    step = tool.step_over * 2.0 * r
-    chunks: list[tuple[np.ndarray, int]] = []
-    position: np.ndarray | None = None
-    for i, (h, region) in enumerate(zip(heights, regions, strict=True)):
-        loops = _fill(region, step, pattern, outward=(i % 2 == 0))
-        layer_pts = _order_and_join(loops, region, position)
-        if position is not None:
-            chunks.append((_layer_link(position, layer_pts[0], regions[i - 1], region, heights[i - 1], h, i + 1), -(i + 1)))
-        chunks.append((np.column_stack([layer_pts, np.full(len(layer_pts), h)]), i + 1))
-        position = layer_pts[-1]
-    points = np.vstack([c for c, _ in chunks])
-    layer = np.concatenate([np.full(len(c), n) for c, n in chunks])
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
-    centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
-    return Toolpath(points[keep], layer[keep], np.array(heights), tuple(regions), centroids)
+    fields = {"critical": "critical.margin", "shaft": "tool.shaft_radius", "rim": "cavity.access", "access": "cavity.access"}
+    reasons = {
+        "critical": "every burr position keeps within a critical structure's margin",
+        "shaft": "no tool axis within the inclination bound keeps the shaft off the bone",
+        "rim": "no tool axis within the inclination bound passes through the opening",
+        "access": "no move reaches the layer",
+    }
+    raise InvalidInput(
+        f"nothing can be milled: in the first layer (depth {tool.layer_depth * 1e3:.3g} mm) {reasons[why]}",
+        field=fields[why],
+        expected="a cavity of which some part can be reached safely",
+        index=1,
+    )
 
 
-def _deepest(
-    cavity: MeshCavity, good: float, bad: float, radius: float, tolerance: float, sections: dict[float, Any]
-) -> tuple[float, Any] | None:
+def _deepest(layer: Any, good: float, bad: float) -> tuple[float, Any, dict[str, float]] | None:
     """Bisect (local heights, m) between a layer that fits the burr and a deeper one that does not."""
     best = None
     for _ in range(BISECTIONS):
         mid = 0.5 * (good + bad)
-        region = burr_region(cavity, mid, radius, tolerance, sections)
-        if region.is_empty or region.area < 1e-12:
+        region, removed = layer(mid)
+        if region.is_empty:
             bad = mid
         else:
-            good, best = mid, (mid, region)
+            good, best = mid, (mid, region, removed)
     return best
 
 
-def _check_reachable(region: Any, above: Any, layer: int, height: float) -> None:
-    for g in polygons(region):
-        if not g.intersects(above):
-            raise InvalidInput(
-                f"layer {layer} at depth {-height * 1e3:.3g} mm: a pocket of {g.area * 1e6:.3g} mm^2 cannot be reached from the "
-                "layer above (the cavity narrows below the burr's diameter)",
-                field="tool.burr_radius",
-                index=layer,
-                expected="a smaller burr, or a cavity without undercuts",
-            )
-
-
-def _check_unreached(cavity: MeshCavity, reach: float, layer: int, tool: Tool) -> None:
-    """Error when more than UNREACHED_SHARE of the volume lies below the last layer's reach ``reach`` (local m)."""
+def _unreached(cavity: MeshCavity, reach: float) -> float:
+    """The cavity's volume (m^3) below the deepest layer's reach ``reach`` (local m), by its sections."""
     if -reach >= cavity.depth:
-        return
+        return 0.0
     hs = np.linspace(reach, -cavity.depth, 16)
     areas = np.array([cavity.section(float(h)).area for h in hs])
-    below = float(np.sum(0.5 * (areas[1:] + areas[:-1]) * -np.diff(hs)))
-    total = cavity.volume()
-    if below > UNREACHED_SHARE * total:
-        raise InvalidInput(
-            f"layer {layer} at depth {layer * tool.layer_depth * 1e3:.3g} mm has no room for the burr's centre: the cavity "
-            f"narrows below the burr's diameter ({2e3 * tool.burr_radius:.3g} mm) and {below / total:.0%} of its volume "
-            "lies below",
-            field="tool.burr_radius",
-            value=tool.burr_radius,
-            expected="a burr narrower than the cavity's narrowest section",
-            index=layer,
-        )
+    return float(np.sum(0.5 * (areas[1:] + areas[:-1]) * -np.diff(hs)))
 
 
 def _rings(geometry: Any) -> list[np.ndarray]:
@@ -257,55 +383,3 @@ def _fill(region: Any, step: float, pattern: str, outward: bool) -> list[np.ndar
             loops.append(s if (j % 2 == 0) == (s[0, 0] <= s[-1, 0]) else s[::-1])
     loops.extend(_rings(region))  # the finishing pass along the wall
     return loops
-
-
-def _order_and_join(loops: list[np.ndarray], region: Any, start: np.ndarray | None) -> np.ndarray:
-    """The loops in order, each closed ring entered at its point nearest to where the burr is, joined inside the region."""
-    out: list[np.ndarray] = []
-    here = start
-    for loop in loops:
-        closed = len(loop) > 2 and np.allclose(loop[0], loop[-1])
-        if here is not None and closed:
-            ring = loop[:-1]
-            i = int(np.argmin(np.linalg.norm(ring - here, axis=1)))
-            loop = np.vstack([ring[i:], ring[:i], ring[i : i + 1]])
-        if here is not None and out:
-            out.append(_link(here, loop[0], region))
-        out.append(loop)
-        here = loop[-1]
-    return np.vstack(out)
-
-
-def _link(a: np.ndarray, b: np.ndarray, region: Any) -> np.ndarray:
-    """A move from a to b inside the region: straight when it stays inside, else along the nearest outline."""
-    from shapely.geometry import LineString, Point
-
-    if region.buffer(1e-7).covers(LineString([a, b])):
-        return np.array([a, b])
-    poly = min(polygons(region), key=lambda g: g.distance(Point(a)))
-    pts = np.asarray(poly.exterior.coords)[:-1, :2]
-    n = len(pts)
-    ia = int(np.argmin(np.linalg.norm(pts - a, axis=1)))
-    ib = int(np.argmin(np.linalg.norm(pts - b, axis=1)))
-    forward = pts[(ia + np.arange((ib - ia) % n + 1)) % n]
-    backward = pts[(ia - np.arange((ia - ib) % n + 1)) % n]
-    walk = min((forward, backward), key=lambda w: float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum()))
-    return np.vstack([a, walk, b])
-
-
-def _layer_link(a: np.ndarray, b: np.ndarray, region_a: Any, region_b: Any, h_a: float, h_b: float, layer: int) -> np.ndarray:
-    """From a (end of the layer above, at h_a) down to b (start of the next, at h_b), inside both regions."""
-    from shapely.geometry import Point
-
-    if region_a.buffer(1e-7).covers(Point(b)):
-        flat = _link(a, b, region_a)
-        return np.vstack([np.column_stack([flat, np.full(len(flat), h_a)]), [[b[0], b[1], h_b]]])
-    if region_b.buffer(1e-7).covers(Point(a)):
-        flat = _link(a, b, region_b)
-        return np.vstack([[[a[0], a[1], h_a]], np.column_stack([flat, np.full(len(flat), h_b)])])
-    raise InvalidInput(
-        f"layer {layer}: no move inside the cavity joins it to the layer above",
-        field="tool.layer_depth",
-        index=layer,
-        expected="a smaller layer depth",
-    )

@@ -37,7 +37,9 @@ from ..cone.paths import smoothstep
 from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
+from .exact import ExactClearance
 from .layers import Toolpath, check_plan_size, plan_layers
+from .reach import reach_of
 from .timing import TimedPath, time_path
 from .tool import Tool
 
@@ -97,8 +99,10 @@ class MeshTaskSpec:
     def layer_plan(self) -> LayerPlan:
         if self.plan is not None:
             return self.plan
-        toolpath = plan_layers(self.cavity, self.tool, self.pattern, tolerance=self.corner_radius / 3)
         fields = cavity_fields(self.cavity, pitch=FIELD_PITCH, margin=FIELD_MARGIN)
+        reach = reach_of(self.cavity, fields, self.tool, self.search)
+        exact = ExactClearance(self.cavity, fields)
+        toolpath = plan_layers(self.cavity, self.tool, self.pattern, self.corner_radius / 3, exact, reach)
         centres = self.cavity.to_world(toolpath.centroids)
         rim = self.cavity.to_world(self.cavity.rim_points_local())
         radii = np.array([np.linalg.norm(rim - c, axis=1).max() for c in centres]) + self.cavity.clearance_margin
@@ -280,6 +284,8 @@ class MeshTaskSpec:
         extras[schema.TOOL_DIMS] = np.array([getattr(self.tool, k) for k in schema.TOOL_DIM_NAMES], dtype=float)
         extras[schema.LAYER_HEIGHTS] = np.asarray(self.layer_plan.toolpath.heights, dtype=float)
         extras[schema.CAVITY_SKULL] = np.asarray(self.cavity.skull, dtype=float)
+        extras[schema.LAYER_LEFT] = np.asarray(self.layer_plan.toolpath.left, dtype=float)
+        extras[schema.UNREACHED_VOLUME] = np.asarray(self.layer_plan.toolpath.unreached, dtype=float)
         return Task(
             spec=self,
             t=t,
