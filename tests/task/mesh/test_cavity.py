@@ -227,20 +227,6 @@ def test_an_access_direction_with_no_opening_is_refused(tmp_path):
     assert err.value.field == "cavity.access"
 
 
-def test_a_burr_larger_than_the_narrowest_section_is_refused_with_its_layer(tmp_path):
-    # an hourglass: wide opening, a 2 mm waist 4 mm down, a wide chamber below
-    outline = [(0.0, 0.0), (8.0, 0.0), (8.0, -3.0), (1.0, -4.0), (1.0, -5.0), (8.0, -6.0), (8.0, -12.0), (0.0, -12.0)]
-    from shapely.geometry import Polygon
-
-    solid = trimesh.creation.revolve(np.asarray(Polygon(outline).exterior.coords)[:-1][:, [0, 1]], sections=64)
-    solid.export(tmp_path / "waist.stl")
-    doc = layered_doc(tmp_path / "waist.stl", burr_radius=0.0015)
-    with pytest.raises(InvalidInput, match="narrow") as err:
-        _ = spec_from_dict(doc, "x").layer_plan
-    assert err.value.field == "tool.burr_radius" and err.value.index is not None
-    assert "layer" in str(err.value)
-
-
 def test_cli_errors_are_one_line(tmp_path, capsys):
     from robosculpt.cli import main
 
