@@ -4,8 +4,8 @@ The volume to remove is a closed mesh (:mod:`robosculpt.task.mesh.io`) placed in
 base frame by ``origin + R p_file``. The *access frame* generalises the cone's section frame
 (4.1.1): its z axis z_s is ``access`` (out of the cavity), its x and y axes are those of R turned
 by the smallest rotation taking the file's z onto ``access``, and its origin o_b is the centroid of
-the *opening*: the cavity's section just below the opening plane, normal to z_s through the lowest
-rim point of the cap (where the skull cuts the cavity). Local coordinates ``l = R_s^T (p - o_b)``
+the *opening*: the cavity's outline on the opening plane, normal to z_s through the lowest rim point of
+the cap (where the skull cuts the cavity), found robustly (:func:`~robosculpt.task.mesh.opening.find_opening`). Local coordinates ``l = R_s^T (p - o_b)``
 have l_z <= 0 inside the cavity below the opening; the bone is what lies below the skull (the cap's
 plane extended) outside the cavity.
 """
@@ -26,7 +26,7 @@ from ...errors import InvalidInput
 from ...model.rotations import minimal_rotation
 from ..cone.cavity import Cone
 from ..cone.clearance import PARALLEL_TOL, axis_crossing
-from .opening import as_trimesh, cap_plane, opening_offset, opening_section, plane_section, polygons
+from .opening import as_trimesh, find_cap, find_opening, largest_section, opening_offset, plane_section, polygons
 
 __all__ = [
     "MeshCavity",
@@ -67,6 +67,9 @@ class MeshCavity:
         clearance_margin: c_cl (m) of the clearance sphere (4.21).
         critical: the structures to keep away from.
         source: the file the mesh came from, for messages.
+        skull: the skull's plane z = a x + b y + c in the access frame (origin o_b).
+        outline: the opening (shapely, local x, y, m; :func:`~robosculpt.task.mesh.opening.find_opening`).
+        band: the mesh's resolution at the rim (m): sections within it below the opening plane are the opening.
     """
 
     vertices: np.ndarray
@@ -77,6 +80,8 @@ class MeshCavity:
     critical: tuple[CriticalStructure, ...] = field(default_factory=tuple)
     source: str = "cavity"
     skull: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    outline: Any = None
+    band: float = 0.0
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -114,7 +119,7 @@ class MeshCavity:
         faces = np.asarray(mesh.faces, dtype=np.int64)
         local = (world - origin) @ R_s
         local_mesh = as_trimesh(local, faces)
-        cap = cap_plane(local_mesh)
+        cap = find_cap(local_mesh)
         if cap is None:
             raise InvalidInput(
                 "the cavity has no opening along the access direction (no flat face of it looks out within 25 degrees of it)",
@@ -122,10 +127,10 @@ class MeshCavity:
                 value=a.tolist(),
                 expected="the direction out of the cavity through its opening, in the file's frame",
             )
-        plane, rim = cap
-        opening, biggest = opening_section(local_mesh, rim)
-        if opening is None or opening.area < MIN_OPENING_SHARE * biggest:
-            area = 0.0 if opening is None else opening.area
+        plane, rim = cap.plane, cap.rim
+        opening, biggest = find_opening(local_mesh, cap), largest_section(local_mesh, rim)
+        if opening.is_empty or opening.area < MIN_OPENING_SHARE * biggest:
+            area = opening.area
             raise InvalidInput(
                 f"the cavity has no opening along the access direction (its section at the rim's lowest point holds "
                 f"{area * 1e6:.3g} mm^2, under {MIN_OPENING_SHARE:.0%} of its largest section, {biggest * 1e6:.3g} mm^2)",
@@ -142,7 +147,10 @@ class MeshCavity:
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
         # the skull's plane z = a x + b y + c in the access frame (origin o_b): the cap's plane extended
         skull = np.array([plane[0], plane[1], plane[0] * c.x + plane[1] * c.y + plane[2] - rim])
-        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull)
+        from shapely import affinity
+
+        outline = affinity.translate(opening, -c.x, -c.y)  # in the access frame, whose origin is the opening's centroid
+        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, cap.band)
 
     def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
@@ -151,7 +159,9 @@ class MeshCavity:
         crit = tuple(replace(c, vertices=move(c.vertices)) for c in self.critical)
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
         vertices, centre = move(self.vertices), move(self.opening_centre)
-        return MeshCavity(vertices, self.faces, turn @ self.rotation, centre, c_cl, crit, self.source, self.skull)
+        return MeshCavity(
+            vertices, self.faces, turn @ self.rotation, centre, c_cl, crit, self.source, self.skull, self.outline, self.band
+        )
 
     # --------------------------------------------------------------- frames
     @property
@@ -196,17 +206,25 @@ class MeshCavity:
 
     # --------------------------------------------------------------- sections
     def section(self, height: float) -> Any:
-        """The cavity's section at local height ``height`` (m, <= 0): a shapely (Multi)Polygon in local x, y."""
+        """The cavity's section at local height ``height`` (m, <= 0): a shapely (Multi)Polygon in local x, y.
+
+        Within :attr:`band` below the opening plane (the mesh's resolution at the rim) it is the opening: the
+        sections there are the crease's, not the wall's.
+        """
+        if -self.band < height < 0.0:
+            return self.opening
         return plane_section(self.local_mesh, float(height))
 
     @functools.cached_property
     def opening(self) -> Any:
-        """The opening: the section just below the opening plane (shapely, local x, y)."""
-        return self.section(-self.top_offset)
+        """The opening (shapely, local x, y): its outline on the opening plane, found when the cavity was placed."""
+        if self.outline is not None:
+            return self.outline
+        return plane_section(self.local_mesh, -self.top_offset)
 
     @property
     def top_offset(self) -> float:
-        """How far below the opening plane its section is cut (m): a hair, so that the flat cap is not sectioned."""
+        """How far below the opening plane a section is the opening's (m): a hair (:func:`opening_offset`)."""
         return opening_offset(self.depth)
 
     @property

@@ -39,6 +39,8 @@ FAR = 1.0
 #: it is voxelised on the same lattice grown by whole voxels, so its distances are true up to this reach.
 #: A structure with no part within it is "beyond reach": its clearance is +inf, never a made-up distance.
 CRITICAL_REACH = 5e-3
+#: A surface crossing this close (m) to a voxel centre counts as level with it (:func:`occupancy`).
+ON_SURFACE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,9 @@ def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
     """Voxels whose centre lies inside the closed mesh (given in the grid's frame), by ray parity along z.
 
     One ray a column (nudged off the voxel centres so that it misses edges and vertices); a voxel
-    is inside when an odd number of crossings lie below its centre.
+    is inside when an odd number of crossings lie below its centre. A crossing within :data:`ON_SURFACE`
+    of the centre is not below it: a centre on a flat cap (a label map's cap on the grid's lattice) is
+    inside, whatever the rounding of its height (1e-18 m either way made the opening's layer bone).
     """
     xs, ys, zs = grid.axis(0), grid.axis(1), grid.axis(2)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
@@ -75,7 +79,7 @@ def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
     order = np.lexsort((locs[:, 2], ray_idx))
     ray_idx, hz = ray_idx[order], locs[order, 2]
     for col, z in zip(*_group(ray_idx, hz), strict=True):
-        below = np.searchsorted(z, zs)  # crossings below each voxel centre
+        below = np.searchsorted(z + ON_SURFACE, zs)  # crossings below each voxel centre, those level with it not
         inside.reshape(-1, grid.shape[2])[col] = (below % 2) == 1
     return inside
 
