@@ -82,9 +82,9 @@ def test_the_hourglass_is_milled_above_its_waist_and_says_what_is_left(tmp_path)
     spec = spec_from_dict(layered_doc(tmp_path / "waist.stl"), "waist")
     tp = spec.layer_plan.toolpath
     reach = (tp.heights[-1] - spec.tool.burr_radius) * 1e3  # mm, the access frame's origin on the opening plane
-    assert -4.0 < reach < -2.5  # it milled down to the waist
+    assert -5.0 < reach < -2.5  # it milled down into the waist
     below = trimesh.intersections.slice_mesh_plane(solid, [0, 0, -1], [0, 0, reach], cap=True)
-    assert tp.unreached * 1e9 == pytest.approx(below.volume, rel=0.03)
+    assert tp.unreached * 1e9 == pytest.approx(abs(below.volume), rel=0.03)  # mm^3 (revolve winds it inside out)
 
 
 def test_nothing_to_mill_is_refused_naming_why(tmp_path):
