@@ -6,8 +6,12 @@ task's clearances over the part of the path the run reached: the critical struct
 shaft surfaces beyond their margins, mesh tasks), the shaft's clearance from the bone (mesh tasks)
 and the tool axis's clearance from the rim of the opening (d_cl of (4.15)). A check that could
 not run is listed with the reason, never counted as passed: a verdict with the patient unchecked
-is ``incomplete``, not ``safe``. No over-cut model exists (the burr's centre is kept inside the
-cavity eroded by its ball by construction), so ``overcut`` is always listed as not run.
+is ``incomplete``, not ``safe``.
+
+A mesh task's run is also judged by what it cuts, once its cut was simulated (``robosculpt simulate``,
+``report``: a ``cut`` file's arrays): the overcut into the wall against a tolerance (an upper bound), the
+shaft never cutting bone, and the removed bone's distance to each critical structure against its margin.
+Without a simulated cut these are listed as not run (never passed by omission); a cone task has no cut model.
 """
 
 from __future__ import annotations
@@ -24,7 +28,14 @@ from ..model.collision import GROUPS
 if TYPE_CHECKING:
     from .collisions import CollisionReport
 
-__all__ = ["Check", "Verdict", "judge", "STATUSES"]
+__all__ = ["Check", "Verdict", "judge", "judge_cut", "cut_checks", "STATUSES", "OVERCUT_TOLERANCE"]
+
+#: The deepest overcut into the wall (m) a plan may make (issue 23: 0.1 mm).
+OVERCUT_TOLERANCE = 1e-4
+#: Why the cut's checks did not run on a mesh task's run.
+NO_CUT = "no cut simulated (robosculpt simulate RUN.npz -o CUT.npz, or report without --no-cut)"
+#: Why they do not run on a cone task (the thesis's words, kept).
+NO_CUT_MODEL = "no over-cut model: the burr's centre stays in the eroded cavity by construction"
 
 #: The verdicts: every check that ran kept its margin and the run completed; a margin was violated; the
 #: run stopped early (margins kept); the patient was not checked.
@@ -44,13 +55,17 @@ class Check:
 
     Attributes:
         name: ``arm-head``, ``arm-table``, ``self``, ``critical structures``, ``shaft clearance``,
-            ``rim clearance`` or ``overcut``.
+            ``rim clearance``; a cut's ``overcut``, ``shaft cutting`` and ``removed bone to <structure>``.
         ran: Whether it ran; ``reason`` says why not.
-        value: The smallest distance or clearance (m).
-        limit: The value it must stay at or above (m): the margin of a distance, 0 for a clearance.
-        time: When the value was smallest (s; path time for the task's clearances).
-        first_violation: The first time (s) it fell below the limit, or None.
+        value: The smallest distance or clearance (m); an upper-bound check's largest value (m); inf: no
+            removed bone within reach of a structure.
+        limit: The value it must stay at or above (m): the margin of a distance, 0 for a clearance; at or
+            below when ``upper`` (the overcut's tolerance, the shaft's 0).
+        time: When the value was smallest (largest when ``upper``) (s; path time for the task's clearances).
+        first_violation: The first time (s) it crossed the limit, or None (a cut's checks: the time of the worst).
         detail: The pair (distances) or what is measured (clearances).
+        upper: ``limit`` is an upper bound.
+        worst_only: only the worst time is known (a cut's checks): ``first_violation`` is that time.
     """
 
     name: str
@@ -61,22 +76,33 @@ class Check:
     first_violation: float | None = None
     detail: str = ""
     reason: str = ""
+    upper: bool = False
+    worst_only: bool = False
 
     @property
     def ok(self) -> bool:
         return self.ran and self.first_violation is None
 
+    @property
+    def slack(self) -> float:
+        """How far the value stays inside its limit (m; negative: beyond it)."""
+        value, limit = self.value or 0.0, self.limit or 0.0
+        return limit - value if self.upper else value - limit
+
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": self.name, "ran": self.ran}
         if self.ran:
+            finite = self.value is None or bool(np.isfinite(self.value))
             out |= {
                 "ok": self.ok,
-                "value_m": self.value,
+                "value_m": self.value if finite else None,
                 "limit_m": self.limit,
                 "time_s": self.time,
                 "first_violation_s": self.first_violation,
                 "detail": self.detail,
             }
+            if self.upper:
+                out["upper_bound"] = True
         else:
             out["reason"] = self.reason
         return out
@@ -134,7 +160,7 @@ def _collision_checks(report: CollisionReport | None, no_patient: str) -> list[C
     return out
 
 
-def _task_checks(task: Mapping[str, Any] | None, reached: float | None) -> list[Check]:
+def _task_checks(task: Mapping[str, Any] | None, reached: float | None, cut: Mapping[str, Any] | None, tolerance: float) -> list[Check]:
     out = []
     for key, name, what in TASK_CHECKS:
         if task is None or key not in task:
@@ -155,8 +181,94 @@ def _task_checks(task: Mapping[str, Any] | None, reached: float | None) -> list[
         bad = np.flatnonzero(values < 0.0)
         first = float(t[bad[0]]) if bad.size else None
         out.append(Check(name, True, float(values[k]), 0.0, float(t[k]), first, what))
-    out.append(Check("overcut", False, reason="no over-cut model: the burr's centre stays in the eroded cavity by construction"))
+    mesh = cut is not None or (task is not None and schema.LAYER in task)
+    return out + (cut_checks(cut, tolerance) if mesh else [Check("overcut", False, reason=NO_CUT_MODEL)])
+
+
+def _when(t: Any) -> float | None:
+    t = float(t)
+    return t if np.isfinite(t) else None
+
+
+def cut_checks(cut: Mapping[str, Any] | None, tolerance: float = OVERCUT_TOLERANCE) -> list[Check]:
+    """The checks of a simulated cut (a ``cut`` file's arrays): the overcut at most ``tolerance`` (m) deep, the
+    shaft never cutting bone, and the removed bone beyond each critical structure's margin; not run without one."""
+    if cut is None:
+        return [Check(name, False, reason=NO_CUT) for name in ("overcut", "shaft cutting", "removed bone to critical structures")]
+    g = float(cut[schema.MAX_OVERCUT])
+    point = ", ".join(f"{1e3 * v:.2f}" for v in np.asarray(cut[schema.MAX_OVERCUT_POINT], dtype=float))
+    when = _when(cut[schema.MAX_OVERCUT_TIME])
+    out = [
+        Check(
+            "overcut",
+            True,
+            g,
+            float(tolerance),
+            when,
+            when if g > tolerance else None,
+            f"{float(cut[schema.OVERCUT_VOLUME]) * 1e9:.3g} mm^3 removed outside the cavity, deepest at ({point}) mm",
+            upper=True,
+            worst_only=True,
+        )
+    ]
+    depth, volume = float(cut[schema.MAX_SHAFT_DEPTH]), float(cut[schema.SHAFT_CUT_VOLUME])
+    first = _when(cut[schema.SHAFT_FIRST_TIME])
+    cuts = depth > 0.0 or volume > 0.0
+    detail = f"the shaft's capsule in bone outside the cavity, {volume * 1e9:.3g} mm^3"
+    out.append(Check("shaft cutting", True, depth, 0.0, first, (first or 0.0) if cuts else None, detail, upper=True, worst_only=True))
+    names = [str(n) for n in np.asarray(cut[schema.CRITICAL_NAMES]).ravel()]
+    if not names:
+        out.append(Check("removed bone to critical structures", False, reason="the task names no critical structure"))
+    margins = np.asarray(cut[schema.CRITICAL_MARGINS], dtype=float).ravel()
+    distances = np.asarray(cut[schema.MIN_CRITICAL_DISTANCE], dtype=float).ravel()
+    times = np.asarray(cut[schema.MIN_CRITICAL_TIME], dtype=float).ravel()
+    for name, margin, d, t in zip(names, margins, distances, times, strict=True):
+        at = _when(t)
+        detail = "the least distance of the removed bone"
+        out.append(Check(f"removed bone to {name}", True, float(d), float(margin), at, at if d < margin else None, detail, worst_only=True))
     return out
+
+
+def _unsafe(bad: list[Check]) -> str:
+    parts = []
+    for c in bad:
+        if c.worst_only:
+            bound = "tolerance" if c.upper else "margin"
+            limit = f"the {_mm(c.limit or 0.0)} {bound}" if c.limit else "0"
+            at = f", at t = {c.first_violation:.6g} s" if c.first_violation is not None else ""
+            side = "above" if c.upper else "below"
+            parts.append(f"{c.name} {_mm(c.value or 0.0)} ({c.detail}), {_mm(-c.slack)} {side} {limit}{at}")
+            continue
+        limit = f"the {_mm(c.limit or 0.0)} margin" if c.limit else "0"
+        parts.append(
+            f"{c.name} {_mm(c.value or 0.0)} ({c.detail}), {_mm(-c.slack)} below {limit}, first at t = "
+            f"{c.first_violation:.6g} s, worst at t = {c.time:.6g} s"
+        )
+    return "; ".join(parts)
+
+
+def judge_cut(cut: Mapping[str, Any], tolerance: float = OVERCUT_TOLERANCE, stopped: str | None = None) -> Verdict:
+    """The verdict of a simulated cut alone (``robosculpt simulate``): ``unsafe`` when a cut check failed,
+    ``stopped`` when the run it simulated stopped early, else ``safe`` (for the cut: the arm's distances are
+    ``robosculpt collisions``' verdict)."""
+    checks = tuple(cut_checks(cut, tolerance))
+    bad = [c for c in checks if c.ran and not c.ok]
+    if bad:
+        return Verdict("unsafe", _unsafe(bad), checks)
+    if stopped is not None:
+        return Verdict("stopped", stopped, checks)
+    return Verdict("safe", "the cut kept every limit; " + _closest(checks) + " (the arm's distances: robosculpt collisions)", checks)
+
+
+def _closest(checks: tuple[Check, ...]) -> str:
+    """``closest: <check> <value> at t = <time> s (margin|tolerance <limit>)``."""
+    held = [c for c in checks if c.ran and c.limit and np.isfinite(c.slack)]
+    if not held:
+        return "nothing came near its limit"
+    worst = min(held, key=lambda c: c.slack)
+    at = f" at t = {worst.time:.6g} s" if worst.time is not None else ""
+    bound = "tolerance" if worst.upper else "margin"
+    return f"closest: {worst.name} {_mm(worst.value or 0.0)}{at} ({bound} {_mm(worst.limit or 0.0)})"
 
 
 def judge(
@@ -166,6 +278,8 @@ def judge(
     reached: float | None = None,
     stopped: str | None = None,
     no_patient: str = "no patient was placed",
+    cut: Mapping[str, Any] | None = None,
+    overcut_tolerance: float = OVERCUT_TOLERANCE,
 ) -> Verdict:
     """The verdict of a run.
 
@@ -194,10 +308,4 @@ def judge(
     if not head.ran:
         ran = ", ".join(c.name for c in checks if c.ran) or "nothing"
         return Verdict("incomplete", f"the patient was not checked ({head.reason}); checked: {ran}", checks)
-    worst = min((c for c in checks if c.ran and c.limit), key=lambda c: (c.value or 0.0) - (c.limit or 0.0))
-    return Verdict(
-        "safe",
-        f"every check that ran kept its margin; closest: {worst.name} {_mm(worst.value or 0.0)} at t = {worst.time:.6g} s "
-        f"(margin {_mm(worst.limit or 0.0)})",
-        checks,
-    )
+    return Verdict("safe", "every check that ran kept its margin; " + _closest(checks), checks)

@@ -102,7 +102,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         from ..view.run_view import RunView
 
         data = load_npz(args.source)
-        schema.validate(data, args.source)
+        if schema.validate(data, args.source) is schema.CUT:
+            return _view_cut(args, data)
         robot = robot_for_result(args, data, args.source)
         if data[schema.Q].shape[1] != robot.nq:
             raise InvalidInput(
@@ -117,6 +118,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         view, failure = _run_view(args, robot)
     if args.window is not None:
         view = view.between(*args.window)
+    if args.cut is not None:
+        view = view.with_cut(_cut_file(args.cut), args.cut)
     if failure:
         stopped(failure)
     with tempfile.TemporaryDirectory(prefix="robosculpt-view-") as scratch:
@@ -151,6 +154,49 @@ def cmd_view(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if failure else EXIT_OK
 
 
+def _cut_file(path: str) -> dict[str, object]:
+    """The arrays of ``--cut CUT.npz`` (a cut file, refused otherwise)."""
+    from ..io import load_npz
+
+    data = load_npz(path)
+    kind = schema.validate(data, path)
+    if kind is not schema.CUT:
+        raise InvalidInput("not a cut file", field=f"--cut: {path}", value=kind.name, expected="a CUT.npz of robosculpt simulate")
+    return data
+
+
+def _view_cut(args: argparse.Namespace, data: dict[str, object]) -> int:
+    """``view CUT.npz``: the cut's scene alone (no arm; the run it simulated is not opened)."""
+    from ..view.cut_scene import CutView, export_cut_html, serve_cut
+
+    if args.cut is not None or args.window is not None:
+        flag = "--cut" if args.cut is not None else "--window"
+        raise InvalidInput("a cut file is drawn alone", field=flag, expected="--cut and --window with a run or a task")
+    view = CutView.from_arrays(data, args.source)
+    with tempfile.TemporaryDirectory(prefix="robosculpt-view-") as scratch:
+        html = args.html or (str(Path(scratch) / "scene.html") if args.screenshot else None)
+        if html:
+            out = export_cut_html(view, html)
+            if args.html:
+                print(f"wrote {out.path} ({out.bytes / 1e6:.1f} MB, {out.path_vertices} path vertices)")
+        if args.screenshot and html:
+            from ..view.browser import screenshot
+
+            print(f"wrote {screenshot(html, args.screenshot).path}")
+    if args.open:
+
+        def ready(server: MeshcatServer) -> None:
+            print(f"serving {server.page_url} (meshcat server pid {server.pid}, 127.0.0.1 only); Ctrl-C to stop", flush=True)
+
+        with sigterm_as_interrupt():
+            try:
+                serve_cut(view, seconds=args.seconds, on_ready=ready)
+            except KeyboardInterrupt:
+                pass
+        print("meshcat server stopped", flush=True)
+    return EXIT_OK
+
+
 @flags(**SCENE_FLAGS)
 def cmd_report(args: argparse.Namespace) -> int:
     """Task -> IK -> collisions -> figures -> scene -> DIR/index.html."""
@@ -177,6 +223,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         args.output,
         **formulation_settings(args, spec),
         collisions=not args.no_collisions,
+        cut=not args.no_cut,
         scene_options=scene_options(args),
         screenshot=args.screenshot,
         progress=progress,
@@ -208,19 +255,26 @@ def _add_scene_options(p: argparse.ArgumentParser) -> None:
 
 def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``plot``, ``view`` and ``report``."""
-    p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK, manipulability or placement file")
-    p.add_argument("file", help="RUN.npz, TASK.npz, MAP.npz or PLACEMENT.npz")
+    p = sub.add_parser("plot", help="the thesis's figures (PNG and PDF) from a task, IK, manipulability, placement or cut file")
+    p.add_argument("file", help="RUN.npz, TASK.npz, MAP.npz, PLACEMENT.npz or CUT.npz")
     p.add_argument("-o", "--output", required=True, help="folder for the figures (created)")
     p.set_defaults(func=cmd_plot, output_kind="dir")
 
-    p = sub.add_parser("view", help="meshcat scene of a run: self-contained HTML, live on 127.0.0.1, or a screenshot")
-    p.add_argument("source", metavar="FILE_OR_PRESET|RUN.npz", help="task file or preset (run through the IK), or RUN.npz")
+    p = sub.add_parser("view", help="meshcat scene of a run or a cut: self-contained HTML, live on 127.0.0.1, or a screenshot")
+    p.add_argument(
+        "source",
+        metavar="FILE_OR_PRESET|RUN.npz|CUT.npz",
+        help="task file or preset (run through the IK), RUN.npz, or CUT.npz (the cut alone)",
+    )
     add_urdf(p, reads_result=True)
     p.add_argument("--html", metavar="OUT.html", help="write a page that opens offline and replays the run")
     p.add_argument("--open", action="store_true", help="serve the scene live on 127.0.0.1 and print the URL")
     p.add_argument("--seconds", type=float, help="with --open: stop serving after this many seconds (default: Ctrl-C)")
     p.add_argument("--screenshot", metavar="PNG", help="save a headless-Chromium screenshot of the page")
     p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"), help="only the samples with T0 <= t <= T1 (s)")
+    p.add_argument(
+        "--cut", metavar="CUT.npz", help="also draw this simulated cut of the run's cavity (robosculpt simulate): removed, residual"
+    )
     add_formulation(p)
     _add_scene_options(p)
     p.set_defaults(func=cmd_view)
@@ -230,6 +284,7 @@ def add_commands(sub: SubParsers[Parser]) -> None:
     add_urdf(p)
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="report folder (created)")
     p.add_argument("--screenshot", action="store_true", help="also save scene.png (needs Chromium)")
+    p.add_argument("--no-cut", action="store_true", help="a mesh task: do not simulate the cut (its checks are then not run)")
     add_formulation(p)
     _add_scene_options(p)
     p.set_defaults(func=cmd_report, output_kind="dir")

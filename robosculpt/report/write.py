@@ -5,9 +5,11 @@
     index.html            summary table, the figures, the scene (linked and embedded)
     summary.json          the same figures, machine-readable
     run.npz               the IK result (robosculpt ik's arrays, plus the collision distances)
+    cut.npz               a mesh task: the simulated cut of the achieved run (robosculpt simulate's file)
     scene.html            the self-contained meshcat page with the baked animation
     figures/*.png, *.pdf  the thesis's figures (robosculpt.view.plots.CAPTIONS): 4.19-4.20, 4.21-4.22,
-                          5.1-5.2, 5.3-5.6, the singular values and the collision distances
+                          5.1-5.2, 5.3-5.6, the singular values and the collision distances; a mesh
+                          task's cut: the engagement, the residual wall, the uncut share of each layer
     scene.png             a headless-Chromium screenshot of the scene (only with ``screenshot=True``)
 
 The folder is written whole or not at all: into a temporary folder beside it, renamed at
@@ -29,7 +31,7 @@ import numpy as np
 from .. import schema
 from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
-from ..analysis.verdict import Verdict, judge
+from ..analysis.verdict import OVERCUT_TOLERANCE, Verdict, judge
 from ..errors import InvalidInput
 from ..ik import ConstrainedSettings, check_formulation, sphere_clearance
 from ..ik.integrators import SpecRun, run_spec
@@ -40,7 +42,7 @@ from ..task.arrays import AnyTaskSpec
 from ..view import plots
 from ..view.run_view import RunView, SceneOptions
 from ..view.static_page import export_html
-from ..view.text import collision_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
+from ..view.text import collision_rows, cut_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
 from .page import index_html
 
 __all__ = ["write_report", "Report"]
@@ -68,6 +70,7 @@ class Report:
     collisions: CollisionReport | None
     seconds: float
     verdict: Verdict | None = None
+    cut: dict[str, np.ndarray] | None = None
 
 
 def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str], **options: Any) -> Report:
@@ -78,8 +81,8 @@ def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str]
     Args:
         robot, spec: the robot and the task, as :func:`_write_report`.
         folder: output folder (created; existing report files are replaced, other files kept).
-        **options: the keywords of :func:`_write_report` (collisions, scene_options, screenshot, run,
-            progress, stage, formulation, constrained).
+        **options: the keywords of :func:`_write_report` (collisions, cut, voxel, scene_options, screenshot,
+            run, progress, stage, formulation, constrained).
 
     Returns:
         The :class:`Report`, its paths in ``folder``.
@@ -104,6 +107,8 @@ def _write_report(
     folder: str | os.PathLike[str],
     *,
     collisions: bool = True,
+    cut: bool = True,
+    voxel: float = 5e-5,
     scene_options: SceneOptions | None = None,
     screenshot: bool = False,
     run: SpecRun | None = None,
@@ -119,6 +124,8 @@ def _write_report(
         spec: the task (a :class:`~robosculpt.task.TaskSpec`).
         folder: output folder (created; existing report files are replaced).
         collisions: compute the arm-head and self distances (default on).
+        cut: a mesh task: simulate the cut of the achieved run (``cut.npz``; off: its checks are not run).
+        voxel: the simulation's column pitch (m).
         scene_options: :class:`~robosculpt.view.SceneOptions` of the scene.
         screenshot: also save ``scene.png`` with headless Chromium.
         run: an :class:`~robosculpt.ik.SpecRun` already computed (else it is run here).
@@ -162,16 +169,30 @@ def _write_report(
         report = collision_report(robot, result)
         arrays.update(report.arrays())
         rows += collision_rows(report)
-    verdict = judge(report, _task_arrays(result), reached=_reached(result), stopped=_stopped(result))
+    simulated = None
+    if cut and schema.LAYER in result.task.extras:
+        say("cut")
+        from ..analysis.cut import simulate_run
+        from ..analysis.cut_file import cut_file_arrays
+
+        simulated = cut_file_arrays(simulate_run(arrays, robot, voxel=voxel), arrays, "run.npz", robot)
+        rows += cut_rows(simulated, OVERCUT_TOLERANCE)
+    verdict = judge(report, _task_arrays(result), reached=_reached(result), stopped=_stopped(result), cut=simulated)
     rows = verdict_rows(verdict) + rows
     schema.save(folder / "run.npz", arrays)
+    if simulated is not None:
+        schema.save(folder / "cut.npz", simulated)
 
     say("figures")
     figures = [p for p in plots.plot_run(arrays, figures_dir) if p.suffix == ".png"]
+    if simulated is not None:
+        figures += [p for p in plots.plot_run(simulated, figures_dir) if p.suffix == ".png"]
 
     say("scene")
     options = scene_options or SceneOptions(collisions=collisions)
-    scene = export_html(robot, RunView.from_result(result), folder / "scene.html", options)
+    view = RunView.from_result(result)
+    view = view.with_cut(simulated, "cut.npz") if simulated is not None else view
+    scene = export_html(robot, view, folder / "scene.html", options)
     rows.append(
         (
             "scene",
@@ -206,12 +227,52 @@ def _write_report(
         }
         if report.patient is not None:
             summary["patient"] = report.patient.summary()
+    if simulated is not None:
+        summary["cut"] = _cut_summary(simulated)
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
-    files = [folder / "run.npz", folder / "summary.json", folder / "scene.html"]
+    files = [folder / "run.npz"] + ([folder / "cut.npz"] if simulated is not None else []) + [folder / "summary.json", folder / "scene.html"]
     title = f"robosculpt report: {spec.name}"
     atomic_write_text(folder / "index.html", index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
-    return Report(folder, folder / "index.html", written, tuple(rows), result, report, time.perf_counter() - start, verdict)
+    seconds = time.perf_counter() - start
+    return Report(folder, folder / "index.html", written, tuple(rows), result, report, seconds, verdict, simulated)
+
+
+def _finite(x: Any) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def _cut_summary(cut: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The simulated cut's figures (m, m^3, s; None where infinite: never, or nothing near)."""
+    rate = np.asarray(cut[schema.ENGAGEMENT], dtype=float)
+    cutting = rate[rate > 0]
+    names = [str(n) for n in np.asarray(cut[schema.CRITICAL_NAMES]).ravel()]
+    return {
+        "voxel_m": float(cut[schema.CUT_VOXEL]),
+        "cavity_volume_m3": float(cut[schema.CAVITY_VOLUME]),
+        "reachable_volume_m3": float(cut[schema.REACHABLE_VOLUME]),
+        "uncut_fraction": float(cut[schema.UNCUT_FRACTION]),
+        "uncut_reachable_fraction": float(cut[schema.UNCUT_REACHABLE_FRACTION]),
+        "layer_uncut_fraction": np.asarray(cut[schema.LAYER_UNCUT_FRACTION], dtype=float).tolist(),
+        "overcut_volume_m3": float(cut[schema.OVERCUT_VOLUME]),
+        "max_overcut_m": float(cut[schema.MAX_OVERCUT]),
+        "max_overcut_point_m": np.asarray(cut[schema.MAX_OVERCUT_POINT], dtype=float).tolist(),
+        "max_overcut_time_s": _finite(cut[schema.MAX_OVERCUT_TIME]),
+        "overcut_tolerance_m": OVERCUT_TOLERANCE,
+        "critical": {
+            name: {"min_distance_m": _finite(d), "margin_m": float(m), "time_s": _finite(t)}
+            for name, d, m, t in zip(
+                names, cut[schema.MIN_CRITICAL_DISTANCE], cut[schema.CRITICAL_MARGINS], cut[schema.MIN_CRITICAL_TIME], strict=True
+            )
+        },
+        "shaft_cut_volume_m3": float(cut[schema.SHAFT_CUT_VOLUME]),
+        "max_shaft_depth_m": float(cut[schema.MAX_SHAFT_DEPTH]),
+        "shaft_first_time_s": _finite(cut[schema.SHAFT_FIRST_TIME]),
+        "peak_engagement_m3_s": float(rate.max()) if rate.size else 0.0,
+        "median_engagement_m3_s": float(np.median(cutting)) if cutting.size else 0.0,
+        "seconds": float(cut[schema.CUT_SECONDS]),
+    }
 
 
 def _task_arrays(result: IKResult) -> dict[str, np.ndarray]:

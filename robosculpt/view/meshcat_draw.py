@@ -40,7 +40,11 @@ def draw_items(vis: Any, items: Iterable[Item]) -> None:
 
     for item in items:
         node = vis[item_path(item)]
-        if isinstance(item, Mesh):
+        if isinstance(item, Mesh) and item.colours is not None:  # vertex colours: a white material that takes them
+            colours = np.ascontiguousarray(item.colours, dtype=np.float32)
+            material = g.MeshLambertMaterial(color=0xFFFFFF, vertexColors=True, opacity=item.look.opacity, transparent=item.look.opacity < 1)
+            node.set_object(g.TriangularMeshGeometry(item.vertices, item.faces, color=colours), material)
+        elif isinstance(item, Mesh):
             node.set_object(g.TriangularMeshGeometry(item.vertices, item.faces), _material(g, item.look))
         elif isinstance(item, Cylinder):
             shape = g.Cylinder(item.height, radiusTop=item.radius_top, radiusBottom=item.radius_bottom)

@@ -26,6 +26,8 @@ PATHS = {
     "tool": f"{ROOT}/frames/tool",
     "frame6": f"{ROOT}/frames/frame6",
     "witness": f"{ROOT}/collisions/witness",
+    "removed": f"{ROOT}/cut/removed",
+    "residual": f"{ROOT}/cut/residual",
     "visuals": f"{ARM}/visuals",
 }
 
@@ -44,6 +46,8 @@ COLOURS: dict[str, Any] = {
     "violation": 0xFF0000,
     "critical": 0xC71585,
     "layers": (0x111111, 0x1F6F8B),  # a mesh task's desired path, alternate layers
+    "removed": 0x7F8C99,  # a simulated cut's removed volume, translucent
+    "residual": (0x00D2FF, 0x5A00C8),  # its residual material: 0 thick (cyan) .. the thickest (violet)
 }
 Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # three.js y -> world z
 

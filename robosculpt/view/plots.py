@@ -12,7 +12,8 @@ Each function takes the arrays of a result file (``robosculpt task`` / ``ik`` /
 * :func:`collision_distances` — beyond the thesis: minimum arm-head / self distances and the margin;
 * :func:`point_cloud` — figures 6.1-6.2, 6.5: sampled tool positions coloured by mu1;
 * :func:`grid_section` — figure 6.3: horizontal section of the gridded mean mu1;
-* :func:`placement_comparison` — figure 6.7: mu1 and |qdot| at each placement (``robosculpt placement -o``).
+* :func:`placement_comparison` — figure 6.7: mu1 and |qdot| at each placement (``robosculpt placement -o``);
+* :mod:`.cut_plots` — a simulated cut (``robosculpt simulate``): engagement, residual wall, uncut per layer.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from ..task.cone.cavity import Cone
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+from .cut_plots import CUT_CAPTIONS, engagement, layer_uncut, residual_map
 from .figure_base import Data, save
 from .figure_base import need as _need
 from .figure_base import pyplot as _plt
@@ -245,6 +247,7 @@ CAPTIONS = {
     "grid_section": "Figure 6.3: a horizontal section of the gridded mean mu1",
     "placement_comparison": "Figure 6.7: mu1 and the joint-velocity norm along the task at each placement",
     "layers": "Beyond the thesis (7.2): the burr-centre path of each layer of a mesh cavity over its section",
+    **CUT_CAPTIONS,
 }
 
 #: The figures of each kind of result file (:mod:`robosculpt.schema`), in the order they are drawn.
@@ -263,6 +266,7 @@ FIGURES: dict[str, tuple[tuple[str, Callable[[Data], Figure]], ...]] = {
     schema.MAP.kind: (("point_cloud", point_cloud), ("grid_section", grid_section)),
     schema.PLACEMENT.kind: (("placement_comparison", placement_comparison),),
     schema.TRAJECTORY.kind: (("joints", joints),),
+    schema.CUT.kind: (("engagement", engagement), ("residual_map", residual_map), ("layer_uncut", layer_uncut)),
 }
 #: Figures drawn only when the file holds their arrays (collisions computed, a grid asked for).
 _OPTIONAL = {
@@ -270,6 +274,7 @@ _OPTIONAL = {
     "grid_section": schema.GRID_MEAN,
     "constraints": schema.PATH_TIME,
     "layers": schema.LAYER,
+    "residual_map": schema.WALL_THICKNESS,
 }
 
 
@@ -278,9 +283,9 @@ def figures_for(data: Data) -> list[str]:
     kind = schema.kind_of(data)
     if kind is None:
         raise InvalidInput(
-            "nothing to plot: not a task, IK, manipulability or placement result",
+            "nothing to plot: not a task, IK, manipulability, placement or cut result",
             field="file",
-            expected="a file written by robosculpt task, ik, manipulability or placement",
+            expected="a file written by robosculpt task, ik, manipulability, placement or simulate",
         )
     stems = [stem for stem, _ in FIGURES[kind.kind] if stem not in _OPTIONAL or _OPTIONAL[stem] in data]
     if schema.CAVITY_VERTICES in data:  # a mesh cavity: its layers' figure, not the cone section's

@@ -49,6 +49,8 @@ class RunView:
         recorded_patient: the patient model a run file records (it wins over ``patient``).
         meshes: (name, vertices, faces) of a mesh cavity and its critical structures (drawn instead of the cone).
         layers: the layer of each sample of a mesh task (N,), or None.
+        extras: further scene items drawn with the run (:mod:`robosculpt.view.scene_items`: a simulated cut's
+            surfaces, :meth:`with_cut`).
     """
 
     name: str
@@ -63,6 +65,7 @@ class RunView:
     recorded_patient: PatientModel | None = None
     meshes: tuple[tuple[str, np.ndarray, np.ndarray], ...] = ()
     layers: np.ndarray | None = None
+    extras: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "p_desired", "R_desired"):
@@ -94,6 +97,27 @@ class RunView:
     @property
     def n(self) -> int:
         return int(self.t.shape[0])
+
+    def with_cut(self, cut: Mapping[str, Any], source: str = "cut file") -> RunView:
+        """The run with a simulated cut's removed volume and residual material (a ``cut`` file's arrays, of this
+        run's cavity: its ``cut_source`` is not opened).
+
+        Raises:
+            InvalidInput: the cut is of another cavity than the run's.
+        """
+        from .scene_items import cut_items
+
+        mine = self.meshes[0][1] if self.meshes else None
+        theirs = np.asarray(cut[schema.CAVITY_VERTICES]) if schema.CAVITY_VERTICES in cut else None
+        if mine is None or theirs is None or mine.shape != theirs.shape or not np.allclose(mine, theirs, rtol=0.0, atol=1e-9):
+            raise InvalidInput(
+                "the cut is not of this run's cavity",
+                field=f"{source}: {schema.CAVITY_VERTICES}",
+                value=None if theirs is None else theirs.shape,
+                expected="the run's cavity" if mine is None else f"the run's {len(mine)} cavity vertices",
+            )
+        info = self.info + (("cut", f"uncut {float(cut[schema.UNCUT_FRACTION]):.1%}, max overcut {float(cut[schema.MAX_OVERCUT]) * 1e3:.3f} mm"),)
+        return replace(self, extras=self.extras + tuple(cut_items(cut, path=False)), info=info)
 
     def patient_model(self) -> PatientModel | None:
         """The patient the run was checked against: as recorded, else placed at the cone, else None."""

@@ -186,7 +186,7 @@ class Scene:
             items.append(tool_axes_item(run.p_desired[self.axis_samples], run.R_desired[self.axis_samples][:, :, 2], length))
         if cone is not None:
             items.append(section_frame_item(cone, opt.triad_scale))
-        return items
+        return items + list(run.extras)
 
     # ------------------------------------------------------------------ drawing
     def _draw(self) -> None:
@@ -312,7 +312,9 @@ class Scene:
         """The page's legend: task name, rows of ``run.info``, colours, the collision summary."""
 
         def swatch(key: str, label: str) -> str:
-            return f'<span style="color:#{COLOURS[key]:06x}">&#9632;</span> {html_lib.escape(label)}'
+            colours = COLOURS[key] if isinstance(COLOURS[key], tuple) else (COLOURS[key],)
+            marks = "".join(f'<span style="color:#{c:06x}">&#9632;</span>' for c in colours)
+            return f"{marks} {html_lib.escape(label)}"
 
         rows = [f"<b>{html_lib.escape(self.run.name)}</b>"]
         rows += [f"{html_lib.escape(k)}: {html_lib.escape(v)}" for k, v in self.run.info]
@@ -330,6 +332,8 @@ class Scene:
         if self.run.meshes:
             keys = [("cone", "cavity"), ("critical", "critical structures"), ("desired", "desired path")]
         keys = (keys if task else []) + [("achieved", "achieved path")] + ([("tool_axes", "desired tool axes")] if task else [])
+        if any(getattr(item, "key", "") == "residual" for item in self.run.extras):
+            keys += [("removed", "removed volume (cut)"), ("residual", "residual material: thin (cyan) .. thick (violet)")]
         keys += [("witness", "closest-pair witness"), ("violation", "link within the margin")]
         rows += [swatch(key, label) for key, label in keys]
         return "<br>".join(rows)

@@ -23,17 +23,20 @@ critical structures), and a ``part`` naming one of several items of one role (``
 ``achieved``        the achieved tool-tip path (FK of q)
 ``tool_axes``       desired tool-axis traces (figures 4.19-4.20): segments p_d - L z_d .. p_d
 ``o_s``             the section frame's triad
+``removed``         a simulated cut's removed volume (its surface), translucent grey
+``residual``        the cavity the cut left (its surface), coloured by the residual thickness
 ==================  ==============================================================================
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
+from .. import schema
 from ..task.cone.cavity import Cone
 from ..task.patient import PatientModel
 from .nodes import COLOURS, pose
@@ -54,6 +57,8 @@ __all__ = [
     "achieved_item",
     "tool_axes_item",
     "section_frame_item",
+    "cut_items",
+    "thickness_colours",
     "SECTION_THICKNESS",
 ]
 
@@ -80,13 +85,15 @@ class Look:
 
 @dataclass(frozen=True)
 class Mesh:
-    """A triangle mesh: vertices (V, 3) in m, faces (F, 3) as vertex indices."""
+    """A triangle mesh: vertices (V, 3) in m, faces (F, 3) as vertex indices; ``colours`` (V, 3) in 0..1 colour
+    each vertex (then ``look.colour`` is what a renderer without vertex colours draws)."""
 
     key: str
     vertices: np.ndarray
     faces: np.ndarray
     look: Look
     part: str = ""
+    colours: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -268,3 +275,32 @@ def tool_axes_item(tips: np.ndarray, axes: np.ndarray, length: float) -> Polylin
 def section_frame_item(cone: Cone, scale: float) -> Triad:
     """The section frame (o_s, R_s)'s triad."""
     return Triad("o_s", pose(cone.rotation, cone.origin), scale)
+
+
+def thickness_colours(thickness: np.ndarray, top: float) -> np.ndarray:
+    """(V, 3) colours in 0..1 of residual thicknesses (m): the residual ramp's first colour at 0, its last at ``top``."""
+    ramp = np.array([[(c >> 16) & 255, (c >> 8) & 255, c & 255] for c in COLOURS["residual"]], dtype=float) / 255.0
+    s = np.clip(np.asarray(thickness, dtype=float) / max(float(top), 1e-12), 0.0, 1.0)[:, None]
+    return (1.0 - s) * ramp[0] + s * ramp[1]
+
+
+def cut_items(cut: Mapping[str, Any], path: bool = True, show_residual: bool = True) -> list[Item]:
+    """A simulated cut (a ``cut`` file's arrays): the removed volume (translucent), the residual material coloured
+    by its thickness (:func:`thickness_colours`, up to the thickest) and, when ``path``, the achieved burr path."""
+    items: list[Item] = []
+    removed_f = np.asarray(cut[schema.REMOVED_FACES], dtype=np.int64)
+    if len(removed_f):
+        items.append(
+            Mesh("removed", np.asarray(cut[schema.REMOVED_VERTICES], float), removed_f, _translucent(COLOURS["removed"], 0.3))
+        )
+    residual_f = np.asarray(cut[schema.RESIDUAL_FACES], dtype=np.int64)
+    if len(residual_f):
+        thick = np.asarray(cut[schema.RESIDUAL_THICKNESS], dtype=float)
+        top = float(thick.max()) if thick.size else 0.0
+        look = Look(COLOURS["residual"][1], 1.0, visible=show_residual)
+        items.append(
+            Mesh("residual", np.asarray(cut[schema.RESIDUAL_VERTICES], float), residual_f, look, colours=thickness_colours(thick, top))
+        )
+    if path:
+        items.append(achieved_item(np.asarray(cut[schema.BURR_CENTRE], dtype=float)))
+    return items

@@ -7,8 +7,8 @@ figures are compared at (``.4g`` vectors, ``.3e`` errors).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +20,7 @@ from ..task.mesh.distance_field import CRITICAL_REACH
 
 if TYPE_CHECKING:
     from ..analysis.collisions import CollisionReport
-    from ..analysis.verdict import Verdict
+    from ..analysis.verdict import Check, Verdict
     from ..ik import ConstrainedSettings
     from ..ik.failure import Failure
     from ..ik.result import IKResult
@@ -37,6 +37,7 @@ __all__ = [
     "task_summary_rows",
     "verdict_lines",
     "verdict_rows",
+    "cut_rows",
 ]
 
 Rows = list[tuple[str, str]]
@@ -169,7 +170,9 @@ def verdict_rows(verdict: Verdict) -> Rows:
     """The verdict as the first rows of a report: the verdict, every check that ran, those that did not."""
     rows = [("VERDICT", verdict.line())]
     for c in verdict.checks:
-        if c.ran:
+        if c.ran and (c.worst_only or not np.isfinite(c.value or 0.0)):
+            rows.append((f"check {c.name}", _cut_check_text(c)))
+        elif c.ran:
             state = "ok" if c.ok else f"VIOLATED, first at t = {c.first_violation:.6g} s"
             rows.append(
                 (
@@ -182,6 +185,16 @@ def verdict_rows(verdict: Verdict) -> Rows:
     if not_run:
         rows.append(("checks not run", not_run))
     return rows
+
+
+def _cut_check_text(c: Check) -> str:
+    """A cut's check (only its worst time known): its worst value, or that no removed bone came near a structure."""
+    state = "ok" if c.ok else "VIOLATED"
+    if not np.isfinite(c.value or 0.0):
+        return f"no removed bone within reach ({c.detail}), limit {(c.limit or 0.0) * 1e3:g} mm; {state}"
+    at = f" at t = {c.time:.6g} s" if c.time is not None else ""
+    which = "max" if c.upper else "min"
+    return f"{which} {(c.value or 0.0) * 1e3:.3f} mm{at} ({c.detail}), limit {(c.limit or 0.0) * 1e3:g} mm; {state}"
 
 
 def task_summary_rows(task: Task) -> Rows:
@@ -215,4 +228,56 @@ def mesh_task_rows(task: Task) -> Rows:
     coverage = getattr(task.spec, "coverage", None)
     if coverage is not None:
         rows.append(("volume within the burr's reach", f"{coverage(task.p):.1%}"))
+    return rows
+
+
+def _mm3(volume: float) -> str:
+    return f"{volume * 1e9:.4g} mm^3"
+
+
+def cut_rows(cut: Mapping[str, Any], tolerance: float) -> Rows:
+    """The rows of a simulated cut (a ``cut`` file's arrays, ``robosculpt simulate`` and the report): what is
+    left uncut, the overcut (``tolerance`` m), each critical structure, the shaft, the engagement, the time."""
+    f = {k: np.asarray(v) for k, v in cut.items()}
+    t, rate = f[schema.T].astype(float), f[schema.ENGAGEMENT].astype(float) * 1e9
+    point = ", ".join(f"{1e3 * v:.2f}" for v in f[schema.MAX_OVERCUT_POINT])
+    g = float(f[schema.MAX_OVERCUT])
+    rows = [
+        (
+            "cavity left uncut",
+            f"{float(f[schema.UNCUT_FRACTION]):.2%} of the cavity ({_mm3(float(f[schema.CAVITY_VOLUME]))}), "
+            f"{float(f[schema.UNCUT_REACHABLE_FRACTION]):.2%} of the part the burr reaches "
+            f"({_mm3(float(f[schema.REACHABLE_VOLUME]))})",
+        ),
+        (
+            "overcut",
+            f"{_mm3(float(f[schema.OVERCUT_VOLUME]))}, max {g * 1e3:.3f} mm at ({point}) mm, t = "
+            f"{float(f[schema.MAX_OVERCUT_TIME]):.6g} s (tolerance {tolerance * 1e3:g} mm)"
+            if g > 0
+            else f"none (tolerance {tolerance * 1e3:g} mm)",
+        ),
+    ]
+    margins = f[schema.CRITICAL_MARGINS].astype(float).ravel()
+    for name, margin, d, at in zip(
+        f[schema.CRITICAL_NAMES].ravel(), margins, f[schema.MIN_CRITICAL_DISTANCE].ravel(), f[schema.MIN_CRITICAL_TIME].ravel(), strict=True
+    ):
+        text = f"{float(d) * 1e3:.3f} mm at t = {float(at):.6g} s" if np.isfinite(d) else "no removed bone within reach"
+        rows.append((f"removed bone to {name}", f"{text} (margin {margin * 1e3:g} mm)"))
+    first = float(f[schema.SHAFT_FIRST_TIME])
+    depth, volume = float(f[schema.MAX_SHAFT_DEPTH]), float(f[schema.SHAFT_CUT_VOLUME])
+    shaft = "never cuts bone" if depth <= 0 and volume <= 0 else f"cuts {_mm3(volume)}, {depth * 1e3:.3f} mm deep, first at t = {first:.6g} s"
+    rows.append(("shaft", shaft))
+    cutting = rate[rate > 0]
+    if cutting.size:
+        k = int(np.argmax(rate))
+        rows.append(
+            (
+                "engagement",
+                f"peak {rate[k]:.4g} mm^3/s at t = {t[k]:.6g} s, median {float(np.median(cutting)):.4g} mm^3/s "
+                f"(over the {cutting.size} of {rate.size} samples that cut)",
+            )
+        )
+    else:
+        rows.append(("engagement", "the burr removes nothing"))
+    rows.append(("simulation", f"{t.size} samples at {float(f[schema.CUT_VOXEL]) * 1e3:g} mm voxels in {float(f[schema.CUT_SECONDS]):.2f} s"))
     return rows
