@@ -289,19 +289,14 @@ def judge(
         reached: The last path time (s) the run reached: the task's clearances count up to it.
         stopped: Why the run stopped early, or None.
         no_patient: Why there is no patient, when ``collisions`` has none.
+        cut: The simulated cut of a mesh task's run (a ``cut`` file's arrays), or None (its checks not run).
+        overcut_tolerance: The deepest overcut allowed (m).
     """
-    checks = tuple(_collision_checks(collisions, no_patient) + _task_checks(task, reached))
+    tasks = _task_checks(task, reached, cut, overcut_tolerance)
+    checks = tuple(_collision_checks(collisions, no_patient) + tasks)
     bad = [c for c in checks if c.ran and not c.ok]
     if bad:
-        parts = []
-        for c in bad:
-            below = (c.limit or 0.0) - (c.value or 0.0)
-            limit = f"the {_mm(c.limit or 0.0)} margin" if c.limit else "0"
-            parts.append(
-                f"{c.name} {_mm(c.value or 0.0)} ({c.detail}), {_mm(below)} below {limit}, first at t = "
-                f"{c.first_violation:.6g} s, worst at t = {c.time:.6g} s"
-            )
-        return Verdict("unsafe", "; ".join(parts), checks)
+        return Verdict("unsafe", _unsafe(bad), checks)
     if stopped is not None:
         return Verdict("stopped", stopped, checks)
     head = next(c for c in checks if c.name == "arm-head")

@@ -32,7 +32,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Sweep the burr and the shaft along the run's achieved poses, write CUT.npz, print the cut and its verdict;
     exit 4 when it overcuts beyond the tolerance, the shaft cuts bone or a critical margin is broken."""
     from .. import schema
-    from ..analysis.cut import simulate_run
     from ..analysis.cut_file import check_mesh_run, cut_file_arrays
     from ..analysis.verdict import judge_cut
     from ..io import load_npz
@@ -55,6 +54,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             value=data[schema.Q].shape[1],
             expected=f"{robot.nq} joints",
         )
+    from ..analysis.cut import simulate_run  # the engine, once the run is known to be a mesh task's
+
     with flags(voxel="--voxel"):
         result = simulate_run(data, robot, voxel=voxel)
     arrays = cut_file_arrays(result, data, args.file, robot)
