@@ -68,3 +68,13 @@ def pytest_collection_modifyitems(config, items):
             grouped.add(item.nodeid)
     if config.pluginmanager.hasplugin("xdist") and getattr(config.option, "numprocesses", None):
         items.sort(key=lambda item: item.nodeid not in grouped)  # stable: each module's order is kept
+
+
+@pytest.fixture(scope="session")
+def mastoid_run_file(tmp_path_factory):
+    """``robosculpt ik mastoid -o run.npz``, made once a session (about 15 s): a mesh task's run."""
+    from robosculpt.cli import main
+
+    path = tmp_path_factory.mktemp("mastoid_run") / "run.npz"
+    assert main(["ik", "mastoid", "-o", str(path), "--quiet"]) == 0
+    return path

@@ -160,7 +160,9 @@ def _collision_checks(report: CollisionReport | None, no_patient: str) -> list[C
     return out
 
 
-def _task_checks(task: Mapping[str, Any] | None, reached: float | None, cut: Mapping[str, Any] | None, tolerance: float) -> list[Check]:
+def _task_checks(
+    task: Mapping[str, Any] | None, reached: float | None, cut: Mapping[str, Any] | None, tolerance: float
+) -> list[Check]:
     out = []
     for key, name, what in TASK_CHECKS:
         if task is None or key not in task:
@@ -215,7 +217,9 @@ def cut_checks(cut: Mapping[str, Any] | None, tolerance: float = OVERCUT_TOLERAN
     first = _when(cut[schema.SHAFT_FIRST_TIME])
     cuts = depth > 0.0 or volume > 0.0
     detail = f"the shaft's capsule in bone outside the cavity, {volume * 1e9:.3g} mm^3"
-    out.append(Check("shaft cutting", True, depth, 0.0, first, (first or 0.0) if cuts else None, detail, upper=True, worst_only=True))
+    out.append(
+        Check("shaft cutting", True, depth, 0.0, first, (first or 0.0) if cuts else None, detail, upper=True, worst_only=True)
+    )
     names = [str(n) for n in np.asarray(cut[schema.CRITICAL_NAMES]).ravel()]
     if not names:
         out.append(Check("removed bone to critical structures", False, reason="the task names no critical structure"))
@@ -225,7 +229,11 @@ def cut_checks(cut: Mapping[str, Any] | None, tolerance: float = OVERCUT_TOLERAN
     for name, margin, d, t in zip(names, margins, distances, times, strict=True):
         at = _when(t)
         detail = "the least distance of the removed bone"
-        out.append(Check(f"removed bone to {name}", True, float(d), float(margin), at, at if d < margin else None, detail, worst_only=True))
+        out.append(
+            Check(
+                f"removed bone to {name}", True, float(d), float(margin), at, at if d < margin else None, detail, worst_only=True
+            )
+        )
     return out
 
 
@@ -257,7 +265,9 @@ def judge_cut(cut: Mapping[str, Any], tolerance: float = OVERCUT_TOLERANCE, stop
         return Verdict("unsafe", _unsafe(bad), checks)
     if stopped is not None:
         return Verdict("stopped", stopped, checks)
-    return Verdict("safe", "the cut kept every limit; " + _closest(checks) + " (the arm's distances: robosculpt collisions)", checks)
+    return Verdict(
+        "safe", "the cut kept every limit; " + _closest(checks) + " (the arm's distances: robosculpt collisions)", checks
+    )
 
 
 def _closest(checks: tuple[Check, ...]) -> str:

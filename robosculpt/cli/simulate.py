@@ -74,7 +74,11 @@ def add_commands(sub: SubParsers[Parser]) -> None:
     p = sub.add_parser("simulate", help="what the burr and the shaft cut along a mesh task's run (overcut, uncut, nerve)")
     p.add_argument("file", help="RUN.npz of a mesh task (robosculpt ik mastoid)")
     p.add_argument(
-        "--voxel", type=float, default=DEFAULT_VOXEL, metavar="M", help=f"the bone model's column pitch (m, default {DEFAULT_VOXEL:g})"
+        "--voxel",
+        type=float,
+        default=DEFAULT_VOXEL,
+        metavar="M",
+        help=f"the bone model's column pitch (m, default {DEFAULT_VOXEL:g})",
     )
     p.add_argument(
         "--overcut-tolerance",

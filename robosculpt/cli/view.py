@@ -31,6 +31,8 @@ from ._common import (
 )
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from ..model.robot import Robot
     from ..view.meshcat_server import MeshcatServer
     from ..view.run_view import RunView, SceneOptions
@@ -154,7 +156,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if failure else EXIT_OK
 
 
-def _cut_file(path: str) -> dict[str, object]:
+def _cut_file(path: str) -> dict[str, np.ndarray]:
     """The arrays of ``--cut CUT.npz`` (a cut file, refused otherwise)."""
     from ..io import load_npz
 
@@ -165,7 +167,7 @@ def _cut_file(path: str) -> dict[str, object]:
     return data
 
 
-def _view_cut(args: argparse.Namespace, data: dict[str, object]) -> int:
+def _view_cut(args: argparse.Namespace, data: dict[str, np.ndarray]) -> int:
     """``view CUT.npz``: the cut's scene alone (no arm; the run it simulated is not opened)."""
     from ..view.cut_scene import CutView, export_cut_html, serve_cut
 
@@ -273,7 +275,9 @@ def add_commands(sub: SubParsers[Parser]) -> None:
     p.add_argument("--screenshot", metavar="PNG", help="save a headless-Chromium screenshot of the page")
     p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"), help="only the samples with T0 <= t <= T1 (s)")
     p.add_argument(
-        "--cut", metavar="CUT.npz", help="also draw this simulated cut of the run's cavity (robosculpt simulate): removed, residual"
+        "--cut",
+        metavar="CUT.npz",
+        help="also draw this simulated cut of the run's cavity (robosculpt simulate): removed, residual",
     )
     add_formulation(p)
     _add_scene_options(p)

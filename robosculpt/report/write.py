@@ -230,7 +230,11 @@ def _write_report(
     if simulated is not None:
         summary["cut"] = _cut_summary(simulated)
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
-    files = [folder / "run.npz"] + ([folder / "cut.npz"] if simulated is not None else []) + [folder / "summary.json", folder / "scene.html"]
+    files = (
+        [folder / "run.npz"]
+        + ([folder / "cut.npz"] if simulated is not None else [])
+        + [folder / "summary.json", folder / "scene.html"]
+    )
     title = f"robosculpt report: {spec.name}"
     atomic_write_text(folder / "index.html", index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))

@@ -25,7 +25,7 @@ from ..task.mesh.cavity import meshes_from_arrays
 from .meshcat_draw import draw_items
 from .meshcat_server import MeshcatServer
 from .nodes import COLOURS, PATHS, ROOT, translation
-from .scene_items import Item, cavity_items, cut_items
+from .scene_items import Item, Polyline, cavity_items, cut_items
 from .static_page import SceneExport
 
 __all__ = ["CutView", "export_cut_html", "serve_cut"]
@@ -73,7 +73,8 @@ class CutView:
         top = float(thick.max()) * 1e3 if thick.size else 0.0
         rows = [
             f"<b>{html_lib.escape(self.name)}: simulated cut</b>",
-            f"uncut {float(f[schema.UNCUT_FRACTION]):.1%} of the cavity, {float(f[schema.UNCUT_REACHABLE_FRACTION]):.1%} of the reachable part",
+            f"uncut {float(f[schema.UNCUT_FRACTION]):.1%} of the cavity, "
+            f"{float(f[schema.UNCUT_REACHABLE_FRACTION]):.1%} of the reachable part",
             f"max overcut {float(f[schema.MAX_OVERCUT]) * 1e3:.3f} mm, {float(f[schema.OVERCUT_VOLUME]) * 1e9:.3g} mm^3",
             swatch(COLOURS["cone"], "cavity"),
             swatch(COLOURS["critical"], "critical structures"),
@@ -110,7 +111,7 @@ class CutView:
         dx, dy, dz = 1.6 * radius / np.sin(np.deg2rad(37.5)) * view / np.linalg.norm(view)
         vis["/Cameras/default"].set_transform(np.eye(4))
         vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
-        return sum(len(item.points) for item in items if getattr(item, "key", "") == "achieved")
+        return sum(len(item.points) for item in items if isinstance(item, Polyline) and item.key == "achieved")
 
     def static_html(self, vis: Any) -> str:
         page = str(vis.static_html())
@@ -135,9 +136,7 @@ def export_cut_html(view: CutView, path: str | os.PathLike[str]) -> SceneExport:
     return SceneExport(path, len(page.encode()), 0, vertices, 0.0, time.perf_counter() - start)
 
 
-def serve_cut(
-    view: CutView, seconds: float | None = None, on_ready: Callable[[MeshcatServer], None] | None = None
-) -> None:
+def serve_cut(view: CutView, seconds: float | None = None, on_ready: Callable[[MeshcatServer], None] | None = None) -> None:
     """Serve the cut's scene live on 127.0.0.1 until ``seconds`` pass (None: until interrupted)."""
     with MeshcatServer() as server:
         view.draw(server.visualizer())

@@ -42,7 +42,9 @@ def draw_items(vis: Any, items: Iterable[Item]) -> None:
         node = vis[item_path(item)]
         if isinstance(item, Mesh) and item.colours is not None:  # vertex colours: a white material that takes them
             colours = np.ascontiguousarray(item.colours, dtype=np.float32)
-            material = g.MeshLambertMaterial(color=0xFFFFFF, vertexColors=True, opacity=item.look.opacity, transparent=item.look.opacity < 1)
+            material = g.MeshLambertMaterial(
+                color=0xFFFFFF, vertexColors=True, opacity=item.look.opacity, transparent=item.look.opacity < 1
+            )
             node.set_object(g.TriangularMeshGeometry(item.vertices, item.faces, color=colours), material)
         elif isinstance(item, Mesh):
             node.set_object(g.TriangularMeshGeometry(item.vertices, item.faces), _material(g, item.look))

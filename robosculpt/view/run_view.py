@@ -116,7 +116,9 @@ class RunView:
                 value=None if theirs is None else theirs.shape,
                 expected="the run's cavity" if mine is None else f"the run's {len(mine)} cavity vertices",
             )
-        info = self.info + (("cut", f"uncut {float(cut[schema.UNCUT_FRACTION]):.1%}, max overcut {float(cut[schema.MAX_OVERCUT]) * 1e3:.3f} mm"),)
+        info = self.info + (
+            ("cut", f"uncut {float(cut[schema.UNCUT_FRACTION]):.1%}, max overcut {float(cut[schema.MAX_OVERCUT]) * 1e3:.3f} mm"),
+        )
         return replace(self, extras=self.extras + tuple(cut_items(cut, path=False)), info=info)
 
     def patient_model(self) -> PatientModel | None:

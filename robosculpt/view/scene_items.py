@@ -299,7 +299,13 @@ def cut_items(cut: Mapping[str, Any], path: bool = True, show_residual: bool = T
         top = float(thick.max()) if thick.size else 0.0
         look = Look(COLOURS["residual"][1], 1.0, visible=show_residual)
         items.append(
-            Mesh("residual", np.asarray(cut[schema.RESIDUAL_VERTICES], float), residual_f, look, colours=thickness_colours(thick, top))
+            Mesh(
+                "residual",
+                np.asarray(cut[schema.RESIDUAL_VERTICES], float),
+                residual_f,
+                look,
+                colours=thickness_colours(thick, top),
+            )
         )
     if path:
         items.append(achieved_item(np.asarray(cut[schema.BURR_CENTRE], dtype=float)))

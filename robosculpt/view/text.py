@@ -259,13 +259,21 @@ def cut_rows(cut: Mapping[str, Any], tolerance: float) -> Rows:
     ]
     margins = f[schema.CRITICAL_MARGINS].astype(float).ravel()
     for name, margin, d, at in zip(
-        f[schema.CRITICAL_NAMES].ravel(), margins, f[schema.MIN_CRITICAL_DISTANCE].ravel(), f[schema.MIN_CRITICAL_TIME].ravel(), strict=True
+        f[schema.CRITICAL_NAMES].ravel(),
+        margins,
+        f[schema.MIN_CRITICAL_DISTANCE].ravel(),
+        f[schema.MIN_CRITICAL_TIME].ravel(),
+        strict=True,
     ):
         text = f"{float(d) * 1e3:.3f} mm at t = {float(at):.6g} s" if np.isfinite(d) else "no removed bone within reach"
         rows.append((f"removed bone to {name}", f"{text} (margin {margin * 1e3:g} mm)"))
     first = float(f[schema.SHAFT_FIRST_TIME])
     depth, volume = float(f[schema.MAX_SHAFT_DEPTH]), float(f[schema.SHAFT_CUT_VOLUME])
-    shaft = "never cuts bone" if depth <= 0 and volume <= 0 else f"cuts {_mm3(volume)}, {depth * 1e3:.3f} mm deep, first at t = {first:.6g} s"
+    shaft = (
+        "never cuts bone"
+        if depth <= 0 and volume <= 0
+        else f"cuts {_mm3(volume)}, {depth * 1e3:.3f} mm deep, first at t = {first:.6g} s"
+    )
     rows.append(("shaft", shaft))
     cutting = rate[rate > 0]
     if cutting.size:
@@ -279,5 +287,10 @@ def cut_rows(cut: Mapping[str, Any], tolerance: float) -> Rows:
         )
     else:
         rows.append(("engagement", "the burr removes nothing"))
-    rows.append(("simulation", f"{t.size} samples at {float(f[schema.CUT_VOXEL]) * 1e3:g} mm voxels in {float(f[schema.CUT_SECONDS]):.2f} s"))
+    rows.append(
+        (
+            "simulation",
+            f"{t.size} samples at {float(f[schema.CUT_VOXEL]) * 1e3:g} mm voxels in {float(f[schema.CUT_SECONDS]):.2f} s",
+        )
+    )
     return rows

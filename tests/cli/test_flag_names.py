@@ -51,6 +51,14 @@ def test_the_library_names_the_argument():
             "robosculpt: error: --path-points: must be a positive integer",
         ),
         (["studio", "task1", "--port", "99999", "--seconds", "1"], "robosculpt: error: --port: not a TCP port (got 99999, "),
+        (
+            ["simulate", "run.npz", "--voxel", "-1", "-o", "x.html"],
+            "robosculpt: error: --voxel: must be positive (got -1.0, expected > 0)",
+        ),
+        (
+            ["simulate", "run.npz", "--overcut-tolerance", "inf", "-o", "x.html"],
+            "robosculpt: error: --overcut-tolerance: must be finite (got inf)",
+        ),
     ],
 )
 def test_view_and_studio_options_are_named_by_their_flags(argv, line, tmp_path, capsys, monkeypatch):

@@ -83,7 +83,7 @@ def _residual_pixels(png):
     from PIL import Image
 
     a = np.asarray(Image.open(png).convert("RGB")).astype(int)
-    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    r, b = a[..., 0], a[..., 2]
     return int(((b > 140) & (b - r > 60) & (r < 130)).sum())  # the cyan .. violet ramp; the cavity is orange
 
 
