@@ -1,0 +1,283 @@
+"""numba kernels of the column (dexel) model: columns along z_s on an x-y lattice, each a sorted list of z-intervals.
+
+Column ``c = i * ny + j`` stands at ``(x0 + i h, y0 + j h)`` in the access frame. A closed mesh becomes each column's
+sorted crossings (ray parity: inside between crossings 2k and 2k + 1); what the burr removed is a fixed-capacity list
+of disjoint intervals per column, ``store[c, :count[c]]``. Nothing here checks its inputs:
+:mod:`robosculpt.analysis.cut.simulate` does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: A projected triangle under this area (m^2) is vertical: no column crosses it.
+_FLAT = 1e-30
+
+
+@njit(cache=True, nogil=True)
+def rasterise(vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each column's crossings of a closed mesh (local frame): ``start`` (nx ny + 1,), ``z`` sorted within each column."""
+    nc = nx * ny
+    count = np.zeros(nc + 1, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for c in range(nc):
+                count[c + 1] += count[c]
+            fill = count[:nc].copy()
+            z = np.empty(count[nc], dtype=np.float64)
+        for f in range(faces.shape[0]):
+            a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
+            ax, ay, az = vertices[a, 0], vertices[a, 1], vertices[a, 2]
+            bx, by, bz = vertices[b, 0], vertices[b, 1], vertices[b, 2]
+            cx, cy, cz = vertices[d, 0], vertices[d, 1], vertices[d, 2]
+            area = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+            if abs(area) < _FLAT:
+                continue
+            i0 = max(int(math.ceil((min(ax, bx, cx) - x0) / h)), 0)
+            i1 = min(int(math.floor((max(ax, bx, cx) - x0) / h)), nx - 1)
+            j0 = max(int(math.ceil((min(ay, by, cy) - y0) / h)), 0)
+            j1 = min(int(math.floor((max(ay, by, cy) - y0) / h)), ny - 1)
+            for i in range(i0, i1 + 1):
+                px = x0 + i * h
+                for j in range(j0, j1 + 1):
+                    py = y0 + j * h
+                    w0 = ((bx - px) * (cy - py) - (cx - px) * (by - py)) / area
+                    w1 = ((cx - px) * (ay - py) - (ax - px) * (cy - py)) / area
+                    w2 = 1.0 - w0 - w1
+                    if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:  # the lattice's offset keeps points off the edges
+                        continue
+                    c = i * ny + j
+                    if sweep == 0:
+                        count[c + 1] += 1
+                    else:
+                        z[fill[c]] = w0 * az + w1 * bz + w2 * cz
+                        fill[c] += 1
+    for c in range(nc):
+        z[count[c] : count[c + 1]].sort()
+    return count, z
+
+
+@njit(cache=True, nogil=True, inline="always")
+def capsule_z(x: float, y: float, p0: np.ndarray, p1: np.ndarray, r: float) -> tuple[float, float]:
+    """The interval (lo, hi) of the vertical line through (x, y) inside the capsule of radius r over p0-p1 (lo > hi: none)."""
+    lo, hi = math.inf, -math.inf
+    r2 = r * r
+    for p in (p0, p1):
+        d2 = (x - p[0]) ** 2 + (y - p[1]) ** 2
+        if d2 <= r2:
+            s = math.sqrt(r2 - d2)
+            lo, hi = min(lo, p[2] - s), max(hi, p[2] + s)
+    a0, a1, a2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+    length = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if length > 1e-15:
+        u0, u1, u2 = a0 / length, a1 / length, a2 / length
+        w0, w1, w2 = x - p0[0], y - p0[1], -p0[2]
+        wu = w0 * u0 + w1 * u1 + w2 * u2
+        A0, A1, A2 = w0 - wu * u0, w1 - wu * u1, w2 - wu * u2
+        B0, B1, B2 = -u2 * u0, -u2 * u1, 1.0 - u2 * u2
+        bb = 1.0 - u2 * u2
+        ab = A0 * B0 + A1 * B1 + A2 * B2
+        aa = A0 * A0 + A1 * A1 + A2 * A2
+        z1, z2 = math.inf, -math.inf
+        if bb > 1e-12:
+            disc = ab * ab - bb * (aa - r2)
+            if disc >= 0.0:
+                s = math.sqrt(disc)
+                z1, z2 = (-ab - s) / bb, (-ab + s) / bb
+        elif aa <= r2:
+            z1, z2 = -math.inf, math.inf
+        if abs(u2) > 1e-12:
+            za, zb = -wu / u2, (length - wu) / u2
+            if za > zb:
+                za, zb = zb, za
+            z1, z2 = max(z1, za), min(z2, zb)
+        elif wu < 0.0 or wu > length:
+            z1, z2 = math.inf, -math.inf
+        if z1 <= z2:
+            lo, hi = min(lo, z1), max(hi, z2)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def merge(store: np.ndarray, count: np.ndarray, c: int, lo: float, hi: float, overflow: np.ndarray) -> float:
+    """Add [lo, hi] to column c's sorted disjoint intervals; the length newly covered (m).
+
+    A column already at capacity joins the new interval to its nearest neighbour (counted in ``overflow[0]``).
+    """
+    n = count[c]
+    k = 0
+    while k < n and store[c, k, 1] < lo:
+        k += 1
+    m = k
+    covered = 0.0
+    new_lo, new_hi = lo, hi
+    while m < n and store[c, m, 0] <= hi:
+        covered += min(store[c, m, 1], hi) - max(store[c, m, 0], lo)
+        new_lo = min(new_lo, store[c, m, 0])
+        new_hi = max(new_hi, store[c, m, 1])
+        m += 1
+    added = (hi - lo) - covered
+    if m > k:  # overlapping intervals k .. m - 1 become one
+        store[c, k, 0], store[c, k, 1] = new_lo, new_hi
+        shift = m - k - 1
+        if shift > 0:
+            for q in range(m, n):
+                store[c, q - shift, 0], store[c, q - shift, 1] = store[c, q, 0], store[c, q, 1]
+            count[c] = n - shift
+        return added
+    if n == store.shape[1]:  # full: join the nearest neighbour
+        overflow[0] += 1
+        if k == n or (k > 0 and lo - store[c, k - 1, 1] < store[c, k, 0] - hi):
+            added += lo - store[c, k - 1, 1]
+            store[c, k - 1, 1] = hi
+        else:
+            added += store[c, k, 0] - hi
+            store[c, k, 0] = lo
+        return added
+    for q in range(n, k, -1):
+        store[c, q, 0], store[c, q, 1] = store[c, q - 1, 0], store[c, q - 1, 1]
+    store[c, k, 0], store[c, k, 1] = lo, hi
+    count[c] = n + 1
+    return added
+
+
+@njit(cache=True, nogil=True)
+def sweep_burr(
+    keys: np.ndarray,
+    r: float,
+    skull: np.ndarray,
+    x0: float,
+    y0: float,
+    h: float,
+    nx: int,
+    ny: int,
+    store: np.ndarray,
+    count: np.ndarray,
+    overflow: np.ndarray,
+) -> np.ndarray:
+    """Sweep the ball of radius r along the polyline ``keys`` (m, 3), local; removal clipped to below the skull.
+
+    Returns:
+        (m,) the length-sum newly removed (m; x h^2 for m^3): entry 0 the first ball, entry k the segment k-1 .. k.
+    """
+    m = keys.shape[0]
+    added = np.zeros(m)
+    for k in range(m):
+        p1 = keys[k]
+        p0 = keys[k - 1] if k > 0 else keys[k]
+        i0 = max(int(math.ceil((min(p0[0], p1[0]) - r - x0) / h)), 0)
+        i1 = min(int(math.floor((max(p0[0], p1[0]) + r - x0) / h)), nx - 1)
+        j0 = max(int(math.ceil((min(p0[1], p1[1]) - r - y0) / h)), 0)
+        j1 = min(int(math.floor((max(p0[1], p1[1]) + r - y0) / h)), ny - 1)
+        total = 0.0
+        for i in range(i0, i1 + 1):
+            x = x0 + i * h
+            for j in range(j0, j1 + 1):
+                y = y0 + j * h
+                lo, hi = capsule_z(x, y, p0, p1, r)
+                hi = min(hi, skull[0] * x + skull[1] * y + skull[2])
+                if lo < hi:
+                    total += merge(store, count, i * ny + j, lo, hi, overflow)
+        added[k] = total
+    return added
+
+
+@njit(cache=True, nogil=True)
+def overlap(a_lo: float, a_hi: float, b_lo: float, b_hi: float) -> float:
+    return max(min(a_hi, b_hi) - max(a_lo, b_lo), 0.0)
+
+
+@njit(cache=True, nogil=True)
+def column_measures(
+    start: np.ndarray,
+    z: np.ndarray,
+    store: np.ndarray,
+    count: np.ndarray,
+    skull: np.ndarray,
+    x0: float,
+    y0: float,
+    h: float,
+    nx: int,
+    ny: int,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+    """(cavity, cavity removed, removed) length sums (m) and per slab [lower, upper) cavity and cavity-removed sums.
+
+    The cavity counts below the skull only (the material).
+    """
+    L = lower.shape[0]
+    cav, both, removed = 0.0, 0.0, 0.0
+    slab_cav, slab_both = np.zeros(L), np.zeros(L)
+    for i in range(nx):
+        x = x0 + i * h
+        for j in range(ny):
+            c = i * ny + j
+            top = skull[0] * x + skull[1] * (y0 + j * h) + skull[2]
+            for q in range(count[c]):
+                removed += store[c, q, 1] - store[c, q, 0]
+            for e in range(start[c], start[c + 1] - 1, 2):
+                a, b = z[e], min(z[e + 1], top)
+                if b <= a:
+                    continue
+                cav += b - a
+                for s in range(L):
+                    slab_cav[s] += overlap(a, b, lower[s], upper[s])
+                for q in range(count[c]):
+                    lo, hi = max(a, store[c, q, 0]), min(b, store[c, q, 1])
+                    if hi <= lo:
+                        continue
+                    both += hi - lo
+                    for s in range(L):
+                        slab_both[s] += overlap(lo, hi, lower[s], upper[s])
+    return cav, both, removed, slab_cav, slab_both
+
+
+@njit(cache=True, nogil=True)
+def labels(
+    start: np.ndarray,
+    z: np.ndarray,
+    store: np.ndarray,
+    count: np.ndarray,
+    skull: np.ndarray,
+    x0: float,
+    y0: float,
+    h: float,
+    nx: int,
+    ny: int,
+    origin: np.ndarray,
+    pitch: float,
+    shape: np.ndarray,
+) -> np.ndarray:
+    """A coarser grid's labels at its voxel centres ``origin + pitch (a, b, k)`` from the nearest column (uint8 bits):
+    1 cavity (below the skull), 2 removed, 4 below the skull, 8 outside the columns' lattice."""
+    out = np.zeros((shape[0], shape[1], shape[2]), dtype=np.uint8)
+    for a in range(shape[0]):
+        x = origin[0] + a * pitch
+        i = int(round((x - x0) / h))
+        for b in range(shape[1]):
+            y = origin[1] + b * pitch
+            j = int(round((y - y0) / h))
+            top = skull[0] * x + skull[1] * y + skull[2]
+            inside = 0 <= i < nx and 0 <= j < ny
+            c = i * ny + j
+            for k in range(shape[2]):
+                zz = origin[2] + k * pitch
+                v = 4 if zz <= top else 0
+                if not inside:
+                    out[a, b, k] = v | 8
+                    continue
+                if v:
+                    for e in range(start[c], start[c + 1] - 1, 2):
+                        if z[e] <= zz <= z[e + 1]:
+                            v |= 1
+                            break
+                for q in range(count[c]):
+                    if store[c, q, 0] <= zz <= store[c, q, 1]:
+                        v |= 2
+                        break
+                out[a, b, k] = v
+    return out
