@@ -54,7 +54,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             value=data[schema.Q].shape[1],
             expected=f"{robot.nq} joints",
         )
-    from ..analysis.cut import simulate_run  # the engine, once the run is known to be a mesh task's
+    from ..analysis.cut.simulate import simulate_run  # the engine, once the run is known to be a mesh task's
 
     with flags(voxel="--voxel"):
         result = simulate_run(data, robot, voxel=voxel)

@@ -174,7 +174,8 @@ def _view_cut(args: argparse.Namespace, data: dict[str, np.ndarray]) -> int:
     if args.cut is not None or args.window is not None:
         flag = "--cut" if args.cut is not None else "--window"
         raise InvalidInput("a cut file is drawn alone", field=flag, expected="--cut and --window with a run or a task")
-    view = CutView.from_arrays(data, args.source)
+    with flags(path_points="--path-points"):
+        view = CutView.from_arrays(data, args.source, path_points=args.path_points)
     with tempfile.TemporaryDirectory(prefix="robosculpt-view-") as scratch:
         html = args.html or (str(Path(scratch) / "scene.html") if args.screenshot else None)
         if html:

@@ -172,7 +172,7 @@ def _write_report(
     simulated = None
     if cut and schema.LAYER in result.task.extras:
         say("cut")
-        from ..analysis.cut import simulate_run
+        from ..analysis.cut.simulate import simulate_run
         from ..analysis.cut_file import cut_file_arrays
 
         simulated = cut_file_arrays(simulate_run(arrays, robot, voxel=voxel), arrays, "run.npz", robot)

@@ -30,10 +30,13 @@ CUT_CAPTIONS = {
 
 
 def removed_so_far(t: np.ndarray, rate: np.ndarray) -> np.ndarray:
-    """The volume removed up to each time (the trapezoidal integral of the removal rate; units of rate x s)."""
+    """The volume removed up to each sample (units of rate x s): a sample's rate holds over the step that ends at it
+    (the first sample's over the first step), as the simulation counts it, so the last value is the volume removed."""
     t, rate = np.asarray(t, dtype=float), np.asarray(rate, dtype=float)
-    steps = 0.5 * (rate[1:] + rate[:-1]) * np.diff(t)
-    return np.r_[0.0, np.cumsum(steps)]
+    if len(t) < 2:
+        return np.zeros(len(t))
+    dt = np.r_[t[1] - t[0], np.diff(t)]
+    return np.cumsum(rate * dt)
 
 
 def _layer_spans(layer: np.ndarray) -> list[tuple[int, int, int]]:
@@ -57,6 +60,18 @@ def engagement(data: Data) -> Figure:
             axis.axvspan(t[a], t[b], color=("0.93" if k % 2 else "#dbe9f4"), lw=0)
         ax[0].text(0.5 * (t[a] + t[b]), 1.0, str(k), transform=ax[0].get_xaxis_transform(), ha="center", va="bottom", fontsize=7)
     ax[0].plot(t, rate, color="C0", lw=0.6, label="engagement (burr)")
+    typical = float(np.percentile(rate, 99.5)) if rate.size else 0.0
+    if rate.size and typical > 0 and rate.max() > 5 * typical:  # a plunge (the first ball) would flatten the rest
+        ax[0].set_ylim(0.0, 1.3 * typical)
+        k = int(np.argmax(rate))
+        ax[0].annotate(
+            f"peak {rate[k]:.4g} mm³/s at t = {t[k]:.4g} s (off the scale)",
+            (t[k], 1.25 * typical),
+            fontsize=7,
+            color="C0",
+            ha="left",
+            va="top",
+        )
     ax[0].set_ylabel("removal rate (mm³/s)")
     ax[0].legend(loc="upper right", fontsize=8)
     ax[1].plot(t, removed, color="C3", lw=1.0, label=f"removed: {removed[-1]:.4g} mm³")

@@ -19,13 +19,15 @@ from typing import Any
 import numpy as np
 
 from .. import schema
+from .._validate import positive_int
 from ..errors import InvalidInput
 from ..io import atomic_write_text
 from ..task.mesh.cavity import meshes_from_arrays
 from .meshcat_draw import draw_items
 from .meshcat_server import MeshcatServer
 from .nodes import COLOURS, PATHS, ROOT, translation
-from .scene_items import Item, Polyline, cavity_items, cut_items
+from .run_view import decimate
+from .scene_items import Item, Polyline, achieved_item, cavity_items, cut_items
 from .static_page import SceneExport
 
 __all__ = ["CutView", "export_cut_html", "serve_cut"]
@@ -39,24 +41,32 @@ class CutView:
         name: The task's name (the page's title).
         cut: The file's arrays.
         show_residual: Whether the residual material is shown at start.
+        path_points: The most vertices of the burr path (:func:`robosculpt.view.run_view.decimate`).
     """
 
     name: str
     cut: Mapping[str, Any]
     show_residual: bool = True
+    path_points: int = 4000
 
     @classmethod
-    def from_arrays(cls, data: Mapping[str, Any], source: str = "cut file", show_residual: bool = True) -> CutView:
+    def from_arrays(
+        cls, data: Mapping[str, Any], source: str = "cut file", show_residual: bool = True, path_points: int = 4000
+    ) -> CutView:
         """From a ``cut`` file's arrays (the cavity's mesh and frame needed)."""
         missing = [k for k in (schema.CAVITY_VERTICES, schema.CAVITY_FACES, schema.CAVITY_FRAME) if k not in data]
         if missing:
             raise InvalidInput("the cut file lacks the cavity to draw", field=f"{source}: {missing[0]}", value=missing)
         name = str(data[schema.TASK_NAME]) if schema.TASK_NAME in data else Path(source).stem
-        return cls(name, data, show_residual)
+        return cls(name, data, show_residual, positive_int(path_points, "path_points"))
 
     def items(self) -> list[Item]:
         """The cavity and critical structures, the removed volume, the residual material and the burr path (m, base frame)."""
-        return cavity_items(None, meshes_from_arrays(self.cut)) + cut_items(self.cut, show_residual=self.show_residual)
+        path = np.asarray(self.cut[schema.BURR_CENTRE], dtype=float)
+        items = cavity_items(None, meshes_from_arrays(self.cut)) + cut_items(
+            self.cut, path=False, show_residual=self.show_residual
+        )
+        return items + [achieved_item(path[decimate(len(path), self.path_points)])]
 
     def centre(self) -> np.ndarray:
         """The middle of the cavity's bounding box (m)."""
@@ -108,7 +118,7 @@ class CutView:
         radius = float(np.linalg.norm(v - self.centre(), axis=1).max())
         up, side = frame[:, 2], frame[:, 0]
         view = up + 0.45 * side  # above the opening, a little to the side: the wall and the floor both seen
-        dx, dy, dz = 1.6 * radius / np.sin(np.deg2rad(37.5)) * view / np.linalg.norm(view)
+        dx, dy, dz = 1.1 * radius / np.sin(np.deg2rad(37.5)) * view / np.linalg.norm(view)
         vis["/Cameras/default"].set_transform(np.eye(4))
         vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
         return sum(len(item.points) for item in items if isinstance(item, Polyline) and item.key == "achieved")

@@ -20,15 +20,33 @@ def test_the_engagement_integral_is_the_removed_volume(cut):
     fig = cut_plots.engagement(cut)
     rate_line = fig.axes[0].lines[0].get_xydata()
     np.testing.assert_allclose(rate_line[:, 1], cut[schema.ENGAGEMENT] * 1e9)
-    # two half sines of closed-form integral 150 mm^3 each (the trapezoid rule on 200 samples: 1e-4 relative)
+    # two half sines of closed-form integral 150 mm^3 each (the trapezoid rule on 200 samples each: 1e-4 relative)
     assert np.trapezoid(rate_line[:, 1], rate_line[:, 0]) == pytest.approx(300.0, rel=1e-4)
     removed = fig.axes[1].lines[0].get_xydata()[:, 1]
     assert removed[-1] == pytest.approx(300.0, rel=1e-4) and np.all(np.diff(removed) >= 0)
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert not any("off the scale" in x for x in texts)  # no plunge here: nothing clipped
     assert "removed: 300 mm³" in fig.axes[1].get_legend().get_texts()[0].get_text()
     spans = [p for p in fig.axes[0].patches]
     assert len(spans) == 2  # the two layers shaded
-    labels = [t.get_text() for t in fig.axes[0].texts]
-    assert labels == ["1", "2"]
+    assert texts == ["1", "2"]
+
+
+def test_removed_so_far_counts_each_rate_over_the_step_ending_at_it():
+    t = np.array([0.0, 1.0, 3.0, 4.0])
+    rate = np.array([5.0, 1.0, 2.0, 0.5])
+    np.testing.assert_allclose(cut_plots.removed_so_far(t, rate), [5.0, 6.0, 10.0, 10.5])
+
+
+def test_a_plunge_is_shown_off_the_scale_not_flattening_the_rest(cut):
+    plunged = dict(cut)
+    rate = cut[schema.ENGAGEMENT].copy()
+    rate[0] = 100 * rate.max()
+    plunged[schema.ENGAGEMENT] = rate
+    ax = cut_plots.engagement(plunged).axes[0]
+    assert ax.get_ylim()[1] < 2 * cut[schema.ENGAGEMENT].max() * 1e9
+    (note,) = [t.get_text() for t in ax.texts if "off the scale" in t.get_text()]
+    assert f"peak {rate[0] * 1e9:.4g} mm³/s at t = 0 s" in note
 
 
 def test_the_residual_map_colours_each_wall_vertex_by_its_thickness(cut):

@@ -59,7 +59,11 @@ def test_the_page_holds_the_residual_with_vertex_colours(cut, tmp_path):
     np.testing.assert_allclose(colour, thickness_colours(cut[schema.RESIDUAL_THICKNESS], top), atol=1e-6)
     assert node["materials"][0]["vertexColors"] in (True, 2)  # meshcat sends three.js's old VertexColors = 2
     path = nodes[PATHS["achieved"]]["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
-    assert len(path) == 3 * len(cut[schema.T]) and out.path_vertices == len(cut[schema.T])
+    assert len(path) == 3 * len(cut[schema.T]) and out.path_vertices == len(cut[schema.T])  # 400 samples: all kept
+    few = export_cut_html(CutView.from_arrays(cut, "cut.npz", path_points=50), tmp_path / "few.html")
+    kept = read_static_html(few.path)[PATHS["achieved"]]["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    expected = cut[schema.BURR_CENTRE][np.r_[np.arange(0, 400, 8), 399]]  # every 8th (ceil(400 / 50)) and the last
+    np.testing.assert_allclose(np.asarray(kept, dtype=float).reshape(-1, 3), expected, atol=1e-9)
     removed = nodes[PATHS["removed"]]["object"]["materials"][0]
     assert removed["opacity"] < 1 and removed["depthWrite"] is False
     assert any(p.startswith(PATHS["cavity_mesh"]) for p in nodes)  # the cavity, drawn as in a run's scene

@@ -18,7 +18,9 @@ _FLAT = 1e-30
 
 
 @njit(cache=True, nogil=True)
-def rasterise(vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+def rasterise(
+    vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Each column's crossings of a closed mesh (local frame): ``start`` (nx ny + 1,), ``z`` sorted within each column."""
     nc = nx * ny
     count = np.zeros(nc + 1, dtype=np.int64)

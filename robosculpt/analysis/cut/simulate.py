@@ -58,7 +58,9 @@ def achieved_poses(robot: Robot, data: Mapping[str, Any]) -> tuple[np.ndarray, n
     t = np.asarray(data[schema.T], dtype=float).ravel()
     q = np.asarray(data[schema.Q], dtype=float)
     if q.ndim != 2 or q.shape != (len(t), robot.nq) or not np.all(np.isfinite(q)):
-        raise InvalidInput("the run's joint path does not fit the robot", field=schema.Q, value=q.shape, expected=f"({len(t)}, {robot.nq})")
+        raise InvalidInput(
+            "the run's joint path does not fit the robot", field=schema.Q, value=q.shape, expected=f"({len(t)}, {robot.nq})"
+        )
     chain = KinematicChain.of(robot)
     if chain is not None:
         position, rotation, _ = chain.kinematics(q)
@@ -125,7 +127,9 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
 
     # the burr: chords between keypoints, each chord's new removal spread over its samples as a rate
     keys = _shaft.keypoints(points=np.ascontiguousarray(lc), tol=h / 10)
-    added = _columns.sweep_burr(keys=np.ascontiguousarray(lc[keys]), r=r, skull=skull, store=store, count=count, overflow=overflow, **lattice)
+    added = _columns.sweep_burr(
+        keys=np.ascontiguousarray(lc[keys]), r=r, skull=skull, store=store, count=count, overflow=overflow, **lattice
+    )
     engagement = _engagement(t, keys, added * h * h)
 
     # the measures of the columns
@@ -208,7 +212,9 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
 def _poses(value: Any, n: int, field: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n, 3) or not np.all(np.isfinite(arr)):
-        raise InvalidInput("the poses must be finite (n, 3) with one row a time", field=field, value=arr.shape, expected=f"({n}, 3)")
+        raise InvalidInput(
+            "the poses must be finite (n, 3) with one row a time", field=field, value=arr.shape, expected=f"({n}, 3)"
+        )
     return np.ascontiguousarray(arr)
 
 
@@ -226,7 +232,15 @@ def _engagement(t: np.ndarray, keys: np.ndarray, volume: np.ndarray) -> np.ndarr
     return rate
 
 
-def _labels(grid: Coarse, start: np.ndarray, zc: np.ndarray, store: np.ndarray, count: np.ndarray, skull: np.ndarray, lattice: dict[str, Any]) -> np.ndarray:
+def _labels(
+    grid: Coarse,
+    start: np.ndarray,
+    zc: np.ndarray,
+    store: np.ndarray,
+    count: np.ndarray,
+    skull: np.ndarray,
+    lattice: dict[str, Any],
+) -> np.ndarray:
     return _columns.labels(
         start=start, z=zc, store=store, count=count, skull=skull, origin=grid.origin, pitch=grid.pitch,
         shape=np.array(grid.shape, dtype=np.int64), **lattice,
@@ -245,7 +259,9 @@ def _inside(points: np.ndarray, start: np.ndarray, zc: np.ndarray, lattice: dict
     return out
 
 
-def _shaft_near(coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float) -> np.ndarray:
+def _shaft_near(
+    coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
+) -> np.ndarray:
     """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error)."""
     from scipy.ndimage import distance_transform_edt
 
