@@ -25,8 +25,17 @@ from ..._validate import finite_number
 from ...errors import InvalidInput
 from . import _columns, _shaft
 from ._distance import MeshDistance
-from .measures import COARSE_PITCH, MAX_SURFACE_FACES, Coarse, critical_distances, overcut_depth, reachable_share
-from .measures import residual_distance, surface, wall_faces
+from .measures import (
+    COARSE_PITCH,
+    MAX_SURFACE_FACES,
+    Coarse,
+    critical_distances,
+    overcut_depth,
+    reachable_share,
+    residual_distance,
+    surface,
+    wall_faces,
+)
 from .result import CutResult
 from .scene import CutScene
 
