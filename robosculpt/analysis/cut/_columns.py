@@ -60,26 +60,34 @@ def rasterise(vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: 
     return count, z
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def capsule_z(x: float, y: float, p0: np.ndarray, p1: np.ndarray, r: float) -> tuple[float, float]:
     """The interval (lo, hi) of the vertical line through (x, y) inside the capsule of radius r over p0-p1 (lo > hi: none)."""
+    return capsule_zs(x, y, p0[0], p0[1], p0[2], p1[0], p1[1], p1[2], r)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def capsule_zs(x: float, y: float, ax: float, ay: float, az: float, bx: float, by: float, bz: float, r: float) -> tuple[float, float]:
+    """:func:`capsule_z` of the segment (ax, ay, az)-(bx, by, bz)."""
     lo, hi = math.inf, -math.inf
     r2 = r * r
-    for p in (p0, p1):
-        d2 = (x - p[0]) ** 2 + (y - p[1]) ** 2
-        if d2 <= r2:
-            s = math.sqrt(r2 - d2)
-            lo, hi = min(lo, p[2] - s), max(hi, p[2] + s)
-    a0, a1, a2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+    d2 = (x - ax) * (x - ax) + (y - ay) * (y - ay)
+    if d2 <= r2:
+        s = math.sqrt(r2 - d2)
+        lo, hi = az - s, az + s
+    d2 = (x - bx) * (x - bx) + (y - by) * (y - by)
+    if d2 <= r2:
+        s = math.sqrt(r2 - d2)
+        lo, hi = min(lo, bz - s), max(hi, bz + s)
+    a0, a1, a2 = bx - ax, by - ay, bz - az
     length = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     if length > 1e-15:
         u0, u1, u2 = a0 / length, a1 / length, a2 / length
-        w0, w1, w2 = x - p0[0], y - p0[1], -p0[2]
+        w0, w1, w2 = x - ax, y - ay, -az
         wu = w0 * u0 + w1 * u1 + w2 * u2
         A0, A1, A2 = w0 - wu * u0, w1 - wu * u1, w2 - wu * u2
-        B0, B1, B2 = -u2 * u0, -u2 * u1, 1.0 - u2 * u2
         bb = 1.0 - u2 * u2
-        ab = A0 * B0 + A1 * B1 + A2 * B2
+        ab = -u2 * (A0 * u0 + A1 * u1) + A2 * bb
         aa = A0 * A0 + A1 * A1 + A2 * A2
         z1, z2 = math.inf, -math.inf
         if bb > 1e-12:
@@ -101,7 +109,7 @@ def capsule_z(x: float, y: float, p0: np.ndarray, p1: np.ndarray, r: float) -> t
     return lo, hi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def merge(store: np.ndarray, count: np.ndarray, c: int, lo: float, hi: float, overflow: np.ndarray) -> float:
     """Add [lo, hi] to column c's sorted disjoint intervals; the length newly covered (m).
 
@@ -111,6 +119,8 @@ def merge(store: np.ndarray, count: np.ndarray, c: int, lo: float, hi: float, ov
     k = 0
     while k < n and store[c, k, 1] < lo:
         k += 1
+    if k < n and store[c, k, 0] <= lo and store[c, k, 1] >= hi:  # the common case: removed already
+        return 0.0
     m = k
     covered = 0.0
     new_lo, new_hi = lo, hi
@@ -166,19 +176,21 @@ def sweep_burr(
     m = keys.shape[0]
     added = np.zeros(m)
     for k in range(m):
-        p1 = keys[k]
-        p0 = keys[k - 1] if k > 0 else keys[k]
-        i0 = max(int(math.ceil((min(p0[0], p1[0]) - r - x0) / h)), 0)
-        i1 = min(int(math.floor((max(p0[0], p1[0]) + r - x0) / h)), nx - 1)
-        j0 = max(int(math.ceil((min(p0[1], p1[1]) - r - y0) / h)), 0)
-        j1 = min(int(math.floor((max(p0[1], p1[1]) + r - y0) / h)), ny - 1)
+        q = k - 1 if k > 0 else k
+        ax, ay, az = keys[q, 0], keys[q, 1], keys[q, 2]
+        bx, by, bz = keys[k, 0], keys[k, 1], keys[k, 2]
+        i0 = max(int(math.ceil((min(ax, bx) - r - x0) / h)), 0)
+        i1 = min(int(math.floor((max(ax, bx) + r - x0) / h)), nx - 1)
+        j0 = max(int(math.ceil((min(ay, by) - r - y0) / h)), 0)
+        j1 = min(int(math.floor((max(ay, by) + r - y0) / h)), ny - 1)
         total = 0.0
+        sa, sb, sc = skull[0], skull[1], skull[2]
         for i in range(i0, i1 + 1):
             x = x0 + i * h
             for j in range(j0, j1 + 1):
                 y = y0 + j * h
-                lo, hi = capsule_z(x, y, p0, p1, r)
-                hi = min(hi, skull[0] * x + skull[1] * y + skull[2])
+                lo, hi = capsule_zs(x, y, ax, ay, az, bx, by, bz, r)
+                hi = min(hi, sa * x + sb * y + sc)
                 if lo < hi:
                     total += merge(store, count, i * ny + j, lo, hi, overflow)
         added[k] = total

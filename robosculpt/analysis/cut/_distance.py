@@ -1,4 +1,4 @@
-"""Exact point-to-mesh distances (numba): triangles binned on a uniform grid, each query searching the cells within reach.
+"""Exact point-to-mesh distances (numba): a bounding-box tree over the triangles, searched nearest box first.
 
 A query farther than ``reach`` from every triangle gets +inf. The sign (+ inside a closed mesh with outward normals)
 is the nearest triangle's side, the tie between triangles sharing the nearest edge or vertex broken by the one that
@@ -15,34 +15,74 @@ from numba import njit
 __all__ = ["MeshDistance"]
 
 
+#: Most triangles of a leaf of the bounding-volume tree.
+_LEAF = 4
+
+
 @njit(cache=True, nogil=True)
-def _bin(tri: np.ndarray, lo: np.ndarray, cell: float, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    ncell = shape[0] * shape[1] * shape[2]
-    start = np.zeros(ncell + 1, dtype=np.int64)
-    for sweep in range(2):
-        if sweep == 1:
-            for c in range(ncell):
-                start[c + 1] += start[c]
-            fill = start[:ncell].copy()
-            items = np.empty(start[ncell], dtype=np.int64)
-        for f in range(tri.shape[0]):
-            a = np.empty(3, dtype=np.int64)
-            b = np.empty(3, dtype=np.int64)
+def _build(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A bounding-box tree over the triangles (median splits on the centroids along the widest axis).
+
+    Returns:
+        (order (F,) triangle of each slot, box (N, 2, 3) node boxes, child (N,) first child (-1: leaf; the second is
+        child + 1), first (N,), count (N,) a leaf's slots).
+    """
+    nf = tri.shape[0]
+    order = np.arange(nf)
+    centre = np.empty((nf, 3))
+    for f in range(nf):
+        for d in range(3):
+            centre[f, d] = (tri[f, 0, d] + tri[f, 1, d] + tri[f, 2, d]) / 3.0
+    cap = max(2 * nf, 1)
+    box = np.empty((cap, 2, 3))
+    child = np.full(cap, -1, dtype=np.int64)
+    first = np.zeros(cap, dtype=np.int64)
+    count = np.zeros(cap, dtype=np.int64)
+    stack = np.empty((128, 3), dtype=np.int64)
+    stack[0, 0], stack[0, 1], stack[0, 2] = 0, 0, nf
+    top, nodes = 1, 1
+    while top > 0:
+        top -= 1
+        node, b, e = stack[top, 0], stack[top, 1], stack[top, 2]
+        for d in range(3):
+            box[node, 0, d], box[node, 1, d] = np.inf, -np.inf
+        clo = np.full(3, np.inf)
+        chi = np.full(3, -np.inf)
+        for s in range(b, e):
+            f = order[s]
             for d in range(3):
-                m = min(tri[f, 0, d], tri[f, 1, d], tri[f, 2, d])
-                M = max(tri[f, 0, d], tri[f, 1, d], tri[f, 2, d])
-                a[d] = min(max(int((m - lo[d]) / cell), 0), shape[d] - 1)
-                b[d] = min(max(int((M - lo[d]) / cell), 0), shape[d] - 1)
-            for i in range(a[0], b[0] + 1):
-                for j in range(a[1], b[1] + 1):
-                    for k in range(a[2], b[2] + 1):
-                        c = (i * shape[1] + j) * shape[2] + k
-                        if sweep == 0:
-                            start[c + 1] += 1
-                        else:
-                            items[fill[c]] = f
-                            fill[c] += 1
-    return start, items
+                for v in range(3):
+                    box[node, 0, d] = min(box[node, 0, d], tri[f, v, d])
+                    box[node, 1, d] = max(box[node, 1, d], tri[f, v, d])
+                clo[d], chi[d] = min(clo[d], centre[f, d]), max(chi[d], centre[f, d])
+        if e - b <= _LEAF:
+            first[node], count[node] = b, e - b
+            continue
+        axis = 0
+        for d in range(1, 3):
+            if chi[d] - clo[d] > chi[axis] - clo[axis]:
+                axis = d
+        seg = order[b:e].copy()
+        keys = np.empty(e - b)
+        for s in range(e - b):
+            keys[s] = centre[seg[s], axis]
+        order[b:e] = seg[np.argsort(keys)]
+        mid = (b + e) // 2
+        child[node] = nodes
+        stack[top, 0], stack[top, 1], stack[top, 2] = nodes, b, mid
+        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = nodes + 1, mid, e
+        top += 2
+        nodes += 2
+    return order, box[:nodes].copy(), child[:nodes].copy(), first[:nodes].copy(), count[:nodes].copy()
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _box2(p: np.ndarray, box: np.ndarray, node: int) -> float:
+    s = 0.0
+    for d in range(3):
+        g = max(box[node, 0, d] - p[d], 0.0, p[d] - box[node, 1, d])
+        s += g * g
+    return s
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -84,101 +124,200 @@ def _closest(p: np.ndarray, t: np.ndarray) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True)
-def _query(
-    points: np.ndarray,
+def _nearest(
+    p: np.ndarray,
     reach: float,
+    hint: int,
     tri: np.ndarray,
     normal: np.ndarray,
-    lo: np.ndarray,
-    cell: float,
-    shape: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
+    order: np.ndarray,
+    box: np.ndarray,
+    child: np.ndarray,
+    first: np.ndarray,
+    count: np.ndarray,
+    stack: np.ndarray,
+) -> tuple[float, float, float, float, int]:
+    """(signed distance, nearest point, its triangle) of one point; inf and -1 beyond reach. ``hint`` (a triangle or -1)
+    is tried first: a near one makes the tree's search short."""
+    best, cos_best, side = reach * reach, -1.0, 1.0
+    bx, by, bz = math.nan, math.nan, math.nan
+    found = -1
+    for visit in range(2):
+        if visit == 0:
+            if hint < 0:
+                continue
+            stack[0] = -2 - hint  # a single triangle
+        else:
+            stack[0] = 0
+        top = 1
+        while top > 0:
+            top -= 1
+            node = stack[top]
+            if node >= 0:
+                if _box2(p, box, node) > best:
+                    continue
+                c = child[node]
+                if c >= 0:
+                    d0, d1 = _box2(p, box, c), _box2(p, box, c + 1)
+                    if d0 < d1:  # the nearer child on top
+                        stack[top], stack[top + 1] = c + 1, c
+                    else:
+                        stack[top], stack[top + 1] = c, c + 1
+                    top += 2
+                    continue
+                lo_slot, hi_slot = first[node], first[node] + count[node]
+            else:
+                lo_slot, hi_slot = -1, 0
+            for slot in range(lo_slot, hi_slot):
+                f = order[slot] if slot >= 0 else -2 - node
+                cx, cy, cz = _closest(p, tri[f])
+                ox, oy, oz = p[0] - cx, p[1] - cy, p[2] - cz
+                d2 = ox * ox + oy * oy + oz * oz
+                if d2 > best * (1.0 + 1e-9) + 1e-30:
+                    continue
+                dot = ox * normal[f, 0] + oy * normal[f, 1] + oz * normal[f, 2]
+                cos = abs(dot) / math.sqrt(d2) if d2 > 0.0 else 1.0
+                if d2 < best * (1.0 - 1e-9) or cos > cos_best:
+                    best = min(best, d2)
+                    cos_best, side = cos, (1.0 if dot <= 0.0 else -1.0)
+                    bx, by, bz = cx, cy, cz
+                    found = f
+    if found < 0:
+        return math.inf, bx, by, bz, -1
+    return side * math.sqrt(best), bx, by, bz, found
+
+
+@njit(cache=True, nogil=True)
+def _query(
+    points: np.ndarray,
+    reach: np.ndarray,
+    tri: np.ndarray,
+    normal: np.ndarray,
+    order: np.ndarray,
+    box: np.ndarray,
+    child: np.ndarray,
+    first: np.ndarray,
+    count: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's signed distance and nearest point; the previous point's nearest triangle starts the search."""
     n = points.shape[0]
     dist = np.full(n, np.inf)
     near = np.full((n, 3), np.nan)
-    stamp = np.full(tri.shape[0], -1, dtype=np.int64)
+    stack = np.empty(256, dtype=np.int64)
+    hint = -1
     for q in range(n):
-        p = points[q]
-        best, cos_best, side = reach * reach, -1.0, 1.0
-        bx, by, bz = math.nan, math.nan, math.nan
-        ci = int(math.floor((p[0] - lo[0]) / cell))
-        cj = int(math.floor((p[1] - lo[1]) / cell))
-        ck = int(math.floor((p[2] - lo[2]) / cell))
-        # the cells' rings around the point's cell, outwards, until none left can hold a nearer triangle
-        gap = max(lo[0] - p[0], p[0] - lo[0] - shape[0] * cell, lo[1] - p[1], p[1] - lo[1] - shape[1] * cell, 0.0)
-        gap = max(gap, lo[2] - p[2], p[2] - lo[2] - shape[2] * cell)
-        s0 = max(int(gap / cell) - 1, 0)
-        top = max(shape[0], shape[1], shape[2]) + abs(ci) + abs(cj) + abs(ck)
-        for s in range(s0, top + 1):
-            if (s - 1) * cell > reach or (s - 1 > 0 and best <= ((s - 1) * cell) ** 2):
-                break
-            for di in range(-s, s + 1):
-                i = ci + di
-                if i < 0 or i >= shape[0]:
-                    continue
-                for dj in range(-s, s + 1):
-                    j = cj + dj
-                    if j < 0 or j >= shape[1]:
-                        continue
-                    full = abs(di) == s or abs(dj) == s
-                    step = 1 if full else 2 * s
-                    for dk in range(-s, s + 1, max(step, 1)):
-                        k = ck + dk
-                        if k < 0 or k >= shape[2]:
-                            continue
-                        c = (i * shape[1] + j) * shape[2] + k
-                        for e in range(start[c], start[c + 1]):
-                            f = items[e]
-                            if stamp[f] == q:
-                                continue
-                            stamp[f] = q
-                            cx, cy, cz = _closest(p, tri[f])
-                            ox, oy, oz = p[0] - cx, p[1] - cy, p[2] - cz
-                            d2 = ox * ox + oy * oy + oz * oz
-                            if d2 > best * (1.0 + 1e-9) + 1e-30:
-                                continue
-                            dot = ox * normal[f, 0] + oy * normal[f, 1] + oz * normal[f, 2]
-                            cos = abs(dot) / math.sqrt(d2) if d2 > 0.0 else 1.0
-                            if d2 < best * (1.0 - 1e-9) or cos > cos_best:
-                                best = min(best, d2)
-                                cos_best, side = cos, (1.0 if dot <= 0.0 else -1.0)
-                                bx, by, bz = cx, cy, cz
-        if not math.isnan(bx):
-            dist[q] = side * math.sqrt(best)
+        d, bx, by, bz, f = _nearest(points[q], reach[q], hint, tri, normal, order, box, child, first, count, stack)
+        if f >= 0:
+            dist[q] = d
             near[q, 0], near[q, 1], near[q, 2] = bx, by, bz
+            hint = f
     return dist, near
 
 
+@njit(cache=True, nogil=True)
+def _least_along(
+    points: np.ndarray,
+    sign: np.ndarray,
+    flip: float,
+    radius: float,
+    skull: np.ndarray,
+    tol: float,
+    tri: np.ndarray,
+    normal: np.ndarray,
+    order: np.ndarray,
+    box: np.ndarray,
+    child: np.ndarray,
+    first: np.ndarray,
+    count: np.ndarray,
+) -> tuple[int, float, np.ndarray]:
+    """The path's least signed distance to the mesh, to within ``tol``: (sample, distance, the ball's deepest point).
+
+    A point is measured unless the last measured one, less the way between them, bounds it above the least found less
+    ``tol`` (a distance changes no faster than the point moves). ``sign[q]`` (+-1, 0: the mesh's own side) sets the
+    side, ``flip`` = -1 measures it + outside; with a ``radius`` > 0 a point counts only where c + radius (p - c) / d lies below the skull plane
+    z = skull . (x, y, 1) (else its ball's deepest point is in the air).
+    """
+    n = points.shape[0]
+    stack = np.empty(256, dtype=np.int64)
+    hint, last = -1, -1
+    last_d = math.inf
+    best, best_q = math.inf, -1
+    deepest = np.full(3, np.nan)
+    for stride in (16, 1):  # a coarse pass first gives a good least to skip against
+        for q in range(0, n, stride):
+            p = points[q]
+            if last >= 0:
+                move = math.sqrt((p[0] - points[last, 0]) ** 2 + (p[1] - points[last, 1]) ** 2 + (p[2] - points[last, 2]) ** 2)
+                if last_d - move > best - tol:
+                    continue
+            d, bx, by, bz, f = _nearest(p, math.inf, hint, tri, normal, order, box, child, first, count, stack)
+            if f < 0:
+                continue
+            hint = f
+            if sign[q] != 0:
+                d = sign[q] * abs(d)
+            d *= flip
+            last, last_d = q, d
+            ok = True
+            if radius > 0.0 and d != 0.0:
+                gx = p[0] + radius * (bx - p[0]) / d
+                gy = p[1] + radius * (by - p[1]) / d
+                gz = p[2] + radius * (bz - p[2]) / d
+                ok = gz <= skull[0] * gx + skull[1] * gy + skull[2]
+            if ok and d < best:
+                best, best_q = d, q
+                if radius > 0.0 and d != 0.0:
+                    deepest[0], deepest[1], deepest[2] = gx, gy, gz
+        last = -1
+    return best_q, best, deepest
+
+
 class MeshDistance:
-    """Exact signed distances (m, + inside) from points to a closed mesh, within a reach."""
+    """Exact signed distances (m, + inside) from points to a closed mesh (a bounding-box tree over its triangles)."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, cell: float | None = None) -> None:
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
         self.tri = np.ascontiguousarray(np.asarray(vertices, dtype=float)[np.asarray(faces, dtype=np.int64)])
-        e1, e2 = self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0]
-        nrm = np.cross(e1, e2)
+        nrm = np.cross(self.tri[:, 1] - self.tri[:, 0], self.tri[:, 2] - self.tri[:, 0])
         self.normal = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
-        self.lo = self.tri.reshape(-1, 3).min(axis=0)
-        span = self.tri.reshape(-1, 3).max(axis=0) - self.lo
-        if cell is None:  # about 4 triangles a cell on a surface
-            area = 0.5 * float(np.linalg.norm(nrm, axis=1).sum())
-            cell = max(math.sqrt(4.0 * area / max(len(self.tri), 1)), float(span.max()) / 256, 1e-9)
-        self.cell = float(cell)
-        self.shape = np.maximum(np.ceil(span / self.cell).astype(np.int64), 1)
-        self.start, self.items = _bin(self.tri, self.lo, self.cell, self.shape)
+        self.order, self.box, self.child, self.first, self.count = _build(tri=self.tri)
 
-    def signed(self, points: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """(distance (n,), nearest point (n, 3)) of points (n, 3): + inside, +-inf / NaN beyond ``reach``."""
+    def signed(self, points: np.ndarray, reach: float | np.ndarray = np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (n,), nearest point (n, 3)) of points (n, 3): + inside; inf and NaN beyond ``reach`` (m, one or
+        one a point). Points in path order are fastest (each search starts from the previous point's triangle)."""
         pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+        if len(self.tri) == 0:
+            return np.full(len(pts), np.inf), np.full((len(pts), 3), np.nan)
         return _query(
             points=pts,
-            reach=float(reach),
+            reach=np.ascontiguousarray(np.broadcast_to(np.asarray(reach, dtype=float), (len(pts),))),
             tri=self.tri,
             normal=self.normal,
-            lo=self.lo,
-            cell=self.cell,
-            shape=self.shape,
-            start=self.start,
-            items=self.items,
+            order=self.order,
+            box=self.box,
+            child=self.child,
+            first=self.first,
+            count=self.count,
         )
+
+    def least_along(
+        self,
+        points: np.ndarray,
+        tol: float,
+        *,
+        sign: np.ndarray | None = None,
+        outside: bool = False,
+        radius: float = 0.0,
+        skull: np.ndarray | None = None,
+    ) -> tuple[int, float, np.ndarray]:
+        """(sample, least signed distance to within ``tol``, the deepest point) along a path (:func:`_least_along`);
+        (-1, inf, NaN) when no point counts."""
+        pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+        if len(self.tri) == 0 or len(pts) == 0:
+            return -1, np.inf, np.full(3, np.nan)
+        sg = np.zeros(len(pts)) if sign is None else np.ascontiguousarray(sign, dtype=float)
+        sk = np.array([0.0, 0.0, np.inf]) if skull is None else np.ascontiguousarray(skull, dtype=float)
+        q, d, deepest = _least_along(
+            points=pts, sign=sg, flip=-1.0 if outside else 1.0, radius=float(radius), skull=sk, tol=float(tol), tri=self.tri, normal=self.normal,
+            order=self.order, box=self.box, child=self.child, first=self.first, count=self.count,
+        )  # fmt: skip
+        return int(q), float(d), deepest

@@ -184,3 +184,43 @@ def shaft_sweep(
                         below = z[e + 1]
                         e += 2
     return deepest, when, first, where
+
+
+@njit(cache=True, nogil=True)
+def shaft_near(
+    centres: np.ndarray,
+    axes: np.ndarray,
+    lam0: float,
+    lam1: float,
+    reach: float,
+    dist: np.ndarray,
+    origin: np.ndarray,
+    pitch: float,
+) -> np.ndarray:
+    """Whether each pose's shaft axis (centre - lambda axis, lambda in [lam0, lam1], sampled at ``pitch``) comes within
+    ``reach`` of the bone by the grid's distance ``dist`` (nearest voxel; beside or below the grid: bone, above: air)."""
+    n = centres.shape[0]
+    nx, ny, nz = dist.shape
+    out = np.zeros(n, dtype=np.bool_)
+    ztop = origin[2] + pitch * (nz - 1)
+    steps = max(int(math.ceil((lam1 - lam0) / pitch)), 1)
+    for q in range(n):
+        for s in range(steps + 1):
+            lam = lam0 + (lam1 - lam0) * s / steps
+            x = centres[q, 0] - lam * axes[q, 0]
+            y = centres[q, 1] - lam * axes[q, 1]
+            zz = centres[q, 2] - lam * axes[q, 2]
+            if zz > ztop:
+                if axes[q, 2] < 0.0:
+                    break  # the rest of the shaft is higher still
+                continue
+            i = int(round((x - origin[0]) / pitch))
+            j = int(round((y - origin[1]) / pitch))
+            k = int(round((zz - origin[2]) / pitch))
+            if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny:
+                out[q] = True
+                break
+            if dist[i, j, min(k, nz - 1)] <= reach:
+                out[q] = True
+                break
+    return out

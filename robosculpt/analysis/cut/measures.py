@@ -49,58 +49,44 @@ def wall_faces(scene: CutScene) -> np.ndarray:
 
 
 def overcut_depth(
-    scene: CutScene, distance: MeshDistance, centres_local: np.ndarray, inside: np.ndarray, active: np.ndarray
+    scene: CutScene, distance: MeshDistance, centres_local: np.ndarray, inside: np.ndarray, active: np.ndarray, tol: float
 ) -> tuple[float, np.ndarray, int]:
     """The deepest removal into the wall: max over the active burr centres of r - d (d the exact signed distance to the
-    cavity mesh, + inside), its point (local) and sample; 0 (and the closest approach) when the burr never reached past
-    the wall.
+    cavity's wall, + inside) where the deepest point of the ball, c + r (p - c) / d with p the nearest wall point, lies
+    below the skull; its point (local) and sample. 0 (with the closest approach) when the burr never passed the wall.
 
     Args:
-        distance: the cavity mesh's exact distance (local frame).
+        distance: the cavity wall's exact distance (local frame).
         centres_local: (n, 3) burr centres, access frame.
-        inside: (n,) whether each centre's column puts it in the cavity (the sign beyond the search's reach).
+        inside: (n,) whether each centre's column puts it in the cavity (the side over the opening).
         active: (n,) the samples whose ball reaches the material (below the skull).
+        tol: how near the exact deepest the answer must be (m): samples that cannot pass it are not measured.
     """
     r = scene.burr_radius
     idx = np.flatnonzero(active)
-    if len(idx) == 0:
-        return 0.0, np.full(3, np.nan), -1
     pts = centres_local[idx]
-    d, near = distance.signed(pts, reach=r * 1.5)
-    far = ~np.isfinite(d)
-    out = far & ~inside[idx]
-    if out.any():  # a centre in the bone beyond the reach: its whole distance
-        d[out], near[out] = distance.signed(pts[out], reach=np.inf)
-    d[far & inside[idx]] = np.inf
     over = pts[:, 2] > scene.skull_height(pts[:, 0], pts[:, 1])  # above the opening: the side from the columns
-    d[over] = np.where(inside[idx][over], 1.0, -1.0) * np.abs(d[over])
-    depth = r - d
-    with np.errstate(invalid="ignore", divide="ignore"):
-        point = pts + r * (near - pts) / d[:, None]
-    depth[~(point[:, 2] <= scene.skull_height(point[:, 0], point[:, 1]))] = -np.inf  # the deepest point in the air
-    k = int(np.argmax(depth))
-    if not np.isfinite(depth[k]):
+    sign = np.where(over, np.where(inside[idx], 1.0, -1.0), 0.0)
+    q, d, point = distance.least_along(pts, tol, sign=sign, radius=r, skull=scene.skull)
+    if q < 0:
         return 0.0, np.full(3, np.nan), -1
-    point = point[k]
-    return max(float(depth[k]), 0.0), point, int(idx[k])
+    return max(r - d, 0.0), point, int(idx[q])
 
 
 def critical_distances(
-    scene: CutScene, centres_world: np.ndarray, t: np.ndarray, active: np.ndarray
+    scene: CutScene, centres_world: np.ndarray, t: np.ndarray, active: np.ndarray, tol: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per critical structure, min over the active burr centres of d(c, structure) - r (exact; negative inside) and
-    its time (inf, inf: no active sample within reach, r + margin + 5 mm)."""
+    """Per critical structure, min over the active burr centres of d(c, structure) - r (exact to ``tol``, negative
+    inside) and its time (inf, inf: no active sample)."""
     r = scene.burr_radius
     idx = np.flatnonzero(active)
     dist, when = np.full(len(scene.structures), np.inf), np.full(len(scene.structures), np.inf)
     for s, structure in enumerate(scene.structures):
         if len(idx) == 0:
             continue
-        d, _ = MeshDistance(structure.vertices, structure.faces).signed(centres_world[idx], reach=r + structure.margin + 5e-3)
-        d = np.where(np.isfinite(d), -d - r, np.inf)  # + inside a structure: the burr's surface is inside it
-        k = int(np.argmin(d))
-        if np.isfinite(d[k]):
-            dist[s], when[s] = float(d[k]), float(t[idx[k]])
+        q, d, _ = MeshDistance(structure.vertices, structure.faces).least_along(centres_world[idx], tol, outside=True)
+        if q >= 0:
+            dist[s], when[s] = d - r, float(t[idx[q]])
     return dist, when
 
 

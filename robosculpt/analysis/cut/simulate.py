@@ -162,9 +162,10 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     below = np.column_stack([lc[:, :2], np.minimum(lc[:, 2], top - 1e-3 * h)])  # over the opening: inside it
     inside = _inside(below, start, zc, lattice)
     cavity_distance = MeshDistance(lv, wall_faces(scene))
-    max_overcut, point_local, k = overcut_depth(scene, cavity_distance, lc, inside, active)
-    crit_d, crit_t = critical_distances(scene, centres, t, active)
-    wall = residual_distance(lv, lc[active], r)
+    max_overcut, point_local, k = overcut_depth(scene, cavity_distance, lc, inside, active, h / 10)
+    crit_d, crit_t = critical_distances(scene, centres, t, active, h / 10)
+    path = _resampled(lc[keys], active[keys], 2 * h)
+    wall = residual_distance(lv, path, r)
 
     # the surfaces for the view, on a grid of at most about MAX_SURFACE_FACES faces each
     spitch = max(h, math.sqrt(2.5 * float(scene.trimesh().area) / MAX_SURFACE_FACES))
@@ -172,7 +173,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     slab = lab if sgrid.pitch == coarse.pitch else _labels(sgrid, start, zc, store, count, skull, lattice)
     rem_v, rem_f = surface((slab & 2) != 0, sgrid)
     res_v, res_f = surface(((slab & 1) != 0) & ((slab & 2) == 0), sgrid)
-    res_thick = residual_distance(res_v, lc[active], r)
+    res_thick = residual_distance(res_v, path, r)
     return CutResult(
         t=t,
         burr_centre=centres,
@@ -212,6 +213,20 @@ def _poses(value: Any, n: int, field: str) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
+def _resampled(keys: np.ndarray, active: np.ndarray, step: float) -> np.ndarray:
+    """Points along the keypoints' polyline every ``step`` at most, over the chords with an active end: the balls at
+    them are the swept capsules to within step^2 / (8 r)."""
+    if len(keys) == 1:
+        return keys[active]
+    a, b = keys[:-1], keys[1:]
+    use = active[:-1] | active[1:]
+    a, b = a[use], b[use]
+    k = np.maximum(np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(a)), k)
+    f = (np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)) / np.repeat(k, k)
+    return np.vstack([a[seg] + f[:, None] * (b[seg] - a[seg]), b[-1:]]) if len(a) else keys[active]
+
+
 def _engagement(t: np.ndarray, keys: np.ndarray, volume: np.ndarray) -> np.ndarray:
     """Per sample, the rate (m^3/s) of the chord it lies on (sample 0: the first ball over the first step)."""
     rate = np.zeros(len(t))
@@ -238,32 +253,23 @@ def _inside(points: np.ndarray, start: np.ndarray, zc: np.ndarray, lattice: dict
     i = np.clip(np.rint((points[:, 0] - lattice["x0"]) / lattice["h"]).astype(np.int64), 0, lattice["nx"] - 1)
     j = np.clip(np.rint((points[:, 1] - lattice["y0"]) / lattice["h"]).astype(np.int64), 0, lattice["ny"] - 1)
     col = i * lattice["ny"] + j
-    out = np.zeros(len(points), dtype=bool)
-    for q, c in enumerate(col):
-        zs = zc[start[c] : start[c + 1]]
-        out[q] = bool(np.searchsorted(zs, points[q, 2]) % 2)
-    return out
+    below = np.zeros(len(points), dtype=np.int64)  # crossings below each point
+    for e in range(int(np.max(np.diff(start))) if len(start) > 1 else 0):
+        has = start[col] + e < start[col + 1]
+        below[has] += zc[start[col[has]] + e] < points[has, 2]
+    return np.asarray(below % 2 == 1)
 
 
 def _shaft_near(coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float) -> np.ndarray:
-    """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error)."""
+    """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error: half a
+    voxel's diagonal twice, half the axis's sampling, and the sweep's half voxel)."""
     from scipy.ndimage import distance_transform_edt
 
     bone = ((lab & 4) != 0) & ((lab & 1) == 0)
     dist = distance_transform_edt(~bone, sampling=coarse.pitch)
-    spacing = coarse.pitch
-    lam = np.arange(min(r, ls), ls + spacing, spacing)
-    lam = lam[lam <= ls + 1e-12]
-    pts = lc[:, None, :] - lam[None, :, None] * la[:, None, :]
-    idx = np.rint((pts - coarse.origin) / coarse.pitch).astype(np.int64)
-    shape = np.array(coarse.shape)
-    within = np.all((idx >= 0) & (idx < shape), axis=2)
-    idx = np.clip(idx, 0, shape - 1)
-    d = dist[idx[..., 0], idx[..., 1], idx[..., 2]]
-    # beyond the grid: above it is air (far), beside or below it bone might be (near)
-    above = pts[..., 2] > coarse.origin[2] + coarse.pitch * (shape[2] - 1)
-    d = np.where(within, d, np.where(above, np.inf, 0.0))
-    slack = coarse.pitch * math.sqrt(3.0) + spacing / 2 + h
-    near = d.min(axis=1) - slack <= rs
+    slack = coarse.pitch * math.sqrt(3.0) + coarse.pitch / 2 + h
+    near = _shaft.shaft_near(
+        centres=lc, axes=la, lam0=min(r, ls), lam1=ls, reach=rs + slack, dist=dist, origin=coarse.origin, pitch=coarse.pitch
+    )
     near[1:] |= near[:-1]  # the sweep from the sample before
-    return near
+    return np.asarray(near)
