@@ -18,7 +18,9 @@ _FLAT = 1e-30
 
 
 @njit(cache=True, nogil=True)
-def rasterise(vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+def rasterise(
+    vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Each column's crossings of a closed mesh (local frame): ``start`` (nx ny + 1,), ``z`` sorted within each column."""
     nc = nx * ny
     count = np.zeros(nc + 1, dtype=np.int64)
@@ -67,7 +69,9 @@ def capsule_z(x: float, y: float, p0: np.ndarray, p1: np.ndarray, r: float) -> t
 
 
 @njit(cache=True, nogil=True, inline="always")
-def capsule_zs(x: float, y: float, ax: float, ay: float, az: float, bx: float, by: float, bz: float, r: float) -> tuple[float, float]:
+def capsule_zs(
+    x: float, y: float, ax: float, ay: float, az: float, bx: float, by: float, bz: float, r: float
+) -> tuple[float, float]:
     """:func:`capsule_z` of the segment (ax, ay, az)-(bx, by, bz)."""
     lo, hi = math.inf, -math.inf
     r2 = r * r

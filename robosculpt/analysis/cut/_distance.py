@@ -234,8 +234,8 @@ def _least_along(
 
     A point is measured unless the last measured one, less the way between them, bounds it above the least found less
     ``tol`` (a distance changes no faster than the point moves). ``sign[q]`` (+-1, 0: the mesh's own side) sets the
-    side, ``flip`` = -1 measures it + outside; with a ``radius`` > 0 a point counts only where c + radius (p - c) / d lies below the skull plane
-    z = skull . (x, y, 1) (else its ball's deepest point is in the air).
+    side, ``flip`` = -1 measures it + outside; with a ``radius`` > 0 a point counts only where c + radius (p - c) / d
+    lies below the skull plane z = skull . (x, y, 1) (else its ball's deepest point is in the air).
     """
     n = points.shape[0]
     stack = np.empty(256, dtype=np.int64)
@@ -317,7 +317,8 @@ class MeshDistance:
         sg = np.zeros(len(pts)) if sign is None else np.ascontiguousarray(sign, dtype=float)
         sk = np.array([0.0, 0.0, np.inf]) if skull is None else np.ascontiguousarray(skull, dtype=float)
         q, d, deepest = _least_along(
-            points=pts, sign=sg, flip=-1.0 if outside else 1.0, radius=float(radius), skull=sk, tol=float(tol), tri=self.tri, normal=self.normal,
-            order=self.order, box=self.box, child=self.child, first=self.first, count=self.count,
+            points=pts, sign=sg, flip=-1.0 if outside else 1.0, radius=float(radius), skull=sk, tol=float(tol),
+            tri=self.tri, normal=self.normal, order=self.order, box=self.box, child=self.child, first=self.first,
+            count=self.count,
         )  # fmt: skip
         return int(q), float(d), deepest

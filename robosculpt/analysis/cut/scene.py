@@ -132,5 +132,7 @@ class CutScene:
 def _array(data: Mapping[str, Any], key: str, shape: tuple[int, ...], source: str) -> np.ndarray:
     arr = np.asarray(data[key], dtype=float)
     if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"the {key!r} array is malformed", field=f"{source}: {key}", value=arr.shape, expected=f"finite {shape}")
+        raise InvalidInput(
+            f"the {key!r} array is malformed", field=f"{source}: {key}", value=arr.shape, expected=f"finite {shape}"
+        )
     return arr

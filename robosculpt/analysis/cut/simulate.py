@@ -25,23 +25,25 @@ from ..._validate import finite_number
 from ...errors import InvalidInput
 from . import _columns, _shaft
 from ._distance import MeshDistance
-from .measures import COARSE_PITCH, MAX_SURFACE_FACES, Coarse, critical_distances, overcut_depth, reachable_share
-from .measures import residual_distance, surface, wall_faces
+from .columns import CAPACITY, sweep_columns
+from .measures import (
+    COARSE_PITCH,
+    MAX_SURFACE_FACES,
+    Coarse,
+    critical_distances,
+    overcut_depth,
+    reachable_share,
+    residual_distance,
+    surface,
+    wall_faces,
+)
 from .result import CutResult
 from .scene import CutScene
 
 if TYPE_CHECKING:
     from ...model.robot import Robot
 
-__all__ = ["achieved_poses", "simulate_cut", "simulate_run", "MAX_COLUMNS", "CAPACITY"]
-
-#: Most columns of the lattice: with :data:`CAPACITY` intervals each (16 bytes an interval, for the removed volume and
-#: the shaft's), about 0.8 GiB.
-MAX_COLUMNS = 1 << 22
-#: Disjoint removed intervals a column holds (beyond, the nearest two join: counted, never silent).
-CAPACITY = 6
-#: Share of a voxel by which the lattice is offset (irrational, so that no column passes through a mesh's edge).
-_OFFSET = math.sqrt(2.0) - 1.0
+__all__ = ["achieved_poses", "simulate_cut", "simulate_run"]
 
 
 def achieved_poses(robot: Robot, data: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,7 +60,9 @@ def achieved_poses(robot: Robot, data: Mapping[str, Any]) -> tuple[np.ndarray, n
     t = np.asarray(data[schema.T], dtype=float).ravel()
     q = np.asarray(data[schema.Q], dtype=float)
     if q.ndim != 2 or q.shape != (len(t), robot.nq) or not np.all(np.isfinite(q)):
-        raise InvalidInput("the run's joint path does not fit the robot", field=schema.Q, value=q.shape, expected=f"({len(t)}, {robot.nq})")
+        raise InvalidInput(
+            "the run's joint path does not fit the robot", field=schema.Q, value=q.shape, expected=f"({len(t)}, {robot.nq})"
+        )
     chain = KinematicChain.of(robot)
     if chain is not None:
         position, rotation, _ = chain.kinematics(q)
@@ -103,29 +107,21 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     skull = np.ascontiguousarray(scene.skull, dtype=float)
     top = scene.skull_height(lc[:, 0], lc[:, 1])
     active = lc[:, 2] - r < top  # the ball reaches below the skull
+    cols = sweep_columns(scene, lc, active, h)
+    lattice, start, zc, store, count, overflow, keys = (
+        cols.lattice,
+        cols.start,
+        cols.z,
+        cols.store,
+        cols.count,
+        cols.overflow,
+        cols.keys,
+    )
+    nx, ny = cols.nx, cols.ny
+    added = cols.added
     grow = max(r, rs) + 2 * h
-    xy = np.vstack([lv[:, :2], lc[active, :2]]) if active.any() else lv[:, :2]
-    lo, hi = xy.min(axis=0) - grow, xy.max(axis=0) + grow
-    nx, ny = (int(v) for v in np.ceil((hi - lo) / h).astype(np.int64) + 1)
-    if nx * ny > MAX_COLUMNS:
-        area = float(np.prod(hi - lo))
-        raise InvalidInput(
-            f"the voxel is too small: {nx} x {ny} columns over the cavity's {1e3 * (hi - lo)[0]:.3g} x "
-            f"{1e3 * (hi - lo)[1]:.3g} mm footprint, over the {MAX_COLUMNS} the grid holds",
-            field="voxel",
-            value=h,
-            expected=f">= {math.sqrt(area / MAX_COLUMNS) * 1.01:.3g} m",
-        )
-    x0, y0 = float(lo[0] + _OFFSET * h), float(lo[1] + _OFFSET * h)
-    lattice = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
-    start, zc = _columns.rasterise(vertices=np.ascontiguousarray(lv), faces=scene.faces, **lattice)
-    store = np.empty((nx * ny, CAPACITY, 2))
-    count = np.zeros(nx * ny, dtype=np.int64)
-    overflow = np.zeros(1, dtype=np.int64)
-
-    # the burr: chords between keypoints, each chord's new removal spread over its samples as a rate
-    keys = _shaft.keypoints(points=np.ascontiguousarray(lc), tol=h / 10)
-    added = _columns.sweep_burr(keys=np.ascontiguousarray(lc[keys]), r=r, skull=skull, store=store, count=count, overflow=overflow, **lattice)
+    lo = np.array([cols.x0, cols.y0])
+    hi = lo + h * np.array([nx - 1, ny - 1])
     engagement = _engagement(t, keys, added * h * h)
 
     # the measures of the columns
@@ -160,7 +156,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
 
     # exact geometry: the overcut's depth, the critical distances, the residual thickness
     below = np.column_stack([lc[:, :2], np.minimum(lc[:, 2], top - 1e-3 * h)])  # over the opening: inside it
-    inside = _inside(below, start, zc, lattice)
+    inside = cols.in_cavity(below)
     cavity_distance = MeshDistance(lv, wall_faces(scene))
     max_overcut, point_local, k = overcut_depth(scene, cavity_distance, lc, inside, active, h / 10)
     crit_d, crit_t = critical_distances(scene, centres, t, active, h / 10)
@@ -168,7 +164,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     wall = residual_distance(lv, path, r)
 
     # the surfaces for the view, on a grid of at most about MAX_SURFACE_FACES faces each
-    spitch = max(h, math.sqrt(2.5 * float(scene.trimesh().area) / MAX_SURFACE_FACES))
+    spitch = max(pitch, math.sqrt(5.0 * float(scene.trimesh().area) / MAX_SURFACE_FACES))
     sgrid = Coarse.covering(coarse.origin, coarse.origin + pitch * (np.array(coarse.shape) - 1), spitch)
     slab = lab if sgrid.pitch == coarse.pitch else _labels(sgrid, start, zc, store, count, skull, lattice)
     rem_v, rem_f = surface((slab & 2) != 0, sgrid)
@@ -209,7 +205,9 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
 def _poses(value: Any, n: int, field: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n, 3) or not np.all(np.isfinite(arr)):
-        raise InvalidInput("the poses must be finite (n, 3) with one row a time", field=field, value=arr.shape, expected=f"({n}, 3)")
+        raise InvalidInput(
+            "the poses must be finite (n, 3) with one row a time", field=field, value=arr.shape, expected=f"({n}, 3)"
+        )
     return np.ascontiguousarray(arr)
 
 
@@ -241,26 +239,24 @@ def _engagement(t: np.ndarray, keys: np.ndarray, volume: np.ndarray) -> np.ndarr
     return rate
 
 
-def _labels(grid: Coarse, start: np.ndarray, zc: np.ndarray, store: np.ndarray, count: np.ndarray, skull: np.ndarray, lattice: dict[str, Any]) -> np.ndarray:
+def _labels(
+    grid: Coarse,
+    start: np.ndarray,
+    zc: np.ndarray,
+    store: np.ndarray,
+    count: np.ndarray,
+    skull: np.ndarray,
+    lattice: dict[str, Any],
+) -> np.ndarray:
     return _columns.labels(
         start=start, z=zc, store=store, count=count, skull=skull, origin=grid.origin, pitch=grid.pitch,
         shape=np.array(grid.shape, dtype=np.int64), **lattice,
     )  # fmt: skip
 
 
-def _inside(points: np.ndarray, start: np.ndarray, zc: np.ndarray, lattice: dict[str, Any]) -> np.ndarray:
-    """Whether each local point lies in the cavity on its nearest column."""
-    i = np.clip(np.rint((points[:, 0] - lattice["x0"]) / lattice["h"]).astype(np.int64), 0, lattice["nx"] - 1)
-    j = np.clip(np.rint((points[:, 1] - lattice["y0"]) / lattice["h"]).astype(np.int64), 0, lattice["ny"] - 1)
-    col = i * lattice["ny"] + j
-    below = np.zeros(len(points), dtype=np.int64)  # crossings below each point
-    for e in range(int(np.max(np.diff(start))) if len(start) > 1 else 0):
-        has = start[col] + e < start[col + 1]
-        below[has] += zc[start[col[has]] + e] < points[has, 2]
-    return np.asarray(below % 2 == 1)
-
-
-def _shaft_near(coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float) -> np.ndarray:
+def _shaft_near(
+    coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
+) -> np.ndarray:
     """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error: half a
     voxel's diagonal twice, half the axis's sampling, and the sweep's half voxel)."""
     from scipy.ndimage import distance_transform_edt
