@@ -81,7 +81,19 @@ def test_report_mastoid_simulates_the_cut_of_the_achieved_run(mastoid_report):
 @pytest.mark.slow
 def test_report_no_cut_lists_the_cut_checks_as_not_run(tmp_path):
     folder = tmp_path / "rep"
-    argv = ["report", "mastoid", "-o", str(folder), "--quiet", "--no-cut", "--no-collisions", "--fps", "2", "--path-points", "200"]
+    argv = [
+        "report",
+        "mastoid",
+        "-o",
+        str(folder),
+        "--quiet",
+        "--no-cut",
+        "--no-collisions",
+        "--fps",
+        "2",
+        "--path-points",
+        "200",
+    ]
     assert main(argv) == 0
     summary = json.loads((folder / "summary.json").read_text())
     not_run = {c["name"]: c["reason"] for c in summary["verdict"]["not_run"]}

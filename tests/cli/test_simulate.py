@@ -122,10 +122,14 @@ def test_simulate_mastoid_end_to_end(mastoid_cut, fk_oracle, mastoid_run_file):
     assert f"{float(cut[schema.UNCUT_FRACTION]):.2%} of the cavity" in rows["cavity left uncut"]
     assert f"max {float(cut[schema.MAX_OVERCUT]) * 1e3:.3f} mm" in rows["overcut"]
     d = float(cut[schema.MIN_CRITICAL_DISTANCE][0])
-    assert f"{d * 1e3:.3f} mm" in rows["removed bone to facial nerve"] and "(margin 0.4 mm)" in rows["removed bone to facial nerve"]
+    assert (
+        f"{d * 1e3:.3f} mm" in rows["removed bone to facial nerve"] and "(margin 0.4 mm)" in rows["removed bone to facial nerve"]
+    )
     assert rows["shaft"].endswith("never cuts bone")
     rate = cut[schema.ENGAGEMENT] * 1e9
-    assert f"peak {rate.max():.4g} mm^3/s" in rows["engagement"] and f"median {np.median(rate[rate > 0]):.4g}" in rows["engagement"]
+    assert (
+        f"peak {rate.max():.4g} mm^3/s" in rows["engagement"] and f"median {np.median(rate[rate > 0]):.4g}" in rows["engagement"]
+    )
     assert "samples at 0.05 mm voxels in" in rows["simulation"]
 
 
