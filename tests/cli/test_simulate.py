@@ -12,7 +12,7 @@ from robosculpt import schema
 from robosculpt._resources import default_urdf_path
 from robosculpt.cli import main
 from robosculpt.io import load_npz
-from robosculpt.view import cut_plots
+from robosculpt.view import cut_plots, find_chromium
 
 
 @pytest.fixture(scope="module")
@@ -176,3 +176,26 @@ def test_a_burr_half_a_millimetre_larger_than_planned_overcuts_half_a_millimetre
     assert distance[0] == pytest.approx(g, abs=1e-6) and not mesh.contains(point[None])[0]
     k = int(np.argmin(np.abs(cut[schema.T] - float(cut[schema.MAX_OVERCUT_TIME]))))
     assert np.linalg.norm(point - cut[schema.BURR_CENTRE][k]) == pytest.approx(tool[0], abs=1e-4)  # on the burr, one voxel
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.subprocess
+@pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed (apt-get install -y chromium)")
+def test_a_screenshot_of_the_mastoid_cut_shows_its_residual(mastoid_cut, tmp_path):
+    """Headless Chromium sees the residual material (the cyan..violet ramp) of ``view CUT.npz``; hidden, it is gone."""
+    from PIL import Image
+
+    from robosculpt.view import screenshot
+    from robosculpt.view.cut_scene import CutView, export_cut_html
+
+    def ramp_pixels(png):
+        a = np.asarray(Image.open(png).convert("RGB")).astype(int)
+        r, b = a[..., 0], a[..., 2]
+        return int(((b > 140) & (b - r > 60) & (r < 130)).sum())
+
+    _, path, _ = mastoid_cut
+    assert main(["view", str(path), "--screenshot", str(tmp_path / "cut.png")]) == 0
+    hidden = export_cut_html(CutView.from_arrays(load_npz(path), str(path), show_residual=False), tmp_path / "hidden.html")
+    shown, gone = ramp_pixels(tmp_path / "cut.png"), ramp_pixels(screenshot(hidden.path, tmp_path / "hidden.png").path)
+    assert shown > 1000 and gone < shown / 5, (shown, gone)
