@@ -90,19 +90,31 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
     """
     r = scene.burr_radius
     lv = scene.local_vertices
-    grow = max(r, scene.shaft_radius) + 2 * h
     xy = np.vstack([lv[:, :2], local_centres[active, :2]]) if active.any() else lv[:, :2]
-    lo, hi = xy.min(axis=0) - grow, xy.max(axis=0) + grow
-    span = hi - lo
-    nx, ny = (int(v) for v in np.ceil(span / h).astype(np.int64) + 1)
+    base_lo, base_hi = xy.min(axis=0), xy.max(axis=0)
+    reach = max(r, scene.shaft_radius)
+
+    def shape(pitch: float) -> tuple[int, int]:
+        span = base_hi - base_lo + 2 * (reach + 2 * pitch)
+        nx, ny = (int(v) for v in np.ceil(span / pitch).astype(np.int64) + 1)
+        return nx, ny
+
+    nx, ny = shape(h)
     if nx * ny > MAX_COLUMNS:
+        smallest = math.sqrt(float(np.prod(base_hi - base_lo + 2 * reach)) / MAX_COLUMNS)
+        while math.prod(shape(smallest)) > MAX_COLUMNS:
+            smallest *= 1.01
+        shown = float(f"{smallest * 1.005:.3g}")
+        shown = shown if math.prod(shape(shown)) <= MAX_COLUMNS else float(f"{smallest * 1.02:.3g}")
+        span = base_hi - base_lo + 2 * (reach + 2 * h)
         raise InvalidInput(
             f"the voxel is too small: {nx} x {ny} columns over the {1e3 * span[0]:.3g} x {1e3 * span[1]:.3g} mm "
             f"footprint of the cut, over the {MAX_COLUMNS} the simulation holds",
             field="voxel",
             value=h,
-            expected=f">= {math.sqrt(float(np.prod(span + 2 * h)) / MAX_COLUMNS) * 1.01:.3g} m",
+            expected=f">= {shown:.3g} m",
         )
+    lo = base_lo - (reach + 2 * h)
     x0, y0 = float(lo[0] + _OFFSET * h), float(lo[1] + _OFFSET * h)
     lattice = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
     start, z = _columns.rasterise(vertices=np.ascontiguousarray(lv), faces=np.ascontiguousarray(scene.faces), **lattice)
