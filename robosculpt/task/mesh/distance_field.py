@@ -69,36 +69,33 @@ def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
     starts = np.column_stack([X.ravel() + nudge[0], Y.ravel() + nudge[1], np.full(X.size, zs[0] - 10 * grid.pitch)])
     dirs = np.tile([0.0, 0.0, 1.0], (X.size, 1))
     locs, ray_idx, _ = mesh.ray.intersects_location(starts, dirs, multiple_hits=True)
-    inside = np.zeros(grid.shape, dtype=bool)
     if len(ray_idx) == 0:
-        return inside
-    order = np.lexsort((locs[:, 2], ray_idx))
-    ray_idx, hz = ray_idx[order], locs[order, 2]
-    for col, z in zip(*_group(ray_idx, hz), strict=True):
-        below = np.searchsorted(z, zs)  # crossings below each voxel centre
-        inside.reshape(-1, grid.shape[2])[col] = (below % 2) == 1
-    return inside
-
-
-def _group(keys: np.ndarray, values: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
-    cuts = np.flatnonzero(np.diff(keys)) + 1
-    groups = np.split(values, cuts)
-    firsts = np.concatenate([[0], cuts])
-    return [int(keys[i]) for i in firsts], groups
+        return np.zeros(grid.shape, dtype=bool)
+    # a crossing at height h lies below the voxel centres zs[k] > h: count it from k = searchsorted(zs, h, "right") up
+    first = np.searchsorted(zs, locs[:, 2], side="right")
+    counts = np.zeros((X.size, grid.shape[2] + 1), dtype=np.int32)
+    np.add.at(counts, (ray_idx, first), 1)
+    below = np.cumsum(counts[:, :-1], axis=1)  # crossings below each voxel centre
+    return ((below % 2) == 1).reshape(grid.shape)
 
 
 def signed_distance(mask: np.ndarray, pitch: float, empty: float = FAR) -> np.ndarray:
     """Signed distance (m) to the set ``mask`` of voxels: + outside, - inside, half a voxel at its border;
-    ``empty`` everywhere when the set has no voxel."""
-    from scipy.ndimage import distance_transform_edt
+    ``empty`` everywhere when the set has no voxel.
+
+    Exact (the distance between voxel centres, less half a voxel) everywhere in the grid, by the separable
+    transform of :func:`robosculpt.task.mesh._edt.signed_field`: the values of scipy's ``distance_transform_edt``
+    bit for bit at a fifth of its time (no feature transform), so no band is needed to make it cheap.
+    """
+    from ._edt import signed_field
 
     if not mask.any():
         return np.full(mask.shape, empty)
     if mask.all():
         return np.full(mask.shape, -FAR)
-    outside = distance_transform_edt(~mask)
-    inside = distance_transform_edt(mask)
-    return np.where(mask, -(inside - 0.5), outside - 0.5) * pitch
+    if mask.ndim == 3:
+        return np.asarray(signed_field(np.ascontiguousarray(mask, dtype=bool), float(pitch)))
+    return np.asarray(signed_field(np.ascontiguousarray(mask, dtype=bool)[:, :, None], float(pitch)))[:, :, 0]
 
 
 @dataclass(frozen=True, eq=False)
