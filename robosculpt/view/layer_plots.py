@@ -1,4 +1,8 @@
-"""The figure of a mesh task (issue 14): each layer's path over its outline, in the access frame."""
+"""The figure of a mesh task (issue 14): each layer's path over its outline, in the access frame.
+
+A panel's section is one :class:`~matplotlib.collections.LineCollection` of all its segments (issue 23): a line
+object a segment made some 4,500 artists for the shipped mastoid, half of the time of its report.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ MAX_PANELS = 12
 def layers(data: Data) -> Figure:
     """Each layer's burr-centre path (mm, access frame x_s-y_s) over the cavity's section at its height."""
     import trimesh
+    from matplotlib.collections import LineCollection
 
     need(data, schema.P, schema.LAYER, schema.CAVITY_VERTICES, schema.CAVITY_FACES, schema.CAVITY_FRAME)
     frame = np.asarray(data[schema.CAVITY_FRAME])
@@ -40,9 +45,10 @@ def layers(data: Data) -> Figure:
         pts = local[layer == k] * 1e3
         height = float(np.median(local[layer == k, 2]))
         lines = trimesh.intersections.mesh_plane(mesh, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, height]))
-        for seg in lines * 1e3:
-            ax.plot(seg[:, 0], seg[:, 1], color="C1", lw=0.8)
+        segments = np.reshape(lines, (-1, 2, 3))[:, :, :2] * 1e3  # (S, 2, 2): the section's segments, mm
+        ax.add_collection(LineCollection(segments, colors="C1", linewidths=0.8, capstyle="projecting"))
         ax.plot(pts[:, 0], pts[:, 1], color="k", lw=0.5)
+        ax.autoscale_view()
         ax.set_title(f"layer {int(k)}: {-height * 1e3:.1f} mm deep", fontsize=9)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
