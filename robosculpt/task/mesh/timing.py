@@ -10,6 +10,14 @@
 3. t(s) follows; s(t) is a cubic spline through the nodes, stretched so that the duration is a whole
    number of samples at the task's rate; positions, velocities and accelerations follow by the chain
    rule at any time.
+
+Adaptive feed (issue 23, item 7): given the material the burr meets, an :class:`Engagement` (the volume newly
+removed per metre of path, A(s), m^2, from a cut simulation: its engagement in m^3/s at a sample over the speed
+there), and a bound Q on the material removal rate (m^3/s), step 2's bound at each node is also Q / A, A the
+largest area over the node's two intervals: the feed drops where the engagement would exceed Q and stays at the
+feed rate (the maximum) where it is light, and the acceleration passes make every change within a_t. A is a
+property of the path's geometry and the bone, not of the feed (the burr is a ball, so the axis does not enter
+either): the profile measured on the fixed feed's timing holds for the adapted one.
 """
 
 from __future__ import annotations
@@ -19,7 +27,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TimedPath", "time_path", "NODE_SPACING"]
+from ...errors import InvalidInput
+
+__all__ = ["TimedPath", "Engagement", "time_path", "feed_caps", "NODE_SPACING"]
 
 #: Arc length (m) between the spline's nodes.
 NODE_SPACING = 5e-5
@@ -64,15 +74,62 @@ class TimedPath:
         return np.clip(self.arc(np.clip(t, 0.0, self.duration)), 0.0, self.node_s[-1])
 
 
+@dataclass(frozen=True, eq=False)
+class Engagement:
+    """The material the burr meets along a path (module docstring, "Adaptive feed").
+
+    Attributes:
+        s: (M,) arc lengths (m) along the path's smoothed geometry (a :class:`TimedPath`'s ``node_s``), non-decreasing.
+        area: (M,) the volume newly removed per metre of path at s (m^2), >= 0.
+    """
+
+    s: np.ndarray
+    area: np.ndarray
+
+    def __post_init__(self) -> None:
+        s, area = np.asarray(self.s, dtype=float), np.asarray(self.area, dtype=float)
+        if s.ndim != 1 or s.shape != area.shape or len(s) < 1:
+            raise InvalidInput("s and area must be 1-D and of one length", field="engagement", value=(s.shape, area.shape))
+        if not (np.isfinite(s).all() and np.isfinite(area).all()) or (area < 0).any() or (np.diff(s) < 0).any():
+            raise InvalidInput("must be finite, s non-decreasing, area >= 0", field="engagement", expected="a finite profile")
+        object.__setattr__(self, "s", s)
+        object.__setattr__(self, "area", area)
+
+
+def feed_caps(s_nodes: np.ndarray, engagement: Engagement, max_rate: float) -> np.ndarray:
+    """The adaptive feed's bound (m/s) at nodes s_nodes (m): Q / A with A the largest area of the profile within the
+    node's two intervals (and its linear interpolation at the node); +inf where nothing is removed."""
+    s_e, a_e = engagement.s, engagement.area
+    area = np.interp(s_nodes, s_e, a_e)
+    if len(s_nodes) > 1:
+        j = np.clip(np.searchsorted(s_nodes, s_e, side="right") - 1, 0, len(s_nodes) - 2)  # the interval of each sample
+        per = np.zeros(len(s_nodes) - 1)
+        np.maximum.at(per, j, a_e)
+        area[:-1] = np.maximum(area[:-1], per)
+        area[1:] = np.maximum(area[1:], per)
+    with np.errstate(divide="ignore"):
+        return np.where(area > 0.0, max_rate / area, np.inf)
+
+
 def time_path(
-    points: np.ndarray, labels: np.ndarray, *, feed_rate: float, accel_limit: float, corner_radius: float, rate: float
+    points: np.ndarray,
+    labels: np.ndarray,
+    *,
+    feed_rate: float,
+    accel_limit: float,
+    corner_radius: float,
+    rate: float,
+    max_engagement: float | None = None,
+    engagement: Engagement | None = None,
 ) -> TimedPath:
     """Smooth and time a polyline (module docstring).
 
     Args:
         points: (K, 3) vertices (m); labels: (K,) an integer per vertex (the layer).
-        feed_rate: f (m/s); accel_limit: a_max (m/s^2); corner_radius: the smoothing width (m).
+        feed_rate: f (m/s), the most; accel_limit: a_max (m/s^2); corner_radius: the smoothing width (m).
         rate: samples per second; the duration is stretched to a whole number of samples.
+        max_engagement: Q, the most material removal rate (m^3/s); with ``engagement``, the adaptive feed.
+        engagement: the area the burr meets along the path (:class:`Engagement`); ignored without Q.
     """
     from scipy.interpolate import CubicSpline
     from scipy.ndimage import gaussian_filter1d
@@ -89,7 +146,8 @@ def time_path(
     keep = np.concatenate([[True], np.diff(s) > 1e-12])
     s, smooth, label = s[keep], smooth[keep], label[keep]
     geometry = CubicSpline(s, smooth, bc_type="natural")
-    v = _speed_profile(geometry, s, feed_rate, accel_limit)
+    cap = feed_caps(s, engagement, max_engagement) if max_engagement is not None and engagement is not None else None
+    v = _speed_profile(geometry, s, feed_rate, accel_limit, cap)
     dt = 2.0 * np.diff(s) / np.maximum(v[1:] + v[:-1], 1e-12)
     t = np.concatenate([[0.0], np.cumsum(dt)])
     samples = int(np.ceil(t[-1] * rate - 1e-9))
@@ -99,14 +157,16 @@ def time_path(
     return TimedPath(geometry, arc, duration, s, t, label)
 
 
-def _speed_profile(geometry: Any, s: np.ndarray, feed: float, accel: float) -> np.ndarray:
-    """v(s) at the nodes: min(f, sqrt(a_n / kappa)), then the tangential limit a_t forwards and backwards, 0 at both
-    ends; a_n = a_t = a / sqrt(2), so that the whole acceleration stays within a."""
+def _speed_profile(geometry: Any, s: np.ndarray, feed: float, accel: float, cap: np.ndarray | None = None) -> np.ndarray:
+    """v(s) at the nodes: min(f, sqrt(a_n / kappa), cap), then the tangential limit a_t forwards and backwards, 0 at
+    both ends; a_n = a_t = a / sqrt(2), so that the whole acceleration stays within a."""
     accel = accel / np.sqrt(2.0)
     d1, d2 = np.asarray(geometry(s, 1)), np.asarray(geometry(s, 2))
     speed = np.linalg.norm(d1, axis=1)
     kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-12) ** 3
     v = np.minimum(feed, np.sqrt(accel / np.maximum(kappa, 1e-12)))
+    if cap is not None:
+        v = np.minimum(v, cap)
     v[0] = v[-1] = 0.0
     ds = np.diff(s)
     for i in range(1, len(v)):  # forward: v dv/ds <= a

@@ -1,6 +1,7 @@
 """The milling tool of a mesh task (issue 14): a spherical burr on a cylindrical shaft, and how it cuts.
 
-The ``[tool]`` table; lengths in m, speeds in m/s.
+The ``[tool]`` table; lengths in m, speeds in m/s; ``max_engagement`` in mm^3/s (a bone burr's removal rates are
+tens of mm^3/s), :attr:`Tool.max_engagement` in m^3/s.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ class Tool:
     layer_depth: between layers (m).
     feed_rate: along the path (m/s).
     accel_limit: tangential and normal acceleration bound of the time law (m/s^2).
+    max_engagement: the most material removal rate (m^3/s) of the adaptive feed (issue 23, item 7), or None: the
+        fixed feed. With it, the feed is slowed where the burr would remove more and is ``feed_rate`` at most.
     """
 
     burr_radius: float = 0.002
@@ -37,6 +40,7 @@ class Tool:
     layer_depth: float = 0.001
     feed_rate: float = 0.003
     accel_limit: float = 0.05
+    max_engagement: float | None = None
 
     def __post_init__(self) -> None:
         for key in ("burr_radius", "shaft_radius", "shaft_length", "layer_depth", "feed_rate", "accel_limit"):
@@ -48,6 +52,8 @@ class Tool:
         if step > 1.0:
             raise InvalidInput("passes would leave ridges uncut", field="tool.step_over", value=step, expected="in (0, 1]")
         object.__setattr__(self, "step_over", step)
+        if self.max_engagement is not None:
+            object.__setattr__(self, "max_engagement", finite_number(self.max_engagement, "tool.max_engagement", positive=True))
         if self.shaft_radius > self.burr_radius:
             raise InvalidInput(
                 "the shaft is wider than the burr",
@@ -81,6 +87,13 @@ class ToolTable(Table, frozen=True):
     ] = Tool.layer_depth
     feed_rate: Annotated[float, Meta(gt=0, description="along the path (m/s)")] = Tool.feed_rate
     accel_limit: Annotated[float, Meta(gt=0, description="the time law's tangential and normal bound (m/s^2)")] = Tool.accel_limit
+    max_engagement: Annotated[
+        Annotated[float, Meta(gt=0)] | None,
+        Meta(
+            description="the most material removal rate (mm^3/s): the feed slows where the cut simulation's engagement "
+            "would exceed it, up to feed_rate where it is light (default: the fixed feed)"
+        ),
+    ] = None
 
 
 #: Keys of the ``[tool]`` table.
@@ -90,4 +103,7 @@ TOOL_KEYS = set(ToolTable.__struct_fields__)
 def tool_from_table(table: dict[str, Any]) -> Tool:
     """``[tool]``: every key checked, missing keys take the defaults."""
     t = parse(ToolTable, table, where="tool")
-    return Tool(**{k: getattr(t, k) for k in t.__struct_fields__})
+    values = {k: getattr(t, k) for k in t.__struct_fields__}
+    if values["max_engagement"] is not None:
+        values["max_engagement"] *= 1e-9  # mm^3/s -> m^3/s
+    return Tool(**values)
