@@ -161,12 +161,18 @@ def formulation_settings(args: argparse.Namespace, spec: AnyTaskSpec) -> dict[st
 
 
 def load_task_spec(source: str, rate: float | None = None) -> AnyTaskSpec:
-    """A task file or preset, optionally resampled at ``rate`` (Hz); its ``[ik]`` table checked before any work."""
+    """A task file or preset, optionally resampled at ``rate`` (Hz); its ``[ik]`` table checked before any work; a mesh
+    task with ``[tool] max_engagement`` timed by the adaptive feed (:func:`robosculpt.analysis.feed.adapt_feed`)."""
     from ..ik.table import read_ik
     from ..task.files import load_spec
+    from ..task.mesh.spec import MeshTaskSpec
 
     spec = load_spec(source)
     read_ik(spec.ik)
+    if isinstance(spec, MeshTaskSpec) and spec.tool.max_engagement is not None:
+        from ..analysis.feed import adapt_feed
+
+        spec = adapt_feed(spec)
     return spec if rate is None else spec.with_rate(rate)
 
 

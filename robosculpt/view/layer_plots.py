@@ -46,7 +46,7 @@ def layers(data: Data) -> Figure:
         height = float(np.median(local[layer == k, 2]))
         lines = trimesh.intersections.mesh_plane(mesh, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, height]))
         segments = np.reshape(lines, (-1, 2, 3))[:, :, :2] * 1e3  # (S, 2, 2): the section's segments, mm
-        ax.add_collection(LineCollection(segments, colors="C1", linewidths=0.8, capstyle="projecting"))
+        ax.add_collection(LineCollection(list(segments), colors="C1", linewidths=0.8, capstyle="projecting"))
         ax.plot(pts[:, 0], pts[:, 1], color="k", lw=0.5)
         ax.autoscale_view()
         ax.set_title(f"layer {int(k)}: {-height * 1e3:.1f} mm deep", fontsize=9)

@@ -215,4 +215,11 @@ def mesh_task_rows(task: Task) -> Rows:
     coverage = getattr(task.spec, "coverage", None)
     if coverage is not None:
         rows.append(("volume within the burr's reach", f"{coverage(task.p):.1%}"))
+    from ..task.mesh.spec import MeshTaskSpec
+
+    if isinstance(task.spec, MeshTaskSpec) and task.spec.engagement is not None:
+        from ..analysis.feed import feed_report
+
+        report = feed_report(task.spec)
+        rows += report.rows() if report is not None else []
     return rows

@@ -38,7 +38,7 @@ from .axis_search import AxisProfile, AxisSearch, search_axes, shaft_clearances
 from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .layers import Toolpath, check_plan_size, plan_layers
-from .timing import TimedPath, time_path
+from .timing import Engagement, TimedPath, time_path
 from .tool import Tool
 
 if TYPE_CHECKING:
@@ -83,6 +83,7 @@ class MeshTaskSpec:
     patient: dict[str, Any] = field(default_factory=dict)
     check: bool = True
     plan: LayerPlan | None = None
+    engagement: Engagement | None = None  # the burr's engaged area along the path: the adaptive feed's (issue 23)
 
     def __post_init__(self) -> None:
         """The work and the memory bounded before anything is planned or allocated (docs/FORMATS.md, "Bounds")."""
@@ -114,7 +115,14 @@ class MeshTaskSpec:
             accel_limit=self.tool.accel_limit,
             corner_radius=self.corner_radius,
             rate=self.rate,
+            max_engagement=self.tool.max_engagement,
+            engagement=self.engagement,
         )
+
+    def with_engagement(self, engagement: Engagement | None) -> MeshTaskSpec:
+        """The same task timed by the adaptive feed of ``[tool] max_engagement`` over ``engagement`` (issue 23); None:
+        by the fixed feed."""
+        return replace(self, engagement=engagement, plan=self.layer_plan)
 
     @functools.cached_property
     def axes(self) -> AxisProfile:

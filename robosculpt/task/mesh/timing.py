@@ -29,7 +29,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 
-__all__ = ["TimedPath", "Engagement", "time_path", "feed_caps", "NODE_SPACING"]
+__all__ = ["TimedPath", "Engagement", "time_path", "feed_caps", "engagement_profile", "NODE_SPACING"]
 
 #: Arc length (m) between the spline's nodes.
 NODE_SPACING = 5e-5
@@ -109,6 +109,31 @@ def feed_caps(s_nodes: np.ndarray, engagement: Engagement, max_rate: float) -> n
         area[1:] = np.maximum(area[1:], per)
     with np.errstate(divide="ignore"):
         return np.where(area > 0.0, max_rate / area, np.inf)
+
+
+def engagement_profile(timed: TimedPath, t: np.ndarray, rate: np.ndarray) -> Engagement:
+    """The area A(s) (m^2) the burr meets along ``timed``'s geometry from removal rates ``rate`` (m^3/s) at its times
+    ``t`` (s), a cut simulation of its samples (sample 0, the first ball's plunge, left out).
+
+    The removed volume V = cumsum(rate dt) is taken against the arc length s(t) where the rate changes: a simulation
+    that spreads a chord's volume evenly over its samples' time (:func:`robosculpt.analysis.cut.simulate_cut`)
+    holds one rate along each chord, and within it V is put linear in s, not in t (else a chord through a corner,
+    where the feed slows, would make A peak there). A is then V's difference over intervals of
+    :data:`NODE_SPACING` (so that a sample at rest, ds = 0, divides nothing).
+    """
+    t = np.asarray(t, dtype=float)
+    rate = np.asarray(rate, dtype=float)
+    if t.shape != rate.shape or t.ndim != 1 or len(t) < 2:
+        raise InvalidInput(
+            "times and rates must be 1-D, of one length, at least 2", field="engagement", value=(t.shape, rate.shape)
+        )
+    volume = np.concatenate([[0.0], np.cumsum(rate[1:] * np.diff(t))])
+    s = np.maximum.accumulate(timed._s(t))
+    ends = np.concatenate([[0], np.flatnonzero(rate[1:-1] != rate[2:]) + 1, [len(t) - 1]])  # where each chord ends
+    edges = np.linspace(0.0, timed.node_s[-1], max(int(np.ceil(timed.node_s[-1] / NODE_SPACING)), 1) + 1)
+    v_edges = np.interp(edges, s[ends], volume[ends])
+    area = np.maximum(np.diff(v_edges), 0.0) / np.diff(edges)
+    return Engagement(0.5 * (edges[1:] + edges[:-1]), area)
 
 
 def time_path(

@@ -57,14 +57,18 @@ def test_a_step_in_depth_drops_the_feed_by_its_ratio_bounded_by_the_acceleration
     # the duration is stretched to whole samples (< one sample): speeds within that share
     tol = 1.0 / (RATE * timed.duration) + 1e-9
     np.testing.assert_allclose(0.5 * v_nodes[before], F, rtol=tol)  # (v_i + v_{i+1}) / 2 = f
-    np.testing.assert_allclose(0.5 * v_nodes[after & (mid < length - (F / k) ** 2 / (2 * A_T) - 2 * NODE_SPACING)], F / k, rtol=tol)
+    np.testing.assert_allclose(
+        0.5 * v_nodes[after & (mid < length - (F / k) ** 2 / (2 * A_T) - 2 * NODE_SPACING)], F / k, rtol=tol
+    )
     # the slowing down before the step at a_t: v^2 = (f/k)^2 + 2 a_t (s_step - s), within a node of the step
     node_v = node_speeds(timed)
     ramp = (s > L / 2 - (F**2 - (F / k) ** 2) / (2 * A_T)) & (s < L / 2 - 2 * NODE_SPACING)
     closed = np.sqrt((F / k) ** 2 + 2 * A_T * (L / 2 - s[ramp]))
     assert ramp.sum() >= 3
     assert np.all(node_v[ramp] <= closed * (1 + tol) + 1e-12)
-    assert np.all(node_v[ramp] >= np.sqrt((F / k) ** 2 + 2 * A_T * np.maximum(L / 2 - NODE_SPACING - s[ramp], 0)) * (1 - tol) - 1e-6)
+    assert np.all(
+        node_v[ramp] >= np.sqrt((F / k) ** 2 + 2 * A_T * np.maximum(L / 2 - NODE_SPACING - s[ramp], 0)) * (1 - tol) - 1e-6
+    )
     # the removal rate A v never exceeds Q at the nodes
     area = np.interp(s, eng.s, eng.area)
     assert (area * node_v).max() <= F * A1 * (1 + tol)
