@@ -2,7 +2,8 @@
 
 Column ``c = i * ny + j`` stands at ``(x0 + i h, y0 + j h)`` in the access frame. A closed mesh becomes each column's
 sorted crossings (ray parity: inside between crossings 2k and 2k + 1); what the burr removed is a fixed-capacity list
-of disjoint intervals per column, ``store[c, :count[c]]``. Nothing here checks its inputs:
+of disjoint intervals per column, ``store[:count[c], c]`` (slot-major: the first intervals of neighbouring
+columns share a cache line). Nothing here checks its inputs:
 :mod:`robosculpt.analysis.cut.simulate` does.
 """
 
@@ -57,8 +58,14 @@ def rasterise(
                     else:
                         z[fill[c]] = w0 * az + w1 * bz + w2 * cz
                         fill[c] += 1
-    for c in range(nc):
-        z[count[c] : count[c + 1]].sort()
+    for c in range(nc):  # insertion sort: a column holds a few crossings
+        for a in range(count[c] + 1, count[c + 1]):
+            v = z[a]
+            b = a - 1
+            while b >= count[c] and z[b] > v:
+                z[b + 1] = z[b]
+                b -= 1
+            z[b + 1] = v
     return count, z
 
 
@@ -114,6 +121,39 @@ def capsule_zs(
 
 
 @njit(cache=True, nogil=True, inline="always")
+def stadium_y(x: float, ax: float, ay: float, bx: float, by: float, r: float) -> tuple[float, float]:
+    """The y-interval at x of the points within r of the segment (ax, ay)-(bx, by) in the plane (lo > hi: none)."""
+    lo, hi = math.inf, -math.inf
+    g = r * r - (x - ax) * (x - ax)
+    if g >= 0.0:
+        s = math.sqrt(g)
+        lo, hi = ay - s, ay + s
+    g = r * r - (x - bx) * (x - bx)
+    if g >= 0.0:
+        s = math.sqrt(g)
+        lo, hi = min(lo, by - s), max(hi, by + s)
+    dx, dy = bx - ax, by - ay
+    length = math.sqrt(dx * dx + dy * dy)
+    if length > 1e-15:
+        ex, ey = dx / length, dy / length
+        u = x - ax
+        z1, z2 = -math.inf, math.inf
+        if abs(ex) > 1e-12:  # |u ey - (y - ay) ex| <= r
+            a, b = (u * ey - r) / ex, (u * ey + r) / ex
+            z1, z2 = max(z1, min(a, b)), min(z2, max(a, b))
+        elif abs(u) > r:
+            z1, z2 = math.inf, -math.inf
+        if abs(ey) > 1e-12:  # 0 <= u ex + (y - ay) ey <= length
+            a, b = -u * ex / ey, (length - u * ex) / ey
+            z1, z2 = max(z1, min(a, b)), min(z2, max(a, b))
+        elif u * ex < 0.0 or u * ex > length:
+            z1, z2 = math.inf, -math.inf
+        if z1 <= z2:
+            lo, hi = min(lo, ay + z1), max(hi, ay + z2)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True, inline="always")
 def merge(store: np.ndarray, count: np.ndarray, c: int, lo: float, hi: float, overflow: np.ndarray) -> float:
     """Add [lo, hi] to column c's sorted disjoint intervals; the length newly covered (m).
 
@@ -121,39 +161,39 @@ def merge(store: np.ndarray, count: np.ndarray, c: int, lo: float, hi: float, ov
     """
     n = count[c]
     k = 0
-    while k < n and store[c, k, 1] < lo:
+    while k < n and store[k, c, 1] < lo:
         k += 1
-    if k < n and store[c, k, 0] <= lo and store[c, k, 1] >= hi:  # the common case: removed already
+    if k < n and store[k, c, 0] <= lo and store[k, c, 1] >= hi:  # the common case: removed already
         return 0.0
     m = k
     covered = 0.0
     new_lo, new_hi = lo, hi
-    while m < n and store[c, m, 0] <= hi:
-        covered += min(store[c, m, 1], hi) - max(store[c, m, 0], lo)
-        new_lo = min(new_lo, store[c, m, 0])
-        new_hi = max(new_hi, store[c, m, 1])
+    while m < n and store[m, c, 0] <= hi:
+        covered += min(store[m, c, 1], hi) - max(store[m, c, 0], lo)
+        new_lo = min(new_lo, store[m, c, 0])
+        new_hi = max(new_hi, store[m, c, 1])
         m += 1
     added = (hi - lo) - covered
     if m > k:  # overlapping intervals k .. m - 1 become one
-        store[c, k, 0], store[c, k, 1] = new_lo, new_hi
+        store[k, c, 0], store[k, c, 1] = new_lo, new_hi
         shift = m - k - 1
         if shift > 0:
             for q in range(m, n):
-                store[c, q - shift, 0], store[c, q - shift, 1] = store[c, q, 0], store[c, q, 1]
+                store[q - shift, c, 0], store[q - shift, c, 1] = store[q, c, 0], store[q, c, 1]
             count[c] = n - shift
         return added
-    if n == store.shape[1]:  # full: join the nearest neighbour
+    if n == store.shape[0]:  # full: join the nearest neighbour
         overflow[0] += 1
-        if k == n or (k > 0 and lo - store[c, k - 1, 1] < store[c, k, 0] - hi):
-            added += lo - store[c, k - 1, 1]
-            store[c, k - 1, 1] = hi
+        if k == n or (k > 0 and lo - store[k - 1, c, 1] < store[k, c, 0] - hi):
+            added += lo - store[k - 1, c, 1]
+            store[k - 1, c, 1] = hi
         else:
-            added += store[c, k, 0] - hi
-            store[c, k, 0] = lo
+            added += store[k, c, 0] - hi
+            store[k, c, 0] = lo
         return added
     for q in range(n, k, -1):
-        store[c, q, 0], store[c, q, 1] = store[c, q - 1, 0], store[c, q - 1, 1]
-    store[c, k, 0], store[c, k, 1] = lo, hi
+        store[q, c, 0], store[q, c, 1] = store[q - 1, c, 0], store[q - 1, c, 1]
+    store[k, c, 0], store[k, c, 1] = lo, hi
     count[c] = n + 1
     return added
 
@@ -191,7 +231,12 @@ def sweep_burr(
         sa, sb, sc = skull[0], skull[1], skull[2]
         for i in range(i0, i1 + 1):
             x = x0 + i * h
-            for j in range(j0, j1 + 1):
+            ylo, yhi = stadium_y(x, ax, ay, bx, by, r)
+            if ylo > yhi:
+                continue
+            ja = max(j0, int(math.ceil((ylo - y0) / h - 1e-9)))
+            jb = min(j1, int(math.floor((yhi - y0) / h + 1e-9)))
+            for j in range(ja, jb + 1):
                 y = y0 + j * h
                 lo, hi = capsule_zs(x, y, ax, ay, az, bx, by, bz, r)
                 hi = min(hi, sa * x + sb * y + sc)
@@ -234,7 +279,7 @@ def column_measures(
             c = i * ny + j
             top = skull[0] * x + skull[1] * (y0 + j * h) + skull[2]
             for q in range(count[c]):
-                removed += store[c, q, 1] - store[c, q, 0]
+                removed += store[q, c, 1] - store[q, c, 0]
             for e in range(start[c], start[c + 1] - 1, 2):
                 a, b = z[e], min(z[e + 1], top)
                 if b <= a:
@@ -243,7 +288,7 @@ def column_measures(
                 for s in range(L):
                     slab_cav[s] += overlap(a, b, lower[s], upper[s])
                 for q in range(count[c]):
-                    lo, hi = max(a, store[c, q, 0]), min(b, store[c, q, 1])
+                    lo, hi = max(a, store[q, c, 0]), min(b, store[q, c, 1])
                     if hi <= lo:
                         continue
                     both += hi - lo
@@ -292,7 +337,7 @@ def labels(
                             v |= 1
                             break
                 for q in range(count[c]):
-                    if store[c, q, 0] <= zz <= store[c, q, 1]:
+                    if store[q, c, 0] <= zz <= store[q, c, 1]:
                         v |= 2
                         break
                 out[a, b, k] = v

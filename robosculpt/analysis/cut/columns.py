@@ -30,7 +30,7 @@ class Columns:
     Attributes:
         start, z: the cavity mesh's crossings of column c, ``z[start[c]:start[c + 1]]`` (sorted; inside between
             crossings 2k and 2k + 1).
-        store, count: the removed intervals of column c, ``store[c, :count[c]]`` (sorted, disjoint, below the skull).
+        store, count: the removed intervals of column c, ``store[:count[c], c]`` (sorted, disjoint, below the skull).
         keys: the samples kept as the path's keypoints.
         added: (len(keys),) length-sum (m) each keypoint's chord newly removed (entry 0: the first ball).
         overflow: how often a full column joined two intervals.
@@ -74,9 +74,9 @@ class Columns:
         """Whether each local point lies in a removed interval of its nearest column."""
         col, ok = self.column(points)
         out = np.zeros(len(points), dtype=bool)
-        for q in range(self.store.shape[1]):
+        for q in range(self.store.shape[0]):
             has = q < self.count[col]
-            lo, hi = self.store[col, q, 0], self.store[col, q, 1]
+            lo, hi = self.store[q, col, 0], self.store[q, col, 1]
             out |= has & (lo <= points[:, 2]) & (points[:, 2] <= hi)
         return out & ok
 
@@ -118,7 +118,7 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
     x0, y0 = float(lo[0] + _OFFSET * h), float(lo[1] + _OFFSET * h)
     lattice = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
     start, z = _columns.rasterise(vertices=np.ascontiguousarray(lv), faces=np.ascontiguousarray(scene.faces), **lattice)
-    store = np.empty((nx * ny, CAPACITY, 2))
+    store = np.empty((CAPACITY, nx * ny, 2))
     count = np.zeros(nx * ny, dtype=np.int64)
     overflow = np.zeros(1, dtype=np.int64)
     keys = _shaft.keypoints(points=np.ascontiguousarray(local_centres), tol=h / 10)

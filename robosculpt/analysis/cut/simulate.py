@@ -79,7 +79,15 @@ def simulate_run(data: Mapping[str, Any], robot: Robot, *, voxel: float = 5e-5) 
     return simulate_cut(scene, t, centres, axes, voxel=voxel)
 
 
-def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.ndarray, *, voxel: float = 5e-5) -> CutResult:
+def simulate_cut(
+    scene: CutScene,
+    t: np.ndarray,
+    centres: np.ndarray,
+    axes: np.ndarray,
+    *,
+    voxel: float = 5e-5,
+    timings: dict[str, float] | None = None,
+) -> CutResult:
     """What the burr (and the shaft) remove along the poses (module docstring).
 
     Args:
@@ -88,11 +96,21 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
         centres: (n, 3) burr centres, base frame (m).
         axes: (n, 3) tool axes z_e, towards the tip (unit), base frame.
         voxel: the columns' pitch (m).
+        timings: filled, when given, with each phase's seconds (``columns``, ``measures``, ``coarse``, ``shaft``,
+            ``exact``, ``surfaces``).
 
     Raises:
         InvalidInput: a bad voxel (not positive, or a lattice over :data:`MAX_COLUMNS`), or bad poses.
     """
     start_clock = time.perf_counter()
+    clock = [start_clock]
+    spent: dict[str, float] = {} if timings is None else timings
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        spent[name] = now - clock[0]
+        clock[0] = now
+
     h = finite_number(voxel, "voxel", positive=True)
     t = np.asarray(t, dtype=float).ravel()
     n = len(t)
@@ -124,6 +142,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     hi = lo + h * np.array([nx - 1, ny - 1])
     engagement = _engagement(t, keys, added * h * h)
 
+    lap("columns")
     # the measures of the columns
     heights = np.asarray(scene.layer_heights, dtype=float)
     upper = np.concatenate([[np.inf], heights[:-1]])
@@ -135,6 +154,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     cavity_volume, uncut_volume, overcut_volume = cav * area, (cav - both) * area, (removed - both) * area
     layer_uncut = np.where(slab_cav > 0, 1.0 - slab_both / np.maximum(slab_cav, 1e-300), 0.0)
 
+    lap("measures")
     # the coarse grid: the reachable volume, the shaft's screening, the surfaces
     zmin = min(float(lv[:, 2].min()), float(lc[active, 2].min()) if active.any() else 0.0) - grow
     corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
@@ -144,16 +164,19 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     lab = _labels(coarse, start, zc, store, count, skull, lattice)
     reachable_volume = cavity_volume * reachable_share(lab, pitch, r)
 
+    lap("coarse")
     # the shaft: screened on the coarse grid's distance to the bone, then swept through the columns where near
     check = _shaft_near(coarse, lab, lc, la, r, rs, ls, h)
-    sstore = np.empty((nx * ny, CAPACITY, 2))
+    sstore = np.zeros((CAPACITY, nx * ny, 2))
     scount = np.zeros(nx * ny, dtype=np.int64)
     deepest, _, first, _ = _shaft.shaft_sweep(
         centres=np.ascontiguousarray(lc), axes=np.ascontiguousarray(la), t=t, check=check, burr_radius=r, shaft_radius=rs,
         shaft_length=ls, skull=skull, zcap=zcap, start=start, z=zc, store=sstore, count=scount, overflow=overflow, **lattice,
     )  # fmt: skip
-    shaft_cut = float(sum(np.sum(sstore[c, : scount[c], 1] - sstore[c, : scount[c], 0]) for c in np.flatnonzero(scount))) * area
+    slots = np.arange(CAPACITY)[:, None] < scount[None, :]
+    shaft_cut = float(np.sum(np.where(slots, sstore[:, :, 1] - sstore[:, :, 0], 0.0))) * area
 
+    lap("shaft")
     # exact geometry: the overcut's depth, the critical distances, the residual thickness
     below = np.column_stack([lc[:, :2], np.minimum(lc[:, 2], top - 1e-3 * h)])  # over the opening: inside it
     inside = cols.in_cavity(below)
@@ -163,6 +186,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     path = _resampled(lc[keys], active[keys], 2 * h)
     wall = residual_distance(lv, path, r)
 
+    lap("exact")
     # the surfaces for the view, on a grid of at most about MAX_SURFACE_FACES faces each
     spitch = max(pitch, math.sqrt(5.0 * float(scene.trimesh().area) / MAX_SURFACE_FACES))
     sgrid = Coarse.covering(coarse.origin, coarse.origin + pitch * (np.array(coarse.shape) - 1), spitch)
@@ -170,6 +194,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     rem_v, rem_f = surface((slab & 2) != 0, sgrid)
     res_v, res_f = surface(((slab & 1) != 0) & ((slab & 2) == 0), sgrid)
     res_thick = residual_distance(res_v, path, r)
+    lap("surfaces")
     return CutResult(
         t=t,
         burr_centre=centres,
