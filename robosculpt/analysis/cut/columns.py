@@ -116,7 +116,7 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
         )
     lo = base_lo - (reach + 2 * h)
     x0, y0 = float(lo[0] + _OFFSET * h), float(lo[1] + _OFFSET * h)
-    lattice = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
+    lattice: dict[str, Any] = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
     start, z = _columns.rasterise(vertices=np.ascontiguousarray(lv), faces=np.ascontiguousarray(scene.faces), **lattice)
     store = np.empty((CAPACITY, nx * ny, 2))
     count = np.zeros(nx * ny, dtype=np.int64)

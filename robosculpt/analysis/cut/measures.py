@@ -10,7 +10,16 @@ import numpy as np
 from ._distance import MeshDistance
 from .scene import CutScene
 
-__all__ = ["Coarse", "wall_faces", "overcut_depth", "critical_distances", "residual_distance", "reachable_share", "surface"]
+__all__ = [
+    "Coarse",
+    "wall_faces",
+    "overcut_depth",
+    "critical_distances",
+    "residual_distance",
+    "reachable_share",
+    "surface",
+    "bone_distance",
+]
 
 #: Pitch (m) of the coarser grid of the reachable volume and of the shaft's screening (at least the simulation's voxel).
 COARSE_PITCH = 2e-4
@@ -100,15 +109,22 @@ def residual_distance(points: np.ndarray, centres: np.ndarray, r: float) -> np.n
     return np.maximum(np.asarray(d) - r, 0.0)
 
 
-def reachable_share(lab: np.ndarray, pitch: float, r: float) -> float:
-    """The share of the coarse grid's cavity voxels (bit 1) in the cavity's opening by a ball of radius r, the free
-    space above the skull (bit 4 clear) counting as room for the ball."""
+def bone_distance(lab: np.ndarray, pitch: float) -> np.ndarray:
+    """Each coarse voxel's distance (m) to the nearest bone voxel (below the skull, bit 4, outside the cavity, bit 1;
+    0 in the bone; beyond the grid nothing counts as bone: the grid reaches a ball's radius past the cut)."""
+    from scipy.ndimage import distance_transform_edt
+
+    bone = ((lab & 4) != 0) & ((lab & 1) == 0)
+    return np.asarray(distance_transform_edt(~bone, sampling=pitch))
+
+
+def reachable_share(lab: np.ndarray, bone: np.ndarray, pitch: float, r: float) -> float:
+    """The share of the coarse grid's cavity voxels (bit 1) in the cavity's opening by a ball of radius r: within r of
+    a centre whose ball misses the bone (``bone``: :func:`bone_distance`; the air above the skull is room for it)."""
     from scipy.ndimage import distance_transform_edt
 
     cavity = (lab & 1) != 0
-    free = cavity | ((lab & 4) == 0)
-    padded = np.pad(free, 1, constant_values=False)
-    centres = distance_transform_edt(padded, sampling=pitch)[1:-1, 1:-1, 1:-1] >= r
+    centres = bone >= r
     if not centres.any():
         return 0.0
     reach = distance_transform_edt(~centres, sampling=pitch) <= r
@@ -122,6 +138,8 @@ def surface(mask: np.ndarray, grid: Coarse) -> tuple[np.ndarray, np.ndarray]:
 
     if mask.sum() == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
-    padded = np.pad(mask.astype(np.float32), 1)
+    where = np.argwhere(mask)
+    lo, hi = where.min(axis=0), where.max(axis=0) + 1
+    padded = np.pad(mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].astype(np.float32), 1)
     verts, faces, _, _ = marching_cubes(padded, level=0.5)
-    return grid.points(verts - 1.0), faces.astype(np.int64)
+    return grid.points(verts - 1.0 + lo), faces.astype(np.int64)

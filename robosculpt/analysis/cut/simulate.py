@@ -30,6 +30,7 @@ from .measures import (
     COARSE_PITCH,
     MAX_SURFACE_FACES,
     Coarse,
+    bone_distance,
     critical_distances,
     overcut_depth,
     reachable_share,
@@ -162,11 +163,12 @@ def simulate_cut(
     pitch = max(COARSE_PITCH, h)
     coarse = Coarse.covering(np.array([lo[0], lo[1], zmin]), np.array([hi[0], hi[1], zcap + r + 2 * pitch]), pitch)
     lab = _labels(coarse, start, zc, store, count, skull, lattice)
-    reachable_volume = cavity_volume * reachable_share(lab, pitch, r)
+    bone = bone_distance(lab, pitch)
+    reachable_volume = cavity_volume * reachable_share(lab, bone, pitch, r)
 
     lap("coarse")
     # the shaft: screened on the coarse grid's distance to the bone, then swept through the columns where near
-    check = _shaft_near(coarse, lab, lc, la, r, rs, ls, h)
+    check = _shaft_near(coarse, bone, lc, la, r, rs, ls, h)
     sstore = np.zeros((CAPACITY, nx * ny, 2))
     scount = np.zeros(nx * ny, dtype=np.int64)
     deepest, _, first, _ = _shaft.shaft_sweep(
@@ -280,17 +282,13 @@ def _labels(
 
 
 def _shaft_near(
-    coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
+    coarse: Coarse, bone: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
 ) -> np.ndarray:
     """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error: half a
     voxel's diagonal twice, half the axis's sampling, and the sweep's half voxel)."""
-    from scipy.ndimage import distance_transform_edt
-
-    bone = ((lab & 4) != 0) & ((lab & 1) == 0)
-    dist = distance_transform_edt(~bone, sampling=coarse.pitch)
     slack = coarse.pitch * math.sqrt(3.0) + coarse.pitch / 2 + h
     near = _shaft.shaft_near(
-        centres=lc, axes=la, lam0=min(r, ls), lam1=ls, reach=rs + slack, dist=dist, origin=coarse.origin, pitch=coarse.pitch
+        centres=lc, axes=la, lam0=min(r, ls), lam1=ls, reach=rs + slack, dist=bone, origin=coarse.origin, pitch=coarse.pitch
     )
     near[1:] |= near[:-1]  # the sweep from the sample before
     return np.asarray(near)

@@ -40,6 +40,7 @@ def test_the_cavity_on_the_columns_is_trimesh_s_volume_and_containment(planned):
     assert res.cavity_volume == pytest.approx(mesh.volume, rel=1e-3)
     lc = scene.to_local(task.p)
     cols = sweep_columns(scene, lc, np.zeros(len(lc), dtype=bool), VOXEL)
+    assert cols.overflow[0] == 0  # no column of the mastoid's cut needed more removed intervals than it holds
     lo, hi = mesh.bounds
     world = RNG.uniform(lo, hi, (60_000, 3))
     mine = cols.in_cavity(scene.to_local(world))
@@ -57,8 +58,11 @@ def test_the_desired_path_s_coverage_is_the_planner_s(planned):
     assert res.cavity_volume - res.uncut_volume <= res.reachable_volume * 1.005  # a ball inside reaches only the opening
     assert res.reachable_volume <= res.cavity_volume
     assert np.all((res.layer_uncut_fraction >= 0) & (res.layer_uncut_fraction <= 1))
-    # the layers' shares weigh up to the whole
     assert len(res.layer_uncut_fraction) == len(scene.layer_heights)
+    # the engagement integrates to the bone removed (in the cavity and beyond it)
+    dt = np.diff(task.t, prepend=task.t[0] - (task.t[1] - task.t[0]))
+    removed = res.cavity_volume - res.uncut_volume + res.overcut_volume
+    assert np.sum(res.engagement * dt) == pytest.approx(removed, rel=1e-9)
 
 
 def test_the_measures_agree_with_the_planner_s_clearances_and_exact_geometry(planned):

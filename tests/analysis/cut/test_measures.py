@@ -155,3 +155,21 @@ def box_scene_arrays():
         schema.TOOL_DIMS: s.tool,
         schema.LAYER_HEIGHTS: s.layer_heights,
     }
+
+
+def test_the_reachable_volume_of_a_box_is_its_opening_by_the_ball():
+    W, D, H, r = 8e-3, 6e-3, 5e-3, 1.5e-3
+    mesh = trimesh.creation.box(extents=(W, D, H))
+    mesh.apply_translation((0.0, 0.0, -H / 2))
+    scene = CutScene(
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), np.eye(3), np.zeros(3), np.zeros(3), (),
+        np.array([r, 0.5e-3, 20e-3, 0.5e-3, 1e-3, 3e-3, 0.05]), np.array([-2e-3]),
+    )  # fmt: skip
+    res = simulate_cut(scene, np.array([0.0]), np.array([[0.0, 0.0, 5e-3]]), down(1), voxel=1e-4)  # the burr in the air
+    a, b = W - 2 * r, D - 2 * r
+    # the centres' box [r, W - r] x [r, D - r] x [r, above] grown by r, below the top: rounded rectangles over
+    # [r, H], shrinking sections rho(z) = sqrt(r^2 - (r - z)^2) below
+    exact = (H - r) * (a * b + 2 * r * (a + b) + np.pi * r**2) + a * b * r + 2 * (a + b) * np.pi * r**2 / 4 + 2 * np.pi * r**3 / 3
+    assert res.reachable_volume == pytest.approx(exact, rel=0.01)  # on the 0.2 mm grid
+    assert res.cavity_volume - res.reachable_volume == pytest.approx(W * D * H - exact, rel=0.25)
+    assert res.uncut_fraction == 1.0 and res.uncut_reachable_fraction == 1.0
