@@ -80,6 +80,13 @@ class CutScene:
         tool = _array(data, schema.TOOL_DIMS, (len(schema.TOOL_DIM_NAMES),), source)
         heights = np.atleast_1d(np.asarray(data[schema.LAYER_HEIGHTS], dtype=float))
         margins = np.atleast_1d(np.asarray(data.get(schema.CRITICAL_MARGINS, np.zeros(0)), dtype=float))
+        if len(margins) != len(meshes) - 1:
+            raise InvalidInput(
+                "the critical structures' margins do not match their names",
+                field=f"{source}: {schema.CRITICAL_MARGINS}",
+                value=len(margins),
+                expected=f"{len(meshes) - 1} margins",
+            )
         structures = tuple(Structure(name, v, f, float(m)) for (name, v, f), m in zip(meshes[1:], margins, strict=True))
         vertices = np.asarray(vertices, dtype=float)
         faces = np.asarray(faces, dtype=np.int64)

@@ -9,6 +9,13 @@ the bone is the material outside the cavity. The achieved path is decimated to k
 voxel/10 of the samples, and the ball swept along each chord (a capsule: one interval a column, in closed form) is
 merged into the columns it covers, which gives the bone newly removed by each chord: the engagement, spread over its
 samples as a rate (m^3/s). Bone beyond the lattice is not modelled.
+
+The shaft (a capsule of shaft_radius over lambda in [burr_radius, shaft_length] along -z_e from the burr's centre) is
+screened at every sample on a 0.2 mm distance field to the bone, and where it may come within reach, swept between
+samples in sub-steps of at most voxel/2 through the bone's columns: its depth is exact on each column. The overcut's
+depth and the critical distances are exact point-to-mesh distances of the burr centres (measured to voxel/10: a sample
+is skipped when the last measured one, less the way between them, bounds it); the residual thickness is the distance
+to the swept balls; the reachable volume and the surfaces come from a 0.2 mm grid resampled from the columns.
 """
 
 from __future__ import annotations
@@ -74,7 +81,12 @@ def achieved_poses(robot: Robot, data: Mapping[str, Any]) -> tuple[np.ndarray, n
 
 
 def simulate_run(data: Mapping[str, Any], robot: Robot, *, voxel: float = 5e-5) -> CutResult:
-    """:func:`simulate_cut` of a mesh task's run: its scene and its achieved poses through ``robot``."""
+    """:func:`simulate_cut` of a mesh task's run: its scene and its achieved poses through ``robot``.
+
+    Raises:
+        InvalidInput: the file is not a mesh task's run (the missing array named), its q does not fit the robot, or
+            a bad voxel.
+    """
     scene = CutScene.from_arrays(data)
     t, centres, axes = achieved_poses(robot, data)
     return simulate_cut(scene, t, centres, axes, voxel=voxel)
@@ -100,8 +112,12 @@ def simulate_cut(
         timings: filled, when given, with each phase's seconds (``columns``, ``measures``, ``coarse``, ``shaft``,
             ``exact``, ``surfaces``).
 
+    Returns:
+        The :class:`CutResult`; ``max_overcut`` is 0 (its point and time the closest approach) when the burr never
+        passed the wall, and its point NaN, its time inf when the burr never reached the material at all.
+
     Raises:
-        InvalidInput: a bad voxel (not positive, or a lattice over :data:`MAX_COLUMNS`), or bad poses.
+        InvalidInput: a bad voxel (not positive, or a lattice over ``columns.MAX_COLUMNS``), or bad poses.
     """
     start_clock = time.perf_counter()
     clock = [start_clock]
