@@ -1,4 +1,9 @@
-"""numba kernels of the path: its keypoints, and the shaft's capsule tested against the bone's columns."""
+"""numba kernels of the path: its keypoints, and the shaft's capsule tested against the bone's columns.
+
+:func:`shaft_sweep` compiles in :func:`robosculpt.analysis.cut._columns.merge` and ``capsule_z``; numba's disk cache
+keys on this file only, so after changing those, clear ``__pycache__/_shaft.*.nb[ci]`` (a stale kernel reads the
+removed intervals in their old layout).
+"""
 
 from __future__ import annotations
 
