@@ -9,6 +9,13 @@ the bone is the material outside the cavity. The achieved path is decimated to k
 voxel/10 of the samples, and the ball swept along each chord (a capsule: one interval a column, in closed form) is
 merged into the columns it covers, which gives the bone newly removed by each chord: the engagement, spread over its
 samples as a rate (m^3/s). Bone beyond the lattice is not modelled.
+
+The shaft (a capsule of shaft_radius over lambda in [burr_radius, shaft_length] along -z_e from the burr's centre) is
+screened at every sample on a 0.2 mm distance field to the bone, and where it may come within reach, swept between
+samples in sub-steps of at most voxel/2 through the bone's columns: its depth is exact on each column. The overcut's
+depth and the critical distances are exact point-to-mesh distances of the burr centres (measured to voxel/10: a sample
+is skipped when the last measured one, less the way between them, bounds it); the residual thickness is the distance
+to the swept balls; the reachable volume and the surfaces come from a 0.2 mm grid resampled from the columns.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from .measures import (
     COARSE_PITCH,
     MAX_SURFACE_FACES,
     Coarse,
+    bone_distance,
     critical_distances,
     overcut_depth,
     reachable_share,
@@ -73,13 +81,26 @@ def achieved_poses(robot: Robot, data: Mapping[str, Any]) -> tuple[np.ndarray, n
 
 
 def simulate_run(data: Mapping[str, Any], robot: Robot, *, voxel: float = 5e-5) -> CutResult:
-    """:func:`simulate_cut` of a mesh task's run: its scene and its achieved poses through ``robot``."""
+    """:func:`simulate_cut` of a mesh task's run: its scene and its achieved poses through ``robot``.
+
+    Raises:
+        InvalidInput: the file is not a mesh task's run (the missing array named), its q does not fit the robot, or
+            a bad voxel.
+    """
     scene = CutScene.from_arrays(data)
     t, centres, axes = achieved_poses(robot, data)
     return simulate_cut(scene, t, centres, axes, voxel=voxel)
 
 
-def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.ndarray, *, voxel: float = 5e-5) -> CutResult:
+def simulate_cut(
+    scene: CutScene,
+    t: np.ndarray,
+    centres: np.ndarray,
+    axes: np.ndarray,
+    *,
+    voxel: float = 5e-5,
+    timings: dict[str, float] | None = None,
+) -> CutResult:
     """What the burr (and the shaft) remove along the poses (module docstring).
 
     Args:
@@ -88,11 +109,25 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
         centres: (n, 3) burr centres, base frame (m).
         axes: (n, 3) tool axes z_e, towards the tip (unit), base frame.
         voxel: the columns' pitch (m).
+        timings: filled, when given, with each phase's seconds (``columns``, ``measures``, ``coarse``, ``shaft``,
+            ``exact``, ``surfaces``).
+
+    Returns:
+        The :class:`CutResult`; ``max_overcut`` is 0 (its point and time the closest approach) when the burr never
+        passed the wall, and its point NaN, its time inf when the burr never reached the material at all.
 
     Raises:
-        InvalidInput: a bad voxel (not positive, or a lattice over :data:`MAX_COLUMNS`), or bad poses.
+        InvalidInput: a bad voxel (not positive, or a lattice over ``columns.MAX_COLUMNS``), or bad poses.
     """
     start_clock = time.perf_counter()
+    clock = [start_clock]
+    spent: dict[str, float] = {} if timings is None else timings
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        spent[name] = now - clock[0]
+        clock[0] = now
+
     h = finite_number(voxel, "voxel", positive=True)
     t = np.asarray(t, dtype=float).ravel()
     n = len(t)
@@ -124,6 +159,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     hi = lo + h * np.array([nx - 1, ny - 1])
     engagement = _engagement(t, keys, added * h * h)
 
+    lap("columns")
     # the measures of the columns
     heights = np.asarray(scene.layer_heights, dtype=float)
     upper = np.concatenate([[np.inf], heights[:-1]])
@@ -135,6 +171,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     cavity_volume, uncut_volume, overcut_volume = cav * area, (cav - both) * area, (removed - both) * area
     layer_uncut = np.where(slab_cav > 0, 1.0 - slab_both / np.maximum(slab_cav, 1e-300), 0.0)
 
+    lap("measures")
     # the coarse grid: the reachable volume, the shaft's screening, the surfaces
     zmin = min(float(lv[:, 2].min()), float(lc[active, 2].min()) if active.any() else 0.0) - grow
     corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
@@ -142,18 +179,22 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     pitch = max(COARSE_PITCH, h)
     coarse = Coarse.covering(np.array([lo[0], lo[1], zmin]), np.array([hi[0], hi[1], zcap + r + 2 * pitch]), pitch)
     lab = _labels(coarse, start, zc, store, count, skull, lattice)
-    reachable_volume = cavity_volume * reachable_share(lab, pitch, r)
+    bone = bone_distance(lab, pitch)
+    reachable_volume = cavity_volume * reachable_share(lab, bone, pitch, r)
 
+    lap("coarse")
     # the shaft: screened on the coarse grid's distance to the bone, then swept through the columns where near
-    check = _shaft_near(coarse, lab, lc, la, r, rs, ls, h)
-    sstore = np.empty((nx * ny, CAPACITY, 2))
+    check = _shaft_near(coarse, bone, lc, la, r, rs, ls, h)
+    sstore = np.zeros((CAPACITY, nx * ny, 2))
     scount = np.zeros(nx * ny, dtype=np.int64)
     deepest, _, first, _ = _shaft.shaft_sweep(
         centres=np.ascontiguousarray(lc), axes=np.ascontiguousarray(la), t=t, check=check, burr_radius=r, shaft_radius=rs,
         shaft_length=ls, skull=skull, zcap=zcap, start=start, z=zc, store=sstore, count=scount, overflow=overflow, **lattice,
     )  # fmt: skip
-    shaft_cut = float(sum(np.sum(sstore[c, : scount[c], 1] - sstore[c, : scount[c], 0]) for c in np.flatnonzero(scount))) * area
+    slots = np.arange(CAPACITY)[:, None] < scount[None, :]
+    shaft_cut = float(np.sum(np.where(slots, sstore[:, :, 1] - sstore[:, :, 0], 0.0))) * area
 
+    lap("shaft")
     # exact geometry: the overcut's depth, the critical distances, the residual thickness
     below = np.column_stack([lc[:, :2], np.minimum(lc[:, 2], top - 1e-3 * h)])  # over the opening: inside it
     inside = cols.in_cavity(below)
@@ -163,6 +204,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     path = _resampled(lc[keys], active[keys], 2 * h)
     wall = residual_distance(lv, path, r)
 
+    lap("exact")
     # the surfaces for the view, on a grid of at most about MAX_SURFACE_FACES faces each
     spitch = max(pitch, math.sqrt(5.0 * float(scene.trimesh().area) / MAX_SURFACE_FACES))
     sgrid = Coarse.covering(coarse.origin, coarse.origin + pitch * (np.array(coarse.shape) - 1), spitch)
@@ -170,6 +212,7 @@ def simulate_cut(scene: CutScene, t: np.ndarray, centres: np.ndarray, axes: np.n
     rem_v, rem_f = surface((slab & 2) != 0, sgrid)
     res_v, res_f = surface(((slab & 1) != 0) & ((slab & 2) == 0), sgrid)
     res_thick = residual_distance(res_v, path, r)
+    lap("surfaces")
     return CutResult(
         t=t,
         burr_centre=centres,
@@ -255,17 +298,13 @@ def _labels(
 
 
 def _shaft_near(
-    coarse: Coarse, lab: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
+    coarse: Coarse, bone: np.ndarray, lc: np.ndarray, la: np.ndarray, r: float, rs: float, ls: float, h: float
 ) -> np.ndarray:
     """The samples whose shaft may come within reach of the bone (the coarse grid's distance, less its error: half a
     voxel's diagonal twice, half the axis's sampling, and the sweep's half voxel)."""
-    from scipy.ndimage import distance_transform_edt
-
-    bone = ((lab & 4) != 0) & ((lab & 1) == 0)
-    dist = distance_transform_edt(~bone, sampling=coarse.pitch)
     slack = coarse.pitch * math.sqrt(3.0) + coarse.pitch / 2 + h
     near = _shaft.shaft_near(
-        centres=lc, axes=la, lam0=min(r, ls), lam1=ls, reach=rs + slack, dist=dist, origin=coarse.origin, pitch=coarse.pitch
+        centres=lc, axes=la, lam0=min(r, ls), lam1=ls, reach=rs + slack, dist=bone, origin=coarse.origin, pitch=coarse.pitch
     )
     near[1:] |= near[:-1]  # the sweep from the sample before
     return np.asarray(near)
