@@ -299,14 +299,19 @@ def cut_rows(cut: Mapping[str, Any], tolerance: float) -> Rows:
         else f"cuts {_mm3(volume)}, {depth * 1e3:.3f} mm deep, first at t = {first:.6g} s"
     )
     rows.append(("shaft", shaft))
-    cutting = rate[rate > 0]
+    # the first sample's rate is the ball already in the bone where the path starts (a plunge): said apart
+    plunge = float(rate[0] * (t[1] - t[0])) if t.size > 1 else 0.0
+    body = rate[1:]
+    cutting = body[body > 0]
+    if plunge > 0:
+        rows.append(("engagement at the start", f"{plunge:.4g} mm^3 in the first step (the burr starts in the bone)"))
     if cutting.size:
-        k = int(np.argmax(rate))
+        k = 1 + int(np.argmax(body))
         rows.append(
             (
                 "engagement",
                 f"peak {rate[k]:.4g} mm^3/s at t = {t[k]:.6g} s, median {float(np.median(cutting)):.4g} mm^3/s "
-                f"(over the {cutting.size} of {rate.size} samples that cut)",
+                f"(over the {cutting.size} of {body.size} later samples that cut)",
             )
         )
     else:

@@ -317,8 +317,18 @@ class MeshDistance:
         sg = np.zeros(len(pts)) if sign is None else np.ascontiguousarray(sign, dtype=float)
         sk = np.array([0.0, 0.0, np.inf]) if skull is None else np.ascontiguousarray(skull, dtype=float)
         q, d, deepest = _least_along(
-            points=pts, sign=sg, flip=-1.0 if outside else 1.0, radius=float(radius), skull=sk, tol=float(tol),
-            tri=self.tri, normal=self.normal, order=self.order, box=self.box, child=self.child, first=self.first,
+            points=pts,
+            sign=sg,
+            flip=-1.0 if outside else 1.0,
+            radius=float(radius),
+            skull=sk,
+            tol=float(tol),
+            tri=self.tri,
+            normal=self.normal,
+            order=self.order,
+            box=self.box,
+            child=self.child,
+            first=self.first,
             count=self.count,
-        )  # fmt: skip
+        )
         return int(q), float(d), deepest

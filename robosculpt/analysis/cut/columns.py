@@ -123,7 +123,12 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
     overflow = np.zeros(1, dtype=np.int64)
     keys = _shaft.keypoints(points=np.ascontiguousarray(local_centres), tol=h / 10)
     added = _columns.sweep_burr(
-        keys=np.ascontiguousarray(local_centres[keys]), r=r, skull=np.ascontiguousarray(scene.skull, dtype=float),
-        store=store, count=count, overflow=overflow, **lattice,
-    )  # fmt: skip
+        keys=np.ascontiguousarray(local_centres[keys]),
+        r=r,
+        skull=np.ascontiguousarray(scene.skull, dtype=float),
+        store=store,
+        count=count,
+        overflow=overflow,
+        **lattice,
+    )
     return Columns(x0, y0, h, nx, ny, start, z, store, count, keys, added, overflow)

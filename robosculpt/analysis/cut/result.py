@@ -30,7 +30,8 @@ class CutResult:
             layer above's, the first up to the opening).
         overcut_volume: bone removed outside the cavity (below the skull).
         max_overcut: the deepest removal into the wall, the exact distance from the removed point to the cavity mesh.
-        max_overcut_point: (3,) where, base frame.
+        max_overcut_point: (3,) where, base frame (the first burr centre when the burr never reaches the material;
+            its time is then inf).
         max_overcut_time: when (the sample whose burr reached it).
         critical_names: the critical structures.
         critical_margins: (cs,) their margins.

@@ -188,9 +188,22 @@ def simulate_cut(
     sstore = np.zeros((CAPACITY, nx * ny, 2))
     scount = np.zeros(nx * ny, dtype=np.int64)
     deepest, _, first, _ = _shaft.shaft_sweep(
-        centres=np.ascontiguousarray(lc), axes=np.ascontiguousarray(la), t=t, check=check, burr_radius=r, shaft_radius=rs,
-        shaft_length=ls, skull=skull, zcap=zcap, start=start, z=zc, store=sstore, count=scount, overflow=overflow, **lattice,
-    )  # fmt: skip
+        centres=np.ascontiguousarray(lc),
+        axes=np.ascontiguousarray(la),
+        t=t,
+        check=check,
+        burr_radius=r,
+        shaft_radius=rs,
+        shaft_length=ls,
+        skull=skull,
+        zcap=zcap,
+        start=start,
+        z=zc,
+        store=sstore,
+        count=scount,
+        overflow=overflow,
+        **lattice,
+    )
     slots = np.arange(CAPACITY)[:, None] < scount[None, :]
     shaft_cut = float(np.sum(np.where(slots, sstore[:, :, 1] - sstore[:, :, 0], 0.0))) * area
 
@@ -226,7 +239,7 @@ def simulate_cut(
         layer_uncut_fraction=layer_uncut,
         overcut_volume=overcut_volume,
         max_overcut=max_overcut,
-        max_overcut_point=scene.to_world(point_local) if k >= 0 else np.full(3, np.nan),
+        max_overcut_point=scene.to_world(point_local) if k >= 0 else (centres[0] if len(centres) else scene.origin),
         max_overcut_time=float(t[k]) if k >= 0 else math.inf,
         critical_names=tuple(s.name for s in scene.structures),
         critical_margins=np.array([s.margin for s in scene.structures], dtype=float),
@@ -291,10 +304,10 @@ def _labels(
     skull: np.ndarray,
     lattice: dict[str, Any],
 ) -> np.ndarray:
+    shape = np.array(grid.shape, dtype=np.int64)
     return _columns.labels(
-        start=start, z=zc, store=store, count=count, skull=skull, origin=grid.origin, pitch=grid.pitch,
-        shape=np.array(grid.shape, dtype=np.int64), **lattice,
-    )  # fmt: skip
+        start=start, z=zc, store=store, count=count, skull=skull, origin=grid.origin, pitch=grid.pitch, shape=shape, **lattice
+    )
 
 
 def _shaft_near(
