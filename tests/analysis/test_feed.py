@@ -64,7 +64,7 @@ def test_the_adapted_feed_is_q_over_the_area_and_keeps_q(slot):
     )  # fmt: skip
     ta = np.arange(int(round(adapted.duration * RATE)) + 1) / RATE
     speed = np.linalg.norm(adapted.velocity(ta), axis=1)
-    s = adapted._s(ta)
+    s = adapted.arc_length(ta)
     shallow = (s > 2e-3) & (s < 0.008)
     deep = (s > fixed.node_s[-1] - 0.008) & (s < fixed.node_s[-1] - 2e-3)
     np.testing.assert_allclose(np.median(speed[shallow]), min(F, Q / segment(1e-3)), rtol=0.04)
@@ -77,3 +77,59 @@ def test_the_adapted_feed_is_q_over_the_area_and_keeps_q(slot):
         points, np.ones(4, int), feed_rate=Q / profile.area.max(), accel_limit=A_MAX, corner_radius=1.5e-4, rate=RATE
     )
     assert fixed.duration < adapted.duration < steady.duration
+
+
+def pocket_task(folder, **tool):
+    """A box pocket 12 x 10 x 4 mm (mm) milled in 1 mm layers with a 1.5 mm burr, as a task file."""
+    pocket = trimesh.creation.box(extents=[12.0, 10.0, 4.0])
+    pocket.apply_translation([0, 0, -2.0])
+    pocket.export(folder / "pocket.stl")
+    rows = "".join(f"{k} = {v}\n" for k, v in {"burr_radius": 0.0015, "shaft_radius": 0.0008, **tool}.items())
+    (folder / "pocket.toml").write_text(
+        '[cavity]\nkind = "mesh"\nfile = "pocket.stl"\nunits = "mm"\naccess = [0.0, 0.0, 1.0]\n'
+        "origin = [-0.13120615758428104, 0.0, 0.15684040286651337]\n"
+        'rotation = [["y", 1.2217304763960306], ["z", 1.5707963267948966]]\nclearance_margin = 0.015\n'
+        f'[tool]\n{rows}[path]\nkind = "layers"\npattern = "contour"\nrate = 100.0\n'
+    )
+    return folder / "pocket.toml"
+
+
+def test_robosculpt_task_with_max_engagement_mills_slower_where_it_cuts_more(tmp_path, capsys):
+    from robosculpt.analysis.feed import engagement_of
+    from robosculpt.cli import main
+    from robosculpt.io import load_npz
+    from robosculpt.task import load_spec
+
+    path = pocket_task(tmp_path, max_engagement=4.0)
+    assert main(["task", str(path), "-o", str(tmp_path / "t.npz")]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if "milling time" in line)
+    data = load_npz(tmp_path / "t.npz")
+    (tmp_path / "fixed").mkdir()
+    fixed = load_spec(pocket_task(tmp_path / "fixed"))  # the same pocket, no bound: the fixed feed
+    assert float(data["t"][-1]) > fixed.duration + 1.0  # slowed where the burr cuts more than 4 mm^3/s
+    assert f"{float(data['t'][-1]):.4g} s at the adaptive feed" in row and f"{fixed.duration:.4g} s at the fixed feed" in row
+    # the simulation of the fixed feed's path exceeds the bound; of the adapted one, it keeps it (at the nodes' share)
+    from robosculpt.analysis.feed import adapt_feed
+
+    _, rate_fixed = engagement_of(fixed)
+    _, rate = engagement_of(adapt_feed(load_spec(path)))
+    assert rate_fixed[1:].max() > 1.5 * 4e-9
+    # the simulation resolves the engagement per chord of its decimated path (here up to a straight side of a ring,
+    # some 70 samples): a chord of the adapted run that splits one of the fixed run's sees the heavier part alone.
+    # Within that resolution the bound holds: 97.5 % of the samples within 6 %, none beyond 35 % (at 0.1 mm: 2.6 %
+    # beyond 6 %, the worst 1.25 Q), against 1.5 Q and more at the fixed feed.
+    over = rate[1:] / 4e-9
+    assert (over > 1.06).mean() < 0.05 and over.max() < 1.35
+
+
+@pytest.mark.parametrize("value", ["0.0", "-1.0", '"fast"'])
+def test_a_bad_max_engagement_is_one_line_and_exit_2(tmp_path, capsys, value):
+    from robosculpt.cli import main
+
+    path = pocket_task(tmp_path)
+    path.write_text(path.read_text().replace("[tool]\n", f"[tool]\nmax_engagement = {value}\n"))
+    assert main(["task", str(path), "-o", str(tmp_path / "t.npz")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "tool.max_engagement" in err[0]
+    assert not (tmp_path / "t.npz").exists()

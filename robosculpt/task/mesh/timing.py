@@ -70,6 +70,10 @@ class TimedPath:
         i = np.clip(np.searchsorted(self.node_s, self._s(t)), 0, len(self.node_s) - 1)
         return self.node_label[i]
 
+    def arc_length(self, t: np.ndarray) -> np.ndarray:
+        """s(t) (m) along the geometry at times t (s), clamped to the path."""
+        return self._s(t)
+
     def _s(self, t: np.ndarray) -> np.ndarray:
         return np.clip(self.arc(np.clip(t, 0.0, self.duration)), 0.0, self.node_s[-1])
 
@@ -128,7 +132,7 @@ def engagement_profile(timed: TimedPath, t: np.ndarray, rate: np.ndarray) -> Eng
             "times and rates must be 1-D, of one length, at least 2", field="engagement", value=(t.shape, rate.shape)
         )
     volume = np.concatenate([[0.0], np.cumsum(rate[1:] * np.diff(t))])
-    s = np.maximum.accumulate(timed._s(t))
+    s = np.maximum.accumulate(timed.arc_length(t))
     ends = np.concatenate([[0], np.flatnonzero(rate[1:-1] != rate[2:]) + 1, [len(t) - 1]])  # where each chord ends
     edges = np.linspace(0.0, timed.node_s[-1], max(int(np.ceil(timed.node_s[-1] / NODE_SPACING)), 1) + 1)
     v_edges = np.interp(edges, s[ends], volume[ends])
