@@ -2,9 +2,10 @@
 
 The orientation search asks millions of "how far is this point from the bone?" questions; an
 exact mesh query is some 10 us each, a trilinear look-up in a precomputed field well under 0.1 us.
-Each field is the Euclidean distance transform (scipy) of an occupancy grid in the cavity's access
-frame: positive outside the set, negative inside, in metres, exact to about half a voxel
-(``pitch * sqrt(3) / 2`` at worst; the tests compare it with trimesh's exact signed distance).
+Each field is the exact Euclidean distance transform (:mod:`robosculpt.task.mesh._edt`, a numba kernel: scipy's
+values bit for bit at a quarter of its time, issue 23) of an occupancy grid in the cavity's access frame: positive
+outside the set, negative inside, in metres, exact to about half a voxel (``pitch * sqrt(3) / 2`` at worst; the
+tests compare it with trimesh's exact signed distance).
 
 The bone is what lies below the skull outside the cavity, the skull taken as the plane through the
 cavity's highest point (the opening plane for a flat cap square to the access; above it for a
