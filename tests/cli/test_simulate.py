@@ -120,7 +120,8 @@ def test_simulate_mastoid_end_to_end(mastoid_cut, fk_oracle, mastoid_run_file):
     assert lines[-1].startswith("verdict: safe: the cut kept every limit") and f"wrote {path}" in lines
     rows = {line.split("  ")[1].strip(): line for line in lines if line.startswith("  ") and "  " in line[2:]}
     assert f"{float(cut[schema.UNCUT_FRACTION]):.2%} of the cavity" in rows["cavity left uncut"]
-    assert f"max {float(cut[schema.MAX_OVERCUT]) * 1e3:.3f} mm" in rows["overcut"]
+    g = float(cut[schema.MAX_OVERCUT])
+    assert (f"max {g * 1e3:.3f} mm" if g > 0 else "none (tolerance 0.1 mm)") in rows["overcut"]
     d = float(cut[schema.MIN_CRITICAL_DISTANCE][0])
     assert (
         f"{d * 1e3:.3f} mm" in rows["removed bone to facial nerve"] and "(margin 0.4 mm)" in rows["removed bone to facial nerve"]
@@ -176,7 +177,8 @@ def test_a_burr_half_a_millimetre_larger_than_planned_overcuts_half_a_millimetre
     mesh = trimesh.Trimesh(run[schema.CAVITY_VERTICES], run[schema.CAVITY_FACES], process=False)
     point = cut[schema.MAX_OVERCUT_POINT]
     _, distance, _ = trimesh.proximity.closest_point(mesh, point[None])
-    assert distance[0] == pytest.approx(g, abs=1e-6) and not mesh.contains(point[None])[0]
+    # trimesh's closest point is itself off by a few um near a fine mesh (tests/analysis/cut): a tenth of the voxel
+    assert distance[0] == pytest.approx(g, abs=1e-5) and not mesh.contains(point[None])[0]
     k = int(np.argmin(np.abs(cut[schema.T] - float(cut[schema.MAX_OVERCUT_TIME]))))
     assert np.linalg.norm(point - cut[schema.BURR_CENTRE][k]) == pytest.approx(tool[0], abs=1e-4)  # on the burr, one voxel
 
