@@ -154,13 +154,8 @@ def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) 
             heights.append(bottom[0])
             regions.append(bottom[1])
     if not regions:
-        raise InvalidInput(
-            f"the burr (radius {r * 1e3:.3g} mm) does not fit the cavity's first layer at depth {tool.layer_depth * 1e3:.3g} mm",
-            field="tool.burr_radius",
-            value=r,
-            expected="a burr narrower than the cavity's sections",
-            index=1,
-        )
+        message, name, value, expected = _misfit(cavity, -tool.layer_depth, r, tolerance)
+        raise InvalidInput(message, field=name, value=value, expected=expected, index=1)
     _check_unreached(cavity, heights[-1] - r, len(regions) + 1, tool)
     step = tool.step_over * 2.0 * r
     chunks: list[tuple[np.ndarray, int]] = []
@@ -177,6 +172,42 @@ def plan_layers(cavity: MeshCavity, tool: Tool, pattern: str, tolerance: float) 
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
     centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
     return Toolpath(points[keep], layer[keep], np.array(heights), tuple(regions), centroids)
+
+
+def _misfit(cavity: MeshCavity, height: float, radius: float, tolerance: float) -> tuple[str, str, float, str]:
+    """What did not fit where (message, field, value, expected): the first layer at local ``height`` (m), and the
+    section within the burr's reach that holds the least of the ball's slice there (the widest circle it holds
+    against the slice's diameter)."""
+    import shapely
+
+    where = f"the burr (radius {radius * 1e3:.3g} mm) does not fit the cavity's first layer at depth {-height * 1e3:.3g} mm"
+    narrower = "a burr narrower than the cavity's sections"
+    if -height >= cavity.depth:
+        deep = f"a layer depth under the cavity's depth, {cavity.depth:.3g} m"
+        return f"{where}: the cavity is only {cavity.depth * 1e3:.3g} mm deep", "tool.layer_depth", -height, deep
+    top = -cavity.top_offset
+    offsets = [float(dz) for dz in np.linspace(-radius, radius, ERODE_STEPS) if height + dz < top]
+    if height + radius >= top:
+        offsets.append(top - height)
+    worst: tuple[float, float, float, float] | None = None  # (shortfall, depth, widest, needed), m
+    for dz in offsets:
+        section = cavity.section(round(height + dz, 12))
+        need = 2.0 * (np.sqrt(max(radius * radius - dz * dz, 0.0)) + tolerance)
+        wide = 0.0 if section.is_empty else 2.0 * float(shapely.maximum_inscribed_circle(section, 1e-6).length)
+        if worst is None or need - wide > worst[0]:
+            worst = (need - wide, -(height + dz), wide, need)
+    assert worst is not None
+    short, depth, wide, need = worst
+    if short <= 0.0:
+        text = "each section within the burr's reach holds its slice of the ball, but not at one place (the wall leans there)"
+    elif wide == 0.0:
+        text = f"the burr's ball reaches depth {depth * 1e3:.3g} mm, below the cavity's bottom ({cavity.depth * 1e3:.3g} mm)"
+    else:
+        text = (
+            f"the section at depth {depth * 1e3:.3g} mm holds a circle {wide * 1e3:.3g} mm across at most, "
+            f"the burr's ball is {need * 1e3:.3g} mm across there (its diameter {2e3 * radius:.3g} mm)"
+        )
+    return f"{where}: {text}", "tool.burr_radius", radius, narrower
 
 
 def _deepest(
