@@ -5,9 +5,9 @@ base frame by ``origin + R p_file``. The *access frame* generalises the cone's s
 (4.1.1): its z axis z_s is ``access`` (out of the cavity), its x and y axes are those of R turned
 by the smallest rotation taking the file's z onto ``access``, and its origin o_b is the centroid of
 the *opening*: the cavity's outline on the opening plane, normal to z_s through the lowest rim point of
-the cap (where the skull cuts the cavity), found robustly (:func:`~robosculpt.task.mesh.opening.find_opening`). Local coordinates ``l = R_s^T (p - o_b)``
-have l_z <= 0 inside the cavity below the opening; the bone is what lies below the skull (the cap's
-plane extended) outside the cavity.
+the cap (where the skull cuts the cavity), found robustly (:func:`~robosculpt.task.mesh.opening.find_opening`).
+Local coordinates ``l = R_s^T (p - o_b)`` have l_z <= 0 inside the cavity below the opening; the bone is what
+lies below the skull (the cap's plane extended) outside the cavity.
 """
 
 from __future__ import annotations
