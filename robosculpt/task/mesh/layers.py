@@ -34,6 +34,7 @@ from .cavity import MeshCavity, polygons
 from .exact import ExactClearance, refine_region
 from .joins import order_and_join, travel
 from .opening import plane_section
+from .refusal import refuse_nothing
 from .tool import Tool
 
 __all__ = [
@@ -240,7 +241,7 @@ def plan_layers(
             regions.append(bottom[1])
             left.append(bottom[2])
     if not regions:
-        _nothing(r, tool, first)
+        refuse_nothing(cavity, r, tool, first, tolerance, erode_steps=ERODE_STEPS)
     points, labels, regions = _join(regions, heights, left, tool.step_over * 2.0 * r, pattern)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
     centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
@@ -301,33 +302,6 @@ def _clean(region: Any) -> Any:
     g = region.buffer(-SLIVER).buffer(SLIVER).intersection(region)
     pieces = [p for p in polygons(g) if p.area > 1e-12]
     return MultiPolygon() if not pieces else (pieces[0] if len(pieces) == 1 else MultiPolygon(pieces))
-
-
-def _nothing(radius: float, tool: Tool, first: dict[str, float]) -> None:
-    """Refuse a cavity of which nothing can be milled, naming why."""
-    why = max(first, key=lambda k: first[k]) if first else "burr"
-    if why == "burr":
-        raise InvalidInput(
-            f"the burr (radius {radius * 1e3:.3g} mm) does not fit the cavity's first layer at depth "
-            f"{tool.layer_depth * 1e3:.3g} mm",
-            field="tool.burr_radius",
-            value=radius,
-            expected="a burr narrower than the cavity's sections",
-            index=1,
-        )
-    fields = {"critical": "critical.margin", "shaft": "tool.shaft_radius", "rim": "cavity.access", "access": "cavity.access"}
-    reasons = {
-        "critical": "every burr position keeps within a critical structure's margin",
-        "shaft": "no tool axis within the inclination bound keeps the shaft off the bone",
-        "rim": "no tool axis within the inclination bound passes through the opening",
-        "access": "no move reaches the layer",
-    }
-    raise InvalidInput(
-        f"nothing can be milled: in the first layer (depth {tool.layer_depth * 1e3:.3g} mm) {reasons[why]}",
-        field=fields[why],
-        expected="a cavity of which some part can be reached safely",
-        index=1,
-    )
 
 
 def _deepest(layer: Any, good: float, bad: float) -> tuple[float, Any, dict[str, float]] | None:
