@@ -139,10 +139,10 @@ def burr_region(
             for dz in _ball_heights(reach):
                 key = (i, round(height + dz, 12))
                 if key not in sections:
-                    sections[key] = plane_section(mesh, key[1])  # type: ignore[index]
-                if not sections[key].is_empty:  # type: ignore[index]
+                    sections[key] = plane_section(mesh, key[1])
+                if not sections[key].is_empty:
                     before = region.area
-                    region = region.difference(sections[key].buffer(np.sqrt(max(reach * reach - dz * dz, 0.0))))  # type: ignore[index]
+                    region = region.difference(sections[key].buffer(np.sqrt(max(reach * reach - dz * dz, 0.0))))
                     if removed is not None:
                         removed["critical"] = removed.get("critical", 0.0) + before - region.area
         region = refine_region(region, height, lambda p: exact.burr(p, radius), accept=tolerance)

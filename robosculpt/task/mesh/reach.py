@@ -10,7 +10,8 @@ A grid point is reachable when its best axis keeps all of them at least ``margin
 ``spacing / sqrt(2)``: every term is 1-Lipschitz in the burr's position for a fixed axis, so the whole square
 of the grid around the point is reachable with that axis. The reachable set is the union of those squares;
 the region keeps its intersection with it. The points left are charged to the term that bound their best axis
-(``shaft``, ``critical`` or ``rim``). The vertical axis is tried first; the others only where it does not do.
+(``shaft``, ``critical`` or ``rim``). The vertical axis is tried first; then each ring of the others only where
+no axis did so far.
 """
 
 from __future__ import annotations
@@ -68,9 +69,11 @@ def reachable(
     terms = _terms(cavity, fields, tool, settings, centres, cand[:1])  # the vertical axis first
     best = terms.min(axis=2)[:, 0]
     cause = np.argmin(terms[:, 0, :], axis=1)
-    todo = np.flatnonzero(best < need)
-    if todo.size and len(cand) > 1:
-        t = _terms(cavity, fields, tool, settings, centres[todo], cand[1:])
+    for lo in range(1, len(cand), settings.per_ring):  # then ring by ring, only where no axis did so far
+        todo = np.flatnonzero(best < need)
+        if not todo.size:
+            break
+        t = _terms(cavity, fields, tool, settings, centres[todo], cand[lo : lo + settings.per_ring])
         score = t.min(axis=2)
         k = np.argmax(score, axis=1)
         better = score[np.arange(todo.size), k] > best[todo]
