@@ -142,38 +142,21 @@ def coverage(spec, positions, pitch=4e-4):
     return float(np.isfinite(dist).mean())
 
 
-def analytic_bone(made):
-    """The bone distance (m, + in the cavity or the air above it) of world points from a factory cavity's own closed
-    form (tests/oracles/cavities.py): -sdf below the skull's plane (a lower bound on the clearance deep inside a
-    union), above it the distance to the skull's plane outside the exact opening."""
-    import shapely
-
-    from oracles.cavities import to_file
-
-    opening = made.opening
-
-    def distance(world):
-        p = to_file(np.asarray(world).reshape(-1, 3))
-        below = -made.sdf(p)
-        x, y = p[:, 0], p[:, 1]
-        over = shapely.contains_xy(opening, x, y)
-        d_out = np.where(over, shapely.distance(opening.boundary, shapely.points(x, y)), 0.0)
-        return np.where(p[:, 2] < 0.0, below, np.hypot(p[:, 2], d_out)) * 1e-3
-
-    return distance
-
-
 def analytic_judge(made, spec, task, pick, tol=2e-5):
-    """Exact figures (m) from the factory's closed forms: overcut of the burr's ball, the shaft's bone clearance and
-    each critical structure's clearance (burr and shaft, less its margin), at the samples ``pick``."""
+    """Exact figures (m) at the samples ``pick``: the burr ball's overcut and the shaft's bone clearance on the written
+    file's mesh (:class:`ExactBone`; the factory's cavity SDF counts its cap as a wall), and each critical
+    structure's clearance (burr and shaft, less its margin) from the factory's closed form of it."""
     from oracles.cavities import to_file
 
     tool = spec.tool
-    bone = analytic_bone(made)
-    centres, axes = task.p[pick], task.R[pick, :, 2]
-    out = {"overcut": float((tool.burr_radius - bone(centres)).max())}
-    shaft = segment_minimum(bone, centres, axes, tool.burr_radius, tool.shaft_length, tol) - tool.shaft_radius
+    bone = ExactBone(spec)
+    cav = spec.cavity
+    local = cav.to_local(task.p[pick])
+    local_axes = task.R[pick, :, 2] @ cav.rotation
+    out = {"overcut": float((tool.burr_radius - bone.distance(local)).max())}
+    shaft = segment_minimum(bone.distance, local, local_axes, tool.burr_radius, tool.shaft_length, tol) - tool.shaft_radius
     out["shaft"], out["shaft_all"] = float(shaft.min()), shaft
+    centres, axes = task.p[pick], task.R[pick, :, 2]
     crit = np.full(len(pick), np.inf)
     for _, _, margin, sdf in made.critical:
 
