@@ -19,7 +19,8 @@ a leaning tool moves the arm, and the arm is not in this score). The sequence of
 
 over the candidates by dynamic programming (Viterbi), so that the axis does not jump between
 equally good candidates. The chosen axes are then smoothed along the path (Gaussian, ``smoothing``
-seconds) and interpolated by a cubic spline in time, so that R_d and omega_d are continuous.
+seconds), except at the keyframes where that blend would put the shaft into the bone (there, and beside,
+the chosen axis stands), and interpolated by a cubic spline in time, so that R_d and omega_d are continuous.
 Self-rotation follows the thesis's rule alpha = -theta (4.8): R_d = R_s Rx(pi) Rz(theta) Rx(phi)
 Rz(-theta), the smallest rotation taking the access axis onto the tool axis.
 """
@@ -164,8 +165,15 @@ def search_axes(
     choice = _viterbi(score, turn)
     chosen = cand[choice]
     sigma = settings.smoothing / max(keys[1] - keys[0], 1e-12) if len(keys) > 1 else 0.0
-    smooth = gaussian_filter1d(chosen, sigma, axis=0, mode="nearest") if sigma > 0.5 else chosen
+    smooth = gaussian_filter1d(chosen, sigma, axis=0, mode="nearest") if sigma > 0.5 else chosen.copy()
     smooth /= np.linalg.norm(smooth, axis=1, keepdims=True)
+    if sigma > 0.5:  # where smoothing blended the axes into the bone, the chosen ones stand (and at the keys beside)
+        got = np.minimum(*shaft_clearances(fields, tool, centres, smooth, settings.shaft_points))
+        had = np.minimum(c_shaft, c_crit)[np.arange(len(keys)), choice]
+        bad = (got < 0.0) & (had > got)
+        if bad.any():
+            bad = np.convolve(bad, np.ones(3), mode="same") > 0
+            smooth[bad] = chosen[bad]
     if len(keys) == 1:
         keys, smooth = np.array([0.0, max(duration, 1e-9)]), np.vstack([smooth, smooth])
     return AxisProfile(CubicSpline(keys, smooth, bc_type="clamped"), duration)

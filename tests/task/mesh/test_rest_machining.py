@@ -58,10 +58,11 @@ def test_the_burr_stays_inside_the_cavity_on_exact_geometry(name, tmp_path):
     assert overcut.max() <= OVERCUT, overcut.max()
 
 
-def test_the_two_lobes_are_milled_where_the_shaft_clears(tmp_path):
-    """Before: refused (the shaft in the bone, -0.86 mm reported, -0.05 mm exact). Now the shaft clears the closed
-    form everywhere it mills, and what it left is said."""
-    made = cavities.two_lobes(tmp_path, "mesh")
+@pytest.mark.parametrize("name", ["two_lobes_mesh", "undercut"])
+def test_the_shaft_clears_the_bone_on_exact_geometry(name, tmp_path):
+    """Before: the two lobes refused (the shaft in the bone, -0.86 mm reported, -0.05 mm exact); the undercut
+    refused once the burr kept to its exact region (the axes' smoothing blended the shaft 0.04 mm into the neck)."""
+    made = cavities.ALL[name](tmp_path)
     spec = load_spec(made.toml)
     task = spec.sample()
     pick = np.arange(0, task.n, 25)
