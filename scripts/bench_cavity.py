@@ -1,7 +1,8 @@
 """Planning a mesh task (issue 14): the mastoid preset from its files to the sampled task, median of 5 runs.
 
 Stages: load (the TOML, the meshes, the opening), the distance fields, slicing and paths (burr regions checked
-on the exact meshes, what the tool reaches, rings, links), timing (smoothing, the time law), the axis search, sampling (R_d, q7_d, clearances).
+on the exact meshes, what the tool reaches, rings, links), timing (smoothing, the time law), the axis search,
+sampling (R_d, q7_d, clearances).
 Goal: the whole plan under 5 s on this machine. Usage: python scripts/bench_cavity.py [PRESET_OR_FILE]
 """
 
