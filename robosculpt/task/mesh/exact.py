@@ -125,6 +125,10 @@ class ExactClearance:
         return np.minimum(bone, crit) - radius
 
 
+#: The clearances that decide what is removed are floored to this (m): on the safe side, and far above float rounding.
+DECISION_QUANTUM = 1e-7
+
+
 def refine_region(region: Any, height: float, clearance: Any, *, accept: float, spacing: float = OUTLINE_SPACING) -> Any:
     """``region`` (shapely, local x, y at ``height``) with what is too close removed, until its outline keeps
     ``clearance(points) >= accept / 2`` (m) at points ``spacing`` apart (or :data:`REFINE_ROUNDS` rounds); between
@@ -142,7 +146,9 @@ def refine_region(region: Any, height: float, clearance: Any, *, accept: float, 
         xy = shapely.get_coordinates(outline)
         if not len(xy):
             return region
-        c = clearance(np.column_stack([xy, np.full(len(xy), height)]))
+        # floored to DECISION_QUANTUM: a mesh moved by float rounding (5e-10 m, the same file in metres and in mm)
+        # decides the same points, unless one lies within that rounding of a multiple of the quantum
+        c = np.floor(clearance(np.column_stack([xy, np.full(len(xy), height)])) / DECISION_QUANTUM) * DECISION_QUANTUM
         bad = c < 0.5 * accept  # what the sections left within the tolerance is kept (it is accept by construction)
         if not bad.any():
             return region
