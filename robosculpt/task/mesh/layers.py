@@ -298,7 +298,7 @@ def _order_and_join(loops: list[np.ndarray], region: Any, start: np.ndarray | No
         closed = len(loop) > 2 and np.allclose(loop[0], loop[-1])
         if here is not None and closed:
             ring = loop[:-1]
-            i = int(np.argmin(np.linalg.norm(ring - here, axis=1)))
+            i = int(np.argmin(np.round(np.linalg.norm(ring - here, axis=1), 9)))  # a tie within 1e-9 m: the first
             loop = np.vstack([ring[i:], ring[:i], ring[i : i + 1]])
         if here is not None and out:
             out.append(_link(here, loop[0], region))

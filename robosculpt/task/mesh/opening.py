@@ -12,7 +12,7 @@ chamfer half a voxel high, so the sections within it are smaller than the wall's
 depend on where the voxel grid falls. The opening (:func:`find_opening`) is therefore the union of the
 cap's flat part projected onto the plane and the sections at a few heights within a *band* below the
 rim, the band being the mesh's resolution at the rim (the median height of the faces that meet the cap:
-half a voxel for marching cubes), closed over cracks narrower than a quarter band and cleared of pieces
+half a voxel for marching cubes; a hair on a clean mesh, whose wall meets the cap), closed over cracks narrower than a quarter band and cleared of pieces
 smaller than a band squared. Sections within the band are the opening (:meth:`MeshCavity.section
 <robosculpt.task.mesh.cavity.MeshCavity.section>`).
 """
@@ -49,6 +49,10 @@ PROBE_SECTIONS = 24
 #: Heights of the sections unioned into the opening, as shares of the band below the rim (none at a vertex's height
 #: of a marching-cubes chamfer, which lies at exactly one band).
 BAND_SHARES = (0.3, 0.6, 0.9, 1.2)
+#: The faces meeting the cap are a chamfer (a voxel-derived rim, normals about 45 degrees up) when their median
+#: normal's z is above this; else the wall meets the cap (a clean mesh) and the band is a hair (an overhang's
+#: sections below the rim are wider than its opening).
+CHAMFER_NZ = 0.35
 #: The band is at most this share of the cavity's depth (a clean mesh's wall faces may span all of it).
 MAX_BAND_SHARE = 0.1
 #: The opening lies within this many bands of the cap's projection (an overhanging wall widens the sections below).
@@ -122,8 +126,11 @@ def find_cap(mesh: Any) -> Cap | None:
     footprint = local[np.unique(faces[cap])]
     rim = float((footprint[:, 0] * coef[0] + footprint[:, 1] * coef[1] + coef[2]).min())
     depth = rim - float(local[:, 2].min())
-    heights = np.ptp(local[faces[np.unique(beyond)]][:, :, 2], axis=1)
+    crease = np.unique(beyond)
+    heights = np.ptp(local[faces[crease]][:, :, 2], axis=1)
     band = float(np.clip(np.median(heights), opening_offset(depth), MAX_BAND_SHARE * depth))
+    if np.median(normals[crease, 2]) < CHAMFER_NZ:  # the wall itself meets the cap: a clean mesh, its cap's outline exact
+        band = opening_offset(depth)
     return Cap(coef, rim, cap, band)
 
 

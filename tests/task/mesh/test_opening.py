@@ -67,10 +67,10 @@ def test_the_factory_is_its_closed_forms(folder):
 
 
 OPENINGS = {  # name: (the area's relative tolerance, the outline's Hausdorff bound, mm)
-    "two_lobes_mesh": (0.005, 0.15),  # the cusp between the lobes is filled by a quarter of the band (0.9 mm)
+    "two_lobes_mesh": (0.005, 0.02),  # the boolean of 96-gons
     "two_lobes_mc": (0.005, 0.2),  # marching cubes at 0.3 mm: the cusp is cut by a pitch
     "two_lobes_label": (0.01, 0.26),  # 0.25 mm voxels: the cusp by a voxel
-    "l_pocket": (1e-4, 0.07),  # a fillet of a quarter band (0.15 mm) in the inner corner: (1 - pi/4) 0.15^2 mm^2
+    "l_pocket": (1e-6, 1e-3),  # exact: the cap's outline
     "undercut": (0.002, 0.01),  # the neck: a 128-gon
     "nerve_pocket": (0.003, 0.02),  # a clipped icosphere
     "tilted_ellipsoid": (0.005, 0.16),  # 0.3 x 0.25 mm voxels: half the larger
