@@ -12,8 +12,9 @@ chamfer half a voxel high, so the sections within it are smaller than the wall's
 depend on where the voxel grid falls. The opening (:func:`find_opening`) is therefore the union of the
 cap's flat part projected onto the plane and the sections at a few heights within a *band* below the
 rim, the band being the mesh's resolution at the rim (the median height of the faces that meet the cap:
-half a voxel for marching cubes; a hair on a clean mesh, whose wall meets the cap), closed over cracks narrower than a quarter band and cleared of pieces
-smaller than a band squared. Sections within the band are the opening (:meth:`MeshCavity.section
+half a voxel for marching cubes; a hair on a clean mesh, whose wall meets the cap), closed over cracks
+narrower than a quarter band and cleared of pieces smaller than a band squared. Sections within the band
+are the opening (:meth:`MeshCavity.section
 <robosculpt.task.mesh.cavity.MeshCavity.section>`).
 """
 
@@ -49,10 +50,11 @@ PROBE_SECTIONS = 24
 #: Heights of the sections unioned into the opening, as shares of the band below the rim (none at a vertex's height
 #: of a marching-cubes chamfer, which lies at exactly one band).
 BAND_SHARES = (0.3, 0.6, 0.9, 1.2)
-#: The faces meeting the cap are a chamfer (a voxel-derived rim, normals about 45 degrees up) when their median
+#: The faces meeting the cap are a chamfer (a voxel-derived rim, normals 45-58 degrees up: median z 0.71 for cubic voxels,
+#: 0.53 for 0.3 x 0.25 x 0.4 mm, 0.75 for the mastoid; 0.46 for a clean bowl leaning 35 degrees) when their median
 #: normal's z is above this; else the wall meets the cap (a clean mesh) and the band is a hair (an overhang's
 #: sections below the rim are wider than its opening).
-CHAMFER_NZ = 0.35
+CHAMFER_NZ = 0.5
 #: The band is at most this share of the cavity's depth (a clean mesh's wall faces may span all of it).
 MAX_BAND_SHARE = 0.1
 #: The opening lies within this many bands of the cap's projection (an overhanging wall widens the sections below).
