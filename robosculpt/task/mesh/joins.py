@@ -48,7 +48,7 @@ def order_and_join(loops: list[np.ndarray], piece: Any, start: np.ndarray | None
         closed = len(loop) > 2 and np.allclose(loop[0], loop[-1])
         if here is not None and closed:
             ring = loop[:-1]
-            i = int(np.argmin(np.linalg.norm(ring - here, axis=1)))
+            i = int(np.argmin(np.round(np.linalg.norm(ring - here, axis=1), 9)))  # a tie within 1e-9 m: the first
             loop = np.vstack([ring[i:], ring[:i], ring[i : i + 1]])
         if here is not None and (out or not np.allclose(here, loop[0])):
             out.append(link(here, loop[0], piece))
