@@ -130,7 +130,8 @@ def test_simulate_mastoid_end_to_end(mastoid_cut, fk_oracle, mastoid_run_file):
     rate = cut[schema.ENGAGEMENT] * 1e9
     later = rate[1:]  # the first step's plunge is its own row, a volume
     assert (
-        f"peak {later.max():.4g} mm^3/s" in rows["engagement"] and f"median {np.median(later[later > 0]):.4g}" in rows["engagement"]
+        f"peak {later.max():.4g} mm^3/s" in rows["engagement"]
+        and f"median {np.median(later[later > 0]):.4g}" in rows["engagement"]
     )
     plunge = rate[0] * (cut[schema.T][1] - cut[schema.T][0])
     assert f"{plunge:.4g} mm^3 in the first step" in rows["engagement at the start"]

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
 from oracles import cavities
+
 from robosculpt.cli import main
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("held_out_goals")]
@@ -59,7 +59,7 @@ def test_held_out_cavity_meets_the_goals(name: str, tmp_path: Path) -> None:
     assert depth.max() <= MAX_OVERCUT  # the exact geometry agrees: no ball reaches 0.1 mm beyond the wall
     # the simulation's overcut against the exact one: within a voxel and a half
     assert abs(float(cut["max_overcut"]) - max(depth.max(), 0.0)) <= 1.5 * float(cut["voxel"])
-    for (cname, mesh, margin, sdf), least in zip(made.critical, cut["min_critical_distance"], strict=True):
+    for (cname, _mesh, margin, sdf), least in zip(made.critical, cut["min_critical_distance"], strict=True):
         exact = sdf(cavities.to_file(cut["burr_centre"])) * 1e-3 - radius
         assert exact.min() >= margin, cname
         assert least >= margin and abs(least - exact.min()) <= 1.5 * float(cut["voxel"])
