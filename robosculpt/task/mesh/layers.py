@@ -102,7 +102,7 @@ def burr_region(
     height: float,
     radius: float,
     tolerance: float,
-    sections: dict[float, Any],
+    sections: dict[Any, Any],  # keyed by height (m), or (structure, height) for the critical structures
     exact: ExactClearance | None = None,
     removed: dict[str, float] | None = None,
 ) -> Any:
