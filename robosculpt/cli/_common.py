@@ -92,6 +92,24 @@ def load_robot(args: argparse.Namespace) -> Robot:
 
 
 def robot_for_result(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Robot:
+    """The robot to judge a result file with (:func:`_named_robot`), and it fits the file's q when it has one.
+
+    Raises:
+        InvalidInput: as :func:`_named_robot`, or the file's q has another number of joints than the robot.
+    """
+    from .. import schema
+    from ..errors import InvalidInput
+
+    robot = _named_robot(args, data, source)
+    if schema.Q in data and data[schema.Q].shape[1] != robot.nq:
+        joints = data[schema.Q].shape[1]
+        raise InvalidInput(
+            "the run's q does not fit the robot", field=f"{source}: q", value=joints, expected=f"{robot.nq} joints"
+        )
+    return robot
+
+
+def _named_robot(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Robot:
     """The robot to judge a result file with: the one the user names (``--urdf``/``--robot``, default the
     committed RoBoSculpt), never the one the file records.
 

@@ -221,13 +221,6 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     schema.validate(data, args.file)
     robot = robot_for_result(args, data, args.file)
     patient = patient_for_result(args, data, args.file)
-    if data[schema.Q].shape[1] != robot.nq:
-        raise InvalidInput(
-            "the run's q does not fit the robot",
-            field=f"{args.file}: q",
-            value=data[schema.Q].shape[1],
-            expected=f"{robot.nq} joints",
-        )
     scene = CollisionScene(robot, patient.model)
     report = distances_along(scene, data[schema.T], data[schema.Q], args.stride)
     if patient.overridden:

@@ -47,13 +47,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         )
     check_mesh_run(data, args.file)
     robot = robot_for_result(args, data, args.file)
-    if data[schema.Q].shape[1] != robot.nq:
-        raise InvalidInput(
-            "the run's q does not fit the robot",
-            field=f"{args.file}: q",
-            value=data[schema.Q].shape[1],
-            expected=f"{robot.nq} joints",
-        )
     from ..analysis.cut.simulate import simulate_run  # the engine, once the run is known to be a mesh task's
 
     with flags(voxel="--voxel"):

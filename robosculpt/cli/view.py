@@ -107,13 +107,6 @@ def cmd_view(args: argparse.Namespace) -> int:
         if schema.validate(data, args.source) is schema.CUT:
             return _view_cut(args, data)
         robot = robot_for_result(args, data, args.source)
-        if data[schema.Q].shape[1] != robot.nq:
-            raise InvalidInput(
-                "the run's q does not fit the robot",
-                field=f"{args.source}: q",
-                value=data[schema.Q].shape[1],
-                expected=f"{robot.nq} joints",
-            )
         view, failure = RunView.from_arrays(data, args.source), None
     else:
         robot = load_robot(args)

@@ -195,15 +195,8 @@ CUT_ARRAYS = (
     Array(N.RESIDUAL_THICKNESS, "ev", "m", "f8", "residual thickness at each of its vertices"),
     Array(N.CUT_SOURCE, "", "", "U", "the run file simulated"),
     Array(N.CUT_SECONDS, "", "s", "f8", "the simulation's time"),
-    Array(N.CAVITY_VERTICES, "v,3", "m", "f8", "the cavity's vertices, base frame"),
-    Array(N.CAVITY_FACES, "f,3", "1", "i8", "its triangles"),
-    Array(N.CAVITY_FRAME, "3,4", "m", "f8", "R_s and o_b side by side"),
-    Array(N.TOOL_DIMS, "7", "m", "f8", "the tool: " + ", ".join(N.TOOL_DIM_NAMES)),
-    Array(N.TASK_NAME, "", "", "U", "the task's name"),
-    Array(N.LAYER, "n", "1", "i8", "the layer each sample tracked (0 between layers)"),
-    Array(N.CRITICAL_VERTICES, "cv,3", "m", "f8", "the critical structures' vertices, base frame"),
-    Array(N.CRITICAL_FACES, "cf,3", "1", "i8", "their triangles"),
-    Array(N.CRITICAL_FACE_OWNER, "cf", "1", "i8", "the structure of each triangle"),
+    # the task's own declarations of what the cut keeps of it (the meshes, the tool, the layers)
+    *(a for a in TASK_ARRAYS if a.name in N.CUT_KEEPS_OF_TASK),
 )
 
 TASK = Kind(

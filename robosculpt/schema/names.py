@@ -94,6 +94,7 @@ __all__ = [
     "RESIDUAL_THICKNESS",
     "CUT_SOURCE",
     "CUT_SECONDS",
+    "CUT_KEEPS_OF_TASK",
     "CRITICAL_VERTICES",
     "CRITICAL_FACES",
     "CRITICAL_FACE_OWNER",
@@ -335,3 +336,15 @@ RESIDUAL_FACES = "residual_faces"
 RESIDUAL_THICKNESS = "residual_thickness"
 CUT_SOURCE = "cut_source"
 CUT_SECONDS = "cut_seconds"
+#: What a cut file keeps of its run's task: the meshes, the tool, the layers.
+CUT_KEEPS_OF_TASK = (
+    CAVITY_VERTICES,
+    CAVITY_FACES,
+    CAVITY_FRAME,
+    TOOL_DIMS,
+    TASK_NAME,
+    LAYER,
+    CRITICAL_VERTICES,
+    CRITICAL_FACES,
+    CRITICAL_FACE_OWNER,
+)

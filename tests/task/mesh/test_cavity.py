@@ -8,6 +8,7 @@ cross-check, the sphere equation for q7_d, and the feed and acceleration limits.
 import numpy as np
 import pytest
 import trimesh
+from oracles.task_docs import layered_doc as layered_doc_of
 
 from robosculpt import schema
 from robosculpt.errors import InvalidInput
@@ -127,15 +128,7 @@ def slanted_cavity(tmp_path):
 
 
 def layered_doc(file, **tool):
-    return {
-        "cavity": {
-            "kind": "mesh", "file": str(file), "units": "mm", "access": [0.0, 0.0, 1.0],
-            "origin": [-0.13120615758428104, 0.0, 0.15684040286651337],
-            "rotation": [["y", 1.2217304763960306], ["z", 1.5707963267948966]], "clearance_margin": 0.015,
-        },
-        "tool": {"burr_radius": 0.0015, "shaft_radius": 0.0008, **tool},
-        "path": {"kind": "layers", "pattern": "raster", "rate": 100.0},
-    }  # fmt: skip
+    return layered_doc_of(file, pattern="raster", rate=100.0, **tool)
 
 
 def test_a_second_cavity_the_search_leans_the_axis_off_the_overhang(tmp_path):

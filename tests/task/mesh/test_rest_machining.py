@@ -10,6 +10,7 @@ import pytest
 import trimesh
 from oracles import cavities
 from oracles.exact_plan import ExactBone, analytic_judge
+from oracles.task_docs import layered_doc
 
 from robosculpt import schema
 from robosculpt.errors import InvalidInput
@@ -17,18 +18,6 @@ from robosculpt.task import load_spec, spec_from_dict
 
 #: The goal: the burr's ball inside the cavity to within this (m), on exact geometry.
 OVERCUT = 5e-5
-
-
-def layered_doc(file, rate=20.0, **tool):
-    return {
-        "cavity": {
-            "kind": "mesh", "file": str(file), "units": "mm", "access": [0.0, 0.0, 1.0],
-            "origin": [-0.13120615758428104, 0.0, 0.15684040286651337],
-            "rotation": [["y", 1.2217304763960306], ["z", 1.5707963267948966]], "clearance_margin": 0.015,
-        },
-        "tool": {"burr_radius": 0.0015, "shaft_radius": 0.0008, **tool},
-        "path": {"kind": "layers", "pattern": "contour", "rate": rate},
-    }  # fmt: skip
 
 
 def test_a_nerve_nearer_the_wall_than_its_margin_is_planned_around(tmp_path):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 from oracles.exact_plan import judge
+from oracles.task_docs import layered_doc
 from shapely.geometry import Polygon
 
 from robosculpt import schema
@@ -16,18 +17,6 @@ from robosculpt.task import spec_from_dict
 
 #: The fields' documented accuracy at their 0.2 mm pitch: half a voxel's diagonal.
 FIELD_ACCURACY = 0.2e-3 * np.sqrt(3) / 2
-
-
-def layered_doc(file, rate=20.0, **tool):
-    return {
-        "cavity": {
-            "kind": "mesh", "file": str(file), "units": "mm", "access": [0.0, 0.0, 1.0],
-            "origin": [-0.13120615758428104, 0.0, 0.15684040286651337],
-            "rotation": [["y", 1.2217304763960306], ["z", 1.5707963267948966]], "clearance_margin": 0.015,
-        },
-        "tool": {"burr_radius": 0.0015, "shaft_radius": 0.0008, **tool},
-        "path": {"kind": "layers", "pattern": "contour", "rate": rate},
-    }  # fmt: skip
 
 
 def l_pocket(folder, depth=8.0):
