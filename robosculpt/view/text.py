@@ -231,7 +231,7 @@ def mesh_task_rows(task: Task) -> Rows:
     from ..task.mesh.spec import MeshTaskSpec
 
     if isinstance(task.spec, MeshTaskSpec) and task.spec.engagement is not None:
-        from ..analysis.feed import feed_report
+        from ..task.mesh.feed_report import feed_report
 
         report = feed_report(task.spec)
         rows += report.rows() if report is not None else []

@@ -229,7 +229,8 @@ def test_the_shipped_mastoids_nifti_opens_like_its_stl(tmp_path):
 
 @pytest.mark.slow
 def test_the_shipped_mastoids_nifti_plans_like_its_stl(tmp_path):
-    """Planned through its NIfTI the mastoid keeps the STL's coverage within 1.5 points (measured 95.9 % against 96.7 %).
+    """Planned through its NIfTI the mastoid keeps the STL's coverage within 2.5 points (measured 95.9 % against 96.7 %
+    with the opening fixed; 94.3 % against 96.3 % once the regions are also held to the exact wall, issue 23).
     Its burr centres come to 1.83 mm of the STL's wall (0.17 mm inside the burr's radius: the label map's surface is
     half a voxel from the smooth one, and the planner erodes the NIfTI's); held here within a voxel, 0.25 mm. The
     overcut this leaves is issue 23's simulation's to judge."""
@@ -239,7 +240,7 @@ def test_the_shipped_mastoids_nifti_plans_like_its_stl(tmp_path):
     (tmp_path / "label.toml").write_text(label.replace('"mastoid/nerve.stl"', f'"{data}/nerve.stl"'))
     stl, nii = load_spec("mastoid"), load_spec(tmp_path / "label.toml")
     p_stl, p_nii = stl.sample().p, nii.sample().p
-    assert abs(stl.coverage(p_nii) - stl.coverage(p_stl)) < 0.015
+    assert abs(stl.coverage(p_nii) - stl.coverage(p_stl)) < 0.025
     cav = stl.cavity
     wall = cav.local_vertices[cav.faces][:, :, 2].min(axis=1) < -2e-5  # the STL's wall, its cap left out
     _, dist, _ = trimesh.proximity.closest_point(trimesh.Trimesh(cav.vertices, cav.faces[wall]), p_nii[::20])
