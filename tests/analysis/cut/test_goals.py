@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 from oracles import cavities
+from oracles.exact_plan import ExactBone
 
 from robosculpt.cli import main
+from robosculpt.task import load_spec
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("held_out_goals")]
 
@@ -36,13 +37,10 @@ def _plan_track_simulate(toml: str, folder: Path) -> tuple[int, dict[str, np.nda
 
 
 def _exact_depth_into_wall(made: cavities.Made, centres_world: np.ndarray, radius: float) -> np.ndarray:
-    """How deep (m) each burr ball reaches beyond the exact cavity's wall: r + sdf(c) (sdf < 0 inside)."""
-    local = cavities.to_file(centres_world)
-    if made.sdf is not None:
-        sdf_mm = made.sdf(local)
-    else:
-        sdf_mm = -trimesh.proximity.signed_distance(made.mesh, local)  # trimesh: + inside
-    return radius + sdf_mm * 1e-3
+    """How deep (m) each burr ball reaches into the bone: r less its centre's exact distance to the bone (the written
+    file's wall below the skull's plane, :class:`oracles.exact_plan.ExactBone`; the air above the opening is not bone)."""
+    spec = load_spec(made.toml)
+    return radius - ExactBone(spec).distance(spec.cavity.to_local(centres_world))
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
