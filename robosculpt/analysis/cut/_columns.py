@@ -18,11 +18,36 @@ from numba import njit
 _FLAT = 1e-30
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _edge(px: float, py: float, vertices: np.ndarray, u: int, v: int, orientation: float) -> bool:
+    """Whether (px, py) is on the triangle's side of its edge u -> v (``orientation``: the sign of the triangle's
+    projected area).
+
+    The edge function (twice the signed area of u, v, p in x-y) is computed from the endpoints in index order, so
+    the two triangles sharing an edge see exactly opposite values. A point on the edge (value 0) goes by the
+    top-left rule: to the triangle that, turned counter-clockwise, runs the edge downwards (or rightwards when it is
+    level): one of two triangles sharing it, one triangle of a fan around a vertex, both or neither at a fold."""
+    a, b, sign = (u, v, 1.0) if u < v else (v, u, -1.0)
+    ax, ay = vertices[a, 0], vertices[a, 1]
+    dx, dy = vertices[b, 0] - ax, vertices[b, 1] - ay
+    e = sign * (dx * (py - ay) - dy * (px - ax))
+    if e != 0.0:
+        return e * orientation > 0.0
+    turn = sign * orientation  # the edge's direction in the counter-clockwise triangle
+    return turn * dy < 0.0 or (dy == 0.0 and turn * dx > 0.0)
+
+
 @njit(cache=True, nogil=True)
 def rasterise(
     vertices: np.ndarray, faces: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Each column's crossings of a closed mesh (local frame): ``start`` (nx ny + 1,), ``z`` sorted within each column."""
+    """Each column's crossings of a closed mesh (local frame): ``start`` (nx ny + 1,), ``z`` sorted within each column.
+
+    A column through an edge crosses exactly one of the two triangles sharing it: each edge's function is computed
+    once from its endpoints in index order, so its two triangles see exactly opposite values, and ties go by the
+    top-left rule (:func:`_edge`): the lattice's irrational offset is not enough where the mesh's own coordinates
+    share it, as a mesh built from circles may.
+    """
     nc = nx * ny
     count = np.zeros(nc + 1, dtype=np.int64)
     for sweep in range(2):
@@ -33,12 +58,13 @@ def rasterise(
             z = np.empty(count[nc], dtype=np.float64)
         for f in range(faces.shape[0]):
             a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
-            ax, ay, az = vertices[a, 0], vertices[a, 1], vertices[a, 2]
-            bx, by, bz = vertices[b, 0], vertices[b, 1], vertices[b, 2]
-            cx, cy, cz = vertices[d, 0], vertices[d, 1], vertices[d, 2]
+            ax, ay = vertices[a, 0], vertices[a, 1]
+            bx, by = vertices[b, 0], vertices[b, 1]
+            cx, cy = vertices[d, 0], vertices[d, 1]
             area = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
             if abs(area) < _FLAT:
                 continue
+            orientation = 1.0 if area > 0.0 else -1.0
             i0 = max(int(math.ceil((min(ax, bx, cx) - x0) / h)), 0)
             i1 = min(int(math.floor((max(ax, bx, cx) - x0) / h)), nx - 1)
             j0 = max(int(math.ceil((min(ay, by, cy) - y0) / h)), 0)
@@ -47,16 +73,19 @@ def rasterise(
                 px = x0 + i * h
                 for j in range(j0, j1 + 1):
                     py = y0 + j * h
-                    w0 = ((bx - px) * (cy - py) - (cx - px) * (by - py)) / area
-                    w1 = ((cx - px) * (ay - py) - (ax - px) * (cy - py)) / area
-                    w2 = 1.0 - w0 - w1
-                    if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:  # the lattice's offset keeps points off the edges
+                    if not (
+                        _edge(px, py, vertices, b, d, orientation)
+                        and _edge(px, py, vertices, d, a, orientation)
+                        and _edge(px, py, vertices, a, b, orientation)
+                    ):
                         continue
                     c = i * ny + j
                     if sweep == 0:
                         count[c + 1] += 1
                     else:
-                        z[fill[c]] = w0 * az + w1 * bz + w2 * cz
+                        w0 = ((bx - px) * (cy - py) - (cx - px) * (by - py)) / area
+                        w1 = ((cx - px) * (ay - py) - (ax - px) * (cy - py)) / area
+                        z[fill[c]] = w0 * vertices[a, 2] + w1 * vertices[b, 2] + (1.0 - w0 - w1) * vertices[d, 2]
                         fill[c] += 1
     for c in range(nc):  # insertion sort: a column holds a few crossings
         for a in range(count[c] + 1, count[c + 1]):

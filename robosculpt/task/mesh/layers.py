@@ -17,7 +17,11 @@ areas left, per layer and cause, are :attr:`Toolpath.left`. Only a cavity of whi
 refused, naming why. The region is filled with contour-parallel rings (``contour``) or raster lines and a
 finishing ring (``raster``) at the step-over; rings, lines, pieces and layers are joined by moves that
 stay in the regions (:mod:`~robosculpt.task.mesh.joins`). Below the last whole layer, a bottom layer
-sits at the deepest height where the burr still fits (bisection).
+sits at the deepest height where the burr still fits (bisection). Between two layers (and between the
+opening and the first), ``Tool.finish_rings`` finishing layers mill their region's outline where the wall is shallow: a ball
+tangent to the wall at each, they cut the cusps the layers leave on a sloped wall (a layer spacing d leaves
+sqrt(r^2 + (d / 2 sin a)^2) - r at the wall on a slope a from the access plane, 0.24 mm for the shipped burr
+on a 30 degree slope, 0.06 mm at half the spacing; :mod:`~robosculpt.task.mesh.finishing`).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from ... import schema
 from ...errors import InvalidInput
 from .cavity import MeshCavity, polygons
 from .exact import ExactClearance, refine_region
+from .finishing import floor_step, with_finishing
 from .joins import order_and_join, travel
 from .opening import plane_section
 from .refusal import refuse_nothing
@@ -242,7 +247,10 @@ def plan_layers(
             left.append(bottom[2])
     if not regions:
         refuse_nothing(cavity, r, tool, first, tolerance, erode_steps=ERODE_STEPS)
-    points, labels, regions = _join(regions, heights, left, tool.step_over * 2.0 * r, pattern)
+    heights, regions, left, finishing = with_finishing(layer, heights, regions, left, tool)
+    steps = [tool.step_over * 2.0 * r] * len(regions)
+    steps[-1] = min(steps[-1], floor_step(r))  # the deepest layer is all floor
+    points, labels, regions = _join(regions, heights, left, steps, pattern, finishing)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
     centroids = np.array([[g.centroid.x, g.centroid.y, h] for g, h in zip(regions, heights, strict=True)])
     table = np.array([[d.get(c, 0.0) for c in LEFT_CAUSES] for d in left], dtype=float).reshape(len(regions), len(LEFT_CAUSES))
@@ -251,10 +259,16 @@ def plan_layers(
 
 
 def _join(
-    regions: list[Any], heights: list[float], left: list[dict[str, float]], step: float, pattern: str
+    regions: list[Any],
+    heights: list[float],
+    left: list[dict[str, float]],
+    steps: list[float],
+    pattern: str,
+    finishing: list[list[np.ndarray] | None],
 ) -> tuple[np.ndarray, np.ndarray, list[Any]]:
     """The layers' pieces filled and joined (:mod:`~robosculpt.task.mesh.joins`): points (K, 3), labels (K,) and the
-    regions less the pieces no move reaches (their area added to ``left``'s ``access``)."""
+    regions less the pieces no move reaches (their area added to ``left``'s ``access``; a finishing layer's pieces
+    are milled where reached, and what they miss its layers mill)."""
     from shapely.geometry import MultiPolygon, Point
 
     chunks: list[tuple[np.ndarray, int]] = []
@@ -263,6 +277,9 @@ def _join(
     kept: list[Any] = []
     for i, (h, region) in enumerate(zip(heights, regions, strict=True)):
         todo = polygons(region)
+        stretches = finishing[i]
+        if stretches is not None:  # a finishing layer: only the pieces its stretches run along
+            todo = [g for g in todo if any(_along(s, g) for s in stretches)]
         done: list[Any] = []
         while todo:
             if position is None:
@@ -279,18 +296,29 @@ def _join(
                     break  # the rest of this layer is reached by no move: left
             todo.remove(piece)
             start = None if move is None else move[-1, :2]
-            pts = order_and_join(_fill(piece, step, pattern, outward=(i % 2 == 0)), piece, start)
+            if stretches is None:
+                loops = _fill(piece, steps[i], pattern, outward=(i % 2 == 0))
+            else:
+                loops = [s for s in stretches if _along(s, piece)]
+            pts = order_and_join(loops, piece, start)
             if move is not None:
                 chunks.append((move, -(i + 1) if at[0] < i else i + 1))
             chunks.append((np.column_stack([pts, np.full(len(pts), h)]), i + 1))
             position, at = pts[-1], (i, piece)
             done.append(piece)
-        for g in todo:
+        for g in todo if stretches is None else ():
             left[i]["access"] = left[i].get("access", 0.0) + g.area
         kept.append(MultiPolygon(done) if len(done) != 1 else done[0])
     points = np.vstack([c for c, _ in chunks])
     labels = np.concatenate([np.full(len(c), n) for c, n in chunks])
     return points, labels, kept
+
+
+def _along(stretch: np.ndarray, piece: Any) -> bool:
+    """Whether a finishing stretch runs along this piece's outline."""
+    from shapely.geometry import Point
+
+    return bool(piece.buffer(1e-7).contains(Point(stretch[0])))
 
 
 def _clean(region: Any) -> Any:

@@ -17,6 +17,8 @@ __all__ = ["Tool", "ToolTable", "tool_from_table", "TOOL_KEYS"]
 
 #: Largest tool dimension (m) accepted: a burr for bone is millimetres.
 MAX_TOOL_LENGTH = 0.5
+#: Most finishing rings between two layers (each costs a layer's planning).
+MAX_FINISH_RINGS = 8
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,9 @@ class Tool:
     shaft_length: how far the shaft reaches from the burr's centre (m).
     step_over: fraction of the burr's diameter between neighbouring passes (0 < . <= 1).
     layer_depth: between layers (m).
+    finish_rings: finishing rings between two layers (and between the opening and the first), evenly spaced: each
+        follows the burr region's outline at its height, so the cusps z-level layers leave on a sloped wall are
+        those of layers ``finish_rings + 1`` times closer (issue 23). 0: none.
     feed_rate: along the path (m/s).
     accel_limit: tangential and normal acceleration bound of the time law (m/s^2).
     max_engagement: the most material removal rate (m^3/s) of the adaptive feed (issue 23, item 7), or None: the
@@ -38,6 +43,7 @@ class Tool:
     shaft_length: float = 0.03
     step_over: float = 0.5
     layer_depth: float = 0.001
+    finish_rings: int = 1
     feed_rate: float = 0.003
     accel_limit: float = 0.05
     max_engagement: float | None = None
@@ -52,6 +58,14 @@ class Tool:
         if step > 1.0:
             raise InvalidInput("passes would leave ridges uncut", field="tool.step_over", value=step, expected="in (0, 1]")
         object.__setattr__(self, "step_over", step)
+        rings = self.finish_rings
+        if isinstance(rings, bool) or not isinstance(rings, int) or not 0 <= rings <= MAX_FINISH_RINGS:
+            raise InvalidInput(
+                "bad number of finishing rings",
+                field="tool.finish_rings",
+                value=rings,
+                expected=f"an integer in [0, {MAX_FINISH_RINGS}]",
+            )
         if self.max_engagement is not None:
             object.__setattr__(self, "max_engagement", finite_number(self.max_engagement, "tool.max_engagement", positive=True))
         if self.shaft_radius > self.burr_radius:
@@ -85,6 +99,15 @@ class ToolTable(Table, frozen=True):
     layer_depth: Annotated[
         float, Meta(gt=0, le=MAX_TOOL_LENGTH, description="between layers, at most the burr's diameter (m)")
     ] = Tool.layer_depth
+    finish_rings: Annotated[
+        int,
+        Meta(
+            ge=0,
+            le=MAX_FINISH_RINGS,
+            description="finishing rings along the wall between two layers, evenly spaced (0: none): they cut the cusps "
+            "the layers leave on a sloped wall",
+        ),
+    ] = Tool.finish_rings
     feed_rate: Annotated[float, Meta(gt=0, description="along the path (m/s)")] = Tool.feed_rate
     accel_limit: Annotated[float, Meta(gt=0, description="the time law's tangential and normal bound (m/s^2)")] = Tool.accel_limit
     max_engagement: Annotated[
