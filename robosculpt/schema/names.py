@@ -100,6 +100,10 @@ __all__ = [
     "CRITICAL_FACE_OWNER",
     "CRITICAL_MARGINS",
     "CRITICAL_NAMES",
+    "SEGMENT_ROLES",
+    "SEGMENT_NAMES",
+    "SEGMENT_FILES",
+    "SEGMENT_SHA256",
     "CONE_ORIGIN",
     "CONE_ROTATION",
     "CONE_DIMS",
@@ -212,6 +216,11 @@ CRITICAL_FACES = "critical_faces"
 CRITICAL_FACE_OWNER = "critical_face_owner"
 CRITICAL_MARGINS = "critical_margins"
 CRITICAL_NAMES = "critical_names"
+# a task made of image segments (issue 24): which segment of which image (by its SHA-256) made each surface
+SEGMENT_ROLES = "segment_roles"
+SEGMENT_NAMES = "segment_names"
+SEGMENT_FILES = "segment_files"
+SEGMENT_SHA256 = "segment_sha256"
 # what a mesh task records of its tool and layers, for the cut simulation (issue 23)
 TOOL_DIMS = "tool_dims"
 #: The rows of ``tool_dims``, in order (m, m, m, 1, m, m/s, m/s^2).

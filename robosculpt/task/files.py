@@ -25,6 +25,7 @@ from .._validate import MAX_TOML_BYTES, parse_toml, read_text
 from ..errors import InvalidInput
 from .arrays import AnyTaskSpec, Task
 from .cone.tables import cone_task
+from .mesh.segments import segmentation_task
 from .mesh.tables import mesh_task
 from .patient import PatientModel
 
@@ -41,7 +42,7 @@ class TaskFile(Table, frozen=True):
         Annotated[str, Meta(min_length=1)] | None, Meta(description="task name (titles, messages); default the file's name")
     ] = None
     cone: Annotated[_Raw | None, Meta(description='the thesis\'s cone (section 4.1.1), as `[cavity] kind = "cone"`')] = None
-    cavity: Annotated[_Raw | None, Meta(description="the cavity: its `kind` (`cone`, `mesh`, `label`) and its keys")] = None
+    cavity: Annotated[_Raw | None, Meta(description="the cavity: its `kind` (`cone`, `mesh`, `label`, `segmentation`) and its keys")] = None
     path: Annotated[_Raw | None, Meta(description="the path: a section path of the thesis, or a mesh's layers")] = None
     orientation: Annotated[_Raw | None, Meta(description="the orientation law, or a mesh's axis search")] = None
     critical: Annotated[list[_Raw] | None, Meta(description="mesh cavities: the structures to keep away from")] = None
@@ -64,6 +65,7 @@ CAVITY_KINDS: dict[str, CavityKind] = {
     "cone": CavityKind(cone_task),
     "mesh": CavityKind(mesh_task, ("critical", "tool")),
     "label": CavityKind(mesh_task, ("critical", "tool")),
+    "segmentation": CavityKind(segmentation_task, ("critical", "tool")),
 }
 _KIND_TABLES = {t for kind in CAVITY_KINDS.values() for t in kind.tables}
 

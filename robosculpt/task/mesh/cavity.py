@@ -70,6 +70,7 @@ class MeshCavity:
         skull: the skull's plane z = a x + b y + c in the access frame (origin o_b).
         outline: the opening (shapely, local x, y, m; :func:`~robosculpt.task.mesh.opening.find_opening`).
         band: the mesh's resolution at the rim (m): sections within it below the opening plane are the opening.
+        segments: the image segments the meshes were made of (role, segment name, file, file SHA-256), if any.
     """
 
     vertices: np.ndarray
@@ -82,6 +83,7 @@ class MeshCavity:
     skull: np.ndarray = field(default_factory=lambda: np.zeros(3))
     outline: Any = None
     band: float = 0.0
+    segments: tuple[tuple[str, str, str, str], ...] = ()
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -160,7 +162,17 @@ class MeshCavity:
         c_cl = finite_number(clearance_margin, "cavity.clearance_margin", nonneg=True)
         vertices, centre = move(self.vertices), move(self.opening_centre)
         return MeshCavity(
-            vertices, self.faces, turn @ self.rotation, centre, c_cl, crit, self.source, self.skull, self.outline, self.band
+            vertices,
+            self.faces,
+            turn @ self.rotation,
+            centre,
+            c_cl,
+            crit,
+            self.source,
+            self.skull,
+            self.outline,
+            self.band,
+            self.segments,
         )
 
     # --------------------------------------------------------------- frames
@@ -295,6 +307,9 @@ class MeshCavity:
             out[schema.CRITICAL_FACE_OWNER] = np.concatenate([np.full(len(c.faces), i) for i, c in enumerate(self.critical)])
             out[schema.CRITICAL_MARGINS] = np.array([c.margin for c in self.critical])
             out[schema.CRITICAL_NAMES] = np.array([c.name for c in self.critical])
+        if self.segments:
+            for i, key in enumerate((schema.SEGMENT_ROLES, schema.SEGMENT_NAMES, schema.SEGMENT_FILES, schema.SEGMENT_SHA256)):
+                out[key] = np.array([s[i] for s in self.segments])
         return out
 
 

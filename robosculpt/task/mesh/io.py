@@ -1,8 +1,8 @@
 """Reading segmented volumes: closed triangle meshes (STL, OBJ, PLY) and NIfTI label maps (issue 14).
 
 Both come back as a closed :class:`trimesh.Trimesh` in metres, in the file's frame. A label map
-becomes a mesh by marching cubes (scikit-image) of the voxels carrying ``label``, in the image's
-world coordinates (its affine, mm in NIfTI); the volume is padded by one empty voxel so that the
+becomes a mesh by marching cubes (:mod:`robosculpt.task.image.surface`) of the voxels carrying ``label``, in
+the image's world coordinates (its affine as-is, mm in NIfTI; ``kind = "segmentation"`` reads LPS instead); the volume is padded by one empty voxel so that the
 surface is closed where the label touches the image's border.
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 
 from ..._validate import regular_file
 from ...errors import InvalidInput
+from ..image.surface import MERGE_DIGITS_MM, closed_mesh, mask_vertices, merged_mesh
 
 __all__ = ["MESH_SUFFIXES", "LABEL_SUFFIXES", "UNITS", "load_volume", "load_mesh_file", "load_label_map"]
 
@@ -30,8 +31,6 @@ MAX_VOLUME_BYTES = 512 << 20
 #: Most voxels of a label map (512^3): read, masked and padded to float32 for marching cubes, about
 #: (bytes a label + 5) a voxel, 0.9 GiB for 16-bit labels. Checked from the header, before the voxels are read.
 MAX_LABEL_VOXELS = 1 << 27
-#: Coincident vertices are merged to this many decimals of a millimetre (trimesh's tol.merge = 1e-8).
-MERGE_DIGITS_MM = 8
 
 
 def _suffix(path: Path) -> str:
@@ -111,16 +110,13 @@ def merge_digits(units: str) -> int:
 
 def _merged(mesh: Any, units: str) -> Any:
     """trimesh's processing (drop non-finite vertices, merge coincident ones) at :func:`merge_digits`."""
-    mesh.remove_infinite_values()
-    mesh.merge_vertices(digits_vertex=merge_digits(units))
-    return mesh
+    return merged_mesh(mesh, merge_digits(units))
 
 
 def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any:
     """Marching cubes of the voxels equal to ``label``, in the image's world coordinates (its affine)."""
     import nibabel as nib
     import trimesh
-    from skimage.measure import marching_cubes
 
     try:
         image: Any = nib.load(str(path))  # the header only: the voxels are read below, once their size is known
@@ -163,27 +159,11 @@ def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any
             value=label,
             expected=f"one of the labels present: {present}",
         )
-    padded = np.pad(mask.astype(np.float32), 1)
-    verts, faces, _, _ = marching_cubes(padded, level=0.5)
-    verts -= 1.0  # undo the padding: voxel indices of the image
-    affine = np.asarray(image.affine, dtype=float)
-    world = verts @ affine[:3, :3].T + affine[:3, 3]
+    world, faces = mask_vertices(mask, np.asarray(image.affine, dtype=float))  # the affine's frame as-is (not LPS)
     mesh = trimesh.Trimesh(world, faces, process=False)
     return _closed(_merged(mesh, units), field, str(path))
 
 
 def _closed(mesh: Any, field: str, source: str) -> Any:
-    """The mesh with outward normals, or an error naming its open edges."""
-    if not mesh.is_watertight:
-        edges = np.sort(mesh.edges, axis=1)
-        _, counts = np.unique(edges, axis=0, return_counts=True)
-        open_edges = int((counts != 2).sum())
-        raise InvalidInput(
-            f"the mesh is not closed ({open_edges} edges not shared by exactly two triangles)",
-            field=field,
-            value=source,
-            expected="a closed (watertight) mesh of the volume",
-        )
-    if mesh.volume < 0:
-        mesh.invert()
-    return mesh
+    """The mesh with outward normals, or an error naming its open edges (:func:`~robosculpt.task.image.surface.closed_mesh`)."""
+    return closed_mesh(mesh, field, source)

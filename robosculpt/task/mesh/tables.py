@@ -52,7 +52,7 @@ from .layers import PATTERNS
 from .spec import MeshTaskSpec
 from .tool import tool_from_table
 
-__all__ = ["MeshCavityTable", "CriticalTable", "LayersPathTable", "AxisSearchTable", "mesh_cavity_from_tables", "mesh_task"]
+__all__ = ["MeshCavityTable", "CriticalTable", "LayersPathTable", "AxisSearchTable", "mesh_cavity_from_tables", "mesh_task", "task_of_cavity"]
 
 
 class MeshCavityTable(Table, frozen=True):
@@ -145,13 +145,19 @@ def mesh_task(tables: Mapping[str, Any], *, name: str, base: Path | None) -> Any
     or a section path of the thesis on the cone fitted at ``cavity.section_depth``."""
     table = parse(MeshCavityTable, tables["cavity"], where="cavity")
     cavity = mesh_cavity_from_tables(table, tables.get("critical") or [], base)
+    return task_of_cavity(tables, cavity, table.section_depth, name=name)
+
+
+def task_of_cavity(tables: Mapping[str, Any], cavity: MeshCavity, section_depth: float | None, *, name: str) -> AnyTaskSpec:
+    """The task milling a placed cavity (of any kind read as a mesh): in layers (``[path] kind = "layers"``),
+    or a section path of the thesis on the cone fitted at ``section_depth``."""
     path = tables["path"]
     ik, patient = dict(tables.get("ik") or {}), dict(tables.get("patient") or {})
     if path.get("kind", "side_to_side") == "layers":
         return layered_spec(tables, cavity, name)
-    if table.section_depth is None:
+    if section_depth is None:
         raise InvalidInput("a section path on a mesh needs the section's depth", field="cavity.section_depth")
-    cone = cavity.fitted_cone(table.section_depth)
+    cone = cavity.fitted_cone(section_depth)
     section, rate = path_from_table(path, cone.section_radius)
     law = orientation_from_table(tables.get("orientation") or {})
     return TaskSpec(cone, section, law, rate, name=name, ik=ik, patient=patient, mesh=cavity)
