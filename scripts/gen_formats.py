@@ -40,6 +40,8 @@ TABLES: dict[str, str] = {
     "patient": "robosculpt.task.patient:PatientTable",
     "cavity.mesh": "robosculpt.task.mesh.tables:MeshCavityTable",
     "critical": "robosculpt.task.mesh.tables:CriticalTable",
+    "cavity.segmentation": "robosculpt.task.mesh.segments:SegmentationCavityTable",
+    "critical.segmentation": "robosculpt.task.mesh.segments:SegmentCriticalTable",
     "tool.mesh": "robosculpt.task.mesh.tool:ToolTable",
     "path.layers": "robosculpt.task.mesh.tables:LayersPathTable",
     "orientation.layers": "robosculpt.task.mesh.tables:AxisSearchTable",

@@ -42,7 +42,9 @@ class TaskFile(Table, frozen=True):
         Annotated[str, Meta(min_length=1)] | None, Meta(description="task name (titles, messages); default the file's name")
     ] = None
     cone: Annotated[_Raw | None, Meta(description='the thesis\'s cone (section 4.1.1), as `[cavity] kind = "cone"`')] = None
-    cavity: Annotated[_Raw | None, Meta(description="the cavity: its `kind` (`cone`, `mesh`, `label`, `segmentation`) and its keys")] = None
+    cavity: Annotated[
+        _Raw | None, Meta(description="the cavity: its `kind` (`cone`, `mesh`, `label`, `segmentation`) and its keys")
+    ] = None
     path: Annotated[_Raw | None, Meta(description="the path: a section path of the thesis, or a mesh's layers")] = None
     orientation: Annotated[_Raw | None, Meta(description="the orientation law, or a mesh's axis search")] = None
     critical: Annotated[list[_Raw] | None, Meta(description="mesh cavities: the structures to keep away from")] = None

@@ -86,7 +86,7 @@ def test_mesh_tables_belong_to_a_mesh_cavity():
         doc = _doc("task1")
         doc[key] = value
         e = _error(doc)
-        assert e.field == f"[{key}]" and e.expected == '[cavity] kind = "mesh" or "label"', str(e)
+        assert e.field == f"[{key}]" and e.expected == '[cavity] kind = "mesh" or "label" or "segmentation"', str(e)
 
 
 def test_the_cavity_is_given_once():

@@ -49,7 +49,10 @@ def _read(files: list[Path], field: str) -> list[Any]:
     series = {str(ds.get("SeriesInstanceUID", "")) for _, ds in slices}
     if len(series) > 1:
         raise InvalidInput(
-            f"the folder holds {len(series)} DICOM series", field=field, value=str(files[0].parent), expected="one series a folder"
+            f"the folder holds {len(series)} DICOM series",
+            field=field,
+            value=str(files[0].parent),
+            expected="one series a folder",
         )
     return slices
 
@@ -111,7 +114,9 @@ def load_dicom_series(folder: str | Path, field: str) -> Volume:
         if bad.size:
             k = int(bad[0])
             ratio = gaps[k] / step
-            what = f"{round(ratio) - 1} missing slice(s)" if abs(ratio - round(ratio)) < 0.05 and ratio > 1.5 else "uneven spacing"
+            what = (
+                f"{round(ratio) - 1} missing slice(s)" if abs(ratio - round(ratio)) < 0.05 and ratio > 1.5 else "uneven spacing"
+            )
             raise InvalidInput(
                 f"{what} in the series: a gap of {gaps[k]:.4g} mm after the slice at {pos[k].round(3).tolist()} mm "
                 f"where the series steps {step:.4g} mm",
@@ -141,4 +146,3 @@ def load_dicom_series(folder: str | Path, field: str) -> Volume:
     affine = np.eye(4)
     affine[:3, 0], affine[:3, 1], affine[:3, 2], affine[:3, 3] = dc * u, dr * v, step * n, pos[0]
     return Volume(data, checked_affine(affine, field, source), digest.hexdigest(), source)
-

@@ -96,8 +96,8 @@ def segment_of_volume(volume: Volume, segment: int, field: str) -> Segment:
     data = np.asarray(volume.data)
     mask = data == segment
     if not mask.any():
-        present = [int(v) for v in np.unique(data) if v != 0]
-        shown = present[:SHOWN_LABELS] + (["..."] if len(present) > SHOWN_LABELS else [])  # type: ignore[list-item]
+        present: list[int | str] = [int(v) for v in np.unique(data) if v != 0]
+        shown = present[:SHOWN_LABELS] + (["..."] if len(present) > SHOWN_LABELS else [])
         raise InvalidInput(
             f"label {segment} is absent from {Path(volume.source).name}",
             field=field,

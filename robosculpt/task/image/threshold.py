@@ -79,7 +79,9 @@ def threshold_segment(
     else:
         ijk = np.rint(ct.index(np.asarray(point, dtype=float))).astype(int)
         if np.any(ijk < 0) or np.any(ijk >= np.array(data.shape)):
-            raise InvalidInput("the point is outside the image", field=field, value=np.asarray(point).tolist(), expected="LPS mm in the image")
+            raise InvalidInput(
+                "the point is outside the image", field=field, value=np.asarray(point).tolist(), expected="LPS mm in the image"
+            )
         pick = int(components[tuple(ijk)])
         if pick == 0:
             raise InvalidInput(

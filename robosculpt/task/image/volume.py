@@ -79,7 +79,9 @@ def checked_affine(affine: ArrayLike, field: str, source: str) -> np.ndarray:
     """A finite, invertible voxel->LPS affine (4, 4), or an error naming the file."""
     a = np.asarray(affine, dtype=float)
     if a.shape != (4, 4) or not np.all(np.isfinite(a)):
-        raise InvalidInput("the image's voxel-to-world map is not finite", field=field, value=source, expected="a finite 4x4 affine")
+        raise InvalidInput(
+            "the image's voxel-to-world map is not finite", field=field, value=source, expected="a finite 4x4 affine"
+        )
     m = a[:3, :3]
     scale = float(np.abs(m).max())
     if scale == 0.0 or abs(float(np.linalg.det(m))) < 1e-9 * scale**3:
@@ -97,7 +99,12 @@ def check_voxels(shape: tuple[int, ...], field: str, source: str) -> None:
     n = int(np.prod(shape, dtype=np.int64)) if shape else 0
     if n > MAX_VOXELS:
         raise InvalidInput(
-            f"the image is too large ({n} voxels)", field=field, value=f"{source} {tuple(shape)}", expected=f"at most {MAX_VOXELS}"
+            f"the image is too large ({n} voxels)",
+            field=field,
+            value=f"{source} {tuple(shape)}",
+            expected=f"at most {MAX_VOXELS}",
         )
     if n == 0:
-        raise InvalidInput("the image holds no voxel", field=field, value=f"{source} {tuple(shape)}", expected="a non-empty volume")
+        raise InvalidInput(
+            "the image holds no voxel", field=field, value=f"{source} {tuple(shape)}", expected="a non-empty volume"
+        )

@@ -2,8 +2,8 @@
 
 Both come back as a closed :class:`trimesh.Trimesh` in metres, in the file's frame. A label map
 becomes a mesh by marching cubes (:mod:`robosculpt.task.image.surface`) of the voxels carrying ``label``, in
-the image's world coordinates (its affine as-is, mm in NIfTI; ``kind = "segmentation"`` reads LPS instead); the volume is padded by one empty voxel so that the
-surface is closed where the label touches the image's border.
+the image's world coordinates (its affine as-is, mm in NIfTI; ``kind = "segmentation"`` reads LPS instead);
+the volume is padded by one empty voxel so that the surface is closed where the label touches the image's border.
 """
 
 from __future__ import annotations

@@ -51,7 +51,9 @@ class SegmentationCavityTable(Table, frozen=True):
     file: Annotated[str, Meta(min_length=1, description="the image, relative to the task file")]
     segment: Annotated[SegmentRef, Meta(description="the segment to remove: its name, or its label value")]
     access: Annotated[list[float], Meta(description="out of the cavity, in image coordinates (LPS)")]
-    origin: Annotated[list[float] | None, Meta(description="where the image's origin (LPS, m) sits in the base frame (m)")] = None
+    origin: Annotated[
+        list[float] | None, Meta(description="where the image's origin (LPS 0, 0, 0) sits in the base frame (m)")
+    ] = None
     rotation: Annotated[Rotation | None, Meta(description="the image frame's (LPS) orientation, as `[cone] rotation`")] = None
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
     section_depth: Annotated[

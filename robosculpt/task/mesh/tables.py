@@ -52,7 +52,15 @@ from .layers import PATTERNS
 from .spec import MeshTaskSpec
 from .tool import tool_from_table
 
-__all__ = ["MeshCavityTable", "CriticalTable", "LayersPathTable", "AxisSearchTable", "mesh_cavity_from_tables", "mesh_task", "task_of_cavity"]
+__all__ = [
+    "MeshCavityTable",
+    "CriticalTable",
+    "LayersPathTable",
+    "AxisSearchTable",
+    "mesh_cavity_from_tables",
+    "mesh_task",
+    "task_of_cavity",
+]
 
 
 class MeshCavityTable(Table, frozen=True):

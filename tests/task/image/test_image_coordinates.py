@@ -61,8 +61,15 @@ def test_an_oblique_anisotropic_nrrd_grid_is_exact(tmp_path):
     = (1 + 0.8660254 - 0.4, 2 + 0.5 + 0.6928203, 3 + 4.5) = (1.4660254, 3.1928203, 7.5) in LPS;
     written in RAS it is (-1.4660254, -3.1928203, 7.5)."""
     dirs = np.array([[0.5 * C30, 0.5 * S30, 0.0], [-0.8 * S30, 0.8 * C30, 0.0], [0.0, 0.0, 1.5]])
-    for space, expected in (("LPS", (1.4660254037844386, 3.1928203230275509, 7.5)), ("RAS", (-1.4660254037844386, -3.1928203230275509, 7.5))):
-        nrrd.write(str(tmp_path / f"{space}.nrrd"), _label_map((3, 3, 4), (2, 1, 3)), {"space": space, "space directions": dirs, "space origin": [1.0, 2.0, 3.0]})
+    for space, expected in (
+        ("LPS", (1.4660254037844386, 3.1928203230275509, 7.5)),
+        ("RAS", (-1.4660254037844386, -3.1928203230275509, 7.5)),
+    ):
+        nrrd.write(
+            str(tmp_path / f"{space}.nrrd"),
+            _label_map((3, 3, 4), (2, 1, 3)),
+            {"space": space, "space directions": dirs, "space origin": [1.0, 2.0, 3.0]},
+        )
         volume, _ = load_nrrd(tmp_path / f"{space}.nrrd", "file")
         np.testing.assert_allclose(volume.world([2, 1, 3]), expected, atol=1e-12)
         np.testing.assert_allclose(volume.spacing, [0.5, 0.8, 1.5], atol=1e-12)
@@ -119,7 +126,8 @@ def test_a_segmentation_in_ras_is_turned_to_lps(tmp_path):
 
 def _nifti(path, sform_code, qform_code):
     """sform S: voxel (1, 2, 3) -> (0.5 + 0.1 * 2 + 10, 0.5 * 2 + 20, 2 * 3 - 30) = (10.7, 21, -24) RAS (a shear in S);
-    qform Q: 90 degrees about z, zooms 2, 3, 4, offset (5, 6, 7): (1, 2, 3) -> (-3 * 2, 2 * 1, 4 * 3) + (5, 6, 7) = (-1, 8, 19) RAS."""
+    qform Q: 90 degrees about z, zooms 2, 3, 4, offset (5, 6, 7):
+    (1, 2, 3) -> (-3 * 2, 2 * 1, 4 * 3) + (5, 6, 7) = (-1, 8, 19) RAS."""
     S = np.array([[0.5, 0.1, 0, 10], [0, 0.5, 0, 20], [0, 0, 2, -30], [0, 0, 0, 1]])
     Q = np.array([[0, -3.0, 0, 5], [2.0, 0, 0, 6], [0, 0, 4.0, 7], [0, 0, 0, 1]])
     image = nib.Nifti1Image(_label_map((3, 4, 5), (1, 2, 3), 4), None)
@@ -153,7 +161,12 @@ def write_series(folder, *, positions, orientation=(R2, R2, 0.0, 0.0, 0.0, -1.0)
         meta.TransferSyntaxUID = ExplicitVRLittleEndian
         ds = Dataset()
         ds.file_meta = meta
-        ds.SOPClassUID, ds.SOPInstanceUID, ds.SeriesInstanceUID, ds.Modality = CTImageStorage, meta.MediaStorageSOPInstanceUID, series, "CT"
+        ds.SOPClassUID, ds.SOPInstanceUID, ds.SeriesInstanceUID, ds.Modality = (
+            CTImageStorage,
+            meta.MediaStorageSOPInstanceUID,
+            series,
+            "CT",
+        )
         ds.Rows, ds.Columns = shape
         ds.PixelSpacing = [f"{s:.6f}" for s in spacing]
         ds.ImageOrientationPatient = [f"{c:.8f}" for c in orientation]
@@ -181,7 +194,9 @@ def test_a_dicom_series_oblique_anisotropic_in_hu(tmp_path):
     ct = load_dicom_series(tmp_path / "ct", "ct")
     assert ct.data.shape == (5, 4, 4)  # (columns, rows, slices)
     (ijk,) = np.argwhere(ct.data == 976)
-    np.testing.assert_allclose(ct.world(ijk), (9.505025253169417, 21.626345596729058, 28.2), atol=1e-5)  # DS written to 6 decimals
+    np.testing.assert_allclose(
+        ct.world(ijk), (9.505025253169417, 21.626345596729058, 28.2), atol=1e-5
+    )  # DS written to 6 decimals
     assert np.count_nonzero(ct.data) == 1
     np.testing.assert_allclose(ct.spacing, [0.4, 0.6, 1.5], atol=1e-5)
     assert len(ct.sha256) == 64

@@ -59,7 +59,11 @@ def test_an_empty_segment_is_refused(tmp_path):
         ({"space directions": np.eye(3), "space origin": [0, 0, 0], "space dimension": 3}, (3, 3, 3), "no anatomical space"),
         ({"space": "LPS", "space origin": [0, 0, 0]}, (3, 3, 3), "no 'space directions'"),
         ({"space": "LPS", "space directions": np.eye(3)}, (3, 3, 3), "no 'space origin'"),
-        ({"space": "LPS", "space directions": [[1, 0, 0], [2, 0, 0], [0, 0, 1]], "space origin": [0, 0, 0]}, (3, 3, 3), "degenerate"),
+        (
+            {"space": "LPS", "space directions": [[1, 0, 0], [2, 0, 0], [0, 0, 1]], "space origin": [0, 0, 0]},
+            (3, 3, 3),
+            "degenerate",
+        ),
         (  # a 4-D plain NRRD (not a segmentation's layer axis)
             {"space": "LPS", "space directions": [[np.nan] * 3, [1, 0, 0], [0, 1, 0], [0, 0, 1]], "space origin": [0, 0, 0]},
             (2, 3, 3, 3),
