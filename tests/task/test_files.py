@@ -36,12 +36,12 @@ def _mastoid():
 def test_an_unknown_cavity_kind_is_one_line_naming_the_field_the_value_and_the_kinds(tmp_path, capsys):
     from robosculpt.cli import main
 
-    text = preset_path("task1").read_text().replace("[cone]", '[cavity]\nkind = "segmentation"')
+    text = preset_path("task1").read_text().replace("[cone]", '[cavity]\nkind = "ultrasound"')
     (tmp_path / "t.toml").write_text(text)
     assert main(["task", str(tmp_path / "t.toml"), "-o", str(tmp_path / "t.npz")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("robosculpt: error: cavity.kind: unknown cavity kind")
-    assert "'segmentation'" in err[0] and "cone | mesh | label" in err[0], err[0]
+    assert "'ultrasound'" in err[0] and "cone | mesh | label | segmentation" in err[0], err[0]
     assert not (tmp_path / "t.npz").exists()
 
 
@@ -49,7 +49,7 @@ def test_a_cavity_without_a_kind_names_the_accepted_kinds():
     doc = _doc("task1")
     doc["cavity"] = doc.pop("cone")
     e = _error(doc)
-    assert (e.field, e.value, e.expected) == ("cavity.kind", None, "cone | mesh | label")
+    assert (e.field, e.value, e.expected) == ("cavity.kind", None, "cone | mesh | label | segmentation")
 
 
 def test_cavity_kind_cone_builds_the_same_task_as_a_cone_table():
@@ -96,7 +96,7 @@ def test_the_cavity_is_given_once():
 
 
 def test_the_mesh_preset_loads_through_the_dispatch():
-    assert set(CAVITY_KINDS) == {"cone", "mesh", "label"}
+    assert set(CAVITY_KINDS) == {"cone", "mesh", "label", "segmentation"}
     doc, base = _mastoid()
     assert isinstance(spec_from_dict(doc, "m", base=base), MeshTaskSpec)
 
@@ -229,4 +229,4 @@ def test_a_cavity_kind_that_is_not_a_string_is_named(kind):
     doc = _doc("task1")
     doc["cavity"] = {"kind": kind, **doc.pop("cone")}
     e = _error(doc)
-    assert (e.field, e.value, e.expected) == ("cavity.kind", kind, "cone | mesh | label")
+    assert (e.field, e.value, e.expected) == ("cavity.kind", kind, "cone | mesh | label | segmentation")
