@@ -23,6 +23,7 @@ names are recorded in the task's arrays (``segment_*``). Where the image sits at
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -87,14 +88,12 @@ def image_placement(cavity: SegmentationCavityTable, tables: Mapping[str, Any]) 
     Raises:
         InvalidInput: origin or rotation missing.
     """
-    for key in ("origin", "rotation"):
-        if getattr(cavity, key) is None:
-            raise InvalidInput(
-                "where the image sits at the robot is not given",
-                field=f"cavity.{key}",
-                expected="[cavity] origin and rotation: the image's origin (m) and orientation in the base frame",
-            )
-    assert cavity.origin is not None and cavity.rotation is not None
+    if cavity.origin is None or cavity.rotation is None:
+        raise InvalidInput(
+            "where the image sits at the robot is not given",
+            field="cavity.origin" if cavity.origin is None else "cavity.rotation",
+            expected="[cavity] origin and rotation: the image's origin (m) and orientation in the base frame",
+        )
     return np.asarray(cavity.origin, dtype=float), rotation_from_spec(cavity.rotation, "cavity.rotation")
 
 
@@ -135,8 +134,6 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
         critical=tuple(structures),
         source=f"{path} [{seg.name}]",
     )
-    from dataclasses import replace
-
     return replace(placed, segments=tuple(used))
 
 
