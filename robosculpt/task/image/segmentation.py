@@ -5,7 +5,7 @@ Slicer writes a segmentation as a NRRD whose header lists each segment ``N`` in 
 label map a *layer*: a 3-D file is one layer, a 4-D one has the layers on its first axis (space direction
 ``none``), which is how overlapping segments are kept. Segment N is the voxels of layer ``SegmentN_Layer``
 equal to ``SegmentN_LabelValue``. Files of Slicer before 4.11 give neither: then each segment is its own
-layer (N) of value 1, as slicerio reads them.
+layer (N) of value 1 (slicerio 1.4 reads a missing layer as 0 instead).
 """
 
 from __future__ import annotations

@@ -153,3 +153,38 @@ def test_a_segments_surface_is_closed_in_lps_metres_through_an_oblique_grid():
     border = segment_surface(Segment(np.ones((3, 3, 3), bool), np.eye(4), "full", 1, "", "test"), "cavity.segment")
     assert border.is_watertight
     np.testing.assert_allclose(border.bounds * 1e3, [[-0.5, -0.5, -0.5], [2.5, 2.5, 2.5]], atol=1e-9)
+
+
+def test_an_old_slicer_segmentation_has_a_layer_a_segment_of_value_1(tmp_path):
+    """Before Slicer 4.11 a segmentation gave no LabelValue nor Layer: each segment is its own layer (N), value 1 (slicerio
+    1.4 reads layer 0 for them instead). Written as a plain .nrrd name, its Segment keys still make it a segmentation."""
+    data = np.zeros((2, 3, 3, 3), np.uint8)
+    data[0, 0, 0, 0], data[1, 2, 2, 2] = 1, 1
+    header = {
+        "space": "left-posterior-superior",  # slicerio reads only the long spellings
+        "space directions": np.array([[np.nan] * 3, [2.0, 0, 0], [0, 2.0, 0], [0, 0, 2.0]]),
+        "kinds": ["list", "domain", "domain", "domain"],
+        "space origin": [1.0, 1.0, 1.0],
+        "Segment0_Name": "first",
+        "Segment1_Name": "second",
+    }
+    nrrd.write(str(tmp_path / "old.nrrd"), data, header)
+    second = load_segment(tmp_path / "old.nrrd", "second", "file", "segment")
+    (ijk,) = np.argwhere(second.mask)
+    np.testing.assert_allclose(second.affine[:3, :3] @ ijk + second.affine[:3, 3], (5.0, 5.0, 5.0))  # 1 + 2 * 2
+    assert second.mask.sum() == 1 and load_segment(tmp_path / "old.nrrd", "first", "file", "segment").mask[0, 0, 0]
+
+
+def test_a_nifti_in_metres_is_read_in_mm(tmp_path):
+    """xyzt_units 'meter': the sform's 0.001 m voxels are 1 mm; voxel (1, 2, 3) at (0.001, 0.002, 0.003) m RAS is
+    (-1, -2, 3) mm LPS. A 4-D image of one volume is a 3-D one."""
+    import nibabel as nib
+
+    data = np.zeros((3, 4, 5, 1), np.uint8)
+    data[1, 2, 3, 0] = 1
+    image = nib.Nifti1Image(data, np.diag([0.001, 0.001, 0.001, 1.0]))
+    image.header.set_xyzt_units("meter")
+    nib.save(image, str(tmp_path / "m.nii.gz"))
+    seg = load_segment(tmp_path / "m.nii.gz", 1, "file", "segment")
+    (ijk,) = np.argwhere(seg.mask)
+    np.testing.assert_allclose(seg.affine[:3, :3] @ ijk + seg.affine[:3, 3], (-1.0, -2.0, 3.0), atol=1e-12)
