@@ -1,0 +1,161 @@
+"""Critical margins inflated by the registration error: ``margin + k TRE_rms`` (issue 24, item 4).
+
+The factor k. The burr keeps a critical structure's margin when the distance from the path to the
+structure's nearest point, moved by the registration error e, stays above it. To first order that distance
+changes by the component of e along the direction n from the structure to the path (the error across n
+slides the point along the path's offset surface, changing the distance only to second order). Model e
+as isotropic Gaussian with <|e|^2> = TRE_rms^2, per-axis sigma = TRE_rms / sqrt(3): then e . n ~ N(0, sigma^2)
+and the margin holds with probability ``confidence`` when inflated by
+
+    k TRE_rms,   k = Phi^{-1}(confidence) / sqrt(3)       (0.997: k = 2.748 / 1.732 = 1.587).
+
+This 1-D model is chosen over the 3-D radius k = sqrt(chi2_3^{-1}(confidence) / 3) (2.173 at 0.997, which
+bounds |e| itself) because the margin is a distance to the path, which the error across n does not shorten:
+the radius would inflate every margin 37 % more than the stated confidence needs. What the model leaves out:
+the error's anisotropy (Fitzpatrick & West's covariance, :func:`~robosculpt.task.registration.tre.tre_covariance`;
+along an elongated layout's short axis the sigma along n exceeds TRE_rms / sqrt(3)). The record states the
+worst-direction sigma at each structure beside the one assumed, and the Monte Carlo check
+(:mod:`~robosculpt.task.registration.monte_carlo`) measures the probability itself, with the real anisotropy
+and the structure's extent.
+
+TRE_rms of a structure is Fitzpatrick's prediction at its point nearest the cavity (where the margin binds:
+:func:`~robosculpt.task.registration.tre.structure_tre`); the record also gives its largest over the structure.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.stats import norm
+
+from .rigid import RigidRegistration, register_fiducials
+from .table import Fiducials
+from .tre import expected_fre, predicted_tre, structure_tre, tre_covariance
+
+__all__ = ["margin_factor", "InflatedMargin", "MarginRecord", "inflate_margins"]
+
+
+def margin_factor(confidence: float) -> float:
+    """k = Phi^{-1}(confidence) / sqrt(3): the multiple of TRE_rms that covers the error along one direction
+    with probability ``confidence`` (isotropic Gaussian error, module docstring)."""
+    return float(norm.ppf(confidence) / math.sqrt(3))
+
+
+@dataclass(frozen=True)
+class InflatedMargin:
+    """One critical structure's margin, before and after the registration error.
+
+    Attributes:
+        name: The structure's name.
+        margin: Its planned margin (m), as the task file gives it.
+        tre: Predicted RMS TRE (m) at its point nearest the cavity.
+        tre_largest: The largest predicted RMS TRE over its points (m).
+        sigma_worst: The largest per-direction sigma (m) of the error there (Fitzpatrick & West's covariance);
+            the model assumes tre / sqrt(3).
+        inflated: margin + k tre (m), the margin used in planning.
+        nearest_point: The structure's point nearest the cavity (image coordinates, mm).
+    """
+
+    name: str
+    margin: float
+    tre: float
+    tre_largest: float
+    sigma_worst: float
+    inflated: float
+    nearest_point: np.ndarray
+
+
+@dataclass(frozen=True)
+class MarginRecord:
+    """What the registration did to the plan's margins, for the report.
+
+    Attributes:
+        registration: The fit (rotation, translation, FRE, residuals).
+        fle: RMS FLE (m).
+        expected_fre: sqrt(1 - 2/N) FLE (m): an FRE far above it flags a bad fiducial or wrong units.
+        tre_cavity: Predicted RMS TRE (m) at the cavity's centroid.
+        tre_cavity_largest: The largest over the cavity's points (m).
+        confidence: Of each inflated margin.
+        k: Its factor, :func:`margin_factor`.
+        margins: One per critical structure, in order.
+    """
+
+    registration: RigidRegistration
+    fle: float
+    expected_fre: float
+    tre_cavity: float
+    tre_cavity_largest: float
+    confidence: float
+    k: float
+    margins: tuple[InflatedMargin, ...]
+
+    @property
+    def fre(self) -> float:
+        """The fit's FRE (m)."""
+        return self.registration.fre
+
+    @property
+    def inflated(self) -> tuple[float, ...]:
+        """The inflated margins (m), in the structures' order."""
+        return tuple(m.inflated for m in self.margins)
+
+    def lines(self) -> list[str]:
+        """The record as lines of text (mm), for a report."""
+        out = [
+            f"registration: {len(self.registration.residuals)} fiducials, FRE {self.fre * 1e3:.3f} mm "
+            f"(expected {self.expected_fre * 1e3:.3f} mm from FLE {self.fle * 1e3:.3f} mm)",
+            f"predicted TRE at the cavity: {self.tre_cavity * 1e3:.3f} mm RMS (largest {self.tre_cavity_largest * 1e3:.3f} mm)",
+            f"margins inflated by k TRE, k = {self.k:.3f} (confidence {self.confidence:g}, error along the "
+            "structure's direction 1-D normal)",
+        ]
+        out += [
+            f"  {m.name}: {m.margin * 1e3:.3f} mm + {self.k:.3f} x {m.tre * 1e3:.3f} mm = {m.inflated * 1e3:.3f} mm"
+            f" (TRE largest {m.tre_largest * 1e3:.3f} mm)"
+            for m in self.margins
+        ]
+        return out
+
+
+def inflate_margins(
+    fiducials: Fiducials,
+    structures: Sequence[tuple[str, ArrayLike, float]],
+    cavity_mm: ArrayLike,
+    *,
+    registration: RigidRegistration | None = None,
+) -> MarginRecord:
+    """Each critical margin inflated by k TRE_rms at the structure (module docstring).
+
+    Args:
+        fiducials: The checked ``[registration]`` (its ``confidence`` sets k).
+        structures: (name, points (K, 3) in image coordinates (mm), margin (m)) per critical structure.
+        cavity_mm: The cavity's points (M, 3) in image coordinates (mm), e.g. its mesh vertices.
+        registration: The fit, if already made (else made here).
+
+    Returns:
+        The inflated margins and the record of how (:class:`MarginRecord`).
+    """
+    fit = register_fiducials(fiducials) if registration is None else registration
+    cav = np.asarray(cavity_mm, dtype=float).reshape(-1, 3)
+    k = margin_factor(fiducials.confidence)
+    per_cavity = predicted_tre(fiducials.image, fiducials.fle, cav)
+    centre = float(predicted_tre(fiducials.image, fiducials.fle, cav.mean(axis=0)))
+    margins = []
+    for name, points, margin in structures:
+        s = structure_tre(fiducials.image, fiducials.fle, points, cav)
+        cov = tre_covariance(fiducials.image, fiducials.fle, s.nearest_point)
+        sigma_worst = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
+        margins.append(InflatedMargin(name, float(margin), s.nearest, s.largest, sigma_worst, margin + k * s.nearest, s.nearest_point))
+    return MarginRecord(
+        fit,
+        fiducials.fle,
+        expected_fre(fiducials.count, fiducials.fle),
+        centre,
+        float(per_cavity.max()),
+        fiducials.confidence,
+        k,
+        tuple(margins),
+    )
