@@ -7,11 +7,11 @@ slides the point along the path's offset surface, changing the distance only to 
 as isotropic Gaussian with <|e|^2> = TRE_rms^2, per-axis sigma = TRE_rms / sqrt(3): then e . n ~ N(0, sigma^2)
 and the margin holds with probability ``confidence`` when inflated by
 
-    k TRE_rms,   k = Phi^{-1}(confidence) / sqrt(3)       (0.997: k = 2.748 / 1.732 = 1.587).
+    k TRE_rms,   k = Phi^{-1}(confidence) / sqrt(3)       (0.997: k = 2.748 / 1.732 = 1.586).
 
-This 1-D model is chosen over the 3-D radius k = sqrt(chi2_3^{-1}(confidence) / 3) (2.173 at 0.997, which
+This 1-D model is chosen over the 3-D radius k = sqrt(chi2_3^{-1}(confidence) / 3) (2.155 at 0.997, which
 bounds |e| itself) because the margin is a distance to the path, which the error across n does not shorten:
-the radius would inflate every margin 37 % more than the stated confidence needs. What the model leaves out:
+the radius would inflate every margin's increment 36 % more than the stated confidence needs. What the model leaves out:
 the error's anisotropy (Fitzpatrick & West's covariance, :func:`~robosculpt.task.registration.tre.tre_covariance`;
 along an elongated layout's short axis the sigma along n exceeds TRE_rms / sqrt(3)). The record states the
 worst-direction sigma at each structure beside the one assumed, and the Monte Carlo check
