@@ -43,6 +43,7 @@ TABLES: dict[str, str] = {
     "tool.mesh": "robosculpt.task.mesh.tool:ToolTable",
     "path.layers": "robosculpt.task.mesh.tables:LayersPathTable",
     "orientation.layers": "robosculpt.task.mesh.tables:AxisSearchTable",
+    "registration": "robosculpt.task.registration.table:RegistrationTable",
 }
 
 _BLOCK = re.compile(r"(<!-- keys: (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- ).*\n)*?)(<!-- /keys -->)")

@@ -148,7 +148,9 @@ def inflate_margins(
         s = structure_tre(fiducials.image, fiducials.fle, points, cav)
         cov = tre_covariance(fiducials.image, fiducials.fle, s.nearest_point)
         sigma_worst = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
-        margins.append(InflatedMargin(name, float(margin), s.nearest, s.largest, sigma_worst, margin + k * s.nearest, s.nearest_point))
+        margins.append(
+            InflatedMargin(name, float(margin), s.nearest, s.largest, sigma_worst, margin + k * s.nearest, s.nearest_point)
+        )
     return MarginRecord(
         fit,
         fiducials.fle,

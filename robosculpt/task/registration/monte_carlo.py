@@ -16,9 +16,13 @@ burr centre's samples in the robot's frame, m), a draw keeps the margin when
 
 (the original, not inflated, margin). The path's samples go into a KD-tree once; per draw only the
 structure's points that can be its nearest are queried: those whose nominal distance is within 2 D_max of
-the nominal minimum, D_max the largest displacement of any structure point over all draws (a point farther
-than that cannot overtake the nominal nearest one). The distance is to the path's samples, which exceeds the
-distance to the polyline through them by at most h / 2 for a sample spacing h (0.5 um at 1 mm/s and 1 kHz).
+the nominal minimum, D_max a bound on the displacement of any structure point over all draws (a point farther
+than that cannot overtake the nominal nearest one): |(R_d - R_0)(s - c)| + |T_d(c) - T_0(c)| <=
+||R_d - R_0||_2 max_s |s - c| + |T_d(c) - T_0(c)|, c the structure's centroid. The same bound keeps only the
+path samples within 2 D_max of the nominal minimum from a candidate, and every query stops beyond
+d0_min + D_max (no draw's minimum is farther: the nominal nearest pair moves by at most D_max).
+The distance is to the path's samples, which exceeds the distance to the polyline through them by at most
+h / 2 for a sample spacing h (0.5 um at 1 mm/s and 1 kHz).
 """
 
 from __future__ import annotations
@@ -75,7 +79,7 @@ class Draws:
     def apply(self, image_mm: ArrayLike, sl: slice = slice(None)) -> np.ndarray:
         """Points (K, 3; image mm) mapped by the draws ``sl``: (D', K, 3) in the robot's frame (m)."""
         a = np.asarray(image_mm, dtype=float).reshape(-1, 3) * MM
-        return np.asarray(np.einsum("dij,kj->dki", self.rotations[sl], a) + self.translations[sl, None, :])
+        return np.asarray(np.matmul(a, np.swapaxes(self.rotations[sl], 1, 2)) + self.translations[sl, None, :])
 
 
 def draw_registrations(
@@ -99,9 +103,9 @@ def draw_registrations(
     truth = a @ fit.rotation.T + fit.translation
     noisy = truth[None] + rng.normal(scale=fiducials.fle / np.sqrt(3), size=(draws, *a.shape))
     b_bar = noisy.mean(axis=1)
-    h = np.einsum("ni,dnj->dij", ac, noisy - b_bar[:, None, :])
+    h = np.matmul(ac.T, noisy - b_bar[:, None, :])
     rotations = batched_rotations(h)
-    translations = b_bar - np.einsum("dij,j->di", rotations, a_bar)
+    translations = b_bar - rotations @ a_bar
     return Draws(rotations, translations, fit, seed)
 
 
@@ -144,7 +148,8 @@ class MarginCheck:
         """One line (mm) for a report."""
         return (
             f"{self.name}: the path keeps its {self.margin * 1e3:.3f} mm margin in {self.probability:.2%} of "
-            f"{len(self.clearances)} registrations (+/- {self.stderr:.2%}; nominal clearance {self.nominal_clearance * 1e3:.3f} mm)"
+            f"{len(self.clearances)} registrations (+/- {self.stderr:.2%}; "
+            f"nominal clearance {self.nominal_clearance * 1e3:.3f} mm)"
         )
 
 
@@ -168,15 +173,23 @@ def margin_probability(
     tree = cKDTree(path)
     nominal = draws.nominal.apply(pts)
     d0, _ = tree.query(nominal)
-    worst = 0.0
-    for start in range(0, draws.count, CHUNK):
-        moved = draws.apply(pts, slice(start, start + CHUNK))
-        worst = max(worst, float(np.sqrt(np.max(np.sum((moved - nominal[None]) ** 2, axis=2)))))
-    keep = np.flatnonzero(d0 <= d0.min() + 2 * worst)
+    # D_max bounded per draw about the structure's centroid c: |(R_d - R_0)(s - c)| + |T_d(c) - T_0(c)|
+    centre = pts.mean(axis=0)
+    reach = float(np.max(np.linalg.norm(pts - centre, axis=1))) * MM
+    turn = np.linalg.norm(draws.rotations - draws.nominal.rotation, ord=2, axis=(1, 2))
+    shift = np.linalg.norm(draws.apply(centre)[:, 0] - draws.nominal.apply(centre), axis=1)
+    worst = float(np.max(turn * reach + shift))
+    band = d0.min() + 2 * worst
+    keep = np.flatnonzero(d0 <= band)
+    # the same bound the other way: only path samples within the band of a candidate can be a draw's nearest
+    near, _ = cKDTree(nominal[keep]).query(path, distance_upper_bound=band * (1 + 1e-9))
+    local = cKDTree(path[near <= band * (1 + 1e-9)])
+    # every draw's minimum is at most d0_min + D_max (the nominal pair moved): farther queries may stop early
+    reach_up = (d0.min() + worst) * (1 + 1e-9) + 1e-12
     closest = np.empty(draws.count)
     for start in range(0, draws.count, CHUNK):
         moved = draws.apply(pts[keep], slice(start, start + CHUNK))
-        gaps, _ = tree.query(moved.reshape(-1, 3))
+        gaps, _ = local.query(moved.reshape(-1, 3), distance_upper_bound=reach_up)
         closest[start : start + len(moved)] = gaps.reshape(len(moved), len(keep)).min(axis=1)
     clearances = closest - burr_radius
     p = float(np.mean(clearances >= margin))

@@ -67,9 +67,7 @@ class RegistrationTable(Table, frozen=True):
     """``[registration]``: the image placed at the robot by its fiducials (module docstring)."""
 
     image_points: Annotated[list[_Point], Meta(description="fiducials in image coordinates (LPS, mm), at least 3")]
-    robot_points: Annotated[
-        list[_Point], Meta(description="the same fiducials in the robot's base frame (m), in the same order")
-    ]
+    robot_points: Annotated[list[_Point], Meta(description="the same fiducials in the robot's base frame (m), in the same order")]
     fle: Annotated[
         float, Meta(gt=0, le=MAX_FLE, description="fiducial localisation error: RMS of the 3-D error of one fiducial (m)")
     ]

@@ -33,7 +33,15 @@ from scipy.spatial import cKDTree
 
 from .table import MM
 
-__all__ = ["FiducialLayout", "fiducial_layout", "predicted_tre", "tre_covariance", "expected_fre", "StructureTRE", "structure_tre"]
+__all__ = [
+    "FiducialLayout",
+    "fiducial_layout",
+    "predicted_tre",
+    "tre_covariance",
+    "expected_fre",
+    "StructureTRE",
+    "structure_tre",
+]
 
 
 @dataclass(frozen=True)

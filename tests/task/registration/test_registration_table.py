@@ -110,4 +110,3 @@ def test_placement_gives_the_known_transform_and_names_the_mirror():
     with pytest.raises(InvalidInput) as err:
         placement(table(mirrored, to_robot(image)))
     assert err.value.field == "registration.robot_points" and "mirrored" in err.value.message
-
