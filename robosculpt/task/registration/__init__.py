@@ -9,10 +9,13 @@
 * :mod:`~robosculpt.task.registration.monte_carlo`: re-registration under sampled fiducial noise: the TRE,
   and the probability the planned path keeps each margin;
 * :mod:`~robosculpt.task.registration.placement`: the image frame's rotation and origin at the robot
-  (in place of ``[cavity] origin`` / ``rotation``).
+  (in place of ``[cavity] origin`` / ``rotation``);
+* :mod:`~robosculpt.task.registration.check`: the report's figures: predicted and sampled TRE, each margin's
+  probability, the weakest structure for the verdict.
 """
 
-from .margins import InflatedMargin, MarginRecord, inflate_margins, margin_factor
+from .check import RegistrationCheck, registration_check
+from .margins import InflatedMargin, MarginRecord, directional_factor, inflate_margins, margin_factor
 from .monte_carlo import (
     DEFAULT_DRAWS,
     Draws,
@@ -57,6 +60,7 @@ __all__ = [
     "StructureTRE",
     "structure_tre",
     "margin_factor",
+    "directional_factor",
     "InflatedMargin",
     "MarginRecord",
     "inflate_margins",
@@ -70,4 +74,6 @@ __all__ = [
     "DEFAULT_DRAWS",
     "placement",
     "registration_from_table",
+    "RegistrationCheck",
+    "registration_check",
 ]

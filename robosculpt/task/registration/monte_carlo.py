@@ -18,7 +18,7 @@ burr centre's samples in the robot's frame, m), a draw keeps the margin when
 structure's points that can be its nearest are queried: those whose nominal distance is within 2 D_max of
 the nominal minimum, D_max a bound on the displacement of any structure point over all draws (a point farther
 than that cannot overtake the nominal nearest one): |(R_d - R_0)(s - c)| + |T_d(c) - T_0(c)| <=
-||R_d - R_0||_2 max_s |s - c| + |T_d(c) - T_0(c)|, c the structure's centroid. The same bound keeps only the
+||R_d - R_0||_F max_s |s - c| + |T_d(c) - T_0(c)|, c the structure's centroid. The same bound keeps only the
 path samples within 2 D_max of the nominal minimum from a candidate, and every query stops beyond
 d0_min + D_max (no draw's minimum is farther: the nominal nearest pair moves by at most D_max).
 The distance is to the path's samples, which exceeds the distance to the polyline through them by at most
@@ -176,7 +176,7 @@ def margin_probability(
     # D_max bounded per draw about the structure's centroid c: |(R_d - R_0)(s - c)| + |T_d(c) - T_0(c)|
     centre = pts.mean(axis=0)
     reach = float(np.max(np.linalg.norm(pts - centre, axis=1))) * MM
-    turn = np.linalg.norm(draws.rotations - draws.nominal.rotation, ord=2, axis=(1, 2))
+    turn = np.sqrt(np.sum((draws.rotations - draws.nominal.rotation) ** 2, axis=(1, 2)))  # Frobenius >= spectral
     shift = np.linalg.norm(draws.apply(centre)[:, 0] - draws.nominal.apply(centre), axis=1)
     worst = float(np.max(turn * reach + shift))
     band = d0.min() + 2 * worst
