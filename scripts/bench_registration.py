@@ -51,7 +51,7 @@ def main() -> None:
     draws = draw_registrations(fiducials, args.draws, seed=1, registration=fit)
     print(f"Monte Carlo TRE at 300 points: {median_time(lambda: monte_carlo_tre(draws, nerve), 1, repeat=5) * 1e3:.1f} ms")
     nominal = margin_probability(draws, path, nerve, 0.0, 0.001).nominal_clearance
-    margin = nominal - 0.0003  # the path 0.3 mm beyond the margin: a probability between 0 and 1
+    margin = nominal - 0.0001  # the path 0.1 mm beyond the margin: a probability between 0 and 1
     check = margin_probability(draws, path, nerve, margin, 0.001, name="nerve")
     check_time = median_time(lambda: margin_probability(draws, path, nerve, margin, 0.001), 1, repeat=5)
     print(

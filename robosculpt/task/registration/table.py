@@ -41,6 +41,7 @@ __all__ = [
     "fiducials_from_table",
     "check_fiducials",
     "MIN_FIDUCIALS",
+    "MAX_FIDUCIALS",
     "COLLINEAR_TOLERANCE",
     "DUPLICATE_DISTANCE",
     "SCALE_TOLERANCE",
@@ -51,6 +52,8 @@ __all__ = [
 MM = 1e-3
 #: Fewest fiducials of a point-based rigid registration (three non-collinear points fix a rotation).
 MIN_FIDUCIALS = 3
+#: Most fiducials of a table (a few to a few tens in practice; the checks compare every pair).
+MAX_FIDUCIALS = 1000
 #: Second singular value of the centred fiducials relative to the largest below which they are collinear.
 COLLINEAR_TOLERANCE = 0.01
 #: Two fiducials of one set closer than this (m; 1e-3 mm in the image) are the same point.
@@ -66,8 +69,13 @@ _Point = tuple[float, float, float]
 class RegistrationTable(Table, frozen=True):
     """``[registration]``: the image placed at the robot by its fiducials (module docstring)."""
 
-    image_points: Annotated[list[_Point], Meta(description="fiducials in image coordinates (LPS, mm), at least 3")]
-    robot_points: Annotated[list[_Point], Meta(description="the same fiducials in the robot's base frame (m), in the same order")]
+    image_points: Annotated[
+        list[_Point], Meta(max_length=MAX_FIDUCIALS, description="fiducials in image coordinates (LPS, mm), at least 3")
+    ]
+    robot_points: Annotated[
+        list[_Point],
+        Meta(max_length=MAX_FIDUCIALS, description="the same fiducials in the robot's base frame (m), in the same order"),
+    ]
     fle: Annotated[
         float, Meta(gt=0, le=MAX_FLE, description="fiducial localisation error: RMS of the 3-D error of one fiducial (m)")
     ]
@@ -141,6 +149,8 @@ def check_fiducials(image: np.ndarray, robot: np.ndarray, fle: float, confidence
     n = image.shape[0]
     if n < MIN_FIDUCIALS:
         raise InvalidInput("too few fiducials", field=name("image_points"), value=n, expected=f">= {MIN_FIDUCIALS} points")
+    if n > MAX_FIDUCIALS:
+        raise InvalidInput("too many fiducials", field=name("image_points"), value=n, expected=f"<= {MAX_FIDUCIALS} points")
     if robot.shape[0] != n:
         raise InvalidInput(
             "one robot point per image point, in the same order",

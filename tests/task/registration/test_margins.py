@@ -65,7 +65,7 @@ def test_the_inflated_margin_holds_with_the_confidence():
 def test_the_inflated_margin_holds_on_the_worst_side(layout):
     """Off the centroid the error is anisotropic: a path passing on the side of its largest sigma keeps the original
     margin in `confidence` of the draws, one on the side of its smallest in more (4 x 10^4 draws at 0.99: stderr
-    0.05 %). With the isotropic k the worst side keeps it in only ~ 96 % of the draws (its k is 20 % short)."""
+    0.05 %). With the isotropic k the worst side keeps it in only ~ 97.5 % of the draws (its k is 20 % short)."""
     image = scattered(0) if layout == "scattered" else elongated(3)
     f = check_fiducials(image, to_robot(image), FLE, confidence=0.99)
     target = image.mean(0, keepdims=True) + [100.0, 0.0, 0.0]

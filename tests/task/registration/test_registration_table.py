@@ -34,6 +34,12 @@ def test_fewer_than_three_fiducials_are_refused():
     assert err.field == "registration.image_points" and err.value == 2 and ">= 3" in err.expected
 
 
+def test_a_thousand_and_one_fiducials_are_refused():
+    image = scattered(0, n=1001)
+    err = refused(table(image))
+    assert err.field == "registration.image_points" and "1000" in err.expected
+
+
 def test_mismatched_counts_are_refused():
     image = octahedron()
     err = refused(table(image, to_robot(image)[:5]))
