@@ -116,8 +116,12 @@ def target_errors(draws: Draws, targets_mm: ArrayLike) -> np.ndarray:
 
 def monte_carlo_tre(draws: Draws, targets_mm: ArrayLike) -> np.ndarray:
     """The sampled RMS TRE (m) at each target (M,), sqrt(mean_d |T_d(r) - T_0(r)|^2)."""
-    e = target_errors(draws, targets_mm)
-    return np.asarray(np.sqrt(np.mean(np.sum(e**2, axis=2), axis=0)))
+    targets = np.asarray(targets_mm, dtype=float).reshape(-1, 3)
+    nominal = draws.nominal.apply(targets)
+    total = np.zeros(len(targets))
+    for start in range(0, draws.count, CHUNK):  # (chunk, M, 3) at a time: M may be a mesh's vertices
+        total += np.sum((draws.apply(targets, slice(start, start + CHUNK)) - nominal) ** 2, axis=(0, 2))
+    return np.asarray(np.sqrt(total / draws.count))
 
 
 @dataclass(frozen=True)

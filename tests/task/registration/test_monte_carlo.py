@@ -11,7 +11,9 @@ from robosculpt.task.registration import (
     check_fiducials,
     draw_registrations,
     margin_probability,
+    monte_carlo_tre,
     register,
+    target_errors,
     tre_covariance,
 )
 
@@ -109,3 +111,12 @@ def test_an_empty_path_is_refused():
         margin_probability(draw_registrations(f, 10, seed=0), np.zeros((0, 3)), [[0.0, 0, 0]], 0.001, 0.001)
     with pytest.raises(InvalidInput):
         draw_registrations(f, 0)
+
+
+def test_the_sampled_tre_over_chunks_is_the_rms_of_every_draws_error():
+    """5000 draws, more than one chunk: the chunked sum against the errors of all draws at once."""
+    image = scattered(3)
+    draws = draw_registrations(fiducials(image), 5000, seed=2)
+    targets = scattered(4, n=30, extent_mm=(100.0, 100.0, 100.0))
+    e = target_errors(draws, targets)
+    np.testing.assert_allclose(monte_carlo_tre(draws, targets), np.sqrt(np.mean(np.sum(e**2, axis=2), axis=0)), rtol=1e-12)
