@@ -64,7 +64,17 @@ SKIN = np.array([78.0, 98.0, 88.0])  # ... of the skin (6 mm of soft tissue)
 MASTOID_RAY = np.array([-1.0, 0.25, -0.35])  # from the head's centre to the opening (right ear, posterior, inferior)
 BUMP = 2.0  # mm: the mastoid cortex stands this far out of the skull's ellipsoid at the opening
 TWIST = math.radians(8.0)  # the cavity turned about its axis away from "y = anterior"
-HU = {"air": -1000, "soft": 40, "brain": 35, "skull": 1700, "mastoid": 1400, "cell": -900, "blood": 55, "nerve": 45, "screw": 3071}
+HU = {
+    "air": -1000,
+    "soft": 40,
+    "brain": 35,
+    "skull": 1700,
+    "mastoid": 1400,
+    "cell": -900,
+    "blood": 55,
+    "nerve": 45,
+    "screw": 3071,
+}
 CRITICAL_GAP = 2.0  # mm between the cavity's wall and each critical structure's surface
 BLOCK_CENTRE, BLOCK_SEMI = np.array([2.0, -2.0, -10.0]), np.array([24.0, 22.0, 20.0])  # mastoid bone, cavity frame
 EXPOSURE = (18.0, 1.0)  # mm, -: the exposure's radius at the cortex and its widening per mm outwards
@@ -208,11 +218,19 @@ def build_case() -> Case:
     R, t = cavity_placement()
     cavity = trimesh.load(PRESETS / "mastoid" / "cavity.stl", force="mesh")
     img = lambda c: c @ R.T + t  # noqa: E731
-    nerve_c = pushed_out(curve(np.array([-8.0, 7.0, -11.0]), np.array([16.0, 9.0, -8.0]), np.array([4.0, 10.0, -13.0])), cavity, CRITICAL_GAP + 0.9)
+    nerve_c = pushed_out(
+        curve(np.array([-8.0, 7.0, -11.0]), np.array([16.0, 9.0, -8.0]), np.array([4.0, 10.0, -13.0])), cavity, CRITICAL_GAP + 0.9
+    )
     branch = nerve_c[27]
-    chorda_c = pushed_out(curve(branch, np.array([-4.0, 10.5, -4.0]), np.array([3.0, 10.0, -8.0]), 31), cavity, CRITICAL_GAP + 0.5)
+    chorda_c = pushed_out(
+        curve(branch, np.array([-4.0, 10.5, -4.0]), np.array([3.0, 10.0, -8.0]), 31), cavity, CRITICAL_GAP + 0.5
+    )
     chorda_c[0] = branch
-    sinus_c = pushed_out(curve(np.array([-20.0, -11.0, -9.0]), np.array([18.0, -10.0, -12.0]), np.array([0.0, -10.5, -7.0])), cavity, CRITICAL_GAP + 4.0)
+    sinus_c = pushed_out(
+        curve(np.array([-20.0, -11.0, -9.0]), np.array([18.0, -10.0, -12.0]), np.array([0.0, -10.5, -7.0])),
+        cavity,
+        CRITICAL_GAP + 4.0,
+    )
     tubes = {
         "facial_nerve": Tube("facial_nerve", img(nerve_c), 0.9),
         "chorda_tympani": Tube("chorda_tympani", img(chorda_c), 0.5),
@@ -326,13 +344,17 @@ def main(out: Path, dicom: Path | None = None) -> None:
     table = spio.registration_table(case.screws, robot, FLE * 1e-3)
     (out / "registration.toml").write_text(table)
     access = case.R_ic[:, 2]
-    (PRESETS / "patient.toml.pending").write_text(spio.preset_text(table, access)) if out == OUT else None
+    if out == OUT:  # the preset beside the shipped case
+        (PRESETS / "patient.toml.pending").write_text(spio.preset_text(table, access))
     spio.write_truth(out / "truth.json", R, o, case, FLE, SEED)
     if dicom is not None:
         spio.write_dicom_series(dicom, ct, temporal.affine)
     vox = abs(np.linalg.det(temporal.D))
     print(f"temporal CT {temporal.shape}, mastoid {labels['mastoid'].sum() * vox:.0f} mm^3 (cavity.stl {case.cavity.volume:.0f})")
-    print(f"cells {len(case.cells)}, screws {len(case.screws)}; wrote {out}" + (f" and the DICOM series in {dicom}" if dicom else ""))
+    print(
+        f"cells {len(case.cells)}, screws {len(case.screws)}; wrote {out}"
+        + (f" and the DICOM series in {dicom}" if dicom else "")
+    )
 
 
 if __name__ == "__main__":

@@ -24,13 +24,13 @@ COLORS = {  # 3D Slicer's General Anatomy colours
     "sigmoid_sinus": (0, 151, 206),
     "chorda_tympani": (220, 245, 20),
 }
-CONVERSION = (  # Slicer's default conversion parameters (name, value, description); the geometry is added
-    ("Collapse labelmaps", "1", "Merge the labelmaps into as few shared labelmaps as possible 1 = created labelmaps will be shared if possible without overwriting each other."),
-    ("Compute surface normals", "1", "Compute surface normals. 1 (default) = surface normals are computed. 0 = surface normals are not computed (slightly faster but produces less smooth surface display)."),
-    ("Crop to reference image geometry", "0", "Crop the model to the extent of reference geometry. 0 (default) = created labelmap will contain the entire model. 1 = created labelmap extent will be within reference image extent."),
-    ("Decimation factor", "0.0", "Desired reduction in the total number of polygons. Range: 0.0 (no decimation) to 1.0 (as much simplification as possible). Value of 0.8 typically reduces data set size by 80% without losing too much details."),
+CONVERSION = (  # Slicer's default conversion parameters (name, value, description, shortened); the geometry is added
+    ("Collapse labelmaps", "1", "Merge the labelmaps into as few shared labelmaps as possible."),
+    ("Compute surface normals", "1", "Compute surface normals. 1 (default) = surface normals are computed."),
+    ("Crop to reference image geometry", "0", "Crop the model to the extent of reference geometry. 0 (default) = no."),
+    ("Decimation factor", "0.0", "Desired reduction in the total number of polygons, 0.0 (none) to 1.0."),
     ("Smoothing factor", "0.5", "Smoothing factor. Range: 0.0 (no smoothing) to 1.0 (strong smoothing)."),
-    ("Threshold fraction", "0.5", "Determines the threshold that the closed surface is created at as a fractional value between 0 and 1."),
+    ("Threshold fraction", "0.5", "Determines the threshold that the closed surface is created at, between 0 and 1."),
 )
 
 
@@ -111,7 +111,11 @@ def write_seg_nrrd(path: Path, layers: list[dict[str, np.ndarray]], affine: np.n
                 f"Segment{index}_Tags": "Segmentation.Status:completed|",
             }
             index += 1
-    geometry = ("Reference image geometry", _ras_geometry(affine, shape), "Image geometry description string determining the geometry of the labelmap that is created in course of conversion.")
+    geometry = (
+        "Reference image geometry",
+        _ras_geometry(affine, shape),
+        "Image geometry description string determining the geometry of the labelmap that is created in course of conversion.",
+    )
     fields |= {
         "Segmentation_ContainedRepresentationNames": "Binary labelmap|",
         "Segmentation_ConversionParameters": "&".join("|".join(p) for p in (*CONVERSION, geometry)),
@@ -253,8 +257,16 @@ def preset_text(registration: str, access: np.ndarray) -> str:
 def write_truth(path: Path, R: np.ndarray, o: np.ndarray, case: object, fle_mm: float, seed: int) -> None:
     """The case's ground truth: the image -> robot map and the cavity's placement in the image."""
     doc = {
-        "image_to_robot": {"rotation": R.tolist(), "origin_m": o.tolist(), "note": "p_robot (m) = origin + R p_image (mm) / 1000"},
-        "cavity_in_image": {"rotation": case.R_ic.tolist(), "origin_mm": case.t_ic.tolist(), "note": "p_image = origin + R p_cavity.stl (mm)"},
+        "image_to_robot": {
+            "rotation": R.tolist(),
+            "origin_m": o.tolist(),
+            "note": "p_robot (m) = origin + R p_image (mm) / 1000",
+        },
+        "cavity_in_image": {
+            "rotation": case.R_ic.tolist(),
+            "origin_mm": case.t_ic.tolist(),
+            "note": "p_image = origin + R p_cavity.stl (mm)",
+        },
         "fle_mm": fle_mm,
         "seed": seed,
     }
@@ -283,7 +295,11 @@ def write_dicom_series(folder: Path, hu: np.ndarray, affine: np.ndarray, interce
         ds.StudyDate = ds.SeriesDate = ds.ContentDate = "20260101"
         ds.StudyTime = ds.SeriesTime = ds.ContentTime = "120000"
         ds.StudyID, ds.AccessionNumber, ds.ReferringPhysicianName = "24", "", ""
-        ds.Modality, ds.Manufacturer, ds.SeriesDescription = "CT", "robosculpt (synthetic)", "temporal bone, oblique 0.4x0.4x0.6 mm"
+        ds.Modality, ds.Manufacturer, ds.SeriesDescription = (
+            "CT",
+            "robosculpt (synthetic)",
+            "temporal bone, oblique 0.4x0.4x0.6 mm",
+        )
         ds.SeriesNumber, ds.InstanceNumber, ds.AcquisitionNumber = 1, k + 1, 1
         ds.ImageType = ["ORIGINAL", "PRIMARY", "AXIAL"]
         ds.PatientPosition, ds.PositionReferenceIndicator = "HFS", ""

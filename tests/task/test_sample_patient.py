@@ -33,12 +33,30 @@ except ModuleNotFoundError:  # Python 3.10
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = presets_dir() / "patient"
-FILES = ("temporal_ct.nrrd", "patient.seg.nrrd", "head_ct.nii.gz", "head.seg.nrrd", "fiducials.mrk.json", "registration.toml", "truth.json")
+FILES = (
+    "temporal_ct.nrrd",
+    "patient.seg.nrrd",
+    "head_ct.nii.gz",
+    "head.seg.nrrd",
+    "fiducials.mrk.json",
+    "registration.toml",
+    "truth.json",
+)
 # the head, by hand (LPS, mm): centre and the semi-axes of the skull's outer and inner tables and of the skin
 CENTRE = np.array([0.0, 10.0, 20.0])
 SKULL_OUT, SKULL_IN, SKIN = np.array([72.0, 92.0, 82.0]), np.array([66.0, 86.0, 76.0]), np.array([78.0, 98.0, 88.0])
 SEGMENTS = {"skin": (0, 1), "mastoid": (1, 1), "facial_nerve": (1, 2), "sigmoid_sinus": (1, 3), "chorda_tympani": (1, 4)}
-CT_HU = {"air": -1000, "soft": 40, "brain": 35, "skull": 1700, "mastoid": 1400, "cell": -900, "blood": 55, "nerve": 45, "screw": 3071}
+CT_HU = {
+    "air": -1000,
+    "soft": 40,
+    "brain": 35,
+    "skull": 1700,
+    "mastoid": 1400,
+    "cell": -900,
+    "blood": 55,
+    "nerve": 45,
+    "screw": 3071,
+}
 
 
 def turn(axis, deg):
@@ -134,7 +152,13 @@ def test_ct_values_at_hand_chosen_voxels(ct, direction, between, tissue):
     u = np.array(direction) / np.linalg.norm(direction)
     semi = {"SKULL_IN": SKULL_IN, "SKULL_OUT": SKULL_OUT, "SKIN": SKIN}
     lo, hi = between
-    s = (on_ray(u, semi[lo]) + on_ray(u, semi[hi])) / 2 if lo and hi else on_ray(u, semi[lo]) + 4 if lo else on_ray(u, semi[hi]) - 4
+    s = (
+        (on_ray(u, semi[lo]) + on_ray(u, semi[hi])) / 2
+        if lo and hi
+        else on_ray(u, semi[lo]) + 4
+        if lo
+        else on_ray(u, semi[hi]) - 4
+    )
     ijk = voxel(TEMPORAL_D, TEMPORAL_O, CENTRE + s * u)
     assert all(0 <= i < n for i, n in zip(ijk, TEMPORAL_SHAPE, strict=True))
     assert hu[ijk] == CT_HU[tissue], (ijk, hu[ijk])
@@ -283,7 +307,7 @@ def test_the_fiducials_register_the_mastoid_onto_the_mastoid_presets_cavity(made
     centroid = centres(TEMPORAL_D, TEMPORAL_O, np.argwhere(mask)).mean(0) * 1e-3
     _, target = cavity_at_robot()
     R_true, o_true = np.array(truth["image_to_robot"]["rotation"]), np.array(truth["image_to_robot"]["origin_m"])
-    assert np.linalg.norm(o_true + R_true @ centroid - target) < 5e-5  # the true map: voxelisation only (measured 3 um)
+    assert np.linalg.norm(o_true + R_true @ centroid - target) < 5e-5  # the true map: voxelisation only (measured 11 um)
     # Fitzpatrick, West & Maurer (1998): TRE^2 = FLE^2 / N (1 + 1/3 sum_k d_k^2 / f_k^2) in the fiducials' principal axes
     _, _, Vt = np.linalg.svd(centred * 1e-3)
     q, d = (centred * 1e-3) @ Vt.T, (centroid - image.mean(0) * 1e-3) @ Vt.T
@@ -309,7 +333,9 @@ def test_the_shipped_files_are_the_scripts_and_small(made):
         total += shipped.stat().st_size
         if name.endswith(".nrrd"):
             (a, ha), (b, hb) = nrrd.read(str(shipped)), nrrd.read(str(fresh))
-            assert np.array_equal(a, b) and {k for k in ha} == {k for k in hb}, f"{name} is stale: rerun scripts/make_sample_patient.py"
+            assert np.array_equal(a, b) and {k for k in ha} == {k for k in hb}, (
+                f"{name} is stale: rerun scripts/make_sample_patient.py"
+            )
         elif name.endswith(".nii.gz"):
             assert np.array_equal(np.asarray(nib.load(str(shipped)).dataobj), np.asarray(nib.load(str(fresh)).dataobj))
         else:
