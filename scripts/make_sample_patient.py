@@ -53,6 +53,7 @@ import sample_patient_io as spio  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ROOT / "robosculpt" / "task" / "presets"
 OUT = PRESETS / "patient"
+PRESET = PRESETS / "patient.toml.pending"  # rename to patient.toml (here and the file) once the readers land
 SEED = 24
 FLE = 0.2  # mm: RMS (3-D) fiducial localisation error of the robot's measurement
 
@@ -345,7 +346,7 @@ def main(out: Path, dicom: Path | None = None) -> None:
     (out / "registration.toml").write_text(table)
     access = case.R_ic[:, 2]
     if out == OUT:  # the preset beside the shipped case
-        (PRESETS / "patient.toml.pending").write_text(spio.preset_text(table, access))
+        PRESET.write_text(spio.preset_text(table, access, pending=PRESET.suffix == ".pending"))
     spio.write_truth(out / "truth.json", R, o, case, FLE, SEED)
     if dicom is not None:
         spio.write_dicom_series(dicom, ct, temporal.affine)

@@ -186,10 +186,12 @@ def registration_table(image: np.ndarray, robot: np.ndarray, fle: float) -> str:
     )
 
 
-PRESET = """\
+PENDING = """\
 # PENDING (issue 24): the readers of kind = "segmentation", [patient] kind = "segmentation" and
 # [registration] are being built beside this file; it is named patient.toml.pending so that no list
-# of presets picks it up before they land. Rename it to patient.toml then.
+# of presets picks it up before they land. Rename it to patient.toml then (and PRESET in the script).
+"""
+PRESET = """\
 # Written by scripts/make_sample_patient.py (rerun it rather than editing the numbers).
 #
 # The shipped synthetic temporal-bone case: a right-ear mastoidectomy planned on a 3D Slicer
@@ -249,9 +251,10 @@ integrator = "thesis"
 """
 
 
-def preset_text(registration: str, access: np.ndarray) -> str:
-    """The ``patient`` preset, modelled on mastoid.toml."""
-    return PRESET.format(ax=access[0], ay=access[1], az=access[2], registration=registration)
+def preset_text(registration: str, access: np.ndarray, pending: bool) -> str:
+    """The ``patient`` preset, modelled on mastoid.toml (with a banner while its readers are pending)."""
+    text = PRESET.format(ax=access[0], ay=access[1], az=access[2], registration=registration)
+    return PENDING + text if pending else text
 
 
 def write_truth(path: Path, R: np.ndarray, o: np.ndarray, case: object, fle_mm: float, seed: int) -> None:

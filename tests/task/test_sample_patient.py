@@ -343,10 +343,12 @@ def test_the_shipped_files_are_the_scripts_and_small(made):
     assert total < 3e6, total
 
 
-def test_the_pending_preset_names_the_case_and_stays_off_the_preset_list(made):
-    pending = presets_dir() / "patient.toml.pending"
-    assert "patient" not in preset_names()  # until the readers land (then rename to patient.toml)
-    doc = tomllib.loads(pending.read_text())
+def test_the_preset_names_the_case_and_stays_off_the_preset_list_while_pending(made):
+    preset = load_script().PRESET
+    assert preset.parent == presets_dir()
+    # patient.toml.pending until the readers of segmentations and registrations land, then patient.toml
+    assert ("patient" in preset_names()) == (preset.name == "patient.toml")
+    doc = tomllib.loads(preset.read_text())
     assert doc["registration"] == tomllib.loads((made[0] / "registration.toml").read_text())["registration"]
     assert (doc["cavity"]["kind"], doc["cavity"]["segment"], doc["patient"]["segment"]) == ("segmentation", "mastoid", "skin")
     assert {c["segment"] for c in doc["critical"]} == {"facial_nerve", "chorda_tympani", "sigmoid_sinus"}
