@@ -18,7 +18,7 @@ from typing import NoReturn
 
 from .. import _signals
 from ..errors import RobosculptError
-from . import analysis, ik, model, optimize, simulate, studio, task, view
+from . import analysis, export, ik, model, optimize, simulate, studio, task, view
 from ._common import (
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
@@ -40,6 +40,7 @@ COMMAND_GROUPS: tuple[Callable[[SubParsers[Parser]], None], ...] = (
     ik.add_commands,  # ik
     analysis.add_commands,  # manipulability, placement, collisions
     simulate.add_commands,  # simulate
+    export.add_commands,  # export
     optimize.add_commands,  # optimize
     view.add_commands,  # plot, view, report
     studio.add_commands,  # studio

@@ -66,6 +66,7 @@ TASK_ARRAYS = (
     Array(N.CAVITY_VERTICES, "v,3", "m", "f8", "mesh task: the cavity's vertices, base frame"),
     Array(N.CAVITY_FACES, "f,3", "1", "i8", "mesh task: its triangles"),
     Array(N.CAVITY_FRAME, "3,4", "m", "f8", "mesh task: R_s and o_b side by side"),
+    Array(N.IMAGE_FRAME, "3,4", "m", "f8", "image task: [R | o], the image (LPS, mm) at the robot: p = R (0.001 p_mm) + o"),
     Array(N.CRITICAL_VERTICES, "cv,3", "m", "f8", "mesh task: the critical structures' vertices"),
     Array(N.CRITICAL_FACES, "cf,3", "1", "i8", "mesh task: their triangles"),
     Array(N.CRITICAL_FACE_OWNER, "cf", "1", "i8", "mesh task: the structure of each triangle"),

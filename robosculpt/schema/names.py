@@ -60,6 +60,7 @@ __all__ = [
     "CAVITY_VERTICES",
     "CAVITY_FACES",
     "CAVITY_FRAME",
+    "IMAGE_FRAME",
     "TOOL_DIMS",
     "TOOL_DIM_NAMES",
     "LAYER_HEIGHTS",
@@ -207,6 +208,8 @@ SPHERE_RADIUS = "sphere_radius"
 CAVITY_VERTICES = "cavity_vertices"
 CAVITY_FACES = "cavity_faces"
 CAVITY_FRAME = "cavity_frame"
+#: Where the image (its LPS axes, mm) sits at the robot: [R | o], p_base = R (0.001 p_mm) + o (issue 24, `export --format slicer`).
+IMAGE_FRAME = "image_frame"
 CRITICAL_VERTICES = "critical_vertices"
 CRITICAL_FACES = "critical_faces"
 CRITICAL_FACE_OWNER = "critical_face_owner"
