@@ -78,3 +78,13 @@ def mastoid_run_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("mastoid_run") / "run.npz"
     assert main(["ik", "mastoid", "-o", str(path), "--quiet"]) == 0
     return path
+
+
+@pytest.fixture(scope="session")
+def task1_run_file(tmp_path_factory):
+    """``robosculpt ik task1 -o run.npz``, made once a session (about 5 s): a cone task's run (thesis mode)."""
+    from robosculpt.cli import main
+
+    path = tmp_path_factory.mktemp("task1_run") / "run.npz"
+    assert main(["ik", "task1", "-o", str(path), "--quiet"]) == 0
+    return path
