@@ -17,8 +17,8 @@ Rules:
   ``_x``) from another subpackage; ``robosculpt._validate`` and ``robosculpt._resources`` are
   shared helpers, allowed everywhere; within one subpackage private names are fine;
 * layering: model imports none of task/ik/analysis/view/cli; task only model; ik only model
-  and task; analysis model, task, ik; view model, task, ik, analysis; the front-ends report and
-  studio model, task, ik, analysis, view; cli all (every subpackage may import the root's modules);
+  and task; analysis model, task, ik; export model, task, ik, analysis; view model, task, ik, analysis; the front-ends report and
+  studio model, task, ik, analysis, export, view; cli all (every subpackage may import the root's modules);
   root modules import no subpackage, except the two at the top: ``robosculpt/__init__.py``'s lazy
   facade and ``robosculpt/__main__.py``, the ``python -m robosculpt`` launcher of the CLI;
 * model, task and ik never import meshcat or matplotlib, at any level, nor reach a module that does;
@@ -38,7 +38,7 @@ import robosculpt
 
 PKG = Path(robosculpt.__file__).resolve().parent
 ROOT_NAME = PKG.name
-SUBPACKAGES = ("model", "task", "ik", "analysis", "view", "report", "studio", "cli")
+SUBPACKAGES = ("model", "task", "ik", "analysis", "export", "view", "report", "studio", "cli")
 SHARED_PRIVATE = {
     f"{ROOT_NAME}._validate",
     f"{ROOT_NAME}._resources",
@@ -53,9 +53,10 @@ ALLOWED = {
     "task": {"model"},
     "ik": {"model", "task"},
     "analysis": {"model", "task", "ik"},
+    "export": {"model", "task", "ik", "analysis"},  # results out (CSV, ROS 2, Slicer): beside analysis, below view
     "view": {"model", "task", "ik", "analysis"},
-    "report": {"model", "task", "ik", "analysis", "view"},  # the front-ends beside cli
-    "studio": {"model", "task", "ik", "analysis", "view"},
+    "report": {"model", "task", "ik", "analysis", "export", "view"},  # the front-ends beside cli
+    "studio": {"model", "task", "ik", "analysis", "export", "view"},
     "cli": set(SUBPACKAGES),
 }
 #: Root modules at the top, allowed to import subpackages (and imported by none): the facade and the CLI's launcher.

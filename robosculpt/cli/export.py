@@ -13,7 +13,11 @@ if TYPE_CHECKING:
     from ..export import ImageFrame
 
 #: What each format writes at ``-o``.
-WRITES = {"csv": "a CSV file", "ros2": "a ROS 2 bag folder (MCAP)", "slicer": "a folder: burr_path.mrk.json, *.ply, provenance.json"}
+WRITES = {
+    "csv": "a CSV file",
+    "ros2": "a ROS 2 bag folder (MCAP)",
+    "slicer": "a folder: burr_path.mrk.json, *.ply, provenance.json",
+}
 #: The options only ``--format slicer`` takes.
 SLICER_ONLY = {"every": "--every", "cut": "--cut", "image_frame": "--image-frame", "robot_frame": "--robot-frame"}
 
@@ -105,11 +109,15 @@ def add_commands(sub: SubParsers[Parser]) -> None:
         help="; ".join(f"{k}: {v}" for k, v in WRITES.items()),
     )
     p.add_argument("-o", "--output", required=True, help="the file (csv) or folder (ros2, slicer) to write; it must not exist")
-    p.add_argument("--force", action="store_true", help="replace an existing output (the old one is removed once the new is whole)")
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing output (the old one is removed once the new is whole)"
+    )
     p.add_argument(
         "--every", type=int, metavar="K", help="slicer: a control point every K samples (default: at most 2000 points)"
     )
-    p.add_argument("--cut", metavar="CUT.npz", help="slicer: the removed volume of this cut file (robosculpt simulate) as the model")
+    p.add_argument(
+        "--cut", metavar="CUT.npz", help="slicer: the removed volume of this cut file (robosculpt simulate) as the model"
+    )
     p.add_argument(
         "--image-frame",
         metavar="TASK",

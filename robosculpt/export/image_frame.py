@@ -90,8 +90,7 @@ class ImageFrame:
             )
         if "registration" in doc:
             raise InvalidInput(
-                "the task places its image by [registration]: the run records that frame (image_frame), a task file "
-                "does not",
+                "the task places its image by [registration]: the run records that frame (image_frame), a task file does not",
                 field=f"{path}: [registration]",
                 expected="a run that records image_frame, or a task placed by [cavity] origin and rotation",
             )
@@ -100,7 +99,9 @@ class ImageFrame:
                 raise InvalidInput("the task's cavity is not placed by hand", field=f"{where} {key}", expected="present")
         o = np.asarray(cavity["origin"], dtype=float)
         if o.shape != (3,) or not np.all(np.isfinite(o)):
-            raise InvalidInput("not a finite 3-vector", field=f"{where} origin", value=str(cavity["origin"]), expected="3 numbers (m)")
+            raise InvalidInput(
+                "not a finite 3-vector", field=f"{where} origin", value=str(cavity["origin"]), expected="3 numbers (m)"
+            )
         R = rotation_from_spec(cavity["rotation"], "cavity.rotation")
         return cls(np.asarray(R, dtype=float), o, f"{path} [cavity] origin, rotation")
 

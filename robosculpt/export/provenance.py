@@ -76,7 +76,8 @@ def provenance(run: ExportRun, export_format: str) -> dict[str, Any]:
             "joints": list(run.joint_names),
             "joint_types": kinds,
             "recorded": recorded,
-            "overridden": recorded is not None and (recorded["sha256"], recorded["tool_frame"]) != (robot.sha256, robot.tool_frame),
+            "overridden": recorded is not None
+            and (recorded["sha256"], recorded["tool_frame"]) != (robot.sha256, robot.tool_frame),
         },
         "versions": {
             "run_robosculpt": str(data[schema.VERSION]) if schema.VERSION in data else None,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Final, Literal
 
 import numpy as np
 
@@ -35,7 +35,7 @@ PROVENANCE_TOPIC = "/robosculpt/provenance"
 #: The key of the provenance in the bag's ``custom_data``.
 PROVENANCE_KEY = "robosculpt.provenance"
 #: rosbag2's metadata version: 8 is ROS 2 Jazzy's (rosbags writes 8 or 9).
-BAG_VERSION = 8
+BAG_VERSION: Final[Literal[8]] = 8
 
 
 def nanoseconds(t: np.ndarray) -> np.ndarray:

@@ -100,7 +100,9 @@ class ExportRun:
         n = robot.nq
         for name, a, shape in ((schema.Q, q, (len(t), n)), (schema.QDOT, qdot, (len(t), n))):
             if a.shape != shape:
-                raise InvalidInput("the run's array has the wrong shape", field=f"{source}: {name}", value=a.shape, expected=str(shape))
+                raise InvalidInput(
+                    "the run's array has the wrong shape", field=f"{source}: {name}", value=a.shape, expected=str(shape)
+                )
         if len(t) < 1:
             raise InvalidInput("the run has no samples", field=f"{source}: {schema.T}", value=0, expected="at least 1")
         for name, a in ((schema.T, t), (schema.Q, q), (schema.QDOT, qdot)):
@@ -109,7 +111,11 @@ class ExportRun:
         if (steps <= 0).any():
             k = int(np.argmax(steps <= 0)) + 1
             raise InvalidInput(
-                "the run's times do not increase", field=f"{source}: {schema.T}", value=float(t[k]), expected="increasing", index=k
+                "the run's times do not increase",
+                field=f"{source}: {schema.T}",
+                value=float(t[k]),
+                expected="increasing",
+                index=k,
             )
         return cls(data, robot, source, t, q, qdot)
 

@@ -140,7 +140,9 @@ def _mesh(data: Mapping[str, Any], vkey: str, fkey: str, source: str) -> tuple[n
     return v, f
 
 
-def surfaces_of(data: Mapping[str, Any], source: str, cut: Mapping[str, Any] | None = None, cut_source: str = "") -> list[Surface]:
+def surfaces_of(
+    data: Mapping[str, Any], source: str, cut: Mapping[str, Any] | None = None, cut_source: str = ""
+) -> list[Surface]:
     """The surfaces of a run: the removed volume of ``cut`` when given, else a mesh task's cavity; then each critical
     structure (split by ``critical_face_owner``, its vertices renumbered)."""
     out = []
@@ -203,7 +205,9 @@ def write_slicer(
     surfaces = surfaces_of(run.data, run.source, *(cut if cut is not None else (None, "")))
     for s in surfaces:
         path = target / f"{s.stem}.ply"
-        path.write_text(ply_text(to_mm(s.vertices), s.faces, (f"robosculpt: {s.what}", f"coordinates: {space}")), encoding="utf-8")
+        path.write_text(
+            ply_text(to_mm(s.vertices), s.faces, (f"robosculpt: {s.what}", f"coordinates: {space}")), encoding="utf-8"
+        )
         written.append(path)
     record = dict(prov)
     record["slicer"] = {

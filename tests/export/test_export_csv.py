@@ -45,8 +45,9 @@ def test_the_header_names_the_urdfs_joints_and_their_units(exported, urdf):
     (columns,) = [c for c in comments if c.startswith("# columns: ")]
     described = columns[len("# columns: ") :].split("; ")
     assert described[0] == "t [s]"
-    expected = [f"q{i + 1} = {j} [{'m' if p else 'rad'}]" for i, (j, p) in enumerate(zip(urdf.joints, urdf.prismatic))]
-    expected += [f"qdot{i + 1} = {j} [{'m/s' if p else 'rad/s'}]" for i, (j, p) in enumerate(zip(urdf.joints, urdf.prismatic))]
+    joints = list(enumerate(zip(urdf.joints, urdf.prismatic, strict=True)))
+    expected = [f"q{i + 1} = {j} [{'m' if p else 'rad'}]" for i, (j, p) in joints]
+    expected += [f"qdot{i + 1} = {j} [{'m/s' if p else 'rad/s'}]" for i, (j, p) in joints]
     assert described[1:] == expected
     assert urdf.prismatic == [False] * 6 + [True]  # the oracle sees RoBoSculpt's six revolute joints and the stroke
 

@@ -7,9 +7,9 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
+from ruamel.yaml import YAML
 
 from robosculpt.cli import main
 
@@ -42,7 +42,7 @@ def quaternion_matrix(x, y, z, w):
 
 def test_the_bag_is_mcap_with_the_three_topics(bag):
     out, types, messages = bag
-    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta = YAML(typ="safe").load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["storage_identifier"] == "mcap" and meta["version"] == 8
     assert [p for p in out.iterdir() if p.suffix == ".mcap"]
     assert types == {
@@ -90,6 +90,6 @@ def test_the_provenance_is_a_topic_and_the_bags_custom_data(bag, mastoid_run_fil
     out, _, messages = bag
     ((_, msg),) = messages[PROVENANCE]
     prov = json.loads(msg.data)
-    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta = YAML(typ="safe").load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert json.loads(meta["custom_data"]["robosculpt.provenance"]) == prov
     assert prov["format"] == "ros2" and prov["run"]["samples"] == len(np.load(mastoid_run_file)["t"])

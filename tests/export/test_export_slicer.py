@@ -116,7 +116,12 @@ def test_the_removed_volume_of_a_cut_file(mastoid_run_file, tmp_path):
     cut = tmp_path / "cut.npz"
     assert main(["simulate", str(mastoid_run_file), "--voxel", "4e-4", "-o", str(cut)]) == 0
     out = tmp_path / "plan"
-    assert main(["export", str(mastoid_run_file), "--format", "slicer", "--image-frame", "mastoid", "--cut", str(cut), "-o", str(out)]) == 0
+    assert (
+        main(
+            ["export", str(mastoid_run_file), "--format", "slicer", "--image-frame", "mastoid", "--cut", str(cut), "-o", str(out)]
+        )
+        == 0
+    )
     data = np.load(cut)
     got = trimesh.load(out / "removed.ply", process=False)
     np.testing.assert_allclose(got.vertices, image_mm(data["removed_vertices"]), rtol=0, atol=1e-9)
