@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidInput
-from ._common import EXIT_OK, Parser, SubParsers, add_urdf, robot_for_result
+from ._common import EXIT_OK, Parser, SubParsers, add_urdf, flags, robot_for_result
 
 if TYPE_CHECKING:
     from ..export import ImageFrame
@@ -63,6 +63,12 @@ def _frame(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Im
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write the run's trajectory in ``--format`` to ``-o`` (never over an existing path without ``--force``)."""
+    with flags(force="--force", every="--every", output="--output"):
+        return _export(args)
+
+
+def _export(args: argparse.Namespace) -> int:
+    """:func:`cmd_export`'s work, its library errors named by their flags."""
     from .. import schema
     from ..export import ExportRun, check_cut, check_target, provenance, staged_output, write_bag, write_csv, write_slicer
     from ..io import load_npz

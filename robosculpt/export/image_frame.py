@@ -81,7 +81,7 @@ class ImageFrame:
         from ..model.rotations import rotation_from_spec
 
         path = preset_path(file_or_preset)
-        doc = parse_toml(read_text(path, "--image-frame", MAX_TOML_BYTES, "task file"), str(path))
+        doc = parse_toml(read_text(path, "task", MAX_TOML_BYTES, "task file"), str(path))
         cavity = doc.get("cavity")
         where = f"{path}: [cavity]"
         if not isinstance(cavity, dict) or cavity.get("kind", "cone") == "cone":

@@ -31,7 +31,7 @@ def check_target(path: str | os.PathLike[str], force: bool, field: str = "output
     """
     target = Path(path)
     if (target.exists() or target.is_symlink()) and not force:
-        raise InvalidInput("the output exists (add --force to replace it)", field=field, value=str(target), expected="a new path")
+        raise InvalidInput("the output exists (add `force` to replace it)", field=field, value=str(target), expected="a new path")
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise InvalidInput("output folder does not exist", field=field, value=str(folder))
