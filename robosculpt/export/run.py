@@ -146,8 +146,18 @@ class ExportRun:
 
     @cached_property
     def tool_poses(self) -> np.ndarray:
-        """(n, 4, 4) the tool frame's pose in the base frame at every sample (m), FK of q(t) (Pinocchio)."""
-        return np.array([self.robot.fk(row) for row in self.q])
+        """(n, 4, 4) the tool frame's pose in the base frame at every sample (m), FK of q(t) (Pinocchio).
+
+        Pinocchio is called directly, not through :meth:`Robot.fk`, whose per-call check of q cost 80 % of the time:
+        q was checked once, whole, by :meth:`of` (shape, finite)."""
+        import pinocchio as pin
+
+        model, data, frame = self.robot.model, self.robot.model.createData(), self.robot.tool_id
+        out = np.empty((len(self.q), 4, 4))
+        for k, row in enumerate(self.q):
+            pin.forwardKinematics(model, data, row)
+            out[k] = pin.updateFramePlacement(model, data, frame).homogeneous
+        return out
 
     @property
     def burr_path(self) -> np.ndarray:

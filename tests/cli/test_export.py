@@ -162,3 +162,23 @@ def test_the_command_line_prints_one_line_and_no_traceback(tmp_path):
     )
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stderr.startswith("robosculpt: error: ") and "missing.npz" in proc.stderr
+
+
+def test_the_images_a_run_records_are_in_every_exports_provenance(task1_run_file, tmp_path):
+    """Arrays of the image families (issue 24's images, segments, registration) are carried as recorded, whatever
+    their exact names within the families; a run without them records an empty table (tests/export/)."""
+    recorded = {
+        "image_sha256": np.array(["0f" * 32, "a1" * 32]),
+        "image_files": np.array(["ct.nrrd", "patient.seg.nrrd"]),
+        "segment_names": np.array(["mastoid", "facial_nerve"]),
+        "registration_fre": np.array(0.00021),
+        "registration_image_points": np.array([[-61.2, 20.4, 33.0], [-50.0, 10.0, 30.0], [-55.0, 25.0, 40.0]]),
+    }
+    run = copy_with(task1_run_file, tmp_path / "imaged.npz", **recorded)
+    assert export(run, "--format", "csv", "-o", tmp_path / "run.csv") == 0
+    (line,) = [x for x in (tmp_path / "run.csv").read_text().splitlines() if x.startswith("# provenance: ")]
+    csv_images = json.loads(line[len("# provenance: ") :])["images"]
+    assert export(run, "--format", "slicer", "--robot-frame", "--every", "4000", "-o", tmp_path / "plan") == 0
+    slicer_images = json.loads((tmp_path / "plan" / "provenance.json").read_text())["images"]
+    expected = {k: v.tolist() for k, v in recorded.items()}
+    assert csv_images == slicer_images == expected
