@@ -53,8 +53,9 @@ __all__ = [
 
 #: The most control points the default ``every`` gives a curve (Slicer stays responsive with a few thousand).
 MAX_CURVE_POINTS = 2000
+#: The schema URL exactly as Slicer writes it in its own .mrk.json files (its reader takes the version from it).
 MARKUPS_SCHEMA = (
-    "https://raw.githubusercontent.com/slicer/slicer/main/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#"
+    "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#"
 )
 
 

@@ -63,6 +63,11 @@ def test_the_curve_reads_back_to_the_burrs_path_in_image_coordinates(folder, mas
     np.testing.assert_allclose(turns, np.einsum("ji,njk->nik", by_hand(), poses[:, :3, :3]), rtol=0, atol=1e-12)
     assert [p["description"] for p in points] == [f"t = {t!r} s" for t in run["t"][idx].tolist()]
     assert all(p["positionStatus"] == "defined" and len(p["position"]) == 3 for p in points)
+    # the control point's types of markups-schema-v1.0.3 (strings, booleans, 3 and 9 numbers)
+    for p in points:
+        assert all(isinstance(p[k], str) for k in ("id", "label", "description", "associatedNodeID"))
+        assert all(isinstance(p[k], bool) for k in ("selected", "locked", "visibility"))
+        assert len(p["orientation"]) == 9 and all(isinstance(x, float) for x in p["position"] + p["orientation"])
     assert [p["id"] for p in points] == [str(i + 1) for i in range(len(points))]  # unique ids
 
 
