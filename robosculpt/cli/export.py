@@ -50,7 +50,7 @@ def _frame(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Im
                 value=args.image_frame,
                 expected=f"no --image-frame ({source} has {schema.IMAGE_FRAME})",
             )
-        return ImageFrame.from_task(args.image_frame)
+        return ImageFrame.from_task(args.image_frame, data, source)
     if recorded is None:
         raise InvalidInput(
             "the run records no image frame (a cone task, or a mesh task placed by [cavity] origin and rotation): give "
@@ -63,7 +63,7 @@ def _frame(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> Im
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write the run's trajectory in ``--format`` to ``-o`` (never over an existing path without ``--force``)."""
-    with flags(force="--force", every="--every", output="--output"):
+    with flags(force="--force", every="--every", output="--output", image_frame="--image-frame"):
         return _export(args)
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,10 +24,12 @@ from numpy.typing import ArrayLike
 from .. import schema
 from ..errors import InvalidInput
 
-__all__ = ["ImageFrame", "MM"]
+__all__ = ["ImageFrame", "MM", "SAME_PLACEMENT"]
 
 #: One image unit (mm) in metres.
 MM = 1e-3
+#: How far (m) the task file's placed cavity may lie from the run's recorded one (the same arithmetic: 0 here).
+SAME_PLACEMENT = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,12 +72,18 @@ class ImageFrame:
         return cls(a[:, :3].copy(), a[:, 3].copy(), where)
 
     @classmethod
-    def from_task(cls, file_or_preset: str | os.PathLike[str]) -> ImageFrame:
+    def from_task(
+        cls, file_or_preset: str | os.PathLike[str], run: Mapping[str, Any] | None = None, source: str = "run"
+    ) -> ImageFrame:
         """The frame of a task file's (or preset's) ``[cavity]``: ``origin`` and ``rotation`` of a mesh or label cavity.
 
+        With ``run`` (a run file's arrays), the task must be the one the run was planned from: its cavity file,
+        placed by this frame, gives the run's ``cavity_vertices`` to 1 nm (:data:`SAME_PLACEMENT`), so that a
+        wrong task file cannot draw the plan at the wrong place over the images.
+
         Raises:
-            InvalidInput: the file cannot be read, its cavity is a cone (no image), or it places its image by
-                ``[registration]`` (then the run must record the registered frame).
+            InvalidInput: the file cannot be read, its cavity is a cone (no image), it places its image by
+                ``[registration]`` (then the run must record the registered frame), or it is not the run's task.
         """
         from .._resources import preset_path
         from .._validate import MAX_TOML_BYTES, parse_toml, read_text
@@ -103,7 +112,37 @@ class ImageFrame:
                 "not a finite 3-vector", field=f"{where} origin", value=str(cavity["origin"]), expected="3 numbers (m)"
             )
         R = rotation_from_spec(cavity["rotation"], "cavity.rotation")
-        return cls(np.asarray(R, dtype=float), o, f"{path} [cavity] origin, rotation")
+        frame = cls(np.asarray(R, dtype=float), o, f"{path} [cavity] origin, rotation")
+        if run is not None:
+            frame._check_placement(run, source, cavity, path)
+        return frame
+
+    def _check_placement(self, run: Mapping[str, Any], source: str, cavity: Mapping[str, Any], path: Path) -> None:
+        """The task's cavity file placed by this frame is the run's cavity (:meth:`from_task`)."""
+        from ..task.mesh.io import load_volume
+
+        if schema.CAVITY_VERTICES not in run:
+            raise InvalidInput(
+                "the run is not a mesh task's: the task file's image is not its",
+                field=f"{source}: {schema.CAVITY_VERTICES}",
+                expected="a mesh task's run",
+            )
+        name = cavity.get("file")
+        if not isinstance(name, str):
+            raise InvalidInput("the task's cavity names no file", field=f"{path}: [cavity] file", expected="a file name")
+        file = Path(name) if Path(name).is_absolute() else path.resolve().parent / name
+        kind = cavity.get("kind")
+        mesh = load_volume(file, "cavity.file", units=cavity.get("units", "mm"), label=cavity.get("label"), kind=kind)
+        placed = np.asarray(mesh.vertices, dtype=float) @ self.rotation.T + self.origin
+        recorded = np.asarray(run[schema.CAVITY_VERTICES], dtype=float)
+        off = float(np.abs(placed - recorded).max()) if placed.shape == recorded.shape else float("inf")
+        if not off <= SAME_PLACEMENT:
+            raise InvalidInput(
+                "the task file does not place the run's cavity: it is not the task the run was planned from",
+                field="image_frame",
+                value=f"{off:.3g} m" if np.isfinite(off) else f"{len(placed)} vertices, the run's {len(recorded)}",
+                expected=f"the run's cavity within {SAME_PLACEMENT:g} m",
+            )
 
     def to_image(self, points: ArrayLike) -> np.ndarray:
         """Base-frame points (m), (..., 3), in image coordinates (LPS, mm): ``1000 R^T (p - o)``."""

@@ -182,3 +182,22 @@ def test_the_images_a_run_records_are_in_every_exports_provenance(task1_run_file
     slicer_images = json.loads((tmp_path / "plan" / "provenance.json").read_text())["images"]
     expected = {k: v.tolist() for k, v in recorded.items()}
     assert csv_images == slicer_images == expected
+
+
+def test_an_image_frame_from_another_task_is_refused(mastoid_run_file, task1_run_file, tmp_path, capsys):
+    """--image-frame must be the run's own task: its cavity file placed by the frame gives the run's cavity."""
+    from robosculpt._resources import preset_path
+
+    preset = preset_path("mastoid")
+    text = preset.read_text().replace('file = "mastoid/', f'file = "{preset.parent}/mastoid/')
+    moved = tmp_path / "moved.toml"
+    moved.write_text(text.replace("origin = [-0.13120615758428104,", "origin = [-0.1302,"))  # 1 mm along x
+    assert export(mastoid_run_file, "--format", "slicer", "--image-frame", moved, "-o", tmp_path / "a") == 2
+    err = one_error_line(capsys)
+    assert "--image-frame: the task file does not place the run's cavity" in err and "(got '0.001" in err, err
+    same = tmp_path / "same.toml"
+    same.write_text(text)  # the preset's own numbers, elsewhere: accepted
+    assert export(mastoid_run_file, "--format", "slicer", "--image-frame", same, "--every", "9999", "-o", tmp_path / "b") == 0
+    assert export(task1_run_file, "--format", "slicer", "--image-frame", same, "-o", tmp_path / "c") == 2
+    assert "cavity_vertices: the run is not a mesh task's" in one_error_line(capsys)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
