@@ -15,13 +15,6 @@ from robosculpt.io import load_npz
 from robosculpt.view import cut_plots, find_chromium
 
 
-@pytest.fixture(scope="module")
-def task1_run_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("task1_run") / "run.npz"
-    assert main(["ik", "task1", "-o", str(path), "--quiet"]) == 0
-    return path
-
-
 def _one_error_line(capsys):
     err = capsys.readouterr().err
     assert err.startswith("robosculpt: error: ") and err.count("\n") == 1, err
