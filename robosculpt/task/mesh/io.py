@@ -1,7 +1,7 @@
 """Reading segmented volumes: closed triangle meshes (STL, OBJ, PLY) and NIfTI label maps (issue 14).
 
 Both come back as a closed :class:`trimesh.Trimesh` in metres, in the file's frame. A label map
-becomes a mesh by marching cubes (:mod:`robosculpt.task.image.surface`) of the voxels carrying ``label``, in
+becomes a mesh by marching cubes (:mod:`robosculpt.task.imaging.surface`) of the voxels carrying ``label``, in
 the image's world coordinates (its affine as-is, mm in NIfTI; ``kind = "segmentation"`` reads LPS instead);
 the volume is padded by one empty voxel so that the surface is closed where the label touches the image's border.
 """
@@ -16,7 +16,7 @@ import numpy as np
 
 from ..._validate import regular_file
 from ...errors import InvalidInput
-from ..image.surface import MERGE_DIGITS_MM, closed_mesh, mask_vertices, merged_mesh
+from ..imaging.surface import MERGE_DIGITS_MM, closed_mesh, mask_vertices, merged_mesh
 
 __all__ = ["MESH_SUFFIXES", "LABEL_SUFFIXES", "UNITS", "load_volume", "load_mesh_file", "load_label_map"]
 
@@ -165,5 +165,5 @@ def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any
 
 
 def _closed(mesh: Any, field: str, source: str) -> Any:
-    """The mesh with outward normals, or an error naming its open edges (:func:`~robosculpt.task.image.surface.closed_mesh`)."""
+    """The mesh with outward normals, or an error naming its open edges (:func:`~robosculpt.task.imaging.surface.closed_mesh`)."""
     return closed_mesh(mesh, field, source)

@@ -13,8 +13,8 @@
     segment = "facial_nerve"      # of the cavity's file, or give file = "other.seg.nrrd"
     margin = 0.0004
 
-Each segment's voxels (:mod:`robosculpt.task.image`) become a closed surface in the image's LPS frame, in
-metres (:func:`~robosculpt.task.image.surface.segment_surface`), and the task is then that of a ``mesh``
+Each segment's voxels (:mod:`robosculpt.task.imaging`) become a closed surface in the image's LPS frame, in
+metres (:func:`~robosculpt.task.imaging.surface.segment_surface`), and the task is then that of a ``mesh``
 cavity in that frame (opening, layers, axis search, critical margins). The images' SHA-256 and the segments'
 names are recorded in the task's arrays (``segment_*``). Where the image sits at the robot is
 :func:`image_placement`'s one decision: ``origin`` and ``rotation`` today.
@@ -34,7 +34,7 @@ from ...errors import InvalidInput
 from ...model.rotations import rotation_from_spec
 from ..arrays import AnyTaskSpec
 from ..cone.tables import Rotation
-from ..image import Segment, load_segment, segment_surface
+from ..imaging import Segment, load_segment, segment_surface
 from .cavity import MeshCavity
 from .io import MAX_VOLUME_SIZE
 from .tables import task_of_cavity

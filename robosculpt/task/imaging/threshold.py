@@ -44,7 +44,7 @@ def threshold_segment(
     """The voxels of ``ct`` in the threshold's window, one connected component of them.
 
     Args:
-        ct: a 3-D volume in HU (:func:`~robosculpt.task.image.dicom.load_dicom_series`, NRRD, NIfTI).
+        ct: a 3-D volume in HU (:func:`~robosculpt.task.imaging.dicom.load_dicom_series`, NRRD, NIfTI).
         threshold: ``"bone"``, ``"skin"`` or a :class:`Threshold`.
         point: LPS mm: take the component holding this point; None: the largest component.
         name: the segment's name (default the threshold's name).

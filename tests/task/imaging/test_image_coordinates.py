@@ -14,7 +14,7 @@ import pytest
 import slicerio
 
 from robosculpt.errors import InvalidInput
-from robosculpt.task.image import load_dicom_series, load_nifti, load_nrrd, load_segment
+from robosculpt.task.imaging import load_dicom_series, load_nifti, load_nrrd, load_segment
 
 C30, S30 = math.cos(math.pi / 6), 0.5  # 0.8660254037844386, 0.5
 R2 = math.sqrt(0.5)  # 0.7071067811865476

@@ -79,7 +79,7 @@ def load_segmentation(path: str | Path, field: str) -> tuple[Volume, list[Segmen
     """A ``.seg.nrrd``'s voxels (layers, i, j, k) placed in LPS mm, and its segments.
 
     Raises:
-        InvalidInput: as :func:`~robosculpt.task.image.nrrd.load_nrrd`; a file listing no segment.
+        InvalidInput: as :func:`~robosculpt.task.imaging.nrrd.load_nrrd`; a file listing no segment.
     """
     volume, header = load_nrrd(path, field, layers=True)
     if not is_segmentation(header):

@@ -1,7 +1,7 @@
 """A volume read from an image file, in the package's one image convention: LPS, millimetres (issue 24).
 
 3D Slicer writes its files in LPS (x to the patient's left, y to posterior, z to superior), lengths in mm;
-DICOM is LPS already. Every reader of :mod:`robosculpt.task.image` converts its file's frame to it, so a
+DICOM is LPS already. Every reader of :mod:`robosculpt.task.imaging` converts its file's frame to it, so a
 voxel (i, j, k) of :attr:`Volume.data` lies at ``affine @ (i, j, k, 1)`` in LPS mm whatever the format.
 World positions elsewhere in the package are metres: :func:`lps_mm_to_m`.
 """

@@ -1,12 +1,12 @@
 """Images in: segmentations, label maps and CT series read in one convention, LPS millimetres (issue 24).
 
-* :mod:`~robosculpt.task.image.volume`: :class:`Volume` (voxels, the voxel -> LPS mm affine, sha256, source);
-* :mod:`~robosculpt.task.image.nrrd`, :mod:`~robosculpt.task.image.nifti`, :mod:`~robosculpt.task.image.dicom`:
+* :mod:`~robosculpt.task.imaging.volume`: :class:`Volume` (voxels, the voxel -> LPS mm affine, sha256, source);
+* :mod:`~robosculpt.task.imaging.nrrd`, :mod:`~robosculpt.task.imaging.nifti`, :mod:`~robosculpt.task.imaging.dicom`:
   NRRD (``space`` LPS/RAS, oblique ``space directions``), NIfTI (sform, else qform; RAS -> LPS), DICOM series (HU);
-* :mod:`~robosculpt.task.image.segmentation`: 3D Slicer ``.seg.nrrd`` segments (name, label value, layer);
-* :mod:`~robosculpt.task.image.segment`: one segment by name or label value -> :class:`Segment` (a mask);
-* :mod:`~robosculpt.task.image.threshold`: a segment of a CT by a HU threshold and a connected component;
-* :mod:`~robosculpt.task.image.surface`: a mask's closed surface (marching cubes through the affine), LPS m.
+* :mod:`~robosculpt.task.imaging.segmentation`: 3D Slicer ``.seg.nrrd`` segments (name, label value, layer);
+* :mod:`~robosculpt.task.imaging.segment`: one segment by name or label value -> :class:`Segment` (a mask);
+* :mod:`~robosculpt.task.imaging.threshold`: a segment of a CT by a HU threshold and a connected component;
+* :mod:`~robosculpt.task.imaging.surface`: a mask's closed surface (marching cubes through the affine), LPS m.
 """
 
 from .dicom import load_dicom_series

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from robosculpt.errors import InvalidInput
-from robosculpt.task.image import Threshold, Volume, load_nrrd, load_segment, segment_surface, threshold_segment
-from robosculpt.task.image.segment import Segment
+from robosculpt.task.imaging import Threshold, Volume, load_nrrd, load_segment, segment_surface, threshold_segment
+from robosculpt.task.imaging.segment import Segment
 
 
 def _seg_nrrd(path, segments, data):

@@ -3,7 +3,7 @@
 NIfTI's world is RAS. The voxel -> RAS map is the sform when ``sform_code > 0``, else the qform when
 ``qform_code > 0`` (nibabel's and 3D Slicer's rule); a file with neither code cannot be placed and is
 refused. The lengths are the header's spatial unit (mm when it says ``unknown``, as nibabel and Slicer
-assume); RAS -> LPS turns x and y over (:data:`~robosculpt.task.image.volume.RAS_TO_LPS`).
+assume); RAS -> LPS turns x and y over (:data:`~robosculpt.task.imaging.volume.RAS_TO_LPS`).
 """
 
 from __future__ import annotations
