@@ -4,6 +4,15 @@ The mask is padded by one empty voxel so that the surface is closed where it tou
 marching cubes (scikit-image, level 1/2) runs in voxel indices and the vertices are then mapped by the
 affine, so an oblique or anisotropic grid is exact. A segment's surface is in LPS, metres
 (:func:`segment_surface`); :mod:`robosculpt.task.mesh.io` meshes its NIfTI label maps with the same code.
+
+A mask's surface is a staircase of voxel faces (chamfered by marching cubes): on a plane or a wall at an angle to
+the grid its steps are a voxel high, a ball cannot follow them into their inner corners, and a cap at 20 degrees
+to the grid is no plane at all. With ``smoothing`` (sigma, voxels) the mask is blurred by a Gaussian before the
+level 1/2 is taken, as 3D Slicer smooths a segment's closed surface: the staircase goes (a cap 20 degrees off
+the grid has its facets within 6 degrees of its plane at sigma = 1, against 25 unsmoothed), and the surface moves
+inwards by about sigma^2 x its mean curvature where it is convex, sigma^2 / R on a ball (0.02 mm on a 5 mm ball
+of 0.3 mm voxels, 0.05 mm of 0.5 mm ones), outwards where it is concave. The cavity is smoothed
+(:data:`CAVITY_SMOOTHING`); a critical structure is not (a thin nerve would shrink).
 """
 
 from __future__ import annotations
@@ -16,19 +25,26 @@ from ...errors import InvalidInput
 from .segment import Segment
 from .volume import MM
 
-__all__ = ["mask_vertices", "closed_mesh", "merged_mesh", "segment_surface", "MERGE_DIGITS_MM"]
+__all__ = ["mask_vertices", "closed_mesh", "merged_mesh", "segment_surface", "MERGE_DIGITS_MM", "CAVITY_SMOOTHING"]
 
 #: Coincident vertices are merged to this many decimals of a millimetre (trimesh's tol.merge = 1e-8).
 MERGE_DIGITS_MM = 8
+#: The cavity's default smoothing (Gaussian sigma, voxels along each axis): enough to take the staircase away.
+CAVITY_SMOOTHING = 1.0
+#: Most smoothing accepted (voxels).
+MAX_SMOOTHING = 3.0
 
 
-def mask_vertices(mask: np.ndarray, affine: np.ndarray, *, crop: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def mask_vertices(
+    mask: np.ndarray, affine: np.ndarray, *, crop: bool = False, smoothing: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Marching cubes of a boolean mask: vertices in the affine's world (its units) and triangles.
 
     Args:
         mask: (I, J, K) bool with at least one True voxel.
         affine: (4, 4) voxel index -> world.
         crop: mesh only the mask's bounding box (same surface, far less work on a large image).
+        smoothing: the Gaussian's sigma (voxels along each axis) the mask is blurred by first; 0: none.
     """
     from skimage.measure import marching_cubes
 
@@ -38,9 +54,14 @@ def mask_vertices(mask: np.ndarray, affine: np.ndarray, *, crop: bool = False) -
         lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
         mask = mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
         offset = lo.astype(float)
-    padded = np.pad(mask.astype(np.float32), 1)
+    pad = 1 + int(np.ceil(4.0 * smoothing))  # the blur's tails stay inside the padding: the surface closes
+    padded = np.pad(mask.astype(np.float32), pad)
+    if smoothing > 0.0:
+        from scipy.ndimage import gaussian_filter
+
+        padded = gaussian_filter(padded, sigma=smoothing, truncate=4.0)
     verts, faces, _, _ = marching_cubes(padded, level=0.5)
-    verts -= 1.0  # undo the padding: voxel indices of the image
+    verts -= float(pad)  # undo the padding: voxel indices of the image
     if crop:
         verts += offset
     a = np.asarray(affine, dtype=float)
@@ -71,11 +92,12 @@ def closed_mesh(mesh: Any, field: str, source: str) -> Any:
     return mesh
 
 
-def segment_surface(segment: Segment, field: str) -> Any:
-    """The segment's closed surface (trimesh) in LPS, metres, outward normals."""
+def segment_surface(segment: Segment, field: str, smoothing: float = 0.0) -> Any:
+    """The segment's closed surface (trimesh) in LPS, metres, outward normals; ``smoothing`` as
+    :func:`mask_vertices`'s."""
     import trimesh
 
-    verts, faces = mask_vertices(segment.mask, segment.affine, crop=True)
+    verts, faces = mask_vertices(segment.mask, segment.affine, crop=True, smoothing=smoothing)
     mesh = trimesh.Trimesh(verts, faces, process=False)
     mesh = closed_mesh(merged_mesh(mesh, MERGE_DIGITS_MM), field, f"{segment.source} [{segment.name}]")
     mesh.apply_scale(MM)

@@ -10,8 +10,8 @@ milled. The ball at a centre c of the outline touches the wall somewhere outward
 w = c + r (cos t n - sin t z) for t in [-90, 90] degrees (n the outline's outward normal, z the access axis):
 what the layers above and below would leave there is the distance from w to the nearest of their balls (centres
 q on their contour rings at the step-over), |w - q| - r, and the ring is needed where its largest over t exceeds
-the tolerance (a w above the opening's plane is in the air). On a steep wall the ring would remove little and
-cost its length.
+the tolerance (a w above the opening's plane is in the air; where the ball meets that plane, the wall's top is
+a w too). On a steep wall the ring would remove little and cost its length.
 """
 
 from __future__ import annotations
@@ -105,12 +105,14 @@ def needed_stretches(ring: Any, height: float, neighbours: np.ndarray, radius: f
             normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
             probe = dense[:-1] + 1e-6 * normal
             normal[contains_xy(poly, probe[:, 0], probe[:, 1])] *= -1.0  # outward, out of the region
+            reaches = [(radius * math.cos(t), height - radius * math.sin(t)) for t in CONTACT_TILTS]
+            if -height < radius:  # where the ball meets the opening's plane: the wall's top
+                reaches.append((math.sqrt(radius**2 - height**2), -1e-9))
             left = np.zeros(len(normal))
-            for tilt in CONTACT_TILTS:
-                z = height - radius * math.sin(tilt)
+            for sideways, z in reaches:
                 if z >= 0.0:  # above the opening's plane: air
                     continue
-                wall = np.column_stack([dense[:-1] + radius * math.cos(tilt) * normal, np.full(len(normal), z)])
+                wall = np.column_stack([dense[:-1] + sideways * normal, np.full(len(normal), z)])
                 left = np.maximum(left, np.asarray(tree.query(wall, k=1)[0]) - radius)
             keep = left > FINISH_CUSP
             if keep.all():

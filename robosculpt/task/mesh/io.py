@@ -38,7 +38,15 @@ def _suffix(path: Path) -> str:
     return ".nii.gz" if name.endswith(".nii.gz") else path.suffix.lower()
 
 
-def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int | None = None, kind: str | None = None) -> Any:
+def load_volume(
+    path: str | Path,
+    field: str,
+    *,
+    units: str = "mm",
+    label: int | None = None,
+    kind: str | None = None,
+    smoothing: float = 0.0,
+) -> Any:
     """A closed mesh (metres, file frame) from a mesh file or a label map.
 
     Args:
@@ -47,6 +55,8 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
         units: ``"mm"`` or ``"m"``: the unit of the file's coordinates (a label map's affine).
         label: the label of the volume in a label map (default 1); not allowed for a mesh.
         kind: ``"mesh"`` or ``"label"`` when the task file says which (checked against the suffix).
+        smoothing: a label map's Gaussian blur before marching cubes (sigma, voxels;
+            :mod:`robosculpt.task.imaging.surface`); a mesh is read as it is.
 
     Raises:
         InvalidInput: an unknown suffix or unit, a mesh that is not closed, an absent label.
@@ -68,7 +78,7 @@ def load_volume(path: str | Path, field: str, *, units: str = "mm", label: int |
             raise InvalidInput("a mesh has no labels", field=field.rsplit(".", 1)[0] + ".label", value=label)
         mesh = load_mesh_file(p, field, units)
     elif suffix in LABEL_SUFFIXES:
-        mesh = load_label_map(p, field, 1 if label is None else label, units)
+        mesh = load_label_map(p, field, 1 if label is None else label, units, smoothing)
     else:
         raise InvalidInput(
             "unknown file type", field=field, value=p.name, expected="one of " + ", ".join(MESH_SUFFIXES + LABEL_SUFFIXES)
@@ -113,8 +123,9 @@ def _merged(mesh: Any, units: str) -> Any:
     return merged_mesh(mesh, merge_digits(units))
 
 
-def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any:
-    """Marching cubes of the voxels equal to ``label``, in the image's world coordinates (its affine)."""
+def load_label_map(path: Path, field: str, label: int, units: str = "mm", smoothing: float = 0.0) -> Any:
+    """Marching cubes of the voxels equal to ``label`` (blurred by ``smoothing`` voxels first), in the image's world
+    coordinates (its affine)."""
     import nibabel as nib
     import trimesh
 
@@ -159,7 +170,7 @@ def load_label_map(path: Path, field: str, label: int, units: str = "mm") -> Any
             value=label,
             expected=f"one of the labels present: {present}",
         )
-    world, faces = mask_vertices(mask, np.asarray(image.affine, dtype=float))  # the affine's frame as-is (not LPS)
+    world, faces = mask_vertices(mask, np.asarray(image.affine, dtype=float), smoothing=smoothing)  # the affine's frame
     mesh = trimesh.Trimesh(world, faces, process=False)
     return _closed(_merged(mesh, units), field, str(path))
 

@@ -35,6 +35,7 @@ from ...model.rotations import rotation_from_spec
 from ..arrays import AnyTaskSpec
 from ..cone.tables import Rotation
 from ..imaging import Segment, load_segment, segment_surface
+from ..imaging.surface import CAVITY_SMOOTHING, MAX_SMOOTHING
 from .cavity import MeshCavity
 from .io import MAX_VOLUME_SIZE
 from .tables import task_of_cavity
@@ -56,6 +57,12 @@ class SegmentationCavityTable(Table, frozen=True):
         list[float] | None, Meta(description="where the image's origin (LPS 0, 0, 0) sits in the base frame (m)")
     ] = None
     rotation: Annotated[Rotation | None, Meta(description="the image frame's (LPS) orientation, as `[cone] rotation`")] = None
+    smoothing: Annotated[
+        float,
+        Meta(
+            ge=0, le=MAX_SMOOTHING, description="the segment's Gaussian blur before its surface is taken (sigma, voxels; 0: none)"
+        ),
+    ] = CAVITY_SMOOTHING
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
     section_depth: Annotated[
         Annotated[float, Meta(gt=0)] | None,
@@ -97,8 +104,8 @@ def image_placement(cavity: SegmentationCavityTable, tables: Mapping[str, Any]) 
     return np.asarray(cavity.origin, dtype=float), rotation_from_spec(cavity.rotation, "cavity.rotation")
 
 
-def _surface(segment: Segment, field: str) -> Any:
-    mesh = segment_surface(segment, field)
+def _surface(segment: Segment, field: str, smoothing: float = 0.0) -> Any:
+    mesh = segment_surface(segment, field, smoothing)
     size = float(np.max(mesh.extents))
     if size > MAX_VOLUME_SIZE:
         raise InvalidInput(
@@ -114,7 +121,7 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
     """``[cavity]`` (parsed) and ``[[critical]]`` of a segmentation task: the cavity placed at the patient."""
     path = _relative(base, cavity.file)
     seg = load_segment(path, cavity.segment, "cavity.file", "cavity.segment")
-    mesh = _surface(seg, "cavity.segment")
+    mesh = _surface(seg, "cavity.segment", cavity.smoothing)
     used = [("cavity", seg.name, seg.source, seg.sha256)]
     structures = []
     for i, raw in enumerate(tables.get("critical") or []):

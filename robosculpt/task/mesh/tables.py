@@ -45,6 +45,7 @@ from ...model.rotations import rotation_from_spec
 from ..arrays import AnyTaskSpec
 from ..cone.spec import TaskSpec
 from ..cone.tables import Rotation, orientation_from_table, path_from_table
+from ..imaging.surface import CAVITY_SMOOTHING, MAX_SMOOTHING
 from .axis_search import AxisSearch
 from .cavity import MeshCavity
 from .io import load_volume
@@ -78,6 +79,13 @@ class MeshCavityTable(Table, frozen=True):
     rotation: Annotated[Rotation, Meta(description="the file frame's orientation, as `[cone] rotation`")]
     label: Annotated[int | None, Meta(description="the label of the volume in a label map (default 1)")] = None
     units: Annotated[str, Meta(description='`"mm"` or `"m"`, of the file\'s coordinates (a label map\'s affine)')] = "mm"
+    smoothing: Annotated[
+        Annotated[float, Meta(ge=0, le=MAX_SMOOTHING)] | None,
+        Meta(
+            description="a label map's Gaussian blur before its surface is taken (sigma, voxels; 0: the voxels' "
+            f"staircase; default {CAVITY_SMOOTHING}); a mesh has none"
+        ),
+    ] = None
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
     section_depth: Annotated[
         Annotated[float, Meta(gt=0)] | None,
@@ -129,7 +137,10 @@ def mesh_cavity_from_tables(cavity: MeshCavityTable, critical: list[Any], base: 
     if cavity.kind == "mesh" and cavity.label is not None:
         raise InvalidInput("a mesh has no labels", field="cavity.label", value=cavity.label, expected='kind = "label"')
     path = _relative(base, cavity.file)
-    mesh = load_volume(path, "cavity.file", units=cavity.units, label=cavity.label, kind=cavity.kind)
+    if cavity.kind == "mesh" and cavity.smoothing is not None:
+        raise InvalidInput("a mesh is read as it is", field="cavity.smoothing", value=cavity.smoothing, expected='kind = "label"')
+    smoothing = CAVITY_SMOOTHING if cavity.smoothing is None else cavity.smoothing
+    mesh = load_volume(path, "cavity.file", units=cavity.units, label=cavity.label, kind=cavity.kind, smoothing=smoothing)
     structures = []
     for i, raw_c in enumerate(critical):
         where = f"critical[{i}]"

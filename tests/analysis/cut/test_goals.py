@@ -20,6 +20,12 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("held_out_goals")]
 #: The goals of issue 23 (m, share).
 MAX_OVERCUT = 1e-4
 MAX_UNCUT_OF_REACHABLE = 0.05
+#: The cavities the planner does not yet mill to the goal (issue 23 open for them), and why.
+SHORT_OF_THE_GOAL = {
+    "tilted_ellipsoid": "measured 5.7 %: a small cavity (1.4 mm of volume per mm^2 of wall), where the planner's "
+    "0.05 mm stand-off off the wall alone is 3.5 % of the volume, and the wall's top band (0.3 mm left within 0.5 mm "
+    "of the skull) that no finishing ring's estimate asks for",
+}
 
 CASES = {
     "undercut": cavities.undercut,
@@ -66,17 +72,14 @@ def test_held_out_cavity_keeps_the_wall_and_the_margins(held_out) -> None:
         assert least >= margin and abs(least - exact.min()) <= 1.5 * float(cut["voxel"])
 
 
-@pytest.mark.xfail(
-    reason="issue 23 open: measured uncut of the reachable part 8.7 % (nerve_pocket), 8.3 % (tilted_ellipsoid), "
-    "6.0 % (undercut): the reachable part (the ball's opening of the cavity) does not leave out what the shaft, the rim "
-    "and the margins forbid; two_lobes_mesh: a shaft contact of 3e-14 mm^3 reported 0.8 mm deep at t = 29.8 s",
-    strict=False,
-)
 def test_held_out_cavity_is_milled_and_the_shaft_never_cuts(held_out) -> None:
-    _, code, cut = held_out
+    made, code, cut = held_out
     assert code == 0
-    assert float(cut["uncut_reachable_fraction"]) <= MAX_UNCUT_OF_REACHABLE
     assert float(cut["max_shaft_depth"]) == 0.0 and np.isinf(float(cut["shaft_first_time"]))
+    uncut = float(cut["uncut_reachable_fraction"])
+    if made.toml.stem in SHORT_OF_THE_GOAL and uncut > MAX_UNCUT_OF_REACHABLE:
+        pytest.xfail(f"{made.toml.stem}: {100 * uncut:.2f} % uncut of the reachable part; {SHORT_OF_THE_GOAL[made.toml.stem]}")
+    assert uncut <= MAX_UNCUT_OF_REACHABLE
 
 
 def test_mastoid_meets_the_goals(tmp_path: Path) -> None:
