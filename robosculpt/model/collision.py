@@ -25,9 +25,10 @@ from numpy.typing import ArrayLike
 
 from .._validate import instance_of
 from ..errors import InvalidInput
+from .field_distance import SHAPE_KINDS, DistanceField, shape_distances
 from .robot import Robot
 
-__all__ = ["CollisionScene", "Obstacle", "Environment", "GROUPS", "DEFAULT_MARGIN", "adjacent"]
+__all__ = ["CollisionScene", "FieldPairs", "Obstacle", "Environment", "GROUPS", "DEFAULT_MARGIN", "adjacent"]
 
 #: Safety margin (m) below which a distance is a violation, unless the environment says otherwise.
 DEFAULT_MARGIN = 0.005
@@ -43,7 +44,9 @@ def adjacent(parents: list[int], a: int, b: int) -> bool:
 class Obstacle(NamedTuple):
     """A static obstacle in the world: its name, the pair group it joins, its pose (4x4) and shape.
 
-    ``shape`` is ``"ellipsoid"`` (``size``: the semi-axes, m) or ``"box"`` (``size``: the side lengths, m).
+    ``shape`` is ``"ellipsoid"`` (``size``: the semi-axes, m), ``"box"`` (``size``: the side lengths, m) or
+    ``"field"``: a non-convex obstacle given by its signed-distance field (``field``, world frame;
+    :mod:`robosculpt.model.field_distance`), whose pairs are measured by the field instead of coal.
     """
 
     name: str
@@ -51,6 +54,7 @@ class Obstacle(NamedTuple):
     pose: np.ndarray
     shape: str
     size: np.ndarray
+    field: DistanceField | None = None
 
 
 class Environment(Protocol):
@@ -66,11 +70,13 @@ def _coal_shape(obstacle: Obstacle) -> Any:
     import coal
 
     size = [float(v) for v in obstacle.size]
+    if obstacle.shape == "field":  # measured by its field (FieldPairs): a point stands for it in the geometry model
+        return coal.Sphere(1e-9)
     if obstacle.shape == "ellipsoid":
         return coal.Ellipsoid(*size)
     if obstacle.shape == "box":
         return coal.Box(*size)
-    raise InvalidInput("unknown obstacle shape", field=obstacle.name, value=obstacle.shape, expected="ellipsoid or box")
+    raise InvalidInput("unknown obstacle shape", field=obstacle.name, value=obstacle.shape, expected="ellipsoid, box or field")
 
 
 class CollisionScene:
@@ -91,11 +97,16 @@ class CollisionScene:
         gm = robot.geometry("collision")
         robot_ids = list(range(gm.ngeoms))
         found: dict[str, int] = {}
+        fields: dict[int, DistanceField] = {}
         for obstacle in patient.obstacles() if patient is not None else []:
             placement = pin.SE3(np.asarray(obstacle.pose[:3, :3]), np.asarray(obstacle.pose[:3, 3]))
             found[obstacle.group] = gm.addGeometryObject(
                 pin.GeometryObject(obstacle.name, 0, 0, placement, _coal_shape(obstacle))
             )
+            if obstacle.shape == "field":
+                if obstacle.field is None:
+                    raise InvalidInput("a field obstacle needs its distance field", field=obstacle.name)
+                fields[found[obstacle.group]] = obstacle.field
         head, table = found.get("arm_head"), found.get("arm_table")
         self.names = [o.name for o in gm.geometryObjects]
         groups: dict[str, list[int]] = {g: [] for g in GROUPS}
@@ -118,14 +129,19 @@ class CollisionScene:
                 if b > a and not adjacent(parents, body[a], body[b]):
                     add("self", a, b)
         pairs, groups = self._drop_touching_at_mid(pin, robot, gm, pairs, groups)
-        for a, b in pairs:
-            gm.addCollisionPair(pin.CollisionPair(a, b))
+        #: per pair, its index among coal's collision pairs, or -1 for a pair measured by an obstacle's field
+        self._coal = np.full(len(pairs), -1, dtype=np.int64)
+        for k, (a, b) in enumerate(pairs):
+            if b not in fields:
+                self._coal[k] = len(gm.collisionPairs)
+                gm.addCollisionPair(pin.CollisionPair(a, b))
         self.pairs = pairs
         self.groups = {g: np.array(v, dtype=int) for g, v in groups.items()}
         self.geom_model = gm
         self.geom_data = pin.GeometryData(gm)
         self._results = self.geom_data.distanceResults  # the same vector for the scene's life: fetched once
         self._pin = pin
+        self._fields = FieldPairs(gm, pairs, fields) if fields else None
 
     @staticmethod
     def _drop_touching_at_mid(
@@ -159,10 +175,106 @@ class CollisionScene:
 
     def distances_unchecked(self, q: np.ndarray) -> np.ndarray:
         """:meth:`distances` for a q already validated (loops over a checked trajectory)."""
-        self._pin.computeDistances(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
-        return np.fromiter((r.min_distance for r in self._results), float, len(self.pairs))
+        pin = self._pin
+        if self._fields is None:
+            pin.computeDistances(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
+            return np.fromiter((r.min_distance for r in self._results), float, len(self.pairs))
+        out = np.empty(len(self.pairs))
+        if len(self.geom_model.collisionPairs):
+            pin.computeDistances(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
+            coal = self._coal >= 0
+            out[coal] = np.fromiter((r.min_distance for r in self._results), float, int(coal.sum()))
+        else:
+            pin.updateGeometryPlacements(self.robot.model, self.robot.data, self.geom_model, self.geom_data, q)
+        out[self._fields.pairs] = self._fields.compute(self.geom_data)
+        return out
+
+    def pair_distance(self, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Pair k's signed distance (m), witness points (world, m) and normal (from its first geometry to its
+        second), at the geometry placements last updated (``updateGeometryPlacements``)."""
+        j = int(self._coal[k])
+        if j >= 0:
+            self._pin.computeDistance(self.geom_model, self.geom_data, j)
+            res = self.geom_data.distanceResults[j]
+            return float(res.min_distance), np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2()), np.array(res.normal)
+        assert self._fields is not None
+        return self._fields.one(self.geom_data, k)
 
     def witness(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Witness points (world, m) of pair k from the last distance computation."""
-        r = self.geom_data.distanceResults[k]
+        j = int(self._coal[k])
+        if j < 0:
+            assert self._fields is not None
+            return self._fields.witness(k)
+        r = self.geom_data.distanceResults[j]
         return np.array(r.getNearestPoint1()), np.array(r.getNearestPoint2())
+
+
+
+class FieldPairs:
+    """The pairs of a scene measured by an obstacle's distance field (:mod:`robosculpt.model.field_distance`): the
+    robot shapes' kinds and sizes, read once from the geometry model, and the last witness points."""
+
+    def __init__(self, gm: Any, pairs: list[tuple[int, int]], fields: dict[int, DistanceField]) -> None:
+        import coal
+
+        self.pairs = np.array([k for k, (_, b) in enumerate(pairs) if b in fields], dtype=np.int64)
+        self.geoms = np.array([pairs[k][0] for k in self.pairs], dtype=np.int64)
+        self.field_of = [fields[pairs[k][1]] for k in self.pairs]
+        self.row = {int(k): i for i, k in enumerate(self.pairs)}
+        m = len(self.pairs)
+        self.kind, self.size = np.zeros(m, dtype=np.int64), np.zeros((m, 3))
+        for i, g in enumerate(self.geoms):
+            obj = gm.geometryObjects[int(g)]
+            shape = obj.geometry
+            if isinstance(shape, coal.Cylinder):
+                self.kind[i], self.size[i, :2] = SHAPE_KINDS["cylinder"], (shape.radius, shape.halfLength)
+            elif isinstance(shape, coal.Capsule):
+                self.kind[i], self.size[i, :2] = SHAPE_KINDS["capsule"], (shape.radius, shape.halfLength)
+            elif isinstance(shape, coal.Sphere):
+                self.kind[i], self.size[i, 0] = SHAPE_KINDS["sphere"], shape.radius
+            elif isinstance(shape, coal.Box):
+                self.kind[i], self.size[i] = SHAPE_KINDS["box"], np.asarray(shape.halfSide, dtype=float)
+            else:
+                raise InvalidInput(
+                    "a robot geometry's shape cannot be measured against a mesh obstacle",
+                    field=obj.name,
+                    value=type(shape).__name__,
+                    expected="a cylinder, capsule, sphere or box in the URDF's collision geometry",
+                )
+        # one field for every pair in practice (the head): group the rows by field for the kernel's batches
+        self.batches: list[tuple[DistanceField, np.ndarray]] = []
+        for f in {id(f): f for f in self.field_of}.values():
+            self.batches.append((f, np.array([i for i, g in enumerate(self.field_of) if g is f], dtype=np.int64)))
+        self.p1, self.p2 = np.zeros((m, 3)), np.zeros((m, 3))
+
+    def _poses(self, gd: Any, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R = np.empty((len(rows), 3, 3))
+        t = np.empty((len(rows), 3))
+        placements = gd.oMg  # fetched once: each access of the property builds the vector's proxy
+        for i, row in enumerate(rows):
+            M = placements[int(self.geoms[row])]
+            R[i], t[i] = M.rotation, M.translation
+        return R, t
+
+    def compute(self, gd: Any) -> np.ndarray:
+        """Every field pair's signed distance (m) at the placements in ``gd``; keeps the witness points."""
+        out = np.empty(len(self.pairs))
+        for f, rows in self.batches:
+            R, t = self._poses(gd, rows)
+            d, p1, p2, _ = shape_distances(f, self.kind[rows], self.size[rows], R, t)
+            out[rows], self.p1[rows], self.p2[rows] = d, p1, p2
+        return out
+
+    def one(self, gd: Any, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Pair k's distance, witness points and normal (as :meth:`CollisionScene.pair_distance`)."""
+        row = self.row[int(k)]
+        rows = np.array([row])
+        R, t = self._poses(gd, rows)
+        d, p1, p2, n = shape_distances(self.field_of[row], self.kind[rows], self.size[rows], R, t)
+        self.p1[row], self.p2[row] = p1[0], p2[0]
+        return float(d[0]), p1[0], p2[0], n[0]
+
+    def witness(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        row = self.row[int(k)]
+        return self.p1[row].copy(), self.p2[row].copy()

@@ -17,6 +17,7 @@ LETTERS = {
     "c": "the samples the collision report checked",
     "d": "a distance's samples: the run's n, or c once the collision report replaced them",
     "v, f": "a cavity mesh's vertices and faces",
+    "hv, hf": "a mesh head's vertices and faces",
     "y": "a mesh task's layers",
     "rv, rf, ev, ef": "the removed volume's and the residual material's surface vertices and faces",
     "cv, cf, cs": "the critical structures' vertices, faces and structures",
@@ -91,12 +92,16 @@ COLLISION_ARRAYS = (
         N.MIN_DISTANCE_PREFIX + "{}", "d", "m", "f8", "a pair group's least distance (arm_head, arm_table, self)", infinite=True
     ),
     Array(N.COLLISION_MARGIN, "", "m", "f8", "the safety margin"),
-    Array(N.PATIENT_CENTRE, "3", "m", "f8", "the head ellipsoid's centre"),
+    Array(N.PATIENT_CENTRE, "3", "m", "f8", "the head ellipsoid's centre (a mesh head: its frame's origin, o_b)"),
     Array(N.PATIENT_ROTATION, "3,3", "1", "f8", "its orientation"),
-    Array(N.PATIENT_SEMI_AXES, "3", "m", "f8", "its semi-axes"),
+    Array(N.PATIENT_SEMI_AXES, "3", "m", "f8", "its semi-axes (a mesh head: its bounding box's half sides in that frame)"),
     Array(N.PATIENT_MARGIN, "", "m", "f8", "the patient's safety margin"),
     Array(N.PATIENT_TABLE_CENTRE, "3", "m", "f8", "the operating table's centre"),
     Array(N.PATIENT_TABLE_SIZE, "3", "m", "f8", "its size"),
+    Array(N.PATIENT_HEAD_VERTICES, "hv,3", "m", "f8", "a mesh head's surface (world): its vertices"),
+    Array(N.PATIENT_HEAD_FACES, "hf,3", "1", "i8", "its triangles (vertex indices)"),
+    Array(N.PATIENT_HEAD_SHA256, "", "", "U", "sha256 of the head's file (empty for a mesh given in code)"),
+    Array(N.PATIENT_HEAD_SOURCE, "", "", "U", "the head's file, as read (recorded, never opened again)"),
 )
 
 #: The IK result of chapter 5, its failure record and the constrained formulation's arrays.

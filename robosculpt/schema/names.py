@@ -37,6 +37,10 @@ __all__ = [
     "PATIENT_MARGIN",
     "PATIENT_TABLE_CENTRE",
     "PATIENT_TABLE_SIZE",
+    "PATIENT_HEAD_VERTICES",
+    "PATIENT_HEAD_FACES",
+    "PATIENT_HEAD_SHA256",
+    "PATIENT_HEAD_SOURCE",
     "T",
     "P",
     "R",
@@ -181,6 +185,10 @@ PATIENT_SEMI_AXES = "patient_semi_axes"
 PATIENT_MARGIN = "patient_margin"
 PATIENT_TABLE_CENTRE = "patient_table_centre"
 PATIENT_TABLE_SIZE = "patient_table_size"
+PATIENT_HEAD_VERTICES = "patient_head_vertices"  # a mesh head (issue 24): its surface in the world, m
+PATIENT_HEAD_FACES = "patient_head_faces"
+PATIENT_HEAD_SHA256 = "patient_head_sha256"
+PATIENT_HEAD_SOURCE = "patient_head_source"
 
 # ---------------------------------------------------------------- task (chapter 4)
 T = "t"

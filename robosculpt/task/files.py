@@ -21,14 +21,15 @@ import msgspec
 
 from .._resources import preset_path
 from .._tables import Meta, Table, parse
-from .._validate import MAX_TOML_BYTES, parse_toml, read_text
+from .._validate import MAX_TOML_BYTES, finite_vector, parse_toml, read_text
 from ..errors import InvalidInput
 from .arrays import AnyTaskSpec, Task
 from .cone.tables import cone_task
 from .mesh.tables import mesh_task
+from .head import HeadMesh, load_head_file
 from .patient import PatientModel
 
-__all__ = ["TaskFile", "CavityKind", "CAVITY_KINDS", "spec_from_dict", "load_spec", "load_task"]
+__all__ = ["TaskFile", "CavityKind", "CAVITY_KINDS", "HEAD_KINDS", "spec_from_dict", "load_spec", "load_task", "with_head"]
 
 #: A table of the task file as read (its keys are checked by the table's owner).
 _Raw = dict[str, Any]
@@ -96,7 +97,35 @@ def spec_from_dict(doc: Mapping[str, Any], name: str = "task", base: pathlib.Pat
     tables = {f: getattr(top, f) for f in top.__struct_fields__ if getattr(top, f) is not None}
     tables["cavity"] = cavity
     tables["path"] = _required(top.path, "path")
-    return kind.build(tables, name=top.name or name, base=base)
+    return with_head(kind.build(tables, name=top.name or name, base=base), cavity, base)
+
+
+def _mesh_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMesh:
+    name = pathlib.Path(patient["file"])
+    return load_head_file(name if name.is_absolute() or base is None else base / name, patient["units"], "patient.file")
+
+
+#: The head kinds read from a file, by ``[patient] kind``: each gives the closed head (m) in its file's frame,
+#: which the cavity's ``origin`` and ``rotation`` place (a cone task: the file is in the opening frame).
+HEAD_KINDS: dict[str, Callable[[Mapping[str, Any], pathlib.Path | None], HeadMesh]] = {"mesh": _mesh_head}
+
+
+def with_head(spec: AnyTaskSpec, cavity: Mapping[str, Any], base: pathlib.Path | None) -> AnyTaskSpec:
+    """The task with its ``[patient]`` head read (:data:`HEAD_KINDS`) and kept in the opening frame (o_b, R_s), as
+    ``patient["mesh"]`` (:mod:`robosculpt.task.head`); the task itself when its head is the ellipsoid."""
+    checked = PatientModel.check_table(spec.patient)
+    read = HEAD_KINDS.get(checked["kind"])
+    if read is None or checked["mesh"] is not None:
+        return spec
+    head = read(checked, base)
+    rim: Any = getattr(spec, "cavity", None) or getattr(spec, "mesh", None)
+    if rim is not None and "origin" in cavity and "rotation" in cavity:  # the cavity file's frame at the robot
+        from ..model.rotations import rotation_from_spec
+
+        origin = finite_vector(cavity["origin"], "cavity.origin", 3)
+        world = head.placed(origin, rotation_from_spec(cavity["rotation"], "cavity.rotation"))
+        head = world.in_frame(rim.opening_centre, rim.rotation)
+    return replace(spec, patient={**spec.patient, "mesh": head})  # type: ignore[type-var]
 
 
 def load_spec(file_or_preset: str | os.PathLike[str]) -> AnyTaskSpec:

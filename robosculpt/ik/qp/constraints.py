@@ -17,7 +17,9 @@ configuration after one Pinocchio pass of ``computeJointJacobians``).
   ``n^T (J_a(p_a) - J_b(p_b)) qdot <= gamma (d - d_s)`` (J_b = 0 for an obstacle), the required
   separation speed capped at ``recovery_speed`` when a pair starts inside the margin; d_s is the
   margin plus :data:`DAMPER_BUFFER`, so that the first-order step's error (second order in dt)
-  does not take a distance below the margin itself.
+  does not take a distance below the margin itself. A mesh head's pairs are measured by its signed-distance
+  field (:meth:`~robosculpt.model.collision.CollisionScene.pair_distance`): negative inside, with n = -grad phi,
+  so the same row pushes an arm that is inside the head back out.
   J(p) = J_v - S(p - o_j) J_w is the Jacobian of the point p on the body of joint j.
   Broad phase: a pair's distance shrinks at most ``reach * sum(v_max)`` per second, so a pair is
   computed again only when its last distance, less that bound times the time since, falls
@@ -191,15 +193,11 @@ class CollisionAvoidance(Constraint):
         G, h, names = [], [], []
         margin = scene.margin + DAMPER_BUFFER
         for k in near:
-            pin.computeDistance(scene.geom_model, scene.geom_data, int(k))
-            res = scene.geom_data.distanceResults[int(k)]
-            d = float(res.min_distance)
+            d, p1, p2, n = scene.pair_distance(int(k))
             self.last[k], self.stamp[k] = d, ctx.time
             if d >= self.influence:
                 continue
             a, b = scene.pairs[k]
-            p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
-            n = np.array(res.normal)
             if not np.all(np.isfinite(n)) or np.linalg.norm(n) < 0.5:
                 span = p2 - p1
                 n = span / max(float(np.linalg.norm(span)), 1e-12)
