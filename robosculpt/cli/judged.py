@@ -74,6 +74,18 @@ def patient_for_result(args: argparse.Namespace, data: Mapping[str, Any], source
                         value=np.round(np.asarray(theirs, dtype=float), 6).tolist(),
                         expected=np.round(np.asarray(mine, dtype=float), 6).tolist(),
                     )
+    elif has_cone and schema.PATIENT_HEAD_VERTICES in data:  # a mesh head: the record is the only copy the file names
+        recorded_head = PatientModel.from_arrays(data, source)
+        sha = str(data.get(schema.PATIENT_HEAD_SHA256, ""))[:12]
+        origin = f"the mesh head the file records ({len(data[schema.PATIENT_HEAD_FACES])} triangles, sha256 {sha or '-'})"
+        extra = _overrides(args)
+        if recorded_head is not None and extra:
+            from dataclasses import replace
+
+            recorded_head = replace(recorded_head, margin=float(extra.get("margin", recorded_head.margin)))
+            if extra.get("table") and recorded_head.table_centre is None:
+                raise InvalidInput("a recorded mesh head has no table to add: name its task", field="--table", expected="--task FILE_OR_PRESET")
+        return JudgedPatient(recorded_head, origin)
     elif has_cone:
         cone, base, origin = Cone.from_arrays(data, source), {}, "the default [patient] at the recorded cavity"
     else:

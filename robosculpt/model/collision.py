@@ -220,6 +220,7 @@ class FieldPairs:
 
         self.pairs = np.array([k for k, (_, b) in enumerate(pairs) if b in fields], dtype=np.int64)
         self.geoms = np.array([pairs[k][0] for k in self.pairs], dtype=np.int64)
+        self.geom_ids = [int(g) for g in self.geoms]
         self.field_of = [fields[pairs[k][1]] for k in self.pairs]
         self.row = {int(k): i for i, k in enumerate(self.pairs)}
         m = len(self.pairs)
@@ -246,32 +247,29 @@ class FieldPairs:
         self.batches: list[tuple[DistanceField, np.ndarray]] = []
         for f in {id(f): f for f in self.field_of}.values():
             self.batches.append((f, np.array([i for i, g in enumerate(self.field_of) if g is f], dtype=np.int64)))
+        self.batch_of = [next(b for b, (f, _) in enumerate(self.batches) if f is g) for g in self.field_of]
         self.p1, self.p2 = np.zeros((m, 3)), np.zeros((m, 3))
 
-    def _poses(self, gd: Any, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R = np.empty((len(rows), 3, 3))
-        t = np.empty((len(rows), 3))
+    def _poses(self, gd: Any, rows: Any) -> tuple[np.ndarray, np.ndarray]:
         placements = gd.oMg  # fetched once: each access of the property builds the vector's proxy
-        for i, row in enumerate(rows):
-            M = placements[int(self.geoms[row])]
-            R[i], t[i] = M.rotation, M.translation
-        return R, t
+        H = np.array([placements[self.geom_ids[r]].homogeneous for r in rows])
+        return np.ascontiguousarray(H[:, :3, :3]), np.ascontiguousarray(H[:, :3, 3])
 
     def compute(self, gd: Any) -> np.ndarray:
         """Every field pair's signed distance (m) at the placements in ``gd``; keeps the witness points."""
         out = np.empty(len(self.pairs))
         for f, rows in self.batches:
             R, t = self._poses(gd, rows)
-            d, p1, p2, _ = shape_distances(f, self.kind[rows], self.size[rows], R, t)
+            d, p1, p2, _ = shape_distances(f, np.ascontiguousarray(self.kind[rows]), np.ascontiguousarray(self.size[rows]), R, t)
             out[rows], self.p1[rows], self.p2[rows] = d, p1, p2
         return out
 
     def one(self, gd: Any, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Pair k's distance, witness points and normal (as :meth:`CollisionScene.pair_distance`)."""
         row = self.row[int(k)]
-        rows = np.array([row])
+        rows = [row]
         R, t = self._poses(gd, rows)
-        d, p1, p2, n = shape_distances(self.field_of[row], self.kind[rows], self.size[rows], R, t)
+        d, p1, p2, n = shape_distances(self.field_of[row], self.kind[row : row + 1], self.size[row : row + 1], R, t)
         self.p1[row], self.p2[row] = p1[0], p2[0]
         return float(d[0]), p1[0], p2[0], n[0]
 

@@ -16,16 +16,17 @@ the smallest phi over the shape, found along the shape's axis:
   :data:`SEARCH_STEP` apart.
 
 The axis is sampled every :data:`SEARCH_STEP` at most, then the best sample's bracket is narrowed by
-golden sections (:data:`GOLDEN_ROUNDS`): the minimum is exact but for the field's own error when phi
+golden sections (:data:`GOLDEN_ROUNDS`), a cylinder's rim read to first order (``phi - r |grad_perp|``)
+while searching and exactly at the end: the minimum is exact but for the field's own error when phi
 along the axis is unimodal over one sample interval (a head's curvature radius is centimetres, the
-interval 5 mm). The witness points are the shape's point p1 at the minimum and its foot on the surface
-``p2 = p1 - phi n`` (n the unit gradient), and the normal from shape to obstacle is ``-n``: the rows of
+interval 8 mm). The witness points are the shape's point p1 at the minimum and its foot on the surface
+``p2 = p1 - phi n`` (n the unit gradient, by central differences a pitch apart), and the normal from shape to obstacle is ``-n``: the rows of
 the constrained IK's dampers work unchanged inside the obstacle, where the distance is negative.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -35,9 +36,9 @@ __all__ = ["DistanceField", "SHAPE_KINDS", "SEARCH_STEP", "GOLDEN_ROUNDS", "shap
 #: Codes of the robot shapes the field measures (the ``kind`` column of :func:`shape_distances`).
 SHAPE_KINDS = {"sphere": 0, "capsule": 1, "cylinder": 2, "box": 3}
 #: Largest spacing (m) of the samples along a shape's axis (and a box's edges) before the golden-section refinement.
-SEARCH_STEP = 5e-3
-#: Golden-section rounds on the best sample's bracket: it shrinks by 0.618^14 = 1.2e-3 (12 um of a 10 mm bracket).
-GOLDEN_ROUNDS = 14
+SEARCH_STEP = 8e-3
+#: Golden-section rounds on the best sample's bracket: it shrinks by 0.618^12 = 3.2e-3 (51 um of a 16 mm bracket).
+GOLDEN_ROUNDS = 12
 _GOLD = 0.6180339887498949
 
 
@@ -54,22 +55,37 @@ class DistanceField:
     pitch: float
     values: np.ndarray
     error_bound: float = float("nan")
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def placed(self, rotation: np.ndarray, translation: np.ndarray) -> DistanceField:
+        """The same field with its grid's frame at ``translation`` (3,), ``rotation`` (3, 3) in the world: the grid is
+        computed once in the obstacle's own frame and moves with it."""
+        R = np.ascontiguousarray(rotation, dtype=float)
+        return replace(self, rotation=R, translation=np.ascontiguousarray(translation, dtype=float))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "origin", np.ascontiguousarray(self.origin, dtype=float))
+        object.__setattr__(self, "pitch", float(self.pitch))
+        object.__setattr__(self, "values", np.ascontiguousarray(self.values, dtype=float))
+
+    def _local(self, points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        return np.ascontiguousarray((p - self.translation) @ self.rotation)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """phi (m) at world points (..., 3)."""
-        p = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
-        out = np.empty(len(p))
-        grad = np.empty((len(p), 3))
+        p = self._local(points)
+        out, grad = np.empty(len(p)), np.empty((len(p), 3))
         _points(self.values, self.origin, float(self.pitch), p, out, grad)
         return out.reshape(np.shape(points)[:-1])
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
-        """The interpolant's gradient at world points (..., 3)."""
-        p = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
-        out = np.empty(len(p))
-        grad = np.empty((len(p), 3))
+        """The interpolant's gradient at world points (..., 3), in world axes."""
+        p = self._local(points)
+        out, grad = np.empty(len(p)), np.empty((len(p), 3))
         _points(self.values, self.origin, float(self.pitch), p, out, grad)
-        return grad.reshape(np.shape(points))
+        return (grad @ self.rotation.T).reshape(np.shape(points))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -112,6 +128,16 @@ def _phi(v: np.ndarray, o: np.ndarray, h: float, x: float, y: float, z: float) -
 
 
 @njit(cache=True, nogil=True)
+def _normal(v: np.ndarray, o: np.ndarray, h: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """phi's gradient by central differences of the interpolant a pitch apart: smooth across the cells (the
+    interpolant's own gradient jumps from cell to cell, by O(h) of the curvature), O(h^2) for a smooth phi."""
+    gx = _phi(v, o, h, x + h, y, z)[0] - _phi(v, o, h, x - h, y, z)[0]
+    gy = _phi(v, o, h, x, y + h, z)[0] - _phi(v, o, h, x, y - h, z)[0]
+    gz = _phi(v, o, h, x, y, z + h)[0] - _phi(v, o, h, x, y, z - h)[0]
+    return gx / (2.0 * h), gy / (2.0 * h), gz / (2.0 * h)
+
+
+@njit(cache=True, nogil=True)
 def _points(v: np.ndarray, o: np.ndarray, h: float, p: np.ndarray, out: np.ndarray, grad: np.ndarray) -> None:
     for m in range(p.shape[0]):
         out[m], grad[m, 0], grad[m, 1], grad[m, 2] = _phi(v, o, h, p[m, 0], p[m, 1], p[m, 2])
@@ -119,10 +145,10 @@ def _points(v: np.ndarray, o: np.ndarray, h: float, p: np.ndarray, out: np.ndarr
 
 @njit(cache=True, nogil=True)
 def _on_axis(
-    v: np.ndarray, o: np.ndarray, h: float, c: np.ndarray, a: np.ndarray, s: float, r: float, rim: bool
+    v: np.ndarray, o: np.ndarray, h: float, c: np.ndarray, a: np.ndarray, s: float, r: float, rim: bool, exact: bool = False
 ) -> tuple[float, float, float, float]:
     """(phi, point) at the axis point c + s a (phi less r for a capsule), or at the disc's rim point nearest the
-    obstacle to first order (rim)."""
+    obstacle to first order (rim; its phi read there when exact, else to first order, phi - r |grad_perp|)."""
     x, y, z = c[0] + s * a[0], c[1] + s * a[1], c[2] + s * a[2]
     val, g0, g1, g2 = _phi(v, o, h, x, y, z)
     if not rim:
@@ -133,6 +159,8 @@ def _on_axis(
     if nu < 1e-12:
         return val, x, y, z
     x, y, z = x - r * u0 / nu, y - r * u1 / nu, z - r * u2 / nu
+    if not exact:  # the search's value: phi at the rim to first order
+        return val - r * nu, x, y, z
     return _phi(v, o, h, x, y, z)[0], x, y, z
 
 
@@ -167,7 +195,7 @@ def _segment(
         fbest, s_best = f1, s1
     if f2 < fbest:
         fbest, s_best = f2, s2
-    return _on_axis(v, o, h, c, a, s_best, r, rim)
+    return _on_axis(v, o, h, c, a, s_best, r, rim, True)
 
 
 @njit(cache=True, nogil=True)
@@ -200,6 +228,8 @@ def _distances(
     v: np.ndarray,
     o: np.ndarray,
     h: float,
+    Rf: np.ndarray,
+    tf: np.ndarray,
     kind: np.ndarray,
     size: np.ndarray,
     R: np.ndarray,
@@ -210,9 +240,14 @@ def _distances(
     normal: np.ndarray,
 ) -> None:
     a = np.empty(3)
+    c = np.empty(3)
+    Rl = np.empty((3, 3))
     for m in range(kind.shape[0]):
-        a[0], a[1], a[2] = R[m, 0, 2], R[m, 1, 2], R[m, 2, 2]
-        c = t[m]
+        for i in range(3):  # the shape's pose in the field's frame: Rf^T R, Rf^T (t - tf)
+            c[i] = Rf[0, i] * (t[m, 0] - tf[0]) + Rf[1, i] * (t[m, 1] - tf[1]) + Rf[2, i] * (t[m, 2] - tf[2])
+            for j in range(3):
+                Rl[i, j] = Rf[0, i] * R[m, 0, j] + Rf[1, i] * R[m, 1, j] + Rf[2, i] * R[m, 2, j]
+        a[0], a[1], a[2] = Rl[0, 2], Rl[1, 2], Rl[2, 2]
         r = size[m, 0]
         if kind[m] == 0 or kind[m] == 1:  # a sphere: a capsule of no length
             half = size[m, 1] if kind[m] == 1 else 0.0
@@ -224,42 +259,35 @@ def _distances(
         elif kind[m] == 2:
             bx, by, bz = _segment(v, o, h, c, a, size[m, 1], r, True)[1:]
         else:
-            bx, by, bz = _box(v, o, h, R[m], c, size[m])[1:]
-        phi, g0, g1, g2 = _phi(v, o, h, bx, by, bz)
+            bx, by, bz = _box(v, o, h, Rl, c, size[m])[1:]
+        phi = _phi(v, o, h, bx, by, bz)[0]
+        g0, g1, g2 = _normal(v, o, h, bx, by, bz)
         ng = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
         n0, n1, n2 = (g0 / ng, g1 / ng, g2 / ng) if ng > 1e-12 else (0.0, 0.0, 0.0)
         d[m] = phi
-        p1[m, 0], p1[m, 1], p1[m, 2] = bx, by, bz
-        p2[m, 0], p2[m, 1], p2[m, 2] = bx - phi * n0, by - phi * n1, bz - phi * n2
-        normal[m, 0], normal[m, 1], normal[m, 2] = -n0, -n1, -n2
+        q0, q1, q2 = bx - phi * n0, by - phi * n1, bz - phi * n2
+        for i in range(3):  # back to the world
+            p1[m, i] = tf[i] + Rf[i, 0] * bx + Rf[i, 1] * by + Rf[i, 2] * bz
+            p2[m, i] = tf[i] + Rf[i, 0] * q0 + Rf[i, 1] * q1 + Rf[i, 2] * q2
+            normal[m, i] = -(Rf[i, 0] * n0 + Rf[i, 1] * n1 + Rf[i, 2] * n2)
 
 
 def shape_distances(
-    field: DistanceField, kind: np.ndarray, size: np.ndarray, R: np.ndarray, t: np.ndarray
+    distance_field: DistanceField, kind: np.ndarray, size: np.ndarray, R: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Signed distances (m) of M robot shapes to the field's obstacle (module docstring).
 
     Args:
-        field: the obstacle.
-        kind: (M,) codes of :data:`SHAPE_KINDS`; size: (M, 3): sphere (r, -, -), capsule and cylinder (r, L, -) with L
-            the half-length, box (the half sides); R, t: (M, 3, 3), (M, 3) the shapes' world poses.
+        distance_field: the obstacle.
+        kind: (M,) int64 codes of :data:`SHAPE_KINDS`; size: (M, 3): sphere (r, -, -), capsule and cylinder (r, L, -)
+            with L the half-length, box (the half sides); R, t: (M, 3, 3), (M, 3) the shapes' world poses. All
+            C-contiguous float64 (int64 for kind): the caller's arrays are passed as they are (a step's hot path).
 
     Returns:
         (d (M,), p1 (M, 3) on the shape, p2 (M, 3) on the surface, normal (M, 3) from shape to obstacle).
     """
     m = len(kind)
     d, p1, p2, normal = np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
-    _distances(
-        field.values,
-        np.asarray(field.origin, dtype=float),
-        float(field.pitch),
-        np.ascontiguousarray(kind, dtype=np.int64),
-        np.ascontiguousarray(size, dtype=float),
-        np.ascontiguousarray(R, dtype=float),
-        np.ascontiguousarray(t, dtype=float),
-        d,
-        p1,
-        p2,
-        normal,
-    )
+    f = distance_field
+    _distances(f.values, f.origin, f.pitch, f.rotation, f.translation, kind, size, R, t, d, p1, p2, normal)
     return d, p1, p2, normal

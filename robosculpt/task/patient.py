@@ -104,7 +104,12 @@ class PatientModel:
     margin: float = 0.005
     table_centre: np.ndarray | None = None
     table_size: np.ndarray | None = None
-    surface: HeadMesh | None = None  # a mesh head, placed (world, m); None: the ellipsoid
+    head: HeadMesh | None = None  # a mesh head in its frame (centre, rotation: the opening frame); None: the ellipsoid
+
+    @property
+    def surface(self) -> HeadMesh | None:
+        """The mesh head placed at the robot (world, m), or None for the ellipsoid."""
+        return None if self.head is None else self.head.placed(self.centre, self.rotation)
 
     @staticmethod
     def check_table(patient: dict[str, Any] | None) -> dict[str, Any]:
@@ -163,22 +168,24 @@ class PatientModel:
             )
         world = local.placed(cone.opening_centre, cone.rotation)
         half = 0.5 * (local.vertices.max(axis=0) - local.vertices.min(axis=0))
+        centre = np.array(cone.opening_centre, dtype=float)
         table_c = table_s = None
         if checked["table"]:
             table_s = checked["table_size"]
             top = min(float(world.vertices[:, 2].min()) - checked["table_gap"], BASE_PLANE_Z)
             middle = 0.5 * (world.vertices.max(axis=0) + world.vertices.min(axis=0))
             table_c = np.array([middle[0], middle[1], top - 0.5 * table_s[2]])
-        return cls(np.array(cone.opening_centre, dtype=float), cone.rotation, half, checked["margin"], table_c, table_s, world)
+        return cls(centre, cone.rotation, half, checked["margin"], table_c, table_s, local)
 
     def obstacles(self) -> list[Obstacle]:
         """The head (group ``arm_head``) and the table (``arm_table``) as obstacles of a collision scene."""
         pose = np.eye(4)
         pose[:3, :3], pose[:3, 3] = self.rotation, self.centre
-        if self.surface is not None:
+        if self.head is not None:
             from .head import head_field
 
-            out = [Obstacle("head", "arm_head", np.eye(4), "field", np.zeros(3), head_field(self.surface))]
+            field = head_field(self.head).placed(self.rotation, self.centre)  # built once in the head's frame
+            out = [Obstacle("head", "arm_head", np.eye(4), "field", np.zeros(3), field)]
         else:
             out = [Obstacle("head", "arm_head", pose, "ellipsoid", np.asarray(self.semi_axes, dtype=float))]
         if self.table_centre is not None and self.table_size is not None:
@@ -198,11 +205,12 @@ class PatientModel:
         if self.table_centre is not None and self.table_size is not None:
             out[schema.PATIENT_TABLE_CENTRE] = self.table_centre
             out[schema.PATIENT_TABLE_SIZE] = self.table_size
-        if self.surface is not None:
-            out[schema.PATIENT_HEAD_VERTICES] = self.surface.vertices
-            out[schema.PATIENT_HEAD_FACES] = self.surface.faces
-            out[schema.PATIENT_HEAD_SHA256] = np.array(self.surface.sha256)
-            out[schema.PATIENT_HEAD_SOURCE] = np.array(self.surface.source)
+        surface = self.surface
+        if surface is not None:
+            out[schema.PATIENT_HEAD_VERTICES] = surface.vertices
+            out[schema.PATIENT_HEAD_FACES] = surface.faces
+            out[schema.PATIENT_HEAD_SHA256] = np.array(surface.sha256)
+            out[schema.PATIENT_HEAD_SOURCE] = np.array(surface.source)
         return out
 
     @classmethod
@@ -211,15 +219,17 @@ class PatientModel:
         if schema.PATIENT_CENTRE not in data:
             return None
         table = schema.PATIENT_TABLE_CENTRE in data
+        centre = finite_vector(data[schema.PATIENT_CENTRE], f"{source}: {schema.PATIENT_CENTRE}", 3)
+        rotation = check_rotation(data[schema.PATIENT_ROTATION], f"{source}: {schema.PATIENT_ROTATION}")
         surface = _recorded_head(data, source) if schema.PATIENT_HEAD_VERTICES in data else None
         return cls(
-            finite_vector(data[schema.PATIENT_CENTRE], f"{source}: {schema.PATIENT_CENTRE}", 3),
-            check_rotation(data[schema.PATIENT_ROTATION], f"{source}: {schema.PATIENT_ROTATION}"),
+            centre,
+            rotation,
             finite_vector(data[schema.PATIENT_SEMI_AXES], f"{source}: {schema.PATIENT_SEMI_AXES}", 3),
             finite_number(float(data[schema.PATIENT_MARGIN]), f"{source}: {schema.PATIENT_MARGIN}", nonneg=True),
             finite_vector(data[schema.PATIENT_TABLE_CENTRE], f"{source}: {schema.PATIENT_TABLE_CENTRE}", 3) if table else None,
             finite_vector(data[schema.PATIENT_TABLE_SIZE], f"{source}: {schema.PATIENT_TABLE_SIZE}", 3) if table else None,
-            surface,
+            None if surface is None else surface.in_frame(centre, rotation),
         )
 
     def first_difference(self, other: PatientModel, atol: float = 1e-9) -> tuple[str, Any, Any] | None:
@@ -242,9 +252,9 @@ class PatientModel:
     def summary(self) -> dict[str, Any]:
         """The patient model as JSON (``summary.json``)."""
         out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.arrays().items()}
-        if self.surface is not None:  # the surface by its size and hash (the run file holds it)
-            out[schema.PATIENT_HEAD_VERTICES] = len(self.surface.vertices)
-            out[schema.PATIENT_HEAD_FACES] = len(self.surface.faces)
+        if self.head is not None:  # the surface by its size and hash (the run file holds it)
+            out[schema.PATIENT_HEAD_VERTICES] = len(self.head.vertices)
+            out[schema.PATIENT_HEAD_FACES] = len(self.head.faces)
         return out
 
 

@@ -18,7 +18,7 @@ critical structures), and a ``part`` naming one of several items of one role (``
 ``clearance_sphere``  the sphere of radius s_cl (4.21) around o_s, toggled
 ``cavity``          a mesh cavity (drawn instead of the cone), translucent in the cone's orange
 ``critical``        each critical structure of a mesh cavity, magenta
-``head``, ``table`` the patient (:class:`~robosculpt.task.PatientModel`): the head ellipsoid, toggled, its table
+``head``, ``table`` the patient (:class:`~robosculpt.task.PatientModel`): the head (ellipsoid or mesh), toggled, its table
 ``desired``         the desired tool-tip path p_d, one line a layer for a mesh task (two shades)
 ``achieved``        the achieved tool-tip path (FK of q)
 ``tool_axes``       desired tool-axis traces (figures 4.19-4.20): segments p_d - L z_d .. p_d
@@ -236,13 +236,14 @@ def cavity_items(
 
 
 def patient_items(patient: PatientModel | None, show_head: bool = True) -> list[Item]:
-    """The head ellipsoid (translucent, toggled) and the table under it when the patient has one."""
+    """The head, its ellipsoid or its mesh (translucent, toggled), and the table under it when the patient has one."""
     if patient is None:
         return []
+    look = _translucent(COLOURS["head"], 0.22, show_head)
     items: list[Item] = [
-        Ellipsoid(
-            "head", patient.semi_axes, pose(patient.rotation, patient.centre), _translucent(COLOURS["head"], 0.22, show_head)
-        )
+        Mesh("head", patient.surface.vertices, patient.surface.faces, look)
+        if patient.surface is not None
+        else Ellipsoid("head", patient.semi_axes, pose(patient.rotation, patient.centre), look)
     ]
     if patient.table_centre is not None and patient.table_size is not None:
         items.append(Box("table", patient.table_size, patient.table_centre, Look(COLOURS["table"], 0.5)))

@@ -162,7 +162,8 @@ def solve_constrained(
     settings = settings or ConstrainedSettings()
     gains = gains or Gains()
     q = constrained_initial(robot, task, settings, gains) if q0 is None else robot.check_q(q0, within_limits=True, field="q0")
-    step = ConstrainedStep(robot, task.cone, _patient(task, settings), gains, settings, q)
+    patient = _patient(task, settings)
+    step = ConstrainedStep(robot, task.cone, patient, gains, settings, q)
     dt, n, end = task.dt, task.n, float(task.t[-1])
     cap = MAX_STEP_FACTOR * n
     N = robot.nq
@@ -239,6 +240,8 @@ def solve_constrained(
         jacobian=jacobian,
         extras=extras,
     )
+    if patient is not None and patient.head is not None:  # a mesh head: recorded, so that later commands judge with it
+        result.extras.update(patient.arrays())
     if failure is not None and on_failure == "raise":
         raise failure_error(failure, result=result)
     return result
