@@ -23,7 +23,16 @@ trilinearly. The error against the exact distance to the mesh, where the grid ho
 * at most ``sqrt(3)/2 h`` (1.73 mm at h = 2 mm) anywhere (a convex combination of exact values of a
   1-Lipschitz function at nodes within ``sqrt(3)/2 h`` in the mean);
 * ``3 h^2 / (8 rho)`` where the surface is smooth with curvature radius rho and the point off its medial axis
-  (0.04 mm for rho = 40 mm at h = 2 mm; measured 0.01-0.05 mm, tests/task/test_head.py and scripts/bench_head.py).
+  (0.04 mm for rho = 40 mm at h = 2 mm); a triangulated surface's distance has a crease at every edge (inside,
+  its medial axis meets the surface there), which adds about ``h`` times the dihedral angle over 4;
+* outside a concave crease (where an ear meets the skull) phi is the smaller of two smooth distances, concave
+  across the crease, and the interpolant lies below it: there the field sees the head nearer than it is, by up
+  to the first bound (safe side: measured 0.33 mm at h = 2 mm near the ear of tests/oracles/heads.py);
+* :data:`FIELD_ERROR` (0.3 mm at h = 2 mm, 6 % of the 5 mm margin): the bound the tests hold a robot shape's
+  distance to (a cylinder's minimum over its axis and rim, :mod:`robosculpt.model.field_distance`) above the exact
+  one everywhere (the unsafe side), and on both sides but at concave creases, against coal's exact distance to the
+  ellipsoid and brute-force point-triangle distances on a non-convex head (measured: 0.12 mm at points off the
+  creases, 0.24 mm for link cylinders against the ellipsoid, its triangulation's chord included; scripts/bench_head.py).
 
 The mesh a run used is recorded in its file (``patient_head_vertices``, ``patient_head_faces``, world m, and
 the file's sha256), so that ``collisions`` and ``view`` judge the run with that head without reading the file.
@@ -48,6 +57,7 @@ __all__ = [
     "head_field",
     "load_head_file",
     "HEAD_PITCH",
+    "FIELD_ERROR",
     "HEAD_PAD",
     "MAX_HEAD_FACES",
     "MAX_HEAD_SIZE",
@@ -56,6 +66,8 @@ __all__ = [
 
 #: Pitch (m) of the head's distance field (larger for a head whose grid would exceed :data:`MAX_HEAD_NODES`).
 HEAD_PITCH = 2e-3
+#: The stated bound (m) of a distance's error against the exact distance to the mesh, at :data:`HEAD_PITCH` (docstring).
+FIELD_ERROR = 0.15 * HEAD_PITCH
 #: How far (m) the field's grid reaches beyond the head's bounding box: beyond it a distance is
 #: the grid's boundary value plus the gap (larger than this pad, outside the IK's influence distance).
 HEAD_PAD = 0.04
