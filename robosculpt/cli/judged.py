@@ -84,7 +84,9 @@ def patient_for_result(args: argparse.Namespace, data: Mapping[str, Any], source
 
             recorded_head = replace(recorded_head, margin=float(extra.get("margin", recorded_head.margin)))
             if extra.get("table") and recorded_head.table_centre is None:
-                raise InvalidInput("a recorded mesh head has no table to add: name its task", field="--table", expected="--task FILE_OR_PRESET")
+                raise InvalidInput(
+                    "a recorded mesh head has no table to add: name its task", field="--table", expected="--task FILE_OR_PRESET"
+                )
         return JudgedPatient(recorded_head, origin)
     elif has_cone:
         cone, base, origin = Cone.from_arrays(data, source), {}, "the default [patient] at the recorded cavity"

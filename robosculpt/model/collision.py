@@ -196,7 +196,8 @@ class CollisionScene:
         if j >= 0:
             self._pin.computeDistance(self.geom_model, self.geom_data, j)
             res = self.geom_data.distanceResults[j]
-            return float(res.min_distance), np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2()), np.array(res.normal)
+            p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
+            return float(res.min_distance), p1, p2, np.array(res.normal)
         assert self._fields is not None
         return self._fields.one(self.geom_data, k)
 
@@ -208,7 +209,6 @@ class CollisionScene:
             return self._fields.witness(k)
         r = self.geom_data.distanceResults[j]
         return np.array(r.getNearestPoint1()), np.array(r.getNearestPoint2())
-
 
 
 class FieldPairs:

@@ -20,8 +20,10 @@ golden sections (:data:`GOLDEN_ROUNDS`), a cylinder's rim read to first order (`
 while searching and exactly at the end: the minimum is exact but for the field's own error when phi
 along the axis is unimodal over one sample interval (a head's curvature radius is centimetres, the
 interval 8 mm). The witness points are the shape's point p1 at the minimum and its foot on the surface
-``p2 = p1 - phi n`` (n the unit gradient, by central differences a pitch apart), and the normal from shape to obstacle is ``-n``: the rows of
-the constrained IK's dampers work unchanged inside the obstacle, where the distance is negative.
+``p2 = p1 - phi n`` (n the unit gradient, by central differences a pitch apart), and the normal from shape to
+obstacle is ``-n``: the rows of the constrained IK's dampers work unchanged inside the obstacle, where the distance
+is negative (minus the depth of the shape's deepest point: at most coal's penetration depth, the translation that
+separates the two).
 """
 
 from __future__ import annotations

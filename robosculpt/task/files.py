@@ -25,8 +25,8 @@ from .._validate import MAX_TOML_BYTES, finite_vector, parse_toml, read_text
 from ..errors import InvalidInput
 from .arrays import AnyTaskSpec, Task
 from .cone.tables import cone_task
-from .mesh.tables import mesh_task
 from .head import HeadMesh, load_head_file
+from .mesh.tables import mesh_task
 from .patient import PatientModel
 
 __all__ = ["TaskFile", "CavityKind", "CAVITY_KINDS", "HEAD_KINDS", "spec_from_dict", "load_spec", "load_task", "with_head"]

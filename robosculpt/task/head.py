@@ -28,11 +28,14 @@ trilinearly. The error against the exact distance to the mesh, where the grid ho
 * outside a concave crease (where an ear meets the skull) phi is the smaller of two smooth distances, concave
   across the crease, and the interpolant lies below it: there the field sees the head nearer than it is, by up
   to the first bound (safe side: measured 0.33 mm at h = 2 mm near the ear of tests/oracles/heads.py);
+* inside the head the same holds with the roles swapped (-phi is concave there across a crease: the field
+  reads a point up to the first bound less deep than it is);
 * :data:`FIELD_ERROR` (0.3 mm at h = 2 mm, 6 % of the 5 mm margin): the bound the tests hold a robot shape's
-  distance to (a cylinder's minimum over its axis and rim, :mod:`robosculpt.model.field_distance`) above the exact
-  one everywhere (the unsafe side), and on both sides but at concave creases, against coal's exact distance to the
-  ellipsoid and brute-force point-triangle distances on a non-convex head (measured: 0.12 mm at points off the
-  creases, 0.24 mm for link cylinders against the ellipsoid, its triangulation's chord included; scripts/bench_head.py).
+  distance to (a cylinder's minimum over its axis and rim, :mod:`robosculpt.model.field_distance`) outside the
+  head on the unsafe side (the field farther than the head), and on both sides off the creases, against coal's
+  exact distance to the ellipsoid and brute-force point-triangle distances on a non-convex head (measured: 0.12 mm
+  at points off the creases, 0.24 mm for link cylinders against the ellipsoid, its triangulation's chord included;
+  scripts/bench_head.py).
 
 The mesh a run used is recorded in its file (``patient_head_vertices``, ``patient_head_faces``, world m, and
 the file's sha256), so that ``collisions`` and ``view`` judge the run with that head without reading the file.

@@ -164,7 +164,9 @@ class PatientModel:
         local: HeadMesh | None = checked["mesh"]
         if local is None:
             raise InvalidInput(
-                "the head mesh is read with its task file (robosculpt.task.load_spec)", field="patient.file", value=checked["file"]
+                "the head mesh is read with its task file (robosculpt.task.load_spec)",
+                field="patient.file",
+                value=checked["file"],
             )
         world = local.placed(cone.opening_centre, cone.rotation)
         half = 0.5 * (local.vertices.max(axis=0) - local.vertices.min(axis=0))
