@@ -59,3 +59,15 @@ def test_the_cli_judges_a_run_with_the_head_it_records(head_run, capsys, robot):
         (folder / "moved.stl").rename(folder / "head.stl")
     # with the task file named again (the user asks for it): the same head, judged
     assert main(["collisions", str(folder / "R.npz"), "--task", str(task)]) in (0, 4)
+
+
+def test_view_draws_the_recorded_head_as_its_mesh(head_run):
+    from robosculpt.view import RunView
+    from robosculpt.view.scene_items import Mesh, patient_items
+
+    folder, _, mesh = head_run
+    run = load_npz(folder / "R.npz")
+    items = patient_items(RunView.from_arrays(run, "R.npz").patient_model())
+    head = next(i for i in items if i.key == "head")
+    assert isinstance(head, Mesh) and len(head.faces) == len(mesh.faces)
+    np.testing.assert_array_equal(head.vertices, run[schema.PATIENT_HEAD_VERTICES])

@@ -182,3 +182,24 @@ def test_a_mesh_head_without_its_file_is_refused():
     spec = load_spec("task1")
     with pytest.raises(InvalidInput, match="read with its task file"):
         PatientModel.for_cone(spec.cone, {"kind": "mesh", "file": "head.stl"})
+
+
+def test_the_head_moves_with_the_cavity_and_keeps_its_field(tmp_path):
+    # placement studies and the studio's gizmo move the cavity (with_cone): the head goes with it, rigidly, and
+    # its field (built in the head's frame) is the same object, not rebuilt
+    from robosculpt.model import rot_z
+    from robosculpt.studio.scene import task_items
+    from robosculpt.view.scene_items import Mesh
+
+    spec = load_spec(write_head_task(tmp_path, opening_frame_ellipsoid(3)))
+    here = PatientModel.for_cone(spec.cone, spec.patient)
+    turn = rot_z(0.3)
+    moved_spec = spec.with_cone(origin=spec.cone.origin + [0.01, -0.02, 0.03], rotation=turn @ spec.cone.rotation)
+    there = PatientModel.for_cone(moved_spec.cone, moved_spec.patient)
+    a, b = here.surface.vertices, there.surface.vertices
+    expected = moved_spec.cone.opening_centre + (a - spec.cone.opening_centre) @ turn.T
+    np.testing.assert_allclose(b, expected, atol=1e-12)
+    assert here.obstacles()[0].field.values is there.obstacles()[0].field.values
+    head = next(i for i in task_items(moved_spec) if i.key == "head")
+    assert isinstance(head, Mesh)
+    np.testing.assert_allclose(head.vertices, b, atol=1e-12)
