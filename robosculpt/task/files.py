@@ -97,7 +97,7 @@ def spec_from_dict(doc: Mapping[str, Any], name: str = "task", base: pathlib.Pat
     tables = {f: getattr(top, f) for f in top.__struct_fields__ if getattr(top, f) is not None}
     tables["cavity"] = cavity
     tables["path"] = _required(top.path, "path")
-    return with_head(kind.build(tables, name=top.name or name, base=base), cavity, base)
+    return with_head(kind.build(tables, name=top.name or name, base=base), top.patient, cavity, base)
 
 
 def _mesh_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMesh:
@@ -110,10 +110,10 @@ def _mesh_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMes
 HEAD_KINDS: dict[str, Callable[[Mapping[str, Any], pathlib.Path | None], HeadMesh]] = {"mesh": _mesh_head}
 
 
-def with_head(spec: AnyTaskSpec, cavity: Mapping[str, Any], base: pathlib.Path | None) -> AnyTaskSpec:
+def with_head(spec: AnyTaskSpec, patient: Mapping[str, Any], cavity: Mapping[str, Any], base: pathlib.Path | None) -> AnyTaskSpec:
     """The task with its ``[patient]`` head read (:data:`HEAD_KINDS`) and kept in the opening frame (o_b, R_s), as
     ``patient["mesh"]`` (:mod:`robosculpt.task.head`); the task itself when its head is the ellipsoid."""
-    checked = PatientModel.check_table(spec.patient)
+    checked = PatientModel.check_table(dict(patient))
     read = HEAD_KINDS.get(checked["kind"])
     if read is None or checked["mesh"] is not None:
         return spec

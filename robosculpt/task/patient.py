@@ -70,7 +70,10 @@ class PatientTable(Table, frozen=True):
     ] = "ellipsoid"
     file: Annotated[
         Annotated[str, Meta(min_length=1)] | None,
-        Meta(description="a mesh head: its closed STL, OBJ or PLY, relative to the task file, in the cavity file's frame"),
+        Meta(
+            description="a mesh head: its closed STL, OBJ or PLY, relative to the task file, in the cavity file's frame "
+            "(a cone task: the opening frame o_b, R_s)"
+        ),
     ] = None
     units: Annotated[Literal["mm", "m"], Meta(description="a mesh head: its file's length unit")] = "mm"
 

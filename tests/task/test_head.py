@@ -115,6 +115,11 @@ def test_the_mesh_head_is_placed_in_the_opening_frame_like_the_ellipsoid(tmp_pat
     np.testing.assert_allclose(centre, ellipsoid.centre, atol=1e-9)
     local = (mesh.surface.vertices - ellipsoid.centre) @ ellipsoid.rotation
     np.testing.assert_allclose(np.abs(local).max(axis=0), SEMI_AXES, rtol=1e-9)
+    # with the table: its top under the mesh's lowest point (or the base plane), as under the ellipsoid's
+    tabled = PatientModel.for_cone(spec.cone, {**spec.patient, "table": True})
+    low = float(tabled.surface.vertices[:, 2].min())
+    top = tabled.table_centre[2] + 0.5 * tabled.table_size[2]
+    assert top == pytest.approx(min(low, 0.0), abs=1e-12)
     # the record round-trips, and a different head differs
     again = PatientModel.from_arrays(mesh.arrays())
     assert again.first_difference(mesh) is None and mesh.first_difference(ellipsoid) is not None
