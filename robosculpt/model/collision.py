@@ -45,8 +45,9 @@ class Obstacle(NamedTuple):
     """A static obstacle in the world: its name, the pair group it joins, its pose (4x4) and shape.
 
     ``shape`` is ``"ellipsoid"`` (``size``: the semi-axes, m), ``"box"`` (``size``: the side lengths, m) or
-    ``"field"``: a non-convex obstacle given by its signed-distance field (``field``, world frame;
-    :mod:`robosculpt.model.field_distance`), whose pairs are measured by the field instead of coal.
+    ``"field"``: a non-convex obstacle given by its signed-distance field (``field``, placed in the world by its
+    own rotation and translation; :mod:`robosculpt.model.field_distance`), whose pairs are measured by the field
+    instead of coal (``pose`` and ``size`` unused).
     """
 
     name: str
