@@ -70,4 +70,4 @@ def test_view_draws_the_recorded_head_as_its_mesh(head_run):
     items = patient_items(RunView.from_arrays(run, "R.npz").patient_model())
     head = next(i for i in items if i.key == "head")
     assert isinstance(head, Mesh) and len(head.faces) == len(mesh.faces)
-    np.testing.assert_array_equal(head.vertices, run[schema.PATIENT_HEAD_VERTICES])
+    np.testing.assert_allclose(head.vertices, run[schema.PATIENT_HEAD_VERTICES], rtol=0, atol=1e-12)  # kept in its frame
