@@ -16,8 +16,8 @@ the smallest phi over the shape, found along the shape's axis:
   :data:`SEARCH_STEP` apart.
 
 The axis is sampled every :data:`SEARCH_STEP` at most, then the best sample's bracket is narrowed by
-golden sections (:data:`GOLDEN_ROUNDS`), a cylinder's rim read to first order (``phi - r |grad_perp|``)
-while searching and exactly at the end: the minimum is exact but for the field's own error when phi
+golden sections (:data:`GOLDEN_ROUNDS`), phi read at each rim point: the minimum is exact but for the
+field's own error when phi
 along the axis is unimodal over one sample interval (a head's curvature radius is centimetres, the
 interval 8 mm). The witness points are the shape's point p1 at the minimum and its foot on the surface
 ``p2 = p1 - phi n`` (n the unit gradient, by central differences a pitch apart), and the normal from shape to
@@ -147,10 +147,11 @@ def _points(v: np.ndarray, o: np.ndarray, h: float, p: np.ndarray, out: np.ndarr
 
 @njit(cache=True, nogil=True)
 def _on_axis(
-    v: np.ndarray, o: np.ndarray, h: float, c: np.ndarray, a: np.ndarray, s: float, r: float, rim: bool, exact: bool = False
+    v: np.ndarray, o: np.ndarray, h: float, c: np.ndarray, a: np.ndarray, s: float, r: float, rim: bool
 ) -> tuple[float, float, float, float]:
     """(phi, point) at the axis point c + s a (phi less r for a capsule), or at the disc's rim point nearest the
-    obstacle to first order (rim; its phi read there when exact, else to first order, phi - r |grad_perp|)."""
+    obstacle to first order (rim: phi read at that point, never extrapolated: the interpolant's gradient jumps
+    from cell to cell, and ``phi - r |grad_perp|`` with it, by 0.1 mm, enough to pick the wrong end of a link)."""
     x, y, z = c[0] + s * a[0], c[1] + s * a[1], c[2] + s * a[2]
     val, g0, g1, g2 = _phi(v, o, h, x, y, z)
     if not rim:
@@ -161,8 +162,6 @@ def _on_axis(
     if nu < 1e-12:
         return val, x, y, z
     x, y, z = x - r * u0 / nu, y - r * u1 / nu, z - r * u2 / nu
-    if not exact:  # the search's value: phi at the rim to first order
-        return val - r * nu, x, y, z
     return _phi(v, o, h, x, y, z)[0], x, y, z
 
 
@@ -197,7 +196,7 @@ def _segment(
         fbest, s_best = f1, s1
     if f2 < fbest:
         fbest, s_best = f2, s2
-    return _on_axis(v, o, h, c, a, s_best, r, rim, True)
+    return _on_axis(v, o, h, c, a, s_best, r, rim)
 
 
 @njit(cache=True, nogil=True)

@@ -208,3 +208,27 @@ def test_the_head_moves_with_the_cavity_and_keeps_its_field(tmp_path):
     head = next(i for i in task_items(moved_spec) if i.key == "head")
     assert isinstance(head, Mesh)
     np.testing.assert_allclose(head.vertices, b, atol=1e-12)
+
+
+def test_a_cylinders_distance_is_the_fields_minimum_over_its_surface(ellipsoid):
+    # the axis search against brute force on the same field: phi at 72 x 71 points of the lateral surface and both
+    # caps' discs; the search's value must be that minimum (a search on phi extrapolated to the rim, phi - r |grad_perp|,
+    # picked the wrong end of a link and let the run's distance jump 0.26 mm in one step)
+    _, field = ellipsoid
+    rng = np.random.default_rng(5)
+    R, t = _poses(rng, 60, 1.0, 1.3)
+    r, half = 0.01, 0.0325
+    ang = np.linspace(0.0, 2.0 * np.pi, 72, endpoint=False)
+    ring = np.c_[np.cos(ang), np.sin(ang), np.zeros_like(ang)]
+    s = np.linspace(-half, half, 71)
+    lateral = (r * ring[None, :, :] + s[:, None, None] * np.array([0.0, 0.0, 1.0])).reshape(-1, 3)
+    caps = np.vstack([(rho * ring + [0.0, 0.0, z]) for z in (-half, half) for rho in np.linspace(0.0, r, 6)])
+    local = np.vstack([lateral, caps])
+    d, _, _, _ = shape_distances(field, np.full(60, SHAPE_KINDS["cylinder"]), np.tile([r, half, 0.0], (60, 1)), R, t)
+    checked = 0
+    for i in range(60):
+        dense = field(t[i] + local @ R[i].T).min()
+        if -0.005 < dense < 0.03:  # where the dampers act (deep inside, near the medial axis, only the sign matters)
+            assert d[i] == pytest.approx(dense, abs=3e-5), i
+            checked += 1
+    assert checked > 20
