@@ -14,7 +14,7 @@ from robosculpt.schema.declare import Array
 
 #: A size for each letter (distinct, so that a letter bound to the wrong array shows).
 SIZES = {"n": 9, "m": 11, "j": 7, "s": 6, "k": 13, "c": 5, "d": 9, "v": 8, "f": 12, "cv": 4, "cf": 3, "cs": 2, "l": 2, "ti": 9}
-SIZES |= {"gx": 2, "gy": 3, "gz": 4, "pd": 1, "sv": 3, "y": 3, "rv": 5, "rf": 6, "ev": 7, "ef": 10, "sg": 3}
+SIZES |= {"gx": 2, "gy": 3, "gz": 4, "pd": 1, "sv": 3, "y": 3, "rv": 5, "rf": 6, "ev": 7, "ef": 10, "sg": 3, "hv": 14, "hf": 15}
 
 
 def _array(a: Array, rng: np.random.Generator) -> np.ndarray:
