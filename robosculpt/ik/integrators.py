@@ -340,4 +340,15 @@ def run_spec(
     task = spec.sample()
     init = initial_configuration(robot, task, guess, starts=starts)
     result = solve(robot, task, init.q, gains, integrator=integrator, on_failure="return", fallback=fallback, progress=progress)
+    _record_mesh_head(result)
     return SpecRun(init, result)
+
+
+def _record_mesh_head(result: IKResult) -> None:
+    """A task's mesh head recorded in its run (as the constrained run records it), so that later commands judge the
+    run with that head and never read the file it came from; a run with the ellipsoid head gains nothing."""
+    patient = result.task.spec.patient
+    if patient and patient.get("mesh") is not None:
+        from ..task.patient import PatientModel
+
+        result.extras.update(PatientModel.for_cone(result.task.cone, patient).arrays())

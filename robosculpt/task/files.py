@@ -109,9 +109,24 @@ def _mesh_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMes
     return load_head_file(name if name.is_absolute() or base is None else base / name, patient["units"], "patient.file")
 
 
+def _segment_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMesh:
+    """A segment of an image (LPS, m), smoothed as a cavity is (a head scan's voxels are millimetres)."""
+    from .imaging import load_segment, segment_surface
+    from .imaging.surface import CAVITY_SMOOTHING
+
+    name = pathlib.Path(patient["file"])
+    path = name if name.is_absolute() or base is None else base / name
+    segment = load_segment(path, patient["segment"], "patient.file", "patient.segment")
+    surface = segment_surface(segment, "patient.segment", CAVITY_SMOOTHING)
+    return HeadMesh.from_trimesh(surface, sha256=segment.sha256, source=f"{path} [{segment.name}]", field="patient.segment")
+
+
 #: The head kinds read from a file, by ``[patient] kind``: each gives the closed head (m) in its file's frame,
 #: which the cavity's ``origin`` and ``rotation`` place (a cone task: the file is in the opening frame).
-HEAD_KINDS: dict[str, Callable[[Mapping[str, Any], pathlib.Path | None], HeadMesh]] = {"mesh": _mesh_head}
+HEAD_KINDS: dict[str, Callable[[Mapping[str, Any], pathlib.Path | None], HeadMesh]] = {
+    "mesh": _mesh_head,
+    "segmentation": _segment_head,
+}
 
 
 def with_head(spec: AnyTaskSpec, patient: Mapping[str, Any], cavity: Mapping[str, Any], base: pathlib.Path | None) -> AnyTaskSpec:

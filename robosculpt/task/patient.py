@@ -66,8 +66,15 @@ class PatientTable(Table, frozen=True):
     when the head is placed (:meth:`PatientModel.for_cone`)."""
 
     kind: Annotated[
-        Literal["ellipsoid", "mesh"], Meta(description="the head: `ellipsoid` (`semi_axes`) or `mesh` (`file`, `units`)")
+        Literal["ellipsoid", "mesh", "segmentation"],
+        Meta(
+            description="the head: `ellipsoid` (`semi_axes`), `mesh` (`file`, `units`) or `segmentation` (`file`, "
+            "`segment`: an image's segment, in LPS, placed like a segmentation cavity)"
+        ),
     ] = "ellipsoid"
+    segment: Annotated[
+        str | int | None, Meta(description="a segmentation head: its segment's name or label value (e.g. `skin`)")
+    ] = None
     file: Annotated[
         Annotated[str, Meta(min_length=1)] | None,
         Meta(
@@ -130,10 +137,24 @@ class PatientModel:
             raise InvalidInput("an ellipsoid head has no file", field="patient.file", value=t.file, expected='kind = "mesh"')
         if t.kind == "mesh" and t.file is None and mesh is None:
             raise InvalidInput("a mesh head needs its file", field="patient.file", expected='file = "head.stl"')
+        if t.kind == "segmentation" and mesh is None and (t.file is None or t.segment is None):
+            field = "patient.file" if t.file is None else "patient.segment"
+            raise InvalidInput(
+                "a segmentation head needs its image and segment",
+                field=field,
+                expected='file = "head.seg.nrrd", segment = "skin"',
+            )
+        if t.kind != "segmentation" and t.segment is not None:
+            raise InvalidInput(
+                "only a segmentation head has a segment",
+                field="patient.segment",
+                value=t.segment,
+                expected='kind = "segmentation"',
+            )
         out: dict[str, Any] = {"semi_axes": np.array(t.semi_axes, dtype=float), "margin": t.margin, "table": t.table}
         out["table_size"] = np.array(t.table_size, dtype=float)
         out["table_gap"] = t.table_gap
-        out.update(kind=t.kind, file=t.file, units=t.units, mesh=mesh)
+        out.update(kind=t.kind, file=t.file, units=t.units, segment=t.segment, mesh=mesh)
         return out
 
     @classmethod
@@ -141,7 +162,7 @@ class PatientModel:
         """Place the head at ``cone`` from a task's ``[patient]`` table (defaults in the module docstring)."""
         checked = cls.check_table(patient)
         axes, margin = checked["semi_axes"], checked["margin"]
-        if checked["kind"] == "mesh":
+        if checked["kind"] in ("mesh", "segmentation"):
             return cls._mesh_at(cone, checked)
         if axes[2] <= cone.section_depth:
             raise InvalidInput(

@@ -113,7 +113,7 @@ def ik_summary_rows(result: IKResult, settings: ConstrainedSettings | None = Non
     ]
     if settings is not None:
         rows.insert(1, ("formulation", formulation_text(settings)))
-    if x:
+    if "alpha" in x:  # a constrained run (a thesis run may record only its mesh head)
         rows.append(("path speed alpha (min), path end", f"{x['alpha'].min():.4g}, {x['path_time'][-1]:.6g} s"))
         if rows_kind != "axis":
             rows.append(("max tool-axis error", f"{x['err_axis'].max():.3e} rad"))

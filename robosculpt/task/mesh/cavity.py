@@ -93,10 +93,11 @@ class MeshCavity:
         *,
         origin: ArrayLike,
         rotation: np.ndarray,
-        access: ArrayLike,
+        access: ArrayLike | None,
         clearance_margin: float = 0.005,
         critical: tuple[tuple[str, Any, float], ...] = (),
         source: str = "cavity",
+        x_axis: ArrayLike | None = None,
     ) -> MeshCavity:
         """Place a file-frame mesh (m) at ``origin + rotation p`` and find its opening along ``access``.
 
@@ -104,19 +105,28 @@ class MeshCavity:
             mesh: a closed trimesh in the file's frame (m).
             origin: where the file's origin sits in the base frame (m).
             rotation: the file frame's orientation in the base frame.
-            access: out of the cavity, in the file's frame (any length > 0).
+            access: out of the cavity, in the file's frame (any length > 0); None: its opening's normal
+                (:func:`~robosculpt.task.mesh.access.opening_normal`).
             clearance_margin: c_cl (m).
             critical: (name, file-frame mesh, margin) of each critical structure.
             source: for messages.
+            x_axis: x_s in the base frame, projected onto the plane normal to the access (the tool's roll about its
+                axis follows it, (4.8)); default the file frame's x turned onto the access by the least rotation.
 
         Raises:
-            InvalidInput: a zero access vector, or no opening along it.
+            InvalidInput: a zero access vector, or no opening along it; an x_axis along the access.
         """
         origin = finite_vector(origin, "cavity.origin", 3)
+        if access is None:
+            from .access import opening_normal
+
+            access = opening_normal(mesh, source)
         a = finite_vector(access, "cavity.access", 3)
         if np.linalg.norm(a) < 1e-12:
             raise InvalidInput("the access direction is zero", field="cavity.access", value=a.tolist(), expected="a direction")
         R_s = rotation @ minimal_rotation(a)
+        if x_axis is not None:
+            R_s = _turned_to(R_s, finite_vector(x_axis, "cavity.x_axis", 3))
         world = np.asarray(mesh.vertices) @ rotation.T + origin
         faces = np.asarray(mesh.faces, dtype=np.int64)
         local = (world - origin) @ R_s
@@ -344,3 +354,19 @@ def meshes_from_arrays(data: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
             remap[used] = np.arange(len(used))
             out.append((name, verts[used], remap[f]))
     return out
+
+
+def _turned_to(R_s: np.ndarray, x_axis: np.ndarray) -> np.ndarray:
+    """The access frame ``R_s`` turned about its z_s so that its x_s is ``x_axis`` (base frame) projected onto the
+    plane normal to z_s."""
+    z = R_s[:, 2]
+    x = x_axis - float(x_axis @ z) * z
+    if np.linalg.norm(x) < 1e-6 * max(float(np.linalg.norm(x_axis)), 1e-300):
+        raise InvalidInput(
+            "x_axis lies along the access direction",
+            field="cavity.x_axis",
+            value=x_axis.tolist(),
+            expected="a direction across it",
+        )
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

@@ -52,7 +52,10 @@ class SegmentationCavityTable(Table, frozen=True):
     kind: Annotated[Literal["segmentation"], Meta(description="a segment of an image (3D Slicer `.seg.nrrd`, NRRD, NIfTI)")]
     file: Annotated[str, Meta(min_length=1, description="the image, relative to the task file")]
     segment: Annotated[SegmentRef, Meta(description="the segment to remove: its name, or its label value")]
-    access: Annotated[list[float], Meta(description="out of the cavity, in image coordinates (LPS)")]
+    access: Annotated[
+        list[float] | None,
+        Meta(description="out of the cavity, in image coordinates (LPS) (default: the normal of the segment's flat cap)"),
+    ] = None
     origin: Annotated[
         list[float] | None, Meta(description="where the image's origin (LPS 0, 0, 0) sits in the base frame (m)")
     ] = None
@@ -64,6 +67,13 @@ class SegmentationCavityTable(Table, frozen=True):
         ),
     ] = CAVITY_SMOOTHING
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
+    x_axis: Annotated[
+        list[float] | None,
+        Meta(
+            description="x_s in the base frame, projected across the access: the tool's roll about its axis follows it "
+            "(default: the image frame's x turned onto the access)"
+        ),
+    ] = None
     section_depth: Annotated[
         Annotated[float, Meta(gt=0)] | None,
         Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
@@ -138,6 +148,7 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
         rotation=rotation,
         access=cavity.access,
         clearance_margin=cavity.clearance_margin,
+        x_axis=cavity.x_axis,
         critical=tuple(structures),
         source=f"{path} [{seg.name}]",
     )

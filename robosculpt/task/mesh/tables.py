@@ -71,12 +71,15 @@ class MeshCavityTable(Table, frozen=True):
         Literal["mesh", "label"], Meta(description="`mesh` (closed STL, OBJ, PLY) or `label` (NIfTI `.nii` / `.nii.gz`)")
     ]
     file: Annotated[str, Meta(min_length=1, description="the volume to remove, relative to the task file")]
-    access: Annotated[
-        list[float],
-        Meta(description="out of the cavity, in the file's frame (z_s); the opening holds >= 10 % of the largest section"),
-    ]
     origin: Annotated[list[float], Meta(description="where the file's origin sits in the base frame (m)")]
     rotation: Annotated[Rotation, Meta(description="the file frame's orientation, as `[cone] rotation`")]
+    access: Annotated[
+        list[float] | None,
+        Meta(
+            description="out of the cavity, in the file's frame (z_s); the opening holds >= 10 % of the largest section "
+            "(default: the normal of its flat cap, the one its file has)"
+        ),
+    ] = None
     label: Annotated[int | None, Meta(description="the label of the volume in a label map (default 1)")] = None
     units: Annotated[str, Meta(description='`"mm"` or `"m"`, of the file\'s coordinates (a label map\'s affine)')] = "mm"
     smoothing: Annotated[
@@ -87,6 +90,13 @@ class MeshCavityTable(Table, frozen=True):
         ),
     ] = None
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
+    x_axis: Annotated[
+        list[float] | None,
+        Meta(
+            description="x_s in the base frame, projected across the access: the tool's roll about its axis follows it "
+            "(default: the file frame's x turned onto the access)"
+        ),
+    ] = None
     section_depth: Annotated[
         Annotated[float, Meta(gt=0)] | None,
         Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
@@ -154,6 +164,7 @@ def mesh_cavity_from_tables(cavity: MeshCavityTable, critical: list[Any], base: 
         rotation=rotation_from_spec(cavity.rotation, "cavity.rotation"),
         access=cavity.access,
         clearance_margin=cavity.clearance_margin,
+        x_axis=cavity.x_axis,
         critical=tuple(structures),
         source=str(path),
     )
