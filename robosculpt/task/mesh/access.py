@@ -7,7 +7,7 @@ tried, largest first (:data:`CANDIDATES` of them, each turned to its patch's mea
 meeting the wall at a crease, over an opening of at least :data:`~robosculpt.task.mesh.cavity.MIN_OPENING_SHARE`
 of the largest section. A patch of a curved wall can pass that test; the skull's cut is flat: of the caps found,
 the one with the largest area of faces within :data:`FLAT_ANGLE` of its fitted normal is the opening, and the
-access is that normal. Two caps of about the same flat area facing apart (a box's top and bottom look alike to a
+access is those faces' mean normal. Two caps of about the same flat area facing apart (a box's top and bottom look alike to a
 mesh) are refused: the file must say which is open.
 """
 
@@ -61,12 +61,17 @@ def _patches(mesh: Any) -> list[np.ndarray]:
         if score[i] <= 0 or len(out) == CANDIDATES:
             break
         d = dirs[i]
-        if all(float(d @ o) < np.cos(2 * PATCH_ANGLE) for o in out):
-            for _ in range(3):  # to the patch's mean normal: a flat cap's own
-                near = (normals @ d) > np.cos(PATCH_ANGLE)
-                mean = (normals[near] * areas[near, None]).sum(axis=0)
-                d = mean / np.linalg.norm(mean)
-            out.append(d)
+        if any(float(d @ o) > np.cos(2 * PATCH_ANGLE) for o in out):
+            continue
+        for _ in range(3):  # to the patch's mean normal: a flat cap's own
+            near = (normals @ d) > np.cos(PATCH_ANGLE)
+            mean = (normals[near] * areas[near, None]).sum(axis=0)
+            if not near.any() or np.linalg.norm(mean) == 0.0:
+                break
+            d = mean / np.linalg.norm(mean)
+        else:
+            if all(float(d @ o) < np.cos(2 * PATCH_ANGLE) for o in out):
+                out.append(d)
     return out
 
 
@@ -83,8 +88,11 @@ def _cap_normal(mesh: Any, direction: np.ndarray) -> tuple[np.ndarray, float] | 
     a, b, _ = cap.plane
     n = R @ np.array([-a, -b, 1.0])
     n /= np.linalg.norm(n)
-    flat = (np.asarray(mesh.face_normals) @ n) > np.cos(FLAT_ANGLE)
-    return n, float(np.asarray(mesh.area_faces)[flat].sum())
+    normals, areas = np.asarray(mesh.face_normals), np.asarray(mesh.area_faces)
+    flat = (normals @ n) > np.cos(FLAT_ANGLE)
+    own = cap.faces[flat[cap.faces]]  # the cap's flat faces: a flat cap's own normal, to rounding
+    mean = (normals[own] * areas[own, None]).sum(axis=0)
+    return (mean / np.linalg.norm(mean) if own.size else n), float(areas[flat].sum())
 
 
 def opening_normal(mesh: Any, source: str = "cavity") -> np.ndarray:
