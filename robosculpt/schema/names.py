@@ -105,6 +105,13 @@ __all__ = [
     "SEGMENT_NAMES",
     "SEGMENT_FILES",
     "SEGMENT_SHA256",
+    "REGISTRATION_IMAGE_POINTS",
+    "REGISTRATION_ROBOT_POINTS",
+    "REGISTRATION_RESIDUALS",
+    "REGISTRATION_FIGURES",
+    "REGISTRATION_FIGURE_NAMES",
+    "CRITICAL_REGISTRATION",
+    "CRITICAL_REGISTRATION_NAMES",
     "CONE_ORIGIN",
     "CONE_ROTATION",
     "CONE_DIMS",
@@ -224,6 +231,16 @@ SEGMENT_ROLES = "segment_roles"
 SEGMENT_NAMES = "segment_names"
 SEGMENT_FILES = "segment_files"
 SEGMENT_SHA256 = "segment_sha256"
+# a task placed by [registration] (issue 24, item 4): the fiducials, the fit and the inflated margins
+REGISTRATION_IMAGE_POINTS = "registration_image_points"
+REGISTRATION_ROBOT_POINTS = "registration_robot_points"
+REGISTRATION_RESIDUALS = "registration_residuals"
+REGISTRATION_FIGURES = "registration_figures"
+#: The rows of ``registration_figures``, in order (m but confidence and k_isotropic, pure numbers).
+REGISTRATION_FIGURE_NAMES = ("fle", "confidence", "fre", "expected_fre", "tre_cavity", "tre_cavity_largest", "k_isotropic")
+CRITICAL_REGISTRATION = "critical_registration"
+#: The columns of ``critical_registration``, in order (m but k): ``critical_margins`` holds margin + k tre.
+CRITICAL_REGISTRATION_NAMES = ("margin", "tre", "tre_largest", "sigma_worst", "k")
 # what a mesh task records of its tool and layers, for the cut simulation (issue 23)
 TOOL_DIMS = "tool_dims"
 #: The rows of ``tool_dims``, in order (m, m, m, 1, m, m/s, m/s^2).

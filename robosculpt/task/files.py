@@ -2,7 +2,8 @@
 
 A task file is TOML with a cavity (``[cone]``, or ``[cavity]`` with a ``kind``), ``[path]``,
 optionally ``[orientation]``, ``[ik]`` (read by :mod:`robosculpt.ik`) and ``[patient]`` (the patient
-as obstacle, :mod:`robosculpt.task.patient`), and the tables a kind adds (a mesh's ``[[critical]]`` and
+as obstacle, :mod:`robosculpt.task.patient`), ``[registration]`` (an image cavity placed by fiducials,
+:mod:`robosculpt.task.registration`), and the tables a kind adds (a mesh's ``[[critical]]`` and
 ``[tool]``). The top level is the typed table :class:`TaskFile`; the cavity kind then builds its task
 from its tables: :mod:`robosculpt.task.cone.tables` (the thesis's cone, chapter 4) or
 :mod:`robosculpt.task.mesh.tables` (segmented cavities). A new kind is one folder and one line of
@@ -28,6 +29,7 @@ from .cone.tables import cone_task
 from .mesh.segments import segmentation_task
 from .mesh.tables import mesh_task
 from .patient import PatientModel
+from .registration import registration_from_table
 
 __all__ = ["TaskFile", "CavityKind", "CAVITY_KINDS", "spec_from_dict", "load_spec", "load_task"]
 
@@ -51,6 +53,10 @@ class TaskFile(Table, frozen=True):
     tool: Annotated[_Raw | None, Meta(description="mesh cavities: the burr and the shaft")] = None
     ik: Annotated[_Raw, Meta(description="the IK settings, read by `robosculpt.ik`")] = msgspec.field(default_factory=dict)
     patient: Annotated[_Raw, Meta(description="the patient as obstacle")] = msgspec.field(default_factory=dict)
+    registration: Annotated[
+        _Raw | None,
+        Meta(description="image cavities: the fiducials placing the image at the robot (`robosculpt.task.registration`)"),
+    ] = None
 
 
 @dataclass(frozen=True)
@@ -86,6 +92,8 @@ def spec_from_dict(doc: Mapping[str, Any], name: str = "task", base: pathlib.Pat
     """
     top = parse(TaskFile, dict(doc), where="")
     PatientModel.check_table(top.patient)
+    if top.registration is not None:
+        registration_from_table(top.registration)  # every command refuses a bad table before building anything
     if top.cavity is not None and top.cone is not None:
         raise InvalidInput("give the cavity once", field="[cavity]", expected="[cavity] or [cone], not both")
     cavity = top.cavity if top.cavity is not None else {"kind": "cone", **_required(top.cone, "cone")}
@@ -93,6 +101,12 @@ def spec_from_dict(doc: Mapping[str, Any], name: str = "task", base: pathlib.Pat
     kind = CAVITY_KINDS.get(kind_name) if isinstance(kind_name, str) else None
     if kind is None:
         raise InvalidInput("unknown cavity kind", field="cavity.kind", value=kind_name, expected=" | ".join(CAVITY_KINDS))
+    if top.registration is not None and kind_name == "cone":
+        raise InvalidInput(
+            "[registration] places an image at the robot; the cone has none",
+            field="[registration]",
+            expected='[cavity] kind = "mesh", "label" or "segmentation"',
+        )
     for key in sorted(_KIND_TABLES - set(kind.tables)):
         if getattr(top, key) is not None:
             owners = " or ".join(f'"{k}"' for k, v in CAVITY_KINDS.items() if key in v.tables)

@@ -71,6 +71,9 @@ class MeshCavity:
         outline: the opening (shapely, local x, y, m; :func:`~robosculpt.task.mesh.opening.find_opening`).
         band: the mesh's resolution at the rim (m): sections within it below the opening plane are the opening.
         segments: the image segments the meshes were made of (role, segment name, file, file SHA-256), if any.
+        image_frame: [R | o] (3, 4): the file's (image's) frame at the robot, p = R p_file + o (m).
+        registration: what ``[registration]`` did (:class:`~robosculpt.task.mesh.registered.Registered`), if given:
+            the critical margins are then the inflated ones.
     """
 
     vertices: np.ndarray
@@ -84,6 +87,8 @@ class MeshCavity:
     outline: Any = None
     band: float = 0.0
     segments: tuple[tuple[str, str, str, str], ...] = ()
+    image_frame: np.ndarray | None = None
+    registration: Any = None
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -97,6 +102,7 @@ class MeshCavity:
         clearance_margin: float = 0.005,
         critical: tuple[tuple[str, Any, float], ...] = (),
         source: str = "cavity",
+        registration: Any = None,
     ) -> MeshCavity:
         """Place a file-frame mesh (m) at ``origin + rotation p`` and find its opening along ``access``.
 
@@ -108,6 +114,7 @@ class MeshCavity:
             clearance_margin: c_cl (m).
             critical: (name, file-frame mesh, margin) of each critical structure.
             source: for messages.
+            registration: what ``[registration]`` did, when it gave ``origin`` and ``rotation``.
 
         Raises:
             InvalidInput: a zero access vector, or no opening along it.
@@ -152,7 +159,8 @@ class MeshCavity:
         from shapely import affinity
 
         outline = affinity.translate(opening, -c.x, -c.y)  # in the access frame, whose origin is the opening's centroid
-        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, cap.band)
+        frame = np.column_stack([rotation, origin])
+        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, cap.band, image_frame=frame, registration=registration)
 
     def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
@@ -173,6 +181,8 @@ class MeshCavity:
             self.outline,
             self.band,
             self.segments,
+            None if self.image_frame is None else np.column_stack([turn @ self.image_frame[:, :3], move(self.image_frame[:, 3])]),
+            self.registration,
         )
 
     # --------------------------------------------------------------- frames
@@ -307,6 +317,10 @@ class MeshCavity:
             out[schema.CRITICAL_FACE_OWNER] = np.concatenate([np.full(len(c.faces), i) for i, c in enumerate(self.critical)])
             out[schema.CRITICAL_MARGINS] = np.array([c.margin for c in self.critical])
             out[schema.CRITICAL_NAMES] = np.array([c.name for c in self.critical])
+        if self.image_frame is not None:
+            out[schema.IMAGE_FRAME] = np.asarray(self.image_frame, dtype=float)
+        if self.registration is not None:
+            out.update(self.registration.arrays())
         if self.segments:
             for i, key in enumerate((schema.SEGMENT_ROLES, schema.SEGMENT_NAMES, schema.SEGMENT_FILES, schema.SEGMENT_SHA256)):
                 out[key] = np.array([s[i] for s in self.segments])

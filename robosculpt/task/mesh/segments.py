@@ -17,7 +17,9 @@ Each segment's voxels (:mod:`robosculpt.task.imaging`) become a closed surface i
 metres (:func:`~robosculpt.task.imaging.surface.segment_surface`), and the task is then that of a ``mesh``
 cavity in that frame (opening, layers, axis search, critical margins). The images' SHA-256 and the segments'
 names are recorded in the task's arrays (``segment_*``). Where the image sits at the robot is
-:func:`image_placement`'s one decision: ``origin`` and ``rotation`` today.
+:func:`image_placement`'s one decision: ``origin`` and ``rotation``, or the fiducials' fit of a top-level
+``[registration]`` (refused together), which also inflates each critical margin to ``margin + k TRE_rms``
+(:mod:`robosculpt.task.mesh.registered`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from ..cone.tables import Rotation
 from ..imaging import Segment, load_segment, segment_surface
 from .cavity import MeshCavity
 from .io import MAX_VOLUME_SIZE
+from .registered import registered_fit, registered_margins
 from .tables import task_of_cavity
 
 __all__ = ["SegmentationCavityTable", "SegmentCriticalTable", "image_placement", "segmentation_task"]
@@ -82,12 +85,14 @@ def _relative(base: Path | None, name: str) -> Path:
 def image_placement(cavity: SegmentationCavityTable, tables: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """Where the image frame (LPS, m) sits at the robot: (origin (3,) m, rotation (3, 3)) of the base frame.
 
-    Today ``[cavity] origin`` and ``rotation``. This is the one place a registration (fiducials measured in
-    the robot's frame, a ``[registration]`` table in ``tables``) would give them instead.
+    ``[cavity] origin`` and ``rotation``, or the rigid fit of the fiducials of ``[registration]`` in ``tables``.
 
     Raises:
-        InvalidInput: origin or rotation missing.
+        InvalidInput: origin or rotation missing, given with ``[registration]``, or a bad ``[registration]``.
     """
+    registered = registered_fit(tables, cavity.origin, cavity.rotation)
+    if registered is not None:
+        return registered[1].translation.copy(), registered[1].rotation.copy()
     if cavity.origin is None or cavity.rotation is None:
         raise InvalidInput(
             "where the image sits at the robot is not given",
@@ -125,6 +130,11 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
         structures.append((c.name if c.name is not None else cseg.name, _surface(cseg, f"{where}.segment"), c.margin))
         used.append((where, cseg.name, cseg.source, cseg.sha256))
     origin, rotation = image_placement(cavity, tables)
+    record = None
+    registered = registered_fit(tables, None, None)
+    if registered is not None:
+        record, planned = registered_margins(*registered, structures, mesh)
+        structures = list(planned)
     placed = MeshCavity.place(
         mesh,
         origin=origin,
@@ -133,6 +143,7 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
         clearance_margin=cavity.clearance_margin,
         critical=tuple(structures),
         source=f"{path} [{seg.name}]",
+        registration=record,
     )
     return replace(placed, segments=tuple(used))
 

@@ -22,6 +22,11 @@
     max_inclination = 0.5236      # rad, the bound of the axis search
     clearance_target = 0.0005     # m: the shaft's clearance beyond which the search does not lean the tool
 
+With a top-level ``[registration]`` (fiducials, :mod:`robosculpt.task.registration`) the file is in image
+coordinates (LPS; mm, or ``units = "m"``), the fiducials' fit places it instead of ``origin`` / ``rotation``
+(refused together), and each ``[[critical]]`` margin becomes ``margin + k TRE_rms``
+(:mod:`robosculpt.task.mesh.registered`).
+
 A section path (``side_to_side``, ``up_and_down``, ``spiral``, ``raster``) on a mesh mills the section
 at ``cavity.section_depth`` below the opening as the thesis does, on the cone fitted there
 (:meth:`~robosculpt.task.mesh.cavity.MeshCavity.fitted_cone`), with the edge clearance measured to the
@@ -39,6 +44,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
+
 from ..._tables import Meta, Table, parse
 from ...errors import InvalidInput
 from ...model.rotations import rotation_from_spec
@@ -49,6 +56,7 @@ from .axis_search import AxisSearch
 from .cavity import MeshCavity
 from .io import load_volume
 from .layers import PATTERNS
+from .registered import registered_fit, registered_margins
 from .spec import MeshTaskSpec
 from .tool import tool_from_table
 
@@ -74,8 +82,13 @@ class MeshCavityTable(Table, frozen=True):
         list[float],
         Meta(description="out of the cavity, in the file's frame (z_s); the opening holds >= 10 % of the largest section"),
     ]
-    origin: Annotated[list[float], Meta(description="where the file's origin sits in the base frame (m)")]
-    rotation: Annotated[Rotation, Meta(description="the file frame's orientation, as `[cone] rotation`")]
+    origin: Annotated[
+        list[float] | None,
+        Meta(description="where the file's origin sits in the base frame (m); not with `[registration]`, which places it"),
+    ] = None
+    rotation: Annotated[
+        Rotation | None, Meta(description="the file frame's orientation, as `[cone] rotation`; not with `[registration]`")
+    ] = None
     label: Annotated[int | None, Meta(description="the label of the volume in a label map (default 1)")] = None
     units: Annotated[str, Meta(description='`"mm"` or `"m"`, of the file\'s coordinates (a label map\'s affine)')] = "mm"
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
@@ -124,8 +137,18 @@ def _relative(base: Path | None, name: str) -> Path:
     return p if p.is_absolute() or base is None else base / p
 
 
-def mesh_cavity_from_tables(cavity: MeshCavityTable, critical: list[Any], base: Path | None) -> MeshCavity:
-    """``[cavity]`` (mesh or label, parsed) and ``[[critical]]``: the cavity placed at the patient."""
+def mesh_cavity_from_tables(
+    cavity: MeshCavityTable, critical: list[Any], base: Path | None, tables: Mapping[str, Any] | None = None
+) -> MeshCavity:
+    """``[cavity]`` (mesh or label, parsed) and ``[[critical]]``: the cavity placed at the patient, by ``origin`` and
+    ``rotation`` or by the task file's ``[registration]`` (in ``tables``; the file then in image coordinates, LPS mm)."""
+    registered = registered_fit(tables or {}, cavity.origin, cavity.rotation)
+    if registered is None and (cavity.origin is None or cavity.rotation is None):
+        raise InvalidInput(
+            "where the file sits at the robot is not given",
+            field="cavity.origin" if cavity.origin is None else "cavity.rotation",
+            expected="[cavity] origin and rotation, or [registration] (fiducials)",
+        )
     if cavity.kind == "mesh" and cavity.label is not None:
         raise InvalidInput("a mesh has no labels", field="cavity.label", value=cavity.label, expected='kind = "label"')
     path = _relative(base, cavity.file)
@@ -137,14 +160,22 @@ def mesh_cavity_from_tables(cavity: MeshCavityTable, critical: list[Any], base: 
         cpath = _relative(base, c.file)
         cmesh = load_volume(cpath, f"{where}.file", units=cavity.units, label=c.label)
         structures.append((c.name if c.name is not None else cpath.stem, cmesh, c.margin))
+    record = None
+    if registered is not None:
+        fiducials, fit = registered
+        record, planned = registered_margins(fiducials, fit, structures, mesh)
+        structures, origin, rotation = list(planned), fit.translation, fit.rotation
+    else:
+        origin, rotation = np.asarray(cavity.origin, dtype=float), rotation_from_spec(cavity.rotation, "cavity.rotation")
     return MeshCavity.place(
         mesh,
-        origin=cavity.origin,
-        rotation=rotation_from_spec(cavity.rotation, "cavity.rotation"),
+        origin=origin,
+        rotation=rotation,
         access=cavity.access,
         clearance_margin=cavity.clearance_margin,
         critical=tuple(structures),
         source=str(path),
+        registration=record,
     )
 
 
@@ -152,7 +183,7 @@ def mesh_task(tables: Mapping[str, Any], *, name: str, base: Path | None) -> Any
     """The task of a ``[cavity]`` of kind ``mesh`` or ``label``: milled in layers (``[path] kind = "layers"``),
     or a section path of the thesis on the cone fitted at ``cavity.section_depth``."""
     table = parse(MeshCavityTable, tables["cavity"], where="cavity")
-    cavity = mesh_cavity_from_tables(table, tables.get("critical") or [], base)
+    cavity = mesh_cavity_from_tables(table, tables.get("critical") or [], base, tables)
     return task_of_cavity(tables, cavity, table.section_depth, name=name)
 
 
