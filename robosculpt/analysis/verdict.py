@@ -12,6 +12,14 @@ A mesh task's run is also judged by what it cuts, once its cut was simulated (``
 ``report``: a ``cut`` file's arrays): the overcut into the wall against a tolerance (an upper bound), the
 shaft never cutting bone, and the removed bone's distance to each critical structure against its margin.
 Without a simulated cut these are listed as not run (never passed by omission); a cone task has no cut model.
+
+A task placed by ``[registration]`` is also judged by the registration error: the Monte Carlo probability
+that the achieved burr path keeps each critical structure's margin (as given) when the image is re-registered
+under fiducial noise (:func:`~robosculpt.analysis.registration.run_registration_check`). The verdict names the
+weakest structure and its probability; the check fails (``unsafe``) when that probability lies below the
+margins' stated confidence by more than :data:`PROBABILITY_SIGMAS` standard errors (the planner inflated the
+margins for that confidence, so a lower sampled probability means the inflation did not cover the error).
+A run with fiducials whose check did not run is ``incomplete`` ("registration check not run"), never ``safe``.
 """
 
 from __future__ import annotations
@@ -26,10 +34,26 @@ from .. import schema
 from ..model.collision import GROUPS
 
 if TYPE_CHECKING:
+    from ..task.registration import RegistrationCheck
     from .collisions import CollisionReport
 
-__all__ = ["Check", "Verdict", "judge", "judge_cut", "cut_checks", "STATUSES", "OVERCUT_TOLERANCE"]
+__all__ = [
+    "Check",
+    "Verdict",
+    "judge",
+    "judge_cut",
+    "cut_checks",
+    "registration_checks",
+    "STATUSES",
+    "OVERCUT_TOLERANCE",
+    "PROBABILITY_SIGMAS",
+    "NO_REGISTRATION_CHECK",
+]
 
+#: How many binomial standard errors below the confidence a sampled probability fails the registration check.
+PROBABILITY_SIGMAS = 3.0
+#: Why the registration check did not run on a run with fiducials.
+NO_REGISTRATION_CHECK = "registration check not run (robosculpt report runs the Monte Carlo on the achieved path)"
 #: The deepest overcut into the wall (m) a plan may make (issue 23: 0.1 mm).
 OVERCUT_TOLERANCE = 1e-4
 #: Why the cut's checks did not run on a mesh task's run.
@@ -78,6 +102,7 @@ class Check:
     reason: str = ""
     upper: bool = False
     worst_only: bool = False
+    probability: bool = False
 
     @property
     def ok(self) -> bool:
@@ -91,7 +116,9 @@ class Check:
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": self.name, "ran": self.ran}
-        if self.ran:
+        if self.ran and self.probability:
+            out |= {"ok": self.ok, "probability": self.value, "confidence": self.limit, "detail": self.detail}
+        elif self.ran:
             finite = self.value is None or bool(np.isfinite(self.value))
             out |= {
                 "ok": self.ok,
@@ -237,9 +264,39 @@ def cut_checks(cut: Mapping[str, Any] | None, tolerance: float = OVERCUT_TOLERAN
     return out
 
 
+def registration_checks(check: RegistrationCheck | None, recorded: bool) -> list[Check]:
+    """The registration's check: the weakest structure's probability of keeping its margin (module docstring);
+    not run when the run has fiducials (``recorded``) but no ``check``; nothing without fiducials."""
+    if check is None:
+        return [Check("registration", False, reason=NO_REGISTRATION_CHECK)] if recorded else []
+    weakest = check.weakest
+    confidence = check.record.confidence
+    if weakest is None:
+        return [Check("registration", True, 1.0, confidence, detail="no critical structure", probability=True)]
+    low = weakest.probability < confidence - PROBABILITY_SIGMAS * max(weakest.stderr, 1.0 / check.draws)
+    detail = (
+        f"{weakest.name} keeps its {_mm(weakest.margin)} margin in {weakest.probability:.2%} of {check.draws} "
+        f"re-registrations (+/- {weakest.stderr:.2%}), the weakest structure; margins inflated for {confidence:g}"
+    )
+    return [
+        Check(
+            f"registration ({weakest.name})",
+            True,
+            weakest.probability,
+            confidence,
+            first_violation=0.0 if low else None,
+            detail=detail,
+            probability=True,
+        )
+    ]
+
+
 def _unsafe(bad: list[Check]) -> str:
     parts = []
     for c in bad:
+        if c.probability:
+            parts.append(f"{c.name}: {c.detail}, below the confidence")
+            continue
         if c.worst_only:
             bound = "tolerance" if c.upper else "margin"
             limit = f"the {_mm(c.limit or 0.0)} {bound}" if c.limit else "0"
@@ -272,7 +329,7 @@ def judge_cut(cut: Mapping[str, Any], tolerance: float = OVERCUT_TOLERANCE, stop
 
 def _closest(checks: tuple[Check, ...]) -> str:
     """``closest: <check> <value> at t = <time> s (margin|tolerance <limit>)``."""
-    held = [c for c in checks if c.ran and c.limit and np.isfinite(c.slack)]
+    held = [c for c in checks if c.ran and c.limit and not c.probability and np.isfinite(c.slack)]
     if not held:
         return "nothing came near its limit"
     worst = min(held, key=lambda c: c.slack)
@@ -290,6 +347,7 @@ def judge(
     no_patient: str = "no patient was placed",
     cut: Mapping[str, Any] | None = None,
     overcut_tolerance: float = OVERCUT_TOLERANCE,
+    registration: RegistrationCheck | None = None,
 ) -> Verdict:
     """The verdict of a run.
 
@@ -301,8 +359,11 @@ def judge(
         no_patient: Why there is no patient, when ``collisions`` has none.
         cut: The simulated cut of a mesh task's run (a ``cut`` file's arrays), or None (its checks not run).
         overcut_tolerance: The deepest overcut allowed (m).
+        registration: The registration's Monte Carlo check of the achieved path, or None (not run: a run whose
+            ``task`` records fiducials is then ``incomplete``).
     """
-    tasks = _task_checks(task, reached, cut, overcut_tolerance)
+    recorded = task is not None and schema.REGISTRATION_IMAGE_POINTS in task
+    tasks = _task_checks(task, reached, cut, overcut_tolerance) + registration_checks(registration, recorded)
     checks = tuple(_collision_checks(collisions, no_patient) + tasks)
     bad = [c for c in checks if c.ran and not c.ok]
     if bad:
@@ -313,4 +374,8 @@ def judge(
     if not head.ran:
         ran = ", ".join(c.name for c in checks if c.ran) or "nothing"
         return Verdict("incomplete", f"the patient was not checked ({head.reason}); checked: {ran}", checks)
-    return Verdict("safe", "every check that ran kept its margin; " + _closest(checks), checks)
+    reg = next((c for c in checks if c.name.startswith("registration")), None)
+    if reg is not None and not reg.ran:
+        return Verdict("incomplete", f"{reg.reason}; every other check that ran kept its margin; " + _closest(checks), checks)
+    tail = f"; registration: {reg.detail}" if reg is not None else ""
+    return Verdict("safe", "every check that ran kept its margin; " + _closest(checks) + tail, checks)

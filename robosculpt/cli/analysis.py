@@ -228,7 +228,15 @@ def cmd_collisions(args: argparse.Namespace) -> int:
     print(f"patient: {patient.origin}" if patient.model is not None else f"patient: NOT CHECKED ({patient.origin})")
     print(collision_text(report))
     stopped = str(data[schema.FAILURE_MESSAGE]) if schema.FAILURE_MESSAGE in data else None
-    verdict = judge(report, _task_arrays(data), reached=_reached(data), stopped=stopped, no_patient=patient.origin)
+    from ..analysis.registration import run_registration_check
+
+    registration = run_registration_check(robot, data, source=str(args.file))
+    if registration is not None:
+        weakest = registration.weakest
+        print(f"registration: {weakest.line()}" if weakest is not None else "registration: no critical structure")
+    verdict = judge(
+        report, _task_arrays(data), reached=_reached(data), stopped=stopped, no_patient=patient.origin, registration=registration
+    )
     for line in verdict_lines(verdict):
         print(line)
     return EXIT_SAFETY if verdict.status == "unsafe" else EXIT_OK
@@ -240,7 +248,7 @@ def _task_arrays(data: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | None
 
     if schema.TASK_T not in data:
         return None
-    keys = (schema.EDGE_CLEARANCE, schema.SHAFT_CLEARANCE, schema.CRITICAL_CLEARANCE, schema.LAYER)
+    keys = (schema.EDGE_CLEARANCE, schema.SHAFT_CLEARANCE, schema.CRITICAL_CLEARANCE, schema.LAYER, schema.REGISTRATION_IMAGE_POINTS)
     return {schema.T: data[schema.TASK_T], **{k: data[k] for k in keys if k in data}}
 
 

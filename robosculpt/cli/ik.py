@@ -67,7 +67,7 @@ def free_sphere(robot: Robot, result: IKResult, settings: ConstrainedSettings | 
 def cmd_ik(args: argparse.Namespace) -> int:
     """Initial configuration, integration, summary; RUN.npz (also when the run stops early: exit 3)."""
     from .. import schema
-    from ..view.text import collision_text, failure_text, ik_summary_rows, violation_lines
+    from ..view.text import collision_text, failure_text, ik_summary_rows, registration_line, violation_lines
 
     robot = load_robot(args)
     spec = load_task_spec(args.task, args.rate)
@@ -108,6 +108,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
         )
     settings = formulation.get("constrained")
     print_table(ik_summary_rows(result, settings, free_sphere(robot, result, settings)))
+    registered = registration_line(result.task.extras)
+    if registered is not None:
+        print(f"registration: {registered}")
     if report is not None:
         print(collision_text(report))
     print(f"wrote {args.output}")

@@ -31,6 +31,7 @@ import numpy as np
 from .. import schema
 from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
+from ..analysis.registration import has_registration, registration_summary, run_registration_check
 from ..analysis.verdict import OVERCUT_TOLERANCE, Verdict, judge
 from ..errors import InvalidInput
 from ..ik import ConstrainedSettings, check_formulation, sphere_clearance
@@ -177,7 +178,19 @@ def _write_report(
 
         simulated = cut_file_arrays(simulate_run(arrays, robot, voxel=voxel), arrays, "run.npz", robot)
         rows += cut_rows(simulated, OVERCUT_TOLERANCE)
-    verdict = judge(report, _task_arrays(result), reached=_reached(result), stopped=_stopped(result), cut=simulated)
+    registration = None
+    if has_registration(result.task.extras):
+        say("registration")
+        registration = run_registration_check(robot, arrays)
+        rows += [("registration", line) for line in registration.lines()] if registration is not None else []
+    verdict = judge(
+        report,
+        _task_arrays(result),
+        reached=_reached(result),
+        stopped=_stopped(result),
+        cut=simulated,
+        registration=registration,
+    )
     rows = verdict_rows(verdict) + rows
     schema.save(folder / "run.npz", arrays)
     if simulated is not None:
@@ -229,6 +242,8 @@ def _write_report(
             summary["patient"] = report.patient.summary()
     if simulated is not None:
         summary["cut"] = _cut_summary(simulated)
+    if registration is not None:
+        summary["registration"] = registration_summary(registration)
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
     files = (
         [folder / "run.npz"]

@@ -170,7 +170,9 @@ def verdict_rows(verdict: Verdict) -> Rows:
     """The verdict as the first rows of a report: the verdict, every check that ran, those that did not."""
     rows = [("VERDICT", verdict.line())]
     for c in verdict.checks:
-        if c.ran and (c.worst_only or not np.isfinite(c.value or 0.0)):
+        if c.ran and c.probability:
+            rows.append((f"check {c.name}", f"{c.detail}; {'ok' if c.ok else 'BELOW the confidence'}"))
+        elif c.ran and (c.worst_only or not np.isfinite(c.value or 0.0)):
             rows.append((f"check {c.name}", _cut_check_text(c)))
         elif c.ran:
             state = "ok" if c.ok else f"VIOLATED, first at t = {c.first_violation:.6g} s"
@@ -215,6 +217,27 @@ def critical_text(clearance: np.ndarray) -> str:
     return f"{float(clearance.min()):.6g} m (burr and shaft surfaces, beyond the margin)"
 
 
+def registration_line(e: Mapping[str, Any]) -> str | None:
+    """FRE and the predicted TRE (cavity, each structure; mm) of a task placed by ``[registration]``, else None."""
+    if schema.REGISTRATION_FIGURES not in e:
+        return None
+    fig = dict(zip(schema.REGISTRATION_FIGURE_NAMES, np.asarray(e[schema.REGISTRATION_FIGURES], dtype=float), strict=True))
+    parts = [
+        f"{len(np.asarray(e[schema.REGISTRATION_IMAGE_POINTS]))} fiducials, FRE {fig['fre'] * 1e3:.3f} mm "
+        f"(expected {fig['expected_fre'] * 1e3:.3f} mm), TRE {fig['tre_cavity'] * 1e3:.3f} mm at the cavity"
+    ]
+    if schema.CRITICAL_REGISTRATION in e:
+        cols = schema.CRITICAL_REGISTRATION_NAMES
+        names = [str(n) for n in np.asarray(e[schema.CRITICAL_NAMES]).ravel()]
+        inflated = np.asarray(e[schema.CRITICAL_MARGINS], dtype=float).ravel()
+        for name, row, m in zip(names, np.asarray(e[schema.CRITICAL_REGISTRATION], dtype=float), inflated, strict=True):
+            parts.append(
+                f"{row[cols.index('tre')] * 1e3:.3f} mm at {name} (margin {row[cols.index('margin')] * 1e3:.3f} mm + "
+                f"{row[cols.index('k')]:.3f} TRE = {m * 1e3:.3f} mm)"
+            )
+    return ", ".join(parts)
+
+
 def mesh_task_rows(task: Task) -> Rows:
     """The rows of a mesh task (issue 14): layers, shaft and critical clearances, coverage; [] for a cone task."""
     e = task.extras
@@ -235,7 +258,8 @@ def mesh_task_rows(task: Task) -> Rows:
 
         report = feed_report(task.spec)
         rows += report.rows() if report is not None else []
-    return rows + left_rows(e)
+    line = registration_line(e)
+    return rows + ([("registration", line)] if line is not None else []) + left_rows(e)
 
 
 def left_rows(e: Any) -> Rows:
