@@ -36,24 +36,31 @@ def _check_options(args: argparse.Namespace) -> None:
 
 def _frame(args: argparse.Namespace, data: Mapping[str, Any], source: str) -> ImageFrame | None:
     """The image frame of a Slicer export: the run's, or the task file's (``--image-frame``); None: the base frame."""
+    import numpy as np
+
     from .. import schema
     from ..export import ImageFrame
+    from ..export.image_frame import SAME_PLACEMENT
 
     recorded = ImageFrame.from_arrays(data, source)
     if args.robot_frame:
         return None
     if args.image_frame is not None:
-        if recorded is not None:
+        given = ImageFrame.from_task(args.image_frame, data, source)
+        if recorded is None:
+            return given
+        off = max(float(np.abs(given.rotation - recorded.rotation).max()), float(np.abs(given.origin - recorded.origin).max()))
+        if not off <= SAME_PLACEMENT:  # the same task gives the same frame (the same arithmetic)
             raise InvalidInput(
-                "the run records its image frame: --image-frame is for a run that does not",
+                "the run records its image frame, and --image-frame places the image elsewhere",
                 field="--image-frame",
                 value=args.image_frame,
-                expected=f"no --image-frame ({source} has {schema.IMAGE_FRAME})",
+                expected=f"no --image-frame ({source} has {schema.IMAGE_FRAME}), or the task it was planned from",
             )
-        return ImageFrame.from_task(args.image_frame, data, source)
+        return recorded
     if recorded is None:
         raise InvalidInput(
-            "the run records no image frame (a cone task, or a mesh task placed by [cavity] origin and rotation): give "
+            "the run records no image frame (a cone task, or a mesh task's run of an older release): give "
             "--image-frame TASK (the task file that placed the image) or --robot-frame (the robot's base frame, mm)",
             field=f"{source}: {schema.IMAGE_FRAME}",
             expected="present",

@@ -4,9 +4,9 @@ The package's image convention (issue 24) is LPS in millimetres, as 3D Slicer wr
 image at the robot by a rigid map ``p_base = R (0.001 p_mm) + o`` (m): ``[cavity] origin`` (o) and ``rotation``
 (R) of a mesh or label task (the file's frame; a mesh file exported by Slicer is in LPS mm, ``units = "m"`` files
 are scaled to mm), or the fiducial registration of ``[registration]``. A run records it as ``image_frame``
-(:data:`robosculpt.schema.IMAGE_FRAME`, ``[R | o]``, 3x4) when its task writes it; a mesh task of today's
-package records only its access frame (``cavity_frame``: R_s, o_b), which depends on the file's contents and
-cannot be inverted to the file's frame, so the frame can be rebuilt from the task file instead
+(:data:`robosculpt.schema.IMAGE_FRAME`, ``[R | o]``, 3x4): every mesh, label or segmentation task does. A run
+of an older release records only its access frame (``cavity_frame``: R_s, o_b), which depends on the file's
+contents and cannot be inverted to the file's frame, so the frame can be rebuilt from the task file instead
 (:meth:`ImageFrame.from_task`). :meth:`ImageFrame.to_image` is the inverse map, ``p_mm = 1000 R^T (p - o)``.
 """
 

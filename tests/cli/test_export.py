@@ -110,12 +110,13 @@ def test_bad_options_and_a_run_without_an_image(argv, needle, task1_run_file, tm
 
 
 def test_a_recorded_image_frame_is_used_and_not_overridden(mastoid_run_file, tmp_path, capsys):
-    """A run that records image_frame (as an image task's will) is exported in it; --image-frame is then refused."""
+    """A run that records image_frame (every image task's does) is exported in it; --image-frame placing the image
+    elsewhere is then refused."""
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 degrees about z
     o = np.array([0.1, -0.2, 0.3])
     framed = copy_with(mastoid_run_file, tmp_path / "framed.npz", image_frame=np.column_stack([R, o]))
     assert export(framed, "--format", "slicer", "--image-frame", "mastoid", "-o", tmp_path / "a") == 2
-    assert "the run records its image frame" in one_error_line(capsys)
+    assert "the run records its image frame, and --image-frame places the image elsewhere" in one_error_line(capsys)
     assert export(framed, "--format", "slicer", "--every", "5000", "-o", tmp_path / "b") == 0
     m = json.loads((tmp_path / "b" / "burr_path.mrk.json").read_text())["markups"][0]
     q = np.load(mastoid_run_file)["q"]
