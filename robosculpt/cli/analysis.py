@@ -248,7 +248,8 @@ def _task_arrays(data: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | None
 
     if schema.TASK_T not in data:
         return None
-    keys = (schema.EDGE_CLEARANCE, schema.SHAFT_CLEARANCE, schema.CRITICAL_CLEARANCE, schema.LAYER, schema.REGISTRATION_IMAGE_POINTS)
+    keys: tuple[str, ...] = (schema.EDGE_CLEARANCE, schema.SHAFT_CLEARANCE, schema.CRITICAL_CLEARANCE, schema.LAYER)
+    keys += (schema.REGISTRATION_IMAGE_POINTS,)  # a registered run: the verdict says when its check did not run
     return {schema.T: data[schema.TASK_T], **{k: data[k] for k in keys if k in data}}
 
 

@@ -92,7 +92,9 @@ TASK_ARRAYS = (
         "cs,5",
         "m",
         "f8",
-        "registered task: per structure " + ", ".join(N.CRITICAL_REGISTRATION_NAMES) + " (k 1); critical_margins = margin + k tre",
+        "registered task: per structure "
+        + ", ".join(N.CRITICAL_REGISTRATION_NAMES)
+        + " (k 1); critical_margins = margin + k tre",
     ),
     Array(N.TOOL_DIMS, "7", "m", "f8", "mesh task: " + ", ".join(N.TOOL_DIM_NAMES) + " (step_over 1, feed m/s, accel m/s^2)"),
     Array(N.LAYER_HEIGHTS, "y", "m", "f8", "mesh task: each layer's height in the access frame (< 0)"),

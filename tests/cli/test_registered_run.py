@@ -10,11 +10,11 @@ never ``safe``).
 import contextlib
 import io
 import json
-import tomllib
 
 import numpy as np
 import pytest
 import tomli_w
+import tomllib
 import trimesh
 from oracles.registered_docs import FIDUCIALS, registered_doc
 from scipy.spatial import cKDTree

@@ -160,7 +160,8 @@ class MeshCavity:
 
         outline = affinity.translate(opening, -c.x, -c.y)  # in the access frame, whose origin is the opening's centroid
         frame = np.column_stack([rotation, origin])
-        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, cap.band, image_frame=frame, registration=registration)
+        band = cap.band
+        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, band, image_frame=frame, registration=registration)
 
     def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""

@@ -55,18 +55,8 @@ class Registered:
             )
         return out
 
-    def line(self) -> str:
-        """One line: FRE and the predicted TRE at the cavity and the structures (mm), for ``task`` and ``ik``."""
-        r = self.record
-        parts = [f"registration: {self.fiducials.count} fiducials, FRE {r.fre * 1e3:.3f} mm"]
-        parts.append(f"TRE {r.tre_cavity * 1e3:.3f} mm at the cavity")
-        parts += [f"{m.tre * 1e3:.3f} mm at {m.name} (margin {m.margin * 1e3:.3f} -> {m.inflated * 1e3:.3f} mm)" for m in r.margins]
-        return ", ".join(parts)
 
-
-def registered_fit(
-    tables: Mapping[str, Any], origin: Any, rotation: Any
-) -> tuple[Fiducials, RigidRegistration] | None:
+def registered_fit(tables: Mapping[str, Any], origin: Any, rotation: Any) -> tuple[Fiducials, RigidRegistration] | None:
     """The fiducials and their fit when the task file has ``[registration]`` (None without it).
 
     Args:

@@ -7,10 +7,9 @@ Fitzpatrick, West & Maurer's TRE computed here from its closed form; the nerve p
 distance (tests/oracles/cavities.py) for the margin the burr keeps.
 """
 
-import tomllib
-
 import numpy as np
 import pytest
+import tomllib
 from oracles import cavities
 from oracles.exact_plan import segment_minimum
 from oracles.registered_docs import FIDUCIALS, registered_doc, typed_placement
@@ -112,7 +111,8 @@ def test_noisy_fiducials_place_the_cavity_by_their_fit():
 
 def test_the_burr_keeps_the_inflated_margin_from_the_nerve_on_exact_geometry(tmp_path):
     """The nerve pocket's nerve lies 0.25 mm from the wall, inside its 0.4 mm margin: the margin binds. With an FLE
-    of 0.3 mm the inflated margin is 0.65 mm (at 0.82 mm the planner refuses its own plan by 5 um, typed or registered); the registered plan keeps it on the nerve's closed form, the typed
+    of 0.3 mm the inflated margin is 0.65 mm (at 0.82 mm the planner refuses its own plan by 5 um, typed or
+    registered); the registered plan keeps it on the nerve's closed form, the typed
     plan (margin 0.4 mm) does not, so the planner is what kept it."""
     made = cavities.nerve_pocket(tmp_path)
     doc = tomllib.loads(made.toml.read_text())
