@@ -195,3 +195,43 @@ def test_a_cone_task_has_no_image_to_register():
     with pytest.raises(InvalidInput) as e:
         spec_from_dict(doc)
     assert e.value.field == "[registration]"
+
+
+def test_a_segmentation_is_placed_by_its_registration_too(tmp_path):
+    """kind = "segmentation" (surfaces in LPS): with no noise the registered segment lands where origin/rotation put
+    it, its nerve's margin inflated; origin beside [registration] is refused there as well."""
+    import nibabel as nib
+    import nrrd
+
+    files = MASTOID.parent / "mastoid"
+    image = nib.load(str(files / "cavity.nii.gz"))  # the preset's label map, as a 2-layer .seg.nrrd (LPS)
+    labels, affine = np.asarray(image.dataobj), np.asarray(image.affine, dtype=float)
+    data = np.zeros((2, *labels.shape), np.uint8)
+    data[0] = labels == 1
+    data[1, 100:103, 10:13, 10:13] = 1  # a nerve block beside the cavity
+    header = {
+        "space": "LPS",
+        "space directions": np.vstack([[np.nan] * 3, affine[:3, :3].T]),
+        "kinds": ["list", "domain", "domain", "domain"],
+        "space origin": affine[:3, 3],
+    }
+    for n, name in enumerate(("mastoid", "facial_nerve")):
+        header |= {f"Segment{n}_Name": name, f"Segment{n}_LabelValue": "1", f"Segment{n}_Layer": str(n)}
+    path = tmp_path / "case.seg.nrrd"
+    nrrd.write(str(path), data, header)
+    doc = mastoid_doc()
+    doc["cavity"] = {k: v for k, v in doc["cavity"].items() if k not in ("file", "units")}
+    doc["cavity"] |= {"kind": "segmentation", "file": str(path), "segment": "mastoid"}
+    doc["critical"] = [{"segment": "facial_nerve", "margin": 0.0004}]
+    typed = spec_from_dict(doc, "seg").cavity
+    registered = spec_from_dict(registered_doc(doc), "seg").cavity
+    assert np.abs(typed.vertices - registered.vertices).max() < 1e-9
+    assert np.abs(typed.critical[0].vertices - registered.critical[0].vertices).max() < 1e-9
+    m = registered.registration.record.margins[0]
+    assert registered.critical[0].margin == pytest.approx(0.0004 + m.k * fitzpatrick_tre(FIDUCIALS, 2e-4, m.nearest_point))
+    assert registered.arrays()[schema.SEGMENT_NAMES].tolist() == ["mastoid", "facial_nerve"]
+    both = registered_doc(doc)
+    both["cavity"]["origin"] = doc["cavity"]["origin"]
+    with pytest.raises(InvalidInput) as e:
+        spec_from_dict(both, "seg")
+    assert e.value.field == "cavity.origin"
