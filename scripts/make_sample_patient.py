@@ -18,7 +18,7 @@ has: image coordinates are LPS, mm (as 3D Slicer writes files); the robot's are 
 * ``registration.toml``: the task file's ``[registration]`` table: the same points measured at the
   robot (m) = the true image -> robot map + seeded noise of RMS ``FLE``;
 * ``truth.json``: the true image -> robot map, the cavity's placement, FLE and seed (for tests);
-* ``../patient.toml.pending``: the preset task file (renamed ``patient.toml`` once the readers land).
+* ``../patient.toml``: the preset task file.
 
 The true image -> robot map is chosen so that the mastoid segment lands exactly where the
 ``mastoid`` preset's cavity is at the robot: that preset places ``cavity.stl``'s frame at
@@ -53,7 +53,7 @@ import sample_patient_io as spio  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ROOT / "robosculpt" / "task" / "presets"
 OUT = PRESETS / "patient"
-PRESET = PRESETS / "patient.toml.pending"  # rename to patient.toml (here and the file) once the readers land
+PRESET = PRESETS / "patient.toml"
 SEED = 24
 FLE = 0.2  # mm: RMS (3-D) fiducial localisation error of the robot's measurement
 

@@ -205,6 +205,7 @@ kind = "segmentation"
 file = "patient/patient.seg.nrrd"     # the temporal-bone CT's segmentation (layer 1; layer 0 is the skin)
 segment = "mastoid"
 access = [{ax:.6f}, {ay:.6f}, {az:.6f}]   # out of the cavity, image coordinates (LPS): the cortex's outward normal
+x_axis = [0.0, 1.0, 0.0]              # x_s along the robot's base y, as the mastoid preset's: the tool's roll
 clearance_margin = 0.015              # c_cl: frame 6 and link 6 well clear of the head
 
 [[critical]]

@@ -78,6 +78,25 @@ TASK_ARRAYS = (
     Array(N.SEGMENT_NAMES, "sg", "", "U", "segmentation task: each segment's name in its image"),
     Array(N.SEGMENT_FILES, "sg", "", "U", "segmentation task: its image file"),
     Array(N.SEGMENT_SHA256, "sg", "", "U", "segmentation task: the image file's SHA-256 (hex)"),
+    Array(N.REGISTRATION_IMAGE_POINTS, "rf,3", "mm", "f8", "registered task: the fiducials in image coordinates (LPS)"),
+    Array(N.REGISTRATION_ROBOT_POINTS, "rf,3", "m", "f8", "registered task: the same fiducials in the base frame"),
+    Array(N.REGISTRATION_RESIDUALS, "rf", "m", "f8", "registered task: each fiducial's residual distance after the fit"),
+    Array(
+        N.REGISTRATION_FIGURES,
+        "7",
+        "m",
+        "f8",
+        "registered task: " + ", ".join(N.REGISTRATION_FIGURE_NAMES) + " (confidence and k_isotropic 1; TRE predicted, RMS)",
+    ),
+    Array(
+        N.CRITICAL_REGISTRATION,
+        "cs,5",
+        "m",
+        "f8",
+        "registered task: per structure "
+        + ", ".join(N.CRITICAL_REGISTRATION_NAMES)
+        + " (k 1); critical_margins = margin + k tre",
+    ),
     Array(N.TOOL_DIMS, "7", "m", "f8", "mesh task: " + ", ".join(N.TOOL_DIM_NAMES) + " (step_over 1, feed m/s, accel m/s^2)"),
     Array(N.LAYER_HEIGHTS, "y", "m", "f8", "mesh task: each layer's height in the access frame (< 0)"),
     Array(N.CAVITY_SKULL, "3", "m", "f8", "mesh task: the skull's plane z = a x + b y + c in the access frame"),

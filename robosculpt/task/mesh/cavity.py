@@ -71,6 +71,9 @@ class MeshCavity:
         outline: the opening (shapely, local x, y, m; :func:`~robosculpt.task.mesh.opening.find_opening`).
         band: the mesh's resolution at the rim (m): sections within it below the opening plane are the opening.
         segments: the image segments the meshes were made of (role, segment name, file, file SHA-256), if any.
+        image_frame: [R | o] (3, 4): the file's (image's) frame at the robot, p = R p_file + o (m).
+        registration: what ``[registration]`` did (:class:`~robosculpt.task.mesh.registered.Registered`), if given:
+            the critical margins are then the inflated ones.
     """
 
     vertices: np.ndarray
@@ -84,6 +87,8 @@ class MeshCavity:
     outline: Any = None
     band: float = 0.0
     segments: tuple[tuple[str, str, str, str], ...] = ()
+    image_frame: np.ndarray | None = None
+    registration: Any = None
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -98,6 +103,7 @@ class MeshCavity:
         critical: tuple[tuple[str, Any, float], ...] = (),
         source: str = "cavity",
         x_axis: ArrayLike | None = None,
+        registration: Any = None,
     ) -> MeshCavity:
         """Place a file-frame mesh (m) at ``origin + rotation p`` and find its opening along ``access``.
 
@@ -112,6 +118,7 @@ class MeshCavity:
             source: for messages.
             x_axis: x_s in the base frame, projected onto the plane normal to the access (the tool's roll about its
                 axis follows it, (4.8)); default the file frame's x turned onto the access by the least rotation.
+            registration: what ``[registration]`` did, when it gave ``origin`` and ``rotation``.
 
         Raises:
             InvalidInput: a zero access vector, or no opening along it; an x_axis along the access.
@@ -162,7 +169,9 @@ class MeshCavity:
         from shapely import affinity
 
         outline = affinity.translate(opening, -c.x, -c.y)  # in the access frame, whose origin is the opening's centroid
-        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, cap.band)
+        frame = np.column_stack([rotation, origin])
+        band = cap.band
+        return cls(world, faces, R_s, o_b, c_cl, crit, source, skull, outline, band, image_frame=frame, registration=registration)
 
     def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray, clearance_margin: float) -> MeshCavity:
         """The cavity and its critical structures moved by the rigid map ``move`` (points) of rotation ``turn``."""
@@ -183,6 +192,8 @@ class MeshCavity:
             self.outline,
             self.band,
             self.segments,
+            None if self.image_frame is None else np.column_stack([turn @ self.image_frame[:, :3], move(self.image_frame[:, 3])]),
+            self.registration,
         )
 
     # --------------------------------------------------------------- frames
@@ -317,6 +328,10 @@ class MeshCavity:
             out[schema.CRITICAL_FACE_OWNER] = np.concatenate([np.full(len(c.faces), i) for i, c in enumerate(self.critical)])
             out[schema.CRITICAL_MARGINS] = np.array([c.margin for c in self.critical])
             out[schema.CRITICAL_NAMES] = np.array([c.name for c in self.critical])
+        if self.image_frame is not None:
+            out[schema.IMAGE_FRAME] = np.asarray(self.image_frame, dtype=float)
+        if self.registration is not None:
+            out.update(self.registration.arrays())
         if self.segments:
             for i, key in enumerate((schema.SEGMENT_ROLES, schema.SEGMENT_NAMES, schema.SEGMENT_FILES, schema.SEGMENT_SHA256)):
                 out[key] = np.array([s[i] for s in self.segments])
