@@ -20,7 +20,9 @@ the nominal minimum, D_max a bound on the displacement of any structure point ov
 than that cannot overtake the nominal nearest one): |(R_d - R_0)(s - c)| + |T_d(c) - T_0(c)| <=
 ||R_d - R_0||_F max_s |s - c| + |T_d(c) - T_0(c)|, c the structure's centroid. The same bound keeps only the
 path samples within 2 D_max of the nominal minimum from a candidate, and every query stops beyond
-d0_min + D_max (no draw's minimum is farther: the nominal nearest pair moves by at most D_max).
+d0_min + D_max (no draw's minimum is farther: the nominal nearest pair moves by at most D_max). Most draws need
+no query at all: a draw's minimum is at least d0_min - D_d (D_d its own bound) and at most the moved nominal
+nearest point's distance, so a draw whose lower bound keeps the margin, or whose upper bound breaks it, is decided.
 The distance is to the path's samples, which exceeds the distance to the polyline through them by at most
 h / 2 for a sample spacing h (0.5 um at 1 mm/s and 1 kHz).
 """
@@ -135,7 +137,8 @@ class MarginCheck:
         nominal_clearance: min distance - burr radius (m) under the nominal registration.
         probability: Fraction of draws whose clearance is >= margin.
         stderr: Its binomial standard error, sqrt(p (1 - p) / D).
-        clearances: (D,) each draw's clearance (m).
+        clearances: (D,) each draw's clearance (m): exact where the bounds left it open; a lower bound where they
+            keep the margin, an upper bound where they break it (the probability counts the same either way).
         candidates: How many of the structure's points could be the nearest (those queried per draw).
     """
 
@@ -185,16 +188,25 @@ def margin_probability(
     worst = float(np.max(turn * reach + shift))
     band = d0.min() + 2 * worst
     keep = np.flatnonzero(d0 <= band)
-    # the same bound the other way: only path samples within the band of a candidate can be a draw's nearest
-    near, _ = cKDTree(nominal[keep]).query(path, distance_upper_bound=band * (1 + 1e-9))
-    local = cKDTree(path[near <= band * (1 + 1e-9)])
-    # every draw's minimum is at most d0_min + D_max (the nominal pair moved): farther queries may stop early
-    reach_up = (d0.min() + worst) * (1 + 1e-9) + 1e-12
-    closest = np.empty(draws.count)
-    for start in range(0, draws.count, CHUNK):
-        moved = draws.apply(pts[keep], slice(start, start + CHUNK))
-        gaps, _ = local.query(moved.reshape(-1, 3), distance_upper_bound=reach_up)
-        closest[start : start + len(moved)] = gaps.reshape(len(moved), len(keep)).min(axis=1)
+    # each draw bounded first: its minimum lies within D_d of the nominal one (D_d its own displacement bound), and
+    # is at most the nominal nearest point's distance after the move; only the draws the bounds leave undecided
+    # are queried, point by point
+    disp = turn * reach + shift
+    lower = d0.min() - disp
+    upper, _ = tree.query(draws.apply(pts[int(np.argmin(d0))])[:, 0])
+    closest = np.where(upper - burr_radius < margin, upper, lower)  # decided: broken (an upper bound), kept (a lower)
+    open_ = np.flatnonzero((lower - burr_radius < margin) & (upper - burr_radius >= margin))
+    if open_.size:
+        # the same bound the other way: only path samples within the band of a candidate can be a draw's nearest
+        near, _ = cKDTree(nominal[keep]).query(path, distance_upper_bound=band * (1 + 1e-9))
+        local = cKDTree(path[near <= band * (1 + 1e-9)])
+        # every draw's minimum is at most d0_min + D_max (the nominal pair moved): farther queries may stop early
+        reach_up = (d0.min() + worst) * (1 + 1e-9) + 1e-12
+        for start in range(0, open_.size, CHUNK):
+            rows = open_[start : start + CHUNK]
+            moved = np.matmul(pts[keep] * MM, np.swapaxes(draws.rotations[rows], 1, 2)) + draws.translations[rows, None, :]
+            gaps, _ = local.query(moved.reshape(-1, 3), distance_upper_bound=reach_up)
+            closest[rows] = gaps.reshape(len(rows), len(keep)).min(axis=1)
     clearances = closest - burr_radius
     p = float(np.mean(clearances >= margin))
     return MarginCheck(

@@ -100,9 +100,18 @@ def test_the_candidate_filter_is_exact():
     check = margin_probability(draws, path, structure, 0.0005, burr)
     moved = draws.apply(structure)
     brute = np.array([np.min(np.linalg.norm(m[:, None, :] - path[None], axis=2)) for m in moved]) - burr
-    np.testing.assert_allclose(check.clearances, brute, atol=1e-15)
+    margin = 0.0005
+    exact = np.isclose(check.clearances, brute, rtol=0.0, atol=1e-15)
+    # where not queried, a bound on the decided side: below the brute minimum when it keeps the margin, above when not
+    kept = brute >= margin
+    assert np.all(
+        exact
+        | (kept & (check.clearances <= brute) & (check.clearances >= margin))
+        | (~kept & (check.clearances >= brute) & (check.clearances < margin))
+    )
     assert check.candidates < len(structure)  # the filter did drop points
-    assert check.probability == pytest.approx(np.mean(brute >= 0.0005))
+    assert 0 < exact.sum() < len(brute)  # some draws were queried, some decided by their bounds
+    assert check.probability == pytest.approx(np.mean(kept))
 
 
 def test_an_empty_path_is_refused():
