@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Annotated, Any
 
 import msgspec
+import numpy as np
 
 from .._resources import preset_path
 from .._tables import Meta, Table, parse
@@ -152,7 +153,11 @@ def with_head(spec: AnyTaskSpec, patient: Mapping[str, Any], cavity: Mapping[str
         return spec
     head = read(checked, base)
     rim: Any = getattr(spec, "cavity", None) or getattr(spec, "mesh", None)
-    if rim is not None and "origin" in cavity and "rotation" in cavity:  # the cavity file's frame at the robot
+    frame = getattr(rim, "image_frame", None)  # the cavity file's frame at the robot: typed, or by [registration]
+    if rim is not None and frame is not None:
+        world = head.placed(np.asarray(frame[:, 3], dtype=float), np.asarray(frame[:, :3], dtype=float))
+        head = world.in_frame(rim.opening_centre, rim.rotation)
+    elif rim is not None and "origin" in cavity and "rotation" in cavity:
         from ..model.rotations import rotation_from_spec
 
         origin = finite_vector(cavity["origin"], "cavity.origin", 3)
