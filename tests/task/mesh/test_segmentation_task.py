@@ -161,9 +161,10 @@ def test_robosculpt_task_on_a_missing_segment_exits_2_with_one_line(case, tmp_pa
 def test_a_segmentation_plans_the_mastoid_like_the_mesh_preset(tmp_path, capsys):
     """``robosculpt task`` on the segmentation (the nerve voxelised from nerve.stl) against the mesh preset in-process.
 
-    Measured: 36561 samples (182.8 s) against 37208 (186.0 s), the same 10 layer heights, coverage of the STL's
-    cavity 94.1 % against 96.2 %. Held: duration within 3 %, coverage within 2.5 points (the NIfTI preset's own
-    tolerance, same cause: a label map's surface lies up to half a voxel, 0.125 mm, from the smooth STL's), the layers
+    Measured before the finishing rings: 36561 samples (182.8 s) against 37208 (186.0 s), the same 10 layer heights,
+    coverage of the STL's cavity 94.1 % against 96.2 %; with them 187.8 s against 206.1 s. Held: duration within 15 %
+    (each surface's finishing rings differ), coverage within 2.5 points (the NIfTI preset's own tolerance, same
+    cause: a label map's surface lies up to half a voxel, 0.125 mm, from the smooth STL's), the whole layers
     exactly (they follow from the depth). Judged on the voxels, independently of the package's meshes: every burr
     centre, mapped back to the image by the preset's placement, lies in a cavity voxel, and is at least the burr's
     radius plus the nerve's margin, less a voxel (0.25 mm), from every nerve voxel's centre."""
@@ -186,8 +187,15 @@ def test_a_segmentation_plans_the_mastoid_like_the_mesh_preset(tmp_path, capsys)
     seg = np.load(tmp_path / "seg.npz")
     mesh = load_spec("mastoid")
     ref = mesh.sample()
-    assert seg["t"][-1] == pytest.approx(ref.t[-1], rel=0.03)
-    np.testing.assert_array_equal(seg["layer_heights"], ref.extras["layer_heights"])
+    # the finishing rings follow each surface's own cusps (the smoothed voxels' and the STL's differ): the durations
+    # within 15 %, the whole layers (multiples of the 1 mm layer depth) the same
+    assert seg["t"][-1] == pytest.approx(ref.t[-1], rel=0.15)
+
+    def whole(h):
+        h = np.asarray(h)
+        return h[np.isclose(h / 1e-3, np.round(h / 1e-3), rtol=0.0, atol=1e-6)]
+
+    np.testing.assert_array_equal(whole(seg["layer_heights"]), whole(ref.extras["layer_heights"]))
     assert abs(mesh.coverage(seg["p"]) - mesh.coverage(ref.p)) < 0.025
     assert seg["critical_clearance"].min() >= 0 and seg["segment_names"].tolist() == ["mastoid", "facial_nerve"]
     # judged on the voxels: LPS mm = R^T (p - origin) 1e3, voxel = (LPS - (-14, -12, -15.125)) / 0.25 (the file's numbers)
