@@ -22,9 +22,10 @@ CAPACITY = 6
 #: Share of a voxel by which the lattice is offset (irrational, so that few columns pass through a mesh's edge; those
 #: that do, where the mesh's coordinates share the irrational, cross one of its two triangles: ``_columns.rasterise``).
 _OFFSET = math.sqrt(2.0) - 1.0
-#: A crossing this near the skull's plane (m) is on it: the cavity's cap, computed from its own vertices, misses the
-#: plane by rounding (1e-18 m), and the sliver of "bone" between them would be a shaft's contact as deep as the shaft.
-SKULL_SNAP = 1e-9
+#: A crossing within this share of a voxel of the skull's plane is on it: the cavity's cap misses the plane fitted to
+#: it, by rounding (1e-18 m) on a clean mesh and by its own roughness (10-20 um) on a smoothed segmentation, and the
+#: sliver of "bone" between them, finer than the columns resolve, would be a shaft's contact as deep as the shaft.
+SKULL_SNAP = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +123,7 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
     x0, y0 = float(lo[0] + _OFFSET * h), float(lo[1] + _OFFSET * h)
     lattice: dict[str, Any] = dict(x0=x0, y0=y0, h=h, nx=nx, ny=ny)
     start, z = _columns.rasterise(vertices=np.ascontiguousarray(lv), faces=np.ascontiguousarray(scene.faces), **lattice)
-    _snap_to_skull(z, start, scene, lattice)
+    _snap_to_skull(z, start, scene, lattice, SKULL_SNAP * h)
     store = np.empty((CAPACITY, nx * ny, 2))
     count = np.zeros(nx * ny, dtype=np.int64)
     overflow = np.zeros(1, dtype=np.int64)
@@ -139,10 +140,10 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
     return Columns(x0, y0, h, nx, ny, start, z, store, count, keys, added, overflow)
 
 
-def _snap_to_skull(z: np.ndarray, start: np.ndarray, scene: CutScene, lattice: dict[str, Any]) -> None:
-    """Put the crossings within :data:`SKULL_SNAP` of the skull's plane on it (in place)."""
+def _snap_to_skull(z: np.ndarray, start: np.ndarray, scene: CutScene, lattice: dict[str, Any], tol: float) -> None:
+    """Put the crossings within ``tol`` (m) of the skull's plane on it (in place)."""
     column = np.repeat(np.arange(len(start) - 1), np.diff(start))
     i, j = np.divmod(column, lattice["ny"])
     skull = scene.skull_height(lattice["x0"] + i * lattice["h"], lattice["y0"] + j * lattice["h"])
-    near = np.abs(z - skull) < SKULL_SNAP
+    near = np.abs(z - skull) < tol
     z[near] = skull[near]

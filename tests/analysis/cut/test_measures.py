@@ -175,10 +175,11 @@ def test_the_reachable_volume_of_a_box_is_its_opening_by_the_ball():
     assert res.uncut_fraction == 1.0 and res.uncut_reachable_fraction == 1.0
 
 
-@pytest.mark.parametrize("cap_offset", [-1e-18, 1e-18])
+@pytest.mark.parametrize("cap_offset", [-1e-18, 1e-18, -1.2e-5])
 def test_a_shaft_through_the_opening_does_not_touch_a_cap_rounded_off_the_skull(cap_offset):
     """The cavity's cap a rounding error (1e-18 m) below or above the skull's plane, as a cap computed from its own
-    vertices is: a shaft passing 0.2 mm from the wall (near enough to be swept) never touches bone (no sliver)."""
+    vertices is, or 12 um below it, as a smoothed segmentation's rough cap lies off its fitted plane: a shaft passing
+    0.2 mm from the wall (near enough to be swept) never touches bone (no sliver finer than half a voxel)."""
     r, rs = 1e-3, 0.8e-3
     scene = box_scene(r=r, rs=rs)
     top = np.isclose(scene.vertices[:, 2], 0.0)
@@ -189,4 +190,4 @@ def test_a_shaft_through_the_opening_does_not_touch_a_cap_rounded_off_the_skull(
     centres = np.column_stack([np.full(n, HALF - r), np.linspace(-1e-3, 1e-3, n), np.full(n, -5e-3)])
     res = simulate_cut(rounded, np.linspace(0.0, 2.0, n), centres, down(n), voxel=5e-5)
     assert res.max_shaft_depth == 0.0 and res.shaft_first_time == math.inf and res.shaft_cut_volume == 0.0
-    assert res.cavity_volume == pytest.approx((2 * HALF) ** 2 * DEPTH, rel=1e-3)
+    assert res.cavity_volume == pytest.approx((2 * HALF) ** 2 * DEPTH, rel=2e-3)
