@@ -11,8 +11,9 @@ to the grid is no plane at all. With ``smoothing`` (sigma, voxels) the mask is b
 level 1/2 is taken, as 3D Slicer smooths a segment's closed surface: the staircase goes (a cap 20 degrees off
 the grid has its facets within 6 degrees of its plane at sigma = 1, against 25 unsmoothed), and the surface moves
 inwards by about sigma^2 x its mean curvature where it is convex, sigma^2 / R on a ball (0.02 mm on a 5 mm ball
-of 0.3 mm voxels, 0.05 mm of 0.5 mm ones), outwards where it is concave. The cavity is smoothed
-(:data:`CAVITY_SMOOTHING`); a critical structure is not (a thin nerve would shrink).
+of 0.3 mm voxels, 0.05 mm of 0.5 mm ones), outwards where it is concave. A segmentation's cavity is smoothed
+(:data:`CAVITY_SMOOTHING`), a NIfTI label map's only when its task asks (``[cavity] smoothing``: the planner
+reads a staircase's opening exactly); a critical structure never (a thin nerve would shrink).
 """
 
 from __future__ import annotations

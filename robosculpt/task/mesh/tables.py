@@ -98,8 +98,9 @@ class MeshCavityTable(Table, frozen=True):
     smoothing: Annotated[
         Annotated[float, Meta(ge=0, le=MAX_SMOOTHING)] | None,
         Meta(
-            description="a label map's Gaussian blur before its surface is taken (sigma, voxels; 0: the voxels' "
-            f"staircase; default {CAVITY_SMOOTHING}); a mesh has none"
+            description="a label map's Gaussian blur before its surface is taken (sigma, voxels; default 0: the "
+            f"voxels' staircase, whose opening the planner reads exactly; {CAVITY_SMOOTHING} as a segmentation's); "
+            "a mesh has none"
         ),
     ] = None
     clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
@@ -172,7 +173,7 @@ def mesh_cavity_from_tables(
     path = _relative(base, cavity.file)
     if cavity.kind == "mesh" and cavity.smoothing is not None:
         raise InvalidInput("a mesh is read as it is", field="cavity.smoothing", value=cavity.smoothing, expected='kind = "label"')
-    smoothing = CAVITY_SMOOTHING if cavity.smoothing is None else cavity.smoothing
+    smoothing = 0.0 if cavity.smoothing is None else cavity.smoothing
     mesh = load_volume(path, "cavity.file", units=cavity.units, label=cavity.label, kind=cavity.kind, smoothing=smoothing)
     structures = []
     for i, raw_c in enumerate(critical):

@@ -22,9 +22,10 @@ MAX_OVERCUT = 1e-4
 MAX_UNCUT_OF_REACHABLE = 0.05
 #: The cavities the planner does not yet mill to the goal (issue 23 open for them), and why.
 SHORT_OF_THE_GOAL = {
-    "tilted_ellipsoid": "measured 5.7 %: a small cavity (1.4 mm of volume per mm^2 of wall), where the planner's "
-    "0.05 mm stand-off off the wall alone is 3.5 % of the volume, and the wall's top band (0.3 mm left within 0.5 mm "
-    "of the skull) that no finishing ring's estimate asks for",
+    "tilted_ellipsoid": "measured 6.5 % (5.7 % with [cavity] smoothing = 1): a small cavity (1.4 mm of volume per "
+    "mm^2 of wall), where the planner's 0.05 mm stand-off off the wall alone is 3.5 % of the volume, the label map's "
+    "staircase, and the wall's top band (0.3 mm left within 0.5 mm of the skull) that no finishing ring's estimate "
+    "asks for",
 }
 
 CASES = {
