@@ -148,7 +148,7 @@ def test_the_first_layer_does_not_depend_on_where_the_grid_falls(folder, burr, l
     first = []
     for s in SHIFTS:
         made, spec = bowl(folder, s)
-        tool = replace(spec.tool, burr_radius=burr, layer_depth=layer)
+        tool = replace(spec.tool, burr_radius=burr, layer_depth=layer, finish_rings=0)  # the first layer, no ring above
         tp = plan_layers(spec.cavity, tool, spec.pattern, spec.corner_radius / 3)
         assert tp.heights[0] == pytest.approx(-layer)
         first.append(tp.regions[0].area * 1e6)
