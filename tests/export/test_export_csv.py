@@ -64,4 +64,6 @@ def test_the_provenance_names_the_robot_and_the_run_by_their_hashes(exported, ma
     run = np.load(mastoid_run_file)
     assert prov["run"]["settings"]["task_name"] == "mastoid" and prov["run"]["settings"]["gains"] == run["gains"].tolist()
     assert prov["versions"]["run_robosculpt"] == str(run["robosculpt_version"])
-    assert prov["images"] == {}  # the mastoid preset is placed by hand: no image, segment or registration recorded
+    # the mastoid preset is placed by hand: its file's frame at the robot is recorded, no image, segment or registration
+    assert set(prov["images"]) == {"image_frame"}
+    np.testing.assert_array_equal(np.asarray(prov["images"]["image_frame"]), run["image_frame"])
