@@ -41,7 +41,7 @@ from ..imaging.surface import CAVITY_SMOOTHING, MAX_SMOOTHING
 from .cavity import MeshCavity
 from .io import MAX_VOLUME_SIZE
 from .registered import registered_fit, registered_margins
-from .tables import task_of_cavity
+from .tables import ClearanceMargin, SectionDepth, XAxis, task_of_cavity
 
 __all__ = ["SegmentationCavityTable", "SegmentCriticalTable", "image_placement", "segmentation_task"]
 
@@ -69,18 +69,9 @@ class SegmentationCavityTable(Table, frozen=True):
             ge=0, le=MAX_SMOOTHING, description="the segment's Gaussian blur before its surface is taken (sigma, voxels; 0: none)"
         ),
     ] = CAVITY_SMOOTHING
-    clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
-    x_axis: Annotated[
-        list[float] | None,
-        Meta(
-            description="x_s in the base frame, projected across the access: the tool's roll about its axis follows it "
-            "(default: the image frame's x turned onto the access)"
-        ),
-    ] = None
-    section_depth: Annotated[
-        Annotated[float, Meta(gt=0)] | None,
-        Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
-    ] = None
+    clearance_margin: ClearanceMargin = 0.005
+    x_axis: XAxis = None
+    section_depth: SectionDepth = None
 
 
 class SegmentCriticalTable(Table, frozen=True):

@@ -72,6 +72,21 @@ __all__ = [
 ]
 
 
+#: The keys every mesh-like ``[cavity]`` shares (mesh, label, segmentation).
+ClearanceMargin = Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")]
+XAxis = Annotated[
+    list[float] | None,
+    Meta(
+        description="x_s in the base frame, projected across the access: the tool's roll about its axis follows it "
+        "(default: the file's (image's) frame's x turned onto the access)"
+    ),
+]
+SectionDepth = Annotated[
+    Annotated[float, Meta(gt=0)] | None,
+    Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
+]
+
+
 class MeshCavityTable(Table, frozen=True):
     """``[cavity]`` of kind ``mesh`` or ``label``: a segmented volume placed at the patient."""
 
@@ -103,18 +118,9 @@ class MeshCavityTable(Table, frozen=True):
             "a mesh has none"
         ),
     ] = None
-    clearance_margin: Annotated[float, Meta(ge=0, description="c_cl of the clearance sphere (4.21) (m)")] = 0.005
-    x_axis: Annotated[
-        list[float] | None,
-        Meta(
-            description="x_s in the base frame, projected across the access: the tool's roll about its axis follows it "
-            "(default: the file frame's x turned onto the access)"
-        ),
-    ] = None
-    section_depth: Annotated[
-        Annotated[float, Meta(gt=0)] | None,
-        Meta(description="with a section path (`side_to_side`, ...): the section's depth below the opening (m)"),
-    ] = None
+    clearance_margin: ClearanceMargin = 0.005
+    x_axis: XAxis = None
+    section_depth: SectionDepth = None
 
 
 class CriticalTable(Table, frozen=True):
