@@ -297,7 +297,9 @@ class DaskExecutor:
                     dashboard_address=None,
                     # no dashboard; its HTTP routes on a free port of 127.0.0.1, not 8787 (another cluster: a warning)
                     scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                    silence_logs=logging.ERROR,
+                    # a task's error comes back through its future; what a worker logs itself is about the
+                    # cluster (a heartbeat to a scheduler already closed by Ctrl-C: a 40-line traceback), not news
+                    silence_logs=logging.CRITICAL,
                 )
             self._client = Client(self._cluster)
             self.description = f"Dask LocalCluster, {n} worker processes on 127.0.0.1"

@@ -4,7 +4,7 @@ A segmented cavity is opened where the skull cuts it, and that cut is its one fl
 gives no ``[cavity] access``, the directions along which large flat patches of the cavity's surface look out are
 tried, largest first (:data:`CANDIDATES` of them, each turned to its patch's mean normal), each as
 :func:`~robosculpt.task.mesh.opening.find_cap` judges an access: a cap with nothing of the cavity beyond it,
-meeting the wall at a crease, over an opening of at least :data:`~robosculpt.task.mesh.cavity.MIN_OPENING_SHARE`
+meeting the wall at a crease, over an opening of at least :data:`~robosculpt.task.mesh.opening.MIN_OPENING_SHARE`
 of the largest section. A patch of a curved wall can pass that test; the skull's cut is flat: of the caps found,
 the one with the largest area of faces within :data:`FLAT_ANGLE` of its fitted normal is the opening, and the
 access is those faces' mean normal. Two caps of about the same flat area facing apart (a box's top and bottom look alike to a
@@ -19,8 +19,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 from ...model.rotations import minimal_rotation
-from .cavity import MIN_OPENING_SHARE
-from .opening import as_trimesh, find_cap, find_opening, largest_section
+from .opening import MIN_OPENING_SHARE, as_trimesh, find_cap, find_opening, largest_section
 
 __all__ = ["opening_normal", "CANDIDATES", "PATCH_ANGLE"]
 

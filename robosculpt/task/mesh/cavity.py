@@ -26,7 +26,16 @@ from ...errors import InvalidInput
 from ...model.rotations import minimal_rotation
 from ..cone.cavity import Cone
 from ..cone.clearance import PARALLEL_TOL, axis_crossing
-from .opening import as_trimesh, find_cap, find_opening, largest_section, opening_offset, plane_section, polygons
+from .opening import (
+    MIN_OPENING_SHARE,
+    as_trimesh,
+    find_cap,
+    find_opening,
+    largest_section,
+    opening_offset,
+    plane_section,
+    polygons,
+)
 
 __all__ = [
     "MeshCavity",
@@ -36,9 +45,6 @@ __all__ = [
     "polygons",
     "MIN_OPENING_SHARE",
 ]
-
-#: The opening's section must hold at least this share of the cavity's largest section.
-MIN_OPENING_SHARE = 0.10
 
 
 @dataclass(frozen=True, eq=False)

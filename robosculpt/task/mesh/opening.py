@@ -37,8 +37,11 @@ __all__ = [
     "CAP_ANGLE",
     "CAP_FLATNESS",
     "CAP_CREASE",
+    "MIN_OPENING_SHARE",
 ]
 
+#: The opening's section must hold at least this share of the cavity's largest section.
+MIN_OPENING_SHARE = 0.10
 #: Faces of the cap look out within this angle (rad) of the access direction.
 CAP_ANGLE = np.radians(25.0)
 #: The cap's area-weighted mean normal is at least this long (1 for a flat cap).

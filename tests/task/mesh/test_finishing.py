@@ -84,11 +84,15 @@ def test_a_finishing_ring_cuts_the_cusps_of_a_shallow_wall_to_their_closed_form(
 
 def test_a_vertical_wall_gets_no_finishing_ring(tmp_path):
     """A cylinder: the layers 1 mm apart leave sqrt(r^2 + (d / 2)^2) - r = 0.08 mm on its wall, under the 0.1 mm
-    a finishing ring is milled for: the plan is the layers alone; the 30 degree cone gets a ring in every gap."""
+    a finishing ring is milled for: no ring between layers. Only the wall's top gets one: the first layer's ball,
+    1 mm below the opening's plane, reaches sqrt(r^2 - d^2) = 1.12 mm of its 1.5 mm there (0.38 mm left); a ring
+    midway leaves r - sqrt(r^2 - (d / 2)^2) = 0.09 mm. The 30 degree cone gets a ring in every gap."""
     cylinder = _revolved(tmp_path, [(0.0, 0.0), (8.0, 0.0), (8.0, -4.0), (0.0, -4.0)], "cylinder")
     assert math.sqrt(R**2 + 0.5e-3**2) - R < FINISH_CUSP
+    assert R - math.sqrt(R**2 - 1e-3**2) > FINISH_CUSP > R - math.sqrt(R**2 - 0.5e-3**2)
     plain, finished = (_planned(tmp_path, cylinder, k).layer_plan.toolpath for k in (0, 1))
-    np.testing.assert_allclose(finished.heights, plain.heights)
+    np.testing.assert_allclose(plain.heights, [-1e-3, -2e-3, -2.438e-3], atol=1e-6)
+    np.testing.assert_allclose(finished.heights, [-0.5e-3, *plain.heights], atol=1e-12)
     cone = _planned(tmp_path, _cone(tmp_path), 1).layer_plan.toolpath
     layers = _planned(tmp_path, _cone(tmp_path), 0).layer_plan.toolpath.heights
     np.testing.assert_allclose(layers, [-1e-3, -2e-3, -3e-3, -3.4375e-3], atol=1e-12)  # the bottom 0.44 mm lower

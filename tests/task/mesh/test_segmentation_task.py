@@ -14,6 +14,7 @@ import nibabel as nib
 import nrrd
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from robosculpt._resources import preset_path
 from robosculpt.errors import InvalidInput
@@ -70,24 +71,23 @@ def case(tmp_path_factory):
     return folder, write_case(folder), write_case(folder, space="RAS")
 
 
-def _rows(v):
-    return v[np.lexsort(np.round(v, 12).T[::-1])]
-
-
 def test_a_segments_cavity_is_the_label_maps_in_lps_or_ras(case):
     """The segment's surface, placed by the preset's origin and rotation, is the label kind's cavity (same voxels, same
     numbers): the same vertices (as a set), opening centre and access frame; written in RAS it lands in the same place."""
     folder, lps, ras = case
     doc = task_doc(lps)
     plain = {k: v for k, v in doc["cavity"].items() if k != "segment"}
-    label = dict(doc, cavity={**plain, "kind": "label", "file": str(MASTOID / "cavity.nii.gz")}, critical=[])
+    # a segmentation's cavity is smoothed by default (sigma 1 voxel), a NIfTI label map's only when asked: asked here
+    label = dict(doc, cavity={**plain, "kind": "label", "file": str(MASTOID / "cavity.nii.gz"), "smoothing": 1.0}, critical=[])
     a = spec_from_dict(label, "label").cavity
     for path in (lps, ras):
         b = spec_from_dict(task_doc(path), "seg").cavity
         assert len(b.vertices) == len(a.vertices) and len(b.faces) == len(a.faces)
-        np.testing.assert_allclose(_rows(b.vertices), _rows(a.vertices), atol=1e-12)
-        np.testing.assert_allclose(b.opening_centre, a.opening_centre, atol=1e-12)
-        np.testing.assert_allclose(b.rotation, a.rotation, atol=1e-12)
+        # the blurred masks are float32 (label map vs segment read in a different axis order): 1e-9 m apart at most
+        assert cKDTree(a.vertices).query(b.vertices)[0].max() < 1e-8
+        assert cKDTree(b.vertices).query(a.vertices)[0].max() < 1e-8
+        np.testing.assert_allclose(b.opening_centre, a.opening_centre, atol=1e-8)
+        np.testing.assert_allclose(b.rotation, a.rotation, atol=1e-6)
         # the nerve block: voxels (100..102, 10..12, 10..12); its surface spans indices 99.5..102.5 and 9.5..12.5, i.e.
         # LPS x = -14 + 0.25 * (99.5..102.5) = 10.875..11.625 mm, y = -12 + 0.25 * (9.5..12.5) = -9.625..-8.875 mm
         (nerve,) = b.critical
