@@ -90,7 +90,10 @@ class IKTable(Table, frozen=True):
     speed_weight: Annotated[
         float, Meta(gt=0, description="constrained: w_alpha, the cost of slowing the path below full speed")
     ] = 1e-6
-    prismatic_weight: Annotated[float, Meta(ge=0, description="constrained: w_q, the weight of the equality clearance row")] = 1.0
+    prismatic_weight: Annotated[
+        float,
+        Meta(ge=0, description="constrained: w_q, the equality clearance row's weight (below the path's 1: it gives way first)"),
+    ] = 1e-4
     stuck_after: Annotated[
         float, Meta(ge=0, description="constrained: time with the path's speed below 1 % before the run stops as stuck (s)")
     ] = 0.5

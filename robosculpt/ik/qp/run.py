@@ -209,6 +209,8 @@ def solve_constrained(
                 f"stuck: the path's speed stayed below 1 % for {settings.stuck_after:g} s at path time {tau:.6g} s; "
                 f"active: {', '.join(out.active_names) or 'none'}"
             )
+            hint = settings.stuck_hint(out.active_names)
+            msg += f"; {hint}" if hint else ""
             failure = Failure("stuck", k, t_k, msg, Status.STUCK)
             break
         if tau >= end - 1e-12:

@@ -13,7 +13,14 @@ subject to the limits and constraints of :mod:`robosculpt.ik.qp.constraints` (jo
 position limits, locked joints, the clearance sphere as an inequality, collision dampers). The
 weights make slowing down cheaper than leaving the path (w_alpha = 1e-6 against the task rows'
 weight 1, whose feed-forward is some 1e-2 m/s), and the posture term weaker still (w_post = 1e-10),
-so that it never slows the path. The step integrates
+so that it never slows the path. The q7 set-point row is weaker than the path too (w_q = 1e-4): with
+``rows = "full"`` the pose and the set-point take all seven joints, and where a damper binds (the thesis's
+own solution passes 2.9 mm inside the head on Task 1) one of them must give way; with w_q = 1 the two
+shared the violation, the path's share slowed the path and alpha fell to 0 ("stuck", Task 2 at 2.15 s
+of path time at any rate), with w_q = 1e-4 the set-point gives way and the path keeps its speed (its
+residual some w_q times the violation, below :data:`~robosculpt.ik.qp.step.ON_PATH`; where no constraint
+binds, the posture term then moves q7 off q7_d by some w_post / w_q of its pull, ~3e-6 m on Task 1).
+The step integrates
 q_{k+1} = q_k + qdot dt and the path time tau_{k+1} = tau_k + alpha dt; the run ends when tau
 reaches the task's end. It stops as "stuck" when alpha stays below 1 % for ``stuck_after`` s,
 and as "infeasible" when the QP has no solution (with the active constraints and the partial result).
@@ -108,6 +115,24 @@ class ConstrainedSettings:
         axis`` (rows axis), ``orientation`` (rows position), ``prismatic set-point`` (clearance not equality)."""
         out = {"axis": ["orientation about the tool axis"], "position": ["orientation"]}.get(self.rows, [])
         return out + (["prismatic set-point"] if self.clearance != "equality" else [])
+
+    def stuck_hint(self, active: tuple[str, ...] | list[str]) -> str:
+        """What to change when the path stopped with the limits or constraints ``active`` bounding it (names of
+        :data:`~robosculpt.ik.qp.constraints.ACTIVE_BITS`): the ``[ik]`` keys that free the motion they block."""
+        hints = []
+        if {"arm_head", "arm_table", "self"} & set(active):
+            if self.clearance == "equality" and self.prismatic_weight > DEFAULT_IK.prismatic_weight:
+                hints.append(
+                    f"the q7 set-point (prismatic_weight = {self.prismatic_weight:g}) holds the freedom the dampers need: "
+                    f'lower prismatic_weight (default {DEFAULT_IK.prismatic_weight:g}) or set clearance = "inequality"'
+                )
+            else:
+                hints.append('free a degree of freedom (rows = "axis", clearance = "inequality") or place the task farther away')
+        if "joint_velocity" in active:
+            hints.append("raise max_speed / max_prismatic_speed")
+        if "joint_position" in active or self.locked:
+            hints.append("a joint limit or lock bounds the path: unlock joints or place the task elsewhere")
+        return "; ".join(hints)
 
     def with_locks(self, locked: dict[str, float | None]) -> ConstrainedSettings:
         return replace(self, locked=dict(locked))

@@ -121,3 +121,36 @@ def test_fewer_joints_than_rows_is_a_least_squares_fit_with_its_residual(robot):
     rows = task_rows("full", J, T[:3, :3], T[:3, 3], d.p[k], d.R[k], d.v[k], d.w[k], np.full(3, 60.0), np.full(3, 60.0))
     expected = np.abs(rows.A @ run.qdot[k] - run.extras["alpha"][k] * rows.ff - rows.fb).max()
     assert residual[k] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+# ---------------------------------------------------------------- the defaults at control rates
+@pytest.mark.slow
+@pytest.mark.parametrize("name, rate", [("task1", 100.0), ("task1", 200.0), ("task2", 100.0), ("task2", 200.0)])
+def test_the_defaults_complete_the_presets_at_control_rates(robot, name, rate):
+    """Every ``[ik]`` default (rows full, clearance equality, K = 1): the path completes at full speed, 5 mm off the head.
+
+    The pose and the q7 set-point take all seven joints, and the thesis's own solution passes inside the head: where a
+    damper binds the set-point (w_q = 1e-4) gives way, not the path."""
+    spec = load_spec(name).with_rate(rate)
+    run = ik.run_spec(robot, spec, formulation="constrained").result
+    assert run.failure is None, run.failure.message
+    head, own, _, inside, a = _check_run(robot, run)
+    assert head >= 0.005 - 1e-6, f"arm-head distance {head * 1e3:.3f} mm"
+    assert own >= 0.005 and inside
+    assert np.all(a["alpha"] == 1.0) and run.n == run.task.n  # never slowed: one step a sample
+    assert a["path_time"][-1] == pytest.approx(spec.duration)
+    assert np.abs(run.err_prismatic).max() > 1e-3  # the set-point gave way (by mm) where the dampers bound
+    assert run.max_errors()[0] <= 1.2e-2 / rate  # forward Euler at K = 1: first order in dt (README: K = 20 for 1e-5 m)
+
+
+def test_a_set_point_as_strong_as_the_path_stops_it_and_says_what_to_change(robot):
+    """w_q = 1, the old default: the binding arm-head damper splits its violation between the path and the set-point,
+    the path slows to a stop (Task 2 at 2.15 s of path time, at 100 Hz as at 200 or 400), and the message says what
+    to change."""
+    spec = load_spec("task2").with_rate(100.0)
+    strong = ik.ConstrainedSettings(prismatic_weight=1.0)
+    run = ik.run_spec(robot, spec, formulation="constrained", constrained=strong).result
+    assert run.failure is not None and run.failure.kind == "stuck"
+    assert run.extras["path_time"][-1] == pytest.approx(2.15, abs=0.05)
+    assert "arm_head" in run.failure.message
+    assert "lower prismatic_weight" in run.failure.message and 'clearance = "inequality"' in run.failure.message
