@@ -1,4 +1,4 @@
-"""The one rule for where a run stops, what it keeps, and what it says (both integrators and OnlineIK).
+"""The one rule for where a run stops, what it keeps, and what it says (every stepper, batch and online).
 
 A step at sample k reports a :class:`~robosculpt.ik.settings.Status`. When it failed:
 
@@ -14,6 +14,11 @@ limits; the one non-finite number it can hold is the condition number of a kept 
 sigma_min(J_aug) is exactly 0 (inf: J_aug is singular there). An intermediate stage of the RK4 step
 that fails stops the run at sample k+1 (q_{k+1} cannot be computed), keeping 0 .. k: as
 ``NONFINITE_NEXT`` for a non-finite stage rate, as ``SINGULAR`` (at k+1) for a singular stage.
+
+The constrained formulation's own stops (``INFEASIBLE``: no rate meets the constraints at q_k;
+``STUCK``: the path's speed stayed near 0, or the path did not end within the run's step budget)
+stop the run at sample k and keep 0 .. k: q_k is inside the limits and clear of the margins, and
+its row records the step that showed the run could not go on (its active set, its distances).
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ def stopping_point(status: Status, k: int) -> tuple[int, int]:
     """(index of the bad sample, samples kept) for a failed step at sample k (module docstring)."""
     if status.at_next_sample:
         return k + 1, k + 1
+    if status in (Status.INFEASIBLE, Status.STUCK):
+        return k, k + 1
     return k, max(k, 1)
 
 

@@ -16,7 +16,6 @@ flagged per sample.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -25,17 +24,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
-from ..model.provenance import RobotRecord
 from ..model.robot import Robot
 from ..task.arrays import AnyTaskSpec, DesiredState, Task
 from . import _kernels as K
-from . import _layout as L
-from .failure import Failure, describe, failure_error, stopping_point
+from .failure import failure_error
 from .initial import InitialConfiguration, initial_configuration
+from .loop import Buffers, integrate
 from .online import warmup
 from .qp import ConstrainedSettings, check_formulation, constrained_start, solve_constrained, tracks_setpoint
-from .result import IKResult, build_result
-from .settings import Gains, KernelParams, Status, check_integrator, check_robot_and_task, gains_from_task
+from .result import IKResult
+from .settings import Gains, KernelParams, check_integrator, check_robot_and_task, gains_from_task
+from .steppers import EulerStepper, RK4Stepper
 from .table import read_ik
 
 __all__ = ["solve", "solve_thesis", "solve_accurate", "run_spec", "SpecRun", "ON_FAILURE"]
@@ -104,7 +103,7 @@ def solve_thesis(
     progress: Progress | None = None,
     **options: Any,
 ) -> IKResult:
-    """Forward-Euler integration of (5.39) over a sampled task, as in the thesis.
+    """Forward-Euler integration of (5.39) over a sampled task, as in the thesis (:class:`EulerStepper`).
 
     Args:
         robot: The robot.
@@ -119,53 +118,12 @@ def solve_thesis(
             ``position_error_bound``, ``orientation_error_bound`` (:meth:`KernelParams.for_robot`).
     """
     check_robot_and_task(robot, task)
-    import pinocchio as pin
-
     gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
-    P = params.pack()
-    n = task.n
     D = _desired(task, "task")
-    Q = np.zeros((n, 7))
-    QD = np.zeros((n, 7))
-    E = np.zeros((n, 7))
-    SIG = np.zeros(n)
-    Jall = np.zeros((n, 6, 7))
-    dls = np.zeros(n, dtype=bool)
-    work = np.zeros(L.WORK_SIZE)
-    Q[0] = q0
-    dt = task.dt
-    model, data, fid = robot.model, robot.data, robot.tool_id
-    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    cfj, oMf, step = pin.computeFrameJacobian, data.oMf, K.euler_step
-    failure: Failure | None = None
-    kept = n
-    times = np.zeros(n if time_steps else 0)
-    clock = time.perf_counter
-    t_start = clock()
-    for k in range(n):
-        if time_steps:
-            t0 = clock()
-        J = cfj(model, data, Q[k], fid, rf)
-        M = oMf[fid]
-        status = step(J, M.rotation, M.translation, k, dt, D, P, Q, QD, E, SIG, work)
-        Jall[k] = J
-        if time_steps:
-            times[k] = clock() - t0
-        if status:
-            if status == L.STATUS_DLS:
-                dls[k] = True
-                continue
-            st = Status(status)
-            index, kept = stopping_point(st, k)
-            q_bad = Q[k + 1] if st.at_next_sample else Q[k]
-            failure = describe(st, index, task.t[index], params, robot.joint_names, sigma_min=SIG[k], error=E[k], q_bad=q_bad)
-            break
-        if progress is not None and k % 1000 == 0:
-            progress(k, n)
-    total = clock() - t_start
-    if not time_steps:
-        times = np.array([total / max(kept, 1)])
-    result = build_result(task, "thesis", gains, (Q, QD, E, Jall, dls), kept, failure, times, total, RobotRecord.of(robot))
+    buf = Buffers.allocate(task.n, 7)
+    buf.Q[0] = q0
+    stepper = EulerStepper(robot, params, D, buf, task.dt, task.t)
+    result = integrate(stepper, task, gains, robot, time_steps=time_steps, progress=progress)
     return _finish(result, on_failure)
 
 
@@ -179,7 +137,7 @@ def solve_accurate(
     progress: Progress | None = None,
     **options: Any,
 ) -> IKResult:
-    """Classical Runge-Kutta 4 on qdot = f(t, q) of (5.38) with the continuous-time task.
+    """Classical Runge-Kutta 4 on qdot = f(t, q) of (5.38) with the continuous-time task (:class:`RK4Stepper`).
 
     The desired state at t_k, t_k + dt/2 and t_{k+1} comes from
     :meth:`TaskSpec.evaluate` (analytic p, v, R, exact omega_d and q7dot_d).
@@ -187,82 +145,13 @@ def solve_accurate(
     :func:`solve_thesis`.
     """
     check_robot_and_task(robot, task)
-    import pinocchio as pin
-
     gains, params, q0 = _setup(robot, task, q0, gains, on_failure, options)
-    P = params.pack()
-    n = task.n
-    dt = task.dt
+    n, dt = task.n, task.dt
     D = _desired(task.spec.evaluate(np.arange(2 * n - 1) * (0.5 * dt)), "task", rows_per_sample=2)
-    Q = np.zeros((n, 7))
-    QD = np.zeros((n, 7))
-    E = np.zeros((n, 7))
-    Jall = np.zeros((n, 6, 7))
-    dls = np.zeros(n, dtype=bool)
-    work = np.zeros(L.WORK_SIZE)
-    k1, k2, k3, k4 = (np.zeros(7) for _ in range(4))
-    scratch = np.zeros(7)
-    qs = np.zeros(7)
-    Q[0] = q0
-    model, data, fid = robot.model, robot.data, robot.tool_id
-    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    cfj, oMf, rate = pin.computeFrameJacobian, data.oMf, K.task_rate
-    failure: Failure | None = None
-    kept = n
-    t_start = time.perf_counter()
-
-    def stage(q: np.ndarray, row: int, out: np.ndarray, err: np.ndarray) -> tuple[int, float, np.ndarray]:
-        J = cfj(model, data, q, fid, rf)
-        M = oMf[fid]
-        status, sig = rate(J, M.rotation, M.translation, q, D[row], P, out, err, work)
-        return status, sig, J
-
-    def stop(st: Status, k: int, sigma_min: float) -> tuple[Failure, int]:
-        index, keep = stopping_point(st, k)
-        q_bad = Q[k + 1] if st.at_next_sample else Q[k]
-        return describe(st, index, task.t[index], params, robot.joint_names, sigma_min=sigma_min, error=E[k], q_bad=q_bad), keep
-
-    for k in range(n):
-        status, sig, J = stage(Q[k], 2 * k, k1, E[k])
-        Jall[k] = J
-        QD[k] = k1
-        ep, eo = np.linalg.norm(E[k, :3]), np.linalg.norm(E[k, 3:6])
-        if status == L.STATUS_DLS:
-            dls[k] = True
-        elif status:
-            failure, kept = stop(Status(status), k, sig)
-            break
-        if not (ep <= params.position_error_bound and eo <= params.orientation_error_bound):
-            failure, kept = stop(Status.ERROR_BOUND, k, sig)
-            break
-        if k + 1 == n:
-            break
-        qs[:] = Q[k] + 0.5 * dt * k1
-        s2, g2, _ = stage(qs, 2 * k + 1, k2, scratch)
-        qs[:] = Q[k] + 0.5 * dt * k2
-        s3, g3, _ = stage(qs, 2 * k + 1, k3, scratch)
-        qs[:] = Q[k] + dt * k3
-        s4, g4, _ = stage(qs, 2 * k + 2, k4, scratch)
-        bad = [(s, g) for s, g in ((s2, g2), (s3, g3), (s4, g4)) if s and s != L.STATUS_DLS]
-        if bad:  # an intermediate stage between t_k and t_k+1 failed: q_k+1 cannot be computed
-            st, g = Status(bad[0][0]), bad[0][1]
-            st = Status.NONFINITE_NEXT if st is Status.NONFINITE else st
-            failure = describe(st, k + 1, task.t[k + 1], params, robot.joint_names, sigma_min=g, error=E[k], q_bad=Q[k])
-            kept = k + 1
-            break
-        Q[k + 1] = Q[k] + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(Q[k + 1])):
-            failure, kept = stop(Status.NONFINITE_NEXT, k, sig)
-            break
-        if params.outside_limits(Q[k + 1]).size:
-            failure, kept = stop(Status.JOINT_LIMIT, k, sig)
-            break
-        if progress is not None and k % 1000 == 0:
-            progress(k, n)
-    total = time.perf_counter() - t_start
-    times = np.array([total / max(kept, 1)])
-    result = build_result(task, "accurate", gains, (Q, QD, E, Jall, dls), kept, failure, times, total, RobotRecord.of(robot))
-    return _finish(result, on_failure)
+    buf = Buffers.allocate(n, 7)
+    buf.Q[0] = q0
+    stepper = RK4Stepper(robot, params, D, buf, dt, task.t)
+    return _finish(integrate(stepper, task, gains, robot, progress=progress), on_failure)
 
 
 def solve(
