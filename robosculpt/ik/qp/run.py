@@ -1,9 +1,8 @@
-"""The constrained formulation over a task: the initial configuration, the loop, the result.
+"""The constrained formulation over a task: the initial configuration, the run, the result.
 
-The loop of :mod:`robosculpt.ik.qp.settings`: each step the QP of
-:class:`~robosculpt.ik.qp.step.ConstrainedStep` at the desired sample of the path time tau (the
-sampled task where tau is a sample, :meth:`TaskSpec.evaluate` between samples when the path was
-slowed), then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
+The run is :func:`~robosculpt.ik.loop.integrate` over the :class:`~robosculpt.ik.qp.stepper.QPStepper`:
+each step the QP of :class:`~robosculpt.ik.qp.step.ConstrainedStep` at the desired sample of the path
+time tau, then q += qdot dt and tau += alpha dt. The run file adds ``alpha``, ``path_time``,
 ``err_axis``, ``task_residual`` (the rows' least-squares residual: a robot with fewer joints than
 rows, or a path the constraints forbid), ``active`` (bits of :data:`~robosculpt.ik.qp.constraints.ACTIVE_BITS`) and
 ``min_distance_arm_head|arm_table|self`` (lower bounds of the group minima, exact below the
@@ -12,54 +11,28 @@ influence distance) to the arrays of ``robosculpt ik``.
 
 from __future__ import annotations
 
-import time as wallclock
 from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ... import schema
-from ...model.collision import GROUPS
-from ...model.provenance import RobotRecord
 from ...model.robot import Robot
 from ...task.arrays import Task
 from ...task.patient import PatientModel
-from ..failure import Failure, failure_error
+from ..failure import failure_error
 from ..initial import InitialConfiguration, initial_configuration
-from ..result import IKResult, build_result
-from ..settings import Gains, Status, check_robot_and_task
+from ..loop import integrate
+from ..result import IKResult
+from ..settings import Gains, check_robot_and_task
 from .settings import ConstrainedSettings
-from .step import ConstrainedStep, Desired
+from .step import ConstrainedStep
+from .stepper import QPStepper, desired_at
 
 __all__ = ["solve_constrained", "constrained_initial", "constrained_start", "start_error", "tracks_setpoint"]
 
 #: How far (m) beyond the safety margin the initial configuration is pushed, where the freedom allows.
 INITIAL_CLEARANCE = 5e-4
-#: Most steps a run may take, in task samples (a slowed path takes more steps than samples).
-MAX_STEP_FACTOR = 20
-
-
-def _desired(task: Task, tau: float) -> Desired:
-    """The desired sample at path time tau: the task's sample where tau is one, else interpolated.
-
-    Between samples k and k+1 (fraction f): positions, rates and q7 linearly, the rotation as
-    R_k exp(f log(R_k^T R_k+1)) (the same rotation rate over the interval as (5.26) assumes).
-    """
-    x = tau * task.spec.rate
-    i = int(np.floor(x + 1e-9))
-    f = x - i
-    if i >= task.n - 1 or f < 1e-9:
-        i = min(i, task.n - 1)
-        return Desired(task.p[i], task.R[i], task.v[i], task.w[i], float(task.q7[i]), float(task.q7dot[i]))
-    import pinocchio as pin
-
-    R = task.R[i] @ pin.exp3(f * pin.log3(task.R[i].T @ task.R[i + 1]))
-
-    def lerp(a: np.ndarray) -> np.ndarray:
-        return (1.0 - f) * a[i] + f * a[i + 1]
-
-    return Desired(lerp(task.p), R, lerp(task.v), lerp(task.w), float(lerp(task.q7)), float(lerp(task.q7dot)))
 
 
 def _patient(task: Task, settings: ConstrainedSettings) -> PatientModel | None:
@@ -123,7 +96,7 @@ def _start(
     if robot.is_robosculpt and not settings.locked:
         init = initial_configuration(robot, task, guess)
         q, steps = init.q, init.iterations
-    d = _desired(task, 0.0)
+    d = desired_at(task, 0.0)
     if not robot.is_robosculpt or settings.locked:
         reach = ConstrainedStep(robot, None, None, Gains.uniform(0.5), replace(settings, collisions=False), q)
         for _ in range(300):
@@ -163,85 +136,10 @@ def solve_constrained(
     gains = gains or Gains()
     q = constrained_initial(robot, task, settings, gains) if q0 is None else robot.check_q(q0, within_limits=True, field="q0")
     patient = _patient(task, settings)
-    step = ConstrainedStep(robot, task.cone, patient, gains, settings, q)
-    dt, n, end = task.dt, task.n, float(task.t[-1])
-    cap = MAX_STEP_FACTOR * n
-    N = robot.nq
-    Q, QD, E, Jall = np.zeros((cap, N)), np.zeros((cap, N)), np.zeros((cap, 7)), np.zeros((cap, 6, N))
-    extras = {
-        schema.SPEED_SCALE: np.zeros(cap),
-        schema.PATH_TIME: np.zeros(cap),
-        schema.ERR_AXIS: np.zeros(cap),
-        schema.TASK_RESIDUAL: np.zeros(cap),
-        schema.ACTIVE: np.zeros(cap, dtype=np.int64),
-        **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
-    }
-    tau, slow_since, failure, kept = 0.0, None, None, cap
-    step_times = np.zeros(cap)
-    clock = wallclock.perf_counter
-    start = clock()
-    for k in range(cap):
-        t_k = k * dt
-        t0 = clock()
-        out = step.step(q, dt, t_k, _desired(task, tau))
-        step_times[k] = clock() - t0
-        Q[k], QD[k], Jall[k] = q, out.qdot, out.J
-        E[k, :3], E[k, 3:6], E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
-        extras[schema.SPEED_SCALE][k], extras[schema.PATH_TIME][k], extras[schema.ERR_AXIS][k], extras[schema.ACTIVE][k] = (
-            out.alpha,
-            tau,
-            out.rows.err_axis,
-            out.active,
-        )
-        extras[schema.TASK_RESIDUAL][k] = out.residual
-        if step.collisions is not None:
-            for g, v in step.collisions.group_minimum(t_k).items():
-                extras[schema.min_distance(g)][k] = v
-        if not out.ok:
-            kept = k + 1
-            msg = f"no step meets the constraints (QP exit {out.exitflag}); active: {', '.join(out.active_names) or 'none'}"
-            failure = Failure("infeasible", k, t_k, msg, Status.INFEASIBLE)
-            break
-        slow_since = (slow_since if slow_since is not None else t_k) if out.alpha < 0.01 else None
-        if slow_since is not None and t_k - slow_since >= settings.stuck_after:
-            kept = k + 1
-            msg = (
-                f"stuck: the path's speed stayed below 1 % for {settings.stuck_after:g} s at path time {tau:.6g} s; "
-                f"active: {', '.join(out.active_names) or 'none'}"
-            )
-            failure = Failure("stuck", k, t_k, msg, Status.STUCK)
-            break
-        if tau >= end - 1e-12:
-            kept = k + 1
-            break
-        q = q + out.qdot * dt
-        on_grid = abs(tau - k * dt) < 1e-12  # no slowing so far: tau stays exactly on the task's samples
-        tau = (k + 1) * dt if (out.alpha == 1.0 and on_grid) else min(tau + out.alpha * dt, end)
-        if progress is not None and k % 1000 == 0:
-            progress(min(int(tau * task.spec.rate), n), n)
-    else:
-        failure = Failure(
-            "stuck", cap - 1, (cap - 1) * dt, f"the path did not end within {MAX_STEP_FACTOR} x its samples", Status.STUCK
-        )
-    total = wallclock.perf_counter() - start
-    t = np.arange(kept) * dt
-    jacobian = "augmented" if robot.is_robosculpt else "geometric"
-    result = build_result(
-        task,
-        "constrained",
-        gains,
-        (Q, QD, E, Jall, np.zeros(cap, dtype=bool)),
-        kept,
-        failure,
-        step_times[:kept],
-        total,
-        RobotRecord.of(robot),
-        t=t,
-        jacobian=jacobian,
-        extras=extras,
-    )
+    stepper = QPStepper(robot, task.cone, patient, gains, settings, q, task.dt, task)
+    result = integrate(stepper, task, gains, robot, time_steps=True, progress=progress)
     if patient is not None and patient.head is not None:  # a mesh head: recorded, so that later commands judge with it
         result.extras.update(patient.arrays())
-    if failure is not None and on_failure == "raise":
-        raise failure_error(failure, result=result)
+    if result.failure is not None and on_failure == "raise":
+        raise failure_error(result.failure, result=result)
     return result
