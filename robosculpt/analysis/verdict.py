@@ -24,7 +24,7 @@ A run with fiducials whose check did not run is ``incomplete`` ("registration ch
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -90,6 +90,8 @@ class Check:
         detail: The pair (distances) or what is measured (clearances).
         upper: ``limit`` is an upper bound.
         worst_only: only the worst time is known (a cut's checks): ``first_violation`` is that time.
+        goal: a goal, not a margin (a constrained run's tracking, :mod:`robosculpt.analysis.tracking`): missing
+            it makes no run ``unsafe``, but the verdict's reason says so.
     """
 
     name: str
@@ -103,6 +105,7 @@ class Check:
     upper: bool = False
     worst_only: bool = False
     probability: bool = False
+    goal: bool = False
 
     @property
     def ok(self) -> bool:
@@ -118,6 +121,9 @@ class Check:
         out: dict[str, Any] = {"name": self.name, "ran": self.ran}
         if self.ran and self.probability:
             out |= {"ok": self.ok, "probability": self.value, "confidence": self.limit, "detail": self.detail}
+        elif self.ran and self.goal:  # m or rad
+            out |= {"ok": self.ok, "goal": True, "value": self.value, "limit": self.limit, "time_s": self.time}
+            out |= {"first_violation_s": self.first_violation, "detail": self.detail}
         elif self.ran:
             finite = self.value is None or bool(np.isfinite(self.value))
             out |= {
@@ -329,7 +335,7 @@ def judge_cut(cut: Mapping[str, Any], tolerance: float = OVERCUT_TOLERANCE, stop
 
 def _closest(checks: tuple[Check, ...]) -> str:
     """``closest: <check> <value> at t = <time> s (margin|tolerance <limit>)``."""
-    held = [c for c in checks if c.ran and c.limit and not c.probability and np.isfinite(c.slack)]
+    held = [c for c in checks if c.ran and c.limit and not c.probability and not c.goal and np.isfinite(c.slack)]
     if not held:
         return "nothing came near its limit"
     worst = min(held, key=lambda c: c.slack)
@@ -348,6 +354,7 @@ def judge(
     cut: Mapping[str, Any] | None = None,
     overcut_tolerance: float = OVERCUT_TOLERANCE,
     registration: RegistrationCheck | None = None,
+    tracking: Sequence[Check] = (),
 ) -> Verdict:
     """The verdict of a run.
 
@@ -361,11 +368,22 @@ def judge(
         overcut_tolerance: The deepest overcut allowed (m).
         registration: The registration's Monte Carlo check of the achieved path, or None (not run: a run whose
             ``task`` records fiducials is then ``incomplete``).
+        tracking: Goal checks (:func:`~robosculpt.analysis.tracking.tracking_checks`): listed, and a missed goal
+            named at the end of the reason, whatever the status.
     """
     recorded = task is not None and schema.REGISTRATION_IMAGE_POINTS in task
     tasks = _task_checks(task, reached, cut, overcut_tolerance) + registration_checks(registration, recorded)
-    checks = tuple(_collision_checks(collisions, no_patient) + tasks)
-    bad = [c for c in checks if c.ran and not c.ok]
+    verdict = _judge(tuple(_collision_checks(collisions, no_patient) + tasks + list(tracking)), stopped)
+    missed = [c for c in verdict.checks if c.goal and c.ran and not c.ok]
+    if not missed:
+        return verdict
+    what = "; ".join(f"{c.name} {c.value:.3g} above the goal {c.limit:g}, first at t = {c.first_violation:.6g} s" for c in missed)
+    return Verdict(verdict.status, f"{verdict.reason}; TRACKING GOAL MISSED: {what}", verdict.checks)
+
+
+def _judge(checks: tuple[Check, ...], stopped: str | None) -> Verdict:
+    """The verdict of the margins (goal checks listed, never judged here)."""
+    bad = [c for c in checks if c.ran and not c.ok and not c.goal]
     if bad:
         return Verdict("unsafe", _unsafe(bad), checks)
     if stopped is not None:

@@ -180,6 +180,21 @@ class SpecRun:
     result: IKResult
 
 
+def check_constrained_integrator(integrator: str | None, table_integrator: str) -> None:
+    """Refuse an integrator the constrained formulation would not use: its step is forward Euler on the QP's rate
+    (q += qdot dt, the path time by alpha dt), so ``accurate`` (RK4), given or in the task's ``[ik]`` table, would be
+    silently ignored. For finer tracking raise the task's rate (``--rate``) or the gains."""
+    field, value = ("integrator", integrator) if integrator is not None else ("ik.integrator", table_integrator)
+    if value != "thesis":
+        raise InvalidInput(
+            "the constrained formulation steps q += qdot dt itself (forward Euler on the QP's rate); "
+            "for finer tracking raise the rate or the gains",
+            field=field,
+            value=value,
+            expected="thesis (or no integrator) with formulation = constrained",
+        )
+
+
 def free_stroke(spec: AnyTaskSpec) -> AnyTaskSpec:
     """``spec`` with no bound on q7_d (a run that does not track the set-point)."""
     keep = {"plan": spec.layer_plan} if hasattr(spec, "layer_plan") else {}  # a mesh task keeps its planned path
@@ -214,10 +229,7 @@ def run_spec(
     gains = gains if gains is not None else gains_from_task(spec)
     guess = guess if guess is not None else table.initial_guess
     if formulation == "constrained":
-        if integrator not in (None, "thesis"):
-            raise InvalidInput(
-                "the constrained formulation steps q += qdot dt itself", field="integrator", value=integrator, expected="none"
-            )
+        check_constrained_integrator(integrator, table.integrator)
         settings = constrained or ConstrainedSettings.from_table(table)
         if not tracks_setpoint(robot, settings):  # no q7_d row: its stroke check is not this robot's concern
             spec = free_stroke(spec)

@@ -14,6 +14,7 @@ Both implement :class:`~robosculpt.ik.loop.Stepper` over a :class:`~robosculpt.i
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model.robot import Robot
 from . import _kernels as K
@@ -51,6 +52,20 @@ class _Augmented:
 
     def finished(self, k: int) -> bool:
         return k >= self.last
+
+    def reset(self) -> None:
+        """Nothing to restart: the step holds no state besides its buffers."""
+
+    def load(self, p: ArrayLike, R: ArrayLike, v: ArrayLike, w: ArrayLike, q7: float, q7dot: float) -> bool:
+        """The desired sample of the next online step into row 0 of ``D``; False when it is not finite."""
+        D = self.D[0]
+        D[L.D_P : L.D_P + 3] = p
+        D[L.D_R : L.D_R + 9] = np.ravel(R)
+        D[L.D_V : L.D_V + 3] = v
+        D[L.D_W : L.D_W + 3] = w
+        D[L.D_Q7] = q7
+        D[L.D_Q7DOT] = q7dot
+        return bool(np.all(np.isfinite(D)))
 
     def position(self, k: int) -> int:
         return k

@@ -32,6 +32,7 @@ from .. import schema
 from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
 from ..analysis.registration import has_registration, registration_summary, run_registration_check
+from ..analysis.tracking import tracking_checks
 from ..analysis.verdict import OVERCUT_TOLERANCE, Verdict, judge
 from ..errors import InvalidInput
 from ..ik import ConstrainedSettings, check_formulation, sphere_clearance
@@ -190,6 +191,7 @@ def _write_report(
         stopped=_stopped(result),
         cut=simulated,
         registration=registration,
+        tracking=tracking_checks(arrays, settings.rows if settings is not None else "full"),
     )
     rows = verdict_rows(verdict) + rows
     schema.save(folder / "run.npz", arrays)

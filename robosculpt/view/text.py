@@ -172,6 +172,11 @@ def verdict_rows(verdict: Verdict) -> Rows:
     for c in verdict.checks:
         if c.ran and c.probability:
             rows.append((f"check {c.name}", f"{c.detail}; {'ok' if c.ok else 'BELOW the confidence'}"))
+        elif c.ran and c.goal:
+            state = "met" if c.ok else f"MISSED, first at t = {c.first_violation:.6g} s"
+            rows.append(
+                (f"check {c.name}", f"max {c.value or 0.0:.3g} at t = {c.time:.6g} s ({c.detail}), goal {c.limit:g}; {state}")
+            )
         elif c.ran and (c.worst_only or not np.isfinite(c.value or 0.0)):
             rows.append((f"check {c.name}", _cut_check_text(c)))
         elif c.ran:

@@ -14,8 +14,10 @@ run's path did not end within :data:`MAX_STEP_FACTOR` times its samples (``STUCK
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import schema
+from ...errors import InvalidInput
 from ...model.collision import GROUPS
 from ...model.robot import Robot
 from ...task.arrays import Task
@@ -123,20 +125,31 @@ class QPStepper:
         self.out: StepOutcome | None = None
         self.message = ""
 
-    def load(self, d: Desired) -> None:
-        """The desired sample of the next step (online use; a batch run reads its task at the path time)."""
-        self.loaded = d
+    def load(self, p: ArrayLike, R: ArrayLike, v: ArrayLike, w: ArrayLike, q7: float, q7dot: float) -> bool:
+        """The desired sample of the next online step (a batch run reads its task at the path time); False
+        (and nothing loaded) when it is not finite."""
+        d = Desired(
+            np.array(p, dtype=float), np.array(R, dtype=float), np.array(v, dtype=float), np.array(w, dtype=float), q7, q7dot
+        )
+        finite = all(np.all(np.isfinite(x)) for x in d)
+        self.loaded = d if finite else None
+        return finite
+
+    @property
+    def alpha(self) -> float:
+        """The path's speed scaling of the last step (1 before any)."""
+        return 1.0 if self.out is None else float(self.out.alpha)
 
     def step(self, k: int) -> int:
         b, dt, tau = self.buf, self.dt, self.tau
         t_k = self.count * dt
         d = self.loaded if self.task is None else desired_at(self.task, tau)
         if d is None:
-            raise ValueError("QPStepper.step online needs load() first")
+            raise InvalidInput("an online step needs its desired sample first", field="desired", index=self.count)
         q = b.Q[k].copy()
         out = self.core.step(q, dt, t_k, d)
         self.out = out
-        b.QD[k], b.J[k] = out.qdot, out.J
+        b.QD[k], b.J[k], b.SIG[k] = out.qdot, out.J, np.nan  # sigma: from the Jacobians, after the run
         b.E[k, :3], b.E[k, 3:6], b.E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
         x = b.extras
         x[schema.SPEED_SCALE][k], x[schema.PATH_TIME][k], x[schema.ERR_AXIS][k] = out.alpha, tau, out.rows.err_axis
