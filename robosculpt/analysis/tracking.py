@@ -3,9 +3,11 @@
 The constrained formulation trades none of its safety for tracking, so a run can keep every margin
 and still leave its path (a rate too low for the gains, an option that does not do what it says).
 Such a run is not ``safe`` and silent: :func:`tracking_checks` gives two goal checks
-(:attr:`~robosculpt.analysis.verdict.Check.goal`) that :func:`~robosculpt.analysis.verdict.judge` reports,
-and the verdict's reason names the goal missed. A thesis-mode run (the augmented formulation) is judged
-as the thesis judged it, by its margins only: it gets no goal checks.
+(:attr:`~robosculpt.analysis.verdict.Check.goal`), and :func:`judge_run` is
+:func:`~robosculpt.analysis.verdict.judge` with them: listed among the checks, never deciding the
+status (a goal is not a margin), and a missed one named at the end of the verdict's reason. A
+thesis-mode run (the augmented formulation) is judged as the thesis judged it, by its margins only:
+it gets no goal checks.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from typing import Any
 import numpy as np
 
 from .. import schema
-from .verdict import Check
+from .verdict import Check, Verdict, judge
 
-__all__ = ["TIP_GOAL", "AXIS_GOAL", "tracking_checks"]
+__all__ = ["TIP_GOAL", "AXIS_GOAL", "tracking_checks", "judge_run"]
 
 #: The largest tool-tip error (m) of a constrained run that meets its goal (issue 25).
 TIP_GOAL = 1e-5
@@ -26,11 +28,11 @@ TIP_GOAL = 1e-5
 AXIS_GOAL = 1e-4
 
 
-def _check(name: str, values: np.ndarray, t: np.ndarray, goal: float, detail: str) -> Check:
+def _check(name: str, values: np.ndarray, t: np.ndarray, goal: float, unit: str, detail: str) -> Check:
     k = int(np.argmax(values))
     over = np.flatnonzero(values > goal)
     first = float(t[over[0]]) if over.size else None
-    return Check(name, True, float(values[k]), goal, float(t[k]), first, detail, upper=True, goal=True)
+    return Check(name, True, float(values[k]), goal, float(t[k]), first, detail, upper=True, goal=unit)
 
 
 def tracking_checks(run: Mapping[str, Any], rows: str = "full") -> list[Check]:
@@ -48,8 +50,22 @@ def tracking_checks(run: Mapping[str, Any], rows: str = "full") -> list[Check]:
         return []
     t = np.asarray(run[schema.T], dtype=float)
     tip = np.linalg.norm(np.asarray(run[schema.ERR_POS], dtype=float), axis=1)
-    out = [_check("tip tracking", tip, t, TIP_GOAL, "|p_d - p|, the tool tip's distance to its desired position")]
+    out = [_check("tip tracking", tip, t, TIP_GOAL, "m", "|p_d - p|, the tool tip's distance to its desired position")]
     if schema.ERR_AXIS in run and rows != "position":
         axis = np.abs(np.asarray(run[schema.ERR_AXIS], dtype=float))
-        out.append(_check("axis tracking", axis, t, AXIS_GOAL, "the angle between the tool axis and its desired axis"))
+        out.append(_check("axis tracking", axis, t, AXIS_GOAL, "rad", "the angle between the tool axis and its desired axis"))
     return out
+
+
+def judge_run(run: Mapping[str, Any], *args: Any, rows: str = "full", **kwargs: Any) -> Verdict:
+    """:func:`~robosculpt.analysis.verdict.judge` (``args``, ``kwargs``) with the goal checks of the run's arrays
+    (:func:`tracking_checks` of ``run`` and ``rows``); a missed goal is named at the end of the reason."""
+    verdict = judge(*args, tracking=tracking_checks(run, rows), **kwargs)
+    missed = [c for c in verdict.checks if c.goal and c.ran and not c.ok]
+    if not missed:
+        return verdict
+    what = "; ".join(
+        f"{c.name} {c.value:.3g} {c.goal} above the goal {c.limit:g} {c.goal}, first at t = {c.first_violation:.6g} s"
+        for c in missed
+    )
+    return Verdict(verdict.status, f"{verdict.reason}; TRACKING GOAL MISSED: {what}", verdict.checks)

@@ -90,7 +90,7 @@ class Check:
         detail: The pair (distances) or what is measured (clearances).
         upper: ``limit`` is an upper bound.
         worst_only: only the worst time is known (a cut's checks): ``first_violation`` is that time.
-        goal: a goal, not a margin (a constrained run's tracking, :mod:`robosculpt.analysis.tracking`): missing
+        goal: the unit (m, rad) of a goal, not a margin (a constrained run's tracking, :mod:`~.tracking`): missing
             it makes no run ``unsafe``, but the verdict's reason says so.
     """
 
@@ -105,7 +105,7 @@ class Check:
     upper: bool = False
     worst_only: bool = False
     probability: bool = False
-    goal: bool = False
+    goal: str = ""
 
     @property
     def ok(self) -> bool:
@@ -121,8 +121,8 @@ class Check:
         out: dict[str, Any] = {"name": self.name, "ran": self.ran}
         if self.ran and self.probability:
             out |= {"ok": self.ok, "probability": self.value, "confidence": self.limit, "detail": self.detail}
-        elif self.ran and self.goal:  # m or rad
-            out |= {"ok": self.ok, "goal": True, "value": self.value, "limit": self.limit, "time_s": self.time}
+        elif self.ran and self.goal:
+            out |= {"ok": self.ok, "goal": True, "unit": self.goal, "value": self.value, "limit": self.limit, "time_s": self.time}
             out |= {"first_violation_s": self.first_violation, "detail": self.detail}
         elif self.ran:
             finite = self.value is None or bool(np.isfinite(self.value))
@@ -368,21 +368,11 @@ def judge(
         overcut_tolerance: The deepest overcut allowed (m).
         registration: The registration's Monte Carlo check of the achieved path, or None (not run: a run whose
             ``task`` records fiducials is then ``incomplete``).
-        tracking: Goal checks (:func:`~robosculpt.analysis.tracking.tracking_checks`): listed, and a missed goal
-            named at the end of the reason, whatever the status.
+        tracking: Goal checks (:func:`~robosculpt.analysis.tracking.judge_run` names a missed one in the reason).
     """
     recorded = task is not None and schema.REGISTRATION_IMAGE_POINTS in task
     tasks = _task_checks(task, reached, cut, overcut_tolerance) + registration_checks(registration, recorded)
-    verdict = _judge(tuple(_collision_checks(collisions, no_patient) + tasks + list(tracking)), stopped)
-    missed = [c for c in verdict.checks if c.goal and c.ran and not c.ok]
-    if not missed:
-        return verdict
-    what = "; ".join(f"{c.name} {c.value:.3g} above the goal {c.limit:g}, first at t = {c.first_violation:.6g} s" for c in missed)
-    return Verdict(verdict.status, f"{verdict.reason}; TRACKING GOAL MISSED: {what}", verdict.checks)
-
-
-def _judge(checks: tuple[Check, ...], stopped: str | None) -> Verdict:
-    """The verdict of the margins (goal checks listed, never judged here)."""
+    checks = tuple(_collision_checks(collisions, no_patient) + tasks + list(tracking))
     bad = [c for c in checks if c.ran and not c.ok and not c.goal]
     if bad:
         return Verdict("unsafe", _unsafe(bad), checks)

@@ -2,7 +2,9 @@
 
 * :func:`initial_configuration` (section 5.3), then :func:`solve` with the thesis
   integrator (forward Euler (5.39)) or the accurate one (RK4 on (5.38));
-* :class:`OnlineIK`: one desired sample in, the next q out, with the same kernel;
+* :mod:`robosculpt.ik.loop`: one :func:`integrate` over a :class:`Stepper` (:class:`EulerStepper`,
+  :class:`RK4Stepper`, the constrained :class:`~robosculpt.ik.qp.QPStepper`) with the one stopping rule;
+* :class:`OnlineIK`: one desired sample in, the next q out, by the same steppers;
 * :class:`KernelParams`, :class:`Status` and :mod:`robosculpt.ik.failure`: the named
   protocol between the Python loops and the numba step;
 * :mod:`robosculpt.ik.qp`: the constrained formulation (a QP a step: limits, clearance, collisions).
@@ -13,6 +15,7 @@ Imports neither :mod:`robosculpt.view` nor :mod:`robosculpt.cli`.
 from .failure import Failure, describe, failure_error, stopping_point
 from .initial import InitialConfiguration, initial_configuration
 from .integrators import ON_FAILURE, SpecRun, run_spec, solve, solve_accurate, solve_thesis
+from .loop import Buffers, Stepper, integrate
 from .online import OnlineIK, StepResult, StepState
 from .qp import (
     CLEARANCES,
@@ -40,6 +43,7 @@ from .settings import (
     check_integrator,
     gains_from_task,
 )
+from .steppers import EulerStepper, RK4Stepper
 from .table import IK_KEYS, IKTable, read_ik
 
 __all__ = [
@@ -62,6 +66,11 @@ __all__ = [
     "IKResult",
     "InitialConfiguration",
     "OnlineIK",
+    "Buffers",
+    "Stepper",
+    "integrate",
+    "EulerStepper",
+    "RK4Stepper",
     "StepResult",
     "StepState",
     "SpecRun",

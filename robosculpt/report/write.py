@@ -32,8 +32,8 @@ from .. import schema
 from .._validate import instance_of, path_like
 from ..analysis.collisions import CollisionReport, collision_report
 from ..analysis.registration import has_registration, registration_summary, run_registration_check
-from ..analysis.tracking import tracking_checks
-from ..analysis.verdict import OVERCUT_TOLERANCE, Verdict, judge
+from ..analysis.tracking import judge_run
+from ..analysis.verdict import OVERCUT_TOLERANCE, Verdict
 from ..errors import InvalidInput
 from ..ik import ConstrainedSettings, check_formulation, sphere_clearance
 from ..ik.integrators import SpecRun, run_spec
@@ -184,14 +184,15 @@ def _write_report(
         say("registration")
         registration = run_registration_check(robot, arrays)
         rows += [("registration", line) for line in registration.lines()] if registration is not None else []
-    verdict = judge(
+    verdict = judge_run(
+        arrays,
         report,
         _task_arrays(result),
         reached=_reached(result),
         stopped=_stopped(result),
         cut=simulated,
         registration=registration,
-        tracking=tracking_checks(arrays, settings.rows if settings is not None else "full"),
+        rows=settings.rows if settings is not None else "full",
     )
     rows = verdict_rows(verdict) + rows
     schema.save(folder / "run.npz", arrays)

@@ -7,12 +7,14 @@ In the order the data flows:
 * :mod:`~robosculpt.ik.qp.constraints`: joint limits, the clearance sphere, the collision dampers;
 * :mod:`~robosculpt.ik.qp.solver`: the dense QP, solved with daqp;
 * :mod:`~robosculpt.ik.qp.step`: one step, assembled, solved, and what bound it;
-* :mod:`~robosculpt.ik.qp.run`: the initial configuration, the loop over the path time, the result.
+* :mod:`~robosculpt.ik.qp.stepper`: that step as a :class:`~robosculpt.ik.loop.Stepper` over the path time;
+* :mod:`~robosculpt.ik.qp.run`: the initial configuration and the run (:func:`~robosculpt.ik.loop.integrate`).
 """
 
 from .constraints import ACTIVE_BITS, sphere_clearance
 from .run import constrained_initial, constrained_start, solve_constrained, start_error, tracks_setpoint
 from .settings import CLEARANCES, FORMULATIONS, ROWS, ConstrainedSettings, check_formulation, parse_locks
+from .stepper import MAX_STEP_FACTOR, QPStepper, desired_at
 
 __all__ = [
     "ConstrainedSettings",
@@ -28,4 +30,7 @@ __all__ = [
     "constrained_start",
     "start_error",
     "tracks_setpoint",
+    "QPStepper",
+    "desired_at",
+    "MAX_STEP_FACTOR",
 ]

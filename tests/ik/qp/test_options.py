@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from robosculpt import ik, schema
-from robosculpt.analysis.tracking import AXIS_GOAL, TIP_GOAL, tracking_checks
+from robosculpt.analysis.tracking import AXIS_GOAL, TIP_GOAL, judge_run, tracking_checks
 from robosculpt.analysis.verdict import judge
 from robosculpt.errors import InvalidInput
 from robosculpt.task import load_spec, preset_path
@@ -64,25 +64,27 @@ def run_arrays(integrator, tip, axis):
 def test_goal_checks_against_values_by_hand():
     tip = np.array([0.0, 2e-6, 3e-5, 1e-6, 4e-5, 0.0])  # above 1e-5 m first at sample 2, worst at 4
     axis = np.array([0.0, -5e-5, 9e-5, 2e-4, 1e-5, 0.0])  # above 1e-4 rad only at sample 3 (|.|)
-    checks = {c.name: c for c in tracking_checks(run_arrays("constrained", tip, axis))}
+    arrays = run_arrays("constrained", tip, axis)
+    checks = {c.name: c for c in tracking_checks(arrays)}
     tip_check, axis_check = checks["tip tracking"], checks["axis tracking"]
     assert (tip_check.value, tip_check.limit, tip_check.time, tip_check.first_violation) == (4e-5, TIP_GOAL, 0.04, 0.02)
     assert (axis_check.value, axis_check.limit, axis_check.time, axis_check.first_violation) == (2e-4, AXIS_GOAL, 0.03, 0.03)
-    assert not tip_check.ok and tip_check.goal
-    verdict = judge(None, tracking=list(checks.values()))
+    assert not tip_check.ok and tip_check.goal == "m"
+    assert "MISSED" not in judge(None, tracking=list(checks.values())).reason  # judge lists goals, judges margins
+    verdict = judge_run(arrays, None)
     assert verdict.status == "incomplete"  # a goal does not decide the status (the patient did: not checked)
-    assert "TRACKING GOAL MISSED" in verdict.reason and "tip tracking 4e-05" in verdict.reason
-    assert "axis tracking 0.0002" in verdict.reason
+    assert "TRACKING GOAL MISSED" in verdict.reason and "tip tracking 4e-05 m above the goal 1e-05 m" in verdict.reason
+    assert "axis tracking 0.0002 rad" in verdict.reason
     rows = dict(verdict_rows(verdict))
     assert "MISSED, first at t = 0.02 s" in rows["check tip tracking"]
-    assert verdict.summary()["checks"][-1]["goal"] is True
+    assert verdict.summary()["checks"][-1]["unit"] == "rad"
 
 
 def test_a_run_within_its_goal_and_a_thesis_run_say_nothing_of_it():
     small = np.full(4, 1e-6)
-    checks = tracking_checks(run_arrays("constrained", small, small))
-    assert [c.ok for c in checks] == [True, True]
-    verdict = judge(None, tracking=checks)
+    arrays = run_arrays("constrained", small, small)
+    assert [c.ok for c in tracking_checks(arrays)] == [True, True]
+    verdict = judge_run(arrays, None)
     assert "MISSED" not in verdict.reason
     assert "met" in dict(verdict_rows(verdict))["check axis tracking"]
     assert tracking_checks(run_arrays("thesis", 10 * small + 1.0, small)) == []  # thesis mode: judged by margins only
@@ -103,4 +105,4 @@ def test_a_real_run_with_low_gains_misses_its_goal(robot):
     assert checks["tip tracking"].value == pytest.approx(tip.max(), rel=0, abs=0)
     assert tip.max() > TIP_GOAL  # the oracle: the recorded errors themselves
     assert not checks["tip tracking"].ok
-    assert "TRACKING GOAL MISSED" in judge(None, tracking=list(checks.values())).reason
+    assert "TRACKING GOAL MISSED: tip tracking" in judge_run(arrays, None, rows=settings.rows).reason
