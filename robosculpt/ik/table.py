@@ -45,7 +45,10 @@ class IKTable(Table, frozen=True):
     gain_prismatic: Annotated[float, Meta(ge=0, description="K_q of (5.37), the prismatic set-point's gain (1/s)")] = 1.0
     integrator: Annotated[
         Integrator,
-        Meta(description="`thesis`: forward Euler (5.39); `accurate`: RK4 on (5.38) with the exact rates"),
+        Meta(
+            description="`thesis`: forward Euler (5.39); `accurate`: RK4 on (5.38) with the exact rates "
+            "(the augmented formulation only: refused with `constrained`, whose step is Euler on the QP's rate)"
+        ),
     ] = "thesis"
     initial_guess: Annotated[
         list[float] | None,
