@@ -166,6 +166,12 @@ class CollisionScene:
         new_groups = {g: [remap[k] for k in v if k in remap] for g, v in groups.items()}
         return [pairs[k] for k in keep], new_groups
 
+    @property
+    def coal_pairs(self) -> np.ndarray:
+        """Per pair, its index among the geometry model's collision pairs (coal), or -1 for a pair measured by
+        an obstacle's distance field."""
+        return self._coal
+
     def pair_names(self, k: int) -> tuple[str, str]:
         a, b = self.pairs[k]
         return self.names[a], self.names[b]

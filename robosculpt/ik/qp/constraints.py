@@ -170,6 +170,9 @@ class CollisionAvoidance(Constraint):
         self.recovery_speed = recovery_speed
         self.speed_bound = reach * float(np.sum(max_speed))  # m/s: how fast any distance can shrink
         n = len(scene.pairs)
+        #: per pair, how fast its distance can shrink (m/s): the whole robot's bound unless a caller sets a
+        #: tighter one (:func:`robosculpt.ik.qp.broadphase.pair_speed_bounds`)
+        self.pair_speed = np.full(n, self.speed_bound)
         self.last = np.full(n, -np.inf)  # unknown: computed at the first step
         self.stamp = np.zeros(n)
         self.group_of = np.empty(n, dtype=object)
@@ -180,7 +183,7 @@ class CollisionAvoidance(Constraint):
 
     def lower_bounds(self, time: float) -> np.ndarray:
         """A lower bound of every pair's distance at ``time`` (exact for the pairs computed then)."""
-        return self.last - self.speed_bound * (time - self.stamp)
+        return self.last - self.pair_speed * (time - self.stamp)
 
     def rows(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray, list[str]]:
         import pinocchio as pin

@@ -11,17 +11,23 @@ With the tool pose (p, R_e), the desired (p_d, R_d, pdot_d, omega_d) and the gai
 * ``position``: the linear rows only.
 
 alpha in [0, 1] scales the feed-forward (the path's speed); the feedback is not scaled.
+
+The objective is a list of :class:`Term` (as the constraints are a list of
+:class:`~robosculpt.ik.qp.constraints.Constraint`): :class:`Tracking` (the rows above), :class:`PrismaticSetpoint`
+(the equality clearance), :class:`Posture` and :class:`PathSpeed`, each adding its part of (H, f).
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from ...model.rotations import orientation_error_matrix_L
 
-__all__ = ["TaskRows", "task_rows"]
+__all__ = ["TaskRows", "task_rows", "ObjectiveState", "Term", "Tracking", "PrismaticSetpoint", "Posture", "PathSpeed"]
 
 
 class TaskRows(NamedTuple):
@@ -68,3 +74,83 @@ def task_rows(
     ff_w = np.linalg.solve(L, L.T @ w_d)
     fb_w = np.linalg.solve(L, ko * e_o)
     return TaskRows(J, np.concatenate([v_d, ff_w]), np.concatenate([kp * e_p, fb_w]), e_p, e_o, err_axis)
+
+
+class ObjectiveState(NamedTuple):
+    """What the objective's terms read at one step: q and the posture's q_ref (N,), the task rows, the
+    desired prismatic set-point q7_d (m) and its rate (m/s)."""
+
+    q: np.ndarray
+    q_ref: np.ndarray
+    rows: TaskRows
+    q7: float
+    q7dot: float
+
+
+class Term(ABC):
+    """One part of the step's objective 1/2 x^T H x + f^T x over x = (qdot, alpha), as Pink's and mink's tasks:
+    :meth:`add` adds its (H, f) in place. A new objective (stiffness along the tool axis, a preferred tilt)
+    is a new subclass; the built-in ones below are also assembled in compiled code
+    (:func:`robosculpt.ik.qp.kernels.assemble`), any other is added after it in Python."""
+
+    @abstractmethod
+    def add(self, s: ObjectiveState, H: np.ndarray, f: np.ndarray) -> None:
+        """Add this term's part to H ((N+1)x(N+1)) and f (N+1) in place."""
+
+    def objective(self, s: ObjectiveState) -> tuple[np.ndarray, np.ndarray]:
+        """This term's part alone: (H, f)."""
+        nx = s.q.shape[0] + 1
+        H, f = np.zeros((nx, nx)), np.zeros(nx)
+        self.add(s, H, f)
+        return H, f
+
+
+@dataclass(frozen=True)
+class Tracking(Term):
+    """``weight |A qdot - alpha ff - fb|^2``: follow the task rows (the path)."""
+
+    weight: float = 1.0
+
+    def add(self, s: ObjectiveState, H: np.ndarray, f: np.ndarray) -> None:
+        A = np.hstack([s.rows.A, -s.rows.ff[:, None]])
+        H += self.weight * (A.T @ A)
+        f -= self.weight * (A.T @ s.rows.fb)
+
+
+@dataclass(frozen=True)
+class PrismaticSetpoint(Term):
+    """``weight (qdot_N - alpha q7dot_d - gain e_q)^2``, e_q = q7_d - q_N: the equality clearance row (4.20)."""
+
+    weight: float
+    gain: float
+
+    def add(self, s: ObjectiveState, H: np.ndarray, f: np.ndarray) -> None:
+        n = s.q.shape[0]
+        a = np.zeros(n + 1)
+        a[n - 1], a[n] = 1.0, -s.q7dot
+        H += self.weight * np.outer(a, a)
+        f -= self.weight * a * (self.gain * (s.q7 - s.q[-1]))
+
+
+@dataclass(frozen=True)
+class Posture(Term):
+    """``weight |qdot - gain (q_ref - q)|^2``: resolves the redundancy (gain in 1/s)."""
+
+    weight: float
+    gain: float
+
+    def add(self, s: ObjectiveState, H: np.ndarray, f: np.ndarray) -> None:
+        n = s.q.shape[0]
+        H[:n, :n] += self.weight * np.eye(n)
+        f[:n] -= self.weight * self.gain * (s.q_ref - s.q)
+
+
+@dataclass(frozen=True)
+class PathSpeed(Term):
+    """``weight (alpha - 1)^2``: full speed unless a constraint forbids it."""
+
+    weight: float
+
+    def add(self, s: ObjectiveState, H: np.ndarray, f: np.ndarray) -> None:
+        H[-1, -1] += self.weight
+        f[-1] -= self.weight
