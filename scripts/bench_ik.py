@@ -7,11 +7,17 @@ with a FrameTask on ``tool`` plus a task holding q7 at q7_d, one ``solve_ik``
 to run all 48,000 steps in a short benchmark; its per-step time does not
 depend on the sample).
 
-Usage: pip install -e '.[bench]'; python scripts/bench_ik.py
+The constrained step (issue 25): the compiled step (robosculpt.ik.qp.step.ConstrainedStep) against today's
+Python step kept as the reference (robosculpt.ik.qp.reference.PythonStep), each over every sample of Task 1
+at 800 Hz (rows axis, clearance inequality, K = 20), with and without the collision dampers, medians of every
+step timed; ``--constrained-only`` runs just that part.
+
+Usage: pip install -e '.[bench]'; python scripts/bench_ik.py [--constrained-only]
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -93,8 +99,50 @@ def constrained(robot: Robot) -> tuple[float, float, object]:
     return run.step_time, no_dampers.step_time, run
 
 
+def step_medians(robot: Robot) -> dict[tuple[str, bool], float]:
+    """Median step (s) of the compiled and the Python step over every sample of Task 1, with and without dampers."""
+    from robosculpt.ik.qp.reference import PythonStep
+    from robosculpt.ik.qp.run import _desired
+    from robosculpt.ik.qp.step import ConstrainedStep
+    from robosculpt.task import PatientModel
+
+    task = load_spec("task1").sample()
+    gains = ik.Gains.uniform(20.0)
+    out = {}
+    for dampers in (True, False):
+        settings = ik.ConstrainedSettings(rows="axis", clearance="inequality", collisions=dampers)
+        q0 = ik.qp.constrained_initial(robot, task, settings, gains)
+        patient = PatientModel.for_cone(task.cone, task.spec.patient) if dampers else None
+        desired = [_desired(task, k * task.dt) for k in range(task.n)]
+        for name, cls in (("compiled", ConstrainedStep), ("python", PythonStep)):
+            step = cls(robot, task.cone, patient, gains, settings, q0)
+            step.step(q0, task.dt, 0.0, desired[0])  # warm-up (JIT cache)
+            step = cls(robot, task.cone, patient, gains, settings, q0)
+            q, times = q0.copy(), np.empty(task.n)
+            for k in range(task.n):
+                t0 = time.perf_counter()
+                o = step.step(q, task.dt, k * task.dt, desired[k])
+                times[k] = time.perf_counter() - t0
+                q = q + o.qdot * task.dt
+            out[name, dampers] = float(np.median(times))
+    return out
+
+
+def report_steps(robot: Robot) -> None:
+    m = step_medians(robot)
+    print("Task 1, constrained step (rows axis, clearance inequality, joint limits), 48,001 steps at 800 Hz, medians")
+    for dampers in (True, False):
+        label = "with collision dampers" if dampers else "no dampers           "
+        c, p = m["compiled", dampers], m["python", dampers]
+        print(f"  {label}: compiled {c * 1e6:8.2f} us   python (reference) {p * 1e6:8.2f} us   speed-up {p / c:.2f}x")
+
+
 def main() -> None:
     robot = Robot.default()
+    if "--constrained-only" in sys.argv:
+        report_steps(robot)
+        return
+    report_steps(robot)
     task = load_spec("task1").sample()
     q0 = ik.initial_configuration(robot, task).q
     ik.solve(robot, task, q0)  # warm-up (JIT cache, page faults)
@@ -112,7 +160,7 @@ def main() -> None:
     try:
         import pink  # noqa: F401
     except ImportError:
-        print("  Pink not installed (pip install -e '.[bench]'): no ratio")
+        print("  Pink not installed (pip install -e '.[bench]'): no ratio; mink: not measured here")
         return
     pink_step, pink_err = pink_loop(robot, task, q0, PINK_STEPS)
     print(

@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .jacobians import point_row, pose, task_rows
+
 __all__ = ["assemble", "damper_rows", "finish", "residual", "ROWS_CODE", "T_SIZE"]
 
 #: The task rows' kinds as the kernel's codes.
@@ -27,133 +29,6 @@ ROWS_CODE = {"full": 0, "axis": 1, "position": 2}
 #: Layout of the parameters ``tp``: tracking weight, equality clearance on/weight/gain (K_q), posture
 #: weight/gain, speed weight (the terms of :mod:`robosculpt.ik.qp.terms`), the joint limits' margin and gain.
 T_TRACK, T_CLEAR_ON, T_CLEAR_W, T_CLEAR_K, T_POST_W, T_POST_K, T_SPEED_W, T_MARGIN, T_LIMIT_GAIN, T_SIZE = range(10)
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _pose(P: np.ndarray, j: int, Rl: np.ndarray, tl: np.ndarray, R: np.ndarray, t: np.ndarray) -> None:
-    """R, t = oMi[j] * (Rl, tl); P[j] holds oMi[j] as 9 column-major rotation entries then the translation."""
-    for a in range(3):
-        s = P[j, 9 + a]
-        for b in range(3):
-            s += P[j, a + 3 * b] * tl[b]
-        t[a] = s
-        for c in range(3):
-            v = 0.0
-            for b in range(3):
-                v += P[j, a + 3 * b] * Rl[b, c]
-            R[a, c] = v
-
-
-@njit(cache=True, nogil=True)
-def point_row(Jw: np.ndarray, sup: np.ndarray, j: int, p: np.ndarray, nrm: np.ndarray, sign: float, out: np.ndarray) -> None:
-    """out += sign * nrm^T J(p), J(p) the 3xN linear Jacobian of world point p on the body of joint j."""
-    n = Jw.shape[1]
-    for c in range(n):
-        if sup[j, c]:
-            vx = Jw[0, c] + Jw[4, c] * p[2] - Jw[5, c] * p[1]
-            vy = Jw[1, c] + Jw[5, c] * p[0] - Jw[3, c] * p[2]
-            vz = Jw[2, c] + Jw[3, c] * p[1] - Jw[4, c] * p[0]
-            out[c] += sign * (nrm[0] * vx + nrm[1] * vy + nrm[2] * vz)
-
-
-@njit(cache=True, nogil=True)
-def _solve3(L: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
-    """x = L^-1 b (3x3, Gaussian elimination with partial pivoting)."""
-    M = L.copy()
-    y = b.copy()
-    for c in range(3):
-        p = c
-        for r in range(c + 1, 3):
-            if abs(M[r, c]) > abs(M[p, c]):
-                p = r
-        if p != c:
-            for k in range(3):
-                M[c, k], M[p, k] = M[p, k], M[c, k]
-            y[c], y[p] = y[p], y[c]
-        for r in range(c + 1, 3):
-            m = M[r, c] / M[c, c]
-            for k in range(c, 3):
-                M[r, k] -= m * M[c, k]
-            y[r] -= m * y[c]
-    for c in range(2, -1, -1):
-        s = y[c]
-        for k in range(c + 1, 3):
-            s -= M[c, k] * x[k]
-        x[c] = s / M[c, c]
-
-
-@njit(cache=True, nogil=True)
-def _task_rows(
-    mode: int,
-    Jt: np.ndarray,
-    Re: np.ndarray,
-    pe: np.ndarray,
-    pd: np.ndarray,
-    Rd: np.ndarray,
-    vd: np.ndarray,
-    wd: np.ndarray,
-    kp: np.ndarray,
-    ko: np.ndarray,
-    A: np.ndarray,
-    ff: np.ndarray,
-    fb: np.ndarray,
-    err: np.ndarray,
-) -> int:
-    """The task rows (:func:`robosculpt.ik.qp.terms.task_rows`) into A, ff, fb; err = (e_p, e_o, err_axis). Returns m."""
-    n = Jt.shape[1]
-    ep = np.empty(3)
-    eo = np.zeros(3)
-    for a in range(3):
-        ep[a] = pd[a] - pe[a]
-    for c in range(3):
-        eo[0] += 0.5 * (Re[1, c] * Rd[2, c] - Re[2, c] * Rd[1, c])
-        eo[1] += 0.5 * (Re[2, c] * Rd[0, c] - Re[0, c] * Rd[2, c])
-        eo[2] += 0.5 * (Re[0, c] * Rd[1, c] - Re[1, c] * Rd[0, c])
-    ez = np.empty(3)
-    ez[0] = Re[1, 2] * Rd[2, 2] - Re[2, 2] * Rd[1, 2]
-    ez[1] = Re[2, 2] * Rd[0, 2] - Re[0, 2] * Rd[2, 2]
-    ez[2] = Re[0, 2] * Rd[1, 2] - Re[1, 2] * Rd[0, 2]
-    dot = Re[0, 2] * Rd[0, 2] + Re[1, 2] * Rd[1, 2] + Re[2, 2] * Rd[2, 2]
-    err[6] = np.arctan2(np.sqrt(ez[0] ** 2 + ez[1] ** 2 + ez[2] ** 2), dot)
-    for a in range(3):
-        err[a], err[3 + a] = ep[a], eo[a]
-        ff[a], fb[a] = vd[a], kp[a] * ep[a]
-        for c in range(n):
-            A[a, c] = Jt[a, c]
-    if mode == 2:
-        return 3
-    if mode == 1:
-        for r in range(2):  # [x_e y_e]^T of the angular rows
-            ff[3 + r] = Re[0, r] * wd[0] + Re[1, r] * wd[1] + Re[2, r] * wd[2]
-            fb[3 + r] = Re[0, r] * ko[0] * ez[0] + Re[1, r] * ko[1] * ez[1] + Re[2, r] * ko[2] * ez[2]
-            for c in range(n):
-                A[3 + r, c] = Re[0, r] * Jt[3, c] + Re[1, r] * Jt[4, c] + Re[2, r] * Jt[5, c]
-        return 5
-    L = np.empty((3, 3))  # (5.21): 1/2 (trace(R_d^T R_e) I - R_e R_d^T)
-    tr = 0.0
-    for a in range(3):
-        for b in range(3):
-            tr += Rd[b, a] * Re[b, a]
-    for a in range(3):
-        for b in range(3):
-            v = 0.0
-            for c in range(3):
-                v += Re[a, c] * Rd[b, c]
-            L[a, b] = 0.5 * ((tr if a == b else 0.0) - v)
-    Ltw = np.empty(3)
-    koe = np.empty(3)
-    for a in range(3):
-        Ltw[a] = L[0, a] * wd[0] + L[1, a] * wd[1] + L[2, a] * wd[2]
-        koe[a] = ko[a] * eo[a]
-    x = np.empty(3)
-    _solve3(L, Ltw, x)
-    ff[3:6] = x
-    _solve3(L, koe, x)
-    fb[3:6] = x
-    for a in range(3):
-        for c in range(n):
-            A[3 + a, c] = Jt[3 + a, c]
-    return 6
 
 
 @njit(cache=True, nogil=True)
@@ -191,6 +66,9 @@ def assemble(
     bu: np.ndarray,
     G: np.ndarray,
     near: np.ndarray,
+    warm: np.ndarray,
+    sense: np.ndarray,
+    keys: np.ndarray,
 ) -> tuple[int, int, int]:
     """One step's objective and simple bounds, the sphere row (G[0], bu[N + 1]) and the broad phase.
 
@@ -204,7 +82,7 @@ def assemble(
     jt = int(frames[0, 0])
     Re = np.empty((3, 3))
     pe = np.empty(3)
-    _pose(P, jt, frames[0, 1:10].reshape((3, 3)), frames[0, 10:13], Re, pe)
+    pose(P, jt, frames[0, 1:10].reshape((3, 3)), frames[0, 10:13], Re, pe)
     for c in range(n):
         if sup[jt, c]:
             Jt[0, c] = Jw[0, c] + Jw[4, c] * pe[2] - Jw[5, c] * pe[1]
@@ -215,7 +93,7 @@ def assemble(
         else:
             for a in range(6):
                 Jt[a, c] = 0.0
-    m = _task_rows(mode, Jt, Re, pe, pd, Rd, vd, wd, kp, ko, A, ff, fb, err)
+    m = task_rows(mode, Jt, Re, pe, pd, Rd, vd, wd, kp, ko, A, ff, fb, err)
     # the built-in terms (terms.py): tracking |A qdot - alpha ff - fb|^2, equality clearance, posture, speed
     w = tp[T_TRACK]
     for a in range(nx):
@@ -253,12 +131,14 @@ def assemble(
         bl[a], bu[a] = lo, hi
     bl[n] = 1.0 if feed_forward else 0.0
     bu[n] = bl[n]
+    for a in range(nx):
+        sense[a] = np.int32(warm[a])
     rows = 0
     if sphere[0] > 0.0:  # frame 6 outside s_cl (constraints.ClearanceSphere)
         R6 = np.empty((3, 3))
         o6 = np.empty(3)
         j6 = int(frames[1, 0])
-        _pose(P, j6, frames[1, 1:10].reshape((3, 3)), frames[1, 10:13], R6, o6)
+        pose(P, j6, frames[1, 1:10].reshape((3, 3)), frames[1, 10:13], R6, o6)
         v = o6 - sphere[1:4]
         dist = np.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
         sphere[6] = dist - sphere[4]
@@ -268,6 +148,8 @@ def assemble(
         point_row(Jw, sup, j6, o6, nrm, -1.0, G[0])
         bu[nx] = sphere[5] / dt * sphere[6]
         bl[nx] = -1e30
+        sense[nx] = np.int32(warm[nx])
+        keys[0] = 0
         rows = 1
     count = 0
     if pairs.shape[0] > 1:  # the broad phase: pairs whose distance bound falls below the influence distance
@@ -297,6 +179,9 @@ def damper_rows(
     bu: np.ndarray,
     row0: int,
     codes: np.ndarray,
+    warm: np.ndarray,
+    sense: np.ndarray,
+    keys: np.ndarray,
 ) -> int:
     """The dampers of the near pairs within the influence distance (constraints.CollisionAvoidance) as rows
     row0... of G; updates the pairs' (last, stamp). ``bodies``: per pair (joint a, joint b, group code); ``W``:
@@ -329,6 +214,8 @@ def damper_rows(
         bu[nx + rows] = max(gain / dt * (d - margin), -recovery)
         bl[nx + rows] = -1e30
         codes[rows] = bodies[k, 2]
+        keys[rows] = 1 + k
+        sense[nx + rows] = np.int32(warm[nx + 1 + k])
         rows += 1
     return rows
 
@@ -356,11 +243,25 @@ def finish(
     feed_forward: bool,
     bits: np.ndarray,
     order: np.ndarray,
+    keys: np.ndarray,
+    warm: np.ndarray,
 ) -> tuple[int, int]:
     """Locked joints to exactly 0, alpha snapped to 1 within 1e-12, and what bound the step: the bits of
     :data:`~robosculpt.ik.qp.constraints.ACTIVE_BITS` (``bits``: code -> bit) and, in ``order``, the codes in the
-    order of :meth:`robosculpt.ik.qp.reference.PythonStep._active`. Returns (active bits, codes in order)."""
+    order of :meth:`robosculpt.ik.qp.reference.PythonStep._active`. Returns (active bits, codes in order).
+
+    Records the active set for the next step's warm start in ``warm`` (daqp's sense flags: 1 an active upper
+    bound, 3 an active lower bound): the variables' bounds, then per row key (0 the sphere, 1 + k pair k);
+    rows with a negative key (constraints added in Python) are not recorded."""
     n = x.shape[0] - 1
+    nx = n + 1
+    for a in range(nx):
+        warm[a] = 1.0 if lam[a] > 0.0 else (3.0 if lam[a] < 0.0 else 0.0)
+    for a in range(nx, warm.shape[0]):
+        warm[a] = 0.0
+    for k in range(rows):
+        if keys[k] >= 0 and lam[nx + k] > 0.0:
+            warm[nx + keys[k]] = 1.0
     for a in range(n):
         if lim[3, a] > 0.0:
             x[a] = 0.0

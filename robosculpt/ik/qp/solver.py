@@ -48,6 +48,8 @@ class QPWorkspace:
     H, f, G, and the bounds ``bl``/``bu`` of the variables then of the rows (as daqp takes them).
 
     The kernels of :mod:`robosculpt.ik.qp.kernels` write into these; :meth:`solve` passes views to daqp.
+    ``sense`` holds daqp's constraint flags, which the kernels set to the last step's active set: daqp's
+    documented warm start (flag 1, "active inequality constraint (used as warm start)"; 3 for a lower bound).
     """
 
     def __init__(self, nx: int, max_rows: int) -> None:
@@ -73,8 +75,9 @@ class QPWorkspace:
         import daqp
 
         m = self.nx + rows
-        bl, bu = self.bl[:m], self.bu[:m]
-        if lower is not None and upper is not None:
+        bl, bu, sense = self.bl[:m], self.bu[:m], self.sense[:m]
+        if lower is not None and upper is not None:  # another problem: no warm start
             bl, bu = np.concatenate([lower, bl[self.nx :]]), np.concatenate([upper, bu[self.nx :]])
-        x, _, exitflag, info = daqp.solve(self.H, self.f, self.G[:rows], bu, bl, self.sense[:m], **_SETTINGS)
+            sense = np.zeros(m, dtype=np.intc)
+        x, _, exitflag, info = daqp.solve(self.H, self.f, self.G[:rows], bu, bl, sense, **_SETTINGS)
         return QPSolution(x, int(exitflag), info["lam"])

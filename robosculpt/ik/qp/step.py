@@ -13,6 +13,7 @@ NumPy, the reference of the tests.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -23,6 +24,7 @@ from ...task.cone.cavity import Cone
 from ...task.patient import PatientModel
 from ..settings import Gains
 from . import kernels as K
+from .broadphase import pair_speed_bounds
 from .constraints import (
     ACTIVE_BITS,
     DAMPER_BUFFER,
@@ -33,7 +35,6 @@ from .constraints import (
     StepContext,
     robot_reach,
 )
-from .broadphase import pair_speed_bounds
 from .placements import JointPlacements
 from .settings import ConstrainedSettings
 from .solver import QPWorkspace
@@ -90,8 +91,8 @@ def default_terms(settings: ConstrainedSettings, gains: Gains, has_clearance_joi
 class ConstrainedStep:
     """The QP step for one robot, cavity and patient (the module docstring of :mod:`robosculpt.ik.qp.settings`).
 
-    ``terms`` (default :func:`default_terms`) is the objective; ``constraints`` the clearance sphere and the
-    collision dampers the settings ask for, to which a caller may append its own before the first step.
+    ``terms`` (default :func:`default_terms`) is the objective, fixed at construction; ``constraints`` the
+    clearance sphere and the collision dampers the settings ask for, to which a caller may append its own.
     """
 
     def __init__(
@@ -102,6 +103,7 @@ class ConstrainedStep:
         gains: Gains,
         settings: ConstrainedSettings,
         q_ref: np.ndarray,
+        terms: Sequence[Term] | None = None,
     ) -> None:
         import pinocchio as pin
 
@@ -132,7 +134,7 @@ class ConstrainedStep:
                 reach=robot_reach(robot, q_ref),
             )
             self.constraints.append(self.collisions)
-        self.terms: list[Term] = default_terms(settings, gains, self.has_clearance_joint)
+        self.terms: tuple[Term, ...] = tuple(default_terms(settings, gains, self.has_clearance_joint) if terms is None else terms)
         model, data = robot.model, robot.data
         self._model, self._data = model, data
         self._placements = JointPlacements(model, data)
@@ -177,14 +179,18 @@ class ConstrainedStep:
             self._results = c.scene.geom_data.distanceResults
         self.qp = QPWorkspace(n + 1, 1 + npairs)
         self._codes = np.zeros(1 + npairs, dtype=np.int64)
+        self._keys = np.zeros(1 + npairs, dtype=np.int64)
+        #: daqp warm-started from the last step's active set (issue 25; False: every QP from an empty set)
+        self.warm_start = True
+        self._warm = np.zeros(n + 2 + npairs)
         self._order = np.zeros(len(NAMES), dtype=np.int64)
         self._A, self._ff, self._fb = np.zeros((6, n)), np.zeros(6), np.zeros(6)
         self._err, self._Jt = np.zeros(7), np.zeros((6, n))
         self._pin = pin
 
-    def _fuse(self, terms: list[Term]) -> list[Term]:
+    def _fuse(self, terms: Sequence[Term]) -> list[Term]:
         """Write the built-in terms' parameters for the kernel (once each); return the others (added in Python)."""
-        tp, rest, seen = self._tp, [], set()
+        tp, rest, seen = self._tp, [], set[type]()
         for t in terms:
             if type(t) in seen or type(t) not in (Tracking, PrismaticSetpoint, Posture, PathSpeed):
                 rest.append(t)
@@ -209,6 +215,7 @@ class ConstrainedStep:
             P, self._Jw, self._sup, self._frames, q, self.q_ref, dt, time, feed_forward, d.p, d.R, d.v, d.w, d.q7, d.q7dot,
             self._mode, self._kp, self._ko, self._tp, self._lim, self._sphere, self._pairs,
             self._Jt, self._A, self._ff, self._fb, self._err, qp.H, qp.f, qp.bl, qp.bu, qp.G, self._near,
+            self._warm, qp.sense, self._keys,
         )  # fmt: skip
         if rows:
             self._codes[0] = _CODE["clearance_sphere"]
@@ -228,7 +235,10 @@ class ConstrainedStep:
             slowed = qp.solve(rows)
             sol = slowed if slowed.ok or not sol.ok else sol
         x = np.array(sol.x, dtype=float)
-        active, count = K.finish(x, np.asarray(sol.multipliers, dtype=float), self._lim, self._codes, rows, feed_forward, _BITS, self._order)
+        lam = np.asarray(sol.multipliers, dtype=float)
+        active, count = K.finish(x, lam, self._lim, self._codes, rows, feed_forward, _BITS, self._order, self._keys, self._warm)
+        if not self.warm_start:
+            self._warm[:] = 0.0
         names = tuple(NAMES[c] for c in self._order[:count])
         res = K.residual(self._A, self._ff, self._fb, m, x)
         e_q = d.q7 - q[-1] if self.has_clearance_joint else 0.0
@@ -260,7 +270,7 @@ class ConstrainedStep:
         return int(
             K.damper_rows(
                 self._Jw, self._sup, self._bodies, self._pairs, self._near, count, D, W, time, dt, self._par,
-                qp.G, qp.bl, qp.bu, row0, self._codes,
+                qp.G, qp.bl, qp.bu, row0, self._codes, self._warm, qp.sense, self._keys,
             )
         )  # fmt: skip
 
@@ -274,7 +284,10 @@ class ConstrainedStep:
             k = len(names)
             qp.grow(rows + k)
             if len(self._codes) < rows + k:
-                self._codes = np.concatenate([self._codes, np.zeros(rows + k - len(self._codes), dtype=np.int64)])
+                more = np.zeros(rows + k - len(self._codes), dtype=np.int64)
+                self._codes, self._keys = np.concatenate([self._codes, more]), np.concatenate([self._keys, more])
+            self._keys[rows : rows + k] = -1
+            qp.sense[nx + rows : nx + rows + k] = 0
             qp.G[rows : rows + k, : nx - 1], qp.G[rows : rows + k, nx - 1] = G, 0.0
             qp.bu[nx + rows : nx + rows + k], qp.bl[nx + rows : nx + rows + k] = h, -1e30
             self._codes[rows : rows + k] = [_CODE[nm] for nm in names]
