@@ -3,10 +3,15 @@
 In the order the data flows:
 
 * :mod:`~robosculpt.ik.qp.settings`: :class:`ConstrainedSettings`, the weights, limits and choices of the step;
-* :mod:`~robosculpt.ik.qp.terms`: the objective's task rows A qdot = alpha ff + fb (``full``, ``axis``, ``position``);
+* :mod:`~robosculpt.ik.qp.terms`: the objective as terms (tracking the task rows A qdot = alpha ff + fb of ``full``,
+  ``axis``, ``position``; the equality clearance; posture; path speed), each adding its part of (H, f);
 * :mod:`~robosculpt.ik.qp.constraints`: joint limits, the clearance sphere, the collision dampers;
-* :mod:`~robosculpt.ik.qp.solver`: the dense QP, solved with daqp;
-* :mod:`~robosculpt.ik.qp.step`: one step, assembled, solved, and what bound it;
+* :mod:`~robosculpt.ik.qp.broadphase`: per collision pair, how fast its distance can shrink (the broad phase);
+* :mod:`~robosculpt.ik.qp.solver`: the dense QP, solved with daqp (warm-started), and its preallocated workspace;
+* :mod:`~robosculpt.ik.qp.placements`, :mod:`~robosculpt.ik.qp.jacobians`, :mod:`~robosculpt.ik.qp.kernels`:
+  Pinocchio's placements read in place and the numba kernels of the step's assembly;
+* :mod:`~robosculpt.ik.qp.step`: one step, assembled in compiled code, solved, and what bound it;
+* :mod:`~robosculpt.ik.qp.reference`: the same step in NumPy (the tests' reference);
 * :mod:`~robosculpt.ik.qp.run`: the initial configuration, the loop over the path time, the result.
 """
 

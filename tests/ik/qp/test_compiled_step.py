@@ -22,6 +22,8 @@ SAFE = ik.ConstrainedSettings(rows="axis", clearance="inequality")
 #: Rates (rad/s, m/s) agree to this: w_post = 1e-10 leaves H's null-space direction with an eigenvalue of
 #: 1e-10, so rounding of 1e-16 in f moves the solution by ~1e-6 along it (measured: <= 1e-7 on Task 1).
 RATE_TOL = 1e-6
+#: Two coal calls on the same pair and placements (computeDistance, computeDistances) differ by up to ~5e-7 m.
+COAL_NOISE = 2e-6
 
 
 def _lockstep(robot, name, settings, samples=None):
@@ -56,6 +58,7 @@ def task1_lockstep(robot):
     return _lockstep(robot, "task1", SAFE)
 
 
+@pytest.mark.slow
 def test_compiled_step_matches_python_on_every_sample_of_task1(task1_lockstep):
     worst, mismatches, trace, _ = task1_lockstep
     assert len(trace) == load_spec("task1").sample().n
@@ -63,9 +66,10 @@ def test_compiled_step_matches_python_on_every_sample_of_task1(task1_lockstep):
     assert worst <= RATE_TOL
 
 
+@pytest.mark.slow
 def test_broad_phase_never_skips_a_pair_within_the_influence_distance(robot, task1_lockstep):
     """Every pair computed every step (coal, all pairs): a pair within the influence distance was measured
-    that step, and every skipped pair's lower bound is below its true distance."""
+    that step, and every skipped pair's lower bound is below its distance."""
     _, _, trace, step = task1_lockstep
     scene = CollisionScene(robot, step.collisions.scene.patient)
     influence = step.collisions.influence
@@ -73,7 +77,7 @@ def test_broad_phase_never_skips_a_pair_within_the_influence_distance(robot, tas
     for q, _, measured, lower in trace[::2]:
         d = scene.distances(q)
         assert np.all(measured[d < influence])
-        assert np.all(lower <= d + 1e-9)
+        assert np.all(lower[~measured] <= d[~measured] + COAL_NOISE)
         skipped += int((~measured).sum())
     assert skipped > 0.5 * len(trace[::2]) * len(scene.pairs)  # the broad phase does skip most pairs
 
