@@ -102,8 +102,8 @@ def constrained(robot: Robot) -> tuple[float, float, object]:
 def step_medians(robot: Robot) -> dict[tuple[str, bool], float]:
     """Median step (s) of the compiled and the Python step over every sample of Task 1, with and without dampers."""
     from robosculpt.ik.qp.reference import PythonStep
-    from robosculpt.ik.qp.run import _desired
     from robosculpt.ik.qp.step import ConstrainedStep
+    from robosculpt.ik.qp.stepper import desired_at
     from robosculpt.task import PatientModel
 
     task = load_spec("task1").sample()
@@ -113,7 +113,7 @@ def step_medians(robot: Robot) -> dict[tuple[str, bool], float]:
         settings = ik.ConstrainedSettings(rows="axis", clearance="inequality", collisions=dampers)
         q0 = ik.qp.constrained_initial(robot, task, settings, gains)
         patient = PatientModel.for_cone(task.cone, task.spec.patient) if dampers else None
-        desired = [_desired(task, k * task.dt) for k in range(task.n)]
+        desired = [desired_at(task, k * task.dt) for k in range(task.n)]
         for name, cls in (("compiled", ConstrainedStep), ("python", PythonStep)):
             step = cls(robot, task.cone, patient, gains, settings, q0)
             step.step(q0, task.dt, 0.0, desired[0])  # warm-up (JIT cache)

@@ -11,8 +11,8 @@ from robosculpt.ik.qp.broadphase import pair_speed_bounds
 from robosculpt.ik.qp.constraints import Constraint, robot_reach
 from robosculpt.ik.qp.placements import JointPlacements
 from robosculpt.ik.qp.reference import PythonStep
-from robosculpt.ik.qp.run import _desired
 from robosculpt.ik.qp.step import ConstrainedStep, default_terms
+from robosculpt.ik.qp.stepper import desired_at
 from robosculpt.ik.qp.terms import ObjectiveState, Term
 from robosculpt.model import CollisionScene
 from robosculpt.task import PatientModel, load_spec
@@ -38,7 +38,7 @@ def _lockstep(robot, name, settings, samples=None):
     worst, mismatches, trace = 0.0, [], []
     for k in range(task.n if samples is None else samples):
         t = k * task.dt
-        d = _desired(task, t)
+        d = desired_at(task, t)
         a = ref.step(q, task.dt, t, d)
         b = new.step(q, task.dt, t, d)
         worst = max(worst, float(np.abs(a.qdot - b.qdot).max()), abs(a.alpha - b.alpha))
@@ -156,7 +156,7 @@ def test_a_new_term_and_constraint_take_effect(robot):
     task = load_spec("task1").sample()
     settings = ik.ConstrainedSettings(rows="position", clearance="off", collisions=False)
     q = ik.qp.constrained_initial(robot, task, settings, GAINS)
-    d = _desired(task, task.dt)
+    d = desired_at(task, task.dt)
     plain = ConstrainedStep(robot, task.cone, None, GAINS, settings, q).step(q, task.dt, 0.0, d)
     terms = [*default_terms(settings, GAINS, True), HoldJoint(0, 1e6)]
     held = ConstrainedStep(robot, task.cone, None, GAINS, settings, q, terms=terms)
