@@ -101,6 +101,13 @@ TASK_ARRAYS = (
     Array(N.LAYER_HEIGHTS, "y", "m", "f8", "mesh task: each layer's height in the access frame (< 0)"),
     Array(N.CAVITY_SKULL, "3", "m", "f8", "mesh task: the skull's plane z = a x + b y + c in the access frame"),
     Array(
+        N.CAVITY_BAND,
+        "",
+        "m",
+        "f8",
+        "mesh task: the cavity mesh's resolution at the rim: its crossings this far below the skull's plane are on it",
+    ),
+    Array(
         N.LAYER_LEFT,
         "y,4",
         "m^2",

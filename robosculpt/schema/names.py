@@ -69,6 +69,7 @@ __all__ = [
     "TOOL_DIM_NAMES",
     "LAYER_HEIGHTS",
     "CAVITY_SKULL",
+    "CAVITY_BAND",
     "LAYER_LEFT",
     "LEFT_CAUSES",
     "UNREACHED_VOLUME",
@@ -255,6 +256,7 @@ TOOL_DIMS = "tool_dims"
 TOOL_DIM_NAMES = ("burr_radius", "shaft_radius", "shaft_length", "step_over", "layer_depth", "feed_rate", "accel_limit")
 LAYER_HEIGHTS = "layer_heights"
 CAVITY_SKULL = "cavity_skull"
+CAVITY_BAND = "cavity_band"
 # what a mesh task left (rest machining, issue 23)
 LAYER_LEFT = "layer_left"
 #: The columns of ``layer_left``, in order: why part of a layer's burr region was left out.

@@ -74,3 +74,20 @@ def test_the_registered_margins_are_the_stated_ones_widened_by_the_tre(planned):
     widened = dict(zip([str(n) for n in planned["critical_names"]], planned["critical_margins"], strict=True))
     for name, stated in {"facial_nerve": 5e-4, "chorda_tympani": 3e-4, "sigmoid_sinus": 5e-4}.items():
         assert stated + 1e-4 < widened[name] < stated + 2.5e-4, name
+
+
+def test_the_planned_shaft_is_clear_of_the_bone_the_simulation_models(planned):
+    """Issue 25: the planner and the simulation take the bone at the smoothed cavity's rim by one rule
+    (robosculpt/task/mesh/rim.py). The planned (desired) poses swept through the simulation's columns at 0.05 mm: the
+    shaft meets no bone (it met 0.198 mm of the sliver under the fitted skull plane at the rim, t = 20.6 s, when the
+    simulation modelled that sliver as bone and the planner did not), and the planner's own figure says clear."""
+    from robosculpt.analysis.cut.scene import CutScene
+    from robosculpt.analysis.cut.simulate import simulate_cut
+
+    scene = CutScene.from_arrays(planned)
+    assert scene.band > 0.0  # a segmentation's cavity: the planner recorded its rim's band
+    axes = np.asarray(planned["R"])[:, :, 2]
+    cut = simulate_cut(scene, planned["t"], planned["p"], axes, voxel=5e-5)
+    assert float(np.min(planned["shaft_clearance"])) > 0.0
+    assert cut.max_shaft_depth == 0.0 and cut.shaft_cut_volume == 0.0, (cut.max_shaft_depth, cut.shaft_first_time)
+    assert cut.max_overcut <= 1e-4

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import InvalidInput
+from ...task.mesh.rim import snap_to_skull
 from . import _columns, _shaft
 from .scene import CutScene
 
@@ -25,6 +26,8 @@ _OFFSET = math.sqrt(2.0) - 1.0
 #: A crossing within this share of a voxel of the skull's plane is on it: the cavity's cap misses the plane fitted to
 #: it, by rounding (1e-18 m) on a clean mesh and by its own roughness (10-20 um) on a smoothed segmentation, and the
 #: sliver of "bone" between them, finer than the columns resolve, would be a shaft's contact as deep as the shaft.
+#: Below the plane the crossings within the cavity's band (the planner's rule at the rim, :mod:`robosculpt.task.mesh.rim`)
+#: are on it too: a smoothed cap rounds below the plane towards its rim by up to the band.
 SKULL_SNAP = 0.5
 
 
@@ -141,9 +144,9 @@ def sweep_columns(scene: CutScene, local_centres: np.ndarray, active: np.ndarray
 
 
 def _snap_to_skull(z: np.ndarray, start: np.ndarray, scene: CutScene, lattice: dict[str, Any], tol: float) -> None:
-    """Put the crossings within ``tol`` (m) of the skull's plane on it (in place)."""
+    """Put the crossings within ``tol`` (m) of the skull's plane, or within the scene's band below it, on it (in place:
+    :func:`robosculpt.task.mesh.rim.snap_to_skull`)."""
     column = np.repeat(np.arange(len(start) - 1), np.diff(start))
     i, j = np.divmod(column, lattice["ny"])
     skull = scene.skull_height(lattice["x0"] + i * lattice["h"], lattice["y0"] + j * lattice["h"])
-    near = np.abs(z - skull) < tol
-    z[near] = skull[near]
+    snap_to_skull(z, skull, max(tol, scene.band), tol)

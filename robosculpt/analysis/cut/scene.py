@@ -47,6 +47,9 @@ class CutScene:
         structures: the critical structures.
         tool: (7,) the tool's dimensions in the order of :data:`robosculpt.schema.TOOL_DIM_NAMES`.
         layer_heights: (L,) each layer's height in the access frame (< 0), top layer first.
+        band: the cavity mesh's resolution at the rim, as the planner found it (``cavity_band``; 0 for a run that
+            records none): the cavity's crossings this far below the skull are on it
+            (:mod:`robosculpt.task.mesh.rim`, the planner's rule).
     """
 
     vertices: np.ndarray
@@ -57,6 +60,7 @@ class CutScene:
     structures: tuple[Structure, ...]
     tool: np.ndarray
     layer_heights: np.ndarray
+    band: float = 0.0
 
     @classmethod
     def from_arrays(cls, data: Mapping[str, Any], source: str = "file") -> CutScene:
@@ -96,7 +100,8 @@ class CutScene:
             raise InvalidInput(
                 "the tool's dimensions are not positive", field=f"{source}: {schema.TOOL_DIMS}", value=tool[:3].tolist()
             )
-        return cls(vertices, faces, frame[:, :3].copy(), frame[:, 3].copy(), skull, structures, tool, heights)
+        band = _band(data, source)
+        return cls(vertices, faces, frame[:, :3].copy(), frame[:, 3].copy(), skull, structures, tool, heights, band)
 
     # ------------------------------------------------------------------ tool
     @property
@@ -143,3 +148,22 @@ def _array(data: Mapping[str, Any], key: str, shape: tuple[int, ...], source: st
             f"the {key!r} array is malformed", field=f"{source}: {key}", value=arr.shape, expected=f"finite {shape}"
         )
     return arr
+
+
+def _band(data: Mapping[str, Any], source: str) -> float:
+    """The run's ``cavity_band`` (m), 0 when it records none (a run from before issue 25).
+
+    Raises:
+        InvalidInput: not one finite number >= 0.
+    """
+    if schema.CAVITY_BAND not in data:
+        return 0.0
+    value = np.asarray(data[schema.CAVITY_BAND], dtype=float)
+    if value.shape != () or not np.isfinite(value) or value < 0:
+        raise InvalidInput(
+            "the cavity's band is not one number >= 0",
+            field=f"{source}: {schema.CAVITY_BAND}",
+            value=value.tolist(),
+            expected="a length >= 0 (m)",
+        )
+    return float(value)

@@ -7,7 +7,8 @@ values bit for bit at a quarter of its time, issue 23) of an occupancy grid in t
 outside the set, negative inside, in metres, exact to about half a voxel (``pitch * sqrt(3) / 2`` at worst; the
 tests compare it with trimesh's exact signed distance).
 
-The bone is what lies below the skull outside the cavity, the skull taken as the plane through the
+The bone is what lies below the skull outside the cavity, the cavity's crossings within its band below the skull
+taken on it (:mod:`robosculpt.task.mesh.rim`, the rule the cut simulation shares), the skull taken as the plane through the
 cavity's highest point (the opening plane for a flat cap square to the access; above it for a
 tilted one, which errs on the safe side). Above that plane its distance is closed-form: the height
 over the skull outside the opening, ``hypot(height, d_rim)`` over it, with d_rim the in-plane
@@ -24,6 +25,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 from .cavity import MeshCavity
+from .rim import snap_to_skull
 
 __all__ = ["Grid", "CavityFields", "cavity_fields", "field_grid", "occupancy", "MAX_FIELD_VOXELS"]
 
@@ -62,8 +64,11 @@ class Grid:
         return ((np.asarray(local) - self.origin) / self.pitch).T
 
 
-def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
+def occupancy(mesh: Any, grid: Grid, rim: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Voxels whose centre lies inside the closed mesh (given in the grid's frame), by ray parity along z.
+
+    With ``rim`` = (the skull's plane (a, b, c), the band (m)), the crossings within the band below the plane are on
+    it (:func:`~robosculpt.task.mesh.rim.snap_to_skull`: the rim's rule, shared with the cut simulation).
 
     One ray a column (nudged off the voxel centres so that it misses edges and vertices); a voxel
     is inside when an odd number of crossings lie below its centre. A crossing within :data:`ON_SURFACE`
@@ -78,6 +83,11 @@ def occupancy(mesh: Any, grid: Grid) -> np.ndarray:
     locs, ray_idx, _ = mesh.ray.intersects_location(starts, dirs, multiple_hits=True)
     if len(ray_idx) == 0:
         return np.zeros(grid.shape, dtype=bool)
+    if rim is not None:
+        (a, b, c), band = rim
+        locs = np.array(locs, dtype=float)
+        x, y = X.ravel()[ray_idx], Y.ravel()[ray_idx]  # the column's centre: the plane over the voxels it decides
+        snap_to_skull(locs[:, 2], a * x + b * y + c, band)
     # a crossing at height h lies below the voxel centres zs[k] > h + ON_SURFACE (one level with a centre is not below
     # it): count it from k = searchsorted(zs, h + ON_SURFACE, "right") up
     first = np.searchsorted(zs, locs[:, 2] + ON_SURFACE, side="right")
@@ -181,7 +191,7 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
     import trimesh
 
     grid, ceiling = field_grid(cavity, pitch=pitch, margin=margin)
-    inside = occupancy(cavity.local_mesh, grid)
+    inside = occupancy(cavity.local_mesh, grid, (np.asarray(cavity.skull, dtype=float), cavity.band))
     X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
     skull = cavity.skull_height(X, Y)
     # a voxel centre on the skull's plane (within ON_PLANE of it) over the opening is air: on a cap square to the access,

@@ -292,6 +292,7 @@ class MeshTaskSpec:
         extras[schema.TOOL_DIMS] = np.array([getattr(self.tool, k) for k in schema.TOOL_DIM_NAMES], dtype=float)
         extras[schema.LAYER_HEIGHTS] = np.asarray(self.layer_plan.toolpath.heights, dtype=float)
         extras[schema.CAVITY_SKULL] = np.asarray(self.cavity.skull, dtype=float)
+        extras[schema.CAVITY_BAND] = np.asarray(self.cavity.band, dtype=float)  # the rim's rule (task/mesh/rim.py)
         extras[schema.LAYER_LEFT] = np.asarray(self.layer_plan.toolpath.left, dtype=float)
         extras[schema.UNREACHED_VOLUME] = np.asarray(self.layer_plan.toolpath.unreached, dtype=float)
         return Task(
