@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -205,7 +206,9 @@ def cmd_report(args: argparse.Namespace) -> int:
             "a report runs a task file or preset", field="FILE_OR_PRESET", value=args.source, expected="task1, task2 or a .toml"
         )
     robot = load_robot(args)
+    loading = time.perf_counter()
     spec = load_spec(args.source)
+    loading = time.perf_counter() - loading
     bar, progress = progress_bar(args, spec.samples, f"IK {spec.name}")
     stages: Stage | None = None
     if bar is not None:
@@ -228,7 +231,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     if bar is not None:
         bar.close()
     print_table(list(report.rows))
-    print(f"wrote {report.index} and {len(report.files)} files beside it in {report.seconds:.1f} s")
+    split = f"task {loading:.1f} s, {report.time_split()}"  # the task: its files read, its surfaces and its plan
+    print(f"wrote {report.index} and {len(report.files)} files beside it in {report.seconds + loading:.1f} s ({split})")
     if report.collisions is not None:
         for line in violation_lines(report.collisions):
             sys.stderr.write(f"robosculpt: {line}\n")

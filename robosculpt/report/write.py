@@ -49,6 +49,8 @@ from .page import index_html
 __all__ = ["write_report", "Report"]
 
 Stage = Callable[[str], None]
+#: How the time split names the stages (the IK stage holds the task's sampling and the run).
+STAGE_NAMES = {"cut": "cut simulation", "registration": "registration check", "index": "summary"}
 
 
 def _jsonable(value: Any) -> Any:
@@ -72,6 +74,11 @@ class Report:
     seconds: float
     verdict: Verdict | None = None
     cut: dict[str, np.ndarray] | None = None
+    stages: tuple[tuple[str, float], ...] = ()
+
+    def time_split(self) -> str:
+        """Where the report's time went, one stage after another: ``"IK 70.1 s, collisions 31.0 s, ..."``."""
+        return ", ".join(f"{name} {seconds:.1f} s" for name, seconds in self.stages)
 
 
 def write_report(robot: Robot, spec: AnyTaskSpec, folder: str | os.PathLike[str], **options: Any) -> Report:
@@ -144,7 +151,8 @@ def _write_report(
     folder.mkdir(parents=True, exist_ok=True)
     figures_dir = folder / "figures"
     figures_dir.mkdir(exist_ok=True)
-    say: Stage = stage or (lambda name: None)
+    clock = _StageClock(stage)
+    say: Stage = clock.start
 
     say("IK")
     formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
@@ -221,6 +229,7 @@ def _write_report(
 
     say("index")
     summary: dict[str, Any] = {"verdict": verdict.summary()}
+    summary["seconds"] = dict(clock.spent)  # each stage's so far (wall clock; the summary's own not yet)
     summary |= {k: _jsonable(v) for k, v in result.summary().items()}
     summary["initial_configuration"] = run.initial.q.tolist()
     summary["initial_error"] = run.initial.residual
@@ -254,7 +263,33 @@ def _write_report(
     atomic_write_text(folder / "index.html", index_html(title, rows, figures, folder, files, shot))
     written = tuple(files + figures + [p.with_suffix(".pdf") for p in figures] + ([shot] if shot else []))
     seconds = time.perf_counter() - start
-    return Report(folder, folder / "index.html", written, tuple(rows), result, report, seconds, verdict, simulated)
+    stages = clock.stop()
+    return Report(folder, folder / "index.html", written, tuple(rows), result, report, seconds, verdict, simulated, stages)
+
+
+class _StageClock:
+    """Each stage's seconds (wall clock), from the call that starts it to the next one's; the stages as
+    :data:`STAGE_NAMES` names them."""
+
+    def __init__(self, stage: Stage | None):
+        self.stage = stage
+        self.spent: dict[str, float] = {}
+        self.name: str | None = None
+        self.since = time.perf_counter()
+
+    def start(self, name: str) -> None:
+        self.stop()
+        self.name, self.since = name, time.perf_counter()
+        if self.stage is not None:
+            self.stage(name)
+
+    def stop(self) -> tuple[tuple[str, float], ...]:
+        now = time.perf_counter()
+        if self.name is not None:
+            shown = STAGE_NAMES.get(self.name, self.name)
+            self.spent[shown] = self.spent.get(shown, 0.0) + now - self.since
+        self.name, self.since = None, now
+        return tuple(self.spent.items())
 
 
 def _finite(x: Any) -> float | None:

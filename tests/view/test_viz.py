@@ -499,6 +499,13 @@ def test_report_writes_every_file_it_lists(tmp_path, capsys):
     with np.load(out / "run.npz") as z:
         assert {"q", "collision_t", "min_distance_arm_head"} <= set(z.files)
     assert not list(out.rglob("*.tmp*"))  # atomic writes leave no temporaries
+    # the time split (issue 25): every stage in its order, the parts adding up to the total printed beside them
+    line = next(x for x in captured.out.splitlines() if "files beside it in" in x)
+    total, split = re.search(r"in ([0-9.]+) s \((.*)\)$", line).groups()
+    parts = [(name, float(sec)) for name, sec in re.findall(r"([a-zA-Z ]+?) ([0-9.]+) s(?:, |$)", split)]
+    assert [name for name, _ in parts] == ["task", "IK", "collisions", "figures", "scene", "summary"], split
+    assert sum(sec for _, sec in parts) == pytest.approx(float(total), abs=0.05 * len(parts) + 0.05)  # rounding: 0.05 each
+    assert list(summary["seconds"]) == ["IK", "collisions", "figures", "scene"]  # written before the summary's own
 
 
 @pytest.mark.subprocess
