@@ -80,6 +80,8 @@ class MeshCavity:
         image_frame: [R | o] (3, 4): the file's (image's) frame at the robot, p = R p_file + o (m).
         registration: what ``[registration]`` did (:class:`~robosculpt.task.mesh.registered.Registered`), if given:
             the critical margins are then the inflated ones.
+        smoothed: the mesh is a blurred label map's surface (its cap rounds below the skull's plane towards the rim):
+            the rim's rule (:mod:`robosculpt.task.mesh.rim`) applies, over :func:`~robosculpt.task.mesh.rim.rim_band`.
     """
 
     vertices: np.ndarray
@@ -95,6 +97,7 @@ class MeshCavity:
     segments: tuple[tuple[str, str, str, str], ...] = ()
     image_frame: np.ndarray | None = None
     registration: Any = None
+    smoothed: bool = False
 
     # --------------------------------------------------------------- placement
     @classmethod
@@ -200,6 +203,7 @@ class MeshCavity:
             self.segments,
             None if self.image_frame is None else np.column_stack([turn @ self.image_frame[:, :3], move(self.image_frame[:, 3])]),
             self.registration,
+            self.smoothed,
         )
 
     # --------------------------------------------------------------- frames

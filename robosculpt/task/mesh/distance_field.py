@@ -25,7 +25,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 from .cavity import MeshCavity
-from .rim import snap_to_skull
+from .rim import rim_band, snap_to_skull
 
 __all__ = ["Grid", "CavityFields", "cavity_fields", "field_grid", "occupancy", "MAX_FIELD_VOXELS"]
 
@@ -191,7 +191,7 @@ def cavity_fields(cavity: MeshCavity, *, pitch: float, margin: float) -> CavityF
     import trimesh
 
     grid, ceiling = field_grid(cavity, pitch=pitch, margin=margin)
-    inside = occupancy(cavity.local_mesh, grid, (np.asarray(cavity.skull, dtype=float), cavity.band))
+    inside = occupancy(cavity.local_mesh, grid, (np.asarray(cavity.skull, dtype=float), rim_band(cavity)))
     X, Y = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
     skull = cavity.skull_height(X, Y)
     # a voxel centre on the skull's plane (within ON_PLANE of it) over the opening is air: on a cap square to the access,

@@ -20,9 +20,11 @@ records (``cavity_band``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-__all__ = ["snap_to_skull"]
+__all__ = ["snap_to_skull", "rim_band"]
 
 
 def snap_to_skull(z: np.ndarray, skull: np.ndarray, below: float, above: float = 0.0) -> np.ndarray:
@@ -41,3 +43,10 @@ def snap_to_skull(z: np.ndarray, skull: np.ndarray, below: float, above: float =
     near = (z >= skull - below) & (z <= skull + above)
     z[near] = skull[near]
     return z
+
+
+def rim_band(cavity: Any) -> float:
+    """How far (m) below the skull's plane a :class:`~robosculpt.task.mesh.cavity.MeshCavity`'s crossings are on it:
+    its band when it is a smoothed surface (``smoothed``: a blurred label map's), 0 on any other (a clean mesh's or a
+    staircase's rim is where its faces are, and an overhang's lip thinner than the band is bone)."""
+    return float(cavity.band) if cavity.smoothed else 0.0

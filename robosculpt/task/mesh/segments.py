@@ -154,7 +154,7 @@ def segmentation_cavity(cavity: SegmentationCavityTable, tables: Mapping[str, An
         source=f"{path} [{seg.name}]",
         registration=record,
     )
-    return replace(placed, segments=tuple(used))
+    return replace(placed, segments=tuple(used), smoothed=cavity.smoothing > 0.0)  # blurred: the rim's rule (rim.py)
 
 
 def segmentation_task(tables: Mapping[str, Any], *, name: str, base: Path | None) -> AnyTaskSpec:

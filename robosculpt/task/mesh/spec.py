@@ -40,6 +40,7 @@ from .distance_field import CavityFields, cavity_fields, field_grid
 from .exact import ExactClearance
 from .layers import Toolpath, check_plan_size, plan_layers
 from .reach import reach_of
+from .rim import rim_band
 from .timing import Engagement, TimedPath, time_path
 from .tool import Tool
 
@@ -292,7 +293,7 @@ class MeshTaskSpec:
         extras[schema.TOOL_DIMS] = np.array([getattr(self.tool, k) for k in schema.TOOL_DIM_NAMES], dtype=float)
         extras[schema.LAYER_HEIGHTS] = np.asarray(self.layer_plan.toolpath.heights, dtype=float)
         extras[schema.CAVITY_SKULL] = np.asarray(self.cavity.skull, dtype=float)
-        extras[schema.CAVITY_BAND] = np.asarray(self.cavity.band, dtype=float)  # the rim's rule (task/mesh/rim.py)
+        extras[schema.CAVITY_BAND] = np.asarray(rim_band(self.cavity), dtype=float)  # the rim's rule (task/mesh/rim.py)
         extras[schema.LAYER_LEFT] = np.asarray(self.layer_plan.toolpath.left, dtype=float)
         extras[schema.UNREACHED_VOLUME] = np.asarray(self.layer_plan.toolpath.unreached, dtype=float)
         return Task(

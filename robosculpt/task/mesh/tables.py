@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -195,7 +196,7 @@ def mesh_cavity_from_tables(
         structures, origin, rotation = list(planned), fit.translation, fit.rotation
     else:
         origin, rotation = np.asarray(cavity.origin, dtype=float), rotation_from_spec(cavity.rotation, "cavity.rotation")
-    return MeshCavity.place(
+    placed = MeshCavity.place(
         mesh,
         origin=origin,
         rotation=rotation,
@@ -206,6 +207,7 @@ def mesh_cavity_from_tables(
         source=str(path),
         registration=record,
     )
+    return replace(placed, smoothed=smoothing > 0.0)  # a blurred label map: the rim's rule (rim.py)
 
 
 def mesh_task(tables: Mapping[str, Any], *, name: str, base: Path | None) -> AnyTaskSpec:

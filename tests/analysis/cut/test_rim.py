@@ -11,6 +11,8 @@ planner says clear by more than its accuracy, the shaft does not touch bone; whe
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import trimesh
@@ -21,7 +23,7 @@ from robosculpt.task.imaging.surface import MERGE_DIGITS_MM, closed_mesh, mask_v
 from robosculpt.task.mesh.axis_search import shaft_clearances
 from robosculpt.task.mesh.cavity import MeshCavity
 from robosculpt.task.mesh.distance_field import Grid, cavity_fields, occupancy
-from robosculpt.task.mesh.rim import snap_to_skull
+from robosculpt.task.mesh.rim import rim_band, snap_to_skull
 from robosculpt.task.mesh.tool import Tool
 
 #: The fields' pitch (m) and their documented accuracy: half a voxel's diagonal.
@@ -45,7 +47,9 @@ def smoothed_cylinder():
     v, f = mask_vertices(mask, affine, smoothing=1.0)
     mesh = closed_mesh(merged_mesh(trimesh.Trimesh(v, f, process=False), MERGE_DIGITS_MM), "cavity", "cylinder")
     mesh.apply_scale(1e-3)
-    cavity = MeshCavity.place(mesh, origin=np.zeros(3), rotation=np.eye(3), access=[0.0, 0.0, 1.0])
+    placed = MeshCavity.place(mesh, origin=np.zeros(3), rotation=np.eye(3), access=[0.0, 0.0, 1.0])
+    cavity = replace(placed, smoothed=True)  # as a blurred label map's cavity is (tables.py, segments.py)
+    assert rim_band(cavity) == cavity.band > 0.0 and rim_band(placed) == 0.0
     return cavity, cavity_fields(cavity, pitch=PITCH, margin=3e-3)
 
 
@@ -70,7 +74,7 @@ def test_where_the_planner_has_the_shaft_clear_the_simulation_finds_no_contact(s
     scene = CutScene(
         cavity.vertices, cavity.faces, cavity.rotation, cavity.opening_centre, np.asarray(cavity.skull, dtype=float), (),
         np.array([TOOL.burr_radius, TOOL.shaft_radius, TOOL.shaft_length, 0.5, 1e-3, 3e-3, 0.05]), np.array([-1e-3]),
-        cavity.band,
+        rim_band(cavity),
     )  # fmt: skip
     depth = np.array(
         [
