@@ -105,7 +105,7 @@ TASK_ARRAYS = (
         "",
         "m",
         "f8",
-        "mesh task: the cavity mesh's resolution at the rim: its crossings this far below the skull's plane are on it",
+        "mesh task: the cavity's crossings this far below the skull's plane are on it (a smoothed surface's band, else 0)",
     ),
     Array(
         N.LAYER_LEFT,
