@@ -78,7 +78,9 @@ class _Augmented:
 
     def describe(self, status: Status, index: int, k: int) -> Failure:
         buf = self.buf
-        q_bad = buf.Q[k + 1] if status.at_next_sample and k + 1 < buf.cap else buf.Q[k]
+        return self._failure(status, index, k, buf.Q[k + 1] if status.at_next_sample and k + 1 < buf.cap else buf.Q[k])
+
+    def _failure(self, status: Status, index: int, k: int, q_bad: np.ndarray) -> Failure:
         return describe(
             status,
             index,
@@ -86,7 +88,7 @@ class _Augmented:
             self.params,
             self.robot.joint_names,
             sigma_min=self.sigma,
-            error=buf.E[k],
+            error=self.buf.E[k],
             q_bad=q_bad,
         )
 
@@ -180,14 +182,5 @@ class RK4Stepper(_Augmented):
 
     def describe(self, status: Status, index: int, k: int) -> Failure:
         if self.stage_failed:  # the stage's sigma; the configuration kept is q_k
-            return describe(
-                status,
-                index,
-                self._time(index),
-                self.params,
-                self.robot.joint_names,
-                sigma_min=self.sigma,
-                error=self.buf.E[k],
-                q_bad=self.buf.Q[k],
-            )
+            return self._failure(status, index, k, self.buf.Q[k])
         return super().describe(status, index, k)

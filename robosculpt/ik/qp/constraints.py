@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -37,6 +38,10 @@ from ...model.collision import CollisionScene
 from ...model.robot import Robot
 from ...model.rotations import skew
 from ...task.cone.cavity import Cone
+
+if TYPE_CHECKING:
+    from ...task.patient import PatientModel
+    from .settings import ConstrainedSettings
 
 __all__ = [
     "StepContext",
@@ -47,6 +52,8 @@ __all__ = [
     "CollisionAvoidance",
     "ACTIVE_BITS",
     "sphere_clearance",
+    "StepConstraints",
+    "step_constraints",
 ]
 
 #: The dampers hold distances this far (m) beyond the margin: the first-order step's error stays inside it.
@@ -234,3 +241,42 @@ def sphere_clearance(robot: Robot, q: np.ndarray, centre: np.ndarray, radius: fl
         return None
     o6 = np.array([robot.frame_pose(qk, frame)[:3, 3] for qk in np.asarray(q)])
     return np.asarray(np.linalg.norm(o6 - np.asarray(centre), axis=1) - radius)
+
+
+class StepConstraints(NamedTuple):
+    """What bounds a step: the joint limits, the constraints in order (the sphere, the dampers), each of those
+    alone (None when the settings do not ask for it), and whether the robot has the clearance joint."""
+
+    limits: JointLimits
+    constraints: list[Constraint]
+    sphere: ClearanceSphere | None
+    collisions: CollisionAvoidance | None
+    has_clearance_joint: bool
+
+
+def step_constraints(
+    robot: Robot, cone: Cone | None, patient: PatientModel | None, settings: ConstrainedSettings, q_ref: np.ndarray
+) -> StepConstraints:
+    """The limits and constraints ``settings`` ask for (the compiled step's and the reference step's)."""
+    speed = settings.speed_bounds(robot)
+    limits = JointLimits(
+        robot, margin=settings.limit_margin, gain=settings.limit_gain, max_speed=speed, locked=settings.locked_mask(robot)
+    )
+    constraints: list[Constraint] = []
+    sphere: ClearanceSphere | None = None
+    has_clearance_joint = robot.is_robosculpt and robot.model.existFrame("frame6") and cone is not None
+    if settings.clearance == "inequality" and has_clearance_joint and cone is not None:
+        sphere = ClearanceSphere(robot, cone, gain=settings.damper_gain)
+        constraints.append(sphere)
+    collisions: CollisionAvoidance | None = None
+    if settings.collisions:
+        collisions = CollisionAvoidance(
+            CollisionScene(robot, patient),
+            influence=settings.influence,
+            gain=settings.damper_gain,
+            recovery_speed=settings.recovery_speed,
+            max_speed=speed,
+            reach=robot_reach(robot, q_ref),
+        )
+        constraints.append(collisions)
+    return StepConstraints(limits, constraints, sphere, collisions, has_clearance_joint)

@@ -18,23 +18,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...model.collision import CollisionScene
 from ...model.robot import Robot
 from ...task.cone.cavity import Cone
 from ...task.patient import PatientModel
 from ..settings import Gains
 from . import kernels as K
 from .broadphase import pair_speed_bounds
-from .constraints import (
-    ACTIVE_BITS,
-    DAMPER_BUFFER,
-    ClearanceSphere,
-    CollisionAvoidance,
-    Constraint,
-    JointLimits,
-    StepContext,
-    robot_reach,
-)
+from .constraints import ACTIVE_BITS, DAMPER_BUFFER, StepContext, step_constraints
 from .placements import JointPlacements
 from .settings import ConstrainedSettings
 from .solver import QPWorkspace
@@ -112,28 +102,10 @@ class ConstrainedStep:
         self.settings = settings
         self.q_ref = np.array(q_ref, dtype=float)
         n = robot.nq
-        speed = settings.speed_bounds(robot)
-        self.limits = JointLimits(
-            robot, margin=settings.limit_margin, gain=settings.limit_gain, max_speed=speed, locked=settings.locked_mask(robot)
-        )
-        self.constraints: list[Constraint] = []
-        self.sphere: ClearanceSphere | None = None
-        self.has_clearance_joint = robot.is_robosculpt and robot.model.existFrame("frame6") and cone is not None
-        if settings.clearance == "inequality" and self.has_clearance_joint and cone is not None:
-            self.sphere = ClearanceSphere(robot, cone, gain=settings.damper_gain)
-            self.constraints.append(self.sphere)
-        self.collisions: CollisionAvoidance | None = None
-        if settings.collisions:
-            scene = CollisionScene(robot, patient)
-            self.collisions = CollisionAvoidance(
-                scene,
-                influence=settings.influence,
-                gain=settings.damper_gain,
-                recovery_speed=settings.recovery_speed,
-                max_speed=speed,
-                reach=robot_reach(robot, q_ref),
-            )
-            self.constraints.append(self.collisions)
+        bound = step_constraints(robot, cone, patient, settings, self.q_ref)
+        self.limits, self.constraints = bound.limits, bound.constraints
+        self.sphere, self.collisions = bound.sphere, bound.collisions
+        self.has_clearance_joint = bound.has_clearance_joint
         self.terms: tuple[Term, ...] = tuple(default_terms(settings, gains, self.has_clearance_joint) if terms is None else terms)
         model, data = robot.model, robot.data
         self._model, self._data = model, data
