@@ -45,3 +45,24 @@ def test_moving_a_mesh_cavity_moves_its_task_rigidly(mastoid_spec):
     # and the head follows the cavity (it is placed at the frame cone)
     wider = spec.with_cone(clearance_margin=0.020).sample(check=False)
     assert np.all(wider.q7 > a.q7)  # a larger c_cl puts frame 6 farther out
+
+
+def test_the_studio_draws_a_mesh_head_where_its_file_puts_it(tmp_path, robot):
+    """A ``[patient] kind = "mesh"`` head (issue 24) is drawn as that surface, not the ellipsoid: the head node's
+    vertices, carried by the gizmo in the section frame, are the file's (opening frame, o_b and R_s) placed at the
+    cavity, to viser's float32."""
+    from scipy.spatial import cKDTree
+
+    from tests.oracles.heads import opening_frame_ellipsoid, write_head_task
+
+    head = opening_frame_ellipsoid(3)
+    head.apply_translation([0.004, -0.003, 0.0])  # off the default ellipsoid's place: the file's own vertices count
+    spec = load_spec(write_head_task(tmp_path, head))
+    cone = spec.cone
+    with StudioServer(port=8296) as studio_server:
+        scene = StudioScene(studio_server.server, robot, spec)
+        drawn = cone.origin + np.asarray(scene.task_nodes["/placement/head"].vertices, dtype=float) @ cone.rotation.T
+    expected = cone.opening_centre + np.asarray(head.vertices) @ cone.rotation.T
+    assert len(drawn) == len(expected)
+    assert cKDTree(expected).query(drawn)[0].max() < 1e-7
+    assert cKDTree(drawn).query(expected)[0].max() < 1e-7
