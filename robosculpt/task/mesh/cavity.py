@@ -202,7 +202,7 @@ class MeshCavity:
             self.band,
             self.segments,
             None if self.image_frame is None else np.column_stack([turn @ self.image_frame[:, :3], move(self.image_frame[:, 3])]),
-            self.registration,
+            None if self.registration is None else self.registration.moved(move, turn),
             self.smoothed,
         )
 

@@ -12,8 +12,8 @@ achieved path by Monte Carlo (:func:`registration_from_arrays`) without the task
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -38,6 +38,17 @@ class Registered:
     @property
     def fit(self) -> RigidRegistration:
         return self.record.registration
+
+    def moved(self, move: Callable[[np.ndarray], np.ndarray], turn: np.ndarray) -> Registered:
+        """The record of the same registration with the patient moved by the rigid map ``move`` (points, m) of
+        rotation ``turn``: the fiducials as they would be measured there and the fit composed with the move
+        (x -> turn (R a + t) + shift); the residuals, FRE and TRE do not change under a rigid motion."""
+        fit = self.fit
+        moved_fit = replace(fit, rotation=turn @ fit.rotation, translation=move(fit.translation))
+        return Registered(
+            replace(self.fiducials, robot=move(np.asarray(self.fiducials.robot, dtype=float))),
+            replace(self.record, registration=moved_fit),
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The task's registration arrays (:data:`robosculpt.schema.REGISTRATION_FIGURES`, ...)."""

@@ -79,6 +79,34 @@ def test_the_margin_is_inflated_by_k_times_fitzpatricks_tre(typed_and_registered
     assert arrays[schema.CRITICAL_MARGINS][0] == pytest.approx(0.0004 + row[cols.index("k")] * tre, rel=1e-12)
 
 
+def test_a_moved_registered_cavity_carries_its_registration_along(typed_and_registered):
+    """A placement study moves a registered cavity (``with_cone``): its record is the registration of the patient
+    moved there, not of the unmoved pose. Oracles: the rigid motion read off the cavity's own vertices (Kabsch,
+    scipy), and the fiducials registered again from scratch."""
+    from scipy.spatial.transform import Rotation
+
+    from robosculpt.model.rotations import rot_x
+
+    _, registered = typed_and_registered
+    c = registered.cone
+    moved = registered.with_cone(origin=c.origin + np.array([0.0, 0.01, 0.02]), rotation=c.rotation @ rot_x(0.1))
+    a, b = registered.cavity, moved.cavity
+    ca, cb = a.vertices.mean(axis=0), b.vertices.mean(axis=0)
+    turn, _ = Rotation.align_vectors(b.vertices - cb, a.vertices - ca)
+    R = turn.as_matrix()
+    assert np.abs((a.vertices - ca) @ R.T + cb - b.vertices).max() < 1e-9  # the move is rigid
+    before, after = a.registration, b.registration
+    expected_robot = (np.asarray(before.fiducials.robot) - ca) @ R.T + cb
+    assert np.abs(np.asarray(after.fiducials.robot) - expected_robot).max() < 1e-9
+    refit = register(after.fiducials.image, after.fiducials.robot)
+    assert np.abs(refit.rotation - after.fit.rotation).max() < 1e-9
+    assert np.abs(refit.translation - after.fit.translation).max() < 1e-9
+    assert np.abs(after.fit.apply(after.fiducials.image) - expected_robot).max() < 1e-6  # FRE-sized residuals
+    np.testing.assert_allclose(after.fit.residuals, before.fit.residuals, atol=1e-12)
+    assert after.record.tre_cavity == before.record.tre_cavity
+    assert [m.margin for m in after.record.margins] == [m.margin for m in before.record.margins]
+
+
 def test_a_run_gives_back_the_image_coordinates_and_the_margins_as_given(typed_and_registered):
     import trimesh
     from scipy.spatial import cKDTree
