@@ -6,7 +6,7 @@ import argparse
 import contextlib
 import logging
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING
 
 from ._common import EXIT_OK, Parser, SubParsers, flags, load_robot, sigterm_as_interrupt
@@ -35,17 +35,30 @@ def _robot_and_design(args: argparse.Namespace) -> tuple[Robot, DesignState | No
     return robot, state
 
 
-def _tasks(source: str) -> dict[str, AnyTaskSpec]:
-    """The task given first, then the presets."""
-    from .._resources import preset_names
-    from ..task.files import load_spec
+class _Tasks(Mapping[str, "AnyTaskSpec"]):
+    """The task given first, then the presets, each read when first asked for: the task given is read (and
+    checked) at start; a preset (the patient's segmentations take seconds) only when the page selects it."""
 
-    first = load_spec(source)
-    tasks = {source: first}
-    for name in preset_names():
-        if name not in tasks:
-            tasks[name] = load_spec(name)
-    return tasks
+    def __init__(self, source: str) -> None:
+        from .._resources import preset_names
+        from ..task.files import load_spec
+
+        self._load = load_spec
+        self._names = [source, *(n for n in preset_names() if n != source)]
+        self._loaded: dict[str, AnyTaskSpec] = {source: load_spec(source)}
+
+    def __getitem__(self, name: str) -> AnyTaskSpec:
+        if name not in self._loaded:
+            if name not in self._names:
+                raise KeyError(name)
+            self._loaded[name] = self._load(name)
+        return self._loaded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
 
 
 @contextlib.contextmanager
@@ -77,7 +90,7 @@ def cmd_studio(args: argparse.Namespace) -> int:
         regular_file(args.dh, "--dh", MAX_TOML_BYTES, "DH table")
     check_output_file(f"{args.save_as}.toml", "--save-as")
     robot, design = _robot_and_design(args)
-    tasks = _tasks(args.source)
+    tasks = _Tasks(args.source)
     from ..studio.run import RunRequest
 
     RunRequest(tasks[args.source], args.rate, args.formulation).settings()  # refuse a bad formulation before serving

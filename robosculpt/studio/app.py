@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,7 +46,7 @@ class Studio:
     Args:
         server: A ``viser.ViserServer`` (see :class:`~robosculpt.studio.server.StudioServer`).
         robot: The robot (for a DH table: ``design.robot``).
-        tasks: The tasks offered, by name; the first is selected.
+        tasks: The tasks offered, by name; the first is selected (a mapping may load each when first asked).
         design: The DH table being edited, or None (a URDF: no design panel).
         save_as: File stem of Save DH table / Save URDF; the run is saved as ``STEM_run.npz``. Its folder is
             the studio's folder: what the page's boxes name is saved there (:class:`~robosculpt.studio.io.SaveFolder`).
@@ -56,13 +57,13 @@ class Studio:
         self,
         server: viser.ViserServer,
         robot: Robot,
-        tasks: dict[str, AnyTaskSpec],
+        tasks: Mapping[str, AnyTaskSpec],
         design: DesignState | None = None,
         save_as: str = "studio",
         rate: float = 100.0,
         formulation: str = "augmented",
     ) -> None:
-        self.server, self.robot, self.tasks, self.design = server, robot, dict(tasks), design
+        self.server, self.robot, self.tasks, self.design = server, robot, tasks, design
         self._lock = threading.RLock()
         self.last_redraw = float("nan")
         self.last_run: StudioRun | None = None
