@@ -54,6 +54,9 @@ class _Tasks(Mapping[str, "AnyTaskSpec"]):
             self._loaded[name] = self._load(name)
         return self._loaded[name]
 
+    def __contains__(self, name: object) -> bool:  # Mapping's would read the task
+        return name in self._names
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._names)
 

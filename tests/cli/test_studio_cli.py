@@ -127,3 +127,25 @@ def test_children_start_with_sigint_at_its_default():
     code = "import signal; print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
     assert out.strip() == "True"
+
+
+def test_the_studio_reads_the_task_given_at_start_and_each_preset_when_selected():
+    """Start-up reads only the task given (the patient preset's segmentations cost seconds); the page lists every
+    preset after it, and a preset selected is the task its own name loads."""
+    import numpy as np
+
+    from robosculpt._resources import preset_names
+    from robosculpt.cli.studio import _Tasks
+    from robosculpt.errors import InvalidInput
+    from robosculpt.task import load_spec
+
+    tasks = _Tasks("task2")
+    assert list(tasks) == ["task2", *(n for n in preset_names() if n != "task2")]
+    assert "patient" in tasks and len(tasks) == len(preset_names())
+    assert set(tasks._loaded) == {"task2"}  # nothing else read yet
+    np.testing.assert_allclose(tasks["task1"].cone.origin, load_spec("task1").cone.origin, atol=0.0)
+    assert set(tasks._loaded) == {"task2", "task1"}
+    with pytest.raises(KeyError):
+        tasks["no_such_task"]
+    with pytest.raises(InvalidInput):  # the task given is checked at start
+        _Tasks("no_such_task")
