@@ -124,15 +124,20 @@ def _mesh_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMes
     return load_head_file(name if name.is_absolute() or base is None else base / name, patient["units"], "patient.file")
 
 
+#: A head segmentation finer than this (mm) is meshed on blocks of voxels about this size: the head's distance field
+#: has a 2 mm pitch, and a 0.25 mm CT's skin would exceed :data:`~robosculpt.task.head.MAX_HEAD_FACES` triangles.
+HEAD_VOXEL_MM = 1.0
+
+
 def _segment_head(patient: Mapping[str, Any], base: pathlib.Path | None) -> HeadMesh:
-    """A segment of an image (LPS, m), smoothed as a cavity is (a head scan's voxels are millimetres)."""
+    """A segment of an image (LPS, m), smoothed as a cavity is, on blocks of voxels up to :data:`HEAD_VOXEL_MM`."""
     from .imaging import load_segment, segment_surface
     from .imaging.surface import CAVITY_SMOOTHING
 
     name = pathlib.Path(patient["file"])
     path = name if name.is_absolute() or base is None else base / name
     segment = load_segment(path, patient["segment"], "patient.file", "patient.segment")
-    surface = segment_surface(segment, "patient.segment", CAVITY_SMOOTHING)
+    surface = segment_surface(segment, "patient.segment", CAVITY_SMOOTHING, coarsest=HEAD_VOXEL_MM)
     return HeadMesh.from_trimesh(surface, sha256=segment.sha256, source=f"{path} [{segment.name}]", field="patient.segment")
 
 

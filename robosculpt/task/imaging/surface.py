@@ -37,7 +37,12 @@ MAX_SMOOTHING = 3.0
 
 
 def mask_vertices(
-    mask: np.ndarray, affine: np.ndarray, *, crop: bool = False, smoothing: float = 0.0
+    mask: np.ndarray,
+    affine: np.ndarray,
+    *,
+    crop: bool = False,
+    smoothing: float = 0.0,
+    pool: tuple[int, int, int] = (1, 1, 1),
 ) -> tuple[np.ndarray, np.ndarray]:
     """Marching cubes of a boolean mask: vertices in the affine's world (its units) and triangles.
 
@@ -45,7 +50,10 @@ def mask_vertices(
         mask: (I, J, K) bool with at least one True voxel.
         affine: (4, 4) voxel index -> world.
         crop: mesh only the mask's bounding box (same surface, far less work on a large image).
-        smoothing: the Gaussian's sigma (voxels along each axis) the mask is blurred by first; 0: none.
+        smoothing: the Gaussian's sigma (voxels along each axis, of the pooled grid) the mask is blurred by first;
+            0: none.
+        pool: blocks of voxels along each axis averaged into one first (the share of the block inside): a
+            coarser grid, the surface at the same 0.5 level, about pool^2 times fewer triangles.
     """
     from skimage.measure import marching_cubes
 
@@ -55,14 +63,22 @@ def mask_vertices(
         lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
         mask = mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
         offset = lo.astype(float)
+    f = np.asarray(pool, dtype=int)
+    field = mask.astype(np.float32)
+    if (f > 1).any():
+        whole = -(-np.asarray(field.shape) // f) * f  # each axis padded up to whole blocks (outside: 0)
+        field = np.pad(field, [(0, int(w - n)) for w, n in zip(whole, field.shape, strict=True)])
+        c = whole // f
+        field = field.reshape(c[0], f[0], c[1], f[1], c[2], f[2]).mean(axis=(1, 3, 5), dtype=np.float32)
     pad = 1 + int(np.ceil(4.0 * smoothing))  # the blur's tails stay inside the padding: the surface closes
-    padded = np.pad(mask.astype(np.float32), pad)
+    padded = np.pad(field, pad)
     if smoothing > 0.0:
         from scipy.ndimage import gaussian_filter
 
         padded = gaussian_filter(padded, sigma=smoothing, truncate=4.0)
     verts, faces, _, _ = marching_cubes(padded, level=0.5)
-    verts -= float(pad)  # undo the padding: voxel indices of the image
+    verts -= float(pad)  # undo the padding: voxel indices of the (pooled) image
+    verts = verts * f + 0.5 * (f - 1)  # a block's centre in the image's voxel indices
     if crop:
         verts += offset
     a = np.asarray(affine, dtype=float)
@@ -93,12 +109,15 @@ def closed_mesh(mesh: Any, field: str, source: str) -> Any:
     return mesh
 
 
-def segment_surface(segment: Segment, field: str, smoothing: float = 0.0) -> Any:
+def segment_surface(segment: Segment, field: str, smoothing: float = 0.0, *, coarsest: float = 0.0) -> Any:
     """The segment's closed surface (trimesh) in LPS, metres, outward normals; ``smoothing`` as
-    :func:`mask_vertices`'s."""
+    :func:`mask_vertices`'s; ``coarsest`` (mm, 0: the image's own grid): the voxels pooled along each axis into
+    blocks up to that size (a head from a fine CT: a 0.25 mm grid meshed at 1 mm has 16 times fewer triangles)."""
     import trimesh
 
-    verts, faces = mask_vertices(segment.mask, segment.affine, crop=True, smoothing=smoothing)
+    spacing = np.linalg.norm(np.asarray(segment.affine, dtype=float)[:3, :3], axis=0)
+    f = [max(1, int(coarsest / s + 1e-9)) if coarsest > 0 else 1 for s in spacing]
+    verts, faces = mask_vertices(segment.mask, segment.affine, crop=True, smoothing=smoothing, pool=(f[0], f[1], f[2]))
     mesh = trimesh.Trimesh(verts, faces, process=False)
     mesh = closed_mesh(merged_mesh(mesh, MERGE_DIGITS_MM), field, f"{segment.source} [{segment.name}]")
     mesh.apply_scale(MM)

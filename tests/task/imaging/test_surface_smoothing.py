@@ -57,3 +57,19 @@ def test_smoothing_makes_a_cap_at_twenty_degrees_to_the_grid_a_plane():
             assert np.quantile(angle, 0.9) > 15.0  # the staircase
         else:
             assert np.quantile(angle, 0.9) < limit
+
+
+def test_a_fine_segment_meshed_on_pooled_blocks_keeps_its_sphere_with_far_fewer_triangles():
+    """A head from a fine CT is meshed on blocks of voxels up to 1 mm (``coarsest``): a 12 mm ball on a 0.25 x 0.25
+    x 0.3 mm grid pooled 4 x 4 x 3. Its vertices stay on the sphere (the blur's sigma is a block: moved in by about
+    sigma^2 / R = 0.08 mm), its centre where the voxels put it (a block's centre misplaced by (f - 1) / 2 voxels would
+    move it by 0.4 mm), with at least 10 times fewer triangles."""
+    seg = _ball(12.0, (0.25, 0.25, 0.3))
+    fine = segment_surface(seg, "patient.segment", CAVITY_SMOOTHING)
+    coarse = segment_surface(seg, "patient.segment", CAVITY_SMOOTHING, coarsest=1.0)
+    assert coarse.is_watertight and len(coarse.faces) * 10 < len(fine.faces)
+    r = np.linalg.norm(coarse.vertices * 1e3, axis=1)
+    assert np.abs(r - 12.0).max() < 0.25 and abs(np.median(r) - 12.0) < 0.12
+    np.testing.assert_allclose(coarse.vertices.mean(axis=0) * 1e3, 0.0, atol=0.05)
+    same = segment_surface(seg, "patient.segment", CAVITY_SMOOTHING, coarsest=0.2)  # under a voxel: the grid itself
+    assert len(same.faces) == len(fine.faces) and np.array_equal(same.vertices, fine.vertices)
