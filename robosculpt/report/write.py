@@ -18,6 +18,7 @@ the end; ``index.html`` is moved last, so a folder with an ``index.html`` is com
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -50,7 +51,7 @@ from .page import index_html
 __all__ = ["write_report", "Report"]
 
 Stage = Callable[[str], None]
-#: How the time split names the stages (the IK stage holds the task's sampling and the run).
+#: How the time split names the stages (a mesh task's planning has its own; the IK stage holds the sampling and the run).
 STAGE_NAMES = {"cut": "cut simulation", "registration": "registration check", "index": "summary"}
 
 
@@ -155,6 +156,9 @@ def _write_report(
     clock = _StageClock(stage)
     say: Stage = clock.start
 
+    if run is None and isinstance(getattr(type(spec), "layer_plan", None), functools.cached_property):
+        say("planning")  # a mesh task's layers and axes, made once here; the run samples the plan it keeps
+        _ = spec.layer_plan  # type: ignore[attr-defined]
     say("IK")
     formulation = check_formulation(formulation or spec.ik.get("formulation", "augmented"))
     if formulation == "constrained" and constrained is None:

@@ -164,3 +164,5 @@ def test_a_mesh_report_carries_the_clearances_and_coverage_task_prints(tmp_path,
     )
     assert checks["critical structures"]["value_m"] == pytest.approx(exact - nerve.margin, abs=3.5e-4)
     assert "min critical clearance" in index and "volume within the burr" in index
+    # a mesh task's planning is its own stage of the time split, before the IK (issue 24's goal)
+    assert list(summary["seconds"])[:2] == ["planning", "IK"] and summary["seconds"]["planning"] > 0
