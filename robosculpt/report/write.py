@@ -18,7 +18,6 @@ the end; ``index.html`` is moved last, so a folder with an ``index.html`` is com
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import time
@@ -156,7 +155,7 @@ def _write_report(
     clock = _StageClock(stage)
     say: Stage = clock.start
 
-    if run is None and isinstance(getattr(type(spec), "layer_plan", None), functools.cached_property):
+    if run is None and hasattr(type(spec), "layer_plan"):  # a mesh task (its class has the lazy plan)
         say("planning")  # a mesh task's layers and axes, made once here; the run samples the plan it keeps
         _ = spec.layer_plan  # type: ignore[attr-defined]
     say("IK")
