@@ -1504,7 +1504,7 @@ def _study_folder(rows: list[dict[str, str]] | None = None, inputs: str | None =
     from robosculpt.analysis.study.evaluate import judge
     from robosculpt.analysis.study.metrics import METRICS
     from robosculpt.analysis.study.study import Study
-    from robosculpt.analysis.study.table import columns
+    from robosculpt.analysis.study.table import columns, metric_names
 
     text = _study_text()
     with tempfile.TemporaryDirectory() as scratch:  # the study as the case's folder holds it: its inputs.json
@@ -1513,17 +1513,20 @@ def _study_folder(rows: list[dict[str, str]] | None = None, inputs: str | None =
         study = Study.load(Path(scratch) / "study.toml")
     cols = columns(study)
     lines = [",".join(cols)]
+    task_lines = [",".join(["index", "task", "anatomy", "status", "reason", *METRICS])]
     for index, d3 in ((0, 0.0946), (1, 0.1123)):
-        metrics = {m: 0.001 * (k + 1) for k, m in enumerate(METRICS)}
+        metrics = {m: 0.001 * (k + 1) for k, m in enumerate(metric_names(study))}
         status, reason, violation = judge(study, metrics)
-        cells = {"index": str(index), "joint3.d": repr(d3), **{m: repr(metrics[m]) for m in METRICS}}
+        cells = {"index": str(index), "joint3.d": repr(d3), **{m: repr(metrics[m]) for m in metric_names(study)}}
         cells.update(status=status, feasible=str(status == "ok").lower(), reason=reason, violation=repr(violation))
-        cells.update(seconds="1.000000", worker="w")
+        cells.update(seconds="1.000000", worker="w", decided_at="0")
         cells.update((rows or [{}, {}])[index])
         lines.append(",".join(cells[c] for c in cols))
+        task_lines.append(",".join([str(index), "short", "false", "ok", "", *(repr(metrics[m]) for m in METRICS)]))
     recorded = json.dumps(study.inputs(), indent=1) + "\n"
     out: list[Any] = [("study.toml", text), ("table.toml", TABLE_TEXT), ("short.toml", SHORT_TEXT), ("st/study.toml", text)]
     out.append(("st/evaluations.csv", table if table is not None else ("\n".join(lines) + "\n")))
+    out.append(("st/tasks.csv", "\n".join(task_lines) + "\n"))
     if inputs is not None:
         out.append(("st/inputs.json", inputs or recorded))
     return out

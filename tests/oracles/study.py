@@ -145,3 +145,46 @@ def rerun_design(folder: Path, d3: float, c_cl: float) -> dict[str, float]:
         "max_err_pos": float(result.err_pos_norm.max()),
         "max_qdot": float(np.abs(result.qdot).max()),
     }
+
+
+#: The cohort's anatomies: Task 1's cone tilted by these angles about y (rad): the tilt moves link 6 toward the head.
+COHORT_TILTS = (1.0, 1.1, 1.2217304763960306, 1.35, 1.45)
+
+COHORT_STUDY = """[[parameter]]
+name = "joint3.d"
+lower = 0.06
+upper = 0.10
+[[parameter]]
+name = "cavity.clearance_margin"
+lower = 0.009
+upper = 0.013
+[[cohort]]
+files = "cohort/case_*.toml"
+integrator = "accurate"
+[objective]
+maximize = "min_mu1"
+[[constraint]]
+metric = "min_head_distance"
+at_least = 0.005
+[[constraint]]
+metric = "feasible_fraction"
+at_least = {at_least}
+[search]
+method = "{method}"
+budget = {budget}
+seed = 3
+early_rejection = {early}
+"""
+
+
+def write_cohort_study(
+    folder: Path, *, at_least: float = 0.6, method: str = "random", budget: int = 6, early: bool = True, name: str = "study"
+) -> Path:
+    """A study over a cohort of five anatomies (COHORT_TILTS), written in ``folder``; returns the study file."""
+    (folder / "cohort").mkdir(exist_ok=True)
+    for k, tilt in enumerate(COHORT_TILTS):
+        text = SHORT_TASK.replace("1.2217304763960306", repr(tilt)).replace('name = "short"', f'name = "case_{k}"')
+        (folder / "cohort" / f"case_{k}.toml").write_text(text)
+    path = folder / f"{name}.toml"
+    path.write_text(COHORT_STUDY.format(at_least=at_least, method=method, budget=budget, early=str(early).lower()))
+    return path

@@ -16,13 +16,17 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from ...errors import RobosculptError
 from ..executor import worker_name
-from .metrics import run_metrics, worst
+from .cohort import Rejection, combine, feasible_fraction_bound, rejection_violation
+from .metrics import FEASIBLE_FRACTION, QUANTILE_SUFFIX, run_metrics
+from .outcome import TaskOutcome, judge_task
 from .study import Study
+from .tasks import StudyTask
 
 if TYPE_CHECKING:
     from ...model.robot import Robot
@@ -42,12 +46,15 @@ class Evaluation:
     Attributes:
         index: The candidate's index (its seed and its row).
         values: The parameters' values, in the study's order (m, rad).
-        metrics: Every metric (:data:`~robosculpt.analysis.study.metrics.METRICS`), worst over the tasks;
-            empty when a task failed.
+        metrics: The candidate's metrics (:func:`~robosculpt.analysis.study.cohort.candidate_metrics`), combined
+            over its tasks (:func:`~robosculpt.analysis.study.cohort.combine`); empty when a task failed.
         status: ``ok`` (feasible), ``infeasible`` (a constraint missed) or ``failed`` (a task failed).
         reason: Why it is not feasible ("" when it is).
         violation: Sum of the relative constraint violations (0 when met; inf when failed).
         seconds: Wall time of the evaluation (s); worker: ``host:pid`` that ran it.
+        decided_at: With a cohort, the anatomy (1-based, in the cohort's order) at which feasible_fraction could
+            no longer be met; 0 when it never was.
+        outcomes: Each task's outcome (``tasks.csv``), in the study's order.
     """
 
     index: int
@@ -58,14 +65,29 @@ class Evaluation:
     violation: float = 0.0
     seconds: float = 0.0
     worker: str = ""
+    decided_at: int = 0
+    outcomes: tuple[TaskOutcome, ...] = ()
 
     @property
     def feasible(self) -> bool:
         return self.status == "ok"
 
 
-def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
-    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective)."""
+def judge(study: Study, metrics: dict[str, float], decided_at: int = 0) -> tuple[str, str, float]:
+    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective).
+
+    ``decided_at`` > 0: the cohort's feasible_fraction was missed at that anatomy; the violation is then
+    :func:`~robosculpt.analysis.study.cohort.rejection_violation` plus that of the constraints whose value does
+    not depend on the anatomies left unrun (not feasible_fraction, not a quantile), so that an early-rejected
+    candidate ranks as it would fully evaluated.
+    """
+    if decided_at:
+        kept = [c for c in study.constraints if not _depends_on_the_rest(c.metric.name)]
+        missed = [(c, metrics[c.metric.name]) for c in kept]  # NaN: no task in the worst's pool (nothing to judge)
+        missed = [(c, v) for c, v in missed if not math.isnan(v) and c.violation(v) > 0]
+        violation = rejection_violation(len(study.anatomies), decided_at) + sum(c.violation(v) for c, v in missed)
+        why = f"feasible_fraction can no longer reach {feasible_fraction_bound(study):g} (decided at anatomy {decided_at})"
+        return "infeasible", "; ".join([why, *(c.describe(v) for c, v in missed)]), violation
     missed = [(c, metrics[c.metric.name]) for c in study.constraints]
     missed = [(c, v) for c, v in missed if c.violation(v) > 0 or math.isnan(v)]
     if not missed:
@@ -74,6 +96,11 @@ def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
         return "ok", "", 0.0
     violation = sum(c.violation(v) if not math.isnan(v) else math.inf for c, v in missed)
     return "infeasible", "; ".join(c.describe(v) for c, v in missed), violation
+
+
+def _depends_on_the_rest(name: str) -> bool:
+    """Whether a metric's value changes with anatomies an early rejection does not run."""
+    return name == FEASIBLE_FRACTION.name or name.endswith(QUANTILE_SUFFIX)
 
 
 def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, float] | None, str]:
@@ -88,32 +115,63 @@ def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, f
     return run_metrics(result, report), ""
 
 
+def _outcome(study: Study, task: StudyTask, robot: Robot, spec: AnyTaskSpec) -> TaskOutcome:
+    """A task's run judged by the per-run constraints; an anatomy's error is its outcome, a [[task]] row's raises."""
+    try:
+        metrics, why = _run_task(robot, spec, task.stride)
+    except RobosculptError as exc:
+        if not task.anatomy:
+            raise
+        return TaskOutcome(task.label, "failed", " ".join(f"{type(exc).__name__}: {exc}".split()))
+    if metrics is None:
+        return TaskOutcome(task.label, "failed", " ".join(why.split()))
+    return judge_task(study, task.label, metrics)
+
+
+def _failed_anatomies(outcomes: Sequence[TaskOutcome], tasks: Sequence[StudyTask], most: int = 3) -> str:
+    bad = [o for t, o in zip(tasks, outcomes, strict=False) if t.anatomy and o.status in ("infeasible", "failed")]
+    said = "; ".join(f"{o.label}: {o.reason}" for o in bad[:most])
+    return said + (f"; and {len(bad) - most} more" if len(bad) > most else "")
+
+
 def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     """Evaluate candidate ``index`` at ``values`` of ``study`` (a worker's work item); never raises for a candidate."""
     from .design import build_design
 
     study, index, values = item
     t0 = time.perf_counter()
-    per_task: list[dict[str, float]] = []
+    outcomes: list[TaskOutcome] = []
+    rejection = Rejection(study)
     reason, stage = "", "design"
     try:
         design = build_design(study, values)
         robot = design.robot(source=f"<{study.name} candidate {index}>")
         for task, spec in zip(study.tasks, design.specs, strict=True):
             stage = task.label
-            metrics, why = _run_task(robot, spec, task.stride)
-            if metrics is None:
-                reason = f"{task.label}: {why}"
+            if rejection.decided_at and study.search.early_rejection:
+                outcomes.append(TaskOutcome(task.label, "skipped", "not run: the candidate was already rejected"))
+                continue
+            outcome = _outcome(study, task, robot, spec)
+            outcomes.append(outcome)
+            if outcome.status == "failed" and not task.anatomy:
+                reason = f"{task.label}: {outcome.reason}"
                 break
-            per_task.append(metrics)
+            if task.anatomy:
+                rejection.record(outcome.feasible)
     except RobosculptError as exc:
         reason = f"{stage}: {type(exc).__name__}: {exc}"
     seconds = time.perf_counter() - t0
     if reason:
-        return Evaluation(index, tuple(values), {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name())
-    metrics = worst(per_task)
-    status, why, violation = judge(study, metrics)
-    return Evaluation(index, tuple(values), metrics, status, why, violation, seconds, worker_name())
+        return Evaluation(
+            index, tuple(values), {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name(), 0, tuple(outcomes)
+        )
+    metrics = combine(study, study.tasks, outcomes)
+    status, why, violation = judge(study, metrics, rejection.decided_at)
+    if rejection.decided_at:
+        why += ": " + _failed_anatomies(outcomes, study.tasks)
+    return Evaluation(
+        index, tuple(values), metrics, status, why, violation, seconds, worker_name(), rejection.decided_at, tuple(outcomes)
+    )
 
 
 def loss(study: Study, ev: Evaluation) -> float:

@@ -14,6 +14,8 @@ unknown keys, each error naming its key), then built into a :class:`~robosculpt.
     [[task]]
     file = "task1"                    # a preset or a task file (relative to the study file)
     rate = 100                        # Hz; any [ik] key too (integrator, formulation, rows, clearance, gains, ...)
+    [[cohort]]
+    files = "cohort/case_*.toml"      # a cohort: each matching task file is an anatomy (rate, stride, [ik] keys as a task)
     [objective]
     maximize = "min_mu1"              # or minimize = "max_err_pos"
     [[constraint]]
@@ -40,6 +42,7 @@ __all__ = [
     "RobotKeys",
     "ParameterKeys",
     "TaskKeys",
+    "CohortKeys",
     "ObjectiveKeys",
     "ConstraintKeys",
     "SearchSettings",
@@ -85,6 +88,16 @@ class TaskKeys(Table, frozen=True):
     stride: Annotated[int, Meta(ge=1, le=1_000_000, description="collision distances at every stride-th sample")] = 1
 
 
+class CohortKeys(Table, frozen=True):
+    """``[[cohort]]`` (zero or more): many anatomies, one task file each, besides the ``[ik]`` keys a row may also give."""
+
+    files: Annotated[
+        str, Meta(description="a glob of task files relative to the study file (case_*.toml): each match is an anatomy")
+    ]
+    rate: Annotated[Annotated[float, Meta(gt=0)] | None, Meta(description="the sampling rate (Hz; default: each file's)")] = None
+    stride: Annotated[int, Meta(ge=1, le=1_000_000, description="collision distances at every stride-th sample")] = 1
+
+
 class ObjectiveKeys(Table, frozen=True):
     """``[objective]``: one goal."""
 
@@ -113,6 +126,10 @@ class SearchSettings(Table, frozen=True):
         Annotated[int, Meta(ge=2, le=10_000)] | None, Meta(description="CMA-ES's population (default 4 + 3 ln d)")
     ] = None
     sigma: Annotated[float, Meta(gt=0, description="CMA-ES's first step, in units of each range; at most 1")] = 0.3
+    early_rejection: Annotated[
+        bool,
+        Meta(description="stop evaluating a candidate's anatomies once feasible_fraction's at_least can no longer be met"),
+    ] = True
 
 
 class StudyFile(Table, frozen=True):
@@ -123,7 +140,14 @@ class StudyFile(Table, frozen=True):
     parameter: Annotated[list[ParameterKeys], Meta(description="[[parameter]], one or more")] = msgspec.field(
         default_factory=list
     )
-    task: Annotated[list[dict[str, Any]], Meta(description="[[task]], one or more")] = msgspec.field(default_factory=list)
+    task: Annotated[list[dict[str, Any]], Meta(description="[[task]], one or more (or a [[cohort]])")] = msgspec.field(
+        default_factory=list
+    )
+    cohort: Annotated[list[dict[str, Any]], Meta(description="[[cohort]], zero or more")] = msgspec.field(default_factory=list)
+    quantile: Annotated[
+        float,
+        Meta(ge=0, le=0.5, description="the quantile of each *_quantile metric over the feasible anatomies (worst side)"),
+    ] = 0.1
     objective: Annotated[ObjectiveKeys, Meta(description="[objective]")] = msgspec.field(default_factory=ObjectiveKeys)
     constraint: Annotated[list[ConstraintKeys], Meta(description="[[constraint]], zero or more")] = msgspec.field(
         default_factory=list

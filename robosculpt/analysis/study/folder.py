@@ -6,11 +6,13 @@ The folder::
                         are those of the original's folder)
     inputs.json         sha256 of the robot and of each task file (a resumed study must have the same)
     evaluations.csv     one row per evaluation (:mod:`~robosculpt.analysis.study.table`)
+    tasks.csv           each evaluation's outcome on each task (:mod:`~robosculpt.analysis.study.task_table`)
     summary.json        written by :func:`~robosculpt.analysis.study.run.run_study`
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -20,6 +22,7 @@ from ...io import atomic_write_text
 from .evaluate import Evaluation
 from .study import Study
 from .table import EvaluationTable
+from .task_table import TaskTable
 
 __all__ = ["StudyFolder", "check_replayed"]
 
@@ -36,10 +39,11 @@ class StudyFolder:
         self.folder = Path(folder)
         self.study = study
         self.table = EvaluationTable(self.folder / "evaluations.csv", study)
+        self.tasks = TaskTable(self.folder / "tasks.csv", study)
         self.done: dict[int, Evaluation] = {}
         copy = self.folder / "study.toml"
         if resume:
-            if not self.table.path.is_file() or not copy.is_file():
+            if not self.table.path.is_file() or not copy.is_file() or not self.tasks.path.is_file():
                 raise InvalidInput("nothing to resume", field="resume", value=str(self.folder), expected="a study folder")
             if read_text(copy, "resume", MAX_TOML_BYTES, "study copy") != study.text:
                 raise InvalidInput(
@@ -49,7 +53,8 @@ class StudyFolder:
                     expected=f"the study of {copy}",
                 )
             before = _recorded_inputs(self.folder / "inputs.json")
-            changed = [k for k, v in study.inputs().items() if before.get(k) != v]
+            now = study.inputs()
+            changed = [k for k, v in now.items() if before.get(k) != v] + [k for k in before if k not in now]
             if changed:
                 raise InvalidInput(
                     f"the study's {changed[0]} changed since its evaluations were made",
@@ -57,7 +62,9 @@ class StudyFolder:
                     value=str(self.folder),
                     expected="the same robot and task files (or a new folder)",
                 )
-            self.done = self.table.read()
+            done = self.table.read()
+            outcomes = self.tasks.read(done)
+            self.done = {i: dataclasses.replace(ev, outcomes=outcomes.get(i, ())) for i, ev in done.items()}
         elif self.table.path.exists():
             raise InvalidInput(
                 "the folder already holds a study", field="folder", value=str(self.folder), expected="`resume` or a new folder"
@@ -71,6 +78,7 @@ class StudyFolder:
             atomic_write_text(self.folder / "study.toml", self.study.text)
             atomic_write_text(self.folder / "inputs.json", json.dumps(self.study.inputs(), indent=1) + "\n")
             self.table.create()
+            self.tasks.create()
 
 
 def _recorded_inputs(path: Path) -> dict[str, str]:

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from ...ik.result import IKResult
     from ..collisions import CollisionReport
 
-__all__ = ["Metric", "METRICS", "metric", "run_metrics", "worst"]
+__all__ = ["Metric", "METRICS", "FEASIBLE_FRACTION", "QUANTILE_SUFFIX", "metric", "quantile_metric", "run_metrics", "worst"]
 
 
 class Metric(NamedTuple):
@@ -67,6 +67,20 @@ _TABLE: tuple[tuple[Metric, Callable[[IKResult, CollisionReport | None], float]]
 METRICS: dict[str, Metric] = {m.name: m for m, _ in _TABLE}
 _VALUE = {m.name: f for m, f in _TABLE}
 
+#: Of a candidate over its tasks (robosculpt.analysis.study.cohort): the share of its anatomies that are feasible.
+FEASIBLE_FRACTION = Metric(
+    "feasible_fraction", "", "share of the anatomies whose run completes and meets every per-run constraint", "min"
+)
+QUANTILE_SUFFIX = "_quantile"
+
+
+def quantile_metric(name: str) -> Metric | None:
+    """The metric ``<run metric>_quantile``: the run metric at the study's quantile over the feasible anatomies."""
+    base = METRICS.get(name.removesuffix(QUANTILE_SUFFIX)) if name.endswith(QUANTILE_SUFFIX) else None
+    if base is None:
+        return None
+    return Metric(name, base.unit, f"{base.name} at the study's quantile over the feasible anatomies (worst side)", base.kind)
+
 
 def metric(name: object, field: str) -> Metric:
     """The metric called ``name``.
@@ -74,8 +88,14 @@ def metric(name: object, field: str) -> Metric:
     Raises:
         InvalidInput: no such metric (the message lists them).
     """
+    if isinstance(name, str) and name == FEASIBLE_FRACTION.name:
+        return FEASIBLE_FRACTION
+    found = quantile_metric(name) if isinstance(name, str) else None
+    if found is not None:
+        return found
     if not isinstance(name, str) or name not in METRICS:
-        raise InvalidInput("unknown metric", field=field, value=name, expected="one of " + ", ".join(METRICS))
+        names = [*METRICS, FEASIBLE_FRACTION.name, f"METRIC{QUANTILE_SUFFIX}"]
+        raise InvalidInput("unknown metric", field=field, value=name, expected="one of " + ", ".join(names))
     return METRICS[name]
 
 

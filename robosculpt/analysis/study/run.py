@@ -11,6 +11,7 @@ study resumes without redoing any. The folder::
                         are those of the original's folder)
     inputs.json         sha256 of the robot and of each task file (a resumed study must have the same)
     evaluations.csv     one row per evaluation, in index order once the study ends
+    tasks.csv           each evaluation's outcome on each task (each anatomy of a cohort): which fail and why
     summary.json        the best feasible candidate, counts, time, executor, robot and version
 
 The best design is the feasible candidate of lowest loss (ties: the lower index).
@@ -87,6 +88,7 @@ def run_study(folder: StudyFolder, executor: Executor, on_evaluation: OnEvaluati
                 check_replayed(folder, c.index, c.values)
         todo = [c for c in batch if c.index not in done]
         for _, ev in executor.map_unordered(evaluate, [(study, c.index, c.values) for c in todo]):
+            folder.tasks.append(ev)  # first: a candidate in the evaluations table has its task rows
             folder.table.append(ev)
             done[ev.index] = ev
             if ev.feasible and (best is None or (loss(study, ev), ev.index) < (loss(study, best), best.index)):
@@ -98,6 +100,7 @@ def run_study(folder: StudyFolder, executor: Executor, on_evaluation: OnEvaluati
     if extra:
         raise InvalidInput("the table has candidates the study does not draw", field=str(folder.table.path), value=extra[:5])
     evaluations = tuple(done[i] for i in sorted(done))
+    folder.tasks.rewrite(evaluations)
     folder.table.rewrite(evaluations)
     result = StudyResult(study, evaluations, best, resumed, time.perf_counter() - t0, executor.description)
     atomic_write_text(folder.folder / "summary.json", json.dumps(_summary(result), indent=2))

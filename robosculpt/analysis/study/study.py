@@ -21,6 +21,8 @@ from .file import METHODS, SearchSettings, read_study_file
 from .goals import Constraint, Objective, constraint, objective
 from .parameters import AnyParameter, parameter
 from .robot import RobotSource, robot_source
+from .cohort import cohort_tasks
+from .metrics import QUANTILE_SUFFIX
 from .tasks import StudyTask, study_task
 
 __all__ = ["Study", "METHODS"]
@@ -39,6 +41,16 @@ class Study:
     text: str
     source: str
     name: str = "study"
+    quantile: float = 0.1  # of the *_quantile metrics over the feasible anatomies
+
+    @property
+    def anatomies(self) -> tuple[StudyTask, ...]:
+        """The cohort's tasks (``[[cohort]]``), in order; empty without a cohort."""
+        return tuple(t for t in self.tasks if t.anatomy)
+
+    @property
+    def has_cohort(self) -> bool:
+        return any(t.anatomy for t in self.tasks)
 
     @property
     def sha256(self) -> str:
@@ -51,8 +63,11 @@ class Study:
         robot = self.robot.urdf if self.robot.urdf is not None else repr(self.robot.table)
         out = {"robot": hashlib.sha256(f"{robot}\n{self.robot.tool_frame}".encode()).hexdigest()}
         for task in self.tasks:
-            doc = json.dumps(task.doc, sort_keys=True, default=str)
-            out[f"task {task.label}"] = hashlib.sha256(doc.encode()).hexdigest()
+            digest = hashlib.sha256(json.dumps(task.doc, sort_keys=True, default=str).encode())
+            for path in _named_files(task.doc, task.base):  # a segmentation, a mesh, a registration the task reads
+                digest.update(f"\n{path.name}\n".encode())
+                digest.update(hashlib.sha256(path.read_bytes()).digest())
+            out[f"task {task.label}"] = digest.hexdigest()
         return out
 
     @property
@@ -91,18 +106,57 @@ class Study:
         for i, name in enumerate(names):
             if name in names[:i]:
                 raise InvalidInput("parameter named twice", field=f"parameter[{i}].name", value=name, expected="each once")
-        if not keys.task:
-            raise InvalidInput("missing", field="task", expected="at least one [[task]]")
+        if not keys.task and not keys.cohort:
+            raise InvalidInput("missing", field="task", expected="at least one [[task]] or [[cohort]]")
         tasks = tuple(study_task(i, row, folder) for i, row in enumerate(keys.task))
+        tasks += tuple(t for i, row in enumerate(keys.cohort) for t in cohort_tasks(i, row, folder))
         labels = [t.label for t in tasks]
         if len(set(labels)) != len(labels):
             raise InvalidInput("two tasks share a name", field="task.name", value=labels, expected="distinct names")
         constraints = tuple(constraint(i, row) for i, row in enumerate(keys.constraint))
+        if not keys.cohort:
+            _check_no_cohort_metric(objective(keys.objective), constraints)
         _check_search(keys.search, len(parameters))
         name = keys.name if keys.name is not None else (Path(source).stem or "study")
         if not re.fullmatch(r"[\w.-]{1,64}", name):
             raise InvalidInput("must be a short name", field="name", value=name, expected="letters, digits, _ . -")
-        return cls(robot, tuple(parameters), tasks, objective(keys.objective), constraints, keys.search, text, source, name)
+        goal = objective(keys.objective)
+        return cls(robot, tuple(parameters), tasks, goal, constraints, keys.search, text, source, name, keys.quantile)
+
+
+def _named_files(doc: object, base: Path | None) -> list[Path]:
+    """The files a task file's values name (relative to its folder), in a stable order: what its runs read."""
+    if base is None:
+        return []
+    found: set[Path] = set()
+
+    def walk(value: object) -> None:
+        if isinstance(value, dict):
+            for v in value.values():
+                walk(v)
+        elif isinstance(value, list):
+            for v in value:
+                walk(v)
+        elif isinstance(value, str) and 0 < len(value) < 4096 and ("/" in value or "." in value):
+            path = Path(value) if Path(value).is_absolute() else base / value
+            try:
+                if path.is_file():
+                    found.add(path.resolve())
+            except OSError:  # a name too long or not a path: not a file
+                pass
+
+    walk(doc)
+    return sorted(found)
+
+
+def _check_no_cohort_metric(goal: Objective, constraints: tuple[Constraint, ...]) -> None:
+    """A ``*_quantile`` metric is over a cohort's anatomies: refused in a study without one."""
+    named = [("objective", goal.metric)] + [(f"constraint[{i}].metric", c.metric) for i, c in enumerate(constraints)]
+    for field, m in named:
+        if m.name.endswith(QUANTILE_SUFFIX):
+            raise InvalidInput(
+                "a quantile over anatomies needs a cohort", field=field, value=m.name, expected="a [[cohort]] (or the metric)"
+            )
 
 
 def _check_search(search: SearchSettings, dimension: int) -> None:

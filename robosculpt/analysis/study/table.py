@@ -1,8 +1,9 @@
 """``DIR/evaluations.csv``: one row per evaluation, appended as evaluations finish, read back to resume.
 
-Columns: ``index``, the parameters (by name), every metric of
-:data:`~robosculpt.analysis.study.metrics.METRICS`, ``status``, ``feasible``, ``reason``,
-``violation``, ``seconds``, ``worker``. Numbers are written with ``repr`` (they read back to the
+Columns: ``index``, the parameters (by name), every metric of the candidate
+(:func:`~robosculpt.analysis.study.cohort.candidate_metrics`: each run metric, ``feasible_fraction`` and, with a
+cohort, each ``*_quantile``), ``status``, ``feasible``, ``reason``, ``violation``, ``seconds``, ``worker``,
+``decided_at`` (with a cohort: the anatomy at which feasible_fraction could no longer be met, else 0). Numbers are written with ``repr`` (they read back to the
 same float); a failed evaluation's metrics are empty cells. Each row is one write followed by
 a flush and an fsync, so a killed study leaves complete rows and at most one partial last
 line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
@@ -21,20 +22,25 @@ from pathlib import Path
 from ..._validate import read_text
 from ...errors import InvalidInput
 from ...io import atomic_write_text
+from .cohort import candidate_metrics
 from .evaluate import STATUSES, Evaluation, judge
-from .metrics import METRICS
 from .study import Study
 
 __all__ = ["EvaluationTable", "columns"]
 
 #: Largest evaluations table read when a study resumes (bytes): a row is a few hundred bytes.
 MAX_TABLE_BYTES = 256 << 20
-_TAIL = ("status", "feasible", "reason", "violation", "seconds", "worker")
+_TAIL = ("status", "feasible", "reason", "violation", "seconds", "worker", "decided_at")
+
+
+def metric_names(study: Study) -> list[str]:
+    """The metric columns of the study's table, in order."""
+    return [m.name for m in candidate_metrics(study)]
 
 
 def columns(study: Study) -> list[str]:
     """The table's header."""
-    return ["index", *study.parameter_names, *METRICS, *_TAIL]
+    return ["index", *study.parameter_names, *metric_names(study), *_TAIL]
 
 
 def _number(x: float) -> str:
@@ -42,8 +48,9 @@ def _number(x: float) -> str:
 
 
 def _row(study: Study, ev: Evaluation) -> list[str]:
-    metrics = [_number(ev.metrics[m]) if m in ev.metrics else "" for m in METRICS]
+    metrics = [_number(ev.metrics[m]) if m in ev.metrics else "" for m in metric_names(study)]
     tail = [ev.status, str(ev.feasible).lower(), ev.reason, _number(ev.violation), f"{ev.seconds:.6f}", ev.worker]
+    tail.append(str(ev.decided_at))
     return [str(ev.index), *(_number(v) for v in ev.values), *metrics, *tail]
 
 
@@ -60,6 +67,7 @@ class EvaluationTable:
         self.path = Path(path)
         self.study = study
         self.columns = columns(study)
+        self.metric_names = metric_names(study)
 
     def create(self) -> None:
         """Write the header (atomically): an empty table."""
@@ -113,22 +121,24 @@ class EvaluationTable:
         try:
             index = int(named["index"])
             values = tuple(float(named[p]) for p in self.study.parameter_names)
-            metrics = {m: float(named[m]) for m in METRICS if named[m] != ""}
+            metrics = {m: float(named[m]) for m in self.metric_names if named[m] != ""}
             violation, seconds = float(named["violation"]), float(named["seconds"])
+            decided_at = int(named["decided_at"])
         except ValueError as exc:
             raise InvalidInput(f"not a number: {exc}", field=where) from exc
         status = named["status"]
-        if status not in STATUSES or (status != "failed" and len(metrics) != len(METRICS)):
+        if status not in STATUSES or (status != "failed" and len(metrics) != len(self.metric_names)):
             raise InvalidInput("malformed row", field=where, value=status, expected=" | ".join(STATUSES) + " with every metric")
-        if not all(math.isfinite(v) for v in values) or index < 0:
+        if not all(math.isfinite(v) for v in values) or index < 0 or not 0 <= decided_at <= len(self.study.anatomies):
             raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and finite parameters")
         if not (math.isfinite(seconds) and seconds >= 0) or math.isnan(violation):
             raise InvalidInput("malformed row", field=where, value=(violation, seconds), expected="a violation and seconds >= 0")
-        if status != "failed" and judge(self.study, metrics)[::2] != (status, violation):
+        judged = judge(self.study, metrics, decided_at)
+        if status != "failed" and judged[::2] != (status, violation):
             raise InvalidInput(
                 "the row's status does not follow from its metrics (was the table edited?)",
                 field=where,
                 value=status,
-                expected=f"{judge(self.study, metrics)[0]} (violation {judge(self.study, metrics)[2]!r}) for these metrics",
+                expected=f"{judged[0]} (violation {judged[2]!r}) for these metrics",
             )
-        return Evaluation(index, values, metrics, status, named["reason"], violation, seconds, named["worker"])
+        return Evaluation(index, values, metrics, status, named["reason"], violation, seconds, named["worker"], decided_at)

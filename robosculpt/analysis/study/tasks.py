@@ -30,6 +30,7 @@ class StudyTask:
     ik: dict[str, Any]
     stride: int
     base: Path | None = None  # the task file's folder: a mesh cavity's files are relative to it
+    anatomy: bool = False  # one of a [[cohort]]'s anatomies (judged on its own, counted in feasible_fraction)
 
     def spec(self) -> AnyTaskSpec:
         """The task as the study runs it (before the cavity parameters move it)."""
@@ -39,14 +40,20 @@ class StudyTask:
         return spec.with_ik({**spec.ik, **self.ik})
 
 
-def study_task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
+def study_task(i: int, row: dict[str, Any], folder: Path, *, where: str = "", anatomy: bool = False) -> StudyTask:
     """Row ``i`` of ``[[task]]``: its keys parsed (the ``[ik]`` ones kept aside), its task file read, its IK checked.
+
+    Args:
+        i: The row's index.
+        row: Its keys, as read.
+        folder: The study file's folder (relative file names are relative to it).
+        where: The row's name in messages (default ``task[i]``); ``anatomy``: a cohort's anatomy.
 
     Raises:
         InvalidInput: an unknown or malformed key, a task file that does not load, or ``[ik]`` settings the
             task's run would refuse (named ``task[i].KEY``).
     """
-    where = f"task[{i}]"
+    where = where or f"task[{i}]"
     ik = {k: v for k, v in row.items() if k in IK_KEYS}
     try:
         keys = parse(TaskKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
@@ -62,7 +69,7 @@ def study_task(i: int, row: dict[str, Any], folder: Path) -> StudyTask:
     label = keys.name if keys.name is not None else path.stem
     if not re.fullmatch(r"[\w.-]{1,64}", label):
         raise InvalidInput("must be a short name", field=f"{where}.name", value=label, expected="letters, digits, _ . -")
-    task = StudyTask(label, doc, path.stem, keys.rate, ik, keys.stride, path.resolve().parent)
+    task = StudyTask(label, doc, path.stem, keys.rate, ik, keys.stride, path.resolve().parent, anatomy)
     try:
         _check_ik(task.spec())
     except InvalidInput as exc:

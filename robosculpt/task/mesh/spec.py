@@ -177,11 +177,17 @@ class MeshTaskSpec:
     def with_rate(self, rate: float) -> MeshTaskSpec:
         from ..._validate import finite_number
 
-        return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self.layer_plan)
+        return replace(self, rate=finite_number(rate, "rate", positive=True), plan=self._plan_if_made())
 
     def with_ik(self, ik: dict[str, Any]) -> MeshTaskSpec:
         """The same task with another ``[ik]`` table."""
-        return replace(self, ik=dict(ik), plan=self.layer_plan)
+        return replace(self, ik=dict(ik), plan=self._plan_if_made())
+
+    def _plan_if_made(self) -> LayerPlan | None:
+        """The plan when it is made (a copy then shares it), else None: a copy with another rate or [ik] plans the
+        same when asked, and checking a task's settings (a study's cohort) does not plan it."""
+        made: LayerPlan | None = self.__dict__.get("layer_plan", self.plan)
+        return made
 
     def with_cone(self, **changes: Any) -> MeshTaskSpec:
         """The cavity moved rigidly so that its frame cone's o_s and R_s become ``origin`` and ``rotation``, and/or
