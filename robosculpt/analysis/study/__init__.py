@@ -7,8 +7,9 @@ The data flows file -> study -> design -> evaluation -> table -> run:
   (``[[task]]``) and :mod:`.goals` (objective, constraints);
 * :mod:`.draft` and :mod:`.design`: a candidate's robot and tasks, built in memory;
 * :mod:`.metrics`: what a run is judged by; :mod:`.evaluate`: one candidate in a worker, and the loss;
-* :mod:`.search`: random, grid or CMA-ES candidates; :mod:`.table`: ``evaluations.csv``; :mod:`.folder`: the
-  study's folder; :mod:`.run`: :func:`run_study` over an :class:`~robosculpt.analysis.executor.Executor`.
+* :mod:`.search`: random, grid, CMA-ES or NSGA-II candidates; :mod:`.table`: ``evaluations.csv``; :mod:`.folder`:
+  the study's folder; :mod:`.run`: :func:`run_study` over an :class:`~robosculpt.analysis.executor.Executor`;
+  :mod:`.pareto`: the Pareto front of a study with several objectives.
 
 Each name is imported on first use (:mod:`robosculpt._lazy`).
 """
@@ -19,7 +20,7 @@ from ..._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .design import Design, build_design
-    from .evaluate import Evaluation, evaluate, loss
+    from .evaluate import Evaluation, evaluate, loss, losses
     from .file import SearchSettings, StudyFile
     from .folder import StudyFolder
     from .goals import Constraint, Objective
@@ -37,7 +38,8 @@ if TYPE_CHECKING:
         ToolPose,
     )
     from .robot import RobotSource
-    from .run import StudyResult, best_of, run_study, time_one_evaluation, write_best_design
+    from .pareto import dominates, pareto_front
+    from .run import StudyResult, best_of, run_study, time_one_evaluation, write_best_design, write_front
     from .search import Candidate, candidate_count, make_search
     from .study import Study
     from .table import EvaluationTable
@@ -69,6 +71,9 @@ _EXPORTS = {
     "Evaluation": ".evaluate",
     "evaluate": ".evaluate",
     "loss": ".evaluate",
+    "losses": ".evaluate",
+    "pareto_front": ".pareto",
+    "dominates": ".pareto",
     "Candidate": ".search",
     "candidate_count": ".search",
     "make_search": ".search",
@@ -79,6 +84,7 @@ _EXPORTS = {
     "best_of": ".run",
     "time_one_evaluation": ".run",
     "write_best_design": ".run",
+    "write_front": ".run",
 }
 
 __all__ = list(_EXPORTS)

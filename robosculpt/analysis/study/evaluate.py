@@ -9,7 +9,8 @@ candidate infeasible with the reason; it never raises for a candidate.
 
 Constraint rule (what the search ranks by, :func:`loss`): feasible candidates by the
 objective; after every feasible one, those that miss constraints, by the sum of their
-relative violations; after those, the candidates whose tasks failed.
+relative violations; after those, the candidates whose tasks failed. With several objectives
+:func:`losses` gives one loss an objective by the same rule (the penalties on every component).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
     from ...model.robot import Robot
     from ...task.arrays import AnyTaskSpec
 
-__all__ = ["Evaluation", "evaluate", "loss", "PENALTY", "STATUSES"]
+__all__ = ["Evaluation", "evaluate", "loss", "losses", "PENALTY", "STATUSES"]
 
 #: Loss of a candidate missing its constraints: PENALTY * (1 + violation); a failed one: PENALTY**2.
 PENALTY = 1e12
@@ -65,12 +66,13 @@ class Evaluation:
 
 
 def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
-    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective)."""
+    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and finite objectives)."""
     missed = [(c, metrics[c.metric.name]) for c in study.constraints]
     missed = [(c, v) for c, v in missed if c.violation(v) > 0 or math.isnan(v)]
     if not missed:
-        if not math.isfinite(metrics[study.objective.metric.name]):  # NaN, or inf (no table): nothing was measured
-            return "infeasible", f"{study.objective.metric.name} is not a finite number", math.inf
+        for o in study.objectives:
+            if not math.isfinite(metrics[o.metric.name]):  # NaN, or inf (no table): nothing was measured
+                return "infeasible", f"{o.metric.name} is not a finite number", math.inf
         return "ok", "", 0.0
     violation = sum(c.violation(v) if not math.isnan(v) else math.inf for c, v in missed)
     return "infeasible", "; ".join(c.describe(v) for c, v in missed), violation
@@ -117,9 +119,16 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
 
 
 def loss(study: Study, ev: Evaluation) -> float:
-    """The search's loss of an evaluation (lower is better), by the module's constraint rule."""
+    """The search's loss of an evaluation in the first objective (lower is better), by the module's constraint rule."""
+    return losses(study, ev)[0]
+
+
+def losses(study: Study, ev: Evaluation) -> tuple[float, ...]:
+    """The search's loss of an evaluation in each objective (lower is better), by the module's constraint rule:
+    a candidate that misses constraints has ``PENALTY * (1 + violation)`` on every component, a failed one
+    ``PENALTY**2``."""
     if ev.status == "failed":
-        return PENALTY**2
+        return (PENALTY**2,) * len(study.objectives)
     if ev.status == "infeasible":
-        return PENALTY * (1.0 + min(ev.violation, PENALTY))
-    return study.objective.loss(ev.metrics[study.objective.metric.name])
+        return (PENALTY * (1.0 + min(ev.violation, PENALTY)),) * len(study.objectives)
+    return tuple(o.loss(ev.metrics[o.metric.name]) for o in study.objectives)

@@ -15,12 +15,12 @@ unknown keys, each error naming its key), then built into a :class:`~robosculpt.
     file = "task1"                    # a preset or a task file (relative to the study file)
     rate = 100                        # Hz; any [ik] key too (integrator, formulation, rows, clearance, gains, ...)
     [objective]
-    maximize = "min_mu1"              # or minimize = "max_err_pos"
+    maximize = "min_mu1"              # or minimize = "max_err_pos"; a list of either, or both: a Pareto front
     [[constraint]]
     metric = "min_head_distance"
     at_least = 0.005
     [search]
-    method = "cmaes"                  # random | grid | cmaes
+    method = "cmaes"                  # random | grid | cmaes | nsga2
     budget = 200
     seed = 0
 """
@@ -50,7 +50,7 @@ __all__ = [
     "study_path",
 ]
 
-METHODS = ("cmaes", "random", "grid")
+METHODS = ("cmaes", "random", "grid", "nsga2")
 #: Most evaluations a study may ask for.
 MAX_BUDGET = 1_000_000
 #: Largest |bound| of a design variable (m or rad): a robot is metres, an angle a few radians; upper - lower is finite.
@@ -86,10 +86,14 @@ class TaskKeys(Table, frozen=True):
 
 
 class ObjectiveKeys(Table, frozen=True):
-    """``[objective]``: one goal."""
+    """``[objective]``: one goal, or several (then the study's result is their Pareto front)."""
 
-    maximize: Annotated[str | None, Meta(description="the metric to maximise")] = None
-    minimize: Annotated[str | None, Meta(description="or the metric to minimise")] = None
+    maximize: Annotated[
+        str | list[str] | None, Meta(description="the metric to maximise, or a list of them (several objectives: a Pareto front)")
+    ] = None
+    minimize: Annotated[str | list[str] | None, Meta(description="the metric(s) to minimise (with or instead of maximize)")] = (
+        None
+    )
 
 
 class ConstraintKeys(Table, frozen=True):
@@ -104,13 +108,17 @@ class SearchSettings(Table, frozen=True):
     """``[search]``: how candidates are drawn (:mod:`~robosculpt.analysis.study.search`)."""
 
     method: Annotated[
-        Literal["cmaes", "random", "grid"],
-        Meta(description="cmaes (2+ parameters), random, or grid (n values a parameter, the largest n with n^d <= budget)"),
+        Literal["cmaes", "random", "grid", "nsga2"],
+        Meta(
+            description="cmaes (2+ parameters, one objective), random, grid (n values a parameter, the largest n with "
+            "n^d <= budget), or nsga2 (NSGA-II, for several objectives)"
+        ),
     ] = "cmaes"
     budget: Annotated[int, Meta(ge=1, le=MAX_BUDGET, description="evaluations")] = 100
     seed: Annotated[int, Meta(ge=0, le=2**32 - 1, description="the random search's and CMA-ES's seed")] = 0
     population: Annotated[
-        Annotated[int, Meta(ge=2, le=10_000)] | None, Meta(description="CMA-ES's population (default 4 + 3 ln d)")
+        Annotated[int, Meta(ge=2, le=10_000)] | None,
+        Meta(description="a generation's size: CMA-ES's (default 4 + 3 ln d), NSGA-II's (default 20)"),
     ] = None
     sigma: Annotated[float, Meta(gt=0, description="CMA-ES's first step, in units of each range; at most 1")] = 0.3
 

@@ -1,4 +1,9 @@
-"""What a study asks of a design: the objective (``[objective]``) and the constraints (``[[constraint]]``)."""
+"""What a study asks of a design: the objectives (``[objective]``) and the constraints (``[[constraint]]``).
+
+One objective ranks the designs; several (``maximize = ["min_mu1", ...]``, ``minimize = [...]``, both may be
+given) give a Pareto front (:mod:`~robosculpt.analysis.study.pareto`). They are kept in the file's order, the
+``maximize`` ones first; the first is the one the ``best`` design is best in.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from ...errors import InvalidInput
 from .file import ConstraintKeys, ObjectiveKeys
 from .metrics import Metric, metric
 
-__all__ = ["Objective", "Constraint", "objective", "constraint"]
+__all__ = ["Objective", "Constraint", "objectives", "constraint"]
 
 
 @dataclass(frozen=True)
@@ -42,17 +47,31 @@ class Constraint:
         return f"{self.metric.name} = {value:.6g} (needs {sign} {self.bound:g})"
 
 
-def objective(keys: ObjectiveKeys) -> Objective:
-    """The objective of ``[objective]``.
+def objectives(keys: ObjectiveKeys) -> tuple[Objective, ...]:
+    """The objectives of ``[objective]``: the ``maximize`` ones, then the ``minimize`` ones, each in the file's order.
 
     Raises:
-        InvalidInput: no goal or two, or an unknown metric.
+        InvalidInput: no goal (or an empty list), an unknown metric, or a metric named twice (the field names the
+            second, ``objective.minimize[1]``).
     """
-    given = [k for k in ("maximize", "minimize") if getattr(keys, k) is not None]
-    if len(given) != 1:
-        raise InvalidInput("needs one goal", field="objective", value=given, expected="maximize = METRIC or minimize = METRIC")
-    (sense,) = given
-    return Objective(metric(getattr(keys, sense), f"objective.{sense}"), sense == "maximize")
+    out: list[Objective] = []
+    where: dict[str, str] = {}
+    for sense in ("maximize", "minimize"):
+        given = getattr(keys, sense)
+        if given is None:
+            continue
+        names = [(f"objective.{sense}", given)] if isinstance(given, str) else [(f"objective.{sense}[{k}]", n) for k, n in enumerate(given)]
+        for field, name in names:
+            m = metric(name, field)
+            if m.name in where:
+                raise InvalidInput("metric named twice", field=field, value=m.name, expected=f"each metric once (it is {where[m.name]})")
+            where[m.name] = field
+            out.append(Objective(m, sense == "maximize"))
+    if not out:
+        raise InvalidInput(
+            "needs a goal", field="objective", value=[], expected="maximize = METRIC or [METRIC, ...], and/or minimize = ..."
+        )
+    return tuple(out)
 
 
 def constraint(i: int, keys: ConstraintKeys) -> Constraint:

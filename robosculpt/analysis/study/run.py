@@ -11,15 +11,19 @@ study resumes without redoing any. The folder::
                         are those of the original's folder)
     inputs.json         sha256 of the robot and of each task file (a resumed study must have the same)
     evaluations.csv     one row per evaluation, in index order once the study ends
-    summary.json        the best feasible candidate, counts, time, executor, robot and version
+    summary.json        the best feasible candidate, counts, time, executor, robot and version (several
+                        objectives: "front", the indices of the Pareto front)
+    front.csv           several objectives: the Pareto front's designs (:mod:`~robosculpt.analysis.study.pareto`)
+    front/INDEX/        several objectives: dh.toml (a DH robot) and robot.urdf of each front design
 
-The best design is the feasible candidate of lowest loss (ties: the lower index).
+The best design is the feasible candidate of lowest loss in the first objective (ties: the lower index).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import shutil
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -33,12 +37,13 @@ from ...io import atomic_write_text
 from ...model.provenance import package_version, software_versions
 from ..executor import Executor
 from .design import build_design
-from .evaluate import Evaluation, evaluate, loss
+from .evaluate import Evaluation, evaluate, loss, losses
 from .folder import StudyFolder, check_replayed
+from .pareto import pareto_front, write_front_table
 from .search import candidate_count, make_search
 from .study import Study
 
-__all__ = ["StudyResult", "run_study", "best_of", "time_one_evaluation", "write_best_design"]
+__all__ = ["StudyResult", "run_study", "best_of", "time_one_evaluation", "write_best_design", "write_front"]
 
 #: ``on_evaluation(evaluation, best so far or None, done, total)``.
 OnEvaluation = Callable[[Evaluation, Evaluation | None, int, int], None]
@@ -62,6 +67,11 @@ class StudyResult:
     def losses(self) -> np.ndarray:
         """The search's loss of each evaluation (:func:`~robosculpt.analysis.study.evaluate.loss`), (n,)."""
         return np.array([loss(self.study, e) for e in self.evaluations], dtype=float)
+
+    @property
+    def front(self) -> tuple[Evaluation, ...]:
+        """The Pareto front of the feasible evaluations (:func:`~robosculpt.analysis.study.pareto.pareto_front`)."""
+        return pareto_front(self.study, self.evaluations)
 
 
 def best_of(study: Study, evaluations: Iterable[Evaluation]) -> Evaluation | None:
@@ -93,15 +103,32 @@ def run_study(folder: StudyFolder, executor: Executor, on_evaluation: OnEvaluati
                 best = ev
             if on_evaluation is not None:
                 on_evaluation(ev, best, len(done), total)
-        search.tell(batch, [loss(study, done[c.index]) for c in batch])
+        search.tell(batch, [losses(study, done[c.index]) for c in batch])
     extra = sorted(set(done) - drawn)
     if extra:
         raise InvalidInput("the table has candidates the study does not draw", field=str(folder.table.path), value=extra[:5])
     evaluations = tuple(done[i] for i in sorted(done))
     folder.table.rewrite(evaluations)
     result = StudyResult(study, evaluations, best, resumed, time.perf_counter() - t0, executor.description)
+    if len(study.objectives) > 1:
+        write_front(study, result.front, folder.folder)
     atomic_write_text(folder.folder / "summary.json", json.dumps(_summary(result), indent=2))
     return result
+
+
+def write_front(study: Study, front: Iterable[Evaluation], folder: str | Path) -> None:
+    """``front.csv`` and ``front/INDEX/`` (:func:`write_best_design` of each front design) in ``folder``; the
+    designs are written beside and then swapped in, so that a folder never holds half of a front."""
+    folder = Path(folder)
+    front = tuple(front)
+    new, old = folder / "front.tmp", folder / "front"
+    shutil.rmtree(new, ignore_errors=True)
+    new.mkdir()
+    for ev in front:
+        write_best_design(study, ev, new / str(ev.index))
+    shutil.rmtree(old, ignore_errors=True)
+    new.rename(old)
+    write_front_table(study, front, folder / "front.csv")
 
 
 def _summary(result: StudyResult) -> dict[str, Any]:
@@ -113,6 +140,7 @@ def _summary(result: StudyResult) -> dict[str, Any]:
         "robot_source": robot.source,
         "search": {"method": study.search.method, "budget": study.search.budget, "seed": study.search.seed},
         "objective": {"maximize" if study.objective.maximize else "minimize": study.objective.metric.name},
+        "objectives": [{"maximize" if o.maximize else "minimize": o.metric.name} for o in study.objectives],
         "evaluations": len(result.evaluations),
         "feasible": result.feasible,
         "resumed": result.resumed,
@@ -127,6 +155,7 @@ def _summary(result: StudyResult) -> dict[str, Any]:
             "parameters": dict(zip(study.parameter_names, best.values, strict=True)),
             "metrics": {k: v if math.isfinite(v) else str(v) for k, v in best.metrics.items()},  # inf: "inf" (JSON has none)
         },
+        **({"front": [e.index for e in result.front]} if len(study.objectives) > 1 else {}),
     }
 
 

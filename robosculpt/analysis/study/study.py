@@ -1,4 +1,4 @@
-"""A checked study (``robosculpt optimize STUDY.toml``): robot, parameters, tasks, objective, constraints, search.
+"""A checked study (``robosculpt optimize STUDY.toml``): robot, parameters, tasks, objectives, constraints, search.
 
 The file is parsed into typed tables (:mod:`~robosculpt.analysis.study.file`), then built here, before any work
 starts: the rules that join several keys, the robot and task files read, the parameters' names resolved to their
@@ -18,7 +18,7 @@ from pathlib import Path
 from ..._validate import MAX_TOML_BYTES, parse_toml, read_text
 from ...errors import InvalidInput
 from .file import METHODS, SearchSettings, read_study_file
-from .goals import Constraint, Objective, constraint, objective
+from .goals import Constraint, Objective, constraint, objectives
 from .parameters import AnyParameter, parameter
 from .robot import RobotSource, robot_source
 from .tasks import StudyTask, study_task
@@ -28,17 +28,25 @@ __all__ = ["Study", "METHODS"]
 
 @dataclass(frozen=True)
 class Study:
-    """A checked study file. ``text`` is its TOML (its sha256 identifies a study in its folder)."""
+    """A checked study file. ``text`` is its TOML (its sha256 identifies a study in its folder).
+
+    ``objectives``: one, or several (a Pareto front), the ``maximize`` ones first; :attr:`objective` is the first.
+    """
 
     robot: RobotSource
     parameters: tuple[AnyParameter, ...]
     tasks: tuple[StudyTask, ...]
-    objective: Objective
+    objectives: tuple[Objective, ...]
     constraints: tuple[Constraint, ...]
     search: SearchSettings
     text: str
     source: str
     name: str = "study"
+
+    @property
+    def objective(self) -> Objective:
+        """The first objective: the one the ``best`` design is best in (the only one of a single-objective study)."""
+        return self.objectives[0]
 
     @property
     def sha256(self) -> str:
@@ -98,15 +106,24 @@ class Study:
         if len(set(labels)) != len(labels):
             raise InvalidInput("two tasks share a name", field="task.name", value=labels, expected="distinct names")
         constraints = tuple(constraint(i, row) for i, row in enumerate(keys.constraint))
-        _check_search(keys.search, len(parameters))
+        goals = objectives(keys.objective)
+        _check_search(keys.search, len(parameters), len(goals))
         name = keys.name if keys.name is not None else (Path(source).stem or "study")
         if not re.fullmatch(r"[\w.-]{1,64}", name):
             raise InvalidInput("must be a short name", field="name", value=name, expected="letters, digits, _ . -")
-        return cls(robot, tuple(parameters), tasks, objective(keys.objective), constraints, keys.search, text, source, name)
+        return cls(robot, tuple(parameters), tasks, goals, constraints, keys.search, text, source, name)
 
 
-def _check_search(search: SearchSettings, dimension: int) -> None:
-    """The rules of ``[search]`` that involve the parameters: CMA-ES needs two; its first step is within each range."""
+def _check_search(search: SearchSettings, dimension: int, goals: int) -> None:
+    """The rules of ``[search]`` that involve the parameters and objectives: CMA-ES needs two parameters and one
+    objective; its first step is within each range."""
+    if search.method == "cmaes" and goals > 1:
+        raise InvalidInput(
+            "CMA-ES optimises one objective",
+            field="search.method",
+            value=search.method,
+            expected='"nsga2", "random" or "grid" for several objectives',
+        )
     if search.method == "cmaes" and dimension < 2:
         raise InvalidInput(
             "CMA-ES needs at least two parameters", field="search.method", value=search.method, expected="random or grid for one"
