@@ -27,7 +27,8 @@ def _value(ev: Evaluation | None, study: Study) -> str:
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
-    """Run (or resume) a study; write DIR/evaluations.csv, summary.json, best/ and figures/."""
+    """Run (or resume) a study; write DIR/evaluations.csv, summary.json, best/ and figures/ (several objectives:
+    front.csv and front/ too); 0 when a candidate is feasible (then the front is not empty), 3 when none is."""
     from ..analysis.executor import open_executor
     from ..analysis.study.run import StudyFolder, run_study
     from ..analysis.study.study import Study
@@ -85,6 +86,8 @@ def _finish(args: argparse.Namespace, result: StudyResult) -> int:
         for c in study.constraints:
             rows.append((f"  {c.metric.name}", f"{best.metrics[c.metric.name]:.6g} ({'>=' if c.at_least else '<='} {c.bound:g})"))
         rows += _write_best(args, study, best, out / "best")
+    if len(study.objectives) > 1:
+        rows += _front_rows(result, out)
     figures = plot_study(result, out / "figures")
     rows.append(("figures", f"{len(figures) // 2} in {out / 'figures'}"))
     print_table(rows)
@@ -93,6 +96,25 @@ def _finish(args: argparse.Namespace, result: StudyResult) -> int:
         sys.stderr.write("robosculpt: no candidate meets the constraints; no best/ written\n")
         return EXIT_RUN_FAILED
     return EXIT_OK
+
+
+#: Front designs printed (all are in DIR/front.csv).
+FRONT_ROWS = 8
+
+
+def _front_rows(result: StudyResult, out: Any) -> list[tuple[str, str]]:
+    """The Pareto front's size and its first designs (by the first objective), each objective's value."""
+    study, front = result.study, result.front
+    goals = study.objectives
+    said = ", ".join(f"{'max' if o.maximize else 'min'} {o.metric.name}" for o in goals)
+    rows = [("front", f"{len(front)} of {result.feasible} feasible ({said}): {out / 'front.csv'}, {out / 'front'}")]
+    first = goals[0]
+    shown = sorted(front, key=lambda e: (first.loss(e.metrics[first.metric.name]), e.index))[:FRONT_ROWS]
+    for e in shown:
+        rows.append((f"  #{e.index}", ", ".join(f"{o.metric.name} {e.metrics[o.metric.name]:.4g}" for o in goals)))
+    if len(front) > len(shown):
+        rows.append(("  ...", f"{len(front) - len(shown)} more in front.csv"))
+    return rows
 
 
 def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder: Any) -> list[tuple[str, str]]:
@@ -148,7 +170,7 @@ def add_commands(sub: SubParsers[Parser]) -> None:
     """Register ``optimize``."""
     p = sub.add_parser("optimize", help="a design study: search DH parameters, base and placement over tasks, on Dask")
     p.add_argument("study", help="STUDY.toml (robosculpt formats: 'Design studies')")
-    p.add_argument("-o", "--output", help="study folder: evaluations.csv, summary.json, best/, figures/")
+    p.add_argument("-o", "--output", help="study folder: evaluations.csv, summary.json, best/, figures/ (and front.csv, front/)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT (default: a LocalCluster)")
     p.add_argument("--workers", type=int, help="LocalCluster worker processes, one thread each (default: all cores)")
     p.add_argument("--resume", action="store_true", help="finish the study in DIR without redoing its evaluations")

@@ -1,5 +1,6 @@
 """The figures of a design study (``DIR/figures/``): convergence, each parameter against the objective,
-and the feasible/infeasible map of the two most influential parameters.
+the feasible/infeasible map of the two most influential parameters, and (several objectives) the Pareto
+front: every feasible design grey, the front's highlighted, in the first two objectives (more: a panel a pair).
 
 A parameter's influence is the absolute Spearman rank correlation between its values and the
 search's loss (:meth:`robosculpt.analysis.study.run.StudyResult.losses`: the objective for feasible
@@ -27,6 +28,7 @@ STUDY_FIGURES = {
     "convergence": "objective of each evaluation (dots: feasible; crosses: infeasible, at the axis) and the best feasible so far",
     "parameters": "each parameter against the objective (feasible candidates)",
     "feasibility": "feasible / infeasible / failed candidates over the two most influential parameters",
+    "front": "several objectives: the feasible designs (grey) and their Pareto front (highlighted), a panel a pair of objectives",
 }
 
 
@@ -126,6 +128,31 @@ def _feasibility(result: StudyResult) -> object:
     return fig
 
 
+def _front(result: StudyResult) -> object:
+    plt = pyplot()
+    goals = result.study.objectives
+    ok = [e for e in result.evaluations if e.feasible]
+    front = result.front
+    pairs = [(0, 1)] if len(goals) == 2 else [(i, j) for i in range(len(goals)) for j in range(i + 1, len(goals))]
+    cols = min(3, len(pairs))
+    rows = -(-len(pairs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.0 * rows), squeeze=False)
+    for ax in axes.flat[len(pairs) :]:
+        ax.set_visible(False)
+    for ax, (i, j) in zip(axes.flat, pairs, strict=False):
+        xi, xj = goals[i].metric.name, goals[j].metric.name
+        ax.plot([e.metrics[xi] for e in ok], [e.metrics[xj] for e in ok], ".", color="0.7", label="feasible")
+        pts = sorted((e.metrics[xi], e.metrics[xj]) for e in front)
+        style = "o-" if len(goals) == 2 else "o"  # two objectives: the front is a monotone staircase, joined
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], style, color="C3", mfc="none", label=f"Pareto front ({len(front)})")
+        ax.set_xlabel(f"{xi} ({'max' if goals[i].maximize else 'min'})")
+        ax.set_ylabel(f"{xj} ({'max' if goals[j].maximize else 'min'})")
+        ax.legend(loc="best", fontsize=8)
+    fig.suptitle(f"{result.study.name}: Pareto front ({len(front)} of {len(ok)} feasible, {result.study.search.method})")
+    fig.tight_layout()
+    return fig
+
+
 def plot_study(result: StudyResult, folder: str | os.PathLike[str]) -> list[Path]:
     """Write the study figures (PNG + PDF) into ``folder`` (created); return the paths."""
     folder = Path(folder)
@@ -135,4 +162,6 @@ def plot_study(result: StudyResult, folder: str | os.PathLike[str]) -> list[Path
         return out
     for stem, make in (("convergence", _convergence), ("parameters", _parameters), ("feasibility", _feasibility)):
         out += save(make(result), folder, stem)  # type: ignore[arg-type]
+    if len(result.study.objectives) > 1:
+        out += save(_front(result), folder, "front")  # type: ignore[arg-type]
     return out

@@ -35,7 +35,7 @@ def test_cmaes_is_deterministic_and_depends_on_the_losses(study: Study) -> None:
         search, out = make_search(study), []
         while batch := search.ask():
             out += [c.values for c in batch]
-            search.tell(batch, [score(c.values) for c in batch])  # type: ignore[operator]
+            search.tell(batch, [(score(c.values),) for c in batch])  # type: ignore[operator]
         return out
 
     a = generations(lambda v: (v[0] - 0.09) ** 2)
