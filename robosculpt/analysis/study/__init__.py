@@ -37,8 +37,8 @@ if TYPE_CHECKING:
         Parameter,
         ToolPose,
     )
-    from .robot import RobotSource
     from .pareto import dominates, pareto_front
+    from .robot import RobotSource
     from .run import StudyResult, best_of, run_study, time_one_evaluation, write_best_design, write_front
     from .search import Candidate, candidate_count, make_search
     from .study import Study

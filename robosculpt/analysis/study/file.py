@@ -115,7 +115,7 @@ class SearchSettings(Table, frozen=True):
         ),
     ] = "cmaes"
     budget: Annotated[int, Meta(ge=1, le=MAX_BUDGET, description="evaluations")] = 100
-    seed: Annotated[int, Meta(ge=0, le=2**32 - 1, description="the random search's and CMA-ES's seed")] = 0
+    seed: Annotated[int, Meta(ge=0, le=2**32 - 1, description="the random search's, CMA-ES's and NSGA-II's seed")] = 0
     population: Annotated[
         Annotated[int, Meta(ge=2, le=10_000)] | None,
         Meta(description="a generation's size: CMA-ES's (default 4 + 3 ln d), NSGA-II's (default 20)"),

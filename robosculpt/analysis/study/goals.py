@@ -60,11 +60,15 @@ def objectives(keys: ObjectiveKeys) -> tuple[Objective, ...]:
         given = getattr(keys, sense)
         if given is None:
             continue
-        names = [(f"objective.{sense}", given)] if isinstance(given, str) else [(f"objective.{sense}[{k}]", n) for k, n in enumerate(given)]
+        if isinstance(given, str):
+            names = [(f"objective.{sense}", given)]
+        else:
+            names = [(f"objective.{sense}[{k}]", n) for k, n in enumerate(given)]
         for field, name in names:
             m = metric(name, field)
             if m.name in where:
-                raise InvalidInput("metric named twice", field=field, value=m.name, expected=f"each metric once (it is {where[m.name]})")
+                first = where[m.name]
+                raise InvalidInput("metric named twice", field=field, value=m.name, expected=f"each metric once (it is {first})")
             where[m.name] = field
             out.append(Objective(m, sense == "maximize"))
     if not out:

@@ -59,7 +59,6 @@ def write_front_table(study: Study, front: Iterable[Evaluation], path: str | os.
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(front_columns(study))
     for e in front:
-        writer.writerow(
-            [str(e.index), *(repr(float(v)) for v in e.values), *(repr(float(e.metrics[o.metric.name])) for o in study.objectives)]
-        )
+        goals = (repr(float(e.metrics[o.metric.name])) for o in study.objectives)
+        writer.writerow([str(e.index), *(repr(float(v)) for v in e.values), *goals])
     atomic_write_text(path, buf.getvalue())

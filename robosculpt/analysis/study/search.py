@@ -143,14 +143,14 @@ class _Nsga2:
 
     def __init__(self, study: Study) -> None:
         import optuna
-        from optuna.distributions import FloatDistribution
+        from optuna.distributions import BaseDistribution, FloatDistribution
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)  # a line a trial otherwise
         self._study = study
         self._population = study.search.population or NSGA2_POPULATION
         sampler = optuna.samplers.NSGAIISampler(population_size=self._population, seed=study.search.seed)
         self._optuna = optuna.create_study(directions=["minimize"] * len(study.objectives), sampler=sampler)
-        self._space = {f"u{k}": FloatDistribution(0.0, 1.0) for k in range(len(study.parameters))}
+        self._space: dict[str, BaseDistribution] = {f"u{k}": FloatDistribution(0.0, 1.0) for k in range(len(study.parameters))}
         self._trials: dict[int, optuna.Trial] = {}
         self._next = 0
 

@@ -3,8 +3,6 @@ NSGA-II's candidates (deterministic for a seed, a front that improves on ZDT1) a
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 from pathlib import Path
 
