@@ -188,6 +188,39 @@ def test_nsga2_draws_the_same_candidates_for_a_seed_in_generations_of_its_popula
         assert p.lower <= column.min() and column.max() <= p.upper
 
 
+_DRAW = """
+import sys
+from pathlib import Path
+from robosculpt.analysis.study.search import make_search
+from robosculpt.analysis.study.study import Study
+study = Study.load(sys.argv[1])
+search, out = make_search(study), []
+while batch := search.ask():
+    out += [c.values for c in batch]
+    search.tell(batch, [(float(sum(c.values)), float(c.values[0] - c.values[1])) for c in batch])
+print(repr(out))
+"""
+
+
+@pytest.mark.subprocess
+def test_nsga2_draws_the_same_candidates_in_another_process_whatever_its_hash_seed(tmp_path: Path) -> None:
+    """A resumed study re-draws its candidates in a new process: optuna's draws must not follow set or dict order."""
+    import os
+    import subprocess
+    import sys
+
+    study = _nsga2(tmp_path, 60, 10, more=True)
+    search, here = make_search(study), []
+    while batch := search.ask():
+        here += [c.values for c in batch]
+        search.tell(batch, [(float(sum(c.values)), float(c.values[0] - c.values[1])) for c in batch])
+    for hash_seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=hash_seed, PYTHONPATH=os.pathsep.join(sys.path))
+        run = subprocess.run([sys.executable, "-c", _DRAW, str(tmp_path / "study.toml")], env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        assert run.stdout.strip() == repr(here)
+
+
 def test_nsga2_front_improves_on_zdt1_where_random_search_finds_none(tmp_path: Path) -> None:
     """ZDT1 in 5 dimensions, 1000 candidates: a random search of the same budget covers under 30 % of the
     hypervolume near the true front (ref (1.1, 1.1)); NSGA-II over 60 %, generation after generation (seeds
