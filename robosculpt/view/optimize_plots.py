@@ -147,6 +147,8 @@ def _front(result: StudyResult) -> object:
         ax.plot([p[0] for p in pts], [p[1] for p in pts], style, color="C3", mfc="none", label=f"Pareto front ({len(front)})")
         ax.set_xlabel(f"{xi} ({'max' if goals[i].maximize else 'min'})")
         ax.set_ylabel(f"{xj} ({'max' if goals[j].maximize else 'min'})")
+        ax.locator_params(nbins=5)
+        ax.ticklabel_format(style="sci", scilimits=(-2, 3))  # mu1 ~ 1e-4: an axis multiplier, not 10-digit ticks
         ax.legend(loc="best", fontsize=8)
     fig.suptitle(f"{result.study.name}: Pareto front ({len(front)} of {len(ok)} feasible, {result.study.search.method})")
     fig.tight_layout()
