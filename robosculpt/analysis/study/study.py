@@ -1,4 +1,4 @@
-"""A checked study (``robosculpt optimize STUDY.toml``): robot, parameters, tasks, objective, constraints, search.
+"""A checked study (``robosculpt optimize STUDY.toml``): robot, parameters, tasks, objectives, constraints, search.
 
 The file is parsed into typed tables (:mod:`~robosculpt.analysis.study.file`), then built here, before any work
 starts: the rules that join several keys, the robot and task files read, the parameters' names resolved to their
@@ -17,12 +17,12 @@ from pathlib import Path
 
 from ..._validate import MAX_TOML_BYTES, parse_toml, read_text
 from ...errors import InvalidInput
+from .cohort import cohort_tasks
 from .file import METHODS, SearchSettings, read_study_file
-from .goals import Constraint, Objective, constraint, objective
+from .goals import Constraint, Objective, constraint, objectives
+from .metrics import QUANTILE_SUFFIX
 from .parameters import AnyParameter, parameter
 from .robot import RobotSource, robot_source
-from .cohort import cohort_tasks
-from .metrics import QUANTILE_SUFFIX
 from .tasks import StudyTask, study_task
 
 __all__ = ["Study", "METHODS"]
@@ -30,12 +30,15 @@ __all__ = ["Study", "METHODS"]
 
 @dataclass(frozen=True)
 class Study:
-    """A checked study file. ``text`` is its TOML (its sha256 identifies a study in its folder)."""
+    """A checked study file. ``text`` is its TOML (its sha256 identifies a study in its folder).
+
+    ``objectives``: one, or several (a Pareto front), the ``maximize`` ones first; :attr:`objective` is the first.
+    """
 
     robot: RobotSource
     parameters: tuple[AnyParameter, ...]
     tasks: tuple[StudyTask, ...]
-    objective: Objective
+    objectives: tuple[Objective, ...]
     constraints: tuple[Constraint, ...]
     search: SearchSettings
     text: str
@@ -51,6 +54,11 @@ class Study:
     @property
     def has_cohort(self) -> bool:
         return any(t.anatomy for t in self.tasks)
+
+    @property
+    def objective(self) -> Objective:
+        """The first objective: the one the ``best`` design is best in (the only one of a single-objective study)."""
+        return self.objectives[0]
 
     @property
     def sha256(self) -> str:
@@ -114,14 +122,14 @@ class Study:
         if len(set(labels)) != len(labels):
             raise InvalidInput("two tasks share a name", field="task.name", value=labels, expected="distinct names")
         constraints = tuple(constraint(i, row) for i, row in enumerate(keys.constraint))
+        goals = objectives(keys.objective)
         if not keys.cohort:
-            _check_no_cohort_metric(objective(keys.objective), constraints)
-        _check_search(keys.search, len(parameters))
+            _check_no_cohort_metric(goals, constraints)
+        _check_search(keys.search, len(parameters), len(goals))
         name = keys.name if keys.name is not None else (Path(source).stem or "study")
         if not re.fullmatch(r"[\w.-]{1,64}", name):
             raise InvalidInput("must be a short name", field="name", value=name, expected="letters, digits, _ . -")
-        goal = objective(keys.objective)
-        return cls(robot, tuple(parameters), tasks, goal, constraints, keys.search, text, source, name, keys.quantile)
+        return cls(robot, tuple(parameters), tasks, goals, constraints, keys.search, text, source, name, keys.quantile)
 
 
 def _named_files(doc: object, base: Path | None) -> list[Path]:
@@ -149,9 +157,9 @@ def _named_files(doc: object, base: Path | None) -> list[Path]:
     return sorted(found)
 
 
-def _check_no_cohort_metric(goal: Objective, constraints: tuple[Constraint, ...]) -> None:
+def _check_no_cohort_metric(goals: tuple[Objective, ...], constraints: tuple[Constraint, ...]) -> None:
     """A ``*_quantile`` metric is over a cohort's anatomies: refused in a study without one."""
-    named = [("objective", goal.metric)] + [(f"constraint[{i}].metric", c.metric) for i, c in enumerate(constraints)]
+    named = [("objective", g.metric) for g in goals] + [(f"constraint[{i}].metric", c.metric) for i, c in enumerate(constraints)]
     for field, m in named:
         if m.name.endswith(QUANTILE_SUFFIX):
             raise InvalidInput(
@@ -159,8 +167,16 @@ def _check_no_cohort_metric(goal: Objective, constraints: tuple[Constraint, ...]
             )
 
 
-def _check_search(search: SearchSettings, dimension: int) -> None:
-    """The rules of ``[search]`` that involve the parameters: CMA-ES needs two; its first step is within each range."""
+def _check_search(search: SearchSettings, dimension: int, goals: int) -> None:
+    """The rules of ``[search]`` that involve the parameters and objectives: CMA-ES needs two parameters and one
+    objective; its first step is within each range."""
+    if search.method == "cmaes" and goals > 1:
+        raise InvalidInput(
+            "CMA-ES optimises one objective",
+            field="search.method",
+            value=search.method,
+            expected='"nsga2", "random" or "grid" for several objectives',
+        )
     if search.method == "cmaes" and dimension < 2:
         raise InvalidInput(
             "CMA-ES needs at least two parameters", field="search.method", value=search.method, expected="random or grid for one"
