@@ -24,61 +24,27 @@ at the same k. So the losses, and therefore CMA-ES's next candidates, do not dep
 
 from __future__ import annotations
 
-import glob
 import math
 from collections.abc import Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..._tables import parse
-from ...errors import InvalidInput
-from ...ik.table import IK_KEYS
-from .file import CohortKeys
 from .metrics import FEASIBLE_FRACTION, METRICS, QUANTILE_SUFFIX, Metric, quantile_metric, worst
 from .outcome import TaskOutcome
-from .tasks import StudyTask, study_task
+from .tasks import StudyTask
 
 if TYPE_CHECKING:
     from .study import Study
 
 __all__ = [
-    "MAX_COHORT",
     "Rejection",
     "candidate_metrics",
-    "cohort_tasks",
     "combine",
     "allowed_failures",
     "rejection_violation",
     "worst_side_quantile",
 ]
-
-#: Most anatomies of one study (a cohort of 10^4 patients is a registry, not a study).
-MAX_COHORT = 10_000
-
-
-def cohort_tasks(i: int, row: dict[str, Any], folder: Path) -> tuple[StudyTask, ...]:
-    """Row ``i`` of ``[[cohort]]``: one task a matching file, in name order, each an anatomy.
-
-    Raises:
-        InvalidInput: an unknown key, a glob that matches no file or more than :data:`MAX_COHORT`, or a task file
-            that does not load (named ``cohort[i] FILE``).
-    """
-    where = f"cohort[{i}]"
-    ik = {k: v for k, v in row.items() if k in IK_KEYS}
-    keys = parse(CohortKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
-    pattern = keys.files if Path(keys.files).is_absolute() else str(folder / keys.files)
-    matches = sorted(p for p in glob.glob(pattern, recursive=True) if Path(p).is_file())
-    if not matches:
-        raise InvalidInput(
-            "matches no file", field=f"{where}.files", value=keys.files, expected=f"task files (relative to {folder})"
-        )
-    if len(matches) > MAX_COHORT:
-        raise InvalidInput("too many anatomies", field=f"{where}.files", value=len(matches), expected=f"at most {MAX_COHORT}")
-    base = {"rate": keys.rate, "stride": keys.stride, **ik}
-    base = {k: v for k, v in base.items() if v is not None}
-    return tuple(study_task(i, {"file": m, **base}, folder, where=f"{where} {Path(m).name}", anatomy=True) for m in matches)
 
 
 def allowed_failures(count: int, at_least: float) -> int:

@@ -17,13 +17,12 @@ from pathlib import Path
 
 from ..._validate import MAX_TOML_BYTES, parse_toml, read_text
 from ...errors import InvalidInput
-from .cohort import cohort_tasks
 from .file import METHODS, SearchSettings, read_study_file
 from .goals import Constraint, Objective, constraint, objectives
 from .metrics import QUANTILE_SUFFIX
 from .parameters import AnyParameter, parameter
 from .robot import RobotSource, robot_source
-from .tasks import StudyTask, study_task
+from .tasks import StudyTask, cohort_tasks, study_task
 
 __all__ = ["Study", "METHODS"]
 

@@ -4,8 +4,8 @@ Columns: ``index``, the parameters (by name), every metric of the candidate
 (:func:`~robosculpt.analysis.study.cohort.candidate_metrics`: each run metric, ``feasible_fraction`` and, with a
 cohort, each ``*_quantile``), ``status``, ``feasible``, ``reason``, ``violation``, ``seconds``, ``worker``,
 ``decided_at`` (with a cohort: the anatomy at which feasible_fraction could no longer be met, else 0).
-Numbers are written with ``repr`` (they read back to the same float); a failed evaluation's metrics are empty cells. Each row is one write followed by
-a flush and an fsync, so a killed study leaves complete rows and at most one partial last
+Numbers are written with ``repr`` (they read back to the same float); a failed evaluation's metrics are empty
+cells. Each row is one write followed by a flush and an fsync, so a killed study leaves complete rows and at most one partial last
 line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
 in index order, atomically.
 """

@@ -1,7 +1,8 @@
-"""The study's tasks (``[[task]]``): each task file's document, its rate, its ``[ik]`` overrides, its collision stride."""
+"""The study's tasks (``[[task]]``, ``[[cohort]]``'s anatomies): each task file's document, rate, ``[ik]`` keys, stride."""
 
 from __future__ import annotations
 
+import glob
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,9 +15,9 @@ from ...errors import InvalidInput
 from ...ik.table import IK_KEYS
 from ...task.arrays import AnyTaskSpec
 from ...task.files import spec_from_dict
-from .file import TaskKeys, study_path
+from .file import CohortKeys, TaskKeys, study_path
 
-__all__ = ["StudyTask", "study_task"]
+__all__ = ["StudyTask", "study_task", "cohort_tasks", "MAX_COHORT"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,33 @@ def study_task(i: int, row: dict[str, Any], folder: Path, *, where: str = "", an
         key = (exc.field or "").removeprefix("ik.")  # a [task] row takes the [ik] keys themselves
         raise InvalidInput(exc.message, field=f"{where}.{key}", value=exc.value, expected=exc.expected) from exc
     return task
+
+
+#: Most anatomies of one study (a cohort of 10^4 patients is a registry, not a study).
+MAX_COHORT = 10_000
+
+
+def cohort_tasks(i: int, row: dict[str, Any], folder: Path) -> tuple[StudyTask, ...]:
+    """Row ``i`` of ``[[cohort]]``: one task a matching file, in name order, each an anatomy.
+
+    Raises:
+        InvalidInput: an unknown key, a glob that matches no file or more than :data:`MAX_COHORT`, or a task file
+            that does not load (named ``cohort[i] FILE``).
+    """
+    where = f"cohort[{i}]"
+    ik = {k: v for k, v in row.items() if k in IK_KEYS}
+    keys = parse(CohortKeys, {k: v for k, v in row.items() if k not in IK_KEYS}, where=where)
+    pattern = keys.files if Path(keys.files).is_absolute() else str(folder / keys.files)
+    matches = sorted(p for p in glob.glob(pattern, recursive=True) if Path(p).is_file())
+    if not matches:
+        raise InvalidInput(
+            "matches no file", field=f"{where}.files", value=keys.files, expected=f"task files (relative to {folder})"
+        )
+    if len(matches) > MAX_COHORT:
+        raise InvalidInput("too many anatomies", field=f"{where}.files", value=len(matches), expected=f"at most {MAX_COHORT}")
+    base = {"rate": keys.rate, "stride": keys.stride, **ik}
+    base = {k: v for k, v in base.items() if v is not None}
+    return tuple(study_task(i, {"file": m, **base}, folder, where=f"{where} {Path(m).name}", anatomy=True) for m in matches)
 
 
 def _check_ik(spec: AnyTaskSpec) -> None:
