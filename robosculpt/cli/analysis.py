@@ -202,7 +202,9 @@ def _placements(
 def add_scheduler(p: argparse.ArgumentParser) -> None:
     """``--scheduler ADDRESS``: run the work items on a running Dask cluster."""
     p.add_argument(
-        "--scheduler", metavar="ADDRESS", help="run on a running Dask scheduler, tcp://HOST:PORT (dask worker processes)"
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a running Dask scheduler: tcp://HOST:PORT or its --scheduler-file (dask worker processes)",
     )
 
 

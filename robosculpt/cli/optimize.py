@@ -171,7 +171,11 @@ def add_commands(sub: SubParsers[Parser]) -> None:
     p = sub.add_parser("optimize", help="a design study: search DH parameters, base and placement over tasks, on Dask")
     p.add_argument("study", help="STUDY.toml (robosculpt formats: 'Design studies')")
     p.add_argument("-o", "--output", help="study folder: evaluations.csv, summary.json, best/, figures/ (and front.csv, front/)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT (default: a LocalCluster)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running Dask scheduler: tcp://HOST:PORT or its --scheduler-file (default: a LocalCluster)",
+    )
     p.add_argument("--workers", type=int, help="LocalCluster worker processes, one thread each (default: all cores)")
     p.add_argument("--resume", action="store_true", help="finish the study in DIR without redoing its evaluations")
     p.add_argument(

@@ -84,6 +84,47 @@ def test_bad_scheduler_addresses(address: str) -> None:
         check_scheduler_address(address)
 
 
+def test_a_scheduler_file_gives_its_address_or_a_clear_error(tmp_path: Path) -> None:
+    """A batch job's workers find the scheduler through the file `dask scheduler --scheduler-file` writes."""
+    good = tmp_path / "scheduler.json"
+    good.write_text('{"type": "Scheduler", "id": "Scheduler-1", "address": "tcp://10.1.2.3:8786", "workers": {}}')
+    assert check_scheduler_address(str(good)) == "tcp://10.1.2.3:8786"
+    for text, needle in (("not json", "not JSON"), ('{"id": 1}', "no address"), ('{"address": "ftp://h:1"}', "not a scheduler")):
+        good.write_text(text)
+        with pytest.raises(InvalidInput, match=needle) as err:
+            check_scheduler_address(str(good), field="--scheduler")
+        assert err.value.field == "--scheduler"
+
+
+@pytest.mark.subprocess
+def test_a_study_runs_on_the_scheduler_a_scheduler_file_names(tmp_path: Path) -> None:
+    from oracles.study import write_study
+
+    from robosculpt.analysis.executor import DaskExecutor
+
+    study = tmp_path / "study.toml"
+    write_study(tmp_path, method="random", budget=2)
+    with ExternalCluster(1, scheduler_file=tmp_path / "scheduler.json"):
+        assert main(
+            [
+                "optimize",
+                str(study),
+                "-o",
+                str(tmp_path / "out"),
+                "--scheduler",
+                str(tmp_path / "scheduler.json"),
+                "--no-report",
+                "--quiet",
+            ]
+        ) in (0, 3)
+        executor = DaskExecutor(str(tmp_path / "scheduler.json"))
+        try:
+            assert executor.workers == 1
+        finally:
+            executor.close()
+    assert len((tmp_path / "out" / "evaluations.csv").read_text().splitlines()) == 3
+
+
 @pytest.mark.subprocess
 def test_manipulability_and_placement_on_an_external_cluster(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     local, remote = tmp_path / "local.npz", tmp_path / "remote.npz"

@@ -87,10 +87,11 @@ def dask_cli() -> str:
 class ExternalCluster:
     """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped (process groups) on exit."""
 
-    def __init__(self, workers: int = 2) -> None:
+    def __init__(self, workers: int = 2, scheduler_file: Path | None = None) -> None:
         self.port = free_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         self.workers = workers
+        self.scheduler_file = scheduler_file  # also written by the scheduler (`--scheduler-file`), as on a batch system
         self.procs: list[subprocess.Popen[bytes]] = []
 
     def _start(self, *args: str) -> None:
@@ -103,7 +104,8 @@ class ExternalCluster:
     def __enter__(self) -> ExternalCluster:
         from distributed import Client
 
-        self._start("scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard")
+        extra = ["--scheduler-file", str(self.scheduler_file)] if self.scheduler_file is not None else []
+        self._start("scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard", *extra)
         for _ in range(self.workers):
             self._start("worker", self.address, "--nthreads", "1", "--no-nanny", "--host", "127.0.0.1", "--no-dashboard")
         with Client(self.address, timeout=60) as client:
