@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from ...model.robot import Robot
     from ...task.arrays import AnyTaskSpec
 
-__all__ = ["Evaluation", "evaluate", "loss", "losses", "PENALTY", "STATUSES"]
+__all__ = ["Evaluation", "evaluate", "evaluate_design", "loss", "losses", "PENALTY", "STATUSES"]
 
 #: Loss of a candidate missing its constraints: PENALTY * (1 + violation); a failed one: PENALTY**2.
 PENALTY = 1e12
@@ -142,13 +142,35 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
 
     study, index, values = item
     t0 = time.perf_counter()
+    try:
+        design = build_design(study, values)
+        robot = design.robot(source=f"<{study.name} candidate {index}>")
+    except RobosculptError as exc:
+        reason = " ".join(f"design: {type(exc).__name__}: {exc}".split())
+        return Evaluation(index, tuple(values), {}, "failed", reason, math.inf, time.perf_counter() - t0, worker_name())
+    return evaluate_design(study, robot, design.specs, index=index, values=tuple(values), started=t0)
+
+
+def evaluate_design(
+    study: Study,
+    robot: Robot,
+    specs: Sequence[AnyTaskSpec],
+    *,
+    index: int = 0,
+    values: tuple[float, ...] = (),
+    started: float | None = None,
+) -> Evaluation:
+    """A robot and its tasks (one spec per study task) judged as the study judges a candidate; never raises for one.
+
+    :func:`evaluate` builds a candidate's design and calls this; a script calls it with any robot (the thesis
+    design over a cohort: ``Robot.default()`` and each task's own spec).
+    """
+    t0 = time.perf_counter() if started is None else started
     outcomes: list[TaskOutcome] = []
     rejection = Rejection(study)
     reason, stage = "", "design"
     try:
-        design = build_design(study, values)
-        robot = design.robot(source=f"<{study.name} candidate {index}>")
-        for task, spec in zip(study.tasks, design.specs, strict=True):
+        for task, spec in zip(study.tasks, specs, strict=True):
             stage = task.label
             if rejection.decided_at and study.search.early_rejection:
                 outcomes.append(TaskOutcome(task.label, "skipped", "not run: the candidate was already rejected"))
@@ -165,14 +187,14 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     seconds = time.perf_counter() - t0
     if reason:
         return Evaluation(
-            index, tuple(values), {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name(), 0, tuple(outcomes)
+            index, values, {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name(), 0, tuple(outcomes)
         )
     metrics = combine(study, study.tasks, outcomes)
     status, why, violation = judge(study, metrics, rejection.decided_at)
     if rejection.decided_at:
         why += ": " + _failed_anatomies(outcomes, study.tasks)
     return Evaluation(
-        index, tuple(values), metrics, status, why, violation, seconds, worker_name(), rejection.decided_at, tuple(outcomes)
+        index, values, metrics, status, why, violation, seconds, worker_name(), rejection.decided_at, tuple(outcomes)
     )
 
 
