@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from ...errors import RobosculptError
 from ..executor import worker_name
-from .metrics import run_metrics, worst
+from .metrics import design_metrics, named_metrics, run_metrics, worst
 from .study import Study
 
 if TYPE_CHECKING:
@@ -42,8 +42,8 @@ class Evaluation:
     Attributes:
         index: The candidate's index (its seed and its row).
         values: The parameters' values, in the study's order (m, rad).
-        metrics: Every metric (:data:`~robosculpt.analysis.study.metrics.METRICS`), worst over the tasks;
-            empty when a task failed.
+        metrics: Every metric (:data:`~robosculpt.analysis.study.metrics.METRICS`), worst over the tasks, but
+            the on-demand ones the study does not name (:func:`.metrics.named_metrics`); empty when a task failed.
         status: ``ok`` (feasible), ``infeasible`` (a constraint missed) or ``failed`` (a task failed).
         reason: Why it is not feasible ("" when it is).
         violation: Sum of the relative constraint violations (0 when met; inf when failed).
@@ -65,18 +65,21 @@ class Evaluation:
 
 
 def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:
-    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective)."""
-    missed = [(c, metrics[c.metric.name]) for c in study.constraints]
+    """Status, reason and violation of a candidate's metrics (ok only with every constraint met and a finite objective).
+
+    Only the named metrics are judged; a named one missing counts as NaN (not measured).
+    """
+    missed = [(c, metrics.get(c.metric.name, math.nan)) for c in study.constraints]
     missed = [(c, v) for c, v in missed if c.violation(v) > 0 or math.isnan(v)]
     if not missed:
-        if not math.isfinite(metrics[study.objective.metric.name]):  # NaN, or inf (no table): nothing was measured
+        if not math.isfinite(metrics.get(study.objective.metric.name, math.nan)):  # NaN, or inf (no table): nothing was measured
             return "infeasible", f"{study.objective.metric.name} is not a finite number", math.inf
         return "ok", "", 0.0
     violation = sum(c.violation(v) if not math.isnan(v) else math.inf for c, v in missed)
     return "infeasible", "; ".join(c.describe(v) for c, v in missed), violation
 
 
-def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, float] | None, str]:
+def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int, names: set[str]) -> tuple[dict[str, float] | None, str]:
     from ...ik.integrators import run_spec
     from ..collisions import collision_report
 
@@ -85,7 +88,7 @@ def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, f
     if result.failure is not None:
         return None, f"the run stopped ({result.failure.kind}) at t = {result.failure.time:.6g} s: {result.failure.message}"
     report = collision_report(robot, result, stride=stride)
-    return run_metrics(result, report), ""
+    return run_metrics(result, report, robot=robot, spec=spec, names=names), ""
 
 
 def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
@@ -101,7 +104,7 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
         robot = design.robot(source=f"<{study.name} candidate {index}>")
         for task, spec in zip(study.tasks, design.specs, strict=True):
             stage = task.label
-            metrics, why = _run_task(robot, spec, task.stride)
+            metrics, why = _run_task(robot, spec, task.stride, named_metrics(study))
             if metrics is None:
                 reason = f"{task.label}: {why}"
                 break
@@ -111,7 +114,7 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     seconds = time.perf_counter() - t0
     if reason:
         return Evaluation(index, tuple(values), {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name())
-    metrics = worst(per_task)
+    metrics = worst(per_task) | design_metrics(design)
     status, why, violation = judge(study, metrics)
     return Evaluation(index, tuple(values), metrics, status, why, violation, seconds, worker_name())
 

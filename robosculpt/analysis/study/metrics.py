@@ -5,11 +5,30 @@ better for a designer: mu1, sigma, distances), ``max_*`` the largest (lower is b
 errors, rates). Over several tasks a metric is the worst over them: the minimum of the
 ``min_*``, the maximum of the ``max_*``, so a constraint that holds for the study holds for
 every task.
+
+A metric's ``kind`` says which way is worse: ``min`` (higher is better; the worst over tasks is the
+least), ``max`` (lower is better; the largest). Its ``scope`` says what it measures: ``run``, one task's
+run (combined over the tasks by the worst), or ``design``, the robot alone (:func:`design_metrics`, the
+same for every task). An ``on_demand`` metric costs too much to compute for every candidate: it is
+computed only when the study names it (objective or constraint), else its cell is empty.
+
+The design measures of issue 26 (:mod:`~robosculpt.analysis.study.measures`):
+
+* ``gci``: the global conditioning index over the cavity, mean of 1/kappa(J_aug) over the run's samples;
+* ``dexterous_volume`` (m^3, on demand): the volume over the cavity reachable with every tool axis within the
+  task's inclination bound (:mod:`~robosculpt.analysis.study.dexterity`);
+* ``min_head_distance`` (m): the closest approach of the arm's collision geometry to the patient's head
+  (the ``arm_head`` pairs of :func:`robosculpt.analysis.collision_report`, every ``stride``-th sample of
+  the run), the least over every task's path: the issue's "minimum distance to the head along every path";
+* ``max_qdot`` (rad/s for a revolute joint, m/s for the prismatic): the largest |qdot_i| over the joints
+  and the samples, the worst over the tasks: the issue's "worst joint speed";
+* ``link_length_sum`` (m, design): the robot's size, sum of |a| + |d| over a DH table's rows (the URDF's
+  joint origins' lengths for a URDF robot).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -19,18 +38,34 @@ from ...errors import InvalidInput
 
 if TYPE_CHECKING:
     from ...ik.result import IKResult
+    from ...model.robot import Robot
+    from ...task.arrays import AnyTaskSpec
     from ..collisions import CollisionReport
+    from .design import Design
+    from .study import Study
 
-__all__ = ["Metric", "METRICS", "metric", "run_metrics", "worst"]
+__all__ = ["Metric", "METRICS", "SCOPES", "metric", "named_metrics", "required_metrics", "run_metrics", "design_metrics", "worst"]
+
+#: What a metric measures: one task's run, or the robot alone.
+SCOPES = ("run", "design")
 
 
 class Metric(NamedTuple):
-    """A measure of one run: its name, unit, what it is, and its direction (``min`` or ``max`` along the run)."""
+    """A measure: its name, unit, what it is, its direction, its scope, and whether it is computed only when named.
+
+    Attributes:
+        kind: ``min`` (higher is better: a worse task has less) or ``max`` (lower is better).
+        scope: ``run`` (of one task's run, the worst over the tasks) or ``design`` (of the robot alone).
+        on_demand: Computed only when the study names it (its objective or a constraint): it costs too much
+            for every candidate. Else its cell of the evaluations table is empty.
+    """
 
     name: str
     unit: str
     description: str
     kind: str  # "min": the smallest along the run, a worse task has less; "max": the largest, a worse task has more
+    scope: str = "run"
+    on_demand: bool = False
 
 
 def _distance(report: CollisionReport | None, group: str) -> float:
@@ -64,7 +99,12 @@ _TABLE: tuple[tuple[Metric, Callable[[IKResult, CollisionReport | None], float]]
     (_M("max_qddot", "rad/s^2 or m/s^2", "largest joint acceleration", "max"), lambda r, c: float(np.abs(r.qddot).max())),
     (_M("min_alpha", "", "smallest path-speed scaling (1 for the thesis formulation)", "min"), lambda r, c: _alpha(r)),
 )
-METRICS: dict[str, Metric] = {m.name: m for m, _ in _TABLE}
+_GCI = _M("gci", "", "global conditioning index: mean of 1/kappa(J_aug) over the run (Gosselin & Angeles)", "min")
+_DEXTEROUS = _M(
+    "dexterous_volume", "m^3", "volume over the cavity reachable with every axis within max_inclination", "min", "run", True
+)
+_LINKS = _M("link_length_sum", "m", "the robot's size: sum of |a| + |d| of its DH rows (URDF: joint origins)", "max", "design")
+METRICS: dict[str, Metric] = {m.name: m for m in (*(m for m, _ in _TABLE), _GCI, _DEXTEROUS, _LINKS)}
 _VALUE = {m.name: f for m, f in _TABLE}
 
 
@@ -79,18 +119,66 @@ def metric(name: object, field: str) -> Metric:
     return METRICS[name]
 
 
-def run_metrics(result: IKResult, report: CollisionReport | None) -> dict[str, float]:
-    """Every metric of one run (and its collision report; None: distances are inf), by name."""
-    return {name: f(result, report) for name, f in _VALUE.items()}
+def named_metrics(study: Study) -> set[str]:
+    """The metrics the study names (its objective and constraints): the on-demand ones it computes."""
+    return {study.objective.metric.name, *(c.metric.name for c in study.constraints)}
+
+
+def required_metrics(study: Study) -> set[str]:
+    """The metrics every non-failed evaluation of ``study`` has: all but the on-demand ones it does not name."""
+    return {name for name, m in METRICS.items() if not m.on_demand} | named_metrics(study)
+
+
+def run_metrics(
+    result: IKResult,
+    report: CollisionReport | None,
+    *,
+    robot: Robot | None = None,
+    spec: AnyTaskSpec | None = None,
+    names: Collection[str] = (),
+) -> dict[str, float]:
+    """The ``run`` metrics of one run (and its collision report; None: distances are inf), by name.
+
+    Args:
+        result: The run.
+        report: Its collision report, or None.
+        robot: The robot it ran (needed by an on-demand metric named in ``names``).
+        spec: The task it ran (default the run's own, ``result.task.spec``).
+        names: The on-demand metrics to compute as well (``dexterous_volume``); the others are always computed.
+
+    Raises:
+        InvalidInput: an on-demand metric named without the robot.
+    """
+    from .measures import gci, run_dexterous_volume
+
+    out = {name: f(result, report) for name, f in _VALUE.items()}
+    out[_GCI.name] = gci(result)
+    if _DEXTEROUS.name in names:
+        if robot is None:
+            raise InvalidInput("needs the robot", field=_DEXTEROUS.name, expected="run_metrics(..., robot=ROBOT)")
+        out[_DEXTEROUS.name] = run_dexterous_volume(robot, spec if spec is not None else result.task.spec, result)
+    return out
+
+
+def design_metrics(design: Design) -> dict[str, float]:
+    """The ``design`` metrics of a candidate's design (its robot alone), by name."""
+    from .measures import design_link_length_sum
+
+    return {_LINKS.name: design_link_length_sum(design)}
 
 
 def worst(per_task: Iterable[Mapping[str, float]]) -> dict[str, float]:
-    """Each metric's worst value over the tasks: min of the ``min`` kind, max of the ``max`` kind."""
+    """Each metric's worst value over the tasks: min of the ``min`` kind, max of the ``max`` kind.
+
+    A metric missing from a task's row (an on-demand metric not computed) is missing from the result.
+    """
     rows = list(per_task)
     if not rows:
         raise InvalidInput("no task to combine", field="task", expected="at least one [[task]]")
     out = {}
     for name, m in METRICS.items():
+        if not all(name in row for row in rows):
+            continue
         values = [row[name] for row in rows]
         out[name] = min(values) if m.kind == "min" else max(values)
     return out

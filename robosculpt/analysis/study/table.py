@@ -3,7 +3,8 @@
 Columns: ``index``, the parameters (by name), every metric of
 :data:`~robosculpt.analysis.study.metrics.METRICS`, ``status``, ``feasible``, ``reason``,
 ``violation``, ``seconds``, ``worker``. Numbers are written with ``repr`` (they read back to the
-same float); a failed evaluation's metrics are empty cells. Each row is one write followed by
+same float); a failed evaluation's metrics are empty cells, and so is an on-demand metric the study
+does not name (not computed, :func:`~robosculpt.analysis.study.metrics.required_metrics`). Each row is one write followed by
 a flush and an fsync, so a killed study leaves complete rows and at most one partial last
 line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
 in index order, atomically.
@@ -22,7 +23,7 @@ from ..._validate import read_text
 from ...errors import InvalidInput
 from ...io import atomic_write_text
 from .evaluate import STATUSES, Evaluation, judge
-from .metrics import METRICS
+from .metrics import METRICS, required_metrics
 from .study import Study
 
 __all__ = ["EvaluationTable", "columns"]
@@ -118,8 +119,13 @@ class EvaluationTable:
         except ValueError as exc:
             raise InvalidInput(f"not a number: {exc}", field=where) from exc
         status = named["status"]
-        if status not in STATUSES or (status != "failed" and len(metrics) != len(METRICS)):
-            raise InvalidInput("malformed row", field=where, value=status, expected=" | ".join(STATUSES) + " with every metric")
+        if status not in STATUSES or (status != "failed" and not required_metrics(self.study) <= metrics.keys()):
+            raise InvalidInput(
+                "malformed row",
+                field=where,
+                value=status,
+                expected=" | ".join(STATUSES) + " with every metric the study computes",
+            )
         if not all(math.isfinite(v) for v in values) or index < 0:
             raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and finite parameters")
         if not (math.isfinite(seconds) and seconds >= 0) or math.isnan(violation):
