@@ -80,7 +80,11 @@ def _urdf(wrist_limit: float = 0.6, prismatic_only: bool = False) -> str:
     The tool axis is Rz(q4) Ry(q5) Rz(q6) e_z: its angle from +z is |q5|, so it reaches every axis within
     wrist_limit of +z at every position the gantry reaches, and no axis beyond it.
     """
-    joints = [("px", "prismatic", "1 0 0", -0.5, 0.5), ("py", "prismatic", "0 1 0", -0.5, 0.5), ("pz", "prismatic", "0 0 1", -0.5, 0.5)]
+    joints = [
+        ("px", "prismatic", "1 0 0", -0.5, 0.5),
+        ("py", "prismatic", "0 1 0", -0.5, 0.5),
+        ("pz", "prismatic", "0 0 1", -0.5, 0.5),
+    ]
     if not prismatic_only:
         joints += [
             ("r1", "revolute", "0 0 1", -math.pi, math.pi),
@@ -96,7 +100,9 @@ def _urdf(wrist_limit: float = 0.6, prismatic_only: bool = False) -> str:
             f'<joint name="{name}" type="{kind}"><parent link="{links[k]}"/><child link="{links[k + 1]}"/>'
             f'<origin xyz="0 0 0"/><axis xyz="{axis}"/><limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/></joint>'
         )
-    xml.append(f'<joint name="tool_fixed" type="fixed"><parent link="{links[-1]}"/><child link="tool"/><origin xyz="0 0 0.05"/></joint>')
+    xml.append(
+        f'<joint name="tool_fixed" type="fixed"><parent link="{links[-1]}"/><child link="tool"/><origin xyz="0 0 0.05"/></joint>'
+    )
     return "\n".join([*xml, "</robot>"])
 
 
@@ -152,7 +158,9 @@ def test_the_ik_reaches_what_it_says_and_brute_force_misses_what_it_misses(short
     k = axes.shape[0]
     near = np.argmin(np.linalg.norm(grid.points[:, None] - result.task.p[None], axis=2), axis=1)
     targets, wanted = np.repeat(grid.points, k, axis=0), np.tile(axes, (grid.points.shape[0], 1))
-    reached, q = solve_position_axis(chain, robot.limits.lower, robot.limits.upper, np.repeat(result.q[near], k, 0), targets, wanted)
+    reached, q = solve_position_axis(
+        chain, robot.limits.lower, robot.limits.upper, np.repeat(result.q[near], k, 0), targets, wanted
+    )
     assert 0.2 < reached.mean() < 1.0  # some reached, some not: the case tests both ways
     for i in np.flatnonzero(reached):
         T = robot.fk(q[i])
@@ -266,7 +274,9 @@ def test_an_empty_on_demand_cell_reads_back_and_a_named_one_must_be_there(tmp_pa
     named = Study.load(path)
     other = EvaluationTable(tmp_path / "named.csv", named)
     other.create()
-    other.append(Evaluation(0, (0.08, 0.01), metrics, "infeasible", "dexterous_volume is not a finite number", math.inf, 1.0, "h"))
+    other.append(
+        Evaluation(0, (0.08, 0.01), metrics, "infeasible", "dexterous_volume is not a finite number", math.inf, 1.0, "h")
+    )
     with pytest.raises(InvalidInput, match="with every metric the study computes"):
         other.read()
 
@@ -280,3 +290,22 @@ def test_an_evaluation_computes_the_dexterous_volume_only_when_its_study_names_i
     assert 0.0 < ev.metrics["gci"] <= 1.0
     plain = evaluate((Study.load(write_study(tmp_path)), 0, (0.08, 0.012)))
     assert "dexterous_volume" not in plain.metrics and plain.metrics["gci"] == ev.metrics["gci"]
+
+
+def test_a_urdf_design_s_link_length_sum_is_its_joint_origins(tmp_path: Path) -> None:
+    """A URDF robot: the committed URDF's joint origins on the way to ``tool`` (their d's, 0.420 m), the base moved
+    (``base.xyz.x``, the joint from ``world``) not counted."""
+    from robosculpt.analysis.study.design import build_design
+
+    path = write_study(tmp_path)
+    text = path.read_text().replace(
+        'name = "joint3.d"\nlower = 0.06\nupper = 0.10', 'name = "base.xyz.x"\nlower = -0.1\nupper = 0.1'
+    )
+    path.write_text(f'[robot]\nurdf = "{default_urdf_path()}"\n' + text)
+    study = Study.load(path)
+    assert study.robot.table is None
+    assert design_metrics(build_design(study, (0.05, 0.01)))["link_length_sum"] == pytest.approx(0.420, abs=1e-12)
+    urdf = _urdf()  # the gantry: only the tool's 0.05 m offset has a length
+    assert urdf_link_length_sum(urdf, "tool") == pytest.approx(0.05, abs=1e-15)
+    with pytest.raises(InvalidInput, match="no such link"):
+        urdf_link_length_sum(urdf, "hand")
