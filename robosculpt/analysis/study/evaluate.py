@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from ...errors import RobosculptError
 from ..executor import worker_name
-from .metrics import design_metrics, named_metrics, run_metrics, worst
+from .metrics import METRICS, design_metrics, run_metrics, worst
 from .study import Study
 
 if TYPE_CHECKING:
@@ -43,7 +43,7 @@ class Evaluation:
         index: The candidate's index (its seed and its row).
         values: The parameters' values, in the study's order (m, rad).
         metrics: Every metric (:data:`~robosculpt.analysis.study.metrics.METRICS`), worst over the tasks, but
-            the on-demand ones the study does not name (:func:`.metrics.named_metrics`); empty when a task failed.
+            the on-demand ones the study does not name (:func:`named_metrics`); empty when a task failed.
         status: ``ok`` (feasible), ``infeasible`` (a constraint missed) or ``failed`` (a task failed).
         reason: Why it is not feasible ("" when it is).
         violation: Sum of the relative constraint violations (0 when met; inf when failed).
@@ -62,6 +62,16 @@ class Evaluation:
     @property
     def feasible(self) -> bool:
         return self.status == "ok"
+
+
+def named_metrics(study: Study) -> set[str]:
+    """The metrics the study names (its objective and constraints): the on-demand ones it computes."""
+    return {study.objective.metric.name, *(c.metric.name for c in study.constraints)}
+
+
+def required_metrics(study: Study) -> set[str]:
+    """The metrics every non-failed evaluation of ``study`` has: all but the on-demand ones it does not name."""
+    return {name for name, m in METRICS.items() if not m.on_demand} | named_metrics(study)
 
 
 def judge(study: Study, metrics: dict[str, float]) -> tuple[str, str, float]:

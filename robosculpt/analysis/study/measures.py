@@ -20,7 +20,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -31,9 +31,28 @@ if TYPE_CHECKING:
     from ...model.dh import DHTable
     from ...model.robot import Robot
     from ...task.arrays import AnyTaskSpec
-    from .design import Design
 
-__all__ = ["gci", "max_inclination", "run_dexterous_volume", "link_length_sum", "urdf_link_length_sum"]
+__all__ = [
+    "DesignParts",
+    "gci",
+    "max_inclination",
+    "run_dexterous_volume",
+    "link_length_sum",
+    "urdf_link_length_sum",
+    "design_link_length_sum",
+]
+
+
+class DesignParts(Protocol):
+    """What the design measures read of a candidate's :class:`~robosculpt.analysis.study.design.Design`."""
+
+    @property
+    def urdf(self) -> str: ...
+
+    @property
+    def table(self) -> DHTable | None: ...
+
+    def robot(self, source: str = "<design>") -> Robot: ...
 
 
 def gci(result: IKResult) -> float:
@@ -124,7 +143,7 @@ def urdf_link_length_sum(urdf_text: str, tool_link: str) -> float:
     return total
 
 
-def design_link_length_sum(design: Design) -> float:
+def design_link_length_sum(design: DesignParts) -> float:
     """:func:`link_length_sum` of a design's DH table, or :func:`urdf_link_length_sum` of its URDF (to its tool link)."""
     if design.table is not None:
         return link_length_sum(design.table)

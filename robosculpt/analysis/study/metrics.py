@@ -41,10 +41,9 @@ if TYPE_CHECKING:
     from ...model.robot import Robot
     from ...task.arrays import AnyTaskSpec
     from ..collisions import CollisionReport
-    from .design import Design
-    from .study import Study
+    from .measures import DesignParts
 
-__all__ = ["Metric", "METRICS", "SCOPES", "metric", "named_metrics", "required_metrics", "run_metrics", "design_metrics", "worst"]
+__all__ = ["Metric", "METRICS", "SCOPES", "metric", "run_metrics", "design_metrics", "worst"]
 
 #: What a metric measures: one task's run, or the robot alone.
 SCOPES = ("run", "design")
@@ -119,16 +118,6 @@ def metric(name: object, field: str) -> Metric:
     return METRICS[name]
 
 
-def named_metrics(study: Study) -> set[str]:
-    """The metrics the study names (its objective and constraints): the on-demand ones it computes."""
-    return {study.objective.metric.name, *(c.metric.name for c in study.constraints)}
-
-
-def required_metrics(study: Study) -> set[str]:
-    """The metrics every non-failed evaluation of ``study`` has: all but the on-demand ones it does not name."""
-    return {name for name, m in METRICS.items() if not m.on_demand} | named_metrics(study)
-
-
 def run_metrics(
     result: IKResult,
     report: CollisionReport | None,
@@ -160,7 +149,7 @@ def run_metrics(
     return out
 
 
-def design_metrics(design: Design) -> dict[str, float]:
+def design_metrics(design: DesignParts) -> dict[str, float]:
     """The ``design`` metrics of a candidate's design (its robot alone), by name."""
     from .measures import design_link_length_sum
 

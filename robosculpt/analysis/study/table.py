@@ -4,7 +4,7 @@ Columns: ``index``, the parameters (by name), every metric of
 :data:`~robosculpt.analysis.study.metrics.METRICS`, ``status``, ``feasible``, ``reason``,
 ``violation``, ``seconds``, ``worker``. Numbers are written with ``repr`` (they read back to the
 same float); a failed evaluation's metrics are empty cells, and so is an on-demand metric the study
-does not name (not computed, :func:`~robosculpt.analysis.study.metrics.required_metrics`). Each row is one write followed by
+does not name (not computed, :func:`~robosculpt.analysis.study.evaluate.required_metrics`). Each row is one write followed by
 a flush and an fsync, so a killed study leaves complete rows and at most one partial last
 line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
 in index order, atomically.
@@ -22,8 +22,8 @@ from pathlib import Path
 from ..._validate import read_text
 from ...errors import InvalidInput
 from ...io import atomic_write_text
-from .evaluate import STATUSES, Evaluation, judge
-from .metrics import METRICS, required_metrics
+from .evaluate import STATUSES, Evaluation, judge, required_metrics
+from .metrics import METRICS
 from .study import Study
 
 __all__ = ["EvaluationTable", "columns"]

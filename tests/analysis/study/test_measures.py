@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,9 +13,9 @@ from oracles.study import SHORT_TASK, write_study
 
 from robosculpt._resources import default_table_path, default_urdf_path
 from robosculpt.analysis.study.dexterity import cone_axes, dexterous_volume, grid_over, solve_position_axis
-from robosculpt.analysis.study.evaluate import Evaluation, evaluate, judge
+from robosculpt.analysis.study.evaluate import Evaluation, evaluate, judge, required_metrics
 from robosculpt.analysis.study.measures import gci, link_length_sum, max_inclination, urdf_link_length_sum
-from robosculpt.analysis.study.metrics import METRICS, design_metrics, required_metrics, run_metrics, worst
+from robosculpt.analysis.study.metrics import METRICS, design_metrics, run_metrics, worst
 from robosculpt.analysis.study.study import Study
 from robosculpt.analysis.study.table import EvaluationTable
 from robosculpt.errors import InvalidInput
@@ -22,9 +23,12 @@ from robosculpt.model import DHTable, Robot
 from robosculpt.model.chain import KinematicChain
 from robosculpt.model.dh import DHJoint
 
+#: The thesis robot, the short task's spec and its run.
+ShortRun = tuple[Robot, Any, Any]
+
 
 @pytest.fixture(scope="module")
-def short_run(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> ShortRun:
     """The test study's short task (Task 1's cone, 6 s at 50 Hz) run on the thesis robot: (robot, spec, result)."""
     from robosculpt.ik.integrators import run_spec
     from robosculpt.task import load_spec
@@ -40,7 +44,7 @@ def short_run(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-unty
 
 
 # ---------------------------------------------------------------- gci
-def test_gci_is_the_mean_inverse_condition_of_j_aug_recomputed_by_pinocchio(short_run) -> None:  # type: ignore[no-untyped-def]
+def test_gci_is_the_mean_inverse_condition_of_j_aug_recomputed_by_pinocchio(short_run: ShortRun) -> None:
     """A hand computation: J_aug of every sample from Pinocchio's own model of the URDF, numpy's cond."""
     import pinocchio as pin
 
@@ -70,7 +74,7 @@ def test_gci_of_a_cartesian_robot_is_one() -> None:
     class Run:
         condition = kappa
 
-    assert gci(Run()) == pytest.approx(1.0, abs=1e-12)  # type: ignore[arg-type]
+    assert gci(Run()) == pytest.approx(1.0, abs=1e-12)  # type: ignore[arg-type]  # only .condition is read
 
 
 # ---------------------------------------------------------------- dexterous volume
@@ -110,14 +114,16 @@ def _urdf(wrist_limit: float = 0.6, prismatic_only: bool = False) -> str:
 DOWN = np.diag([1.0, -1.0, -1.0])
 
 
-def _gantry_case(wrist_limit: float, inclination: float):  # type: ignore[no-untyped-def]
+def _gantry_case(wrist_limit: float, inclination: float) -> tuple[Robot, Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     robot = Robot.from_urdf_string(_urdf(wrist_limit))
     rng = np.random.default_rng(7)
     centres = np.array([0.10, 0.0, 0.10]) + rng.uniform(-0.01, 0.01, (30, 3))
     seeds = np.zeros((5, 7))
     seeds[:, :3] = centres[:5] - [0.0, 0.0, 0.09]
     seeds[:, 4], seeds[:, 6] = 0.05, 0.04
-    positions = KinematicChain.of(robot).kinematics(seeds)[0]  # type: ignore[union-attr]
+    chain = KinematicChain.of(robot)
+    assert chain is not None
+    positions = chain.kinematics(seeds)[0]
     grid = grid_over(centres, np.zeros(3), DOWN, step=0.01, margin=0.005)
     return robot, grid, cone_axes(DOWN, inclination), seeds, positions, centres
 
@@ -138,7 +144,7 @@ def test_a_cone_wider_than_the_wrist_allows_has_no_dexterous_volume() -> None:
     assert dexterous_volume(robot, grid, inner, seeds, positions)[1].all()
 
 
-def test_the_ik_reaches_what_it_says_and_brute_force_misses_what_it_misses(short_run) -> None:  # type: ignore[no-untyped-def]
+def test_the_ik_reaches_what_it_says_and_brute_force_misses_what_it_misses(short_run: ShortRun) -> None:
     """The thesis robot with its joints 1-6 held to the run's range (+-0.15 rad), a 0.3 rad cone on a 1 cm grid:
     every pair said reached is, by Pinocchio's forward kinematics; a few said unreachable are not reached
     by a bounded least-squares solve (scipy) from their seed and 6 random starts either."""
@@ -196,7 +202,7 @@ def test_the_ik_reaches_what_it_says_and_brute_force_misses_what_it_misses(short
         assert best > 1e-5, i  # no start reaches it either
 
 
-def test_the_run_s_dexterous_volume_is_computed_only_when_named(short_run) -> None:  # type: ignore[no-untyped-def]
+def test_the_run_s_dexterous_volume_is_computed_only_when_named(short_run: ShortRun) -> None:
     robot, spec, result = short_run
     assert "dexterous_volume" not in run_metrics(result, None)
     named = run_metrics(result, None, robot=robot, spec=spec, names={"dexterous_volume"})
