@@ -6,7 +6,8 @@ The data flows file -> study -> design -> evaluation -> table -> run:
   of :mod:`.robot` (``[robot]``), :mod:`.parameters` (the design variables, one class a kind), :mod:`.tasks`
   (``[[task]]``) and :mod:`.goals` (objective, constraints);
 * :mod:`.draft` and :mod:`.design`: a candidate's robot and tasks, built in memory;
-* :mod:`.metrics`: what a run is judged by; :mod:`.evaluate`: one candidate in a worker, and the loss;
+* :mod:`.metrics`: what a run is judged by (the design measures in :mod:`.measures`, the dexterous volume's
+  IK in :mod:`.dexterity`); :mod:`.evaluate`: one candidate in a worker, and the loss;
 * :mod:`.search`: random, grid or CMA-ES candidates; :mod:`.table`: ``evaluations.csv``; :mod:`.folder`: the
   study's folder; :mod:`.run`: :func:`run_study` over an :class:`~robosculpt.analysis.executor.Executor`.
 
