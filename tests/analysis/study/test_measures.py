@@ -315,3 +315,18 @@ def test_a_urdf_design_s_link_length_sum_is_its_joint_origins(tmp_path: Path) ->
     assert urdf_link_length_sum(urdf, "tool") == pytest.approx(0.05, abs=1e-15)
     with pytest.raises(InvalidInput, match="no such link"):
         urdf_link_length_sum(urdf, "hand")
+
+
+def test_the_inclination_bound_of_a_cone_task_is_its_law_s() -> None:
+    """tanh law: |phi| < phibar (4.7); a constant inclination: its |phi| (Task 1's phibar is pi/6, planar_rrp's phi 0)."""
+    from dataclasses import replace
+
+    from robosculpt.task import load_spec
+    from robosculpt.task.cone.orientation import OrientationLaw
+
+    task1 = load_spec("task1")
+    assert max_inclination(task1) == pytest.approx(math.pi / 6, abs=1e-15)
+    assert max_inclination(load_spec("planar_rrp")) == 0.0
+    tilted = replace(task1, orientation=OrientationLaw(inclination=-0.2))
+    assert max_inclination(tilted) == pytest.approx(0.2, abs=1e-15)
+    assert max_inclination(replace(task1, orientation=OrientationLaw(nominal_inclination=-0.4))) == pytest.approx(0.4)
