@@ -6,10 +6,12 @@ The data flows file -> study -> design -> evaluation -> table -> run:
   of :mod:`.robot` (``[robot]``), :mod:`.parameters` (the design variables, one class a kind), :mod:`.tasks`
   (``[[task]]``) and :mod:`.goals` (objective, constraints);
 * :mod:`.draft` and :mod:`.design`: a candidate's robot and tasks, built in memory;
-* :mod:`.metrics`: what a run is judged by; :mod:`.evaluate`: one candidate in a worker, and the loss;
-* :mod:`.search`: random, grid, CMA-ES or NSGA-II candidates; :mod:`.table`: ``evaluations.csv``; :mod:`.folder`:
-  the study's folder; :mod:`.run`: :func:`run_study` over an :class:`~robosculpt.analysis.executor.Executor`;
-  :mod:`.pareto`: the Pareto front of a study with several objectives.
+* :mod:`.metrics`: what a run is judged by (the design measures in :mod:`.measures`, the dexterous volume's
+  IK in :mod:`.dexterity`); :mod:`.evaluate`: one candidate in a worker, and the losses; :mod:`.outcome`: one
+  task's outcome; :mod:`.cohort`: over a cohort's anatomies (feasible_fraction, quantiles, early rejection);
+* :mod:`.search`: random, grid, CMA-ES or NSGA-II candidates; :mod:`.table`: ``evaluations.csv``;
+  :mod:`.task_table`: ``tasks.csv``; :mod:`.folder`: the study's folder; :mod:`.run`: :func:`run_study` over an
+  :class:`~robosculpt.analysis.executor.Executor`; :mod:`.pareto`: the Pareto front of several objectives.
 
 Each name is imported on first use (:mod:`robosculpt._lazy`).
 """

@@ -74,9 +74,10 @@ def worst_side_quantile(values: Sequence[float], q: float, metric: Metric) -> fl
 
 
 def candidate_metrics(study: Study) -> tuple[Metric, ...]:
-    """The metrics of a candidate, in the evaluations table's order: each run metric, feasible_fraction, and
+    """The metrics of a candidate, in the evaluations table's order: each metric of METRICS, feasible_fraction, and
     (with a cohort) each run metric's quantile."""
-    quantiles = [quantile_metric(name + QUANTILE_SUFFIX) for name in METRICS] if study.has_cohort else []
+    runs = [name for name, m in METRICS.items() if m.scope == "run"]
+    quantiles = [quantile_metric(name + QUANTILE_SUFFIX) for name in runs] if study.has_cohort else []
     return (*METRICS.values(), FEASIBLE_FRACTION, *(m for m in quantiles if m is not None))
 
 
@@ -120,10 +121,10 @@ def combine(study: Study, tasks: Sequence[StudyTask], outcomes: Sequence[TaskOut
     anatomies = [o for t, o in zip(tasks, outcomes, strict=True) if t.anatomy]
     feasible = [o for o in anatomies if o.feasible]
     pool = [o.metrics for t, o in ran if not t.anatomy or o.feasible]
-    out = worst(pool) if pool else dict.fromkeys(METRICS, math.nan)
+    computed = ran[0][1].metrics.keys() if ran else {n for n, m in METRICS.items() if m.scope == "run" and not m.on_demand}
+    out = worst(pool) if pool else dict.fromkeys(computed, math.nan)
     out[FEASIBLE_FRACTION.name] = len(feasible) / len(anatomies)
-    for name, m in METRICS.items():
-        q = quantile_metric(name + QUANTILE_SUFFIX)
-        assert q is not None
-        out[q.name] = worst_side_quantile([o.metrics[name] for o in feasible], study.quantile, m)
+    for name in out.keys() - {FEASIBLE_FRACTION.name}:
+        values = [o.metrics[name] for o in feasible]
+        out[name + QUANTILE_SUFFIX] = worst_side_quantile(values, study.quantile, METRICS[name])
     return out

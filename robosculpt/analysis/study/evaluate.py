@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 from ...errors import RobosculptError
 from ..executor import worker_name
 from .cohort import Rejection, combine, feasible_fraction_bound, rejection_violation
-from .metrics import FEASIBLE_FRACTION, QUANTILE_SUFFIX, run_metrics
+from .metrics import FEASIBLE_FRACTION, METRICS, QUANTILE_SUFFIX, design_metrics, run_metrics
 from .outcome import TaskOutcome, judge_task
 from .study import Study
 from .tasks import StudyTask
@@ -32,6 +32,7 @@ from .tasks import StudyTask
 if TYPE_CHECKING:
     from ...model.robot import Robot
     from ...task.arrays import AnyTaskSpec
+    from .measures import DesignParts
 
 __all__ = ["Evaluation", "evaluate", "evaluate_design", "loss", "losses", "PENALTY", "STATUSES"]
 
@@ -47,8 +48,9 @@ class Evaluation:
     Attributes:
         index: The candidate's index (its seed and its row).
         values: The parameters' values, in the study's order (m, rad).
-        metrics: The candidate's metrics (:func:`~robosculpt.analysis.study.cohort.candidate_metrics`), combined
-            over its tasks (:func:`~robosculpt.analysis.study.cohort.combine`); empty when a task failed.
+        metrics: The candidate's metrics (:func:`~robosculpt.analysis.study.cohort.candidate_metrics`) combined
+            over its tasks (:func:`~robosculpt.analysis.study.cohort.combine`), but the on-demand ones the study
+            does not name (:func:`named_metrics`); empty when a task failed.
         status: ``ok`` (feasible), ``infeasible`` (a constraint missed) or ``failed`` (a task failed).
         reason: Why it is not feasible ("" when it is).
         violation: Sum of the relative constraint violations (0 when met; inf when failed).
@@ -74,26 +76,42 @@ class Evaluation:
         return self.status == "ok"
 
 
+def named_metrics(study: Study) -> set[str]:
+    """The metrics the study names (its objectives and constraints): the on-demand ones it computes."""
+    names = {*(o.metric.name for o in study.objectives), *(c.metric.name for c in study.constraints)}
+    return names | {n.removesuffix(QUANTILE_SUFFIX) for n in names if n.endswith(QUANTILE_SUFFIX)}
+
+
+def required_metrics(study: Study) -> set[str]:
+    """The metrics every non-failed evaluation of ``study`` has: all but the on-demand ones it does not name,
+    feasible_fraction, and with a cohort each computed run metric's quantile."""
+    named = named_metrics(study)
+    computed = {name for name, m in METRICS.items() if not m.on_demand or name in named}
+    quantiles = {n + QUANTILE_SUFFIX for n in computed if METRICS[n].scope == "run"} if study.has_cohort else set()
+    return computed | {FEASIBLE_FRACTION.name} | quantiles
+
+
 def judge(study: Study, metrics: dict[str, float], decided_at: int = 0) -> tuple[str, str, float]:
     """Status, reason and violation of a candidate's metrics (ok only with every constraint met and finite objectives).
 
-    ``decided_at`` > 0: the cohort's feasible_fraction was missed at that anatomy; the violation is then
+    Only the named metrics are judged; a named one missing counts as NaN (not measured). ``decided_at`` > 0:
+    the cohort's feasible_fraction was missed at that anatomy; the violation is then
     :func:`~robosculpt.analysis.study.cohort.rejection_violation` plus that of the constraints whose value does
     not depend on the anatomies left unrun (not feasible_fraction, not a quantile), so that an early-rejected
     candidate ranks as it would fully evaluated.
     """
     if decided_at:
         kept = [c for c in study.constraints if not _depends_on_the_rest(c.metric.name)]
-        missed = [(c, metrics[c.metric.name]) for c in kept]  # NaN: no task in the worst's pool (nothing to judge)
+        missed = [(c, metrics.get(c.metric.name, math.nan)) for c in kept]  # NaN: no task in the worst's pool
         missed = [(c, v) for c, v in missed if not math.isnan(v) and c.violation(v) > 0]
         violation = rejection_violation(len(study.anatomies), decided_at) + sum(c.violation(v) for c, v in missed)
         why = f"feasible_fraction can no longer reach {feasible_fraction_bound(study):g} (decided at anatomy {decided_at})"
         return "infeasible", "; ".join([why, *(c.describe(v) for c, v in missed)]), violation
-    missed = [(c, metrics[c.metric.name]) for c in study.constraints]
+    missed = [(c, metrics.get(c.metric.name, math.nan)) for c in study.constraints]
     missed = [(c, v) for c, v in missed if c.violation(v) > 0 or math.isnan(v)]
     if not missed:
         for o in study.objectives:
-            if not math.isfinite(metrics[o.metric.name]):  # NaN, or inf (no table): nothing was measured
+            if not math.isfinite(metrics.get(o.metric.name, math.nan)):  # NaN, or inf (no table): nothing was measured
                 return "infeasible", f"{o.metric.name} is not a finite number", math.inf
         return "ok", "", 0.0
     violation = sum(c.violation(v) if not math.isnan(v) else math.inf for c, v in missed)
@@ -105,7 +123,7 @@ def _depends_on_the_rest(name: str) -> bool:
     return name == FEASIBLE_FRACTION.name or name.endswith(QUANTILE_SUFFIX)
 
 
-def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, float] | None, str]:
+def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int, names: set[str]) -> tuple[dict[str, float] | None, str]:
     from ...ik.integrators import run_spec
     from ..collisions import collision_report
 
@@ -114,13 +132,13 @@ def _run_task(robot: Robot, spec: AnyTaskSpec, stride: int) -> tuple[dict[str, f
     if result.failure is not None:
         return None, f"the run stopped ({result.failure.kind}) at t = {result.failure.time:.6g} s: {result.failure.message}"
     report = collision_report(robot, result, stride=stride)
-    return run_metrics(result, report), ""
+    return run_metrics(result, report, robot=robot, spec=spec, names=names), ""
 
 
 def _outcome(study: Study, task: StudyTask, robot: Robot, spec: AnyTaskSpec) -> TaskOutcome:
     """A task's run judged by the per-run constraints; an anatomy's error is its outcome, a [[task]] row's raises."""
     try:
-        metrics, why = _run_task(robot, spec, task.stride)
+        metrics, why = _run_task(robot, spec, task.stride, named_metrics(study))
     except RobosculptError as exc:
         if not task.anatomy:
             raise
@@ -148,7 +166,7 @@ def evaluate(item: tuple[Study, int, tuple[float, ...]]) -> Evaluation:
     except RobosculptError as exc:
         reason = " ".join(f"design: {type(exc).__name__}: {exc}".split())
         return Evaluation(index, tuple(values), {}, "failed", reason, math.inf, time.perf_counter() - t0, worker_name())
-    return evaluate_design(study, robot, design.specs, index=index, values=tuple(values), started=t0)
+    return evaluate_design(study, robot, design.specs, design=design, index=index, values=tuple(values), started=t0)
 
 
 def evaluate_design(
@@ -156,6 +174,7 @@ def evaluate_design(
     robot: Robot,
     specs: Sequence[AnyTaskSpec],
     *,
+    design: DesignParts | None = None,
     index: int = 0,
     values: tuple[float, ...] = (),
     started: float | None = None,
@@ -163,7 +182,8 @@ def evaluate_design(
     """A robot and its tasks (one spec per study task) judged as the study judges a candidate; never raises for one.
 
     :func:`evaluate` builds a candidate's design and calls this; a script calls it with any robot (the thesis
-    design over a cohort: ``Robot.default()`` and each task's own spec).
+    design over a cohort: ``Robot.default()`` and each task's own spec). ``design``: its DH table / URDF, for the
+    design metrics (``link_length_sum``; without it they are not measured).
     """
     t0 = time.perf_counter() if started is None else started
     outcomes: list[TaskOutcome] = []
@@ -189,7 +209,7 @@ def evaluate_design(
         return Evaluation(
             index, values, {}, "failed", " ".join(reason.split()), math.inf, seconds, worker_name(), 0, tuple(outcomes)
         )
-    metrics = combine(study, study.tasks, outcomes)
+    metrics = combine(study, study.tasks, outcomes) | (design_metrics(design) if design is not None else {})
     status, why, violation = judge(study, metrics, rejection.decided_at)
     if rejection.decided_at:
         why += ": " + _failed_anatomies(outcomes, study.tasks)

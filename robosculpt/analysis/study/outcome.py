@@ -45,7 +45,8 @@ class TaskOutcome:
 
 def judge_task(study: Study, label: str, metrics: dict[str, float]) -> TaskOutcome:
     """A run's outcome by the study's per-run constraints (those on a metric of one run)."""
-    missed = [(c, metrics[c.metric.name]) for c in study.constraints if c.metric.name in METRICS]
+    per_run = [c for c in study.constraints if c.metric.name in METRICS and METRICS[c.metric.name].scope == "run"]
+    missed = [(c, metrics.get(c.metric.name, math.nan)) for c in per_run]
     missed = [(c, v) for c, v in missed if math.isnan(v) or c.violation(v) > 0]
     if missed:
         return TaskOutcome(label, "infeasible", "; ".join(c.describe(v) for c, v in missed), metrics)

@@ -1,11 +1,14 @@
 """``DIR/evaluations.csv``: one row per evaluation, appended as evaluations finish, read back to resume.
 
 Columns: ``index``, the parameters (by name), every metric of the candidate
-(:func:`~robosculpt.analysis.study.cohort.candidate_metrics`: each run metric, ``feasible_fraction`` and, with a
-cohort, each ``*_quantile``), ``status``, ``feasible``, ``reason``, ``violation``, ``seconds``, ``worker``,
-``decided_at`` (with a cohort: the anatomy at which feasible_fraction could no longer be met, else 0).
-Numbers are written with ``repr`` (they read back to the same float); a failed evaluation's metrics are empty
-cells. Each row is one write followed by a flush and an fsync, so a killed study leaves complete rows and at most one partial last
+(:func:`~robosculpt.analysis.study.cohort.candidate_metrics`: each metric of
+:data:`~robosculpt.analysis.study.metrics.METRICS`, ``feasible_fraction`` and, with a cohort, each run metric's
+``*_quantile``), ``status``, ``feasible``, ``reason``, ``violation``, ``seconds``, ``worker``, ``decided_at``
+(with a cohort: the anatomy at which feasible_fraction could no longer be met, else 0). Numbers are written
+with ``repr`` (they read back to the same float); a failed evaluation's metrics are empty cells, and so is an
+on-demand metric the study does not name (not computed,
+:func:`~robosculpt.analysis.study.evaluate.required_metrics`). Each row is one write followed by
+a flush and an fsync, so a killed study leaves complete rows and at most one partial last
 line, which :meth:`EvaluationTable.read` drops. When the study ends the table is rewritten
 in index order, atomically.
 """
@@ -23,7 +26,7 @@ from ..._validate import read_text
 from ...errors import InvalidInput
 from ...io import atomic_write_text
 from .cohort import candidate_metrics
-from .evaluate import STATUSES, Evaluation, judge
+from .evaluate import STATUSES, Evaluation, judge, required_metrics
 from .study import Study
 
 __all__ = ["EvaluationTable", "columns"]
@@ -127,8 +130,13 @@ class EvaluationTable:
         except ValueError as exc:
             raise InvalidInput(f"not a number: {exc}", field=where) from exc
         status = named["status"]
-        if status not in STATUSES or (status != "failed" and len(metrics) != len(self.metric_names)):
-            raise InvalidInput("malformed row", field=where, value=status, expected=" | ".join(STATUSES) + " with every metric")
+        if status not in STATUSES or (status != "failed" and not required_metrics(self.study) <= metrics.keys()):
+            raise InvalidInput(
+                "malformed row",
+                field=where,
+                value=status,
+                expected=" | ".join(STATUSES) + " with every metric the study computes",
+            )
         if not all(math.isfinite(v) for v in values) or index < 0 or not 0 <= decided_at <= len(self.study.anatomies):
             raise InvalidInput("malformed row", field=where, value=index, expected="an index >= 0 and finite parameters")
         if not (math.isfinite(seconds) and seconds >= 0) or math.isnan(violation):
