@@ -131,9 +131,8 @@ def main() -> None:
             rates[name] = rate
             print(f"{name}: {rate:.3f} anatomy runs/s/worker; one anatomy run {each:.2f} s (median)")
         efficiency = rates["2 workers"] / rates["1 worker"]
-        print(
-            f"2 workers / 1 worker: {2 * efficiency:.2f}x (goal >= 1.8x); external / local: {rates['external, 2 workers'] / rates['2 workers']:.2f}"
-        )
+        remote = rates["external, 2 workers"] / rates["2 workers"]
+        print(f"2 workers / 1 worker: {2 * efficiency:.2f}x (goal >= 1.8x); external / local: {remote:.2f}")
         per_run = 1.0 / rates["1 worker"]
         hours = 1e4 * 20 * per_run / (64 * efficiency) / 3600
         print(
