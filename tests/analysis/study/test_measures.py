@@ -269,7 +269,7 @@ def test_a_not_computed_metric_is_no_violation_unless_named(tmp_path: Path) -> N
 
 def test_an_empty_on_demand_cell_reads_back_and_a_named_one_must_be_there(tmp_path: Path) -> None:
     study = Study.load(write_study(tmp_path))
-    metrics = {**_metrics(), "min_head_distance": 0.01, "max_err_pos": 1e-6}
+    metrics = {**_metrics(), "min_head_distance": 0.01, "max_err_pos": 1e-6, "feasible_fraction": 1.0}
     table = EvaluationTable(tmp_path / "evaluations.csv", study)
     table.create()
     table.append(Evaluation(0, (0.08, 0.01), metrics, "ok", "", 0.0, 1.0, "h:1"))
