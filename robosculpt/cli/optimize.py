@@ -136,6 +136,8 @@ def _write_best(args: argparse.Namespace, study: Study, best: Evaluation, folder
         said = f"min mu1 {summary['min_mu1']:.4g}, max |e_p| {summary['max_err_pos_m']:.2e} m"
         if head:
             said += f", arm-head {head[0].distance * 1e3:.2f} mm"
+        if report.verdict is not None:  # one verdict per task: per anatomy over a cohort
+            said = f"{report.verdict.status}; " + said
         rows.append((f"  report {task.label}", f"{report.index} ({said})"))
     return rows
 

@@ -211,3 +211,22 @@ def test_same_cohort_table_on_one_and_two_workers_and_an_external_scheduler(tmp_
         tables.append((table(folder / "evaluations.csv"), table(folder / "tasks.csv")))
     assert tables[0] == tables[1] == tables[2]
     assert len(tables[0][1]) == 4 * 5
+
+
+@pytest.mark.slow
+@pytest.mark.subprocess
+def test_optimize_over_a_cohort_reports_one_verdict_per_anatomy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from robosculpt.cli import main
+
+    path = write_cohort_study(tmp_path, budget=3)
+    assert main(["optimize", str(path), "-o", str(tmp_path / "out"), "--workers", "1", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    best = summary["best"]
+    assert best["metrics"]["feasible_fraction"] >= 0.6
+    for k in range(5):  # each anatomy's report, its verdict first, and the report's own verdict on disk
+        line = next(line for line in out.splitlines() if line.strip().startswith(f"report case_{k}"))
+        verdict = json.loads((tmp_path / "out" / "best" / f"case_{k}" / "report.json").read_text())["verdict"]["status"]
+        assert f"({verdict}; min mu1" in line
