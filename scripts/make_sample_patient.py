@@ -49,19 +49,20 @@ except ModuleNotFoundError:  # Python 3.10
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import sample_patient_io as spio  # noqa: E402
+from sample_patient_anatomy import SHIPPED, Anatomy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ROOT / "robosculpt" / "task" / "presets"
 OUT = PRESETS / "patient"
 PRESET = PRESETS / "patient.toml"
-SEED = 24
+SEED = SHIPPED.seed
 FLE = 0.2  # mm: RMS (3-D) fiducial localisation error of the robot's measurement
 
 # --- anatomy, image frame (LPS, mm)
 HEAD_CENTRE = np.array([0.0, 10.0, 20.0])
-SKULL_OUT = np.array([72.0, 92.0, 82.0])  # semi-axes of the skull's outer table
-SKULL_IN = np.array([66.0, 86.0, 76.0])  # ... of its inner table (6 mm of bone)
-SKIN = np.array([78.0, 98.0, 88.0])  # ... of the skin (6 mm of soft tissue)
+SKULL_OUT = SHIPPED.skull_out  # semi-axes of the skull's outer table
+SKULL_IN = SHIPPED.skull_in  # ... of its inner table (6 mm of bone)
+SKIN = SHIPPED.skin_semi  # ... of the skin (6 mm of soft tissue)
 MASTOID_RAY = np.array([-1.0, 0.25, -0.35])  # from the head's centre to the opening (right ear, posterior, inferior)
 BUMP = 2.0  # mm: the mastoid cortex stands this far out of the skull's ellipsoid at the opening
 TWIST = math.radians(8.0)  # the cavity turned about its axis away from "y = anterior"
@@ -76,7 +77,7 @@ HU = {
     "nerve": 45,
     "screw": 3071,
 }
-CRITICAL_GAP = 2.0  # mm between the cavity's wall and each critical structure's surface
+CRITICAL_GAP = SHIPPED.gap  # mm between the cavity's wall and each critical structure's surface
 BLOCK_CENTRE, BLOCK_SEMI = np.array([2.0, -2.0, -10.0]), np.array([24.0, 22.0, 20.0])  # mastoid bone, cavity frame
 EXPOSURE = (18.0, 1.0)  # mm, -: the exposure's radius at the cortex and its widening per mm outwards
 CELLS, CELL_RADII = 160, (0.7, 2.0)  # air cells of the mastoid and their radii (mm)
@@ -85,8 +86,9 @@ SCREW_RADIUS, SCREW_LIFT = 1.2, 1.0  # mm: the screw head's radius, its centre a
 SCREWS = ((24.0, 22.0), (-22.0, 24.0), (-30.0, -6.0), (6.0, -34.0), (26.0, -20.0))
 
 # --- grids: (shape, spacing mm, rotation about z then x in degrees, origin LPS mm)
-TEMPORAL = ((150, 180, 110), (0.4, 0.4, 0.6), (5.0, -3.0), (-83.0, -10.0, -33.0))
-HEAD = ((86, 106, 96), (2.0, 2.0, 2.0), (-2.0, 0.0), (-89.0, -92.0, -75.0))
+TEMPORAL = SHIPPED.temporal
+HEAD = SHIPPED.head
+
 
 
 def rot(axis: str, deg: float) -> np.ndarray:
@@ -133,21 +135,25 @@ def ellipsoid_level(p: np.ndarray, semi: np.ndarray) -> np.ndarray:
     return (((p - HEAD_CENTRE) / semi) ** 2).sum(axis=-1)
 
 
-def cavity_placement() -> tuple[np.ndarray, np.ndarray]:
+def cavity_placement(a: Anatomy = SHIPPED) -> tuple[np.ndarray, np.ndarray]:
     """(R_IC, t_IC): cavity.stl's frame in the image (p_image = t + R p_cavity, mm).
 
     z: the skull's outward normal where MASTOID_RAY meets it; the opening BUMP mm out of the
-    ellipsoid; y: anterior in the tangent plane, turned by TWIST about z; x = y cross z (inferior).
+    ellipsoid; y: anterior in the tangent plane, turned by the twist about z; x = y cross z (inferior);
+    then turned by the anatomy's tilt about its own x and y.
     """
+    skull = a.skull_out
     u = MASTOID_RAY / np.linalg.norm(MASTOID_RAY)
-    surface = HEAD_CENTRE + u / math.sqrt(((u / SKULL_OUT) ** 2).sum())
-    n = (surface - HEAD_CENTRE) / SKULL_OUT**2
+    surface = HEAD_CENTRE + u / math.sqrt(((u / skull) ** 2).sum())
+    n = (surface - HEAD_CENTRE) / skull**2
     z = n / np.linalg.norm(n)
     anterior = np.array([0.0, -1.0, 0.0])
     y = anterior - (anterior @ z) * z
     y /= np.linalg.norm(y)
     x = np.cross(y, z)
-    R = np.column_stack([x, y, z]) @ rot("z", math.degrees(TWIST))
+    R = np.column_stack([x, y, z]) @ rot("z", math.degrees(TWIST) if a.twist == SHIPPED.twist else a.twist)
+    if a.tilt != (0.0, 0.0):
+        R = R @ rot("x", a.tilt[0]) @ rot("y", a.tilt[1])
     return R, surface + BUMP * z
 
 
@@ -206,6 +212,7 @@ class Case:
     ear_canal: Tube
     cells: np.ndarray  # (n, 4): centre (image) and radius
     screws: np.ndarray  # (m, 3): screw heads' centres = the fiducials
+    anatomy: Anatomy = SHIPPED
 
     def to_cavity(self, p: np.ndarray) -> np.ndarray:
         return (p - self.t_ic) @ self.R_ic
@@ -214,61 +221,67 @@ class Case:
         return p @ self.R_ic.T + self.t_ic
 
 
-def build_case() -> Case:
+def build_case(a: Anatomy = SHIPPED) -> Case:
     """Place the cavity, route the critical structures around it, seed the air cells, set the screws."""
-    R, t = cavity_placement()
+    R, t = cavity_placement(a)
     cavity = trimesh.load(PRESETS / "mastoid" / "cavity.stl", force="mesh")
+    if a.scale != (1.0, 1.0):
+        cavity = trimesh.Trimesh(cavity.vertices * a.stretch, cavity.faces, process=False)
     img = lambda c: c @ R.T + t  # noqa: E731
+    pts = lambda *p: a.scaled(np.array(p))  # noqa: E731 - the shipped routes' control points, stretched with the cavity
+    shift = np.array(a.nerve_shift) if a.nerve_shift != (0.0, 0.0, 0.0) else 0.0
     nerve_c = pushed_out(
-        curve(np.array([-8.0, 7.0, -11.0]), np.array([16.0, 9.0, -8.0]), np.array([4.0, 10.0, -13.0])), cavity, CRITICAL_GAP + 0.9
+        curve(pts(-8.0, 7.0, -11.0) + shift, pts(16.0, 9.0, -8.0) + shift, pts(4.0, 10.0, -13.0) + shift), cavity, a.gap + 0.9
     )
     branch = nerve_c[27]
-    chorda_c = pushed_out(
-        curve(branch, np.array([-4.0, 10.5, -4.0]), np.array([3.0, 10.0, -8.0]), 31), cavity, CRITICAL_GAP + 0.5
-    )
+    chorda_c = pushed_out(curve(branch, pts(-4.0, 10.5, -4.0), pts(3.0, 10.0, -8.0), 31), cavity, a.gap + 0.5)
     chorda_c[0] = branch
     sinus_c = pushed_out(
-        curve(np.array([-20.0, -11.0, -9.0]), np.array([18.0, -10.0, -12.0]), np.array([0.0, -10.5, -7.0])),
+        curve(pts(-20.0, -11.0, -9.0), pts(18.0, -10.0, -12.0), pts(0.0, -10.5, -7.0)),
         cavity,
-        CRITICAL_GAP + 4.0,
+        a.gap + 4.0,
     )
     tubes = {
         "facial_nerve": Tube("facial_nerve", img(nerve_c), 0.9),
         "chorda_tympani": Tube("chorda_tympani", img(chorda_c), 0.5),
         "sigmoid_sinus": Tube("sigmoid_sinus", img(sinus_c), 4.0),
     }
-    canal = Tube("ear_canal", img(np.array([[-6.0, 21.0, 14.0], [-5.0, 21.0, -22.0]])), 3.5)
-    case = Case(R, t, cavity, tubes, canal, np.zeros((0, 4)), np.zeros((0, 3)))
-    return Case(R, t, cavity, tubes, canal, air_cells(case), screw_heads(case))
+    canal = Tube("ear_canal", img(a.scaled(np.array([[-6.0, 21.0, 14.0], [-5.0, 21.0, -22.0]]))), 3.5)
+    case = Case(R, t, cavity, tubes, canal, np.zeros((0, 4)), np.zeros((0, 3)), a)
+    return Case(R, t, cavity, tubes, canal, air_cells(case), screw_heads(case), a)
 
 
 def air_cells(case: Case) -> np.ndarray:
     """Seeded air cells in the mastoid bone, clear of the cortex, the canal and the critical structures."""
-    rng = np.random.default_rng(SEED)
+    a = case.anatomy
+    rng = np.random.default_rng(a.seed)
+    centre, semi = a.scaled(BLOCK_CENTRE), a.scaled(BLOCK_SEMI)
+    radii = CELL_RADII if a.cell_scale == 1.0 else tuple(r * a.cell_scale for r in CELL_RADII)
+    floor = -22.0 if a.scale == (1.0, 1.0) else -22.0 * a.scale[1]
     cells: list[np.ndarray] = []
     while len(cells) < CELLS:
-        c = BLOCK_CENTRE + BLOCK_SEMI * rng.uniform(-1.0, 1.0, 3)
-        r = rng.uniform(*CELL_RADII)
-        if (((c - BLOCK_CENTRE) / BLOCK_SEMI) ** 2).sum() > 0.7 or not -22.0 < c[2] < -(1.5 + r):
+        c = centre + semi * rng.uniform(-1.0, 1.0, 3)
+        r = rng.uniform(*radii)
+        if (((c - centre) / semi) ** 2).sum() > 0.7 or not floor < c[2] < -(1.5 + r):
             continue
         p = case.to_image(c)
         clear = [tube.distance(p[None])[0] - tube.radius > r + 1.0 for tube in (*case.tubes.values(), case.ear_canal)]
-        if all(clear) and ellipsoid_level(p[None], SKULL_IN)[0] > 1.0:
+        if all(clear) and ellipsoid_level(p[None], a.skull_in)[0] > 1.0:
             cells.append(np.append(p, r))
     return np.array(cells)
 
 
 def screw_heads(case: Case) -> np.ndarray:
     """The screws' head centres: SCREWS in the cavity's tangent plane, dropped along -z onto the skull, lifted."""
-    heads = []
+    heads, skull = [], case.anatomy.skull_out
     for x, y in SCREWS:
         a, z = case.to_image(np.array([x, y, 0.0])), -case.R_ic[:, 2]
         lo, hi = 0.0, 40.0  # bisection: ellipsoid_level(a + s z) = 1
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if ellipsoid_level((a + mid * z)[None], SKULL_OUT)[0] > 1.0 else (lo, mid)
+            lo, hi = (mid, hi) if ellipsoid_level((a + mid * z)[None], skull)[0] > 1.0 else (lo, mid)
         p = a + lo * z
-        n = (p - HEAD_CENTRE) / SKULL_OUT**2
+        n = (p - HEAD_CENTRE) / skull**2
         heads.append(p + SCREW_LIFT * n / np.linalg.norm(n))
     return np.round(np.array(heads), 3)  # as written (1 um): the files and the measurement agree exactly
 
@@ -277,13 +290,14 @@ def tissues(case: Case, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """The CT (HU, int16) on ``grid`` and the head's solid (bool): later tissues overwrite earlier ones."""
     idx = np.stack(np.meshgrid(*[np.arange(n) for n in grid.shape], indexing="ij"), axis=-1)
     p = grid.origin + idx @ grid.D.T
+    a = case.anatomy
     c = case.to_cavity(p)
-    block = ((((c - BLOCK_CENTRE) / BLOCK_SEMI) ** 2).sum(-1) < 1.0) & (c[..., 2] <= 0.0)
+    block = ((((c - a.scaled(BLOCK_CENTRE)) / a.scaled(BLOCK_SEMI)) ** 2).sum(-1) < 1.0) & (c[..., 2] <= 0.0)
     hu = np.full(grid.shape, HU["air"], dtype=np.int16)
-    hu[ellipsoid_level(p, SKIN) < 1.0] = HU["soft"]
-    brain = ellipsoid_level(p, SKULL_IN) < 1.0
+    hu[ellipsoid_level(p, a.skin_semi) < 1.0] = HU["soft"]
+    brain = ellipsoid_level(p, a.skull_in) < 1.0
     hu[brain] = HU["brain"]
-    hu[(ellipsoid_level(p, SKULL_OUT) < 1.0) & ~brain] = HU["skull"]
+    hu[(ellipsoid_level(p, a.skull_out) < 1.0) & ~brain] = HU["skull"]
     hu[block] = HU["mastoid"]
     for x, y, z, r in case.cells:
         box, q = grid.block(np.array([x, y, z]) - r, np.array([x, y, z]) + r)
@@ -292,7 +306,8 @@ def tissues(case: Case, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
         hu[case.tubes[name].inside(grid, np.zeros(grid.shape, bool))] = HU[value]
     hu[case.ear_canal.inside(grid, np.zeros(grid.shape, bool))] = HU["air"]
     rho = np.linalg.norm(c[..., :2], axis=-1)
-    hu[(c[..., 2] > 0.0) & (rho < EXPOSURE[0] + EXPOSURE[1] * c[..., 2])] = HU["air"]  # the flap retracted
+    radius = EXPOSURE[0] if a.scale == (1.0, 1.0) else EXPOSURE[0] * a.scale[0]
+    hu[(c[..., 2] > 0.0) & (rho < radius + EXPOSURE[1] * c[..., 2])] = HU["air"]  # the flap retracted
     for s in case.screws:
         box, q = grid.block(s - SCREW_RADIUS, s + SCREW_RADIUS)
         hu[box][np.linalg.norm(q - s, axis=-1) < SCREW_RADIUS] = HU["screw"]
@@ -315,43 +330,69 @@ def robot_map(case: Case) -> tuple[np.ndarray, np.ndarray]:
     for axis, angle in cav["rotation"]:
         R_m = R_m @ rot(axis, math.degrees(angle))
     R = R_m @ case.R_ic.T
-    return R, np.asarray(cav["origin"]) - R @ case.t_ic * 1e-3
+    o = np.asarray(cav["origin"]) - R @ case.t_ic * 1e-3
+    a = case.anatomy
+    if a.holder_turn == (0.0, 0.0, 0.0) and a.holder_shift == (0.0, 0.0, 0.0):
+        return R, o
+    # the head's pose in its holder: turned about the cavity's opening at the robot, then shifted
+    turn = rot("z", a.holder_turn[2]) @ rot("y", a.holder_turn[1]) @ rot("x", a.holder_turn[0])
+    pivot = o + R @ case.t_ic * 1e-3
+    return turn @ R, pivot + np.array(a.holder_shift) * 1e-3 + turn @ (o - pivot)
 
 
 def measured(case: Case, R: np.ndarray, o: np.ndarray) -> np.ndarray:
     """The screws measured at the robot (m): the true map plus isotropic noise of RMS FLE (3-D)."""
-    rng = np.random.default_rng(SEED + 1)
+    rng = np.random.default_rng(case.anatomy.seed + 1)
     noise = rng.normal(0.0, FLE / math.sqrt(3.0), case.screws.shape)
     return o + (case.screws + noise) @ R.T * 1e-3
 
 
-def main(out: Path, dicom: Path | None = None) -> None:
+@dataclass(frozen=True)
+class Written:
+    """What :func:`write_case` wrote, for the task file beside it."""
+
+    case: Case
+    registration: str  # the [registration] table
+    access: np.ndarray  # the cortex's outward normal (image, LPS)
+    mastoid_mm3: float  # the mastoid segment's volume
+
+
+def write_case(out: Path, a: Anatomy = SHIPPED, *, cts: bool = True, dicom: Path | None = None) -> Written:
+    """The case of anatomy ``a`` in ``out``: the segmentations, fiducials, registration and truth (and, with
+    ``cts``, the CT volumes they segment; with ``dicom``, the temporal CT as a DICOM series)."""
     out.mkdir(parents=True, exist_ok=True)
-    case = build_case()
-    temporal, head = Grid.make(TEMPORAL), Grid.make(HEAD)
+    case = build_case(a)
+    temporal, head = Grid.make(a.temporal), Grid.make(a.head)
     ct, solid = tissues(case, temporal)
     labels = {"mastoid": cavity_mask(case, temporal)}
     for name in ("facial_nerve", "sigmoid_sinus", "chorda_tympani"):
         labels[name] = case.tubes[name].inside(temporal, np.zeros(temporal.shape, bool))
     labels["chorda_tympani"] &= ~labels["facial_nerve"]  # it branches off the nerve: one segment a voxel in a layer
     head_ct, head_solid = tissues(case, head)
-    spio.write_ct_nrrd(out / "temporal_ct.nrrd", ct, temporal.affine)
+    if cts:
+        spio.write_ct_nrrd(out / "temporal_ct.nrrd", ct, temporal.affine)
     spio.write_seg_nrrd(out / "patient.seg.nrrd", [{"skin": solid}, labels], temporal.affine)
-    spio.write_ct_nifti(out / "head_ct.nii.gz", head_ct, head.affine)
+    if cts:
+        spio.write_ct_nifti(out / "head_ct.nii.gz", head_ct, head.affine)
     spio.write_seg_nrrd(out / "head.seg.nrrd", [{"skin": head_solid}], head.affine)
     R, o = robot_map(case)
     robot = measured(case, R, o)
     spio.write_markups(out / "fiducials.mrk.json", case.screws)
     table = spio.registration_table(case.screws, robot, FLE * 1e-3)
     (out / "registration.toml").write_text(table)
-    access = case.R_ic[:, 2]
-    if out == OUT:  # the preset beside the shipped case
-        PRESET.write_text(spio.preset_text(table, access, pending=PRESET.suffix == ".pending"))
-    spio.write_truth(out / "truth.json", R, o, case, FLE, SEED)
+    spio.write_truth(out / "truth.json", R, o, case, FLE, a.seed)
     if dicom is not None:
         spio.write_dicom_series(dicom, ct, temporal.affine)
     vox = abs(np.linalg.det(temporal.D))
-    print(f"temporal CT {temporal.shape}, mastoid {labels['mastoid'].sum() * vox:.0f} mm^3 (cavity.stl {case.cavity.volume:.0f})")
+    return Written(case, table, case.R_ic[:, 2], float(labels["mastoid"].sum() * vox))
+
+
+def main(out: Path, dicom: Path | None = None) -> None:
+    written = write_case(out, SHIPPED, dicom=dicom)
+    case = written.case
+    if out == OUT:  # the preset beside the shipped case
+        PRESET.write_text(spio.preset_text(written.registration, written.access, pending=PRESET.suffix == ".pending"))
+    print(f"temporal CT {TEMPORAL[0]}, mastoid {written.mastoid_mm3:.0f} mm^3 (cavity.stl {case.cavity.volume:.0f})")
     print(
         f"cells {len(case.cells)}, screws {len(case.screws)}; wrote {out}"
         + (f" and the DICOM series in {dicom}" if dicom else "")

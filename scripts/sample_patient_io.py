@@ -191,18 +191,20 @@ PENDING = """\
 # [registration] are being built beside this file; it is named patient.toml.pending so that no list
 # of presets picks it up before they land. Rename it to patient.toml then (and PRESET in the script).
 """
-PRESET = """\
+HEADER = """\
 # Written by scripts/make_sample_patient.py (rerun it rather than editing the numbers).
 #
 # The shipped synthetic temporal-bone case: a right-ear mastoidectomy planned on a 3D Slicer
 # segmentation of a CT on an oblique, anisotropic grid, the head's segmented skin as the obstacle,
 # and the image placed at the robot by five bone-anchored fiducial screws. The registration puts
 # the mastoid where the mastoid preset's cavity is (the same cavity.stl, the same pose at the robot).
-name = "patient"
+"""
+PRESET = """\
+{header}name = "{name}"
 
 [cavity]
 kind = "segmentation"
-file = "patient/patient.seg.nrrd"     # the temporal-bone CT's segmentation (layer 1; layer 0 is the skin)
+file = "{folder}/patient.seg.nrrd"     # the temporal-bone CT's segmentation (layer 1; layer 0 is the skin)
 segment = "mastoid"
 access = [{ax:.6f}, {ay:.6f}, {az:.6f}]   # out of the cavity, image coordinates (LPS): the cortex's outward normal
 x_axis = [0.0, 1.0, 0.0]              # x_s along the robot's base y, as the mastoid preset's: the tool's roll
@@ -222,7 +224,7 @@ margin = 0.0005
 
 [patient]
 kind = "segmentation"
-file = "patient/head.seg.nrrd"        # the low-resolution (2 mm) head scan's segmentation
+file = "{folder}/head.seg.nrrd"        # the low-resolution (2 mm) head scan's segmentation
 segment = "skin"
 margin = 0.005
 
@@ -231,7 +233,7 @@ margin = 0.005
 burr_radius = 0.002
 shaft_radius = 0.001
 shaft_length = 0.03
-step_over = 0.5
+step_over = {step_over!r}
 layer_depth = 0.001
 feed_rate = 0.003
 accel_limit = 0.05
@@ -239,7 +241,7 @@ accel_limit = 0.05
 [path]
 kind = "layers"
 pattern = "contour"
-rate = 200.0
+rate = {rate!r}
 
 [orientation]
 max_inclination = 0.5235987755982988
@@ -252,9 +254,31 @@ integrator = "thesis"
 """
 
 
-def preset_text(registration: str, access: np.ndarray, pending: bool) -> str:
-    """The ``patient`` preset, modelled on mastoid.toml (with a banner while its readers are pending)."""
-    text = PRESET.format(ax=access[0], ay=access[1], az=access[2], registration=registration)
+def preset_text(
+    registration: str,
+    access: np.ndarray,
+    pending: bool,
+    *,
+    name: str = "patient",
+    folder: str = "patient",
+    header: str = HEADER,
+    step_over: float = 0.5,
+    rate: float = 200.0,
+) -> str:
+    """The ``patient`` preset, modelled on mastoid.toml (with a banner while its readers are pending); another case's
+    task file with ``name``, its files in ``folder`` (relative to it), its comment ``header`` and its tool's step-over
+    and path's rate."""
+    text = PRESET.format(
+        ax=access[0],
+        ay=access[1],
+        az=access[2],
+        registration=registration,
+        name=name,
+        folder=folder,
+        header=header,
+        step_over=float(step_over),
+        rate=float(rate),
+    )
     return PENDING + text if pending else text
 
 
