@@ -172,6 +172,16 @@ def pushed_out(path: np.ndarray, cavity: trimesh.Trimesh, clearance: float, hug:
     return p
 
 
+def onto_wall(path: np.ndarray, cavity: trimesh.Trimesh, clearance: float) -> np.ndarray:
+    """A centreline (N, 3, cavity frame, mm) moved rigidly towards the cavity until its nearest point is ``clearance``
+    from the wall (unchanged when it is already that close)."""
+    close, dist, _ = trimesh.proximity.closest_point(cavity, path)
+    k = int(np.argmin(dist))
+    if dist[k] <= clearance or cavity.contains(path[k : k + 1])[0]:
+        return path
+    return path + (close[k] - path[k]) * (1.0 - clearance / dist[k])
+
+
 def curve(a: np.ndarray, b: np.ndarray, bend: np.ndarray, n: int = 41) -> np.ndarray:
     """A quadratic Bezier from a to b pulled towards ``bend`` (cavity frame, mm)."""
     s = np.linspace(0.0, 1.0, n)[:, None]
@@ -229,10 +239,10 @@ def build_case(a: Anatomy = SHIPPED) -> Case:
         cavity = trimesh.Trimesh(cavity.vertices * a.stretch, cavity.faces, process=False)
     img = lambda c: c @ R.T + t  # noqa: E731
     pts = lambda *p: a.scaled(np.array(p))  # noqa: E731 - the shipped routes' control points, stretched with the cavity
-    shift = np.array(a.nerve_shift) if a.nerve_shift != (0.0, 0.0, 0.0) else 0.0
-    nerve_c = pushed_out(
-        curve(pts(-8.0, 7.0, -11.0) + shift, pts(16.0, 9.0, -8.0) + shift, pts(4.0, 10.0, -13.0) + shift), cavity, a.gap + 0.9
-    )
+    route = curve(pts(-8.0, 7.0, -11.0), pts(16.0, 9.0, -8.0), pts(4.0, 10.0, -13.0))
+    if a.nerve_shift != (0.0, 0.0, 0.0):
+        route = onto_wall(route + np.array(a.nerve_shift), cavity, a.gap + 0.9)
+    nerve_c = pushed_out(route, cavity, a.gap + 0.9)
     branch = nerve_c[27]
     chorda_c = pushed_out(curve(branch, pts(-4.0, 10.5, -4.0), pts(3.0, 10.0, -8.0), 31), cavity, a.gap + 0.5)
     chorda_c[0] = branch

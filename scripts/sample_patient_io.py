@@ -234,7 +234,7 @@ burr_radius = 0.002
 shaft_radius = 0.001
 shaft_length = 0.03
 step_over = {step_over!r}
-layer_depth = 0.001
+layer_depth = {layer_depth!r}
 feed_rate = 0.003
 accel_limit = 0.05
 
@@ -263,11 +263,12 @@ def preset_text(
     folder: str = "patient",
     header: str = HEADER,
     step_over: float = 0.5,
+    layer_depth: float = 0.001,
     rate: float = 200.0,
 ) -> str:
     """The ``patient`` preset, modelled on mastoid.toml (with a banner while its readers are pending); another case's
-    task file with ``name``, its files in ``folder`` (relative to it), its comment ``header`` and its tool's step-over
-    and path's rate."""
+    task file with ``name``, its files in ``folder`` (relative to it), its comment ``header``, its tool's step-over
+    and layer depth (m) and its path's rate (Hz)."""
     text = PRESET.format(
         ax=access[0],
         ay=access[1],
@@ -277,6 +278,7 @@ def preset_text(
         folder=folder,
         header=header,
         step_over=float(step_over),
+        layer_depth=float(layer_depth),
         rate=float(rate),
     )
     return PENDING + text if pending else text
