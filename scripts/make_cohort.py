@@ -67,10 +67,13 @@ import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import make_sample_patient as msp  # noqa: E402
+from robosculpt.errors import RobosculptError  # noqa: E402
 import sample_patient_io as spio  # noqa: E402
 from sample_patient_anatomy import SHIPPED, Anatomy  # noqa: E402
 
 MAX_CASES = 1000
+#: Most grids tried for a case whose segmentation's opening the loader does not find (:func:`_write_loadable`).
+GRID_ATTEMPTS = 8
 #: What is drawn, uniformly in [lo, hi] (mm, deg or -); the module docstring gives the sources.
 RANGES: dict[str, tuple[float, float]] = {
     "head_breadth_mm": (140.0, 165.0),
@@ -160,6 +163,55 @@ def measures(case: Any, written: Any) -> dict[str, float]:
     }
 
 
+def _opens(case: Any, grid: Any) -> bool:
+    """Whether the package finds the opening of the case's mastoid segment on ``grid`` (a quick check before the
+    case is written: the segment's surface as the loader makes it, placed in the image's frame)."""
+    from robosculpt.errors import InvalidInput
+    from robosculpt.task.imaging import Segment, segment_surface
+    from robosculpt.task.imaging.surface import CAVITY_SMOOTHING
+    from robosculpt.task.mesh.cavity import MeshCavity
+
+    mask = msp.cavity_mask(case, grid)
+    mesh = segment_surface(Segment(mask, grid.affine, "mastoid", 1, "", "<check>"), "cavity.segment", CAVITY_SMOOTHING)
+    try:
+        MeshCavity.place(mesh, origin=np.zeros(3), rotation=np.eye(3), access=case.R_ic[:, 2], x_axis=[0.0, 1.0, 0.0])
+    except InvalidInput:
+        return False
+    return True
+
+
+def _write_loadable(folder: Path, name: str, a: Anatomy, header: str, planning: dict) -> tuple[Anatomy, Any, int]:
+    """Write case ``name`` and its task file; re-grid it (the temporal grid moved by a fraction of a voxel) while the
+    package's loader does not find its cavity's opening, at most :data:`GRID_ATTEMPTS` times.
+
+    The opening's cap is found on the blurred segmentation's surface by a crease test whose margin is a few degrees
+    (robosculpt.task.mesh.opening.find_cap): the voxels' phase decides some cases. The attempts are recorded.
+    """
+    from robosculpt.errors import InvalidInput
+    from robosculpt.task.files import load_spec
+
+    shape, spacing, turns, origin = a.temporal
+    D = msp.rot("z", turns[0]) @ msp.rot("x", turns[1]) @ np.diag(spacing)
+    case = msp.build_case(a)
+    for attempt in range(1, GRID_ATTEMPTS + 1):
+        phase = np.mod(np.array([0.37, 0.61, 0.23]) * (attempt - 1), 1.0)
+        moved = tuple(float(v) for v in np.round(np.array(origin) + D @ phase, 3))
+        b = replace(a, temporal=(shape, spacing, turns, moved))
+        if not _opens(case, msp.Grid.make(b.temporal)) and attempt < GRID_ATTEMPTS:
+            continue
+        written = msp.write_case(folder / name, b)
+        text = spio.preset_text(written.registration, written.access, False, name=name, folder=name, header=header, **planning)
+        (folder / f"{name}.toml").write_text(text)
+        try:
+            load_spec(folder / f"{name}.toml")
+        except InvalidInput as exc:
+            if exc.field != "cavity.access" or attempt == GRID_ATTEMPTS:
+                raise
+            continue
+        return b, written, attempt
+    raise AssertionError("unreachable")
+
+
 def make_cohort(n: int, seed: int, out: Path, *, study: bool = False, quiet: bool = False) -> dict:
     """Write the cohort (module docstring) into ``out`` (which must not exist); returns cohort.json's document."""
     partial = out.with_name(out.name + ".partial")
@@ -171,12 +223,11 @@ def make_cohort(n: int, seed: int, out: Path, *, study: bool = False, quiet: boo
         name = f"case_{i:03d}"
         params = draw(seed, i)
         a = anatomy(params, seed=int(np.random.default_rng([seed, i, 1]).integers(2**31)))
-        written = msp.write_case(partial / name, a)
         header = HEADER.format(n=n, seed=seed, study=" --study" if study else "", index=i)
-        text = spio.preset_text(written.registration, written.access, False, name=name, folder=name, header=header, **PLANNING[study])
-        (partial / f"{name}.toml").write_text(text)
+        a, written, attempts = _write_loadable(partial, name, a, header, PLANNING[study])
         anat = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(a).items()}
-        cases.append({"name": name, "file": f"{name}.toml", "drawn": params, "anatomy": anat, "made": measures(written.case, written)})
+        made = measures(written.case, written)
+        cases.append({"name": name, "file": f"{name}.toml", "drawn": params, "anatomy": anat, "made": made, "grid_attempts": attempts})
         if not quiet:
             made = cases[-1]["made"]
             print(
@@ -235,6 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
     try:
         make_cohort(a.cases, a.seed, a.out, study=a.study, quiet=a.quiet)
+    except RobosculptError as exc:  # a case the package refuses after every attempt: the generator's defect
+        print(f"make_cohort: error: {exc}", file=sys.stderr)
+        return 70
     except OSError as exc:
         print(f"make_cohort: error: --out {a.out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
