@@ -39,6 +39,7 @@ from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .exact import ExactClearance
 from .layers import Toolpath, check_plan_size, plan_layers
+from .plan_cache import cached_plan
 from .reach import reach_of
 from .rim import rim_band
 from .timing import Engagement, TimedPath, time_path
@@ -99,8 +100,14 @@ class MeshTaskSpec:
     # ------------------------------------------------------------------ planning
     @functools.cached_property
     def layer_plan(self) -> LayerPlan:
+        """The plan given, or the one of this cavity, tool, pattern, corner radius and search: made once per process
+        (:mod:`~robosculpt.task.mesh.plan_cache`, the same bits as :meth:`make_plan`'s)."""
         if self.plan is not None:
             return self.plan
+        return cached_plan((self.cavity, self.tool, self.pattern, self.corner_radius, self.search), self.make_plan)
+
+    def make_plan(self) -> LayerPlan:
+        """The toolpath, the distance fields and the layers' clearance spheres, planned (no cache)."""
         fields = cavity_fields(self.cavity, pitch=FIELD_PITCH, margin=FIELD_MARGIN)
         reach = reach_of(self.cavity, fields, self.tool, self.search)
         exact = ExactClearance(self.cavity, fields)
