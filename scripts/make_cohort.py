@@ -67,9 +67,10 @@ import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import make_sample_patient as msp  # noqa: E402
-from robosculpt.errors import RobosculptError  # noqa: E402
 import sample_patient_io as spio  # noqa: E402
 from sample_patient_anatomy import SHIPPED, Anatomy  # noqa: E402
+
+from robosculpt.errors import RobosculptError  # noqa: E402
 
 MAX_CASES = 1000
 #: Most grids tried for a case whose segmentation's opening the loader does not find (:func:`_write_loadable`).
@@ -95,7 +96,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "holder_shift_z_mm": (-15.0, 15.0),
 }
 #: The task files' planning: as the patient preset, or coarser for design studies (``--study``).
-PLANNING = {False: {"step_over": 0.5, "layer_depth": 0.001, "rate": 200.0}, True: {"step_over": 0.9, "layer_depth": 0.002, "rate": 50.0}}
+PLANNING = {
+    False: {"step_over": 0.5, "layer_depth": 0.001, "rate": 200.0},
+    True: {"step_over": 0.9, "layer_depth": 0.002, "rate": 50.0},
+}
 HEADER = """\
 # Written by scripts/make_cohort.py -n {n} --seed {seed}{study} (case {index}; rerun it rather than editing).
 #
@@ -139,7 +143,9 @@ def anatomy(p: dict[str, float], seed: int) -> Anatomy:
     )
     R, t = msp.cavity_placement(a)
     c, s = a.scaled(msp.BLOCK_CENTRE), a.scaled(msp.BLOCK_SEMI)
-    box = np.array([[x, y, z] for x in (c[0] - s[0], c[0] + s[0]) for y in (c[1] - s[1], c[1] + s[1]) for z in (c[2] - s[2], 8.0)])
+    box = np.array(
+        [[x, y, z] for x in (c[0] - s[0], c[0] + s[0]) for y in (c[1] - s[1], c[1] + s[1]) for z in (c[2] - s[2], 8.0)]
+    )
     screws = np.array([[x, y, z] for x, y in msp.SCREWS for z in (-12.0, 4.0)])  # the screws' heads sit within this slab
     temporal = _grid(np.vstack([box, screws]) @ R.T + t, SHIPPED.temporal[1], SHIPPED.temporal[2], 2.0)
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * np.array(skin) + msp.HEAD_CENTRE
@@ -227,12 +233,15 @@ def make_cohort(n: int, seed: int, out: Path, *, study: bool = False, quiet: boo
         a, written, attempts = _write_loadable(partial, name, a, header, PLANNING[study])
         anat = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(a).items()}
         made = measures(written.case, written)
-        cases.append({"name": name, "file": f"{name}.toml", "drawn": params, "anatomy": anat, "made": made, "grid_attempts": attempts})
+        cases.append(
+            {"name": name, "file": f"{name}.toml", "drawn": params, "anatomy": anat, "made": made, "grid_attempts": attempts}
+        )
         if not quiet:
             made = cases[-1]["made"]
             print(
-                f"{name}: head {made['head_breadth_mm']:.0f} x {made['head_length_mm']:.0f} mm, cavity {made['cavity_depth_mm']:.1f} mm"
-                f" deep ({made['cavity_volume_mm3'] / 1e3:.2f} cm^3), nerve gap {made['nerve_gap_mm']:.2f} mm"
+                f"{name}: head {made['head_breadth_mm']:.0f} x {made['head_length_mm']:.0f} mm, cavity"
+                f" {made['cavity_depth_mm']:.1f} mm deep ({made['cavity_volume_mm3'] / 1e3:.2f} cm^3),"
+                f" nerve gap {made['nerve_gap_mm']:.2f} mm, {attempts} grid(s)"
             )
     doc = {"seed": seed, "n": n, "study": study, "planning": PLANNING[study], "ranges": RANGES, "cases": cases}
     (partial / "cohort.json").write_text(json.dumps(doc, indent=1) + "\n")

@@ -90,7 +90,6 @@ TEMPORAL = SHIPPED.temporal
 HEAD = SHIPPED.head
 
 
-
 def rot(axis: str, deg: float) -> np.ndarray:
     """The rotation by ``deg`` degrees about x, y or z."""
     c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))

@@ -24,7 +24,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["MAX_PLANS", "cached_plan", "clear", "fingerprint", "stats"]
+__all__ = ["MAX_PLANS", "cached_plan", "cached_of_plan", "clear", "fingerprint", "stats"]
 
 #: Most plans kept per process (least recently used dropped first).
 MAX_PLANS = 32
@@ -32,7 +32,8 @@ MAX_PLANS = 32
 T = TypeVar("T")
 _PLANS: OrderedDict[str, Any] = OrderedDict()
 _LOCK = threading.Lock()
-_STATS = {"hits": 0, "misses": 0, "uncached": 0}
+_DERIVED: OrderedDict[tuple[int, ...], tuple[tuple[Any, ...], Any]] = OrderedDict()
+_STATS = {"hits": 0, "misses": 0, "uncached": 0, "derived_hits": 0}
 
 
 class Unhashable(TypeError):
@@ -115,7 +116,7 @@ def cached_plan(parts: tuple[Any, ...], make: Callable[[], T]) -> T:
         if key in _PLANS:
             _PLANS.move_to_end(key)
             _STATS["hits"] += 1
-            return _PLANS[key]  # type: ignore[no-any-return]
+            return _PLANS[key]
     plan = make()  # outside the lock: two threads may both plan a cavity, and keep either (the same bits)
     _freeze(plan)
     with _LOCK:
@@ -127,10 +128,34 @@ def cached_plan(parts: tuple[Any, ...], make: Callable[[], T]) -> T:
     return plan
 
 
+def cached_of_plan(anchors: tuple[Any, ...], parts: tuple[Any, ...], make: Callable[[], T]) -> T:
+    """What is made of a plan's parts (``anchors``: the toolpath and the distance fields, the same objects) and of
+    ``parts`` (fingerprinted), e.g. the searched tool axes, which a cavity moved by a study shares: the cached one, or
+    ``make()``'s, frozen and kept (the entry holds the anchors, so that their ids stay theirs while it lives)."""
+    try:
+        key = (*(id(a) for a in anchors), int(fingerprint(*parts)[:15], 16))
+    except Unhashable:
+        return make()
+    with _LOCK:
+        hit = _DERIVED.get(key)
+        if hit is not None and all(a is b for a, b in zip(hit[0], anchors, strict=True)):
+            _DERIVED.move_to_end(key)
+            _STATS["derived_hits"] += 1
+            return hit[1]  # type: ignore[no-any-return]
+    value = make()
+    _freeze(value)
+    with _LOCK:
+        _DERIVED[key] = (anchors, value)
+        while len(_DERIVED) > MAX_PLANS:
+            _DERIVED.popitem(last=False)
+    return value
+
+
 def clear() -> None:
     """Forget every cached plan and the counts."""
     with _LOCK:
         _PLANS.clear()
+        _DERIVED.clear()
         for k in _STATS:
             _STATS[k] = 0
 

@@ -39,7 +39,7 @@ from .cavity import MeshCavity, rim_clearance
 from .distance_field import CavityFields, cavity_fields, field_grid
 from .exact import ExactClearance
 from .layers import Toolpath, check_plan_size, plan_layers
-from .plan_cache import cached_plan
+from .plan_cache import cached_of_plan, cached_plan
 from .reach import reach_of
 from .rim import rim_band
 from .timing import Engagement, TimedPath, time_path
@@ -138,7 +138,13 @@ class MeshTaskSpec:
 
     @functools.cached_property
     def axes(self) -> AxisProfile:
-        return search_axes(self.layer_plan.fields, self.tool, self.timed.position, self.duration, self.search)
+        """The searched tool axes (local: a moved cavity keeps them), made once per plan, tool, rate and search."""
+        plan = self.layer_plan
+        return cached_of_plan(
+            (plan.toolpath, plan.fields),
+            (self.tool, self.rate, self.corner_radius, self.search, self.engagement),
+            lambda: search_axes(plan.fields, self.tool, self.timed.position, self.duration, self.search),
+        )
 
     @functools.cached_property
     def _links(self) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ from robosculpt.task.mesh.spec import LayerPlan
 @pytest.fixture
 def made(tmp_path):
     plan_cache.clear()
-    yield cavities.nerve_pocket(tmp_path)
+    yield cavities.nerve_pocket(tmp_path, step_over=0.8)
     plan_cache.clear()
 
 
@@ -55,7 +55,7 @@ def test_a_reread_task_gets_the_same_plan_planned_once(made):
     first, again = load_spec(made.toml), load_spec(made.toml)
     assert first is not again and first.cavity is not again.cavity  # two reads of the file, as two candidates make
     plan = first.layer_plan
-    assert plan_cache.stats() == {"hits": 0, "misses": 1, "uncached": 0, "kept": 1}
+    assert plan_cache.stats() == {"hits": 0, "misses": 1, "uncached": 0, "derived_hits": 0, "kept": 1}
     assert again.layer_plan is plan
     assert plan_cache.stats()["hits"] == 1
     fresh = load_spec(made.toml).make_plan()  # planned anew, no cache
@@ -66,11 +66,12 @@ def test_a_reread_task_gets_the_same_plan_planned_once(made):
 
 def test_cached_and_uncached_plans_sample_the_same_task(made):
     cached = load_spec(made.toml)
-    cached.layer_plan
+    cached.sample()  # planned and its axes searched: misses
     reread = load_spec(made.toml)
-    assert reread.layer_plan is cached.layer_plan  # a hit
+    assert reread.layer_plan is cached.layer_plan and reread.axes is cached.axes  # hits
     uncached = dataclasses.replace(load_spec(made.toml), plan=load_spec(made.toml).make_plan())
     a, b = reread.sample(), uncached.sample()
+    assert uncached.axes is not reread.axes  # another plan's objects: searched anew
     for name in ("t", "p", "R", "v", "w", "q7", "q7dot", "edge_clearance", "crossing_depth", "theta", "phi", "alpha"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.extras.keys() == b.extras.keys()
@@ -78,11 +79,27 @@ def test_cached_and_uncached_plans_sample_the_same_task(made):
         assert np.array_equal(a.extras[key], b.extras[key]), key
 
 
+def test_a_moved_cavity_keeps_its_searched_axes(made):
+    """A study's cavity parameters move the cavity (with_cone): the axes are local, searched once."""
+    from robosculpt.task.mesh.axis_search import search_axes
+
+    spec = load_spec(made.toml)
+    moved = spec.with_cone(origin=spec.cone.origin + np.array([0.01, 0.0, -0.005]), clearance_margin=0.02)
+    assert moved.axes is spec.axes
+    assert plan_cache.stats()["derived_hits"] == 1
+    t = np.linspace(0.0, spec.duration, 97)
+    fresh = search_axes(spec.layer_plan.fields, spec.tool, spec.timed.position, spec.duration, spec.search)
+    assert np.array_equal(fresh.axis(t), moved.axes.axis(t))
+    assert spec.with_rate(spec.rate * 2).axes is not spec.axes  # another rate: another search
+
+
 def test_another_tool_or_clearance_margin_is_planned_again(made):
     spec = load_spec(made.toml)
     plan = spec.layer_plan
-    coarser = dataclasses.replace(spec, tool=dataclasses.replace(spec.tool, step_over=0.9))
-    wider = dataclasses.replace(spec, cavity=dataclasses.replace(spec.cavity, clearance_margin=spec.cavity.clearance_margin + 1e-3))
+    coarser = dataclasses.replace(spec, tool=dataclasses.replace(spec.tool, step_over=1.0))
+    wider = dataclasses.replace(
+        spec, cavity=dataclasses.replace(spec.cavity, clearance_margin=spec.cavity.clearance_margin + 1e-3)
+    )
     assert coarser.layer_plan is not plan and len(coarser.layer_plan.toolpath.points) < len(plan.toolpath.points)
     assert wider.layer_plan is not plan
     np.testing.assert_allclose(wider.layer_plan.sphere_radii, plan.sphere_radii + 1e-3, rtol=0, atol=1e-15)
