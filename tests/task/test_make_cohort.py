@@ -173,7 +173,7 @@ def test_the_same_seed_writes_the_same_bytes(cohort, tmp_path):
         assert (tmp_path / "one" / "case_000" / f.name).read_bytes() == f.read_bytes(), f.name
     a, b = (out / "case_000.toml").read_text(), (tmp_path / "one" / "case_000.toml").read_text()
     assert a.replace("-n 2 ", "-n 1 ") == b
-    assert json.loads((tmp_path / "one" / "cohort.json").read_text())["cases"][0] == doc["cases"][0]
+    assert json.loads((tmp_path / "one" / "cohort.json").read_text())["cases"][0] == json.loads(json.dumps(doc["cases"][0]))
 
 
 @pytest.mark.parametrize(
