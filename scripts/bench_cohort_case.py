@@ -6,7 +6,7 @@ A study of the case (``[[task]] file = CASE``, ``rate``), the thesis's DH robot 
 others find its plan in the process's cache (robosculpt.task.mesh.plan_cache). Prints each evaluation's
 wall time, its status, the cache's counts, and where the time of a warm evaluation goes (cProfile).
 
-Usage: python scripts/bench_cohort_case.py cohort/case_000.toml [--rate 20] [--candidates 3] [--no-profile]
+Usage: python scripts/bench_cohort_case.py cohort/case_000.toml [--rate 20] [--candidates 3] [--no-profile] [--no-cache]
 """
 
 from __future__ import annotations
@@ -54,7 +54,10 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=20.0)
     ap.add_argument("--candidates", type=int, default=3)
     ap.add_argument("--no-profile", action="store_true")
+    ap.add_argument("--no-cache", action="store_true", help="keep no plan (every candidate plans the cavity, as before)")
     a = ap.parse_args()
+    if a.no_cache:
+        plan_cache.MAX_PLANS = 0
     text = STUDY.format(dh=ROOT / "urdf" / "robosculpt_dh.toml", case=a.case.resolve(), rate=a.rate, n=a.candidates)
     t0 = time.perf_counter()
     study = Study.from_text(text, ".", "<bench>")
