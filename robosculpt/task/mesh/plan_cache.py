@@ -141,7 +141,7 @@ def cached_of_plan(anchors: tuple[Any, ...], parts: tuple[Any, ...], make: Calla
         if hit is not None and all(a is b for a, b in zip(hit[0], anchors, strict=True)):
             _DERIVED.move_to_end(key)
             _STATS["derived_hits"] += 1
-            return hit[1]  # type: ignore[no-any-return]
+            return hit[1]
     value = make()
     _freeze(value)
     with _LOCK:
