@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import glob
 import re
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,10 @@ from ...ik.table import IK_KEYS
 from ...task.arrays import AnyTaskSpec
 from ...task.files import spec_from_dict
 from .file import CohortKeys, TaskKeys, study_path
+
+#: Task specs read in this process, most recent last (:meth:`StudyTask.spec`).
+SPEC_CACHE_SIZE = 32
+_SPECS: OrderedDict[str, AnyTaskSpec] = OrderedDict()
 
 __all__ = ["StudyTask", "study_task", "cohort_tasks", "MAX_COHORT"]
 
@@ -34,11 +39,25 @@ class StudyTask:
     anatomy: bool = False  # one of a [[cohort]]'s anatomies (judged on its own, counted in feasible_fraction)
 
     def spec(self) -> AnyTaskSpec:
-        """The task as the study runs it (before the cavity parameters move it)."""
-        spec = spec_from_dict(self.doc, self.name, base=self.base)
-        if self.rate is not None:
-            spec = spec.with_rate(self.rate)
-        return spec.with_ik({**spec.ik, **self.ik})
+        """The task as the study runs it (before the cavity parameters move it).
+
+        Read once per process (the last :data:`SPEC_CACHE_SIZE`): a worker evaluates every candidate on the same
+        tasks, and a segmentation's task re-meshes its images when read. The spec is frozen; a candidate's
+        parameters make new specs from it (``with_cone``, ...), never change it.
+        """
+        import json
+
+        key = json.dumps([self.doc, self.name, str(self.base), self.rate, self.ik], sort_keys=True, default=str)
+        spec = _SPECS.pop(key, None)
+        if spec is None:
+            spec = spec_from_dict(self.doc, self.name, base=self.base)
+            if self.rate is not None:
+                spec = spec.with_rate(self.rate)
+            spec = spec.with_ik({**spec.ik, **self.ik})
+        _SPECS[key] = spec
+        while len(_SPECS) > SPEC_CACHE_SIZE:
+            _SPECS.popitem(last=False)
+        return spec
 
 
 def study_task(i: int, row: dict[str, Any], folder: Path, *, where: str = "", anatomy: bool = False) -> StudyTask:

@@ -228,5 +228,23 @@ def test_optimize_over_a_cohort_reports_one_verdict_per_anatomy(tmp_path: Path, 
     assert best["metrics"]["feasible_fraction"] >= 0.6
     for k in range(5):  # each anatomy's report, its verdict first, and the report's own verdict on disk
         line = next(line for line in out.splitlines() if line.strip().startswith(f"report case_{k}"))
-        verdict = json.loads((tmp_path / "out" / "best" / f"case_{k}" / "report.json").read_text())["verdict"]["status"]
+        verdict = json.loads((tmp_path / "out" / "best" / f"case_{k}" / "summary.json").read_text())["verdict"]["status"]
         assert f"({verdict}; min mu1" in line
+
+
+def test_a_task_is_read_once_per_process_and_its_spec_is_not_changed_by_a_candidate(tmp_path: Path) -> None:
+    import dataclasses
+
+    from robosculpt.analysis.study.design import build_design
+
+    study = Study.load(write_cohort_study(tmp_path))
+    task = study.anatomies[0]
+    first = task.spec()
+    assert task.spec() is first  # read once
+    other = dataclasses.replace(task, rate=25.0).spec()
+    assert other is not first and other.rate == 25.0 and first.rate == 50.0
+    origin, margin = first.cone.origin.copy(), first.cone.clearance_margin
+    design = build_design(study, (0.07, 0.012))
+    assert design.specs[0].cone.clearance_margin == 0.012
+    np.testing.assert_array_equal(first.cone.origin, origin)
+    assert task.spec().cone.clearance_margin == margin == 0.005
