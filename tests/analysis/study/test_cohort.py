@@ -248,3 +248,22 @@ def test_a_task_is_read_once_per_process_and_its_spec_is_not_changed_by_a_candid
     assert design.specs[0].cone.clearance_margin == 0.012
     np.testing.assert_array_equal(first.cone.origin, origin)
     assert task.spec().cone.clearance_margin == margin == 0.005
+
+
+def test_a_corrupted_tasks_table_is_refused_on_resume(tmp_path: Path) -> None:
+    path = write_cohort_study(tmp_path, budget=2)
+    run_study(StudyFolder(tmp_path / "out", Study.load(path)), SerialExecutor())
+    tasks = tmp_path / "out" / "tasks.csv"
+    good = tasks.read_text()
+    lines = good.splitlines(keepends=True)
+    for broken, needle in (
+        ("".join(lines[:-1]), "lacks rows of candidates"),  # a done candidate's anatomy row gone
+        (good.replace(",ok,", ",fine,", 1), "malformed row"),  # a status no table writes
+        ("index,task\n" + "".join(lines[1:]), "not this study's"),
+    ):
+        tasks.write_text(broken)
+        with pytest.raises(InvalidInput, match=needle):
+            StudyFolder(tmp_path / "out", Study.load(path), resume=True)
+    tasks.write_text(good + lines[1].replace("0,", "7,", 1))  # a row of a candidate the table does not hold: dropped
+    again = StudyFolder(tmp_path / "out", Study.load(path), resume=True)
+    assert sorted(again.done) == [0, 1] and all(len(e.outcomes) == 5 for e in again.done.values())
