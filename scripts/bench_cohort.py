@@ -48,6 +48,18 @@ def _with_search(path: Path, method: str | None, budget: int | None) -> Study:
     return Study.from_text(text, path.parent, str(path))
 
 
+def _front_study(path: Path, budget: int | None) -> Study:
+    """The study with three objectives (NSGA-II): the most anatomies, the best mu1 over them, the smallest robot."""
+    import re
+
+    text = re.sub(r"(?ms)^\[objective\]\n.*?(?=^\[)", "", path.read_text())
+    text = re.sub(r'(?m)^method\s*=\s*"[a-z0-9]+"', 'method = "nsga2"\npopulation = 6', text)
+    if budget is not None:
+        text = re.sub(r"(?m)^budget\s*=\s*\d+", f"budget = {budget}", text)
+    text += '\n[objective]\nmaximize = ["feasible_fraction", "min_mu1"]\nminimize = ["link_length_sum"]\n'
+    return Study.from_text(text, path.parent, str(path))
+
+
 def _anatomy_runs(result: StudyResult) -> int:
     return sum(o.status != "skipped" for e in result.evaluations for o in e.outcomes if o.label in _labels(result.study))
 
@@ -112,8 +124,20 @@ def main() -> None:
     parser.add_argument("--evaluations", type=int, default=8)
     parser.add_argument("--budget", type=int, default=None, help="cut the study's own search to this budget")
     parser.add_argument("--skip-search", action="store_true")
+    parser.add_argument("--skip-thesis", action="store_true")
+    parser.add_argument("--anatomies", type=int, default=None, help="the throughput on the cohort's first K anatomies")
+    parser.add_argument(
+        "--front",
+        action="store_true",
+        help="search a Pareto front instead (NSGA-II: max feasible_fraction and min_mu1, min link_length_sum)",
+    )
     args = parser.parse_args()
     study = _with_search(args.study, "random", args.evaluations)
+    if args.anatomies is not None:  # the throughput on fewer anatomies: each worker plans each anatomy once first
+        import dataclasses
+
+        keep = {t.label for t in study.anatomies[: args.anatomies]}
+        study = dataclasses.replace(study, tasks=tuple(t for t in study.tasks if not t.anatomy or t.label in keep))
     n = len(study.anatomies)
     print(f"{args.study.name}: {n} anatomies; load average before: {os.getloadavg()[0]:.2f} (2 cores shared)")
     rates: dict[str, float] = {}
@@ -139,12 +163,16 @@ def main() -> None:
             f"estimate, 10^4 evaluations x 20 anatomies on 64 cores: {hours:.1f} h ({per_run:.2f} s an anatomy run, "
             f"efficiency {efficiency:.2f}; early rejection makes it less)"
         )
-        thesis = evaluate_design(study, Robot.default(), [t.spec() for t in study.tasks])
-        ff = thesis.metrics.get("feasible_fraction", float("nan"))
-        print(f"thesis design: feasible_fraction {ff:.2f} ({thesis.status}; {thesis.reason[:160]})")
+        if not args.skip_thesis:
+            full = _with_search(args.study, None, None)
+            thesis = evaluate_design(full, Robot.default(), [t.spec() for t in full.tasks])
+            ff = thesis.metrics.get("feasible_fraction", float("nan"))
+            print(
+                f"thesis design over {len(full.anatomies)}: feasible_fraction {ff:.2f} ({thesis.status}; {thesis.reason[:300]})"
+            )
         if args.skip_search:
             return
-        own = _with_search(args.study, None, args.budget)
+        own = _front_study(args.study, args.budget) if args.front else _with_search(args.study, None, args.budget)
         executor = DaskExecutor(None, 2)
         try:
             t0 = time.perf_counter()

@@ -12,7 +12,8 @@ segmentation, or a generated case of ``scripts/make_cohort.py``), each run by ev
   patients" rather than for the worst one;
 * **early rejection**: with ``feasible_fraction >= f``, at most ``allowed = floor(N (1 - f))`` anatomies may
   fail; the anatomies run in the cohort's order, and once ``allowed + 1`` have failed the candidate cannot be
-  feasible, so the rest are not run (``skipped``).
+  feasible, so the rest are not run (``skipped``); its ``feasible_fraction`` then counts them as not
+  feasible (a lower bound; the most it could have is ``(N - allowed - 1) / N``, below the bound).
 
 Why the ranking stays exact: a rejected candidate is infeasible whether or not its other anatomies run, so the
 feasible candidates, their metrics, the best design and the front are the same. Among infeasible candidates, the
