@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robosculpt.analysis.executor import DaskExecutor, Executor
+from robosculpt.analysis.executor import DaskExecutor
 from robosculpt.analysis.study.evaluate import evaluate_design
 from robosculpt.analysis.study.run import StudyFolder, StudyResult, run_study
 from robosculpt.analysis.study.study import Study
@@ -104,12 +104,19 @@ class _External:
             p.wait(30)
 
 
-def throughput(study: Study, executor: Executor, workers: int, tmp: Path, name: str) -> tuple[float, float]:
+def throughput(study: Study, executor: DaskExecutor, workers: int, tmp: Path, name: str) -> tuple[float, float]:
     """(anatomy runs per second per worker, median seconds of one anatomy run in its worker)."""
-    warm = Study.from_text(
-        study.text.replace(f"budget = {study.search.budget}", f"budget = {workers}"), Path(study.source).parent, study.source
-    )
-    run_study(StudyFolder(tmp / f"{name}_warm", warm), executor)  # every worker imports, compiles, plans once
+    from robosculpt.analysis.study.evaluate import evaluate
+    from robosculpt.analysis.study.search import make_search
+
+    first = make_search(study).ask()[0]
+    client = executor._client  # noqa: SLF001 - a benchmark: Dask's own client, to warm every worker
+    import dataclasses
+
+    import msgspec
+
+    every = dataclasses.replace(study, search=msgspec.structs.replace(study.search, early_rejection=False))
+    client.run(evaluate, (every, first.index, first.values))  # each worker imports, compiles, plans every anatomy once
     t0 = time.perf_counter()
     result = run_study(StudyFolder(tmp / name, study), executor)
     seconds = time.perf_counter() - t0
