@@ -19,7 +19,7 @@ from ...task.arrays import AnyTaskSpec
 from .draft import Draft
 from .study import Study
 
-__all__ = ["Design", "build_design"]
+__all__ = ["Design", "build_design", "build_robot"]
 
 
 @dataclass(frozen=True)
@@ -51,3 +51,17 @@ def build_design(study: Study, values: Sequence[float]) -> Design:
     urdf, table = draft.robot()
     specs = tuple(draft.task(t.spec()) for t in study.tasks)
     return Design(urdf, table, specs, src.tool_frame, src.package_dirs)
+
+
+def build_robot(study: Study, values: Sequence[float]) -> tuple[str, DHTable | None]:
+    """The URDF text and (a DH robot) the table of the design at ``values``, without its tasks: what is exported
+    (``best/``, ``front/``) needs no task, and a cohort's mesh tasks would each be planned to be moved.
+
+    Raises:
+        InvalidInput: a value the DH table or the URDF rejects.
+    """
+    src = study.robot
+    draft = Draft(src.table, src.urdf)
+    for p, v in zip(study.parameters, values, strict=True):
+        p.apply(draft, float(v))
+    return draft.robot()

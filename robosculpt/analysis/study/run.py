@@ -37,7 +37,7 @@ from ...errors import InvalidInput
 from ...io import atomic_write_text
 from ...model.provenance import package_version, software_versions
 from ..executor import Executor
-from .design import build_design
+from .design import build_robot
 from .evaluate import Evaluation, evaluate, loss, losses
 from .folder import StudyFolder, check_replayed
 from .pareto import pareto_front, write_front_table
@@ -172,11 +172,11 @@ def write_best_design(study: Study, best: Evaluation, folder: str | Path) -> lis
     """``dh.toml`` (when the study's robot is a DH table) and ``robot.urdf`` of the best design."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    design = build_design(study, best.values)
+    urdf, table = build_robot(study, best.values)
     written = []
-    if design.table is not None:
-        design.table.save(folder / "dh.toml")
+    if table is not None:
+        table.save(folder / "dh.toml")
         written.append(folder / "dh.toml")
-    atomic_write_text(folder / "robot.urdf", design.urdf)
+    atomic_write_text(folder / "robot.urdf", urdf)
     written.append(folder / "robot.urdf")
     return written
