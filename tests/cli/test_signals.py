@@ -96,6 +96,10 @@ def test_task_mastoid_interrupted_at_any_moment_is_one_line_and_no_file(tmp_path
     status, _, err = finish(proc)
     if status == 0:  # a machine fast enough to finish first: nothing was interrupted
         pytest.skip(f"task mastoid finished before {moments[-1]} s")
+    if status == -signal.SIGINT and moments[0] < 1.0:
+        # killed by SIGINT itself: the interrupt came before the interpreter ran robosculpt's first line (a loaded
+        # machine starts Python slower than 0.5 s); once robosculpt.__main__ runs, every Ctrl-C ends in 130
+        pytest.skip(f"the interpreter had not reached robosculpt by {moments[0]} s")
     assert (status, err) == (130, INTERRUPTED)
     assert list(tmp_path.iterdir()) == []
 
