@@ -10,7 +10,8 @@ depend on the sample).
 The constrained step (issue 25): the compiled step (robosculpt.ik.qp.step.ConstrainedStep) against today's
 Python step kept as the reference (robosculpt.ik.qp.reference.PythonStep), each over every sample of Task 1
 at 800 Hz (rows axis, clearance inequality, K = 20), with and without the collision dampers, medians of every
-step timed; ``--constrained-only`` runs just that part.
+step timed, and mink's collision-avoiding step in the same run (scripts/_bench_peers.py: FrameTask, limits and
+CollisionAvoidanceLimit against the head, daqp); ``--constrained-only`` runs just that part.
 
 Usage: pip install -e '.[bench]'; python scripts/bench_ik.py [--constrained-only]
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +30,7 @@ from robosculpt.model import Robot
 from robosculpt.task import load_spec
 
 PINK_STEPS = 3000
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # scripts/_bench_peers.py
 
 
 def pink_loop(robot: Robot, task, q0: np.ndarray, steps: int) -> tuple[float, float]:
@@ -135,6 +138,17 @@ def report_steps(robot: Robot) -> None:
         label = "with collision dampers" if dampers else "no dampers           "
         c, p = m["compiled", dampers], m["python", dampers]
         print(f"  {label}: compiled {c * 1e6:8.2f} us   python (reference) {p * 1e6:8.2f} us   speed-up {p / c:.2f}x")
+    try:
+        from _bench_peers import mink_collision_step
+    except ImportError:
+        print("  mink not installed (pip install -e '.[bench]'): no ratio")
+        return
+    task = load_spec("task1").sample()
+    mink_step, mink_min, pairs = mink_collision_step(robot, task, 3000)
+    print(
+        f"  mink, collision avoidance ({pairs} pairs), first 3000 steps: {mink_step * 1e6:8.2f} us "
+        f"(min arm-head {mink_min * 1e3:.2f} mm); mink / compiled with dampers {mink_step / m['compiled', True]:.2f}x"
+    )
 
 
 def main() -> None:

@@ -25,10 +25,11 @@ from numpy.typing import ArrayLike
 
 from .._validate import instance_of
 from ..errors import InvalidInput
+from .convex_distance import EXACT, convex_distance, shape_code
 from .field_distance import SHAPE_KINDS, DistanceField, shape_distances
 from .robot import Robot
 
-__all__ = ["CollisionScene", "FieldPairs", "Obstacle", "Environment", "GROUPS", "DEFAULT_MARGIN", "adjacent"]
+__all__ = ["CollisionScene", "FieldPairs", "ShapeTable", "Obstacle", "Environment", "GROUPS", "DEFAULT_MARGIN", "adjacent"]
 
 #: Safety margin (m) below which a distance is a violation, unless the environment says otherwise.
 DEFAULT_MARGIN = 0.005
@@ -143,6 +144,14 @@ class CollisionScene:
         self._results = self.geom_data.distanceResults  # the same vector for the scene's life: fetched once
         self._pin = pin
         self._fields = FieldPairs(gm, pairs, fields) if fields else None
+        self._field_of = fields
+        self.shapes = ShapeTable.of(gm)
+        #: per pair, how :meth:`pair_distance` measures it: 0 both convex (GJK), 1 by a field, 2 by coal
+        self.pair_mode = np.array(
+            [1 if b in fields else (0 if self.shapes.kind[a] >= 0 and self.shapes.kind[b] >= 0 else 2) for a, b in pairs],
+            dtype=np.int64,
+        )
+        self._gjk = np.zeros(10)
 
     @staticmethod
     def _drop_touching_at_mid(
@@ -172,6 +181,10 @@ class CollisionScene:
         an obstacle's distance field."""
         return self._coal
 
+    def field_obstacles(self) -> dict[int, DistanceField]:
+        """The obstacles measured by their distance fields: geometry index -> field."""
+        return dict(self._field_of)
+
     def pair_names(self, k: int) -> tuple[str, str]:
         a, b = self.pairs[k]
         return self.names[a], self.names[b]
@@ -198,8 +211,31 @@ class CollisionScene:
 
     def pair_distance(self, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Pair k's signed distance (m), witness points (world, m) and normal (from its first geometry to its
-        second), at the geometry placements last updated (``updateGeometryPlacements``)."""
+        second), at the geometry placements last updated (``updateGeometryPlacements``): two convex shapes by GJK
+        (:mod:`robosculpt.model.convex_distance`, exact to 1e-12 m; coal's EPA where they penetrate), a field
+        pair by its field, any other by coal."""
         j = int(self._coal[k])
+        if self.pair_mode[k] == 0:
+            a, b = self.pairs[k]
+            placements, sh, out = self.geom_data.oMg, self.shapes, self._gjk
+            Ma, Mb = placements[a], placements[b]
+            guess = np.zeros(3)
+            if (
+                convex_distance(
+                    sh.kind[a],
+                    sh.size[a],
+                    Ma.rotation,
+                    Ma.translation,
+                    sh.kind[b],
+                    sh.size[b],
+                    Mb.rotation,
+                    Mb.translation,
+                    out,
+                    guess,
+                )  # fmt: skip
+                == EXACT
+            ):
+                return float(out[0]), out[1:4].copy(), out[4:7].copy(), out[7:10].copy()
         if j >= 0:
             self._pin.computeDistance(self.geom_model, self.geom_data, j)
             res = self.geom_data.distanceResults[j]
@@ -216,6 +252,30 @@ class CollisionScene:
             return self._fields.witness(k)
         r = self.geom_data.distanceResults[j]
         return np.array(r.getNearestPoint1()), np.array(r.getNearestPoint2())
+
+
+class ShapeTable(NamedTuple):
+    """Per geometry of a geometry model: its :data:`~robosculpt.model.convex_distance.KINDS` code (-1: not one GJK
+    takes), size, parent joint and placement on that joint (rotation row-major, then translation), for compiled
+    code."""
+
+    kind: np.ndarray
+    size: np.ndarray
+    joint: np.ndarray
+    placement: np.ndarray
+
+    @classmethod
+    def of(cls, gm: Any) -> ShapeTable:
+        ng = gm.ngeoms
+        kind, size = np.full(ng, -1, dtype=np.int64), np.zeros((ng, 3))
+        joint, placement = np.zeros(ng, dtype=np.int64), np.zeros((ng, 12))
+        for g, obj in enumerate(gm.geometryObjects):
+            code = shape_code(obj.geometry)
+            if code is not None:
+                kind[g], size[g] = code
+            joint[g] = obj.parentJoint
+            placement[g, :9], placement[g, 9:] = obj.placement.rotation.ravel(), obj.placement.translation
+        return cls(kind, size, joint, placement)
 
 
 class FieldPairs:

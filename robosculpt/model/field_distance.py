@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
-__all__ = ["DistanceField", "SHAPE_KINDS", "SEARCH_STEP", "GOLDEN_ROUNDS", "shape_distances"]
+__all__ = ["DistanceField", "SHAPE_KINDS", "SEARCH_STEP", "GOLDEN_ROUNDS", "shape_distances", "distances_into"]
 
 #: Codes of the robot shapes the field measures (the ``kind`` column of :func:`shape_distances`).
 SHAPE_KINDS = {"sphere": 0, "capsule": 1, "cylinder": 2, "box": 3}
@@ -225,7 +225,7 @@ def _box(
 
 
 @njit(cache=True, nogil=True)
-def _distances(
+def distances_into(
     v: np.ndarray,
     o: np.ndarray,
     h: float,
@@ -240,6 +240,8 @@ def _distances(
     p2: np.ndarray,
     normal: np.ndarray,
 ) -> None:
+    """:func:`shape_distances` into the caller's arrays, from the field's own (``v`` its values, ``o`` origin, ``h``
+    pitch, ``Rf``/``tf`` its placement): what compiled code calls (the constrained step's narrow phase)."""
     a = np.empty(3)
     c = np.empty(3)
     Rl = np.empty((3, 3))
@@ -290,5 +292,5 @@ def shape_distances(
     m = len(kind)
     d, p1, p2, normal = np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
     f = distance_field
-    _distances(f.values, f.origin, f.pitch, f.rotation, f.translation, kind, size, R, t, d, p1, p2, normal)
+    distances_into(f.values, f.origin, f.pitch, f.rotation, f.translation, kind, size, R, t, d, p1, p2, normal)
     return d, p1, p2, normal

@@ -1,44 +1,50 @@
 """One constrained step (:mod:`robosculpt.ik.qp.settings`): assemble the QP, solve it, report what bound it.
 
 The objective is a list of :mod:`~robosculpt.ik.qp.terms` terms and the constraints those of
-:mod:`~robosculpt.ik.qp.constraints`; :class:`ConstrainedStep` assembles the built-in ones in compiled code
-(:mod:`~robosculpt.ik.qp.kernels`) over arrays allocated once, from one ``computeJointJacobians``: the
-joint placements and Jacobians are read in place (:mod:`~robosculpt.ik.qp.placements`). Collision pairs go
-through the broad phase (a pair's distance shrinks at most ``reach * sum(v_max)`` per second, so a pair whose
-last distance less that bound stays above the influence distance is not measured) and then coal (or a mesh
-head's field). The QP is daqp's, warm-started from the last step's active set. Any other term or constraint
-is added in Python after the kernels. :class:`~robosculpt.ik.qp.reference.PythonStep` is the same step in
-NumPy, the reference of the tests.
+:mod:`~robosculpt.ik.qp.constraints`. After one ``computeJointJacobians`` (the joint placements and
+Jacobians read in place, :mod:`~robosculpt.ik.qp.placements`), :class:`ConstrainedStep` makes one kernel
+call (:func:`~robosculpt.ik.qp.compiled.run_step`) over arrays laid out once (:mod:`~robosculpt.ik.qp.arena`):
+the built-in terms and constraints, the broad phase (a pair's distance shrinks at most at its speed bound, so a
+pair whose last distance less that bound stays above the influence distance is not measured), the narrow phase
+(GJK on convex shapes, a mesh head's field), the dampers, daqp's QP by its C function warm-started from the
+last step's active set, and the report. A pair only coal can measure (a mesh link, a penetration), and any term
+or constraint of Python's own, are done in Python between the kernels. :class:`~robosculpt.ik.qp.reference.PythonStep`
+is the same step in NumPy, the reference of the tests.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ...errors import InvalidInput
 from ...model.robot import Robot
 from ...task.cone.cavity import Cone
 from ...task.patient import PatientModel
 from ..settings import Gains
+from . import compiled as C
+from . import daqp_native
 from . import kernels as K
+from .arena import REPORT, Arena, slot
 from .broadphase import pair_speed_bounds
+from .compiled import ON_PATH
 from .constraints import ACTIVE_BITS, DAMPER_BUFFER, StepContext, step_constraints
+from .narrow import FIELD_SIZE, PAIR_MODES
+from .narrow import WORK as NARROW_WORK
 from .placements import JointPlacements
 from .settings import ConstrainedSettings
-from .solver import QPWorkspace
+from .solver import QP_OK
 from .terms import ObjectiveState, PathSpeed, Posture, PrismaticSetpoint, TaskRows, Term, Tracking
 
-__all__ = ["ConstrainedStep", "StepOutcome", "Desired", "ON_PATH", "default_terms"]
+__all__ = ["ConstrainedStep", "StepOutcome", "Desired", "ON_PATH", "EXTRA_ROWS", "default_terms"]
 
-#: The task rows' residual |A qdot - ff - fb| (m/s, rad/s) at full speed below which the tool is on its
-#: path: then the step keeps alpha = 1 (one QP); above it the QP is solved again with alpha free.
-ON_PATH = 1e-6
+#: Rows of G a step keeps beyond the sphere's and the pairs' for constraints added in Python.
+EXTRA_ROWS = 16
 #: The names of the active-set report, in the kernels' codes.
 NAMES = ("joint_position", "joint_velocity", "clearance_sphere", "arm_head", "arm_table", "self")
 _CODE = {name: k for k, name in enumerate(NAMES)}
-_BITS = np.array([ACTIVE_BITS[name] for name in NAMES], dtype=np.int64)
 
 
 class Desired(NamedTuple):
@@ -82,7 +88,9 @@ class ConstrainedStep:
     """The QP step for one robot, cavity and patient (the module docstring of :mod:`robosculpt.ik.qp.settings`).
 
     ``terms`` (default :func:`default_terms`) is the objective, fixed at construction; ``constraints`` the
-    clearance sphere and the collision dampers the settings ask for, to which a caller may append its own.
+    clearance sphere and the collision dampers the settings ask for, to which a caller may append its own
+    (up to :data:`EXTRA_ROWS` rows a step). ``warm_start`` (default True) starts daqp from the last step's
+    active set; False, every QP from an empty one.
     """
 
     def __init__(
@@ -97,72 +105,99 @@ class ConstrainedStep:
     ) -> None:
         import pinocchio as pin
 
+        daqp_native.check_layout()
         self.robot = robot
         self.gains = gains
         self.settings = settings
         self.q_ref = np.array(q_ref, dtype=float)
-        n = robot.nq
         bound = step_constraints(robot, cone, patient, settings, self.q_ref)
         self.limits, self.constraints = bound.limits, bound.constraints
         self.sphere, self.collisions = bound.sphere, bound.collisions
         self.has_clearance_joint = bound.has_clearance_joint
+        self._builtin = len(self.constraints)
         self.terms: tuple[Term, ...] = tuple(default_terms(settings, gains, self.has_clearance_joint) if terms is None else terms)
         model, data = robot.model, robot.data
-        self._model, self._data = model, data
+        self._model, self._data, self._pin = model, data, pin
         self._placements = JointPlacements(model, data)
         self._Jw = data.J  # a view of Pinocchio's joint Jacobians (WORLD), refreshed by computeJointJacobians
-        self._sup = np.zeros((model.njoints, n), dtype=np.uint8)
-        for j in range(1, model.njoints):
-            for s in model.supports[j]:
-                if s > 0:
-                    jm = model.joints[s]
-                    self._sup[j, jm.idx_v : jm.idx_v + jm.nv] = 1
-        self._frames = np.zeros((2, 13))
-        for i, fid in enumerate([robot.tool_id, self.sphere.frame_id if self.sphere is not None else robot.tool_id]):
-            fr = model.frames[fid]
-            self._frames[i] = np.concatenate([[fr.parentJoint], fr.placement.rotation.ravel(), fr.placement.translation])
-        self._lim = np.vstack([self.limits.lower, self.limits.upper, self.limits.v_max, self.limits.locked.astype(float)])
-        self._sphere = np.zeros(7)
-        if self.sphere is not None:
-            self._sphere[:6] = [1.0, *self.sphere.centre, self.sphere.radius, self.sphere.gain]
-        self._kp, self._ko = np.asarray(gains.position, dtype=float), np.asarray(gains.orientation, dtype=float)
-        self._mode = K.ROWS_CODE[settings.rows]
-        self._tp = np.zeros(K.T_SIZE)
-        self._tp[K.T_MARGIN], self._tp[K.T_LIMIT_GAIN] = settings.limit_margin, settings.limit_gain
+        n = robot.nq
+        scene = self.collisions.scene if self.collisions is not None else None
+        npairs = len(scene.pairs) if scene is not None else 0
+        ng = max(scene.geom_model.ngeoms if scene is not None else 0, 1)
+        p1, rows, nx = max(npairs, 1), 1 + npairs + EXTRA_ROWS, n + 1
+        self.arena = a = Arena(_shapes(n, npairs, rows, ng, model.njoints))
+        self._fill(a, model, n, npairs, rows, ng)
         self._extra_terms = self._fuse(self.terms)
-        npairs = len(self.collisions.scene.pairs) if self.collisions is not None else 0
-        self._pairs = np.zeros((npairs + 1, 3))
-        self._near = np.zeros(max(npairs, 1), dtype=np.int64)
-        self._bodies = np.zeros((max(npairs, 1), 3), dtype=np.int64)
-        self._D, self._W = np.zeros(max(npairs, 1)), np.zeros((max(npairs, 1), 9))
-        self._par = np.zeros(4)
-        if self.collisions is not None:
-            c = self.collisions
-            tight = pair_speed_bounds(c.scene, self.limits.v_max)
-            if tight is not None:
-                c.pair_speed = np.minimum(tight, c.speed_bound)
-            self._pairs[0, 0] = c.influence
-            self._pairs[1:, 0], self._pairs[1:, 1], self._pairs[1:, 2] = c.last, c.stamp, c.pair_speed
-            # the broad phase's state, shared with the kernel
-            c.last, c.stamp, c.pair_speed = self._pairs[1:, 0], self._pairs[1:, 1], self._pairs[1:, 2]
-            for k, (a, b) in enumerate(c.scene.pairs):
-                self._bodies[k] = c.body[a], c.body[b], _CODE[str(c.group_of[k])]
-            self._coal_index = c.scene.coal_pairs
-            self._results = c.scene.geom_data.distanceResults
-        self.qp = QPWorkspace(n + 1, 1 + npairs)
-        self._codes = np.zeros(1 + npairs, dtype=np.int64)
-        self._keys = np.zeros(1 + npairs, dtype=np.int64)
-        #: daqp warm-started from the last step's active set (issue 25; False: every QP from an empty set)
-        self.warm_start = True
-        self._warm = np.zeros(n + 2 + npairs)
-        self._order = np.zeros(len(NAMES), dtype=np.int64)
-        self._A, self._ff, self._fb = np.zeros((6, n)), np.zeros(6), np.zeros(6)
-        self._err, self._Jt = np.zeros(7), np.zeros((6, n))
-        self._pin = pin
+        self._values = np.zeros((1, 1, 1))
+        if self.collisions is not None and scene is not None:
+            self._collisions(a, scene, npairs)
+        self._F, self._I, self._S = a.F, a.I, a.S
+        self._st, self._sphere = a["state"], a["sphere"]
+        start, end = a.span(REPORT[0], REPORT[-1])
+        self._report = a.F[start:end]
+        #: where out, Jt, A, ff, fb and err start in the report
+        self._offsets = [int(a.I[slot(name)]) - start for name in ("out", "Jt", "A", "ff", "fb", "err")]
+        self._names: dict[int, tuple[str, ...]] = {}
+        self._nx, self._p1 = nx, p1
+
+    def _fill(self, a: Arena, model: object, n: int, npairs: int, rows: int, ng: int) -> None:
+        """The constants: supports, frames, limits, sphere, gains, the terms' parameters, daqp's settings."""
+        m = self._model
+        for j in range(1, m.njoints):
+            for s in m.supports[j]:
+                if s > 0:
+                    jm = m.joints[s]
+                    a["sup"][j, jm.idx_v : jm.idx_v + jm.nv] = 1
+        robot = self.robot
+        for i, fid in enumerate([robot.tool_id, self.sphere.frame_id if self.sphere is not None else robot.tool_id]):
+            fr = m.frames[fid]
+            a["frames"][i] = np.concatenate([[fr.parentJoint], fr.placement.rotation.ravel(), fr.placement.translation])
+        a["q_ref"][:] = self.q_ref
+        a["lim"][:] = np.vstack([self.limits.lower, self.limits.upper, self.limits.v_max, self.limits.locked.astype(float)])
+        if self.sphere is not None:
+            a["sphere"][:6] = [1.0, *self.sphere.centre, self.sphere.radius, self.sphere.gain]
+        a["kp"][:], a["ko"][:] = self.gains.position, self.gains.orientation
+        tp = a["tp"]
+        tp[K.T_MARGIN], tp[K.T_LIMIT_GAIN] = self.settings.limit_margin, self.settings.limit_gain
+        a["bits"][:] = [ACTIVE_BITS[name] for name in NAMES]
+        a["qp_settings"][:] = daqp_native.QP_SETTINGS
+        a["bl"][:] = -1e30
+        st = a["state"]
+        st[C.ST_N], st[C.ST_PAIRS], st[C.ST_MAX_ROWS], st[C.ST_GEOMS] = n, npairs, rows, ng
+        st[C.ST_JOINTS], st[C.ST_MODE], st[C.ST_WARM] = m.njoints, K.ROWS_CODE[self.settings.rows], 1
+
+    def _collisions(self, a: Arena, scene: Any, npairs: int) -> None:
+        """The pairs' broad-phase state (shared with :class:`~robosculpt.ik.qp.constraints.CollisionAvoidance`),
+        bodies and groups, the geometries' shapes and placements, and the mesh head's field."""
+        c = self.collisions
+        assert c is not None
+        tight = pair_speed_bounds(scene, self.limits.v_max)
+        if tight is not None:
+            c.pair_speed = np.minimum(tight, c.speed_bound)
+        pairs = a["pairs"]
+        pairs[0, 0] = c.influence
+        pairs[1:, 0], pairs[1:, 1], pairs[1:, 2] = c.last, c.stamp, c.pair_speed
+        c.last, c.stamp, c.pair_speed = pairs[1:, 0], pairs[1:, 1], pairs[1:, 2]  # one state, two readers
+        a["par"][:] = c.influence, c.gain, scene.margin + DAMPER_BUFFER, c.recovery_speed
+        sh = scene.shapes
+        a["shape_kind"][:], a["shape_size"][:] = sh.kind, sh.size
+        a["shape_joint"][:], a["shape_place"][:] = sh.joint, sh.placement
+        mode = scene.pair_mode.copy()
+        fields = scene.field_obstacles()
+        if fields:  # the first field is measured in the kernel, any other by Python
+            geom, f = next(iter(fields.items()))
+            a["field"][:] = np.concatenate([f.origin, [f.pitch], np.asarray(f.rotation).ravel(), f.translation])
+            assert a["field"].shape == (FIELD_SIZE,)
+            self._values = np.ascontiguousarray(f.values, dtype=float)
+            mode[(mode == PAIR_MODES["field"]) & (np.array([b for _, b in scene.pairs]) != geom)] = PAIR_MODES["coal"]
+        for k, (ga, gb) in enumerate(scene.pairs):
+            a["bodies"][k] = c.body[ga], c.body[gb], _CODE[str(c.group_of[k])]
+            a["pair_geoms"][k] = ga, gb
+        a["pair_mode"][:npairs] = mode
 
     def _fuse(self, terms: Sequence[Term]) -> list[Term]:
         """Write the built-in terms' parameters for the kernel (once each); return the others (added in Python)."""
-        tp, rest, seen = self._tp, [], set[type]()
+        tp, rest, seen = self.arena["tp"], [], set[type]()
         for t in terms:
             if type(t) in seen or type(t) not in (Tracking, PrismaticSetpoint, Posture, PathSpeed):
                 rest.append(t)
@@ -180,99 +215,102 @@ class ConstrainedStep:
 
     def step(self, q: np.ndarray, dt: float, time: float, d: Desired, *, feed_forward: bool = True) -> StepOutcome:
         """The QP step at q towards the desired sample ``d``; ``feed_forward=False`` holds alpha at 0."""
-        pin, qp, n = self._pin, self.qp, self.robot.nq
-        pin.computeJointJacobians(self._model, self._data, q)
-        P = self._placements.refresh()
-        m, rows, count = K.assemble(
-            P, self._Jw, self._sup, self._frames, q, self.q_ref, dt, time, feed_forward, d.p, d.R, d.v, d.w, d.q7, d.q7dot,
-            self._mode, self._kp, self._ko, self._tp, self._lim, self._sphere, self._pairs,
-            self._Jt, self._A, self._ff, self._fb, self._err, qp.H, qp.f, qp.bl, qp.bu, qp.G, self._near,
-            self._warm, qp.sense, self._keys,
-        )  # fmt: skip
-        if rows:
-            self._codes[0] = _CODE["clearance_sphere"]
-            assert self.sphere is not None
-            self.sphere.distance = float(self._sphere[6])
-        if count:
-            rows = self._dampers(count, time, dt, rows)
-        rows_ = TaskRows(self._A[:m].copy(), self._ff[:m].copy(), self._fb[:m].copy(), *self._errors())
+        self._pin.computeJointJacobians(self._model, self._data, q)
+        P = self._placements.view if self._placements.view is not None else self._placements.refresh()
+        python = bool(self._extra_terms) or len(self.constraints) > self._builtin
+        self._st[C.ST_WARM] = 1 if self.warm_start else 0
+        F, I, S = self._F, self._I, self._S
+        status = C.run_step(
+            F, I, S, P, self._Jw, q, d.p, d.R, d.v, d.w, dt, time, d.q7, d.q7dot, feed_forward, self._values, python
+        )
+        if status == C.PYTHON:
+            self._python_part(q, dt, time, d, feed_forward)
+        return self._outcome(q, d)
+
+    warm_start = True
+
+    def _python_part(self, q: np.ndarray, dt: float, time: float, d: Desired, feed_forward: bool) -> None:
+        """The pairs only coal measures, the terms and constraints of Python's own, then the QP."""
+        a, st = self.arena, self._st
+        left = int(st[C.ST_LEFT])
+        if left:
+            c = self.collisions
+            assert c is not None
+            scene = c.scene
+            self._pin.updateGeometryPlacements(self._model, self._data, scene.geom_model, scene.geom_data)
+            D, W, near = a["D"], a["W"], a["near"]
+            for i in a["fallback"][:left]:
+                dist, p1, p2, nrm = scene.pair_distance(int(near[i]))
+                D[i], W[i, 0:3], W[i, 3:6], W[i, 6:9] = dist, p1, p2, nrm
+        rows = C.dampers(self._F, self._I, self._S, self._Jw, time, dt)
         if self._extra_terms:
-            s = ObjectiveState(q, self.q_ref, rows_, d.q7, d.q7dot)
+            s = ObjectiveState(q, self.q_ref, self._rows(int(st[C.ST_M])), d.q7, d.q7dot)
             for t in self._extra_terms:
-                t.add(s, qp.H, qp.f)
+                t.add(s, a["H"], a["f"])
         rows = self._extra_rows(StepContext(self.robot, q, dt, time), rows)
-        sol = qp.solve(rows)  # first at full speed (alpha = 1) ...
-        if feed_forward and (not sol.ok or self._held_off(sol.x, m)):
-            qp.bl[n] = 0.0  # ... and only when the constraints keep the tool off its path, let alpha drop
-            slowed = qp.solve(rows)
-            sol = slowed if slowed.ok or not sol.ok else sol
-        x = np.array(sol.x, dtype=float)
-        lam = np.asarray(sol.multipliers, dtype=float)
-        active, count = K.finish(x, lam, self._lim, self._codes, rows, feed_forward, _BITS, self._order, self._keys, self._warm)
-        if not self.warm_start:
-            self._warm[:] = 0.0
-        names = tuple(NAMES[c] for c in self._order[:count])
-        res = K.residual(self._A, self._ff, self._fb, m, x)
+        C.solve_step(self._F, self._I, self._S, feed_forward, rows)
+
+    def _rows(self, m: int) -> TaskRows:
+        a = self.arena
+        e = a["err"]
+        return TaskRows(a["A"][:m].copy(), a["ff"][:m].copy(), a["fb"][:m].copy(), e[:3].copy(), e[3:6].copy(), float(e[6]))
+
+    def _outcome(self, q: np.ndarray, d: Desired) -> StepOutcome:
+        """The step's outcome from one copy of the report's slots (:data:`~robosculpt.ik.qp.arena.REPORT`): the
+        arrays it holds are views of that copy, which the next step does not touch."""
+        st, n = self._st, self.robot.nq
+        if self.sphere is not None:
+            self.sphere.distance = float(self._sphere[6])
+        flag, m, key = int(st[C.ST_EXIT]), int(st[C.ST_M]), int(st[C.ST_NAMES])
+        names = self._names.get(key)
+        if names is None:
+            names = self._names[key] = tuple(NAMES[c] for c in self.arena["order"][: st[C.ST_ORDER]])
         e_q = d.q7 - q[-1] if self.has_clearance_joint else 0.0
-        return StepOutcome(x[:n], float(x[n]), sol.ok, sol.exitflag, rows_, float(e_q), active, names, self._Jt.copy(), res)
-
-    def _errors(self) -> tuple[np.ndarray, np.ndarray, float]:
-        e = self._err
-        return e[:3].copy(), e[3:6].copy(), float(e[6])
-
-    def _dampers(self, count: int, time: float, dt: float, row0: int) -> int:
-        """The narrow phase of the ``count`` near pairs (coal, or a mesh head's field), then their rows."""
-        c = self.collisions
-        assert c is not None
-        scene, pin = c.scene, self._pin
-        pin.updateGeometryPlacements(self._model, self._data, scene.geom_model, scene.geom_data)
-        D, W, results, index = self._D, self._W, self._results, self._coal_index
-        for i in range(count):
-            k = int(self._near[i])
-            j = int(index[k])
-            if j >= 0:
-                pin.computeDistance(scene.geom_model, scene.geom_data, j)
-                r = results[j]
-                D[i] = r.min_distance
-                W[i, 0:3], W[i, 3:6], W[i, 6:9] = r.getNearestPoint1(), r.getNearestPoint2(), r.normal
-            else:
-                D[i], W[i, 0:3], W[i, 3:6], W[i, 6:9] = scene.pair_distance(k)
-        self._par[:] = c.influence, c.gain, scene.margin + DAMPER_BUFFER, c.recovery_speed
-        qp = self.qp
-        return int(
-            K.damper_rows(
-                self._Jw, self._sup, self._bodies, self._pairs, self._near, count, D, W, time, dt, self._par,
-                qp.G, qp.bl, qp.bu, row0, self._codes, self._warm, qp.sense, self._keys,
-            )
+        r = self._report.copy()
+        o = self._offsets
+        rows = TaskRows(
+            r[o[2] : o[2] + m * n].reshape(m, n), r[o[3] : o[3] + m], r[o[4] : o[4] + m], r[o[5] : o[5] + 3],
+            r[o[5] + 3 : o[5] + 6], float(r[o[5] + 6]),
+        )  # fmt: skip
+        return StepOutcome(
+            r[:n], float(r[o[0]]), flag in QP_OK, flag, rows, float(e_q), int(st[C.ST_ACTIVE]), names,
+            r[o[1] : o[1] + 6 * n].reshape(6, n), float(r[o[0] + 1]),
         )  # fmt: skip
 
     def _extra_rows(self, ctx: StepContext, rows: int) -> int:
         """Rows of the constraints other than the built-in sphere and dampers, after theirs (Python)."""
-        qp, nx = self.qp, self.robot.nq + 1
-        for con in self.constraints:
-            if con is self.sphere or con is self.collisions:
-                continue
-            G, h, names = con.rows(ctx)
+        a, nx = self.arena, self._nx
+        G, bl, bu, sense, codes, keys = a["G"], a["bl"], a["bu"], a["sense"], a["codes"], a["keys"]
+        for con in self.constraints[self._builtin :]:
+            Gc, h, names = con.rows(ctx)
             k = len(names)
-            qp.grow(rows + k)
-            if len(self._codes) < rows + k:
-                more = np.zeros(rows + k - len(self._codes), dtype=np.int64)
-                self._codes, self._keys = np.concatenate([self._codes, more]), np.concatenate([self._keys, more])
-            self._keys[rows : rows + k] = -1
-            qp.sense[nx + rows : nx + rows + k] = 0
-            qp.G[rows : rows + k, : nx - 1], qp.G[rows : rows + k, nx - 1] = G, 0.0
-            qp.bu[nx + rows : nx + rows + k], qp.bl[nx + rows : nx + rows + k] = h, -1e30
-            self._codes[rows : rows + k] = [_CODE[nm] for nm in names]
+            if rows + k > G.shape[0]:
+                raise InvalidInput(
+                    "the constraints added to a step give too many rows", field="constraints", value=rows + k,
+                    expected=f"at most {EXTRA_ROWS} rows beyond the sphere's and the collision pairs'",
+                )  # fmt: skip
+            keys[rows : rows + k] = -1
+            sense[nx + rows : nx + rows + k] = 0
+            G[rows : rows + k, : nx - 1], G[rows : rows + k, nx - 1] = Gc, 0.0
+            bu[nx + rows : nx + rows + k], bl[nx + rows : nx + rows + k] = h, -1e30
+            codes[rows : rows + k] = [_CODE[nm] for nm in names]
             rows += k
         return rows
 
-    def _held_off(self, x: np.ndarray, m: int) -> bool:
-        """True when the limits and constraints keep the tool off its path at full speed: the residual is
-        above that of the unconstrained fit (0 for a robot that can follow the rows; the least-squares
-        residual of one with fewer joints than rows, which slowing down must not trade for)."""
-        r = K.residual(self._A, self._ff, self._fb, m, np.asarray(x, dtype=float))
-        if r <= ON_PATH:
-            return False
-        wide = np.where(self.limits.locked, 0.0, 1e30)  # locked joints stay out of the fit
-        free = self.qp.solve(0, np.append(-wide, 1.0), np.append(wide, 1.0))
-        return (not free.ok) or r > K.residual(self._A, self._ff, self._fb, m, np.asarray(free.x, dtype=float)) + ON_PATH
+
+def _shapes(n: int, npairs: int, rows: int, ng: int, nj: int) -> dict[str, tuple[int, ...]]:
+    """The arena's slots for n joint rates, the pairs, rows of G, geometries and joints."""
+    nx, p1 = n + 1, max(npairs, 1)
+    return {
+        "frames": (2, 13), "q_ref": (n,), "kp": (3,), "ko": (3,), "tp": (K.T_SIZE,), "lim": (4, n), "sphere": (7,),
+        "pairs": (npairs + 1, 3), "Jt": (6, n), "A": (6, n), "ff": (6,), "fb": (6,), "err": (7,), "H": (nx, nx),
+        "f": (nx,), "bl": (nx + rows,), "bu": (nx + rows,), "G": (rows, nx), "warm": (n + 2 + npairs,), "D": (p1,),
+        "W": (p1, 9), "par": (4,), "x": (nx,), "lam": (nx + rows,), "x2": (nx,), "lam2": (nx + rows,), "x3": (nx,),
+        "lam3": (nx,), "bl3": (nx,), "bu3": (nx,), "shape_size": (ng, 3), "shape_place": (ng, 12),
+        "field": (FIELD_SIZE,), "qp_settings": (32,), "out": (C.OUT_SIZE,), "guess": (p1, 3), "narrow": (NARROW_WORK,),
+        "kind1": (1,),
+        "sup": (nj, n), "near": (p1,), "bodies": (p1, 3), "codes": (rows,), "keys": (rows,), "order": (len(NAMES),),
+        "bits": (len(NAMES),), "shape_kind": (ng,), "shape_joint": (ng,), "pair_geoms": (p1, 2), "pair_mode": (p1,),
+        "fallback": (p1,), "qp_problem": (32,), "qp_result": (32,), "state": (C.STATE_SIZE,),
+        "sense": (nx + rows,), "sense3": (nx,),
+    }  # fmt: skip

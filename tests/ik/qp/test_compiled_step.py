@@ -22,6 +22,10 @@ SAFE = ik.ConstrainedSettings(rows="axis", clearance="inequality")
 #: Rates (rad/s, m/s) agree to this: w_post = 1e-10 leaves H's null-space direction with an eigenvalue of
 #: 1e-10, so rounding of 1e-16 in f moves the solution by ~1e-6 along it (measured: <= 1e-7 on Task 1).
 RATE_TOL = 1e-6
+#: With the collision dampers: the compiled step starts each pair's GJK from its last direction, the reference from
+#: the centres; where GJK stops for lack of progress (a cylinder's rims) the two witness normals differ by ~1e-6 rad,
+#: which moves the rates of a step bound by a damper by as much (measured: 1.6e-6 on Task 1 at 200 Hz).
+DAMPER_RATE_TOL = 5e-6
 #: Two coal calls on the same pair and placements (computeDistance, computeDistances) differ by up to ~5e-7 m.
 COAL_NOISE = 2e-6
 
@@ -69,7 +73,7 @@ def test_compiled_step_matches_python_on_every_sample_of_task1(task1_lockstep):
     worst, mismatches, trace, _ = task1_lockstep
     assert len(trace) == load_spec("task1").with_rate(LOCKSTEP_RATE).sample().n
     assert not mismatches, mismatches[:5]
-    assert worst <= RATE_TOL
+    assert worst <= DAMPER_RATE_TOL
 
 
 @pytest.mark.slow
