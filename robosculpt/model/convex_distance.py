@@ -42,7 +42,7 @@ GAP = 1e-11
 #: :func:`convex_distance`'s results: the distance found; proven beyond the bound asked; the cores intersect.
 EXACT, BEYOND, PENETRATING = 0, 1, 2
 #: GJK also stops when an iteration shrinks |v|^2 by less than this fraction (|v| by half of it).
-PROGRESS = 1e-10
+PROGRESS = 1e-12
 #: GJK's iterations at most (smooth pairs converge linearly; polytope cores in a few steps).
 MAX_ITERATIONS = 200
 #: The scratch :func:`convex_distance_into` takes (floats).

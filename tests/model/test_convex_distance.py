@@ -189,18 +189,16 @@ def test_cylinder_and_ellipsoid_against_the_exact_point_distance():
     assert done >= 10 and worst < EXACT_TOL
 
 
-@pytest.mark.parametrize("ka", SHAPES)
-def test_every_pair_against_a_certificate_and_coal(ka):
-    """2000 random poses against each of the five shapes: 10^4 pose pairs for each first shape."""
-    rng = np.random.default_rng(list(SHAPES).index(ka))
+def _check_pairs(ka, kbs, poses, rng):
+    """``poses`` random poses of shape ka against each of ``kbs``: the certificate on every pair GJK measures, coal
+    where coal's own witness points are on its shapes. Returns (pairs measured, pairs checked against coal)."""
     request = coal.DistanceRequest()
     coal_failed = coal_checked = exact = 0
     worst_gap = 0.0
-    for kb in SHAPES:
-        for _ in range(400):
+    for kb in kbs:
+        for _ in range(poses):
             sa, sb = _size(ka, rng), _size(kb, rng)
-            (Ra, ta), (Rb, tb) = (np.eye(3), np.zeros(3)), _pose(rng)
-            Ra = pin.exp3(rng.normal(size=3) * 2.0)
+            (Ra, ta), (Rb, tb) = (pin.exp3(rng.normal(size=3) * 2.0), np.zeros(3)), _pose(rng)
             status, out = _gjk(ka, sa, Ra, ta, kb, sb, Rb, tb)
             res = coal.DistanceResult()
             coal.distance(_coal(ka, sa), coal.Transform3s(Ra, ta), _coal(kb, sb), coal.Transform3s(Rb, tb), request, res)
@@ -221,8 +219,23 @@ def test_every_pair_against_a_certificate_and_coal(ka):
                 continue
             coal_checked += 1
             assert abs(d - res.min_distance) < 2e-6, (ka, kb, d, res.min_distance)
-    assert exact > 1000 and coal_checked > 0.97 * exact and coal_failed < 0.01 * exact
+    assert coal_checked > 0.97 * exact and coal_failed < 0.01 * exact
     assert worst_gap < CERTIFIED
+    return exact, coal_checked
+
+
+@pytest.mark.parametrize("ka", SHAPES)
+def test_every_pair_against_a_certificate_and_coal(ka):
+    """400 random poses against each of the five shapes, for each first shape: 10^4 pose pairs in all."""
+    exact, _ = _check_pairs(ka, SHAPES, 400, np.random.default_rng(list(SHAPES).index(ka)))
+    assert exact > 1000
+
+
+@pytest.mark.parametrize("kb", ["cylinder", "ellipsoid", "box"])
+def test_the_robots_pairs_on_ten_thousand_poses_each(kb):
+    """The pairs RoBoSculpt's scene has: its link cylinders against each other, the head's ellipsoid, the table."""
+    exact, checked = _check_pairs("cylinder", [kb], 10_000, np.random.default_rng(30 + len(kb)))
+    assert exact > 5000 and checked > 5000
 
 
 def test_beyond_gives_a_lower_bound_and_a_guess_the_same_answer():
