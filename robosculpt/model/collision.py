@@ -29,12 +29,24 @@ from .convex_distance import EXACT, convex_distance, shape_code
 from .field_distance import SHAPE_KINDS, DistanceField, shape_distances
 from .robot import Robot
 
-__all__ = ["CollisionScene", "FieldPairs", "ShapeTable", "Obstacle", "Environment", "GROUPS", "DEFAULT_MARGIN", "adjacent"]
+__all__ = [
+    "CollisionScene",
+    "FieldPairs",
+    "ShapeTable",
+    "PAIR_MODES",
+    "Obstacle",
+    "Environment",
+    "GROUPS",
+    "DEFAULT_MARGIN",
+    "adjacent",
+]
 
 #: Safety margin (m) below which a distance is a violation, unless the environment says otherwise.
 DEFAULT_MARGIN = 0.005
 
 GROUPS = ("arm_head", "arm_table", "self")
+#: How a pair's distance is measured: both shapes convex (GJK), a robot shape against a field, or by coal.
+PAIR_MODES = {"convex": 0, "field": 1, "coal": 2}
 
 
 def adjacent(parents: list[int], a: int, b: int) -> bool:
@@ -143,15 +155,18 @@ class CollisionScene:
         self.geom_data = pin.GeometryData(gm)
         self._results = self.geom_data.distanceResults  # the same vector for the scene's life: fetched once
         self._pin = pin
-        self._fields = FieldPairs(gm, pairs, fields) if fields else None
-        self._field_of = fields
         self.shapes = ShapeTable.of(gm)
-        #: per pair, how :meth:`pair_distance` measures it: 0 both convex (GJK), 1 by a field, 2 by coal
-        self.pair_mode = np.array(
-            [1 if b in fields else (0 if self.shapes.kind[a] >= 0 and self.shapes.kind[b] >= 0 else 2) for a, b in pairs],
-            dtype=np.int64,
-        )
+        self._fields = FieldPairs(gm, pairs, fields, self.shapes) if fields else None
+        self._field_of = fields
+        #: per pair, how :meth:`pair_distance` measures it (:data:`PAIR_MODES`)
+        self.pair_mode = np.array([self._mode_of(a, b, fields) for a, b in pairs], dtype=np.int64)
         self._gjk = np.zeros(10)
+
+    def _mode_of(self, a: int, b: int, fields: dict[int, DistanceField]) -> int:
+        if b in fields:
+            return PAIR_MODES["field"]
+        convex = self.shapes.kind[a] >= 0 and self.shapes.kind[b] >= 0
+        return PAIR_MODES["convex"] if convex else PAIR_MODES["coal"]
 
     @staticmethod
     def _drop_touching_at_mid(
@@ -215,7 +230,7 @@ class CollisionScene:
         (:mod:`robosculpt.model.convex_distance`, exact to 1e-12 m; coal's EPA where they penetrate), a field
         pair by its field, any other by coal."""
         j = int(self._coal[k])
-        if self.pair_mode[k] == 0:
+        if self.pair_mode[k] == PAIR_MODES["convex"]:
             a, b = self.pairs[k]
             placements, sh, out = self.geom_data.oMg, self.shapes, self._gjk
             Ma, Mb = placements[a], placements[b]
@@ -232,7 +247,7 @@ class CollisionScene:
                     Mb.translation,
                     out,
                     guess,
-                )  # fmt: skip
+                )
                 == EXACT
             ):
                 return float(out[0]), out[1:4].copy(), out[4:7].copy(), out[7:10].copy()
@@ -282,32 +297,20 @@ class FieldPairs:
     """The pairs of a scene measured by an obstacle's distance field (:mod:`robosculpt.model.field_distance`): the
     robot shapes' kinds and sizes, read once from the geometry model, and the last witness points."""
 
-    def __init__(self, gm: Any, pairs: list[tuple[int, int]], fields: dict[int, DistanceField]) -> None:
-        import coal
-
+    def __init__(self, gm: Any, pairs: list[tuple[int, int]], fields: dict[int, DistanceField], shapes: ShapeTable) -> None:
         self.pairs = np.array([k for k, (_, b) in enumerate(pairs) if b in fields], dtype=np.int64)
         self.geoms = np.array([pairs[k][0] for k in self.pairs], dtype=np.int64)
         self.geom_ids = [int(g) for g in self.geoms]
         self.field_of = [fields[pairs[k][1]] for k in self.pairs]
         self.row = {int(k): i for i, k in enumerate(self.pairs)}
-        m = len(self.pairs)
-        self.kind, self.size = np.zeros(m, dtype=np.int64), np.zeros((m, 3))
-        for i, g in enumerate(self.geoms):
-            obj = gm.geometryObjects[int(g)]
-            shape = obj.geometry
-            if isinstance(shape, coal.Cylinder):
-                self.kind[i], self.size[i, :2] = SHAPE_KINDS["cylinder"], (shape.radius, shape.halfLength)
-            elif isinstance(shape, coal.Capsule):
-                self.kind[i], self.size[i, :2] = SHAPE_KINDS["capsule"], (shape.radius, shape.halfLength)
-            elif isinstance(shape, coal.Sphere):
-                self.kind[i], self.size[i, 0] = SHAPE_KINDS["sphere"], shape.radius
-            elif isinstance(shape, coal.Box):
-                self.kind[i], self.size[i] = SHAPE_KINDS["box"], np.asarray(shape.halfSide, dtype=float)
-            else:
+        self.kind, self.size = shapes.kind[self.geoms].copy(), shapes.size[self.geoms].copy()
+        for g, kind in zip(self.geom_ids, self.kind, strict=True):
+            if kind not in SHAPE_KINDS.values():
+                obj = gm.geometryObjects[g]
                 raise InvalidInput(
                     "a robot geometry's shape cannot be measured against a mesh obstacle",
                     field=obj.name,
-                    value=type(shape).__name__,
+                    value=type(obj.geometry).__name__,
                     expected="a cylinder, capsule, sphere or box in the URDF's collision geometry",
                 )
         # one field for every pair in practice (the head): group the rows by field for the kernel's batches
@@ -315,7 +318,7 @@ class FieldPairs:
         for f in {id(f): f for f in self.field_of}.values():
             self.batches.append((f, np.array([i for i, g in enumerate(self.field_of) if g is f], dtype=np.int64)))
         self.batch_of = [next(b for b, (f, _) in enumerate(self.batches) if f is g) for g in self.field_of]
-        self.p1, self.p2 = np.zeros((m, 3)), np.zeros((m, 3))
+        self.p1, self.p2 = np.zeros((len(self.pairs), 3)), np.zeros((len(self.pairs), 3))
 
     def _poses(self, gd: Any, rows: Any) -> tuple[np.ndarray, np.ndarray]:
         placements = gd.oMg  # fetched once: each access of the property builds the vector's proxy

@@ -33,10 +33,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
+from .convex_distance import KINDS
+
 __all__ = ["DistanceField", "SHAPE_KINDS", "SEARCH_STEP", "GOLDEN_ROUNDS", "shape_distances", "distances_into"]
 
-#: Codes of the robot shapes the field measures (the ``kind`` column of :func:`shape_distances`).
-SHAPE_KINDS = {"sphere": 0, "capsule": 1, "cylinder": 2, "box": 3}
+#: Codes of the robot shapes the field measures (the ``kind`` column of :func:`shape_distances`): GJK's codes.
+SHAPE_KINDS = {name: KINDS[name] for name in ("sphere", "capsule", "cylinder", "box")}
 #: Largest spacing (m) of the samples along a shape's axis (and a box's edges) before the golden-section refinement.
 SEARCH_STEP = 8e-3
 #: Golden-section rounds on the best sample's bracket: it shrinks by 0.618^12 = 3.2e-3 (51 um of a 16 mm bracket).

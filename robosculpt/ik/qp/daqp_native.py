@@ -16,6 +16,7 @@ solves a small QP both ways once per process and refuses to run on a daqp whose 
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -90,8 +91,9 @@ def solve(
     return int(result.view(np.int32)[8])
 
 
+@functools.cache
 def check_layout() -> None:
-    """Solve one QP with bounds and rows by this module and by daqp's Python wrapper; raise
+    """Once a process (cached): solve one QP with bounds and rows by this module and by daqp's Python wrapper; raise
     :class:`~robosculpt.errors.RobosculptError` unless both give the same x, multipliers and exit flag."""
     import daqp
 

@@ -1,10 +1,11 @@
 """The collision dampers' narrow phase inside the step's kernel: each near pair's distance and witness points.
 
 After the broad phase (:func:`robosculpt.ik.qp.kernels.assemble`) lists the near pairs, each is measured by
-its mode (:data:`PAIR_MODES`): two convex shapes by GJK (:func:`robosculpt.model.convex_distance.convex_distance`),
-a robot shape against a mesh head by the head's signed-distance field (:mod:`robosculpt.model.field_distance`),
-and anything else (a mesh link, a second field) by coal from Python. A convex pair whose cores intersect
-(penetration) falls back to coal too, whose EPA gives the depth. The geometries' world poses are their joints'
+its mode (:data:`robosculpt.model.collision.PAIR_MODES`): two convex shapes by GJK
+(:func:`robosculpt.model.convex_distance.convex_distance`), a robot shape against a mesh head by the head's
+signed-distance field (:mod:`robosculpt.model.field_distance`), and anything else (a mesh link, a second
+field) by coal from Python. A convex pair whose cores intersect (penetration) falls back to coal too, whose EPA
+gives the depth. The geometries' world poses are their joints'
 placements (Pinocchio's ``oMi``, read in place) times their fixed placements.
 """
 
@@ -13,16 +14,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ...model.collision import PAIR_MODES
 from ...model.convex_distance import BEYOND, EXACT, WORK_SIZE, convex_distance_into
 from ...model.field_distance import distances_into as field_distances
 from .jacobians import pose
 
-__all__ = ["PAIR_MODES", "FIELD_SIZE", "WORK", "narrow_phase"]
+__all__ = ["FIELD_SIZE", "WORK", "narrow_phase"]
 
-#: How a pair is measured: both shapes convex (GJK), a robot shape against the field, or by coal from Python.
-PAIR_MODES = {"convex": 0, "field": 1, "coal": 2}
 #: The field's constants in the ``field`` slot: origin (3), pitch, rotation (9, row-major), translation (3).
 FIELD_SIZE = 16
+_CONVEX, _FIELD = PAIR_MODES["convex"], PAIR_MODES["field"]
 #: The scratch floats of :func:`narrow_phase`: poses, one shape's arrays for the field, GJK's own.
 WORK = 59 + WORK_SIZE
 
@@ -67,7 +68,7 @@ def narrow_phase(
         k = near[i]
         a, b = pair_geoms[k, 0], pair_geoms[k, 1]
         mode = pair_mode[k]
-        if mode == 0:
+        if mode == _CONVEX:
             _geometry_pose(P, shape_joint[a], shape_place[a], Ra, ta)
             _geometry_pose(P, shape_joint[b], shape_place[b], Rb, tb)
             found = convex_distance_into(
@@ -78,7 +79,7 @@ def narrow_phase(
                 if found == EXACT:
                     W[i, :] = out[1:10]
                 continue
-        elif mode == 1:
+        elif mode == _FIELD:
             _geometry_pose(P, shape_joint[a], shape_place[a], Ra, ta)
             kinds[0] = shape_kind[a]
             sizes[0] = shape_size[a]

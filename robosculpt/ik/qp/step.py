@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ...errors import InvalidInput
+from ...model.collision import PAIR_MODES
 from ...model.robot import Robot
 from ...task.cone.cavity import Cone
 from ...task.patient import PatientModel
@@ -31,7 +32,7 @@ from .arena import REPORT, Arena, slot
 from .broadphase import pair_speed_bounds
 from .compiled import ON_PATH
 from .constraints import ACTIVE_BITS, DAMPER_BUFFER, StepContext, step_constraints
-from .narrow import FIELD_SIZE, PAIR_MODES
+from .narrow import FIELD_SIZE
 from .narrow import WORK as NARROW_WORK
 from .placements import JointPlacements
 from .settings import ConstrainedSettings
@@ -216,7 +217,7 @@ class ConstrainedStep:
     def step(self, q: np.ndarray, dt: float, time: float, d: Desired, *, feed_forward: bool = True) -> StepOutcome:
         """The QP step at q towards the desired sample ``d``; ``feed_forward=False`` holds alpha at 0."""
         self._pin.computeJointJacobians(self._model, self._data, q)
-        P = self._placements.view if self._placements.view is not None else self._placements.refresh()
+        P = self._placements.refresh()
         python = bool(self._extra_terms) or len(self.constraints) > self._builtin
         self._st[C.ST_WARM] = 1 if self.warm_start else 0
         F, I, S = self._F, self._I, self._S
@@ -244,16 +245,19 @@ class ConstrainedStep:
                 D[i], W[i, 0:3], W[i, 3:6], W[i, 6:9] = dist, p1, p2, nrm
         rows = C.dampers(self._F, self._I, self._S, self._Jw, time, dt)
         if self._extra_terms:
-            s = ObjectiveState(q, self.q_ref, self._rows(int(st[C.ST_M])), d.q7, d.q7dot)
+            s = ObjectiveState(q, self.q_ref, self._task_rows(self._report.copy(), int(st[C.ST_M])), d.q7, d.q7dot)
             for t in self._extra_terms:
                 t.add(s, a["H"], a["f"])
         rows = self._extra_rows(StepContext(self.robot, q, dt, time), rows)
         C.solve_step(self._F, self._I, self._S, feed_forward, rows)
 
-    def _rows(self, m: int) -> TaskRows:
-        a = self.arena
-        e = a["err"]
-        return TaskRows(a["A"][:m].copy(), a["ff"][:m].copy(), a["fb"][:m].copy(), e[:3].copy(), e[3:6].copy(), float(e[6]))
+    def _task_rows(self, r: np.ndarray, m: int) -> TaskRows:
+        """The task rows in a copy ``r`` of the report, as views of it."""
+        n, o = self.robot.nq, self._offsets
+        return TaskRows(
+            r[o[2] : o[2] + m * n].reshape(m, n), r[o[3] : o[3] + m], r[o[4] : o[4] + m], r[o[5] : o[5] + 3],
+            r[o[5] + 3 : o[5] + 6], float(r[o[5] + 6]),
+        )  # fmt: skip
 
     def _outcome(self, q: np.ndarray, d: Desired) -> StepOutcome:
         """The step's outcome from one copy of the report's slots (:data:`~robosculpt.ik.qp.arena.REPORT`): the
@@ -266,14 +270,9 @@ class ConstrainedStep:
         if names is None:
             names = self._names[key] = tuple(NAMES[c] for c in self.arena["order"][: st[C.ST_ORDER]])
         e_q = d.q7 - q[-1] if self.has_clearance_joint else 0.0
-        r = self._report.copy()
-        o = self._offsets
-        rows = TaskRows(
-            r[o[2] : o[2] + m * n].reshape(m, n), r[o[3] : o[3] + m], r[o[4] : o[4] + m], r[o[5] : o[5] + 3],
-            r[o[5] + 3 : o[5] + 6], float(r[o[5] + 6]),
-        )  # fmt: skip
+        r, o = self._report.copy(), self._offsets
         return StepOutcome(
-            r[:n], float(r[o[0]]), flag in QP_OK, flag, rows, float(e_q), int(st[C.ST_ACTIVE]), names,
+            r[:n], float(r[o[0]]), flag in QP_OK, flag, self._task_rows(r, m), float(e_q), int(st[C.ST_ACTIVE]), names,
             r[o[1] : o[1] + 6 * n].reshape(6, n), float(r[o[0] + 1]),
         )  # fmt: skip
 
