@@ -7,11 +7,13 @@ with a FrameTask on ``tool`` plus a task holding q7 at q7_d, one ``solve_ik``
 to run all 48,000 steps in a short benchmark; its per-step time does not
 depend on the sample).
 
-The constrained step (issue 25): the compiled step (robosculpt.ik.qp.step.ConstrainedStep) against today's
-Python step kept as the reference (robosculpt.ik.qp.reference.PythonStep), each over every sample of Task 1
-at 800 Hz (rows axis, clearance inequality, K = 20), with and without the collision dampers, medians of every
-step timed, and mink's collision-avoiding step in the same run (scripts/_bench_peers.py: FrameTask, limits and
-CollisionAvoidanceLimit against the head, daqp); ``--constrained-only`` runs just that part.
+The constrained step (issue 25): the run's step (robosculpt.ik.solve_constrained: the compiled loop of
+robosculpt.ik.qp.batch, each step timed in the kernel) over every sample of Task 1 at 800 Hz (rows axis,
+clearance inequality, K = 20), with and without the collision dampers, with the run's safety figures; then one
+step called from Python (robosculpt.ik.qp.step.ConstrainedStep) against the Python step kept as the reference
+(robosculpt.ik.qp.reference.PythonStep), medians of every step timed; and mink's collision-avoiding step in
+the same run (scripts/_bench_peers.py: FrameTask, limits and CollisionAvoidanceLimit against the head, daqp);
+``--constrained-only`` runs just that part.
 
 Usage: pip install -e '.[bench]'; python scripts/bench_ik.py [--constrained-only]
 """
@@ -131,9 +133,35 @@ def step_medians(robot: Robot) -> dict[tuple[str, bool], float]:
     return out
 
 
+def run_medians(robot: Robot) -> dict[bool, tuple[float, ik.IKResult]]:
+    """Per dampers on/off: the median step (s) of the whole run (the compiled loop, each step timed in the kernel),
+    median of three runs, and the last run."""
+    task = load_spec("task1").sample()
+    gains = ik.Gains.uniform(20.0)
+    out = {}
+    for dampers in (True, False):
+        settings = ik.ConstrainedSettings(rows="axis", clearance="inequality", collisions=dampers)
+        q0 = ik.qp.constrained_initial(robot, task, settings, gains)
+        runs = [ik.solve_constrained(robot, task, q0, gains, settings, on_failure="return") for _ in range(4)][1:]
+        out[dampers] = (float(np.median([r.step_time for r in runs])), runs[-1])
+    return out
+
+
 def report_steps(robot: Robot) -> None:
+    runs = run_medians(robot)
+    print("Task 1, constrained run (rows axis, clearance inequality, joint limits, K = 20), 48,001 steps at 800 Hz:")
+    print("  the run's step (the compiled loop; every step timed in the kernel, median; median of 3 runs)")
+    for dampers, goal in ((True, 30.0), (False, 15.0)):
+        step, r = runs[dampers]
+        label = "with collision dampers" if dampers else "no dampers           "
+        arm_head = r.extras["min_distance_arm_head"].min() * 1e3
+        print(
+            f"  {label}: {step * 1e6:8.2f} us (goal <= {goal:g} us)   tip <= {r.err_pos_norm.max():.2e} m, "
+            f"axis <= {r.extras['err_axis'].max():.2e} rad, min mu1 {r.manipulability.min():.4e}"
+            + (f", min arm-head {arm_head:.3f} mm" if dampers else "")
+        )
     m = step_medians(robot)
-    print("Task 1, constrained step (rows axis, clearance inequality, joint limits), 48,001 steps at 800 Hz, medians")
+    print("  one step called from Python (ConstrainedStep.step, each timed by perf_counter, median)")
     for dampers in (True, False):
         label = "with collision dampers" if dampers else "no dampers           "
         c, p = m["compiled", dampers], m["python", dampers]
@@ -147,7 +175,8 @@ def report_steps(robot: Robot) -> None:
     mink_step, mink_min, pairs = mink_collision_step(robot, task, 3000)
     print(
         f"  mink, collision avoidance ({pairs} pairs), first 3000 steps: {mink_step * 1e6:8.2f} us "
-        f"(min arm-head {mink_min * 1e3:.2f} mm); mink / compiled with dampers {mink_step / m['compiled', True]:.2f}x"
+        f"(min arm-head {mink_min * 1e3:.2f} mm); mink / the run's step with dampers {mink_step / runs[True][0]:.2f}x, "
+        f"/ one step from Python {mink_step / m['compiled', True]:.2f}x"
     )
 
 

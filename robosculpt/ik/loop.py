@@ -8,7 +8,9 @@ row k of the rates, errors, Jacobians (and its own extra arrays) and ``Q[k+1]``,
 * :class:`~robosculpt.ik.steppers.RK4Stepper`: classical Runge-Kutta 4 on (5.38) with the exact rates;
 * :class:`~robosculpt.ik.qp.stepper.QPStepper`: the constrained formulation's QP step over the path time.
 
-:func:`integrate` is the one loop: it steps until the stepper says its path ended, and when a step
+:meth:`Stepper.run` takes many steps a call: the QP stepper's in compiled code, the others one
+:meth:`~Stepper.step` at a time (:func:`step_each`). :func:`integrate` is the one loop: it runs the
+stepper in runs of :data:`PROGRESS_EVERY` steps until the stepper says its path ended, and when a step
 fails it cuts the run by the one rule of :func:`~robosculpt.ik.failure.stopping_point` (which sample
 was bad, how many are kept) and lets the stepper word the failure. :class:`~robosculpt.ik.OnlineIK`
 drives the same steppers one sample at a time on a two-row buffer.
@@ -31,7 +33,10 @@ from .failure import Failure, stopping_point
 from .result import IKResult, build_result
 from .settings import Gains, Status
 
-__all__ = ["Buffers", "Stepper", "integrate", "Progress"]
+__all__ = ["Buffers", "Stepper", "integrate", "step_each", "Progress"]
+
+#: Steps between two calls of a run's ``progress`` (and a compiled stepper's returns to Python).
+PROGRESS_EVERY = 1000
 
 Progress = Callable[[int, int], None]
 
@@ -95,6 +100,11 @@ class Stepper(Protocol):
         """Advance from ``Q[k]``: the status code (``Status.OK``, ``Status.DLS`` or a failure)."""
         ...
 
+    def run(self, k: int, stop: int, times: np.ndarray | None = None) -> tuple[int, int]:
+        """Steps k, k+1, ... before ``stop``, until one fails or the path ends (:func:`step_each`, or compiled):
+        (the last step taken, its status); ``times[k]`` (s) each step's time when given."""
+        ...
+
     def finished(self, k: int) -> bool:
         """Whether the path ended with the good step at sample k (no sample follows)."""
         ...
@@ -145,25 +155,22 @@ def integrate(
     kept = cap
     times = np.zeros(cap if time_steps else 0)
     clock = time.perf_counter
-    step, finished = stepper.step, stepper.finished
     t_start = clock()
-    for k in range(cap):
-        if time_steps:
-            t0 = clock()
-            status = step(k)
-            times[k] = clock() - t0
-        else:
-            status = step(k)
+    k = 0
+    while k < cap:  # in runs of steps between two progress reports (after step 0, 1000, ...): Ctrl-C is seen between
+        stop = min(cap, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
+        k, status = stepper.run(k, stop, times if time_steps else None)
         if status and status != L.STATUS_DLS:
             st = Status(status)
             index, kept = stopping_point(st, stepper.failed_sample(st, k))
             failure = stepper.describe(st, index, k)
             break
-        if finished(k):
+        if stepper.finished(k):
             kept = k + 1
             break
-        if progress is not None and k % 1000 == 0:
+        if progress is not None and k % PROGRESS_EVERY == 0:
             progress(stepper.position(k), task.n)
+        k += 1
     total = clock() - t_start
     if time_steps:
         times = times[:kept]
@@ -183,3 +190,17 @@ def integrate(
         jacobian=stepper.jacobian,
         extras=buf.extras,
     )
+
+
+def step_each(stepper: Stepper, k: int, stop: int, times: np.ndarray | None = None) -> tuple[int, int]:
+    """:meth:`Stepper.run` by its :meth:`~Stepper.step`, one Python call a step, each timed by ``perf_counter``."""
+    clock = time.perf_counter
+    status, last = L.STATUS_OK, k
+    for last in range(k, stop):
+        t0 = clock()
+        status = stepper.step(last)
+        if times is not None:
+            times[last] = clock() - t0
+        if (status and status != L.STATUS_DLS) or stepper.finished(last):
+            break
+    return last, status

@@ -20,7 +20,7 @@ from ..model.robot import Robot
 from . import _kernels as K
 from . import _layout as L
 from .failure import Failure, describe
-from .loop import Buffers
+from .loop import Buffers, step_each
 from .settings import KernelParams, Status
 
 __all__ = ["EulerStepper", "RK4Stepper"]
@@ -52,6 +52,9 @@ class _Augmented:
 
     def finished(self, k: int) -> bool:
         return k >= self.last
+
+    def run(self, k: int, stop: int, times: np.ndarray | None = None) -> tuple[int, int]:
+        return step_each(self, k, stop, times)  # type: ignore[arg-type]
 
     def reset(self) -> None:
         """Nothing to restart: the step holds no state besides its buffers."""

@@ -177,6 +177,26 @@ def test_online_constrained_is_the_batch_run(robot, task1_spec, settings):
         assert batch.extras["active"].any()
 
 
+def test_online_constrained_is_the_batch_run_where_the_path_slows(robot):
+    """Joints held to 0.01 rad/s slow Task 1's path (alpha 0.42-1): the desired samples fall between the task's, and
+    the online stepper, fed desired_at(path time), gives the batch run's q(t) and path time (the same kernel and the
+    same interpolation's arithmetic)."""
+    spec = load_spec("task1").with_rate(100.0).for_robot(robot)
+    task, gains = spec.sample(), ik.gains_from_task(spec)
+    settings = replace(SAFE, collisions=False, max_speed=0.01, max_prismatic_speed=0.01)
+    q0 = ik.initial_configuration(robot, task).q
+    batch = ik.solve_constrained(robot, task, q0, gains, settings)
+    online = ik.OnlineIK.constrained(robot, q0, task.dt, gains, settings, cone=task.cone)
+    q = [online.q]
+    for _ in range(300):
+        d = desired_at(task, online.path_time)
+        q.append(online.step(d.p, d.R, d.v, d.w, d.q7, d.q7dot).q)
+    alpha = batch.extras["alpha"][:300]
+    assert alpha.min() < 0.5 and (alpha < 1.0).sum() > 100  # off the samples most of the time
+    np.testing.assert_allclose(np.array(q), batch.q[:301], rtol=0, atol=1e-12)
+    assert online.path_time == pytest.approx(batch.extras["path_time"][300], abs=1e-12)
+
+
 def test_online_refuses_a_stepper_of_another_shape(robot, short_task1):
     q0 = ik.initial_configuration(robot, short_task1).q
     batch_stepper = QPStepper(robot, short_task1.cone, None, ik.Gains(), SAFE, q0, short_task1.dt, short_task1)

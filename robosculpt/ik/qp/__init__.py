@@ -9,14 +9,17 @@ In the order the data flows:
 * :mod:`~robosculpt.ik.qp.broadphase`: per collision pair, how fast its distance can shrink (the broad phase);
 * :mod:`~robosculpt.ik.qp.solver`: the dense QP solved with daqp from Python (the reference step's);
 * :mod:`~robosculpt.ik.qp.daqp_native`: daqp's C function called from compiled code (the compiled step's QP);
+* :mod:`~robosculpt.ik.qp.kinematics`: every joint's placement and Jacobian column in compiled code;
 * :mod:`~robosculpt.ik.qp.placements`, :mod:`~robosculpt.ik.qp.jacobians`, :mod:`~robosculpt.ik.qp.kernels`:
-  Pinocchio's placements read in place and the numba kernels of the step's assembly;
+  Pinocchio's placements read in place (where it computes them) and the numba kernels of the step's assembly;
 * :mod:`~robosculpt.ik.qp.narrow`: the collision pairs' narrow phase in compiled code (GJK, a mesh head's field);
 * :mod:`~robosculpt.ik.qp.arena`, :mod:`~robosculpt.ik.qp.compiled`: the step's arrays in three flat buffers and
   the one kernel call that runs the whole step over them;
 * :mod:`~robosculpt.ik.qp.step`: one step, in compiled code, and what bound it;
 * :mod:`~robosculpt.ik.qp.reference`: the same step in NumPy (the tests' reference);
-* :mod:`~robosculpt.ik.qp.stepper`: that step as a :class:`~robosculpt.ik.loop.Stepper` over the path time;
+* :mod:`~robosculpt.ik.qp.path`, :mod:`~robosculpt.ik.qp.batch`: the desired sample at a path time and the run's
+  loop, many steps a kernel call;
+* :mod:`~robosculpt.ik.qp.stepper`: that loop as a :class:`~robosculpt.ik.loop.Stepper` over the path time;
 * :mod:`~robosculpt.ik.qp.run`: the initial configuration and the run (:func:`~robosculpt.ik.loop.integrate`).
 """
 

@@ -19,13 +19,13 @@ __all__ = ["Arena", "FLOATS", "INTS", "FLAGS", "REPORT", "floats", "ints", "flag
 FLOATS = (
     "frames", "q_ref", "kp", "ko", "tp", "lim", "sphere", "pairs", "x", "out", "Jt", "A", "ff", "fb", "err", "H", "f",
     "bl", "bu", "G", "warm", "D", "W", "par", "lam", "x2", "lam2", "x3", "lam3", "bl3", "bu3", "shape_size",
-    "shape_place", "field", "qp_settings", "guess", "narrow",
+    "shape_place", "field", "qp_settings", "guess", "narrow", "P", "Jw", "chain",
 )  # fmt: skip
 #: The slots of a step's report, consecutive in that order: one copy of their span is the step's outcome.
 REPORT = ("x", "out", "Jt", "A", "ff", "fb", "err")
 #: The int64 slots.
 INTS = ("sup", "near", "bodies", "codes", "keys", "order", "bits", "shape_kind", "shape_joint", "pair_geoms",
-        "pair_mode", "fallback", "qp_problem", "qp_result", "state", "kind1")  # fmt: skip
+        "pair_mode", "fallback", "qp_problem", "qp_result", "state", "kind1", "chain_kinds")  # fmt: skip
 #: The int32 slots (daqp's flags).
 FLAGS = ("sense", "sense3")
 _NF, _NI = len(FLOATS), len(INTS)

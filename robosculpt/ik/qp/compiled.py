@@ -1,7 +1,8 @@
-"""The whole constrained step in one kernel call: assembly, broad and narrow phase, dampers, QP, report.
+"""The whole constrained step in one kernel call: kinematics, assembly, broad and narrow phase, dampers, QP, report.
 
 :func:`run_step` reads every array from the :mod:`~robosculpt.ik.qp.arena` buffers and runs, in compiled
-code, what :class:`~robosculpt.ik.qp.step.ConstrainedStep` does: :func:`~robosculpt.ik.qp.kernels.assemble`,
+code, what :class:`~robosculpt.ik.qp.step.ConstrainedStep` does: the joints' placements and Jacobian columns
+(:mod:`~robosculpt.ik.qp.kinematics`, unless the caller wrote Pinocchio's), :func:`~robosculpt.ik.qp.kernels.assemble`,
 the narrow phase of :mod:`~robosculpt.ik.qp.narrow`, :func:`~robosculpt.ik.qp.kernels.damper_rows`, daqp's
 QP by its C function (:mod:`~robosculpt.ik.qp.daqp_native`) -- first at full speed, and again with the
 path's speed free when the constraints hold the tool off its path (:data:`ON_PATH`) -- and
@@ -26,9 +27,13 @@ from numba import njit
 from . import daqp_native
 from .arena import FLAGS, FLOATS, INTS, flags, floats, ints
 from .kernels import T_SIZE, assemble, damper_rows, finish, residual
+from .kinematics import CHAIN_COLUMNS, joint_kinematics
 from .narrow import FIELD_SIZE, WORK, narrow_phase
 
-__all__ = ["run_step", "dampers", "solve_step", "SOLVED", "PYTHON", "ON_PATH", "STATE_SIZE", "OUT_SIZE", "SPHERE_CODE"]
+__all__ = [
+    "run_step", "joint_frames", "dampers", "solve_step", "SOLVED", "PYTHON", "ON_PATH", "STATE_SIZE", "OUT_SIZE",
+    "SPHERE_CODE",
+]  # fmt: skip
 
 #: :func:`run_step`'s returns: the step is solved; the caller has work before :func:`dampers`.
 SOLVED, PYTHON = 0, 1
@@ -40,10 +45,18 @@ ST_M, ST_ROWS, ST_COUNT, ST_LEFT, ST_EXIT, ST_ACTIVE, ST_ORDER = range(7)
 ST_N, ST_PAIRS, ST_MAX_ROWS, ST_GEOMS, ST_JOINTS, ST_MODE, ST_WARM, ST_NAMES, STATE_SIZE = range(7, 16)
 OUT_SIZE = 2
 (FRAMES, Q_REF, KP, KO, TP, LIM, SPHERE, PAIRS, X, OUT, JT, A_, FF, FB, ERR, H_, F_, BL, BU, G_, WARM, D_, W_, PAR,
- LAM, X2, LAM2, X3, LAM3, BL3, BU3, SHAPE_SIZE, SHAPE_PLACE, FIELD, QP_SETTINGS, GUESS, NARROW) = range(len(FLOATS))  # fmt: skip
+ LAM, X2, LAM2, X3, LAM3, BL3, BU3, SHAPE_SIZE, SHAPE_PLACE, FIELD, QP_SETTINGS, GUESS, NARROW, P_, JW, CHAIN,
+ ) = range(len(FLOATS))  # fmt: skip
 (SUP, NEAR, BODIES, CODES, KEYS, ORDER, BITS, SHAPE_KIND, SHAPE_JOINT, PAIR_GEOMS, PAIR_MODE, FALLBACK, QP_PROBLEM,
- QP_RESULT, STATE, KIND1) = range(len(INTS))  # fmt: skip
+ QP_RESULT, STATE, KIND1, CHAIN_KINDS) = range(len(INTS))  # fmt: skip
 SENSE, SENSE3 = range(len(FLAGS))
+
+
+@njit(cache=True, nogil=True)
+def joint_frames(F: np.ndarray, I: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The joints' placements ``P`` (njoints, 12) and WORLD Jacobian columns ``Jw`` (6, n), views of the arena."""
+    nj = ints(I, STATE, STATE_SIZE)[ST_JOINTS]
+    return floats(F, I, P_, 12 * nj).reshape((nj, 12)), floats(F, I, JW, 6 * n).reshape((6, n))
 
 
 @njit(cache=True, nogil=True)
@@ -51,8 +64,6 @@ def run_step(
     F: np.ndarray,
     I: np.ndarray,
     S: np.ndarray,
-    P: np.ndarray,
-    Jw: np.ndarray,
     q: np.ndarray,
     pd: np.ndarray,
     Rd: np.ndarray,
@@ -65,14 +76,21 @@ def run_step(
     feed_forward: bool,
     values: np.ndarray,
     python: bool,
+    fk: bool,
 ) -> int:
     """One step at q towards the desired sample (pd, Rd, vd, wd, q7d, q7dot) (module docstring); ``values`` the
-    mesh head's field (any 3-D array without one); ``python``: the caller has terms or rows of its own."""
+    mesh head's field (any 3-D array without one); ``python``: the caller has terms or rows of its own; ``fk``:
+    compute the joints' placements and Jacobian columns here (:mod:`~robosculpt.ik.qp.kinematics`), else the
+    caller wrote Pinocchio's into the arena's ``P`` and ``Jw``."""
     n = q.shape[0]
     nx = n + 1
     st = ints(I, STATE, STATE_SIZE)
     npairs, R, ng, nj = st[ST_PAIRS], st[ST_MAX_ROWS], st[ST_GEOMS], st[ST_JOINTS]
     p1 = max(npairs, 1)
+    P, Jw = joint_frames(F, I, n)
+    if fk:
+        table = floats(F, I, CHAIN, CHAIN_COLUMNS * n).reshape((n, CHAIN_COLUMNS))
+        joint_kinematics(q, table, ints(I, CHAIN_KINDS, 2 * n).reshape((n, 2)), P, Jw)
     m, rows, count = assemble(
         P, Jw, ints(I, SUP, nj * n).reshape((nj, n)), floats(F, I, FRAMES, 26).reshape((2, 13)), q,
         floats(F, I, Q_REF, n), dt, time, feed_forward, pd, Rd, vd, wd, q7d, q7dot, st[ST_MODE], floats(F, I, KP, 3),
@@ -96,17 +114,18 @@ def run_step(
     st[ST_M], st[ST_ROWS], st[ST_COUNT], st[ST_LEFT] = m, rows, count, left
     if left > 0 or python:
         return PYTHON
-    rows = dampers(F, I, S, Jw, time, dt)
+    rows = dampers(F, I, S, time, dt)
     solve_step(F, I, S, feed_forward, rows)
     return SOLVED
 
 
 @njit(cache=True, nogil=True)
-def dampers(F: np.ndarray, I: np.ndarray, S: np.ndarray, Jw: np.ndarray, time: float, dt: float) -> int:
+def dampers(F: np.ndarray, I: np.ndarray, S: np.ndarray, time: float, dt: float) -> int:
     """The near pairs' damper rows after the sphere's (their D and W filled); returns the rows of G."""
-    n = Jw.shape[1]
-    nx = n + 1
     st = ints(I, STATE, STATE_SIZE)
+    n = st[ST_N]
+    nx = n + 1
+    Jw = joint_frames(F, I, n)[1]
     npairs, R, nj = st[ST_PAIRS], st[ST_MAX_ROWS], st[ST_JOINTS]
     p1 = max(npairs, 1)
     rows = st[ST_ROWS]

@@ -32,6 +32,7 @@ from .arena import REPORT, Arena, slot
 from .broadphase import pair_speed_bounds
 from .compiled import ON_PATH
 from .constraints import ACTIVE_BITS, DAMPER_BUFFER, StepContext, step_constraints
+from .kinematics import CHAIN_COLUMNS, chain_tables
 from .narrow import FIELD_SIZE
 from .narrow import WORK as NARROW_WORK
 from .placements import JointPlacements
@@ -91,7 +92,9 @@ class ConstrainedStep:
     ``terms`` (default :func:`default_terms`) is the objective, fixed at construction; ``constraints`` the
     clearance sphere and the collision dampers the settings ask for, to which a caller may append its own
     (up to :data:`EXTRA_ROWS` rows a step). ``warm_start`` (default True) starts daqp from the last step's
-    active set; False, every QP from an empty one.
+    active set; False, every QP from an empty one. ``compiled_kinematics`` (default True) computes the joints'
+    placements and Jacobian columns in the kernel (:mod:`~robosculpt.ik.qp.kinematics`) where the robot's joints
+    allow; False (or a robot whose joints do not), Pinocchio's ``computeJointJacobians`` each step.
     """
 
     def __init__(
@@ -103,6 +106,8 @@ class ConstrainedStep:
         settings: ConstrainedSettings,
         q_ref: np.ndarray,
         terms: Sequence[Term] | None = None,
+        *,
+        compiled_kinematics: bool = True,
     ) -> None:
         import pinocchio as pin
 
@@ -119,8 +124,10 @@ class ConstrainedStep:
         self.terms: tuple[Term, ...] = tuple(default_terms(settings, gains, self.has_clearance_joint) if terms is None else terms)
         model, data = robot.model, robot.data
         self._model, self._data, self._pin = model, data, pin
-        self._placements = JointPlacements(model, data)
-        self._Jw = data.J  # a view of Pinocchio's joint Jacobians (WORLD), refreshed by computeJointJacobians
+        tables = chain_tables(robot) if compiled_kinematics else None
+        #: the joints' kinematics in the kernel (:mod:`~robosculpt.ik.qp.kinematics`); else Pinocchio's, copied in
+        self.compiled_kinematics = tables is not None
+        self._placements = None if tables is not None else JointPlacements(model, data)
         n = robot.nq
         scene = self.collisions.scene if self.collisions is not None else None
         npairs = len(scene.pairs) if scene is not None else 0
@@ -128,6 +135,8 @@ class ConstrainedStep:
         p1, rows, nx = max(npairs, 1), 1 + npairs + EXTRA_ROWS, n + 1
         self.arena = a = Arena(_shapes(n, npairs, rows, ng, model.njoints))
         self._fill(a, model, n, npairs, rows, ng)
+        if tables is not None:
+            a["chain"][:], a["chain_kinds"][:] = tables
         self._extra_terms = self._fuse(self.terms)
         self._values = np.zeros((1, 1, 1))
         if self.collisions is not None and scene is not None:
@@ -216,23 +225,41 @@ class ConstrainedStep:
 
     def step(self, q: np.ndarray, dt: float, time: float, d: Desired, *, feed_forward: bool = True) -> StepOutcome:
         """The QP step at q towards the desired sample ``d``; ``feed_forward=False`` holds alpha at 0."""
-        self._pin.computeJointJacobians(self._model, self._data, q)
-        P = self._placements.refresh()
-        python = bool(self._extra_terms) or len(self.constraints) > self._builtin
+        fk = self.compiled_kinematics
+        if not fk:
+            self.pinocchio_kinematics(q)
         self._st[C.ST_WARM] = 1 if self.warm_start else 0
         F, I, S = self._F, self._I, self._S
-        status = C.run_step(
-            F, I, S, P, self._Jw, q, d.p, d.R, d.v, d.w, dt, time, d.q7, d.q7dot, feed_forward, self._values, python
-        )
+        status = C.run_step(F, I, S, q, d.p, d.R, d.v, d.w, dt, time, d.q7, d.q7dot, feed_forward, self._values, self.python, fk)
         if status == C.PYTHON:
-            self._python_part(q, dt, time, d, feed_forward)
+            self.python_part(q, dt, time, d, feed_forward)
         return self._outcome(q, d)
 
     warm_start = True
 
-    def _python_part(self, q: np.ndarray, dt: float, time: float, d: Desired, feed_forward: bool) -> None:
-        """The pairs only coal measures, the terms and constraints of Python's own, then the QP."""
+    @property
+    def python(self) -> bool:
+        """Whether the step has terms or constraints of Python's own (done between the kernels)."""
+        return bool(self._extra_terms) or len(self.constraints) > self._builtin
+
+    @property
+    def values(self) -> np.ndarray:
+        """The mesh head's field values the kernels read (a 1x1x1 array without one)."""
+        return self._values
+
+    def pinocchio_kinematics(self, q: np.ndarray) -> None:
+        """Pinocchio's joint placements and Jacobians at q into the arena (a robot the kernel cannot do)."""
+        self._pin.computeJointJacobians(self._model, self._data, q)
+        assert self._placements is not None
+        self.arena["P"][:] = self._placements.refresh()
+        self.arena["Jw"][:] = self._data.J
+
+    def python_part(self, q: np.ndarray, dt: float, time: float, d: Desired, feed_forward: bool) -> None:
+        """After the narrow phase: the pairs only coal measures, the terms and constraints of Python's own, then
+        the QP (:func:`~robosculpt.ik.qp.compiled.dampers`, :func:`~robosculpt.ik.qp.compiled.solve_step`)."""
         a, st = self.arena, self._st
+        if self.compiled_kinematics:  # Pinocchio's data at q, for coal's placements and the constraints' Jacobians
+            self._pin.computeJointJacobians(self._model, self._data, q)
         left = int(st[C.ST_LEFT])
         if left:
             c = self.collisions
@@ -243,7 +270,7 @@ class ConstrainedStep:
             for i in a["fallback"][:left]:
                 dist, p1, p2, nrm = scene.pair_distance(int(near[i]))
                 D[i], W[i, 0:3], W[i, 3:6], W[i, 6:9] = dist, p1, p2, nrm
-        rows = C.dampers(self._F, self._I, self._S, self._Jw, time, dt)
+        rows = C.dampers(self._F, self._I, self._S, time, dt)
         if self._extra_terms:
             s = ObjectiveState(q, self.q_ref, self._task_rows(self._report.copy(), int(st[C.ST_M])), d.q7, d.q7dot)
             for t in self._extra_terms:
@@ -263,18 +290,29 @@ class ConstrainedStep:
         """The step's outcome from one copy of the report's slots (:data:`~robosculpt.ik.qp.arena.REPORT`): the
         arrays it holds are views of that copy, which the next step does not touch."""
         st, n = self._st, self.robot.nq
-        if self.sphere is not None:
-            self.sphere.distance = float(self._sphere[6])
-        flag, m, key = int(st[C.ST_EXIT]), int(st[C.ST_M]), int(st[C.ST_NAMES])
-        names = self._names.get(key)
-        if names is None:
-            names = self._names[key] = tuple(NAMES[c] for c in self.arena["order"][: st[C.ST_ORDER]])
+        self.read_sphere()
+        flag, m = int(st[C.ST_EXIT]), int(st[C.ST_M])
+        names = self.active_names()
         e_q = d.q7 - q[-1] if self.has_clearance_joint else 0.0
         r, o = self._report.copy(), self._offsets
         return StepOutcome(
             r[:n], float(r[o[0]]), flag in QP_OK, flag, self._task_rows(r, m), float(e_q), int(st[C.ST_ACTIVE]), names,
             r[o[1] : o[1] + 6 * n].reshape(6, n), float(r[o[0] + 1]),
         )  # fmt: skip
+
+    def read_sphere(self) -> None:
+        """The clearance sphere's distance of the last step into its constraint (``sphere.distance``, m)."""
+        if self.sphere is not None:
+            self.sphere.distance = float(self._sphere[6])
+
+    def active_names(self) -> tuple[str, ...]:
+        """The names of what bound the last step, in order (:data:`NAMES`)."""
+        st = self._st
+        key = int(st[C.ST_NAMES])
+        names = self._names.get(key)
+        if names is None:
+            names = self._names[key] = tuple(NAMES[c] for c in self.arena["order"][: st[C.ST_ORDER]])
+        return names
 
     def _extra_rows(self, ctx: StepContext, rows: int) -> int:
         """Rows of the constraints other than the built-in sphere and dampers, after theirs (Python)."""
@@ -310,6 +348,7 @@ def _shapes(n: int, npairs: int, rows: int, ng: int, nj: int) -> dict[str, tuple
         "kind1": (1,),
         "sup": (nj, n), "near": (p1,), "bodies": (p1, 3), "codes": (rows,), "keys": (rows,), "order": (len(NAMES),),
         "bits": (len(NAMES),), "shape_kind": (ng,), "shape_joint": (ng,), "pair_geoms": (p1, 2), "pair_mode": (p1,),
-        "fallback": (p1,), "qp_problem": (32,), "qp_result": (32,), "state": (C.STATE_SIZE,),
+        "fallback": (p1,), "qp_problem": (32,), "qp_result": (32,), "state": (C.STATE_SIZE,), "P": (nj, 12),
+        "Jw": (6, n), "chain": (n, CHAIN_COLUMNS), "chain_kinds": (n, 2),
         "sense": (nx + rows,), "sense3": (nx,),
     }  # fmt: skip

@@ -2,9 +2,10 @@
 
 Each step solves the QP of :class:`~robosculpt.ik.qp.step.ConstrainedStep` at the desired sample of
 the path time tau (:func:`desired_at`: the sampled task where tau is a sample, interpolated between
-samples when the path was slowed), then q += qdot dt and tau += alpha dt. Batch runs read the
-desired sample from the task; :class:`~robosculpt.ik.OnlineIK` hands one in a step (:meth:`QPStepper.load`)
-and reads the path time back, so that both give the same q(t).
+samples when the path was slowed), then q += qdot dt and tau += alpha dt. The steps run in compiled
+code (:func:`~robosculpt.ik.qp.batch.advance`), as many as :meth:`QPStepper.run` is asked for in one call.
+Batch runs read the desired sample from the task; :class:`~robosculpt.ik.OnlineIK` hands one in a step
+(:meth:`QPStepper.load`) and reads the path time back: the same kernel steps both, so both give the same q(t).
 
 A step stops the run (:mod:`robosculpt.ik.failure`) when no rate meets the constraints
 (``INFEASIBLE``), when the path's speed stayed below 1 % for ``stuck_after`` s, or when a batch
@@ -27,48 +28,45 @@ from .. import _layout as L
 from ..failure import Failure
 from ..loop import Buffers
 from ..settings import Gains, Status
+from . import batch as B
+from . import compiled as C
+from .path import ON_SAMPLE, TRACK_COLUMNS, desired_into, pack_track
 from .settings import ConstrainedSettings
-from .step import ConstrainedStep, Desired, StepOutcome
+from .step import ConstrainedStep, Desired
 
 __all__ = ["QPStepper", "desired_at", "MAX_STEP_FACTOR", "SLOW"]
 
 #: Most steps a run may take, in task samples (a slowed path takes more steps than samples).
 MAX_STEP_FACTOR = 20
 #: The path's speed scaling alpha below which the run counts as slowed to a halt (for ``stuck_after``).
-SLOW = 0.01
+SLOW = B.SLOW
+_NO_TIMES = np.zeros(0)
 
 
 def desired_at(task: Task, tau: float) -> Desired:
     """The desired sample at path time tau: the task's sample where tau is one, else interpolated.
 
     Between samples k and k+1 (fraction f): positions, rates and q7 linearly, the rotation as
-    R_k exp(f log(R_k^T R_k+1)) (the same rotation rate over the interval as (5.26) assumes).
+    R_k exp(f log(R_k^T R_k+1)) (the same rotation rate over the interval as (5.26) assumes); the
+    kernel of the compiled run (:func:`~robosculpt.ik.qp.path.desired_into`) on those two samples.
     """
-    x = tau * task.spec.rate
-    i = int(np.floor(x + 1e-9))
-    f = x - i
-    if i >= task.n - 1 or f < 1e-9:
-        i = min(i, task.n - 1)
-        return Desired(task.p[i], task.R[i], task.v[i], task.w[i], float(task.q7[i]), float(task.q7dot[i]))
-    import pinocchio as pin
-
-    R = task.R[i] @ pin.exp3(f * pin.log3(task.R[i].T @ task.R[i + 1]))
-
-    def lerp(a: np.ndarray) -> np.ndarray:
-        return (1.0 - f) * a[i] + f * a[i + 1]
-
-    return Desired(lerp(task.p), R, lerp(task.v), lerp(task.w), float(lerp(task.q7)), float(lerp(task.q7dot)))
+    rate = float(task.spec.rate)
+    i = min(int(np.floor(max(tau * rate, 0.0) + ON_SAMPLE)), task.n - 1)  # the kernel's sample, and the next
+    j = min(i + 2, task.n)
+    rows = pack_track(task.p[i:j], task.R[i:j], task.v[i:j], task.w[i:j], task.q7[i:j], task.q7dot[i:j])
+    d = np.empty(TRACK_COLUMNS)
+    desired_into(rows, i, task.n, rate, tau, d)
+    return Desired(d[0:3], d[3:12].reshape(3, 3), d[12:15], d[15:18], float(d[18]), float(d[19]))
 
 
-def run_extras(cap: int) -> dict[str, np.ndarray]:
-    """The constrained run's own arrays (module docstring of :mod:`robosculpt.ik.qp.run`), ``cap`` rows."""
+def run_extras(record: np.ndarray, mins: np.ndarray) -> dict[str, np.ndarray]:
+    """The constrained run's own arrays (module docstring of :mod:`robosculpt.ik.qp.run`) as the rows the kernel
+    writes: of ``record`` (4, cap) alpha, tau, the axis error, the task residual; of ``mins`` the groups' distances."""
+    names = (schema.SPEED_SCALE, schema.PATH_TIME, schema.ERR_AXIS, schema.TASK_RESIDUAL)
     return {
-        schema.SPEED_SCALE: np.zeros(cap),
-        schema.PATH_TIME: np.zeros(cap),
-        schema.ERR_AXIS: np.zeros(cap),
-        schema.TASK_RESIDUAL: np.zeros(cap),
-        schema.ACTIVE: np.zeros(cap, dtype=np.int64),
-        **{schema.min_distance(g): np.full(cap, np.inf) for g in GROUPS},
+        **dict(zip(names, record, strict=True)),
+        schema.ACTIVE: np.zeros(record.shape[1], dtype=np.int64),
+        **{schema.min_distance(g): mins[i] for i, g in enumerate(GROUPS)},
     }
 
 
@@ -85,6 +83,7 @@ class QPStepper:
         dt: The step (s).
         task: The task of a batch run (the desired samples, the path's end); None for online use.
         cap: The rows of the buffers (default: :data:`MAX_STEP_FACTOR` x the task's samples; 2 online).
+        compiled_kinematics: False: Pinocchio's kinematics each step (:class:`~robosculpt.ik.qp.step.ConstrainedStep`).
     """
 
     integrator = "constrained"
@@ -100,88 +99,119 @@ class QPStepper:
         dt: float,
         task: Task | None = None,
         cap: int | None = None,
+        *,
+        compiled_kinematics: bool = True,
     ) -> None:
         self.robot = robot
         self.settings = settings
         self.patient = patient
-        self.core = ConstrainedStep(robot, cone, patient, gains, settings, q0)
+        self.core = ConstrainedStep(robot, cone, patient, gains, settings, q0, compiled_kinematics=compiled_kinematics)
         self.dt = dt
         self.task = task
         self.end = float(task.t[-1]) if task is not None else np.inf
         if cap is None:
             cap = MAX_STEP_FACTOR * task.n if task is not None else 2
-        self.buf = Buffers.allocate(cap, robot.nq, t=np.arange(cap) * dt, extras=run_extras(cap))
+        self._record, self._mins = np.zeros((4, cap)), np.full((len(GROUPS), cap), np.inf)
+        extras = run_extras(self._record, self._mins)
+        self.buf = Buffers.allocate(cap, robot.nq, t=np.arange(cap) * dt, extras=extras)
         self.buf.Q[0] = q0
         self.jacobian = "augmented" if robot.is_robosculpt else "geometric"
-        self.loaded: Desired | None = None
+        if task is not None:
+            self.track, rate = pack_track(task.p, task.R, task.v, task.w, task.q7, task.q7dot), float(task.spec.rate)
+        else:
+            self.track, rate = np.full((1, TRACK_COLUMNS), np.nan), 0.0
+        c = self.core.collisions
+        groups = [GROUPS.index(str(g)) for g in c.group_of] if c is not None else []
+        self._pair_group = np.array(groups or [0], dtype=np.int64)
+        self._rate = rate
         self.reset()
 
     def reset(self) -> None:
         """Start the clock, the path time and the stuck timer again (online: after :meth:`OnlineIK.reset`)."""
-        self.count = 0  # steps taken: the step's time is count * dt
-        self.tau = 0.0
-        self.slow_since: float | None = None
+        self.loop = B.new_loop(
+            self.dt, self.end, self.settings.stuck_after, self.core.has_clearance_joint, self._rate, self.task is not None
+        )
         self.done = False
-        self.out: StepOutcome | None = None
         self.message = ""
+
+    @property
+    def tau(self) -> float:
+        """The path time (s) the next step starts from."""
+        return float(self.loop[B.LP_TAU])
+
+    @property
+    def count(self) -> int:
+        """The steps taken: the next step's time is count * dt."""
+        return int(self.loop[B.LP_COUNT])
 
     def load(self, p: ArrayLike, R: ArrayLike, v: ArrayLike, w: ArrayLike, q7: float, q7dot: float) -> bool:
         """The desired sample of the next online step (a batch run reads its task at the path time); False
         (and nothing loaded) when it is not finite."""
-        d = Desired(
-            np.array(p, dtype=float), np.array(R, dtype=float), np.array(v, dtype=float), np.array(w, dtype=float), q7, q7dot
-        )
-        finite = all(np.all(np.isfinite(x)) for x in d)
-        self.loaded = d if finite else None
+        row = pack_track(
+            np.reshape(np.asarray(p, dtype=float), (1, 3)), np.reshape(np.asarray(R, dtype=float), (1, 3, 3)),
+            np.reshape(np.asarray(v, dtype=float), (1, 3)), np.reshape(np.asarray(w, dtype=float), (1, 3)),
+            np.array([q7], dtype=float), np.array([q7dot], dtype=float),
+        )  # fmt: skip
+        finite = bool(np.all(np.isfinite(row)))
+        self.track[:] = row if finite else np.nan
         return finite
 
     @property
     def alpha(self) -> float:
         """The path's speed scaling of the last step (1 before any)."""
-        return 1.0 if self.out is None else float(self.out.alpha)
+        return float(self.loop[B.LP_ALPHA])
 
     def step(self, k: int) -> int:
-        b, dt, tau = self.buf, self.dt, self.tau
-        t_k = self.count * dt
-        d = self.loaded if self.task is None else desired_at(self.task, tau)
-        if d is None:
+        return self.run(k, k + 1)[1]
+
+    def run(self, k: int, stop: int, times: np.ndarray | None = None) -> tuple[int, int]:
+        """Steps k, k+1, ... before ``stop`` in compiled code, until the path ends or a step fails: (the last step
+        taken, its status); ``times`` (s) each step's time, when given."""
+        if self.task is None and not np.all(np.isfinite(self.track)):
             raise InvalidInput("an online step needs its desired sample first", field="desired", index=self.count)
-        q = b.Q[k].copy()
-        out = self.core.step(q, dt, t_k, d)
-        self.out = out
-        b.QD[k], b.J[k], b.SIG[k] = out.qdot, out.J, np.nan  # sigma: from the Jacobians, after the run
-        b.E[k, :3], b.E[k, 3:6], b.E[k, 6] = out.rows.err_pos, out.rows.err_ori, out.err_prismatic
-        x = b.extras
-        x[schema.SPEED_SCALE][k], x[schema.PATH_TIME][k], x[schema.ERR_AXIS][k] = out.alpha, tau, out.rows.err_axis
-        x[schema.ACTIVE][k], x[schema.TASK_RESIDUAL][k] = out.active, out.residual
-        collisions = self.core.collisions
-        if collisions is not None:
-            for g, v in collisions.group_minimum(t_k).items():
-                x[schema.min_distance(g)][k] = v
-        active = ", ".join(out.active_names) or "none"
-        if not out.ok:
-            self.message = f"no step meets the constraints (QP exit {out.exitflag}); active: {active}"
+        b, core, phase = self.buf, self.core, B.START
+        F, I, S = core.arena.F, core.arena.I, core.arena.S
+        python, fk = core.python, core.compiled_kinematics
+        while True:
+            k, code = B.advance(
+                F, I, S, core.values, self.track, self.loop, b.Q, b.QD, b.E, b.J, b.SIG, self._record,
+                b.extras[schema.ACTIVE], self._mins, self._pair_group, _NO_TIMES if times is None else times, k, stop,
+                phase, fk, python,
+            )  # fmt: skip
+            if code == B.NEED_FK:
+                core.pinocchio_kinematics(b.Q[k])
+                phase = B.AFTER_FK
+            elif code == B.NEED_PYTHON:
+                d = self.loop[B.LP_DESIRED :]
+                desired = Desired(d[0:3], d[3:12].reshape(3, 3), d[12:15], d[15:18], float(d[18]), float(d[19]))
+                core.python_part(b.Q[k].copy(), self.dt, self.count * self.dt, desired, True)
+                phase = B.AFTER_QP
+            else:
+                break
+        core.read_sphere()
+        return k, self._status(code)
+
+    def _status(self, code: int) -> int:
+        """The status of the kernel's code, and the failure's message."""
+        if code == B.ENDED:
+            self.done = True
+        if code in (B.DONE, B.ENDED):
+            return L.STATUS_OK
+        active = ", ".join(self.core.active_names()) or "none"
+        if code == B.INFEASIBLE:
+            flag = int(self.core.arena["state"][C.ST_EXIT])
+            self.message = f"no step meets the constraints (QP exit {flag}); active: {active}"
             return L.STATUS_INFEASIBLE
-        stuck_after = self.settings.stuck_after
-        self.slow_since = (self.slow_since if self.slow_since is not None else t_k) if out.alpha < SLOW else None
-        if self.slow_since is not None and t_k - self.slow_since >= stuck_after:
+        if code == B.STUCK:
+            stuck_after = self.settings.stuck_after
             self.message = (
-                f"stuck: the path's speed stayed below 1 % for {stuck_after:g} s at path time {tau:.6g} s; active: {active}"
+                f"stuck: the path's speed stayed below 1 % for {stuck_after:g} s at path time {self.tau:.6g} s; active: {active}"
             )
-            hint = self.settings.stuck_hint(out.active_names)
+            hint = self.settings.stuck_hint(self.core.active_names())
             self.message += f"; {hint}" if hint else ""
             return L.STATUS_STUCK
-        if tau >= self.end - 1e-12:
-            self.done = True
-            return L.STATUS_OK
-        if self.task is not None and k + 1 >= b.cap:
-            self.message = f"the path did not end within {MAX_STEP_FACTOR} x its samples"
-            return L.STATUS_STUCK
-        b.Q[k + 1] = q + out.qdot * dt
-        on_grid = abs(tau - self.count * dt) < 1e-12  # no slowing so far: tau stays exactly on the task's samples
-        self.tau = (self.count + 1) * dt if (out.alpha == 1.0 and on_grid) else min(tau + out.alpha * dt, self.end)
-        self.count += 1
-        return L.STATUS_OK
+        self.message = f"the path did not end within {MAX_STEP_FACTOR} x its samples"
+        return L.STATUS_STUCK
 
     def finished(self, k: int) -> bool:
         return self.done
