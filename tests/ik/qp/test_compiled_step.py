@@ -26,6 +26,10 @@ RATE_TOL = 1e-6
 #: the centres; where GJK stops for lack of progress (a cylinder's rims) the two witness normals differ by ~1e-6 rad,
 #: which moves the rates of a step bound by a damper by as much (measured: 1.6e-6 on Task 1 at 200 Hz).
 DAMPER_RATE_TOL = 5e-6
+#: Where two rows bind at once (Task 2: the sphere and a damper, nearly parallel), the warm start's ~1e-6 rad in a
+#: damper's normal moves the rates ~20x more (measured: 2.0e-5 at one step of Task 2 at 200 Hz; 1.8e-6 when the
+#: compiled step's GJK starts cold, as the reference's does).
+TWO_ROWS_RATE_TOL = 5e-5
 #: Two coal calls on the same pair and placements (computeDistance, computeDistances) differ by up to ~5e-7 m.
 COAL_NOISE = 2e-6
 
@@ -37,21 +41,26 @@ LOCKSTEP_RATE = 200.0
 
 def _lockstep(robot, name, settings, samples=None, rate=None):
     """Both steps at the same q, desired sample and time, every sample of the task (at ``rate``, else the preset's);
-    q advanced by the reference's rate. Returns the largest rate difference, the active-set mismatches, and, per step,
-    q, the time and which pairs the compiled step measured."""
+    q advanced by the reference's rate. Returns the largest rate difference of the steps that one row at most binds,
+    the active-set mismatches, per step q, the time and which pairs the compiled step measured, the compiled step, and
+    the largest rate difference of the steps that two rows or more bind."""
     spec = load_spec(name)
     task = (spec if rate is None else spec.with_rate(rate)).sample()
     q = ik.qp.constrained_initial(robot, task, settings, GAINS)
     patient = PatientModel.for_cone(task.cone, task.spec.patient) if settings.collisions else None
     ref = PythonStep(robot, task.cone, patient, GAINS, settings, q)
     new = ConstrainedStep(robot, task.cone, patient, GAINS, settings, q)
-    worst, mismatches, trace = 0.0, [], []
+    worst, mismatches, trace, worst_two = 0.0, [], [], 0.0
     for k in range(task.n if samples is None else samples):
         t = k * task.dt
         d = desired_at(task, t)
         a = ref.step(q, task.dt, t, d)
         b = new.step(q, task.dt, t, d)
-        worst = max(worst, float(np.abs(a.qdot - b.qdot).max()), abs(a.alpha - b.alpha))
+        diff = max(float(np.abs(a.qdot - b.qdot).max()), abs(a.alpha - b.alpha))
+        if len(a.active_names) >= 2:
+            worst_two = max(worst_two, diff)
+        else:
+            worst = max(worst, diff)
         if (a.active, a.active_names, a.ok) != (b.active, b.active_names, b.ok):
             mismatches.append((k, a.active_names, b.active_names))
         np.testing.assert_allclose(b.J, a.J, atol=1e-12)
@@ -60,7 +69,7 @@ def _lockstep(robot, name, settings, samples=None, rate=None):
         if new.collisions is not None:
             trace.append((q.copy(), t, new.collisions.stamp == t, new.collisions.lower_bounds(t)))
         q = q + a.qdot * task.dt
-    return worst, mismatches, trace, new
+    return worst, mismatches, trace, new, worst_two
 
 
 @pytest.fixture(scope="module")
@@ -70,17 +79,25 @@ def task1_lockstep(robot):
 
 @pytest.mark.slow
 def test_compiled_step_matches_python_on_every_sample_of_task1(task1_lockstep):
-    worst, mismatches, trace, _ = task1_lockstep
+    worst, mismatches, trace, _, worst_two = task1_lockstep
     assert len(trace) == load_spec("task1").with_rate(LOCKSTEP_RATE).sample().n
     assert not mismatches, mismatches[:5]
-    assert worst <= DAMPER_RATE_TOL
+    assert worst <= DAMPER_RATE_TOL and worst_two <= DAMPER_RATE_TOL
+
+
+@pytest.mark.slow
+def test_compiled_step_matches_python_on_every_sample_of_task2(robot):
+    worst, mismatches, trace, _, worst_two = _lockstep(robot, "task2", SAFE, rate=LOCKSTEP_RATE)
+    assert len(trace) == load_spec("task2").with_rate(LOCKSTEP_RATE).sample().n
+    assert not mismatches, mismatches[:5]
+    assert worst <= DAMPER_RATE_TOL and worst_two <= TWO_ROWS_RATE_TOL
 
 
 @pytest.mark.slow
 def test_broad_phase_never_skips_a_pair_within_the_influence_distance(robot, task1_lockstep):
     """Every pair computed every step (coal, all pairs): a pair within the influence distance was measured
     that step, and every skipped pair's lower bound is below its distance."""
-    _, _, trace, step = task1_lockstep
+    _, _, trace, step, _ = task1_lockstep
     scene = CollisionScene(robot, step.collisions.scene.patient)
     influence = step.collisions.influence
     skipped = 0
@@ -118,8 +135,8 @@ def test_pair_speed_bounds_hold_for_random_motions(robot):
 def test_other_settings_match_python(robot):
     """The full rows (L of (5.21)), the equality clearance and no dampers, over the first samples."""
     settings = ik.ConstrainedSettings(rows="full", clearance="equality", collisions=False)
-    worst, mismatches, _, _ = _lockstep(robot, "task1", settings, samples=3000)
-    assert not mismatches and worst <= RATE_TOL
+    worst, mismatches, _, _, worst_two = _lockstep(robot, "task1", settings, samples=3000)
+    assert not mismatches and max(worst, worst_two) <= RATE_TOL
 
 
 def test_joint_placements_read_in_place(robot):
