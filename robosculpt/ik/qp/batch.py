@@ -161,19 +161,47 @@ def advance(
         if phase == START:
             if timed:
                 loop[LP_T0] = _now(ts)
-            desired_into(track, 0, track.shape[0], loop[LP_RATE], loop[LP_TAU], d)
+            desired_into(track=track, first=0, samples=track.shape[0], rate=loop[LP_RATE], tau=loop[LP_TAU], out=d)
             if not fk:
                 return k, NEED_FK
         if phase != AFTER_QP:
             dt = loop[LP_DT]
             status = run_step(
-                F, I, S, Q[k], d[0:3], d[3:12].reshape((3, 3)), d[12:15], d[15:18], dt, loop[LP_COUNT] * dt, d[18],
-                d[19], True, values, python, fk,
-            )  # fmt: skip
+                F=F,
+                I=I,
+                S=S,
+                q=Q[k],
+                pd=d[0:3],
+                Rd=d[3:12].reshape((3, 3)),
+                vd=d[12:15],
+                wd=d[15:18],
+                dt=dt,
+                time=loop[LP_COUNT] * dt,
+                q7d=d[18],
+                q7dot=d[19],
+                feed_forward=True,
+                values=values,
+                python=python,
+                fk=fk,
+            )
             if status == PYTHON:
                 return k, NEED_PYTHON
         phase = START
-        code = _record(F, I, loop, k, Q, QD, E, J, SIG, record, active, mins, pair_group)
+        code = _record(
+            F=F,
+            I=I,
+            loop=loop,
+            k=k,
+            Q=Q,
+            QD=QD,
+            E=E,
+            J=J,
+            SIG=SIG,
+            record=record,
+            active=active,
+            mins=mins,
+            pair_group=pair_group,
+        )
         if timed:
             times[k] = _now(ts) - loop[LP_T0]
         if code != DONE:

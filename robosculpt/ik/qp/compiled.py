@@ -90,27 +90,67 @@ def run_step(
     P, Jw = joint_frames(F, I, n)
     if fk:
         table = floats(F, I, CHAIN, CHAIN_COLUMNS * n).reshape((n, CHAIN_COLUMNS))
-        joint_kinematics(q, table, ints(I, CHAIN_KINDS, 2 * n).reshape((n, 2)), P, Jw)
+        joint_kinematics(q=q, table=table, kinds=ints(I, CHAIN_KINDS, 2 * n).reshape((n, 2)), P=P, Jw=Jw)
     m, rows, count = assemble(
-        P, Jw, ints(I, SUP, nj * n).reshape((nj, n)), floats(F, I, FRAMES, 26).reshape((2, 13)), q,
-        floats(F, I, Q_REF, n), dt, time, feed_forward, pd, Rd, vd, wd, q7d, q7dot, st[ST_MODE], floats(F, I, KP, 3),
-        floats(F, I, KO, 3), floats(F, I, TP, T_SIZE), floats(F, I, LIM, 4 * n).reshape((4, n)), floats(F, I, SPHERE, 7),
-        floats(F, I, PAIRS, 3 * (npairs + 1)).reshape((npairs + 1, 3)), floats(F, I, JT, 6 * n).reshape((6, n)),
-        floats(F, I, A_, 6 * n).reshape((6, n)), floats(F, I, FF, 6), floats(F, I, FB, 6), floats(F, I, ERR, 7),
-        floats(F, I, H_, nx * nx).reshape((nx, nx)), floats(F, I, F_, nx), floats(F, I, BL, nx + R), floats(F, I, BU, nx + R),
-        floats(F, I, G_, R * nx).reshape((R, nx)), ints(I, NEAR, p1), floats(F, I, WARM, n + 2 + npairs),
-        flags(S, I, SENSE, nx + R), ints(I, KEYS, R),
-    )  # fmt: skip
+        P=P,
+        Jw=Jw,
+        sup=ints(I, SUP, nj * n).reshape((nj, n)),
+        frames=floats(F, I, FRAMES, 26).reshape((2, 13)),
+        q=q,
+        q_ref=floats(F, I, Q_REF, n),
+        dt=dt,
+        time=time,
+        feed_forward=feed_forward,
+        pd=pd,
+        Rd=Rd,
+        vd=vd,
+        wd=wd,
+        q7d=q7d,
+        q7dot=q7dot,
+        mode=st[ST_MODE],
+        kp=floats(F, I, KP, 3),
+        ko=floats(F, I, KO, 3),
+        tp=floats(F, I, TP, T_SIZE),
+        lim=floats(F, I, LIM, 4 * n).reshape((4, n)),
+        sphere=floats(F, I, SPHERE, 7),
+        pairs=floats(F, I, PAIRS, 3 * (npairs + 1)).reshape((npairs + 1, 3)),
+        Jt=floats(F, I, JT, 6 * n).reshape((6, n)),
+        A=floats(F, I, A_, 6 * n).reshape((6, n)),
+        ff=floats(F, I, FF, 6),
+        fb=floats(F, I, FB, 6),
+        err=floats(F, I, ERR, 7),
+        H=floats(F, I, H_, nx * nx).reshape((nx, nx)),
+        f=floats(F, I, F_, nx),
+        bl=floats(F, I, BL, nx + R),
+        bu=floats(F, I, BU, nx + R),
+        G=floats(F, I, G_, R * nx).reshape((R, nx)),
+        near=ints(I, NEAR, p1),
+        warm=floats(F, I, WARM, n + 2 + npairs),
+        sense=flags(S, I, SENSE, nx + R),
+        keys=ints(I, KEYS, R),
+    )
     if rows:
         ints(I, CODES, R)[0] = SPHERE_CODE
     left = narrow_phase(
-        P, ints(I, NEAR, p1), count, ints(I, PAIR_GEOMS, 2 * p1).reshape((p1, 2)), ints(I, PAIR_MODE, p1),
-        ints(I, SHAPE_KIND, ng), ints(I, SHAPE_JOINT, ng), floats(F, I, SHAPE_SIZE, 3 * ng).reshape((ng, 3)),
-        floats(F, I, SHAPE_PLACE, 12 * ng).reshape((ng, 12)), floats(F, I, FIELD, FIELD_SIZE), values,
-        floats(F, I, D_, p1), floats(F, I, W_, 9 * p1).reshape((p1, 9)), ints(I, FALLBACK, p1),
-        floats(F, I, GUESS, 3 * p1).reshape((p1, 3)), floats(F, I, PAIRS, 3)[0], floats(F, I, NARROW, WORK),
-        ints(I, KIND1, 1),
-    )  # fmt: skip
+        P=P,
+        near=ints(I, NEAR, p1),
+        count=count,
+        pair_geoms=ints(I, PAIR_GEOMS, 2 * p1).reshape((p1, 2)),
+        pair_mode=ints(I, PAIR_MODE, p1),
+        shape_kind=ints(I, SHAPE_KIND, ng),
+        shape_joint=ints(I, SHAPE_JOINT, ng),
+        shape_size=floats(F, I, SHAPE_SIZE, 3 * ng).reshape((ng, 3)),
+        shape_place=floats(F, I, SHAPE_PLACE, 12 * ng).reshape((ng, 12)),
+        field=floats(F, I, FIELD, FIELD_SIZE),
+        values=values,
+        D=floats(F, I, D_, p1),
+        W=floats(F, I, W_, 9 * p1).reshape((p1, 9)),
+        fallback=ints(I, FALLBACK, p1),
+        guess=floats(F, I, GUESS, 3 * p1).reshape((p1, 3)),
+        influence=floats(F, I, PAIRS, 3)[0],
+        work=floats(F, I, NARROW, WORK),
+        kinds=ints(I, KIND1, 1),
+    )
     st[ST_M], st[ST_ROWS], st[ST_COUNT], st[ST_LEFT] = m, rows, count, left
     if left > 0 or python:
         return PYTHON
@@ -131,12 +171,26 @@ def dampers(F: np.ndarray, I: np.ndarray, S: np.ndarray, time: float, dt: float)
     rows = st[ST_ROWS]
     if st[ST_COUNT] > 0:
         rows = damper_rows(
-            Jw, ints(I, SUP, nj * n).reshape((nj, n)), ints(I, BODIES, 3 * p1).reshape((p1, 3)),
-            floats(F, I, PAIRS, 3 * (npairs + 1)).reshape((npairs + 1, 3)), ints(I, NEAR, p1), st[ST_COUNT],
-            floats(F, I, D_, p1), floats(F, I, W_, 9 * p1).reshape((p1, 9)), time, dt, floats(F, I, PAR, 4),
-            floats(F, I, G_, R * nx).reshape((R, nx)), floats(F, I, BL, nx + R), floats(F, I, BU, nx + R), rows,
-            ints(I, CODES, R), floats(F, I, WARM, n + 2 + npairs), flags(S, I, SENSE, nx + R), ints(I, KEYS, R),
-        )  # fmt: skip
+            Jw=Jw,
+            sup=ints(I, SUP, nj * n).reshape((nj, n)),
+            bodies=ints(I, BODIES, 3 * p1).reshape((p1, 3)),
+            pairs=floats(F, I, PAIRS, 3 * (npairs + 1)).reshape((npairs + 1, 3)),
+            near=ints(I, NEAR, p1),
+            count=st[ST_COUNT],
+            D=floats(F, I, D_, p1),
+            W=floats(F, I, W_, 9 * p1).reshape((p1, 9)),
+            time=time,
+            dt=dt,
+            par=floats(F, I, PAR, 4),
+            G=floats(F, I, G_, R * nx).reshape((R, nx)),
+            bl=floats(F, I, BL, nx + R),
+            bu=floats(F, I, BU, nx + R),
+            row0=rows,
+            codes=ints(I, CODES, R),
+            warm=floats(F, I, WARM, n + 2 + npairs),
+            sense=flags(S, I, SENSE, nx + R),
+            keys=ints(I, KEYS, R),
+        )
     st[ST_ROWS] = rows
     return rows
 
@@ -154,15 +208,37 @@ def _qp(F: np.ndarray, I: np.ndarray, S: np.ndarray, nx: int, rows: int, which: 
         sense3 = flags(S, I, SENSE3, nx)
         sense3[:] = 0
         return daqp_native.solve(
-            problem, result, settings, H, f, G, floats(F, I, BU3, nx), floats(F, I, BL3, nx), sense3,
-            floats(F, I, X3, nx), floats(F, I, LAM3, nx), nx, 0,
-        )  # fmt: skip
+            problem=problem,
+            result=result,
+            settings=settings,
+            H=H,
+            f=f,
+            G=G,
+            bu=floats(F, I, BU3, nx),
+            bl=floats(F, I, BL3, nx),
+            sense=sense3,
+            x=floats(F, I, X3, nx),
+            lam=floats(F, I, LAM3, nx),
+            nx=nx,
+            rows=0,
+        )
     first = which == 1
     x, lam = floats(F, I, X if first else X2, nx), floats(F, I, LAM if first else LAM2, nx + R)
     return daqp_native.solve(
-        problem, result, settings, H, f, G, floats(F, I, BU, nx + R), floats(F, I, BL, nx + R),
-        flags(S, I, SENSE, nx + R), x, lam, nx, rows,
-    )  # fmt: skip
+        problem=problem,
+        result=result,
+        settings=settings,
+        H=H,
+        f=f,
+        G=G,
+        bu=floats(F, I, BU, nx + R),
+        bl=floats(F, I, BL, nx + R),
+        sense=flags(S, I, SENSE, nx + R),
+        x=x,
+        lam=lam,
+        nx=nx,
+        rows=rows,
+    )
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -176,7 +252,7 @@ def _held_off(F: np.ndarray, I: np.ndarray, S: np.ndarray, n: int, m: int) -> bo
     unconstrained fit's, the locked joints held)."""
     nx = n + 1
     A, ff, fb = floats(F, I, A_, 6 * n).reshape((6, n)), floats(F, I, FF, 6), floats(F, I, FB, 6)
-    r = residual(A, ff, fb, m, floats(F, I, X, nx))
+    r = residual(A=A, ff=ff, fb=fb, m=m, x=floats(F, I, X, nx))
     if r <= ON_PATH:
         return False
     lim = floats(F, I, LIM, 4 * n).reshape((4, n))
@@ -186,7 +262,7 @@ def _held_off(F: np.ndarray, I: np.ndarray, S: np.ndarray, n: int, m: int) -> bo
         bl3[a], bu3[a] = -wide, wide
     bl3[n], bu3[n] = 1.0, 1.0
     flag = _qp(F, I, S, nx, 0, 3)
-    return (not _ok(flag)) or r > residual(A, ff, fb, m, floats(F, I, X3, nx)) + ON_PATH
+    return (not _ok(flag)) or r > residual(A=A, ff=ff, fb=fb, m=m, x=floats(F, I, X3, nx)) + ON_PATH
 
 
 @njit(cache=True, nogil=True)
@@ -209,14 +285,22 @@ def solve_step(F: np.ndarray, I: np.ndarray, S: np.ndarray, feed_forward: bool, 
             x[:] = floats(F, I, X2, nx)
             lam[:] = floats(F, I, LAM2, nx + R)
     active, count = finish(
-        x, lam[: nx + rows], floats(F, I, LIM, 4 * n).reshape((4, n)), ints(I, CODES, R), rows, feed_forward,
-        ints(I, BITS, 6), ints(I, ORDER, 6), ints(I, KEYS, R), floats(F, I, WARM, n + 2 + npairs),
-    )  # fmt: skip
+        x=x,
+        lam=lam[: nx + rows],
+        lim=floats(F, I, LIM, 4 * n).reshape((4, n)),
+        codes=ints(I, CODES, R),
+        rows=rows,
+        feed_forward=feed_forward,
+        bits=ints(I, BITS, 6),
+        order=ints(I, ORDER, 6),
+        keys=ints(I, KEYS, R),
+        warm=floats(F, I, WARM, n + 2 + npairs),
+    )
     if st[ST_WARM] == 0:
         floats(F, I, WARM, n + 2 + npairs)[:] = 0.0
     out = floats(F, I, OUT, OUT_SIZE)
     out[0] = x[n]
-    out[1] = residual(floats(F, I, A_, 6 * n).reshape((6, n)), floats(F, I, FF, 6), floats(F, I, FB, 6), m, x)
+    out[1] = residual(A=floats(F, I, A_, 6 * n).reshape((6, n)), ff=floats(F, I, FF, 6), fb=floats(F, I, FB, 6), m=m, x=x)
     st[ST_EXIT], st[ST_ACTIVE], st[ST_ORDER] = flag, active, count
     order, key = ints(I, ORDER, 6), 1
     for c in range(count):  # the codes in order as one integer: the caller's key for the names

@@ -174,10 +174,28 @@ class QPStepper:
         python, fk = core.python, core.compiled_kinematics
         while True:
             k, code = B.advance(
-                F, I, S, core.values, self.track, self.loop, b.Q, b.QD, b.E, b.J, b.SIG, self._record,
-                b.extras[schema.ACTIVE], self._mins, self._pair_group, _NO_TIMES if times is None else times, k, stop,
-                phase, fk, python,
-            )  # fmt: skip
+                F=F,
+                I=I,
+                S=S,
+                values=core.values,
+                track=self.track,
+                loop=self.loop,
+                Q=b.Q,
+                QD=b.QD,
+                E=b.E,
+                J=b.J,
+                SIG=b.SIG,
+                record=self._record,
+                active=b.extras[schema.ACTIVE],
+                mins=self._mins,
+                pair_group=self._pair_group,
+                times=_NO_TIMES if times is None else times,
+                k=k,
+                stop=stop,
+                phase=phase,
+                fk=fk,
+                python=python,
+            )
             if code == B.NEED_FK:
                 core.pinocchio_kinematics(b.Q[k])
                 phase = B.AFTER_FK
