@@ -205,25 +205,13 @@ def _qp(F: np.ndarray, I: np.ndarray, S: np.ndarray, nx: int, rows: int, which: 
     problem, result = ints(I, QP_PROBLEM, 32), ints(I, QP_RESULT, 32)
     settings = floats(F, I, QP_SETTINGS, 32)
     if which == 3:
-        sense3 = flags(S, I, SENSE3, nx)
-        sense3[:] = 0
-        return daqp_native.solve(
-            problem=problem,
-            result=result,
-            settings=settings,
-            H=H,
-            f=f,
-            G=G,
-            bu=floats(F, I, BU3, nx),
-            bl=floats(F, I, BL3, nx),
-            sense=sense3,
-            x=floats(F, I, X3, nx),
-            lam=floats(F, I, LAM3, nx),
-            nx=nx,
-            rows=0,
-        )
-    first = which == 1
-    x, lam = floats(F, I, X if first else X2, nx), floats(F, I, LAM if first else LAM2, nx + R)
+        sense = flags(S, I, SENSE3, nx)
+        sense[:] = 0
+        bu, bl, x, lam, rows = floats(F, I, BU3, nx), floats(F, I, BL3, nx), floats(F, I, X3, nx), floats(F, I, LAM3, nx), 0
+    else:
+        first = which == 1
+        sense, bu, bl = flags(S, I, SENSE, nx + R), floats(F, I, BU, nx + R), floats(F, I, BL, nx + R)
+        x, lam = floats(F, I, X if first else X2, nx), floats(F, I, LAM if first else LAM2, nx + R)
     return daqp_native.solve(
         problem=problem,
         result=result,
@@ -231,9 +219,9 @@ def _qp(F: np.ndarray, I: np.ndarray, S: np.ndarray, nx: int, rows: int, which: 
         H=H,
         f=f,
         G=G,
-        bu=floats(F, I, BU, nx + R),
-        bl=floats(F, I, BL, nx + R),
-        sense=flags(S, I, SENSE, nx + R),
+        bu=bu,
+        bl=bl,
+        sense=sense,
         x=x,
         lam=lam,
         nx=nx,
