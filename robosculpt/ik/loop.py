@@ -18,6 +18,7 @@ drives the same steppers one sample at a time on a two-row buffer.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -155,11 +156,12 @@ def integrate(
     kept = cap
     times = np.zeros(cap if time_steps else 0)
     clock = time.perf_counter
+    run = getattr(stepper, "run", None) or functools.partial(step_each, stepper)  # a stepper of step() alone
     t_start = clock()
     k = 0
     while k < cap:  # in runs of steps between two progress reports (after step 0, 1000, ...): Ctrl-C is seen between
         stop = min(cap, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
-        k, status = stepper.run(k, stop, times if time_steps else None)
+        k, status = run(k, stop, times if time_steps else None)
         if status and status != L.STATUS_DLS:
             st = Status(status)
             index, kept = stopping_point(st, stepper.failed_sample(st, k))

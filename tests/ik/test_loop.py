@@ -177,6 +177,30 @@ def test_online_constrained_is_the_batch_run(robot, task1_spec, settings):
         assert batch.extras["active"].any()
 
 
+class StepOnly:
+    """A stepper of step() alone (no run): the thesis's Euler stepper's methods but run."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.integrator, self.jacobian, self.buf = inner.integrator, inner.jacobian, inner.buf
+        for name in ("step", "finished", "failed_sample", "describe", "position"):
+            setattr(self, name, getattr(inner, name))
+
+
+def test_a_stepper_of_step_alone_runs_by_step_each(robot, short_task1):
+    gains = ik.Gains.uniform(1.0)
+    q0 = ik.initial_configuration(robot, short_task1).q
+    buf = ik.Buffers.allocate(short_task1.n, 7)
+    buf.Q[0] = q0
+    params = ik.KernelParams.for_robot(robot, gains)
+    t = short_task1
+    D = K.pack_desired(t.p, t.R, t.v, t.w, t.q7, t.q7dot)
+    stepper = StepOnly(ik.EulerStepper(robot, params, D, buf, t.dt, t.t))
+    assert not hasattr(stepper, "run")
+    run = integrate(stepper, short_task1, gains, robot, progress=lambda k, n: None)
+    np.testing.assert_array_equal(run.q, ik.solve_thesis(robot, short_task1, q0, gains).q)
+
+
 def test_online_constrained_is_the_batch_run_where_the_path_slows(robot):
     """Joints held to 0.01 rad/s slow Task 1's path (alpha 0.42-1): the desired samples fall between the task's, and
     the online stepper, fed desired_at(path time), gives the batch run's q(t) and path time (the same kernel and the

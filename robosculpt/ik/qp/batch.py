@@ -19,6 +19,7 @@ the buffers' end stops the run, then the desired sample (20 numbers, :mod:`~robo
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -40,14 +41,17 @@ START, AFTER_FK, AFTER_QP = range(3)
 DONE, ENDED, INFEASIBLE, STUCK, FULL, NEED_FK, NEED_PYTHON = range(7)
 #: The path's speed scaling below which the run counts as slowed to a halt (``stuck_after``).
 SLOW = 0.01
-_CLOCK_MONOTONIC = 1
+#: The system's monotonic clock (POSIX ``clock_gettime``; a timespec of two 64-bit words on 64-bit Linux and macOS).
+_CLOCK_MONOTONIC = int(getattr(time, "CLOCK_MONOTONIC", 1))
 
 _clock_gettime: Any = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.intp))
 
 
 @njit(cache=True, nogil=True)
 def _now(ts: np.ndarray) -> float:
-    _clock_gettime(_CLOCK_MONOTONIC, ts.ctypes.data)
+    """The monotonic clock (s): ``time.perf_counter``'s on Linux; NaN where the call fails (the step's time unknown)."""
+    if _clock_gettime(_CLOCK_MONOTONIC, ts.ctypes.data) != 0:
+        return np.nan
     return float(ts[0]) + 1e-9 * float(ts[1])
 
 

@@ -1,8 +1,8 @@
-"""Numba kernels of the constrained step: everything between Pinocchio's Jacobians and the QP.
+"""Numba kernels of the constrained step: everything between the joints' kinematics and the QP.
 
-After one ``computeJointJacobians``, Pinocchio's data holds every joint's placement ``oMi`` and the
-joint Jacobians ``J`` (6xN, WORLD convention: the spatial velocity at the world origin). The kernels
-read both in place (:mod:`robosculpt.ik.qp.placements`) and write into arrays allocated once:
+The kernels read every joint's placement ``P`` and the joint Jacobians ``Jw`` (6xN, WORLD convention: the
+spatial velocity at the world origin), as :mod:`robosculpt.ik.qp.kinematics` computes them (or Pinocchio's
+``computeJointJacobians``, copied in), and write into arrays allocated once:
 
 * :func:`assemble`: the tool pose and its Jacobian, the task rows of :mod:`robosculpt.ik.qp.terms`, the
   built-in objective terms into (H, f), the joint-limit bounds, the clearance-sphere row, and the broad

@@ -1,15 +1,15 @@
 """One constrained step (:mod:`robosculpt.ik.qp.settings`): assemble the QP, solve it, report what bound it.
 
 The objective is a list of :mod:`~robosculpt.ik.qp.terms` terms and the constraints those of
-:mod:`~robosculpt.ik.qp.constraints`. After one ``computeJointJacobians`` (the joint placements and
-Jacobians read in place, :mod:`~robosculpt.ik.qp.placements`), :class:`ConstrainedStep` makes one kernel
-call (:func:`~robosculpt.ik.qp.compiled.run_step`) over arrays laid out once (:mod:`~robosculpt.ik.qp.arena`):
-the built-in terms and constraints, the broad phase (a pair's distance shrinks at most at its speed bound, so a
-pair whose last distance less that bound stays above the influence distance is not measured), the narrow phase
-(GJK on convex shapes, a mesh head's field), the dampers, daqp's QP by its C function warm-started from the
-last step's active set, and the report. A pair only coal can measure (a mesh link, a penetration), and any term
-or constraint of Python's own, are done in Python between the kernels. :class:`~robosculpt.ik.qp.reference.PythonStep`
-is the same step in NumPy, the reference of the tests.
+:mod:`~robosculpt.ik.qp.constraints`. :class:`ConstrainedStep` makes one kernel call
+(:func:`~robosculpt.ik.qp.compiled.run_step`) over arrays laid out once (:mod:`~robosculpt.ik.qp.arena`): the
+joints' placements and Jacobians (:mod:`~robosculpt.ik.qp.kinematics`; Pinocchio's ``computeJointJacobians``,
+copied in, when asked), the built-in terms and constraints, the broad phase (a pair's distance shrinks at most at
+its speed bound, so a pair whose last distance less that bound stays above the influence distance is not measured),
+the narrow phase (GJK on convex shapes, a mesh head's field), the dampers, daqp's QP by its C function
+warm-started from the last step's active set, and the report. A pair only coal can measure (a mesh link, a
+penetration), and any term or constraint of Python's own, are done in Python between the kernels.
+:class:`~robosculpt.ik.qp.reference.PythonStep` is the same step in NumPy, the reference of the tests.
 """
 
 from __future__ import annotations
@@ -236,6 +236,13 @@ class ConstrainedStep:
         return self._outcome(q, d)
 
     warm_start = True
+
+    def restart(self) -> None:
+        """Forget the last step: every pair's distance is unknown (measured at the next step), and daqp and GJK
+        start cold; for a run that starts again from another q at time 0."""
+        a = self.arena
+        a["pairs"][1:, 0], a["pairs"][1:, 1] = -np.inf, 0.0
+        a["warm"][:], a["guess"][:] = 0.0, 0.0
 
     @property
     def python(self) -> bool:

@@ -127,7 +127,9 @@ class QPStepper:
         self.reset()
 
     def reset(self) -> None:
-        """Start the clock, the path time and the stuck timer again (online: after :meth:`OnlineIK.reset`)."""
+        """Start the clock, the path time and the stuck timer again, and forget the last step's distances and warm
+        starts (:meth:`~robosculpt.ik.qp.step.ConstrainedStep.restart`; online: after :meth:`OnlineIK.reset`)."""
+        self.core.restart()
         self.loop = B.new_loop(
             self.dt, self.end, self.settings.stuck_after, self.core.has_clearance_joint, self._rate, self.task is not None
         )
@@ -145,8 +147,13 @@ class QPStepper:
         return int(self.loop[B.LP_COUNT])
 
     def load(self, p: ArrayLike, R: ArrayLike, v: ArrayLike, w: ArrayLike, q7: float, q7dot: float) -> bool:
-        """The desired sample of the next online step (a batch run reads its task at the path time); False
-        (and nothing loaded) when it is not finite."""
+        """The desired sample of the next online step; False (and nothing loaded) when it is not finite.
+
+        Raises:
+            InvalidInput: The stepper runs a task (it reads its desired samples from the task at the path time).
+        """
+        if self.task is not None:
+            raise InvalidInput("a batch stepper reads its task: it takes no desired sample", field="desired")
         row = pack_track(
             np.reshape(np.asarray(p, dtype=float), (1, 3)), np.reshape(np.asarray(R, dtype=float), (1, 3, 3)),
             np.reshape(np.asarray(v, dtype=float), (1, 3)), np.reshape(np.asarray(w, dtype=float), (1, 3)),
@@ -169,7 +176,9 @@ class QPStepper:
         taken, its status); ``times`` (s) each step's time, when given."""
         if self.task is None and not np.all(np.isfinite(self.track)):
             raise InvalidInput("an online step needs its desired sample first", field="desired", index=self.count)
+        self._check_steps(k, stop, times)
         b, core, phase = self.buf, self.core, B.START
+        core.arena["state"][C.ST_WARM] = 1 if core.warm_start else 0
         F, I, S = core.arena.F, core.arena.I, core.arena.S
         python, fk = core.python, core.compiled_kinematics
         while True:
@@ -208,6 +217,18 @@ class QPStepper:
                 break
         core.read_sphere()
         return k, self._status(code)
+
+    def _check_steps(self, k: int, stop: int, times: np.ndarray | None) -> None:
+        """The kernel writes rows k..stop-1 (and Q[stop] but on the buffers' last row): refuse what lies outside."""
+        cap = self.buf.cap
+        last = cap if self.task is not None else cap - 1  # a batch run stops at its last row; an online step writes k+1
+        if not 0 <= k < stop <= last:
+            raise InvalidInput("steps outside the stepper's buffers", field="steps", value=f"{k}..{stop - 1}",
+                               expected=f"0 <= k < stop <= {last}")  # fmt: skip
+        if times is not None and (times.ndim != 1 or times.shape[0] < stop or times.dtype != np.float64):
+            raise InvalidInput(
+                "the step times' array is too short", field="times", value=times.shape, expected=f"({stop},) float64 or more"
+            )
 
     def _status(self, code: int) -> int:
         """The status of the kernel's code, and the failure's message."""
