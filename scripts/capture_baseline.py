@@ -269,7 +269,8 @@ def compare_array(name: str, got: np.ndarray, meta: dict, rows: np.ndarray, want
 
 def compare_json(got: Any, want: Any, where: str = "") -> list[str]:
     """Entries of a JSON output that changed: numbers beyond 1e-9 relative (1e-12 absolute, or
-    :data:`JSON_ABSOLUTE_TOLERANCE`), anything else at all. Entries may be added, none lost."""
+    :data:`JSON_ABSOLUTE_TOLERANCE`), sentences whose words or printed numbers changed (as printed lines are
+    compared), anything else at all. Entries may be added, none lost."""
     if isinstance(want, dict):
         if not isinstance(got, dict):
             return [f"{where}: no longer a table"]
@@ -286,7 +287,15 @@ def compare_json(got: Any, want: Any, where: str = "") -> list[str]:
         bound = bound if bound is not None else 1e-9 * abs(want) + 1e-12
         ok = isinstance(got, (int, float)) and not isinstance(got, bool) and abs(got - want) <= bound
         return [] if ok else [f"{where}: {got!r}, was {want!r}"]
+    if isinstance(want, str) and isinstance(got, str) and got != want and _same_sentence(got, want):
+        return []  # a sentence (a verdict's reason): its numbers as printed lines' are compared
     return [] if got == want else [f"{where}: {got!r}, was {want!r}"]
+
+
+def _same_sentence(got: str, want: str) -> bool:
+    """The same words, and each number within one unit of its last printed digit, but where an extremum was reached."""
+    words = [NUMBER.sub("#", _ARGEXTREMUM.sub("", text)) for text in (got, want)]
+    return words[0] == words[1] and _holds(printed_numbers(want), printed_numbers(got))
 
 
 # ---------------------------------------------------------------- printed numbers

@@ -151,6 +151,13 @@ def test_json_comparison():
         ".verdict.checks[0].value_m: -0.0029551, was -0.0029351024",
         ".verdict.checks[0].first_violation_s: 7.7, was 7.67",
     ]
+    said = {"reason": "arm-head -2.94 mm (link5_0 - head), first at t = 7.67 s, worst at t = 32.95 s"}
+    tie = {"reason": "arm-head -2.94 mm (link5_0 - head), first at t = 7.67 s, worst at t = 32.96 s"}
+    assert capture.compare_json(tie, said) == []  # where a flat minimum was reached, as in printed lines
+    for other in ("-2.96 mm (link5_0 - head), first at t = 7.67 s", "-2.94 mm (link4_0 - head), first at t = 7.67 s",
+                  "-2.94 mm (link5_0 - head), first at t = 7.69 s"):  # fmt: skip
+        moved = {"reason": f"arm-head {other}, worst at t = 32.95 s"}
+        assert capture.compare_json(moved, said) == [f".reason: {moved['reason']!r}, was {said['reason']!r}"]
 
 
 def test_bitwise_check_names_what_moved():

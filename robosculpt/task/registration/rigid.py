@@ -30,6 +30,8 @@ __all__ = ["RigidRegistration", "register", "register_fiducials", "REFLECTION_FA
 #: Refused as a reflection: the best orthogonal fit has det -1 and the best rotation's RMS residual is more
 #: than this many times the larger of the reflected fit's RMS residual and the FLE.
 REFLECTION_FACTOR = 2.0
+#: Residuals below this fraction of the fiducials' RMS spread are rounding, not a fit's error.
+ROUNDING = 1e-10
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,9 @@ def register(image_mm: ArrayLike, robot_m: ArrayLike, *, fle: float = 0.0) -> Ri
     total = float(np.sum(ac**2) + np.sum(bc**2))
     other = total - 2 * (s[0] + s[1] + (s[2] if det < 0 else -s[2]))
     other_fre = float(np.sqrt(max(other, 0.0) / len(a)))
-    if det < 0 and fre > REFLECTION_FACTOR * max(other_fre, fle):
+    # rounding: coplanar fiducials (three always are) fit a rotation and a reflection alike, both to ~1e-16 of their spread
+    rounding = ROUNDING * float(np.sqrt(total / len(a)))
+    if det < 0 and fre > REFLECTION_FACTOR * max(other_fre, fle, rounding):
         raise InvalidInput(
             "the fiducials are mirrored: a reflection fits them, no rotation does",
             field="robot_points",

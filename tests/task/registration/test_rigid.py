@@ -96,6 +96,19 @@ def test_noisy_coplanar_fiducials_are_a_rotation(seed):
     np.testing.assert_allclose(fit.rotation, kabsch.as_matrix(), atol=1e-9)
 
 
+@pytest.mark.parametrize("n", [3, 4])
+def test_noise_free_coplanar_fiducials_are_a_rotation_not_a_reflection(n):
+    """Coplanar fiducials without noise (three always are) fit a rotation and a reflection alike, to rounding: which
+    one the SVD's sign picks is the machine's last bit, and neither may read as mirrored (FLE 0)."""
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        image = np.column_stack([rng.uniform(-50, 50, (n, 2)), np.zeros(n)])
+        R = Rotation.random(random_state=seed).as_matrix()
+        fit = register(image, to_robot(image, R, np.array([0.1, 0.2, 0.3])))
+        np.testing.assert_allclose(fit.rotation, R, atol=1e-12)
+        assert fit.fre < 1e-14
+
+
 def test_some_coplanar_seeds_needed_the_correction():
     """The test above reaches the corrected branch: det(V U^T) < 0 for some of its seeds."""
     dets = []
