@@ -46,20 +46,13 @@ from ..view.run_view import RunView, SceneOptions
 from ..view.static_page import export_html
 from ..view.text import collision_rows, cut_rows, format_vector, ik_summary_rows, mesh_task_rows, verdict_rows
 from .page import index_html
+from .summary import cut_summary, drop_freed_errors, jsonable, mesh_summary, reached_time, stop_reason, task_arrays
 
 __all__ = ["write_report", "Report"]
 
 Stage = Callable[[str], None]
 #: How the time split names the stages (a mesh task's planning has its own; the IK stage holds the sampling and the run).
 STAGE_NAMES = {"cut": "cut simulation", "registration": "registration check", "index": "summary"}
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
 
 
 @dataclass(frozen=True)
@@ -198,9 +191,9 @@ def _write_report(
     verdict = judge_run(
         arrays,
         report,
-        _task_arrays(result),
-        reached=_reached(result),
-        stopped=_stopped(result),
+        task_arrays(result),
+        reached=reached_time(result),
+        stopped=stop_reason(result),
         cut=simulated,
         registration=registration,
         rows=settings.rows if settings is not None else "full",
@@ -236,13 +229,13 @@ def _write_report(
     say("index")
     summary: dict[str, Any] = {"verdict": verdict.summary()}
     summary["seconds"] = dict(clock.spent)  # each stage's so far (wall clock; the summary's own not yet)
-    summary |= {k: _jsonable(v) for k, v in result.summary().items()}
+    summary |= {k: jsonable(v) for k, v in result.summary().items()}
     summary["initial_configuration"] = run.initial.q.tolist()
     summary["initial_error"] = run.initial.residual
     summary["formulation"] = {"name": formulation, **(settings.summary() if settings is not None else {})}
     if settings is not None:
-        _freed(summary, settings, result, sphere)
-    summary |= _mesh_summary(result)
+        drop_freed_errors(summary, settings, result, sphere)
+    summary |= mesh_summary(result)
     if result.robot is not None:
         summary["robot"] = result.robot.summary()
     if report is not None:
@@ -256,7 +249,7 @@ def _write_report(
         if report.patient is not None:
             summary["patient"] = report.patient.summary()
     if simulated is not None:
-        summary["cut"] = _cut_summary(simulated)
+        summary["cut"] = cut_summary(simulated)
     if registration is not None:
         summary["registration"] = registration_summary(registration)
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
@@ -296,91 +289,3 @@ class _StageClock:
             self.spent[shown] = self.spent.get(shown, 0.0) + now - self.since
         self.name, self.since = None, now
         return tuple(self.spent.items())
-
-
-def _finite(x: Any) -> float | None:
-    x = float(x)
-    return x if np.isfinite(x) else None
-
-
-def _cut_summary(cut: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The simulated cut's figures (m, m^3, s; None where infinite: never, or nothing near)."""
-    rate = np.asarray(cut[schema.ENGAGEMENT], dtype=float)
-    cutting = rate[rate > 0]
-    names = [str(n) for n in np.asarray(cut[schema.CRITICAL_NAMES]).ravel()]
-    return {
-        "voxel_m": float(cut[schema.CUT_VOXEL]),
-        "cavity_volume_m3": float(cut[schema.CAVITY_VOLUME]),
-        "reachable_volume_m3": float(cut[schema.REACHABLE_VOLUME]),
-        "uncut_fraction": float(cut[schema.UNCUT_FRACTION]),
-        "uncut_reachable_fraction": float(cut[schema.UNCUT_REACHABLE_FRACTION]),
-        "layer_uncut_fraction": np.asarray(cut[schema.LAYER_UNCUT_FRACTION], dtype=float).tolist(),
-        "overcut_volume_m3": float(cut[schema.OVERCUT_VOLUME]),
-        "max_overcut_m": float(cut[schema.MAX_OVERCUT]),
-        "max_overcut_point_m": np.asarray(cut[schema.MAX_OVERCUT_POINT], dtype=float).tolist(),
-        "max_overcut_time_s": _finite(cut[schema.MAX_OVERCUT_TIME]),
-        "overcut_tolerance_m": OVERCUT_TOLERANCE,
-        "critical": {
-            name: {"min_distance_m": _finite(d), "margin_m": float(m), "time_s": _finite(t)}
-            for name, d, m, t in zip(
-                names, cut[schema.MIN_CRITICAL_DISTANCE], cut[schema.CRITICAL_MARGINS], cut[schema.MIN_CRITICAL_TIME], strict=True
-            )
-        },
-        "shaft_cut_volume_m3": float(cut[schema.SHAFT_CUT_VOLUME]),
-        "max_shaft_depth_m": float(cut[schema.MAX_SHAFT_DEPTH]),
-        "shaft_first_time_s": _finite(cut[schema.SHAFT_FIRST_TIME]),
-        "peak_engagement_m3_s": float(rate.max()) if rate.size else 0.0,
-        "median_engagement_m3_s": float(np.median(cutting)) if cutting.size else 0.0,
-        "seconds": float(cut[schema.CUT_SECONDS]),
-    }
-
-
-def _task_arrays(result: IKResult) -> dict[str, np.ndarray]:
-    """The task's times and clearances, for :func:`robosculpt.analysis.verdict.judge`."""
-    task = result.task
-    return {schema.T: task.t, schema.EDGE_CLEARANCE: task.edge_clearance, **task.extras}
-
-
-def _reached(result: IKResult) -> float:
-    """The last path time (s) the run reached (the constrained run's path time, else its last time)."""
-    return float(result.extras[schema.PATH_TIME][-1]) if schema.PATH_TIME in result.extras else float(result.t[-1])
-
-
-def _stopped(result: IKResult) -> str | None:
-    from ..view.text import failure_text
-
-    return None if result.failure is None else failure_text(result.failure)
-
-
-def _freed(summary: dict[str, Any], settings: ConstrainedSettings, result: IKResult, sphere: np.ndarray | None) -> None:
-    """A constrained run's freed degrees of freedom are not errors: their error keys are replaced by the
-    tool-axis error (rows axis) and the distance outside the clearance sphere (clearance inequality)."""
-    summary["free"] = settings.freed()
-    if settings.rows != "full":
-        summary.pop("max_err_ori_rad", None)
-        summary.pop("t_max_err_ori_s", None)
-    if settings.rows == "axis" and "err_axis" in result.extras:
-        summary["max_err_axis_rad"] = float(result.extras[schema.ERR_AXIS].max())
-    if settings.clearance != "equality":
-        summary.pop("max_err_prismatic_m", None)
-    if sphere is not None:
-        summary["min_sphere_clearance_m"] = float(sphere.min())
-
-
-def _mesh_summary(result: IKResult) -> dict[str, Any]:
-    """A mesh task's clearances and coverage (the figures ``robosculpt task`` prints), {} for a cone task."""
-    task = result.task
-    e = task.extras
-    if schema.LAYER not in e:
-        return {}
-    crit = np.asarray(e[schema.CRITICAL_CLEARANCE])
-    out: dict[str, Any] = {
-        "layers": int(e[schema.LAYER].max()),
-        "min_shaft_clearance_m": float(e[schema.SHAFT_CLEARANCE].min()),
-        "min_critical_clearance_m": float(crit.min()) if np.isfinite(crit).any() else None,
-        "min_rim_clearance_m": float(task.edge_clearance.min()),
-    }
-    coverage = getattr(task.spec, "coverage", None)
-    if coverage is not None:
-        out["coverage"] = float(coverage(task.p))
-    return {"mesh_task": out}
