@@ -5,7 +5,8 @@ point-to-triangle queries on the cavity's wall (the cap's faces left out) and th
 the opening, the opening taken as the union of the cap's faces seen from above (not the planner's section).
 A shaft's clearance is the minimum over its axis, found by branch and bound on the 1-Lipschitz exact
 distance (an interval [a, b] whose bound (d_a + d_b - |ab|) / 2 cannot beat the minimum found is dropped),
-to within ``tol``.
+to within ``tol``. trimesh's queries are asked of :class:`oracles.nearest_faces.NearestFaces` (trimesh's answers on
+fewer candidate faces).
 """
 
 from __future__ import annotations
@@ -13,10 +14,14 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from oracles.nearest_faces import NearestFaces
+
 
 def closest_distance(mesh, points, chunk=500):
-    """Unsigned exact distance (trimesh) of points to a mesh's faces, in chunks (its candidate search is memory-bound)."""
-    out = [trimesh.proximity.closest_point(mesh, points[i : i + chunk])[1] for i in range(0, len(points), chunk)]
+    """Unsigned exact distance (trimesh's) of points to a mesh's faces (a trimesh mesh or its :class:`NearestFaces`),
+    in chunks (the candidate faces of a chunk are held at once)."""
+    near = mesh if isinstance(mesh, NearestFaces) else NearestFaces(mesh)
+    out = [near.closest_point(points[i : i + chunk])[1] for i in range(0, len(points), chunk)]
     return np.concatenate(out) if out else np.zeros(0)
 
 
@@ -34,6 +39,7 @@ class ExactBone:
         up = trimesh.Trimesh(local, cav.faces, process=False).face_normals[:, 2] > 0.9
         cap = on_plane.all(axis=1) & up
         self.wall = trimesh.Trimesh(local, cav.faces[~cap], process=False)
+        self.near_wall = NearestFaces(self.wall)
         self.solid = trimesh.Trimesh(local, cav.faces, process=False)
         from shapely.geometry import Polygon
         from shapely.ops import unary_union
@@ -45,7 +51,7 @@ class ExactBone:
         import shapely
 
         local = np.asarray(local, dtype=float).reshape(-1, 3)
-        d_wall = closest_distance(self.wall, local)
+        d_wall = closest_distance(self.near_wall, local)
         a, b, c = self.skull
         h = (local[:, 2] - (a * local[:, 0] + b * local[:, 1] + c)) / self.norm  # above the skull's plane
         pts = shapely.points(local[:, 0], local[:, 1])
@@ -116,10 +122,10 @@ def judge(spec, task, pick=None, tol=2e-5):
     }
     crit = np.full(len(pick), np.inf)
     for c in cav.critical:
-        mesh = trimesh.Trimesh(cav.to_local(c.vertices), c.faces, process=False)
+        near = NearestFaces(trimesh.Trimesh(cav.to_local(c.vertices), c.faces, process=False))
 
-        def dist(p, mesh=mesh):
-            return -np.concatenate([trimesh.proximity.signed_distance(mesh, p[i : i + 500]) for i in range(0, len(p), 500)])
+        def dist(p, near=near):
+            return -np.concatenate([near.signed_distance(p[i : i + 500]) for i in range(0, len(p), 500)])
 
         burr = dist(centres) - tool.burr_radius
         sh = segment_minimum(dist, centres, axes, tool.burr_radius, tool.shaft_length, tol) - tool.shaft_radius

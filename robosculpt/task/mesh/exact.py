@@ -3,9 +3,9 @@
 The burr regions are first built from sections (:func:`~robosculpt.task.mesh.layers.burr_region`): the
 cavity eroded by the burr's ball sampled at a few heights, which misses a ledge or a rim edge lying between
 them by up to a few tenths of a millimetre. Their outlines are then checked against exact point-to-triangle
-distances (trimesh) and pulled in where the ball would reach the bone or a critical structure's margin
-(:func:`refine_region`). The distance of a point to the bone, the region below the skull's plane outside
-the cavity (m, + in the cavity or the air above it):
+distances (trimesh's, on fewer candidate faces: :mod:`~robosculpt.task.mesh.nearest`) and pulled in where the ball
+would reach the bone or a critical structure's margin (:func:`refine_region`). The distance of a point to the bone,
+the region below the skull's plane outside the cavity (m, + in the cavity or the air above it):
 
 * below the skull's plane: the distance to the cavity's wall (its faces but the cap's), + inside the cavity;
 * above it: the least of the distance to the wall and to the skull's plane outside the opening
@@ -23,6 +23,7 @@ import numpy as np
 
 from .cavity import MeshCavity
 from .distance_field import CavityFields
+from .nearest import NearestFaces
 
 __all__ = ["ExactClearance", "refine_region", "CAP_TOLERANCE", "OUTLINE_SPACING", "REFINE_ROUNDS"]
 
@@ -54,11 +55,12 @@ class ExactClearance:
         on_plane = np.abs(tri[:, :, 2] - (a * tri[:, :, 0] + b * tri[:, :, 1] + c)) < CAP_TOLERANCE
         mesh = cavity.local_mesh
         cap = on_plane.all(axis=1) & (mesh.face_normals[:, 2] > 0.9)
-        self.wall = trimesh.Trimesh(local, faces[~cap], process=False)
+        self.wall = NearestFaces(trimesh.Trimesh(local, faces[~cap], process=False))
         self.norm = float(np.sqrt(1.0 + a * a + b * b))
         self.critical = [
             (trimesh.Trimesh(cavity.to_local(s.vertices), s.faces, process=False), float(s.margin)) for s in cavity.critical
         ]
+        self._critical = [(NearestFaces(mesh), margin) for mesh, margin in self.critical]
 
     @functools.cached_property
     def _opening(self) -> Any:
@@ -67,14 +69,11 @@ class ExactClearance:
     def bone(self, local: np.ndarray) -> np.ndarray:
         """Signed distance (m) of local points (N, 3) to the bone: + in the cavity or the air above it."""
         import shapely
-        import trimesh
 
         local = np.asarray(local, dtype=float).reshape(-1, 3)
         if not len(local):
             return np.zeros(0)
-        d_wall = np.concatenate(
-            [trimesh.proximity.closest_point(self.wall, local[i : i + CHUNK])[1] for i in range(0, len(local), CHUNK)]
-        )
+        d_wall = np.concatenate([self.wall.closest_point(local[i : i + CHUNK])[1] for i in range(0, len(local), CHUNK)])
         a, b, c = self.cavity.skull
         h = (local[:, 2] - (a * local[:, 0] + b * local[:, 1] + c)) / self.norm
         above = h > 0.0
@@ -94,15 +93,11 @@ class ExactClearance:
 
     def critical_clearance(self, local: np.ndarray) -> np.ndarray:
         """min over the critical structures of (signed distance - margin), m, at local points (N, 3); +inf if none."""
-        import trimesh
-
         local = np.asarray(local, dtype=float).reshape(-1, 3)
         out = np.full(len(local), np.inf)
-        for mesh, margin in self.critical:
+        for nearest, margin in self._critical:
             if len(local):
-                d = np.concatenate(
-                    [trimesh.proximity.signed_distance(mesh, local[i : i + CHUNK]) for i in range(0, len(local), CHUNK)]
-                )
+                d = np.concatenate([nearest.signed_distance(local[i : i + CHUNK]) for i in range(0, len(local), CHUNK)])
                 out = np.minimum(out, -d - margin)
         return out
 
