@@ -22,6 +22,8 @@ __all__ = ["NearestFaces"]
 #: Faces whose bounding box's half-diagonal is above this quantile of the mesh's are tried against every point
 #: (a few long slivers would otherwise widen every point's search).
 SPLIT_QUANTILE = 0.97
+#: Boxes asked of the k-d tree at first for each point (doubled for the points that have more within reach).
+K_FIRST = 48
 
 
 class NearestFaces:
@@ -51,11 +53,18 @@ class NearestFaces:
         u = self.vertices.query(points)[0] + tol.merge  # trimesh's bound: the nearest vertex
         reach = np.sqrt(u * u + 2.0 * tol.merge)
         rows, faces = [], []
-        if self.boxes is not None:
-            hits = self.boxes.query_ball_point(points, reach + self.split)
-            counts = np.fromiter(map(len, hits), dtype=np.int64, count=len(points))
-            rows.append(np.repeat(np.arange(len(points)), counts))
-            faces.append(self.small[np.concatenate(hits).astype(np.int64)] if counts.sum() else np.zeros(0, np.int64))
+        if self.boxes is not None:  # the k nearest boxes' centres within reach, k doubled where more may lie there
+            todo, k = np.arange(len(points)), min(K_FIRST, self.small.size)
+            while todo.size:
+                bound = reach[todo] + self.split
+                dist, idx = self.boxes.query(points[todo], k=k, distance_upper_bound=float(bound.max()))
+                dist, idx = dist.reshape(len(todo), -1), idx.reshape(len(todo), -1)
+                within = dist <= bound[:, None]
+                full = within[:, -1] & (k < self.small.size)
+                hit = within & ~full[:, None]
+                rows.append(np.broadcast_to(todo[:, None], hit.shape)[hit])
+                faces.append(self.small[idx[hit]])
+                todo, k = todo[full], min(2 * k, self.small.size)
         if self.big.size:
             rows.append(np.repeat(np.arange(len(points)), self.big.size))
             faces.append(np.tile(self.big, len(points)))
