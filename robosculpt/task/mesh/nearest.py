@@ -19,9 +19,9 @@ import numpy as np
 
 __all__ = ["NearestFaces"]
 
-#: Faces whose bounding box's half-diagonal is above this quantile of the mesh's are tried against every point
-#: (a few long slivers would otherwise widen every point's search).
-SPLIT_QUANTILE = 0.97
+#: Size classes of the faces (a factor of 2 apart in their boxes' half-diagonals; the smallest holds all below): a
+#: few long slivers widen only their own class's search.
+SIZE_CLASSES = 12
 #: Boxes asked of the k-d tree at first for each point (doubled for the points that have more within reach).
 K_FIRST = 48
 
@@ -39,12 +39,12 @@ class NearestFaces:
         centre = 0.5 * (self.lo + self.hi)
         radius = np.linalg.norm(0.5 * (self.hi - self.lo), axis=1)
         self.vertices = cKDTree(mesh.vertices[mesh.referenced_vertices])
-        split = float(np.quantile(radius, SPLIT_QUANTILE)) if len(radius) else 0.0
-        small = radius <= split
-        self.split = split
-        self.small = np.flatnonzero(small)
-        self.big = np.flatnonzero(~small)
-        self.boxes = cKDTree(centre[small]) if self.small.size else None
+        # the faces by size, a factor of 2 a class: each class a k-d tree of its boxes' centres and its largest radius
+        size = np.floor(np.log2(np.maximum(radius, 1e-300) / max(float(radius.max(initial=0.0)), 1e-300)))
+        self.classes = []
+        for s in np.unique(np.maximum(size, -SIZE_CLASSES)):
+            ids = np.flatnonzero(np.maximum(size, -SIZE_CLASSES) == s)
+            self.classes.append((ids, cKDTree(centre[ids]), float(radius[ids].max())))
 
     def _candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point index, face) pairs: every face within sqrt(u^2 + 2 tol.merge) of its point, by its bounding box."""
@@ -53,21 +53,18 @@ class NearestFaces:
         u = self.vertices.query(points)[0] + tol.merge  # trimesh's bound: the nearest vertex
         reach = np.sqrt(u * u + 2.0 * tol.merge)
         rows, faces = [], []
-        if self.boxes is not None:  # the k nearest boxes' centres within reach, k doubled where more may lie there
-            todo, k = np.arange(len(points)), min(K_FIRST, self.small.size)
+        for ids, tree, largest in self.classes:  # the k nearest centres within reach, k doubled where more lie there
+            todo, k = np.arange(len(points)), min(K_FIRST, ids.size)
             while todo.size:
-                bound = reach[todo] + self.split
-                dist, idx = self.boxes.query(points[todo], k=k, distance_upper_bound=float(bound.max()))
+                bound = reach[todo] + largest
+                dist, idx = tree.query(points[todo], k=k, distance_upper_bound=float(bound.max()))
                 dist, idx = dist.reshape(len(todo), -1), idx.reshape(len(todo), -1)
                 within = dist <= bound[:, None]
-                full = within[:, -1] & (k < self.small.size)
+                full = within[:, -1] & (k < ids.size)
                 hit = within & ~full[:, None]
                 rows.append(np.broadcast_to(todo[:, None], hit.shape)[hit])
-                faces.append(self.small[idx[hit]])
-                todo, k = todo[full], min(2 * k, self.small.size)
-        if self.big.size:
-            rows.append(np.repeat(np.arange(len(points)), self.big.size))
-            faces.append(np.tile(self.big, len(points)))
+                faces.append(ids[idx[hit]])
+                todo, k = todo[full], min(2 * k, ids.size)
         row, face = np.concatenate(rows), np.concatenate(faces)
         p = points[row]
         gap = np.maximum(self.lo[face] - p, 0.0) + np.maximum(p - self.hi[face], 0.0)
