@@ -1,5 +1,5 @@
 """trimesh's closest points and signed distances on far fewer candidate faces: the oracles' own copy of
-``robosculpt/task/mesh/nearest.py`` (an oracle does not run the package's code), held to trimesh by
+:class:`robosculpt.task.mesh.exact.NearestFaces` (an oracle does not run the package's code), held to trimesh by
 tests/task/mesh/test_nearest.py.
 
 :func:`trimesh.proximity.closest_point` bounds each point's distance by its nearest vertex's, ``u``, and tries every

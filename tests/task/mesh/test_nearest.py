@@ -1,4 +1,4 @@
-"""The planner's closest points on fewer candidate faces (robosculpt/task/mesh/nearest.py) and the oracles' copy
+"""The planner's closest points on fewer candidate faces (robosculpt/task/mesh/exact.py) and the oracles' copy
 (tests/oracles/nearest_faces.py) against trimesh's own :func:`trimesh.proximity.closest_point` and signed distance.
 
 Bit for bit, but where trimesh's pick between two faces within ``tol.merge`` of each other's squared distance rests
@@ -13,7 +13,7 @@ from oracles.nearest_faces import NearestFaces as OracleFaces
 from trimesh.constants import tol
 
 from robosculpt._resources import preset_path
-from robosculpt.task.mesh.nearest import NearestFaces
+from robosculpt.task.mesh.exact import NearestFaces
 
 
 def meshes():
