@@ -136,3 +136,16 @@ class NearestFaces:
         sign = (inside.astype(int) * 2) - 1.0
         distance[nonzero[~ontriangle]] *= sign
         return distance
+
+
+def closest_point(mesh: Any, points: np.ndarray, chunk: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`trimesh.proximity.closest_point`'s answer (closest points, distances, faces), ``chunk`` points at a time."""
+    near, points = NearestFaces(mesh), np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    parts = [near.closest_point(points[i : i + chunk]) for i in range(0, len(points), chunk)] or [near.closest_point(points)]
+    return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore[return-value]
+
+
+def signed_distance(mesh: Any, points: np.ndarray, chunk: int = 2000) -> np.ndarray:
+    """:func:`trimesh.proximity.signed_distance`'s answer (+ inside), ``chunk`` points at a time."""
+    near, points = NearestFaces(mesh), np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    return np.concatenate([near.signed_distance(points[i : i + chunk]) for i in range(0, len(points), chunk)] or [np.zeros(0)])

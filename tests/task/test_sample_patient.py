@@ -22,6 +22,7 @@ import pydicom
 import pytest
 import slicerio
 import trimesh
+from oracles import nearest_faces
 from scipy.spatial import cKDTree
 
 from robosculpt._resources import preset_names, presets_dir
@@ -279,7 +280,7 @@ def test_the_mastoid_segment_is_the_shipped_cavity(seg, truth):
     assert mask.sum() * voxel_volume == pytest.approx(mesh.volume, rel=0.02)  # measured: 1750 vs 1750 mm^3
     R, t = np.array(truth["cavity_in_image"]["rotation"]), np.array(truth["cavity_in_image"]["origin_mm"])
     local = (centres(TEMPORAL_D, TEMPORAL_O, np.argwhere(mask)) - t) @ R
-    assert trimesh.proximity.signed_distance(mesh, local[::7]).min() > -0.05
+    assert nearest_faces.signed_distance(mesh, local[::7]).min() > -0.05
 
 
 def kabsch(a, b):

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 import trimesh
+from oracles import nearest_faces
 from scipy.spatial import cKDTree
 
 from robosculpt import schema
@@ -47,7 +48,7 @@ def test_the_cavity_on_the_columns_is_trimesh_s_volume_and_containment(planned):
     theirs = mesh.contains(world)
     wrong = mine != theirs
     assert wrong.mean() < 0.01
-    _, dist, _ = trimesh.proximity.closest_point(mesh, world[wrong])
+    _, dist, _ = nearest_faces.closest_point(mesh, world[wrong])
     assert dist.max() <= VOXEL  # the columns disagree only within a voxel of the wall
 
 

@@ -8,6 +8,7 @@ cross-check, the sphere equation for q7_d, and the feed and acceleration limits.
 import numpy as np
 import pytest
 import trimesh
+from oracles import nearest_faces
 from oracles.task_docs import layered_doc as layered_doc_of
 
 from robosculpt import schema
@@ -23,7 +24,7 @@ def wall_distance(spec, points_world):
     local = cav.local_vertices
     cap = local[cav.faces][:, :, 2].min(axis=1) > -2e-5
     wall = trimesh.Trimesh(cav.vertices, cav.faces[~cap], process=False)
-    _, dist, _ = trimesh.proximity.closest_point(wall, points_world)
+    _, dist, _ = nearest_faces.closest_point(wall, points_world)
     inside = cav.trimesh().contains(points_world)
     above = cav.to_local(points_world)[:, 2] > -1e-9  # on or above the opening plane: air over the opening
     return np.where(inside | above, dist, -dist)
@@ -75,10 +76,10 @@ def test_mastoid_keeps_the_nerve_beyond_its_margin(mastoid):
     nerve = spec.cavity.critical[0]
     mesh = nerve.trimesh()
     pick = np.arange(0, task.n, 60)
-    burr = -trimesh.proximity.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius
+    burr = -nearest_faces.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius
     lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 7)
     pts = (task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]).reshape(-1, 3)
-    shaft = -trimesh.proximity.signed_distance(mesh, pts) - spec.tool.shaft_radius
+    shaft = -nearest_faces.signed_distance(mesh, pts) - spec.tool.shaft_radius
     assert burr.min() >= nerve.margin
     assert shaft.min() >= nerve.margin
     assert task.extras[schema.CRITICAL_CLEARANCE].min() >= 0.0

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import trimesh
+from oracles import nearest_faces
 
 from robosculpt import schema
 from robosculpt._resources import preset_path
@@ -35,10 +36,10 @@ def test_a_nerve_beyond_the_field_margin_gets_its_true_clearance(far):
     mesh = nerve.trimesh()
     # the oracle: trimesh's exact signed distance of the burr's centre and the shaft's points to the nerve
     pick = np.arange(0, task.n, 97)
-    burr = -trimesh.proximity.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius - nerve.margin
+    burr = -nearest_faces.signed_distance(mesh, task.p[pick]) - spec.tool.burr_radius - nerve.margin
     lam = np.linspace(spec.tool.burr_radius, spec.tool.shaft_length, 7)
     pts = (task.p[pick, None, :] - lam[None, :, None] * task.R[pick, None, :, 2]).reshape(-1, 3)
-    shaft = -trimesh.proximity.signed_distance(mesh, pts).reshape(len(pick), -1) - spec.tool.shaft_radius - nerve.margin
+    shaft = -nearest_faces.signed_distance(mesh, pts).reshape(len(pick), -1) - spec.tool.shaft_radius - nerve.margin
     exact = np.minimum(burr, shaft.min(axis=1))
     # moved 6.5 mm, the nerve lies wholly outside the cavity's 3 mm-margin grid (the old code gave 0.9976 m) and
     # wholly within CRITICAL_REACH of it: its field is measured everywhere

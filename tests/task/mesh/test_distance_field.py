@@ -9,6 +9,7 @@ half a voxel's diagonal, everywhere in the grid and with the sign right deep ins
 import numpy as np
 import pytest
 import trimesh
+from oracles import nearest_faces
 from scipy.ndimage import distance_transform_edt
 
 from robosculpt.task import load_spec
@@ -95,7 +96,7 @@ def test_mastoid_fields_against_trimesh_everywhere_in_the_grid(mastoid_fields):
     # the nearer of the cavity and the air above the skull's plane z = a x + b y + c)
     cap = cav.local_vertices[cav.faces][:, :, 2].min(axis=1) > -2e-5
     wall = trimesh.Trimesh(cav.vertices, cav.faces[~cap], process=False)
-    _, dist, _ = trimesh.proximity.closest_point(wall, world)
+    _, dist, _ = nearest_faces.closest_point(wall, world)
     a, b, _ = cav.skull
     to_skull = (cav.skull_height(local[:, 0], local[:, 1]) - local[:, 2]) / np.sqrt(1 + a * a + b * b)
     exact = np.where(cav.trimesh().contains(world), dist, -np.minimum(dist, to_skull))
@@ -104,6 +105,6 @@ def test_mastoid_fields_against_trimesh_everywhere_in_the_grid(mastoid_fields):
     assert np.abs(got - exact).max() < g.pitch * np.sqrt(3) / 2 + 1e-5
     assert exact.min() < -2e-3 and exact.max() > 2e-3  # deep in the bone and deep in the cavity: no band
     nerve = cav.critical[0]
-    exact_n = -trimesh.proximity.signed_distance(nerve.trimesh(), world)  # trimesh: + inside; here + outside
+    exact_n = -nearest_faces.signed_distance(nerve.trimesh(), world)  # trimesh: + inside; here + outside
     got_n = fields.critical_clearance(local) + nerve.margin
     assert np.abs(got_n - exact_n).max() < g.pitch * np.sqrt(3) / 2 + 1e-5

@@ -22,7 +22,7 @@ from robosculpt.errors import InvalidInput
 from robosculpt.task import load_spec
 from robosculpt.task.mesh.distance_field import Grid, occupancy
 from robosculpt.task.mesh.layers import plan_layers
-from tests.oracles import cavities
+from tests.oracles import cavities, nearest_faces
 
 SHIFTS = (0.0, 0.25, 0.5, 0.75)
 
@@ -245,5 +245,5 @@ def test_the_shipped_mastoids_nifti_plans_like_its_stl(tmp_path):
     assert abs(stl.coverage(p_nii) - stl.coverage(p_stl)) < 0.025
     cav = stl.cavity
     wall = cav.local_vertices[cav.faces][:, :, 2].min(axis=1) < -2e-5  # the STL's wall, its cap left out
-    _, dist, _ = trimesh.proximity.closest_point(trimesh.Trimesh(cav.vertices, cav.faces[wall]), p_nii[::20])
+    _, dist, _ = nearest_faces.closest_point(trimesh.Trimesh(cav.vertices, cav.faces[wall]), p_nii[::20])
     assert dist.min() > stl.tool.burr_radius - 2.5e-4, dist.min()
