@@ -1,5 +1,6 @@
-"""The planner's closest points on fewer candidate faces (robosculpt/task/mesh/exact.py) and the oracles' copy
-(tests/oracles/nearest_faces.py) against trimesh's own :func:`trimesh.proximity.closest_point` and signed distance.
+"""The planner's closest points on fewer candidate faces (robosculpt/task/mesh/exact.py, which the oracles' queries
+use too: tests/oracles/nearest_faces.py) against trimesh's own :func:`trimesh.proximity.closest_point` and signed
+distance.
 
 Bit for bit, but where trimesh's pick between two faces within ``tol.merge`` of each other's squared distance rests
 on its sort's order among faces at the same distance (a shared vertex's): there each answer is the distance of one of
@@ -9,7 +10,6 @@ the point's faces within ``tol.merge`` of the nearest squared distance, counted 
 import numpy as np
 import pytest
 import trimesh
-from oracles.nearest_faces import NearestFaces as OracleFaces
 from trimesh.constants import tol
 
 from robosculpt._resources import preset_path
@@ -25,16 +25,15 @@ def meshes():
     return {"box": box, "sphere": sphere, "slivers": slivers, "mastoid": mastoid}
 
 
-@pytest.mark.parametrize("kind", [NearestFaces, OracleFaces])
 @pytest.mark.parametrize("name", ["box", "sphere", "slivers", "mastoid"])
-def test_closest_points_are_trimeshs(kind, name):
+def test_closest_points_are_trimeshs(name):
     mesh = meshes()[name]
     rng = np.random.default_rng(26)
     lo, hi = mesh.bounds
     pad = 0.3 * (hi - lo).max()
     near_surface = mesh.sample(500, seed=3) + rng.normal(0, 2e-4, (500, 3))
     points = np.concatenate([rng.uniform(lo - pad, hi + pad, (1500, 3)), near_surface])
-    near = kind(mesh)
+    near = NearestFaces(mesh)
     want = trimesh.proximity.closest_point(mesh, points)
     got = near.closest_point(points)
     moved = np.flatnonzero(got[1] != want[1])
