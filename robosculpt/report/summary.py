@@ -13,9 +13,15 @@ from ..ik import ConstrainedSettings
 from ..ik.result import IKResult
 
 __all__ = [
-    "jsonable", "finite_or_none", "cut_summary", "task_arrays", "reached_time", "stop_reason", "drop_freed_errors",
+    "jsonable",
+    "finite_or_none",
+    "cut_summary",
+    "task_arrays",
+    "reached_time",
+    "stop_reason",
+    "drop_freed_errors",
     "mesh_summary",
-]  # fmt: skip
+]
 
 
 def jsonable(value: Any) -> Any:

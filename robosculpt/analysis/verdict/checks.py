@@ -17,9 +17,16 @@ if TYPE_CHECKING:
     from ..collisions import CollisionReport
 
 __all__ = [
-    "collision_checks", "task_checks", "cut_checks", "registration_checks", "OVERCUT_TOLERANCE", "PROBABILITY_SIGMAS",
-    "NO_REGISTRATION_CHECK", "NO_CUT", "NO_CUT_MODEL",
-]  # fmt: skip
+    "collision_checks",
+    "task_checks",
+    "cut_checks",
+    "registration_checks",
+    "OVERCUT_TOLERANCE",
+    "PROBABILITY_SIGMAS",
+    "NO_REGISTRATION_CHECK",
+    "NO_CUT",
+    "NO_CUT_MODEL",
+]
 
 #: How many binomial standard errors below the confidence a sampled probability fails the registration check.
 PROBABILITY_SIGMAS = 3.0

@@ -31,9 +31,17 @@ from .kinematics import CHAIN_COLUMNS, joint_kinematics
 from .narrow import FIELD_SIZE, WORK, narrow_phase
 
 __all__ = [
-    "run_step", "joint_frames", "dampers", "solve_step", "SOLVED", "PYTHON", "ON_PATH", "STATE_SIZE", "OUT_SIZE",
+    "run_step",
+    "joint_frames",
+    "dampers",
+    "solve_step",
+    "SOLVED",
+    "PYTHON",
+    "ON_PATH",
+    "STATE_SIZE",
+    "OUT_SIZE",
     "SPHERE_CODE",
-]  # fmt: skip
+]
 
 #: :func:`run_step`'s returns: the step is solved; the caller has work before :func:`dampers`.
 SOLVED, PYTHON = 0, 1

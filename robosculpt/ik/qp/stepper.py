@@ -154,11 +154,10 @@ class QPStepper:
         """
         if self.task is not None:
             raise InvalidInput("a batch stepper reads its task: it takes no desired sample", field="desired")
-        row = pack_track(
-            np.reshape(np.asarray(p, dtype=float), (1, 3)), np.reshape(np.asarray(R, dtype=float), (1, 3, 3)),
-            np.reshape(np.asarray(v, dtype=float), (1, 3)), np.reshape(np.asarray(w, dtype=float), (1, 3)),
-            np.array([q7], dtype=float), np.array([q7dot], dtype=float),
-        )  # fmt: skip
+        p1, R1, v1, w1 = (
+            np.reshape(np.asarray(x, dtype=float), (1, *s)) for x, s in ((p, (3,)), (R, (3, 3)), (v, (3,)), (w, (3,)))
+        )
+        row = pack_track(p1, R1, v1, w1, np.array([q7], dtype=float), np.array([q7dot], dtype=float))
         finite = bool(np.all(np.isfinite(row)))
         self.track[:] = row if finite else np.nan
         return finite
@@ -223,8 +222,12 @@ class QPStepper:
         cap = self.buf.cap
         last = cap if self.task is not None else cap - 1  # a batch run stops at its last row; an online step writes k+1
         if not 0 <= k < stop <= last:
-            raise InvalidInput("steps outside the stepper's buffers", field="steps", value=f"{k}..{stop - 1}",
-                               expected=f"0 <= k < stop <= {last}")  # fmt: skip
+            raise InvalidInput(
+                "steps outside the stepper's buffers",
+                field="steps",
+                value=f"{k}..{stop - 1}",
+                expected=f"0 <= k < stop <= {last}",
+            )
         if times is not None and (times.ndim != 1 or times.shape[0] < stop or times.dtype != np.float64):
             raise InvalidInput(
                 "the step times' array is too short", field="times", value=times.shape, expected=f"({stop},) float64 or more"
