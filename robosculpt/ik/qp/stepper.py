@@ -239,7 +239,8 @@ class QPStepper:
             self.done = True
         if code in (B.DONE, B.ENDED):
             return L.STATUS_OK
-        active = ", ".join(self.core.active_names()) or "none"
+        names = self.core.active_names()
+        active = ", ".join(names) or "none"
         if code == B.INFEASIBLE:
             flag = int(self.core.arena["state"][C.ST_EXIT])
             self.message = f"no step meets the constraints (QP exit {flag}); active: {active}"
@@ -249,7 +250,7 @@ class QPStepper:
             self.message = (
                 f"stuck: the path's speed stayed below 1 % for {stuck_after:g} s at path time {self.tau:.6g} s; active: {active}"
             )
-            hint = self.settings.stuck_hint(self.core.active_names())
+            hint = self.settings.stuck_hint(names)
             self.message += f"; {hint}" if hint else ""
             return L.STATUS_STUCK
         self.message = f"the path did not end within {MAX_STEP_FACTOR} x its samples"
